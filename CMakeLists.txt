@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.22)
+project(hairshadow VERSION 0.1.0 LANGUAGES CXX)
+
+# ---------------------------------------------------------------------------------------------
+# Options (one prefix: HS_)
+option(HS_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HS_BUILD_CLI "Build the hairshadow command line" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# ---------------------------------------------------------------------------------------------
+# Dependencies: Debian 12 packages (scripts/install-deps.sh installs them)
+find_package(glm REQUIRED)
+find_package(TBB REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json found")
+
+# Warnings live in one interface target so every target gets the same set.
+add_library(hs_warnings INTERFACE)
+target_compile_options(hs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers)
+
+# ---------------------------------------------------------------------------------------------
+# Core library: everything but the C API, linked statically into the shared library, the CLI
+# and the tests (tests exercise internals directly as well as through the C API).
+file(GLOB HS_CORE_SOURCES CONFIGURE_DEPENDS
+  native/src/core/*.cpp native/src/shadow/*.cpp native/src/cpu/*.cpp native/src/io/*.cpp)
+add_library(hs_core STATIC ${HS_CORE_SOURCES})
+target_include_directories(hs_core PUBLIC native/src native/include)
+target_link_libraries(hs_core PUBLIC glm::glm TBB::tbb nlohmann_json::nlohmann_json PRIVATE hs_warnings)
+target_compile_definitions(hs_core PUBLIC GLM_FORCE_XYZW_ONLY HS_VERSION_STRING="${PROJECT_VERSION}")
+set_target_properties(hs_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+
+# The shared library exports the C API only (hidden visibility plus a version script).
+file(GLOB HS_API_SOURCES CONFIGURE_DEPENDS native/src/api/*.cpp)
+add_library(hairshadow SHARED ${HS_API_SOURCES})
+target_link_libraries(hairshadow PRIVATE hs_core hs_warnings)
+target_include_directories(hairshadow PUBLIC native/include)
+target_compile_definitions(hairshadow PRIVATE HS_BUILDING_LIBRARY)
+set_target_properties(hairshadow PROPERTIES
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_options(hairshadow PRIVATE
+  "-Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/native/src/api/export.map" -Wl,--no-undefined)
+set_property(TARGET hairshadow APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/native/src/api/export.map)
+
+if(HS_BUILD_CLI)
+  file(GLOB HS_CLI_SOURCES CONFIGURE_DEPENDS native/cli/*.cpp)
+  add_executable(hairshadow_cli ${HS_CLI_SOURCES})
+  set_target_properties(hairshadow_cli PROPERTIES OUTPUT_NAME hairshadow)
+  target_link_libraries(hairshadow_cli PRIVATE hs_core CLI11::CLI11 hs_warnings)
+endif()
+
+if(HS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB HS_TEST_SOURCES CONFIGURE_DEPENDS tests/native/*.cpp)
+  add_executable(hs_tests ${HS_TEST_SOURCES})
+  target_link_libraries(hs_tests PRIVATE hs_core hairshadow GTest::gtest GTest::gtest_main hs_warnings ${CMAKE_DL_LIBS})
+  target_compile_definitions(hs_tests PRIVATE
+    HS_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data"
+    HS_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/test_tmp")
+  gtest_discover_tests(hs_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()

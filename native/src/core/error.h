@@ -1,0 +1,34 @@
+// Internal error type. Everything inside the library throws hs::Error (or a std
+// exception); the C API layer (native/src/api) converts it into a status code and
+// the thread-local message. Nothing here ever aborts or exits.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace hs {
+
+// Mirrors HSStatus in hairshadow.h (kept in sync by a static_assert in api/).
+enum class Status : int {
+  Ok = 0,
+  InvalidArgument = 1,   // bad value, bad handle, NaN input, unknown name
+  OutOfMemory = 2,       // allocation failed or a stated memory limit would be exceeded
+  Unsupported = 3,       // backend or feature not available
+  InvalidOperation = 4,  // call in the wrong order (e.g. evaluate before build)
+  Io = 5,                // file missing, truncated or corrupt
+  Cancelled = 6,         // hsContextCancel() was called during the work
+  Internal = 7,          // a bug: an unexpected exception
+};
+
+class Error : public std::runtime_error {
+ public:
+  Error(Status status, const std::string& message) : std::runtime_error(message), status_(status) {}
+  Status status() const noexcept { return status_; }
+
+ private:
+  Status status_;
+};
+
+[[noreturn]] inline void fail(Status status, const std::string& message) { throw Error(status, message); }
+
+}  // namespace hs

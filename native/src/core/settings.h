@@ -1,0 +1,30 @@
+// Settings shared by every shadow method and both backends. Names match the C API's
+// hsContextSet{Int,Float} parameter names (see api/params.cpp).
+#pragma once
+
+#include <cstdint>
+
+namespace hs {
+
+struct Settings {
+  int shadow_resolution = 1024;     // texels per side of a light view ("shadow_resolution")
+  int clusters = 4;                 // K for dc / dc-fused ("clusters"), 1..8
+  int uniform_bins = 8;             // N for uniform ("uniform_bins"), the paper's 2K
+  int osm_slices = 64;              // N for osm ("osm_slices"), 1..256
+  int dom_layers = 4;               // K for dom ("dom_layers"), Unreal uses 4
+  float dom_exponent = 3.1f;        // Unreal's LayerDistribution 0.5 -> exponent 3.1 ("dom_exponent")
+  float kernel_width = 1.0f;        // Gaussian sigma of the strand prefilter, in texels ("kernel_width")
+  float receiver_bias = 0.002f;     // subtracted from a receiver's normalised depth ("receiver_bias")
+  float init_scale = 1.0f;          // dc initial centres scaled toward z_min; the paper's variant is 0.25
+  float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")
+  int threads = 0;                  // 0 = all cores ("threads"); results never depend on it
+  int64_t memory_limit_mb = 4096;   // refuse a build whose buffers exceed this ("memory_limit_mb")
+};
+
+// Accepted ranges, checked by the API and the CLI with the same messages.
+constexpr int kMinShadowResolution = 8;
+constexpr int kMaxShadowResolution = 16384;
+constexpr int kMaxClusters = 8;
+constexpr int kMaxSlices = 256;
+
+}  // namespace hs

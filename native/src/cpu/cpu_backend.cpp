@@ -1,0 +1,353 @@
+#include "cpu/cpu_backend.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "core/error.h"
+#include "cpu/segment_raster.h"
+#include "shadow/texel_math.h"
+
+namespace hs::cpu {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+constexpr float kNoDepth = 2.0f;  // z_min of a texel no fragment reached (outside [0, 1])
+
+// Runs the passes of one build: geometry passes over the tiles of the raster, per-texel steps over
+// the map, each timed into the stats under its name.
+class PassRunner {
+ public:
+  PassRunner(const SegmentRaster& raster, const std::atomic<bool>* cancel, BuildStats& stats)
+      : raster_(raster), cancel_(cancel), stats_(stats) {}
+
+  template <class Visit>
+  void geometry(const char* name, Visit visit) {
+    const auto t0 = Clock::now();
+    const uint32_t n_tiles = raster_.tile_count();
+    const bool count = stats_.geometry_passes == 0;  // count fragments once, in the first pass
+    std::vector<uint64_t> per_tile(count ? n_tiles : 0, 0);
+    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n_tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+      for (uint32_t t = r.begin(); t != r.end(); ++t) {
+        if (cancelled()) return;
+        if (count) {
+          uint64_t n = 0;
+          raster_.rasterize_tile(t, [&](const Fragment& f) { ++n, visit(f); });
+          per_tile[t] = n;
+        } else {
+          raster_.rasterize_tile(t, visit);
+        }
+      }
+    });
+    throw_if_cancelled();
+    if (count) stats_.fragments = std::accumulate(per_tile.begin(), per_tile.end(), uint64_t(0));
+    stats_.passes.push_back({name, ms_since(t0), true});
+    ++stats_.geometry_passes;
+  }
+
+  template <class F>
+  void per_texel(const char* name, F f) {
+    const auto t0 = Clock::now();
+    const size_t n = size_t(raster_.resolution()) * size_t(raster_.resolution());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024), [&](const tbb::blocked_range<size_t>& r) {
+      if (cancelled()) return;
+      for (size_t i = r.begin(); i != r.end(); ++i) f(i);
+    });
+    throw_if_cancelled();
+    stats_.passes.push_back({name, ms_since(t0), false});
+  }
+
+ private:
+  bool cancelled() const { return cancel_ && cancel_->load(std::memory_order_relaxed); }
+  void throw_if_cancelled() const {
+    if (cancelled()) fail(Status::Cancelled, "visibility build cancelled");
+  }
+  const SegmentRaster& raster_;
+  const std::atomic<bool>* cancel_;
+  BuildStats& stats_;
+};
+
+void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
+  if (bytes > limit)
+    fail(Status::OutOfMemory, std::string(what) + " needs " + std::to_string(bytes >> 20) +
+                                  " MiB, over memory_limit_mb (" + std::to_string(limit >> 20) +
+                                  " MiB); lower shadow_resolution");
+}
+
+// Pass 1 of dc, dc-fused and uniform: nearest and farthest fragment per texel.
+void depth_range_pass(PassRunner& run, const char* name, std::vector<float>& z_min, std::vector<float>& z_max) {
+  std::fill(z_min.begin(), z_min.end(), kNoDepth);
+  std::fill(z_max.begin(), z_max.end(), -1.0f);
+  run.geometry(name, [&](const Fragment& f) {
+    z_min[f.texel] = std::min(z_min[f.texel], f.depth);
+    z_max[f.texel] = std::max(z_max[f.texel], f.depth);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// dc and dc-fused: density clustering (ALGORITHM.md passes 1-6)
+void build_dc(PassRunner& run, const Settings& st, bool fused, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const int K = st.clusters;
+  map.layers = K;
+  map.stride = 3 * K;
+  check_memory(n_texels * sizeof(float) * uint64_t(2 + (fused ? 3 : 2) * K + K + 3 * K) + n_texels, budget,
+               "density clustering");
+  std::vector<float> z_min(n_texels), z_max(n_texels);
+  depth_range_pass(run, "depth range", z_min, z_max);
+
+  // Pass 2: one k-means step from uniform centres; W_k = sum b, M_k = sum b d (and, fused,
+  // Q_k = sum b (d - c_k)^2 with M'_k = sum b (d - c_k): moments about the initial centre keep the
+  // variance free of the cancellation that sum b d^2 - W mu^2 suffers in float).
+  const int acc = fused ? 3 : 2;
+  std::vector<float> sums(n_texels * size_t(acc * K), 0.0f);
+  run.geometry(fused ? "cluster means+spread" : "cluster means", [&](const Fragment& f) {
+    float c[texel::kMaxK];
+    for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[f.texel], z_max[f.texel], st.init_scale);
+    const int k = texel::nearest_centre(c, K, f.depth);
+    float* s = sums.data() + size_t(f.texel) * size_t(acc * K);
+    s[k] += f.b;
+    if (fused) {
+      const float r = f.depth - c[k];
+      s[K + k] += f.b * r;
+      s[2 * K + k] += f.b * r * r;
+    } else {
+      s[K + k] += f.b * f.depth;
+    }
+  });
+
+  std::vector<float> mu(n_texels * size_t(K), 0.0f);
+  std::vector<uint8_t> n_clusters(n_texels, 0);
+  map.texels.assign(n_texels * size_t(map.stride), 0.0f);
+  if (fused) {
+    run.per_texel("bins", [&](size_t i) {
+      const float* s = sums.data() + i * size_t(3 * K);
+      float m[texel::kMaxK], sigma[texel::kMaxK];
+      int n = 0;
+      for (int k = 0; k < K; ++k) {
+        if (!(s[k] > 0.0f)) continue;
+        const float c = texel::initial_centre(k, K, z_min[i], z_max[i], st.init_scale);
+        const float mean_offset = s[K + k] / s[k];
+        m[n] = c + mean_offset;
+        sigma[n] = std::sqrt(std::max(0.0f, s[2 * K + k] / s[k] - mean_offset * mean_offset));
+        ++n;
+      }
+      float* t = map.texels.data() + i * size_t(3 * K);
+      if (n) texel::cluster_bins(m, sigma, n, z_min[i], z_max[i], t, t + K);
+      std::copy(m, m + n, mu.data() + i * size_t(K));
+      n_clusters[i] = uint8_t(n);
+    });
+  } else {
+    run.per_texel("means", [&](size_t i) {
+      const float* s = sums.data() + i * size_t(2 * K);
+      n_clusters[i] = uint8_t(texel::cluster_means(s, s + K, K, mu.data() + i * size_t(K)));
+    });
+    // Pass 3: spread about the nearest mean. The cluster is re-formed around the means, so its
+    // weight is re-summed too (W'_k): sigma^2 = S_k / W'_k is then eq. 3 over one consistent set.
+    std::fill(sums.begin(), sums.end(), 0.0f);
+    run.geometry("cluster spread", [&](const Fragment& f) {
+      const int n = n_clusters[f.texel];
+      const float* m = mu.data() + size_t(f.texel) * size_t(K);
+      const int k = texel::nearest_centre(m, n, f.depth);
+      float* s = sums.data() + size_t(f.texel) * size_t(2 * K);
+      const float r = f.depth - m[k];
+      s[k] += f.b;
+      s[K + k] += f.b * r * r;
+    });
+    run.per_texel("bins", [&](size_t i) {
+      const int n = n_clusters[i];
+      if (!n) return;
+      const float* s = sums.data() + i * size_t(2 * K);
+      float sigma[texel::kMaxK];
+      for (int k = 0; k < n; ++k) sigma[k] = s[k] > 0.0f ? std::sqrt(s[K + k] / s[k]) : 0.0f;
+      float* t = map.texels.data() + i * size_t(3 * K);
+      texel::cluster_bins(mu.data() + i * size_t(K), sigma, n, z_min[i], z_max[i], t, t + K);
+    });
+  }
+
+  // Pass 5: histogram into the bins (B_k at t + 2K).
+  run.geometry("histogram", [&](const Fragment& f) {
+    float* t = map.texels.data() + size_t(f.texel) * size_t(3 * K);
+    const int k = texel::histogram_bin(t, t + K, mu.data() + size_t(f.texel) * size_t(K), n_clusters[f.texel], f.depth);
+    t[2 * K + k] += f.b;
+  });
+  map.stats.bytes_per_texel = 12.0 * K;  // K x (L, R, B) in fp32
+}
+
+// ---------------------------------------------------------------------------------------------
+void build_uniform(PassRunner& run, const Settings& st, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const int N = st.uniform_bins;
+  map.layers = N;
+  map.stride = 2 + N;
+  check_memory(n_texels * sizeof(float) * uint64_t(2 + N), budget, "uniform histogram");
+  map.texels.assign(n_texels * size_t(map.stride), 0.0f);
+  std::vector<float> z_min(n_texels), z_max(n_texels);
+  depth_range_pass(run, "depth range", z_min, z_max);
+  run.geometry("histogram", [&](const Fragment& f) {
+    float* t = map.texels.data() + size_t(f.texel) * size_t(2 + N);
+    t[2 + texel::uniform_bin(z_min[f.texel], z_max[f.texel], N, f.depth)] += f.b;
+  });
+  for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(2 + N)] = z_min[i], map.texels[i * size_t(2 + N) + 1] = z_max[i];
+  map.stats.bytes_per_texel = 4.0 * (N + 2);
+}
+
+void build_osm(PassRunner& run, const Settings& st, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const int N = st.osm_slices;
+  map.layers = N;
+  map.stride = N;
+  check_memory(n_texels * sizeof(float) * uint64_t(N), budget, "opacity shadow map");
+  map.texels.assign(n_texels * size_t(N), 0.0f);
+  // One pass that bins each fragment into its slice (Sintorn & Assarsson's single-pass form); the
+  // original renders the hair once per slice.
+  run.geometry("slices", [&](const Fragment& f) {
+    map.texels[size_t(f.texel) * size_t(N) + size_t(texel::uniform_bin(0.0f, 1.0f, N, f.depth))] += f.b;
+  });
+  map.stats.bytes_per_texel = 4.0 * N;
+}
+
+void build_dom(PassRunner& run, const Settings& st, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const int K = st.dom_layers;
+  map.layers = K;
+  map.stride = 1 + K;
+  map.dom_exponent = st.dom_exponent;
+  check_memory(n_texels * sizeof(float) * uint64_t(1 + K), budget, "deep opacity map");
+  map.texels.assign(n_texels * size_t(1 + K), 0.0f);
+  for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(1 + K)] = kNoDepth;
+  run.geometry("front depth", [&](const Fragment& f) {
+    float& z0 = map.texels[size_t(f.texel) * size_t(1 + K)];
+    z0 = std::min(z0, f.depth);
+  });
+  run.geometry("layers", [&](const Fragment& f) {
+    float* t = map.texels.data() + size_t(f.texel) * size_t(1 + K);
+    t[1 + texel::dom_layer(t[0], f.depth, K, st.dom_exponent, 1.0f)] += f.b;
+  });
+  map.stats.bytes_per_texel = 4.0 * (1 + K);
+}
+
+void build_depth(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  map.layers = 1;
+  map.stride = 1;
+  check_memory(n_texels * sizeof(float), budget, "depth map");
+  map.texels.assign(n_texels, kNoDepth);
+  run.geometry("depth", [&](const Fragment& f) {
+    if (f.core) map.texels[f.texel] = std::min(map.texels[f.texel], f.depth);
+  });
+  map.stats.bytes_per_texel = 4.0;
+}
+
+void build_exact(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  map.layers = 0;
+  map.stride = 0;
+  check_memory(n_texels * sizeof(uint32_t) * 2, budget, "exact reference (offsets)");
+  std::vector<uint32_t> count(n_texels, 0);
+  run.geometry("count", [&](const Fragment& f) { ++count[f.texel]; });
+  const uint64_t total = std::accumulate(count.begin(), count.end(), uint64_t(0));
+  check_memory(total * 8 + n_texels * 8, budget, "exact reference (every fragment)");
+  if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
+  map.exact_offsets.assign(n_texels + 1, 0);
+  for (size_t i = 0; i < n_texels; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
+  map.exact_depth.resize(total);
+  map.exact_optical_depth.resize(total);
+  std::fill(count.begin(), count.end(), 0);  // reused as the per-texel cursor
+  run.geometry("fill", [&](const Fragment& f) {
+    const uint32_t at = map.exact_offsets[f.texel] + count[f.texel]++;
+    map.exact_depth[at] = f.depth;
+    map.exact_optical_depth[at] = f.b;
+  });
+  run.per_texel("sort", [&](size_t i) {
+    const uint32_t begin = map.exact_offsets[i], end = map.exact_offsets[i + 1];
+    if (end - begin < 1) return;
+    std::vector<std::pair<float, float>> frags(end - begin);
+    for (uint32_t j = begin; j < end; ++j) frags[j - begin] = {map.exact_depth[j], map.exact_optical_depth[j]};
+    std::sort(frags.begin(), frags.end());
+    double T = 0.0;  // prefix sum in double: this is the reference
+    for (uint32_t j = begin; j < end; ++j) {
+      T += frags[j - begin].second;
+      map.exact_depth[j] = frags[j - begin].first;
+      map.exact_optical_depth[j] = float(T);
+    }
+  });
+  map.stats.bytes_per_texel = (4.0 * double(n_texels + 1) + 8.0 * double(total)) / double(n_texels);
+}
+
+}  // namespace
+
+void validate_settings(const Settings& s) {
+  const auto need = [](bool ok, const std::string& msg) {
+    if (!ok) fail(Status::InvalidArgument, msg);
+  };
+  need(s.shadow_resolution >= kMinShadowResolution && s.shadow_resolution <= kMaxShadowResolution,
+       "shadow_resolution " + std::to_string(s.shadow_resolution) + " is out of range [" +
+           std::to_string(kMinShadowResolution) + ", " + std::to_string(kMaxShadowResolution) + "]");
+  need(s.clusters >= 1 && s.clusters <= kMaxClusters, "clusters must be in [1, 8]");
+  need(s.uniform_bins >= 1 && s.uniform_bins <= kMaxSlices, "uniform_bins must be in [1, 256]");
+  need(s.osm_slices >= 1 && s.osm_slices <= kMaxSlices, "osm_slices must be in [1, 256]");
+  need(s.dom_layers >= 1 && s.dom_layers <= kMaxClusters, "dom_layers must be in [1, 8]");
+  need(std::isfinite(s.dom_exponent) && s.dom_exponent >= 0.1f && s.dom_exponent <= 10.0f,
+       "dom_exponent must be in [0.1, 10]");
+  need(std::isfinite(s.kernel_width) && s.kernel_width > 0.0f && s.kernel_width <= 64.0f,
+       "kernel_width must be in (0, 64] texels");
+  need(std::isfinite(s.receiver_bias) && s.receiver_bias >= 0.0f && s.receiver_bias < 1.0f,
+       "receiver_bias must be in [0, 1)");
+  need(std::isfinite(s.init_scale) && s.init_scale > 0.0f && s.init_scale <= 1.0f, "init_scale must be in (0, 1]");
+  need(std::isfinite(s.opacity_scale) && s.opacity_scale >= 0.0f && s.opacity_scale <= 1000.0f,
+       "opacity_scale must be in [0, 1000]");
+  need(s.threads >= 0 && s.threads <= 1024, "threads must be in [0, 1024]");
+  need(s.memory_limit_mb >= 16 && s.memory_limit_mb <= (int64_t(1) << 24), "memory_limit_mb must be in [16, 2^24]");
+}
+
+VisibilityMap build_visibility(const BuildRequest& req) {
+  validate_settings(req.settings);
+  const Settings& st = req.settings;
+  const int res = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : st.shadow_resolution;
+  if (res < kMinShadowResolution || res > kMaxShadowResolution)
+    fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(res) + " is out of range [" +
+                                      std::to_string(kMinShadowResolution) + ", " +
+                                      std::to_string(kMaxShadowResolution) + "]");
+  const uint64_t limit = uint64_t(st.memory_limit_mb) << 20;
+
+  VisibilityMap map;
+  map.method = req.method;
+  map.resolution = res;
+  map.receiver_bias = st.receiver_bias;
+  map.stats.method = req.method;
+
+  tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    const auto t0 = Clock::now();
+    std::vector<glm::vec3> casters;
+    size_t n = 0;
+    for (const Strands* s : req.hair) n += s->point_count();
+    casters.reserve(n);
+    for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
+    map.view = LightView::fit(req.light, casters, res);
+    casters = {};
+    const SegmentRaster raster(req.hair, map.view, st, limit);
+    map.stats.passes.push_back({"setup", ms_since(t0), false});
+    const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
+
+    PassRunner run(raster, req.cancel, map.stats);
+    const size_t n_texels = size_t(res) * size_t(res);
+    switch (req.method) {
+      case Method::Dc: build_dc(run, st, false, n_texels, budget, map); break;
+      case Method::DcFused: build_dc(run, st, true, n_texels, budget, map); break;
+      case Method::Uniform: build_uniform(run, st, n_texels, budget, map); break;
+      case Method::Osm: build_osm(run, st, n_texels, budget, map); break;
+      case Method::Dom: build_dom(run, st, n_texels, budget, map); break;
+      case Method::Depth: build_depth(run, n_texels, budget, map); break;
+      case Method::Exact: build_exact(run, n_texels, budget, map); break;
+    }
+    map.stats.peak_bytes = raster.memory_bytes() + map.texels.size() * 4 + map.exact_depth.size() * 8 +
+                           map.exact_offsets.size() * 4;
+  });
+  for (const PassTiming& p : map.stats.passes) map.stats.build_ms += p.ms;
+  return map;
+}
+
+}  // namespace hs::cpu

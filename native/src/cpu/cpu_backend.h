@@ -1,0 +1,31 @@
+// The CPU backend: the reference implementation of every shadow method's passes, parallel with
+// oneTBB. The Vulkan backend mirrors these passes one to one (same names, same texel math).
+#pragma once
+
+#include <atomic>
+#include <vector>
+
+#include "core/light_view.h"
+#include "core/settings.h"
+#include "core/strands.h"
+#include "shadow/method.h"
+#include "shadow/visibility_map.h"
+
+namespace hs::cpu {
+
+struct BuildRequest {
+  std::vector<const Strands*> hair;         // the shadow casters, already validated
+  Light light;
+  Settings settings;
+  Method method = Method::Dc;
+  const std::atomic<bool>* cancel = nullptr;  // checked between tiles; throws Status::Cancelled
+};
+
+// Builds one light's visibility map. Throws hs::Error on bad settings, an empty scene, a light
+// inside the hair, a memory limit, or cancellation. Deterministic for any thread count.
+VisibilityMap build_visibility(const BuildRequest& request);
+
+// Checks every range of `settings` (shared with the API and CLI). Throws InvalidArgument.
+void validate_settings(const Settings& settings);
+
+}  // namespace hs::cpu

@@ -1,0 +1,137 @@
+// The segment rasterizer of the light view (paper §3.4), shared by every shadow method: each
+// segment is a screen-aligned ribbon whose opacity profile is the strand's width (a box)
+// convolved with a Gaussian of sigma = kernel_width texels, across and along the segment. Along
+// the segment the box is [0, L], so consecutive segments of a strand sum to one seamless ribbon.
+//
+// Data is flat and tiled so that it maps one to one onto a compute shader: points are projected
+// once, segments are binned into 16x16-texel tiles, and a pass walks each tile's segments in
+// index order. One tile is processed by one task, so per-texel sums are accumulated in a fixed
+// order and results do not depend on the thread count.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/light_view.h"
+#include "core/settings.h"
+#include "core/strands.h"
+#include "shadow/texel_math.h"
+
+namespace hs::cpu {
+
+// A point of a strand in light-view terms.
+struct ProjectedPoint {
+  float x, y;       // texel coordinates
+  float depth;      // normalised linear depth
+  float inv_z;      // 1 / view distance (1 under an orthographic light), for perspective-correct depth
+  float width;      // projected strand width in texels: 2 r times texels per unit, so 1/depth under
+                    // a perspective light (the paper's reciprocal-depth weighting)
+  float opacity;    // strand opacity times Settings::opacity_scale, in [0, 1]
+};
+
+// One fragment: a (segment, texel) pair.
+struct Fragment {
+  uint32_t texel;   // y * resolution + x
+  float depth;      // normalised depth of the nearest point of the segment
+  float b;          // optical weight -ln(1 - a)
+  bool core;        // inside the strand's own 1-texel-wide core: what a plain depth map rasterizes
+};
+
+constexpr int kTileSize = 16;
+
+class SegmentRaster {
+ public:
+  // Projects and bins every segment of `hair`. Throws hs::Error for no segments, or when the
+  // tile lists would exceed `memory_limit_bytes`.
+  SegmentRaster(const std::vector<const Strands*>& hair, const LightView& view, const Settings& settings,
+                uint64_t memory_limit_bytes);
+
+  int resolution() const { return resolution_; }
+  int tiles_x() const { return tiles_x_; }
+  uint32_t tile_count() const { return uint32_t(tiles_x_) * uint32_t(tiles_x_); }
+  size_t segment_count() const { return segment_first_point_.size(); }
+  uint64_t tile_entries() const { return tile_segments_.size(); }
+  uint64_t memory_bytes() const;
+
+  // Calls visit(const Fragment&) for every fragment of `tile`, segments in index order, texels
+  // in row order within each segment.
+  template <class Visit>
+  void rasterize_tile(uint32_t tile, Visit&& visit) const;
+
+ private:
+  template <class Visit>
+  void rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit& visit) const;
+
+  int resolution_;
+  int tiles_x_;
+  float sigma_;
+  float support_;                            // 3 sigma: the Gaussian tail beyond is dropped
+  std::vector<ProjectedPoint> points_;
+  std::vector<uint32_t> segment_first_point_;  // segment i joins points p and p + 1
+  std::vector<uint32_t> tile_offsets_;       // tile_count() + 1
+  std::vector<uint32_t> tile_segments_;      // segment indices per tile, ascending
+};
+
+// Fragments below this opacity are dropped; every method sees the same fragment set.
+constexpr float kMinFragmentOpacity = 1e-6f;
+
+template <class Visit>
+void SegmentRaster::rasterize_tile(uint32_t tile, Visit&& visit) const {
+  const int tx0 = int(tile % uint32_t(tiles_x_)) * kTileSize;
+  const int ty0 = int(tile / uint32_t(tiles_x_)) * kTileSize;
+  const int tx1 = std::min(tx0 + kTileSize, resolution_);
+  const int ty1 = std::min(ty0 + kTileSize, resolution_);
+  for (uint32_t i = tile_offsets_[tile]; i < tile_offsets_[tile + 1]; ++i)
+    rasterize_segment(tile_segments_[i], tx0, ty0, tx1, ty1, visit);
+}
+
+template <class Visit>
+void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit& visit) const {
+  const ProjectedPoint& p0 = points_[segment_first_point_[seg]];
+  const ProjectedPoint& p1 = points_[segment_first_point_[seg] + 1];
+  const float ex = p1.x - p0.x, ey = p1.y - p0.y;
+  const float len2 = ex * ex + ey * ey;
+  if (!(len2 > 1e-12f)) return;  // seen end-on or zero length: no projected area along the light
+  const float len = std::sqrt(len2);
+  const float ux = ex / len, uy = ey / len;  // unit direction along the ribbon
+  const float max_half_width = 0.5f * std::max(p0.width, p1.width);
+  const float reach = max_half_width + support_;
+  // The segment's texel footprint, clipped to the tile (in float first: int() of a huge float is UB).
+  const auto clip = [](float v, int lo, int hi) { return int(std::min(std::max(v, float(lo)), float(hi))); };
+  const int x_lo = clip(std::floor(std::min(p0.x, p1.x) - reach), tx0, tx1);
+  const int x_hi = clip(std::ceil(std::max(p0.x, p1.x) + reach), tx0, tx1);
+  const int y_lo = clip(std::floor(std::min(p0.y, p1.y) - reach), ty0, ty1);
+  const int y_hi = clip(std::ceil(std::max(p0.y, p1.y) + reach), ty0, ty1);
+  for (int y = y_lo; y < y_hi; ++y) {
+    const float cy = float(y) + 0.5f - p0.y;
+    for (int x = x_lo; x < x_hi; ++x) {
+      const float cx = float(x) + 0.5f - p0.x;
+      const float along = cx * ux + cy * uy;   // texels from p0 along the segment
+      const float across = std::fabs(cx * uy - cy * ux);
+      if (along < -support_ || along > len + support_ || across > reach) continue;
+      const float t = std::min(std::max(along / len, 0.0f), 1.0f);
+      const float half_width = 0.5f * (p0.width + t * (p1.width - p0.width));
+      const float opacity = p0.opacity + t * (p1.opacity - p0.opacity);
+      // Box (strand width) x box (segment length), both convolved with the Gaussian footprint.
+      const float cover_across = texel::gaussian_box(across - half_width, across + half_width, sigma_);
+      const float cover_along = (along > support_ && along < len - support_)
+                                    ? 1.0f
+                                    : texel::gaussian_box(-along, len - along, sigma_);
+      const float a = opacity * cover_across * cover_along;
+      if (a < kMinFragmentOpacity) continue;
+      // Perspective-correct depth at the nearest point: 1/z is linear in screen space.
+      const float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
+      const float depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
+      Fragment f;
+      f.texel = uint32_t(y) * uint32_t(resolution_) + uint32_t(x);
+      f.depth = depth;
+      f.b = texel::optical_weight(a);
+      f.core = across <= std::max(half_width, 0.5f) && along >= 0.0f && along < len;
+      visit(f);
+    }
+  }
+}
+
+}  // namespace hs::cpu

@@ -1,0 +1,26 @@
+// The shadow methods. Every one is built from the same light-view fragments.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace hs {
+
+enum class Method {
+  Dc,       // density clustering, 4 passes: depth range, means, spread, histogram (the paper)
+  DcFused,  // the same model, spread from sum b d^2 in the mean pass: 3 passes
+  Exact,    // every fragment per texel, sorted and prefix-summed: the true T(s), the reference
+  Uniform,  // N equal bins between the texel's z_min and z_max (the paper's comparison)
+  Osm,      // opacity shadow maps: N slices over the global caster depth range
+  Dom,      // deep opacity maps: front depth, then K layers measured from it
+  Depth,    // a plain depth shadow map with PCF: the speed floor
+};
+
+const char* method_name(Method m);
+// Parses a name ("dc", "dc-fused", ...). Throws hs::Error(InvalidArgument) listing valid names.
+Method parse_method(const std::string& name);
+const std::vector<Method>& all_methods();
+// Parses "dc,exact,depth" or "all".
+std::vector<Method> parse_method_list(const std::string& list);
+
+}  // namespace hs

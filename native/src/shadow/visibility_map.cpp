@@ -1,0 +1,63 @@
+#include "shadow/visibility_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <tbb/parallel_for.h>
+
+#include "shadow/texel_math.h"
+
+namespace hs {
+
+float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
+  const size_t texel = size_t(y) * size_t(resolution) + size_t(x);
+  if (method == Method::Exact) {
+    const uint32_t begin = exact_offsets[texel], end = exact_offsets[texel + 1];
+    // T(s) = sum of b over fragments strictly in front of s (eq. 2).
+    const auto it = std::lower_bound(exact_depth.begin() + begin, exact_depth.begin() + end, s);
+    const size_t n_front = size_t(it - (exact_depth.begin() + begin));
+    return n_front == 0 ? 0.0f : exact_optical_depth[begin + n_front - 1];
+  }
+  const float* t = texels.data() + texel * size_t(stride);
+  const int K = layers;
+  switch (method) {
+    case Method::Dc:
+    case Method::DcFused: return texel::optical_depth_bins(t, t + K, t + 2 * K, K, s);
+    case Method::Uniform: return t[1] >= t[0] ? texel::optical_depth_uniform(t[0], t[1], t + 2, K, s) : 0.0f;
+    case Method::Osm: return texel::optical_depth_uniform(0.0f, 1.0f, t, K, s);
+    case Method::Dom: return texel::optical_depth_dom(t[0], t + 1, K, dom_exponent, 1.0f, s);
+    case Method::Depth: return s > t[0] ? std::numeric_limits<float>::infinity() : 0.0f;
+    case Method::Exact: break;
+  }
+  return 0.0f;
+}
+
+float VisibilityMap::transmittance(const glm::vec3& p) const {
+  const LightSample ls = view.project(p);
+  const float s = ls.depth - receiver_bias;
+  if (!(s > 0.0f)) return 1.0f;  // in front of every caster (or behind a perspective light)
+  // Bilinear weights of the four texel centres around (x, y); centres sit at i + 0.5.
+  const float fx = ls.x - 0.5f, fy = ls.y - 0.5f;
+  if (!(fx > -1.0f && fy > -1.0f && fx < float(resolution) && fy < float(resolution))) return 1.0f;
+  const int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
+  const float wx = fx - float(x0), wy = fy - float(y0);
+  float v = 0.0f;
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      const int x = x0 + i, y = y0 + j;
+      const float w = (i ? wx : 1.0f - wx) * (j ? wy : 1.0f - wy);
+      if (w == 0.0f) continue;
+      const bool inside = x >= 0 && y >= 0 && x < resolution && y < resolution;
+      v += w * (inside ? std::exp(-texel_optical_depth(x, y, s)) : 1.0f);
+    }
+  return v;
+}
+
+void VisibilityMap::transmittance(const glm::vec3* points, size_t count, float* out) const {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) out[i] = transmittance(points[i]);
+  });
+}
+
+}  // namespace hs

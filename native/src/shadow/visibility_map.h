@@ -1,0 +1,66 @@
+// A built visibility map: per-texel data in the method's own layout, the light view it was built
+// in, and the build's statistics. Lookups are backend-independent: both backends fill the same
+// layout, and evaluation filters *evaluated* visibility bilinearly (never the parameters).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "core/light_view.h"
+#include "core/settings.h"
+#include "shadow/method.h"
+
+namespace hs {
+
+struct PassTiming {
+  std::string name;
+  double ms = 0.0;
+  bool geometry = false;  // a rasterization of every segment (what "passes" counts)
+};
+
+struct BuildStats {
+  Method method = Method::Dc;
+  std::string backend = "cpu";
+  int geometry_passes = 0;
+  std::vector<PassTiming> passes;   // in order; "setup" (projection and tile binning) first
+  double build_ms = 0.0;            // sum of all stages, setup included
+  double bytes_per_texel = 0.0;     // of the stored lookup data (exact: its average)
+  uint64_t fragments = 0;           // fragments per geometry pass
+  uint64_t covered_texels = 0;      // texels reached by at least one fragment
+  uint64_t peak_bytes = 0;          // largest working set of the build
+};
+
+// Per-texel layouts (floats, `stride` per texel):
+//   dc, dc-fused: L[K], R[K], B[K]       (dropped clusters have B = 0)
+//   uniform:      z_min, z_max, B[N]
+//   osm:          B[N] over slices j/N .. (j+1)/N of [0, 1]
+//   dom:          z0, B[K] per layer     (z0 = 2 where no fragment: never reached)
+//   depth:        z_min                  (2 where no fragment)
+//   exact:        no texel array; CSR lists of (depth, T after this fragment), depth-sorted
+struct VisibilityMap {
+  Method method = Method::Dc;
+  LightView view;
+  int resolution = 0;
+  int layers = 0;  // K clusters, N bins or slices, K layers; 1 for depth
+  int stride = 0;
+  float receiver_bias = 0.0f;
+  float dom_exponent = 0.0f;
+  std::vector<float> texels;
+  std::vector<uint32_t> exact_offsets;  // resolution^2 + 1
+  std::vector<float> exact_depth;       // sorted per texel
+  std::vector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
+  BuildStats stats;
+
+  // Optical depth T(s) of texel (x, y) at normalised depth s (no bias applied here).
+  float texel_optical_depth(int x, int y, float s) const;
+  // V at a world point: projected, biased by receiver_bias, bilinear over the 4 nearest texels.
+  // Points off the map or in front of the near plane are unshadowed (V = 1).
+  float transmittance(const glm::vec3& p) const;
+  // Batch form for arrays of receivers; parallel, deterministic.
+  void transmittance(const glm::vec3* points, size_t count, float* out) const;
+};
+
+}  // namespace hs
