@@ -13,7 +13,7 @@ struct Settings {
   int osm_slices = 64;              // N for osm ("osm_slices"), 1..256
   int dom_layers = 4;               // K for dom ("dom_layers"), Unreal uses 4
   float dom_exponent = 3.1f;        // Unreal's LayerDistribution 0.5 -> exponent 3.1 ("dom_exponent")
-  float kernel_width = 1.0f;        // Gaussian sigma of the strand prefilter, in texels ("kernel_width")
+  float kernel_width = 0.75f;       // Gaussian sigma of the strand prefilter, in texels ("kernel_width")
   float receiver_bias = 0.002f;     // subtracted from a receiver's normalised depth ("receiver_bias")
   float init_scale = 1.0f;          // dc initial centres scaled toward z_min; the paper's variant is 0.25
   float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")

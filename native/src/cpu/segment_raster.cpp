@@ -31,7 +31,8 @@ SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const Ligh
     : resolution_(view.resolution()),
       tiles_x_((view.resolution() + kTileSize - 1) / kTileSize),
       sigma_(settings.kernel_width),
-      support_(3.0f * settings.kernel_width) {
+      support_(3.0f * settings.kernel_width),
+      cdf_(texel::gaussian_cdf_table().value) {
   if (!(settings.kernel_width > 0.0f && settings.kernel_width <= 64.0f))
     fail(Status::InvalidArgument, "kernel_width must be in (0, 64] texels");
   size_t n_points = 0, n_segments = 0;

@@ -67,7 +67,9 @@ class SegmentRaster {
   int resolution_;
   int tiles_x_;
   float sigma_;
-  float support_;                            // 3 sigma: the Gaussian tail beyond is dropped
+  float support_;                            // 3 sigma: the Gaussian tail beyond is dropped (0.27% of a
+                                             // thin strand's coverage)
+  const float* cdf_;                         // texel::gaussian_cdf_table()
   std::vector<ProjectedPoint> points_;
   std::vector<uint32_t> segment_first_point_;  // segment i joins points p and p + 1
   std::vector<uint32_t> tile_offsets_;       // tile_count() + 1
@@ -98,27 +100,47 @@ void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, i
   const float ux = ex / len, uy = ey / len;  // unit direction along the ribbon
   const float max_half_width = 0.5f * std::max(p0.width, p1.width);
   const float reach = max_half_width + support_;
-  // The segment's texel footprint, clipped to the tile (in float first: int() of a huge float is UB).
+  const float inv_sigma = 1.0f / sigma_;
+  const float* cdf = cdf_;
+  // The ribbon is the intersection of two slabs in texel space: |across| <= reach and
+  // -support <= along <= len + support. Each row gets the x-span where both hold, so long
+  // diagonal segments do not scan their whole bounding box.
   const auto clip = [](float v, int lo, int hi) { return int(std::min(std::max(v, float(lo)), float(hi))); };
-  const int x_lo = clip(std::floor(std::min(p0.x, p1.x) - reach), tx0, tx1);
-  const int x_hi = clip(std::ceil(std::max(p0.x, p1.x) + reach), tx0, tx1);
   const int y_lo = clip(std::floor(std::min(p0.y, p1.y) - reach), ty0, ty1);
   const int y_hi = clip(std::ceil(std::max(p0.y, p1.y) + reach), ty0, ty1);
   for (int y = y_lo; y < y_hi; ++y) {
     const float cy = float(y) + 0.5f - p0.y;
+    float lo = float(tx0) + 0.5f - p0.x, hi = float(tx1) - 0.5f - p0.x;  // texel centres, relative to p0
+    // across = cx * uy - cy * ux in [-reach, reach]
+    if (std::fabs(uy) > 1e-6f) {
+      const float a = (cy * ux - reach) / uy, b = (cy * ux + reach) / uy;
+      lo = std::max(lo, std::min(a, b)), hi = std::min(hi, std::max(a, b));
+    } else if (std::fabs(cy) > reach) {
+      continue;
+    }
+    // along = cx * ux + cy * uy in [-support, len + support]
+    if (std::fabs(ux) > 1e-6f) {
+      const float a = (-support_ - cy * uy) / ux, b = (len + support_ - cy * uy) / ux;
+      lo = std::max(lo, std::min(a, b)), hi = std::min(hi, std::max(a, b));
+    }
+    if (lo > hi) continue;
+    const int x_lo = clip(std::ceil(lo + p0.x - 0.5f), tx0, tx1);
+    const int x_hi = clip(std::floor(hi + p0.x - 0.5f) + 1.0f, tx0, tx1);
     for (int x = x_lo; x < x_hi; ++x) {
       const float cx = float(x) + 0.5f - p0.x;
-      const float along = cx * ux + cy * uy;   // texels from p0 along the segment
+      const float along = cx * ux + cy * uy;  // texels from p0 along the segment
       const float across = std::fabs(cx * uy - cy * ux);
-      if (along < -support_ || along > len + support_ || across > reach) continue;
+      if (along < -support_ || along > len + support_ || across > reach) continue;  // float edge cases
       const float t = std::min(std::max(along / len, 0.0f), 1.0f);
       const float half_width = 0.5f * (p0.width + t * (p1.width - p0.width));
       const float opacity = p0.opacity + t * (p1.opacity - p0.opacity);
       // Box (strand width) x box (segment length), both convolved with the Gaussian footprint.
-      const float cover_across = texel::gaussian_box(across - half_width, across + half_width, sigma_);
+      const float cover_across = texel::gaussian_cdf(cdf, (half_width - across) * inv_sigma) -
+                                 texel::gaussian_cdf(cdf, (-half_width - across) * inv_sigma);
       const float cover_along = (along > support_ && along < len - support_)
                                     ? 1.0f
-                                    : texel::gaussian_box(-along, len - along, sigma_);
+                                    : texel::gaussian_cdf(cdf, (len - along) * inv_sigma) -
+                                          texel::gaussian_cdf(cdf, -along * inv_sigma);
       const float a = opacity * cover_across * cover_along;
       if (a < kMinFragmentOpacity) continue;
       // Perspective-correct depth at the nearest point: 1/z is linear in screen space.

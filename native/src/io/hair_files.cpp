@@ -65,8 +65,9 @@ std::string format_float(float value) {
 void check_array(const std::string& name, uint64_t file_size, const std::string& what, uint64_t offset,
                  uint64_t count, uint64_t stride) {
   if (offset > file_size || count > (file_size - offset) / stride)
-    corrupt(name, what + " at offset " + std::to_string(offset) + ", " + std::to_string(count) + " x " +
-                      std::to_string(stride) + " bytes, runs past the end of the file",
+    corrupt(name,
+            what + ": " + std::to_string(count) + " x " + std::to_string(stride) + " bytes at offset " +
+                std::to_string(offset) + " run past the end of the file",
             file_size);
 }
 
@@ -77,8 +78,8 @@ void check_point_limit(const std::string& name, uint64_t point_count, const Hair
     fail(Status::OutOfMemory, name + ": " + std::to_string(point_count) + " points exceed the limit of " +
                                   std::to_string(options.max_points) + " (HairLoadOptions::max_points)");
   if (point_count > std::numeric_limits<uint32_t>::max())
-    fail(Status::OutOfMemory, name + ": " + std::to_string(point_count) +
-                                  " points do not fit the 32-bit strand offsets");
+    fail(Status::OutOfMemory,
+         name + ": " + std::to_string(point_count) + " points do not fit the 32-bit strand offsets");
 }
 
 void check_options(const HairLoadOptions& options, const std::string& name) {
@@ -161,8 +162,9 @@ TfxLayout check_tfx_header(const uint8_t* header, uint64_t file_size, const std:
   for (const Array& array : arrays) {
     if (array.offset == 0) continue;
     if (array.offset < kTfxHeaderBytes)
-      corrupt(name, std::string(array.what) + " at offset " + std::to_string(array.offset) +
-                        " lies inside the 160-byte header",
+      corrupt(name,
+              std::string(array.what) + " at offset " + std::to_string(array.offset) +
+                  " lies inside the 160-byte header",
               file_size);
     check_array(name, file_size, array.what, array.offset, array.count, array.stride);
   }
@@ -183,7 +185,8 @@ Strands parse_tfx_unguarded(const uint8_t* data, size_t size, const std::string&
 
   strands.points.resize(vertex_count);
   const uint8_t* positions = data + layout.positions_at;
-  for (size_t i = 0; i < vertex_count; ++i) strands.points[i] = to_z_up(read_vec3(positions + 16 * i), options.up);
+  for (size_t i = 0; i < vertex_count; ++i)
+    strands.points[i] = to_z_up(read_vec3(positions + 16 * i), options.up);
 
   strands.radius.assign(vertex_count, options.default_radius);
   if (layout.thickness_at != 0) {
@@ -257,9 +260,10 @@ CyHairLayout check_cyhair_header(const uint8_t* header, uint64_t file_size, cons
     // (2^32 - 1) * 2^32 < 2^64, so the product cannot overflow.
     const uint64_t implied = uint64_t(layout.strand_count) * (uint64_t(layout.default_segments) + 1);
     if (implied != layout.point_count)
-      corrupt(name, "numStrands (" + std::to_string(layout.strand_count) + ") x (defaultSegments (" +
-                        std::to_string(layout.default_segments) + ") + 1) = " + std::to_string(implied) +
-                        " points, but numPoints is " + std::to_string(layout.point_count),
+      corrupt(name,
+              "numStrands (" + std::to_string(layout.strand_count) + ") x (defaultSegments (" +
+                  std::to_string(layout.default_segments) + ") + 1) = " + std::to_string(implied) +
+                  " points, but numPoints is " + std::to_string(layout.point_count),
               file_size);
   }
   check_point_limit(name, layout.point_count, options);
@@ -279,22 +283,25 @@ Strands parse_cyhair_unguarded(const uint8_t* data, size_t size, const std::stri
     uint64_t total = 0;  // at most 2^32 * 2^16
     for (size_t s = 0; s < strand_count; ++s) total += uint64_t(read_u16(segments + 2 * s)) + 1;
     if (total != point_count)
-      corrupt(name, "the segments array adds up to " + std::to_string(total) + " points, but numPoints is " +
-                        std::to_string(point_count),
+      corrupt(name,
+              "the segments array adds up to " + std::to_string(total) + " points, but numPoints is " +
+                  std::to_string(point_count),
               size);
     strands.offsets.resize(strand_count + 1);
     strands.offsets[0] = 0;
     for (size_t s = 0; s < strand_count; ++s)
       strands.offsets[s + 1] = strands.offsets[s] + read_u16(segments + 2 * s) + 1;
   } else {
-    const size_t per_strand = size_t(layout.default_segments) + 1;  // strand_count * per_strand == point_count
+    // check_cyhair_header made sure strand_count * per_strand == point_count.
+    const size_t per_strand = size_t(layout.default_segments) + 1;
     strands.offsets.resize(strand_count + 1);
     for (size_t s = 0; s <= strand_count; ++s) strands.offsets[s] = uint32_t(s * per_strand);
   }
 
   strands.points.resize(point_count);
   const uint8_t* points = data + layout.points_at;
-  for (size_t i = 0; i < point_count; ++i) strands.points[i] = to_z_up(read_vec3(points + 12 * i), options.up);
+  for (size_t i = 0; i < point_count; ++i)
+    strands.points[i] = to_z_up(read_vec3(points + 12 * i), options.up);
 
   // cyHair thickness is a width, so the radius is half of it.
   if (layout.thickness_at != 0) {
@@ -303,7 +310,8 @@ Strands parse_cyhair_unguarded(const uint8_t* data, size_t size, const std::stri
     for (size_t i = 0; i < point_count; ++i) strands.radius[i] = 0.5f * read_f32(thickness + 4 * i);
   } else {
     const float radius = 0.5f * layout.default_thickness;
-    strands.radius.assign(point_count, std::isfinite(radius) && radius > 0.0f ? radius : options.default_radius);
+    strands.radius.assign(point_count,
+                          std::isfinite(radius) && radius > 0.0f ? radius : options.default_radius);
   }
 
   if (layout.transparency_at != 0) {
@@ -312,14 +320,15 @@ Strands parse_cyhair_unguarded(const uint8_t* data, size_t size, const std::stri
     for (size_t i = 0; i < point_count; ++i) {
       const float value = read_f32(transparency + 4 * i);
       if (!std::isfinite(value))
-        fail(Status::InvalidArgument, name + ": point " + std::to_string(i) + " has a non-finite transparency");
+        fail(Status::InvalidArgument,
+             name + ": point " + std::to_string(i) + " has a non-finite transparency");
       strands.opacity[i] = std::clamp(1.0f - value, 0.0f, 1.0f);
     }
   } else {
     // A header default that is not a number carries no transparency at all.
     const float value = layout.default_transparency;
-    strands.opacity.assign(point_count,
-                           std::isfinite(value) ? std::clamp(1.0f - value, 0.0f, 1.0f) : options.default_opacity);
+    strands.opacity.assign(
+        point_count, std::isfinite(value) ? std::clamp(1.0f - value, 0.0f, 1.0f) : options.default_opacity);
   }
 
   if (layout.colors_at != 0) {
@@ -378,7 +387,8 @@ Strands parse_tfx(const uint8_t* data, size_t size, const std::string& name, con
   return guard_allocation(name, [&] { return parse_tfx_unguarded(data, size, name, options); });
 }
 
-Strands parse_cyhair(const uint8_t* data, size_t size, const std::string& name, const HairLoadOptions& options) {
+Strands parse_cyhair(const uint8_t* data, size_t size, const std::string& name,
+                     const HairLoadOptions& options) {
   check_options(options, name);
   if (data == nullptr && size != 0) fail(Status::InvalidArgument, name + ": null data with a nonzero size");
   return guard_allocation(name, [&] { return parse_cyhair_unguarded(data, size, name, options); });
@@ -387,9 +397,9 @@ Strands parse_cyhair(const uint8_t* data, size_t size, const std::string& name, 
 Strands load_tfx(const std::string& path, const HairLoadOptions& options) {
   check_options(options, path);
   return guard_allocation(path, [&] {
-    const std::vector<uint8_t> bytes = read_hair_file(path, kTfxHeaderBytes, [&](const uint8_t* header, uint64_t size) {
-      check_tfx_header(header, size, path, options);
-    });
+    const std::vector<uint8_t> bytes = read_hair_file(
+        path, kTfxHeaderBytes,
+        [&](const uint8_t* header, uint64_t size) { check_tfx_header(header, size, path, options); });
     return parse_tfx_unguarded(bytes.data(), bytes.size(), path, options);
   });
 }
@@ -397,10 +407,9 @@ Strands load_tfx(const std::string& path, const HairLoadOptions& options) {
 Strands load_cyhair(const std::string& path, const HairLoadOptions& options) {
   check_options(options, path);
   return guard_allocation(path, [&] {
-    const std::vector<uint8_t> bytes =
-        read_hair_file(path, kCyHairHeaderBytes, [&](const uint8_t* header, uint64_t size) {
-          check_cyhair_header(header, size, path, options);
-        });
+    const std::vector<uint8_t> bytes = read_hair_file(
+        path, kCyHairHeaderBytes,
+        [&](const uint8_t* header, uint64_t size) { check_cyhair_header(header, size, path, options); });
     return parse_cyhair_unguarded(bytes.data(), bytes.size(), path, options);
   });
 }
@@ -410,8 +419,8 @@ Strands load_hair_file(const std::string& path, const HairLoadOptions& options) 
   for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
   if (extension == ".tfx") return load_tfx(path, options);
   if (extension == ".hair") return load_cyhair(path, options);
-  fail(Status::InvalidArgument, "'" + path + "': unknown hair file extension '" + extension +
-                                    "' (expected .tfx or .hair)");
+  fail(Status::InvalidArgument,
+       "'" + path + "': unknown hair file extension '" + extension + "' (expected .tfx or .hair)");
 }
 
 }  // namespace hs::io

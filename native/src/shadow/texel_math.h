@@ -164,4 +164,35 @@ inline float gaussian_box(float a, float b, float sigma) {
   return 0.5f * (erf_approx(b * k) - erf_approx(a * k));
 }
 
+// The Gaussian CDF Phi(x) (x in units of sigma) as a table with linear interpolation: the paper's
+// "1D texture with a pre-filtered Gaussian profile". Both backends read the same table (the GPU
+// gets it as a buffer); interpolation error is below 3e-6, and |x| > 4 clamps to 0 or 1
+// (Phi(-4) = 3.2e-5).
+constexpr int kCdfTableSize = 1025;
+constexpr float kCdfRange = 4.0f;
+
+struct GaussianCdfTable {
+  float value[kCdfTableSize];
+  GaussianCdfTable() {
+    for (int i = 0; i < kCdfTableSize; ++i) {
+      const float x = -kCdfRange + 2.0f * kCdfRange * float(i) / float(kCdfTableSize - 1);
+      value[i] = 0.5f * (1.0f + erf_approx(x * 0.70710678118654752f));
+    }
+  }
+};
+
+inline const GaussianCdfTable& gaussian_cdf_table() {
+  static const GaussianCdfTable table;
+  return table;
+}
+
+inline float gaussian_cdf(const float* table, float x) {
+  float u = (x + kCdfRange) * (float(kCdfTableSize - 1) / (2.0f * kCdfRange));
+  if (u <= 0.0f) return 0.0f;
+  if (u >= float(kCdfTableSize - 1)) return 1.0f;
+  const int i = int(u);
+  const float f = u - float(i);
+  return table[i] + f * (table[i + 1] - table[i]);
+}
+
 }  // namespace hs::texel

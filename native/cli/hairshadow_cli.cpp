@@ -1,0 +1,247 @@
+// The `hairshadow` command line: `eval` measures every shadow method's transmittance error against
+// the exact reference on real hair, `bench` measures their build cost against a plain depth map.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/params.h"
+#include "cpu/cpu_backend.h"
+#include "io/hair_files.h"
+
+namespace {
+
+struct Inputs {
+  std::vector<std::string> hair_files;
+  std::string up = "y";
+  std::string light_dir, light_pos;
+  int shadow_res = 1024;
+  std::string methods = "all";
+  std::vector<std::string> sets;  // NAME=VALUE
+  float radius = 1e-4f;
+  float opacity = 0.5f;
+  bool json = false;
+};
+
+void add_inputs(CLI::App& cmd, Inputs& in) {
+  cmd.add_option("--hair", in.hair_files, "Hair file (.tfx or .hair); repeat for several")->required();
+  cmd.add_option("--up", in.up, "Up axis of the hair files")->check(CLI::IsMember({"y", "z"}));
+  auto* dir = cmd.add_option("--light-dir", in.light_dir, "Sun light: direction light travels, X,Y,Z (Z-up world)");
+  auto* pos = cmd.add_option("--light-pos", in.light_pos, "Point light (perspective view) at X,Y,Z");
+  dir->excludes(pos);
+  cmd.add_option("--shadow-res", in.shadow_res, "Light-view resolution in texels per side");
+  cmd.add_option("--methods", in.methods, "Comma-separated methods, or all: dc,dc-fused,exact,uniform,osm,dom,depth");
+  cmd.add_option("--set", in.sets, "Any parameter as NAME=VALUE (clusters, kernel_width, osm_slices, ...)");
+  cmd.add_option("--radius", in.radius, "Strand radius (world units) where the file has none");
+  cmd.add_option("--opacity", in.opacity, "Strand opacity where the file has none");
+  cmd.add_flag("--json", in.json, "Print one JSON object instead of a table");
+}
+
+glm::vec3 parse_vec3(const std::string& s, const char* what) {
+  std::stringstream ss(s);
+  float v[3];
+  char comma;
+  if (!(ss >> v[0] >> comma >> v[1] >> comma >> v[2]) || !std::isfinite(v[0] + v[1] + v[2]))
+    hs::fail(hs::Status::InvalidArgument, std::string(what) + " must be X,Y,Z with finite numbers, got '" + s + "'");
+  return {v[0], v[1], v[2]};
+}
+
+struct Loaded {
+  std::vector<hs::Strands> hair;
+  hs::Light light;
+  hs::Settings settings;
+  std::vector<hs::Method> methods;
+  std::vector<glm::vec3> samples;  // segment midpoints of every strand
+  size_t segments = 0;
+};
+
+Loaded load(const Inputs& in) {
+  Loaded L;
+  hs::io::HairLoadOptions opt;
+  opt.up = in.up == "z" ? hs::io::UpAxis::Z : hs::io::UpAxis::Y;
+  opt.default_radius = in.radius;
+  opt.default_opacity = in.opacity;
+  for (const std::string& f : in.hair_files) L.hair.push_back(hs::io::load_hair_file(f, opt));
+  hs::set_param(L.settings, "shadow_resolution", in.shadow_res, true);
+  for (const std::string& kv : in.sets) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos) hs::fail(hs::Status::InvalidArgument, "--set expects NAME=VALUE, got '" + kv + "'");
+    char* end = nullptr;
+    const std::string value = kv.substr(eq + 1);
+    const double v = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end) hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number");
+    hs::set_param(L.settings, kv.substr(0, eq), v, v == std::floor(v));
+  }
+  if (!in.light_pos.empty()) {
+    L.light.type = hs::LightType::Point;
+    L.light.position = parse_vec3(in.light_pos, "--light-pos");
+  } else {
+    L.light.type = hs::LightType::Sun;
+    L.light.direction = parse_vec3(in.light_dir.empty() ? "0.4,0.3,-1" : in.light_dir, "--light-dir");
+    if (glm::length(L.light.direction) == 0.0f) hs::fail(hs::Status::InvalidArgument, "--light-dir must be non-zero");
+  }
+  L.methods = hs::parse_method_list(in.methods);
+  for (const hs::Strands& s : L.hair) {
+    L.segments += s.segment_count();
+    for (size_t k = 0; k + 1 < s.offsets.size(); ++k)
+      for (uint32_t i = s.offsets[k]; i + 1 < s.offsets[k + 1]; ++i)
+        L.samples.push_back(0.5f * (s.points[i] + s.points[i + 1]));
+  }
+  return L;
+}
+
+hs::VisibilityMap build(const Loaded& L, hs::Method m) {
+  hs::cpu::BuildRequest req;
+  for (const hs::Strands& s : L.hair) req.hair.push_back(&s);
+  req.light = L.light;
+  req.settings = L.settings;
+  req.method = m;
+  return hs::cpu::build_visibility(req);
+}
+
+std::string describe(const Loaded& L, const hs::VisibilityMap& map) {
+  std::ostringstream o;
+  o << L.hair.size() << " hair file(s), " << L.segments << " segments; " << map.view.describe() << "; "
+    << (L.light.type == hs::LightType::Sun ? "sun" : "point") << " light; K=" << L.settings.clusters
+    << ", kernel " << L.settings.kernel_width << " texels";
+  return o.str();
+}
+
+// ---- eval ----------------------------------------------------------------------------------------
+int run_eval(const Inputs& in) {
+  const Loaded L = load(in);
+  const hs::VisibilityMap exact = build(L, hs::Method::Exact);
+  std::vector<float> v_exact(L.samples.size()), v(L.samples.size());
+  exact.transmittance(L.samples.data(), L.samples.size(), v_exact.data());
+  double mean_exact = 0.0;
+  for (float x : v_exact) mean_exact += x;
+  mean_exact /= double(std::max<size_t>(1, v_exact.size()));
+
+  nlohmann::ordered_json out;
+  if (!in.json) {
+    std::printf("%s\n", describe(L, exact).c_str());
+    std::printf("%zu receivers (segment midpoints); mean exact transmittance %.4f\n\n", L.samples.size(), mean_exact);
+    std::printf("%-10s %10s %10s %10s %10s %7s %10s\n", "method", "mae", "rmse", "max", "bytes/tex", "passes",
+                "build ms");
+  }
+  for (hs::Method m : L.methods) {
+    const hs::VisibilityMap map = m == hs::Method::Exact ? hs::VisibilityMap(exact) : build(L, m);
+    map.transmittance(L.samples.data(), L.samples.size(), v.data());
+    double sum = 0.0, sum2 = 0.0, worst = 0.0;
+    for (size_t i = 0; i < v.size(); ++i) {
+      const double e = std::fabs(double(v[i]) - double(v_exact[i]));
+      sum += e, sum2 += e * e, worst = std::max(worst, e);
+    }
+    const double n = double(std::max<size_t>(1, v.size()));
+    const double mae = sum / n, rmse = std::sqrt(sum2 / n);
+    if (in.json) {
+      out[hs::method_name(m)] = {{"mae", mae},
+                                 {"rmse", rmse},
+                                 {"max", worst},
+                                 {"bytes_per_texel", map.stats.bytes_per_texel},
+                                 {"passes", map.stats.geometry_passes},
+                                 {"build_ms", map.stats.build_ms}};
+    } else {
+      std::printf("%-10s %10.5f %10.5f %10.5f %10.1f %7d %10.2f\n", hs::method_name(m), mae, rmse, worst,
+                  map.stats.bytes_per_texel, map.stats.geometry_passes, map.stats.build_ms);
+    }
+  }
+  if (in.json) std::cout << out.dump(2) << std::endl;
+  return 0;
+}
+
+// ---- bench ---------------------------------------------------------------------------------------
+struct Spread {
+  double median, min, max;
+};
+Spread spread(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  const double med = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  return {med, v.front(), v.back()};
+}
+
+int run_bench(const Inputs& in, int repeats, int warmup) {
+  Loaded L = load(in);
+  if (std::find(L.methods.begin(), L.methods.end(), hs::Method::Depth) == L.methods.end())
+    L.methods.push_back(hs::Method::Depth);  // the denominator of every ratio
+  // Per method: total build ms per repeat, and per pass name the ms per repeat.
+  std::map<hs::Method, std::vector<double>> totals;
+  std::map<hs::Method, std::vector<std::pair<std::string, std::vector<double>>>> passes;
+  std::string header;
+  for (int r = -warmup; r < repeats; ++r) {
+    // Round-robin over methods so that drift in machine load hits every method alike.
+    for (hs::Method m : L.methods) {
+      const hs::VisibilityMap map = build(L, m);
+      if (header.empty()) header = describe(L, map);
+      if (r < 0) continue;
+      totals[m].push_back(map.stats.build_ms);
+      auto& p = passes[m];
+      if (p.empty())
+        for (const hs::PassTiming& t : map.stats.passes) p.push_back({t.name, {}});
+      for (size_t i = 0; i < map.stats.passes.size() && i < p.size(); ++i) p[i].second.push_back(map.stats.passes[i].ms);
+    }
+  }
+  const double depth_median = spread(totals[hs::Method::Depth]).median;
+  nlohmann::ordered_json out;
+  if (!in.json) {
+    std::printf("%s\n%d repeats (+%d warm-up), round-robin; median [min, max] ms\n\n", header.c_str(), repeats, warmup);
+    std::printf("%-10s %-22s %10s %10s %10s %10s\n", "method", "pass", "median", "min", "max", "x depth");
+  }
+  for (hs::Method m : L.methods) {
+    const Spread total = spread(totals[m]);
+    const double ratio = total.median / depth_median;
+    if (in.json) {
+      nlohmann::ordered_json jp = nlohmann::ordered_json::array();
+      for (const auto& [name, ms] : passes[m]) {
+        const Spread s = spread(ms);
+        jp.push_back({{"name", name}, {"median_ms", s.median}, {"min_ms", s.min}, {"max_ms", s.max}});
+      }
+      out[hs::method_name(m)] = {{"median_ms", total.median}, {"min_ms", total.min}, {"max_ms", total.max},
+                                 {"ratio_to_depth", ratio},   {"repeats", repeats},   {"passes", jp}};
+    } else {
+      for (const auto& [name, ms] : passes[m]) {
+        const Spread s = spread(ms);
+        std::printf("%-10s %-22s %10.2f %10.2f %10.2f\n", hs::method_name(m), name.c_str(), s.median, s.min, s.max);
+      }
+      std::printf("%-10s %-22s %10.2f %10.2f %10.2f %10.2f\n\n", hs::method_name(m), "= build", total.median,
+                  total.min, total.max, ratio);
+    }
+  }
+  if (in.json) std::cout << out.dump(2) << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"hairshadow: self-shadowed hair by density clustering (Mertens et al. 2004)"};
+  app.require_subcommand(1);
+  Inputs eval_in, bench_in;
+  int repeats = 5, warmup = 1;
+  CLI::App* eval = app.add_subcommand("eval", "Transmittance error of each method against the exact reference");
+  add_inputs(*eval, eval_in);
+  CLI::App* bench = app.add_subcommand("bench", "Build cost of each method, and its ratio to a depth map");
+  add_inputs(*bench, bench_in);
+  bench->add_option("--repeats", repeats, "Timed repeats per method")->check(CLI::Range(1, 1000));
+  bench->add_option("--warmup", warmup, "Untimed repeats first")->check(CLI::Range(0, 100));
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (eval->parsed()) return run_eval(eval_in);
+    return run_bench(bench_in, repeats, warmup);
+  } catch (const hs::Error& e) {
+    std::fprintf(stderr, "hairshadow: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hairshadow: internal error: %s\n", e.what());
+    return 3;
+  }
+}

@@ -1,0 +1,215 @@
+/*
+ * hairshadow.h: the C API of the Hairshadow library (self-shadowed hair by density clustering).
+ *
+ * Contract, for every function below:
+ *  - Handles are opaque. Passing NULL, an unknown handle, or a released one returns
+ *    HS_ERROR_INVALID_ARGUMENT; it never crashes.
+ *  - Every function returns an HSStatus. On failure, hsGetLastError() on the same thread returns
+ *    the status and a message naming what was wrong. No exception, abort or exit ever leaves the
+ *    library.
+ *  - Input buffers are (pointer, byte stride, count, format) and are read during the call only:
+ *    the library copies what it keeps, so NumPy arrays can be passed without conversion and freed
+ *    afterwards.
+ *  - A context may be used from one thread at a time, except hsContextCancel(), which may be called
+ *    from any thread while another thread builds.
+ *
+ * Lifecycle: create a context -> add hair (and meshes) -> add lights -> set parameters ->
+ * hsBuildVisibility() per light and method -> hsVisibilityEvaluate() at receiver points ->
+ * release visibility maps and the context.
+ */
+#ifndef HAIRSHADOW_H
+#define HAIRSHADOW_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(HS_BUILDING_LIBRARY)
+#define HS_API __attribute__((visibility("default")))
+#else
+#define HS_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HS_VERSION_MAJOR 0
+#define HS_VERSION_MINOR 1
+#define HS_VERSION_PATCH 0
+/* HS_VERSION_MAJOR * 10000 + HS_VERSION_MINOR * 100 + HS_VERSION_PATCH */
+#define HS_VERSION 100
+
+/* ---- Status and errors ------------------------------------------------------------------- */
+
+typedef enum HSStatus {
+  HS_OK = 0,
+  HS_ERROR_INVALID_ARGUMENT = 1,  /* bad value, handle, NaN input or unknown name */
+  HS_ERROR_OUT_OF_MEMORY = 2,     /* allocation failed, or memory_limit_mb would be exceeded */
+  HS_ERROR_UNSUPPORTED = 3,       /* backend or feature not available */
+  HS_ERROR_INVALID_OPERATION = 4, /* call in the wrong order (e.g. a light index not added) */
+  HS_ERROR_IO = 5,                /* file missing, truncated or corrupt */
+  HS_ERROR_CANCELLED = 6,         /* hsContextCancel() interrupted the call */
+  HS_ERROR_INTERNAL = 7           /* an unexpected failure inside the library (a bug) */
+} HSStatus;
+
+/* Returns the status of the most recent failed call on this thread (HS_OK if none since the last
+ * query) and resets it. *message (if not NULL) receives its message, valid until the next failing
+ * call on this thread. */
+HS_API HSStatus hsGetLastError(const char** message);
+
+/* Library version as HS_VERSION; compare with the header's HS_VERSION to detect drift. */
+HS_API uint32_t hsGetVersion(void);
+HS_API const char* hsGetVersionString(void);
+
+/* ---- Struct-size check: bindings assert their struct mirrors have these sizes -------------- */
+
+typedef enum HSStructType {
+  HS_STRUCT_BUFFER = 0,
+  HS_STRUCT_HAIR_DESC = 1,
+  HS_STRUCT_MESH_DESC = 2,
+  HS_STRUCT_LIGHT_DESC = 3,
+  HS_STRUCT_STATS = 4
+} HSStructType;
+
+/* Size in bytes of the library's struct of that type, or 0 for an unknown type. */
+HS_API size_t hsGetStructSize(HSStructType type);
+
+/* ---- Buffers ------------------------------------------------------------------------------- */
+
+typedef enum HSFormat {
+  HS_FORMAT_UNDEFINED = 0,
+  HS_FORMAT_FLOAT = 1,   /* float32 */
+  HS_FORMAT_FLOAT2 = 2,
+  HS_FORMAT_FLOAT3 = 3,
+  HS_FORMAT_FLOAT4 = 4,  /* read as FLOAT3, w ignored (e.g. TressFX positions) */
+  HS_FORMAT_UINT32 = 10,
+  HS_FORMAT_INT32 = 11   /* must be >= 0 */
+} HSFormat;
+
+/* A strided array. stride 0 means tightly packed. count 0 (and data NULL) means "absent". */
+typedef struct HSBuffer {
+  const void* data;
+  size_t stride; /* bytes from one element to the next */
+  size_t count;  /* elements */
+  HSFormat format;
+  uint32_t _pad0;
+} HSBuffer;
+
+/* ---- Context ------------------------------------------------------------------------------- */
+
+typedef struct HSContextImpl* HSContext;
+typedef struct HSVisibilityImpl* HSVisibility;
+
+/* backend: "cpu", "vulkan" or "auto" (the best available; today the CPU). */
+HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context);
+/* Releases the context and everything it owns except visibility maps, which stay valid. NULL is a
+ * no-op returning HS_OK. */
+HS_API HSStatus hsContextRelease(HSContext context);
+/* The backend in use: "cpu" or "vulkan". The string is static. */
+HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name);
+
+/* Parameters by name (see README "Parameters"): shadow_resolution, clusters, uniform_bins,
+ * osm_slices, dom_layers, threads, memory_limit_mb (integers); kernel_width, receiver_bias,
+ * init_scale, opacity_scale, dom_exponent (floats). Out-of-range values are refused with
+ * HS_ERROR_INVALID_ARGUMENT and leave the parameter unchanged. */
+HS_API HSStatus hsContextSetInt(HSContext context, const char* name, int64_t value);
+HS_API HSStatus hsContextSetFloat(HSContext context, const char* name, float value);
+HS_API HSStatus hsContextGetInt(HSContext context, const char* name, int64_t* out_value);
+HS_API HSStatus hsContextGetFloat(HSContext context, const char* name, float* out_value);
+
+/* Removes all hair, meshes and lights. */
+HS_API HSStatus hsContextClearScene(HSContext context);
+
+/* One hair object. Strand s owns points [offsets[s], offsets[s+1]). */
+typedef struct HSHairDesc {
+  HSBuffer points;         /* FLOAT3 or FLOAT4, object space */
+  HSBuffer strand_offsets; /* UINT32 or INT32, strand count + 1 entries, first 0, last = points */
+  HSBuffer radius;         /* FLOAT per point, or absent (default_radius) */
+  HSBuffer opacity;        /* FLOAT per point or per strand, or absent (default_opacity) */
+  HSBuffer color;          /* FLOAT3 per point or per strand, or absent */
+  float default_radius;    /* world units; used when radius is absent */
+  float default_opacity;   /* [0, 1]; used when opacity is absent */
+  float transform[16];     /* object -> world, column-major; all zeros means identity */
+} HSHairDesc;
+
+/* Copies the hair in. Refuses NaN/Inf coordinates, bad offsets and out-of-range values with a
+ * message naming the strand or point. Strands with 0 or 1 point are kept (they cast nothing). */
+HS_API HSStatus hsContextAddHair(HSContext context, const HSHairDesc* desc, uint32_t* out_id);
+
+/* A triangle mesh (stored for the rendering path; in this version meshes do not cast shadows). */
+typedef struct HSMeshDesc {
+  HSBuffer positions;  /* FLOAT3 or FLOAT4, object space */
+  HSBuffer indices;    /* UINT32 or INT32, 3 per triangle */
+  float transform[16]; /* object -> world, column-major; all zeros means identity */
+} HSMeshDesc;
+
+HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint32_t* out_id);
+
+typedef enum HSLightType { HS_LIGHT_SUN = 0, HS_LIGHT_POINT = 1, HS_LIGHT_SPOT = 2, HS_LIGHT_AREA = 3 } HSLightType;
+
+/* A light. The view is fitted to the casters: orthographic along `direction` for a sun,
+ * perspective from `position` for point, spot and area lights. */
+typedef struct HSLightDesc {
+  HSLightType type;
+  int32_t shadow_resolution; /* texels per side; 0 = the context's shadow_resolution */
+  float position[3];         /* world; point, spot, area */
+  float direction[3];        /* the way light travels; sun, spot, area */
+  float color[3];            /* linear RGB */
+  float power;               /* Blender's units: W for point/spot/area, W/m^2 (irradiance) for sun */
+  float spot_size;           /* radians, full cone angle */
+  float spot_blend;          /* [0, 1] */
+  float angle;               /* sun angular diameter, radians */
+  float size;                /* area light / soft radius, world units */
+} HSLightDesc;
+
+/* Appends a light; *out_index (if not NULL) receives its index for hsBuildVisibility(). */
+HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, uint32_t* out_index);
+
+/* Asks a build running on another thread to stop; that build returns HS_ERROR_CANCELLED.
+ * Safe from any thread. */
+HS_API HSStatus hsContextCancel(HSContext context);
+
+/* ---- Visibility maps ----------------------------------------------------------------------- */
+
+/* Builds light `light_index`'s visibility map with `method`: "dc" (density clustering), "dc-fused",
+ * "exact", "uniform", "osm", "dom" or "depth". Errors: an empty scene, a light inside the hair, an
+ * unknown method, a memory limit, cancellation. */
+HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const char* method,
+                                  HSVisibility* out_visibility);
+HS_API HSStatus hsVisibilityRelease(HSVisibility visibility);
+
+/* Transmittance V in [0, 1] at world points (FLOAT3 or FLOAT4), written to out[i * out_stride]
+ * (out_stride in floats; 0 means 1). Points off the map are unshadowed (V = 1); NaN points are
+ * refused. */
+HS_API HSStatus hsVisibilityEvaluate(HSVisibility visibility, const HSBuffer* points, float* out, size_t out_stride);
+
+#define HS_MAX_PASSES 16
+
+typedef struct HSPassStats {
+  char name[32];
+  double ms;
+  int32_t geometry; /* 1 for a rasterization of every segment */
+  uint32_t _pad0;
+} HSPassStats;
+
+typedef struct HSStats {
+  char method[16];
+  char backend[16];
+  int32_t resolution;
+  int32_t geometry_passes;
+  int32_t pass_count;        /* entries used in passes[] */
+  uint32_t _pad0;
+  HSPassStats passes[HS_MAX_PASSES];
+  double build_ms;           /* all stages, setup included */
+  double bytes_per_texel;    /* stored lookup data */
+  uint64_t fragments;        /* per geometry pass */
+  uint64_t peak_bytes;       /* largest working set of the build */
+} HSStats;
+
+HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* HAIRSHADOW_H */

@@ -1,0 +1,457 @@
+// The C API: argument checks, handle registry, error state, and the one place where C++
+// exceptions stop. Every exported function body runs inside HS_TRY / HS_CATCH.
+#include "hairshadow.h"
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <mutex>
+#include <new>
+#include <string>
+#include <unordered_set>
+
+#include <glm/mat4x4.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <tbb/task_arena.h>
+
+#include "core/params.h"
+#include "core/error.h"
+#include "core/scene.h"
+#include "cpu/cpu_backend.h"
+#include "shadow/visibility_map.h"
+
+static_assert(int(hs::Status::Internal) == HS_ERROR_INTERNAL, "hs::Status mirrors HSStatus");
+static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors HSLightType");
+
+struct HSContextImpl {
+  std::mutex mutex;  // one caller at a time; cancel does not take it
+  std::atomic<bool> cancel{false};
+  const char* backend = "cpu";
+  hs::Settings settings;
+  hs::Scene scene;
+};
+
+struct HSVisibilityImpl {
+  hs::VisibilityMap map;
+  int threads = 0;
+};
+
+namespace {
+
+// ---- error state ------------------------------------------------------------------------------
+struct LastError {
+  HSStatus status = HS_OK;
+  std::string message;
+};
+thread_local LastError g_last_error;
+
+HSStatus set_error(HSStatus status, const std::string& message) {
+  g_last_error.status = status;
+  g_last_error.message = message;
+  return status;
+}
+
+// ---- handle registry: unknown and released handles are refused, never dereferenced ----------
+std::mutex g_handles_mutex;
+std::unordered_set<const void*>& handles() {
+  static auto* set = new std::unordered_set<const void*>();  // leaked on purpose: safe at exit
+  return *set;
+}
+void register_handle(const void* h) {
+  std::lock_guard<std::mutex> lock(g_handles_mutex);
+  handles().insert(h);
+}
+bool unregister_handle(const void* h) {
+  std::lock_guard<std::mutex> lock(g_handles_mutex);
+  return handles().erase(h) == 1;
+}
+bool is_live(const void* h) {
+  std::lock_guard<std::mutex> lock(g_handles_mutex);
+  return h && handles().count(h) == 1;
+}
+
+template <class T>
+T* check_handle(T* h, const char* what) {
+  if (!h) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is NULL");
+  if (!is_live(h)) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is not a live handle (released?)");
+  return h;
+}
+
+void check_pointer(const void* p, const char* what) {
+  if (!p) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is NULL");
+}
+
+// ---- strided buffers --------------------------------------------------------------------------
+size_t element_size(HSFormat f) {
+  switch (f) {
+    case HS_FORMAT_FLOAT: return 4;
+    case HS_FORMAT_FLOAT2: return 8;
+    case HS_FORMAT_FLOAT3: return 12;
+    case HS_FORMAT_FLOAT4: return 16;
+    case HS_FORMAT_UINT32:
+    case HS_FORMAT_INT32: return 4;
+    default: return 0;
+  }
+}
+
+constexpr size_t kMaxElements = size_t(1) << 32;  // refuse absurd counts before touching memory
+
+const uint8_t* buffer_base(const HSBuffer& b, const std::string& what, bool need_float3) {
+  if (b.count == 0) return nullptr;
+  if (!b.data) hs::fail(hs::Status::InvalidArgument, what + ": data is NULL but count is " + std::to_string(b.count));
+  if (b.count > kMaxElements) hs::fail(hs::Status::InvalidArgument, what + ": count " + std::to_string(b.count) + " is absurd");
+  const size_t es = element_size(b.format);
+  if (es == 0) hs::fail(hs::Status::InvalidArgument, what + ": unknown format " + std::to_string(int(b.format)));
+  if (need_float3 && b.format != HS_FORMAT_FLOAT3 && b.format != HS_FORMAT_FLOAT4)
+    hs::fail(hs::Status::InvalidArgument, what + ": format must be FLOAT3 or FLOAT4");
+  if (b.stride != 0 && b.stride < es)
+    hs::fail(hs::Status::InvalidArgument, what + ": stride " + std::to_string(b.stride) + " is smaller than one element");
+  return static_cast<const uint8_t*>(b.data);
+}
+size_t stride_of(const HSBuffer& b) { return b.stride ? b.stride : element_size(b.format); }
+
+std::vector<glm::vec3> read_vec3(const HSBuffer& b, const std::string& what) {
+  const uint8_t* base = buffer_base(b, what, true);
+  std::vector<glm::vec3> out(b.count);
+  for (size_t i = 0; i < b.count; ++i) std::memcpy(&out[i], base + i * stride_of(b), sizeof(glm::vec3));
+  return out;
+}
+
+std::vector<float> read_float(const HSBuffer& b, const std::string& what) {
+  const uint8_t* base = buffer_base(b, what, false);
+  if (b.count && b.format != HS_FORMAT_FLOAT) hs::fail(hs::Status::InvalidArgument, what + ": format must be FLOAT");
+  std::vector<float> out(b.count);
+  for (size_t i = 0; i < b.count; ++i) std::memcpy(&out[i], base + i * stride_of(b), sizeof(float));
+  return out;
+}
+
+std::vector<uint32_t> read_index(const HSBuffer& b, const std::string& what) {
+  const uint8_t* base = buffer_base(b, what, false);
+  if (b.count && b.format != HS_FORMAT_UINT32 && b.format != HS_FORMAT_INT32)
+    hs::fail(hs::Status::InvalidArgument, what + ": format must be UINT32 or INT32");
+  std::vector<uint32_t> out(b.count);
+  for (size_t i = 0; i < b.count; ++i) {
+    std::memcpy(&out[i], base + i * stride_of(b), sizeof(uint32_t));
+    if (b.format == HS_FORMAT_INT32 && int32_t(out[i]) < 0)
+      hs::fail(hs::Status::InvalidArgument, what + ": entry " + std::to_string(i) + " is negative");
+  }
+  return out;
+}
+
+glm::mat4 read_transform(const float m[16]) {
+  bool zero = true;
+  for (int i = 0; i < 16; ++i) {
+    if (!std::isfinite(m[i])) hs::fail(hs::Status::InvalidArgument, "transform has a non-finite entry");
+    zero = zero && m[i] == 0.0f;
+  }
+  return zero ? glm::mat4(1.0f) : glm::make_mat4(m);
+}
+
+void apply_transform(const glm::mat4& m, std::vector<glm::vec3>& points) {
+  if (m == glm::mat4(1.0f)) return;
+  for (glm::vec3& p : points) p = glm::vec3(m * glm::vec4(p, 1.0f));
+}
+
+hs::Strands strands_from_desc(const HSHairDesc& d) {
+  hs::Strands s;
+  s.points = read_vec3(d.points, "hair points");
+  s.offsets = read_index(d.strand_offsets, "hair strand_offsets");
+  if (s.offsets.empty()) hs::fail(hs::Status::InvalidArgument, "hair strand_offsets must have strand count + 1 entries");
+  const size_t n = s.points.size(), n_strands = s.offsets.size() - 1;
+  if (s.offsets.front() != 0 || s.offsets.back() != n)
+    hs::fail(hs::Status::InvalidArgument, "hair strand_offsets must start at 0 and end at the point count (" +
+                                              std::to_string(n) + ")");
+  for (size_t k = 0; k < n_strands; ++k)
+    if (s.offsets[k + 1] < s.offsets[k])
+      hs::fail(hs::Status::InvalidArgument, "hair strand_offsets decrease at strand " + std::to_string(k));
+  // Radius: per point or default.
+  s.radius = read_float(d.radius, "hair radius");
+  if (s.radius.empty()) s.radius.assign(n, d.default_radius);
+  else if (s.radius.size() != n) hs::fail(hs::Status::InvalidArgument, "hair radius must have one value per point");
+  // Opacity and colour: per point, per strand (expanded), or default / absent.
+  const auto per_point = [&](std::vector<float> v, float fallback, const char* what) {
+    if (v.empty()) return std::vector<float>(n, fallback);
+    if (v.size() == n) return v;
+    if (v.size() != n_strands)
+      hs::fail(hs::Status::InvalidArgument, std::string("hair ") + what + " must have one value per point or per strand");
+    std::vector<float> out(n);
+    for (size_t k = 0; k < n_strands; ++k)
+      for (uint32_t i = s.offsets[k]; i < s.offsets[k + 1]; ++i) out[i] = v[k];
+    return out;
+  };
+  s.opacity = per_point(read_float(d.opacity, "hair opacity"), d.default_opacity, "opacity");
+  std::vector<glm::vec3> color = read_vec3(d.color, "hair color");
+  if (color.size() == n) s.color = std::move(color);
+  else if (!color.empty()) {
+    if (color.size() != n_strands)
+      hs::fail(hs::Status::InvalidArgument, "hair color must have one value per point or per strand");
+    s.color.resize(n);
+    for (size_t k = 0; k < n_strands; ++k)
+      for (uint32_t i = s.offsets[k]; i < s.offsets[k + 1]; ++i) s.color[i] = color[k];
+  }
+  apply_transform(read_transform(d.transform), s.points);
+  hs::validate(s, "hair");
+  return s;
+}
+
+HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
+
+}  // namespace
+
+// Every exported body: exceptions become a status and the thread's last error.
+#define HS_TRY try {
+#define HS_CATCH                                                                           \
+  return HS_OK;                                                                            \
+  }                                                                                        \
+  catch (const hs::Error& e) { return set_error(status_of(e), e.what()); }                 \
+  catch (const std::bad_alloc&) { return set_error(HS_ERROR_OUT_OF_MEMORY, "out of memory"); } \
+  catch (const std::exception& e) { return set_error(HS_ERROR_INTERNAL, std::string("internal error: ") + e.what()); } \
+  catch (...) { return set_error(HS_ERROR_INTERNAL, "internal error: unknown exception"); }
+
+extern "C" {
+
+HS_API HSStatus hsGetLastError(const char** message) {
+  const HSStatus s = g_last_error.status;
+  if (message) *message = g_last_error.message.c_str();
+  g_last_error.status = HS_OK;
+  return s;
+}
+
+HS_API uint32_t hsGetVersion(void) { return HS_VERSION; }
+HS_API const char* hsGetVersionString(void) { return HS_VERSION_STRING; }
+
+HS_API size_t hsGetStructSize(HSStructType type) {
+  switch (type) {
+    case HS_STRUCT_BUFFER: return sizeof(HSBuffer);
+    case HS_STRUCT_HAIR_DESC: return sizeof(HSHairDesc);
+    case HS_STRUCT_MESH_DESC: return sizeof(HSMeshDesc);
+    case HS_STRUCT_LIGHT_DESC: return sizeof(HSLightDesc);
+    case HS_STRUCT_STATS: return sizeof(HSStats);
+  }
+  return 0;
+}
+
+HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
+  HS_TRY
+  check_pointer(out_context, "out_context");
+  *out_context = nullptr;
+  const std::string name = backend ? backend : "auto";
+  if (name == "vulkan")
+    hs::fail(hs::Status::Unsupported, "the Vulkan backend is not built into this library; use \"cpu\" or \"auto\"");
+  if (name != "cpu" && name != "auto")
+    hs::fail(hs::Status::InvalidArgument, "unknown backend '" + name + "' (valid: cpu, vulkan, auto)");
+  auto ctx = std::make_unique<HSContextImpl>();
+  register_handle(ctx.get());
+  *out_context = ctx.release();
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextRelease(HSContext context) {
+  HS_TRY
+  if (!context) return HS_OK;
+  if (!unregister_handle(context)) hs::fail(hs::Status::InvalidArgument, "context is not a live handle (released twice?)");
+  delete context;
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(out_name, "out_name");
+  *out_name = context->backend;
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextSetInt(HSContext context, const char* name, int64_t value) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(name, "name");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  hs::set_param(context->settings, name, double(value), true);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextSetFloat(HSContext context, const char* name, float value) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(name, "name");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  hs::set_param(context->settings, name, double(value), false);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextGetInt(HSContext context, const char* name, int64_t* out_value) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(name, "name");
+  check_pointer(out_value, "out_value");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  *out_value = int64_t(hs::get_param(context->settings, name, true));
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextGetFloat(HSContext context, const char* name, float* out_value) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(name, "name");
+  check_pointer(out_value, "out_value");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  *out_value = float(hs::get_param(context->settings, name, false));
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextClearScene(HSContext context) {
+  HS_TRY
+  check_handle(context, "context");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->scene = hs::Scene{};
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextAddHair(HSContext context, const HSHairDesc* desc, uint32_t* out_id) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::Strands strands = strands_from_desc(*desc);
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->scene.hair.push_back(std::move(strands));
+  if (out_id) *out_id = uint32_t(context->scene.hair.size() - 1);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint32_t* out_id) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::Mesh mesh;
+  mesh.positions = read_vec3(desc->positions, "mesh positions");
+  mesh.indices = read_index(desc->indices, "mesh indices");
+  if (mesh.indices.size() % 3 != 0)
+    hs::fail(hs::Status::InvalidArgument, "mesh indices must be a multiple of 3 (triangles)");
+  for (size_t i = 0; i < mesh.indices.size(); ++i)
+    if (mesh.indices[i] >= mesh.positions.size())
+      hs::fail(hs::Status::InvalidArgument, "mesh index " + std::to_string(i) + " (" + std::to_string(mesh.indices[i]) +
+                                                ") is past the vertex count " + std::to_string(mesh.positions.size()));
+  for (size_t i = 0; i < mesh.positions.size(); ++i)
+    if (!std::isfinite(mesh.positions[i].x) || !std::isfinite(mesh.positions[i].y) || !std::isfinite(mesh.positions[i].z))
+      hs::fail(hs::Status::InvalidArgument, "mesh vertex " + std::to_string(i) + " has a non-finite coordinate");
+  apply_transform(read_transform(desc->transform), mesh.positions);
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->scene.meshes.push_back(std::move(mesh));
+  if (out_id) *out_id = uint32_t(context->scene.meshes.size() - 1);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, uint32_t* out_index) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::Light light;
+  if (desc->type < HS_LIGHT_SUN || desc->type > HS_LIGHT_AREA)
+    hs::fail(hs::Status::InvalidArgument, "light type " + std::to_string(int(desc->type)) + " is unknown");
+  light.type = hs::LightType(desc->type);
+  light.position = glm::vec3(desc->position[0], desc->position[1], desc->position[2]);
+  light.direction = glm::vec3(desc->direction[0], desc->direction[1], desc->direction[2]);
+  for (float v : {light.position.x, light.position.y, light.position.z, light.direction.x, light.direction.y,
+                  light.direction.z, desc->power, desc->spot_size, desc->spot_blend, desc->angle, desc->size})
+    if (!std::isfinite(v)) hs::fail(hs::Status::InvalidArgument, "light has a non-finite field");
+  if (light.type == hs::LightType::Sun && glm::length(light.direction) == 0.0f)
+    hs::fail(hs::Status::InvalidArgument, "sun light direction is zero");
+  if (desc->shadow_resolution != 0 &&
+      (desc->shadow_resolution < hs::kMinShadowResolution || desc->shadow_resolution > hs::kMaxShadowResolution))
+    hs::fail(hs::Status::InvalidArgument, "light shadow_resolution " + std::to_string(desc->shadow_resolution) +
+                                              " is out of range [" + std::to_string(hs::kMinShadowResolution) + ", " +
+                                              std::to_string(hs::kMaxShadowResolution) + "] (0 = context default)");
+  light.shadow_resolution = desc->shadow_resolution;
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->scene.lights.push_back(light);
+  if (out_index) *out_index = uint32_t(context->scene.lights.size() - 1);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextCancel(HSContext context) {
+  HS_TRY
+  check_handle(context, "context");
+  context->cancel.store(true);
+  HS_CATCH
+}
+
+HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const char* method,
+                                  HSVisibility* out_visibility) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(method, "method");
+  check_pointer(out_visibility, "out_visibility");
+  *out_visibility = nullptr;
+  std::lock_guard<std::mutex> lock(context->mutex);
+  if (light_index >= context->scene.lights.size())
+    hs::fail(hs::Status::InvalidOperation, "light index " + std::to_string(light_index) + " was not added (" +
+                                               std::to_string(context->scene.lights.size()) + " lights)");
+  hs::cpu::BuildRequest req;
+  req.hair = context->scene.hair_pointers();
+  req.light = context->scene.lights[light_index];
+  req.settings = context->settings;
+  req.method = hs::parse_method(method);
+  req.cancel = &context->cancel;
+  context->cancel.store(false);
+  auto vis = std::make_unique<HSVisibilityImpl>();
+  vis->map = hs::cpu::build_visibility(req);
+  vis->threads = context->settings.threads;
+  register_handle(vis.get());
+  *out_visibility = vis.release();
+  HS_CATCH
+}
+
+HS_API HSStatus hsVisibilityRelease(HSVisibility visibility) {
+  HS_TRY
+  if (!visibility) return HS_OK;
+  if (!unregister_handle(visibility))
+    hs::fail(hs::Status::InvalidArgument, "visibility is not a live handle (released twice?)");
+  delete visibility;
+  HS_CATCH
+}
+
+HS_API HSStatus hsVisibilityEvaluate(HSVisibility visibility, const HSBuffer* points, float* out, size_t out_stride) {
+  HS_TRY
+  check_handle(visibility, "visibility");
+  check_pointer(points, "points");
+  if (points->count) check_pointer(out, "out");
+  const std::vector<glm::vec3> p = read_vec3(*points, "points");
+  for (size_t i = 0; i < p.size(); ++i)
+    if (!std::isfinite(p[i].x) || !std::isfinite(p[i].y) || !std::isfinite(p[i].z))
+      hs::fail(hs::Status::InvalidArgument, "point " + std::to_string(i) + " has a non-finite coordinate");
+  const size_t stride = out_stride ? out_stride : 1;
+  std::vector<float> v(p.size());
+  tbb::task_arena arena(visibility->threads > 0 ? visibility->threads : tbb::task_arena::automatic);
+  arena.execute([&] { visibility->map.transmittance(p.data(), p.size(), v.data()); });
+  for (size_t i = 0; i < v.size(); ++i) out[i * stride] = v[i];
+  HS_CATCH
+}
+
+HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats) {
+  HS_TRY
+  check_handle(visibility, "visibility");
+  check_pointer(out_stats, "out_stats");
+  const hs::BuildStats& s = visibility->map.stats;
+  HSStats o;
+  std::memset(&o, 0, sizeof(o));
+  std::strncpy(o.method, hs::method_name(s.method), sizeof(o.method) - 1);
+  std::strncpy(o.backend, s.backend.c_str(), sizeof(o.backend) - 1);
+  o.resolution = visibility->map.resolution;
+  o.geometry_passes = s.geometry_passes;
+  o.pass_count = int32_t(std::min<size_t>(s.passes.size(), HS_MAX_PASSES));
+  for (int i = 0; i < o.pass_count; ++i) {
+    std::strncpy(o.passes[i].name, s.passes[i].name.c_str(), sizeof(o.passes[i].name) - 1);
+    o.passes[i].ms = s.passes[i].ms;
+    o.passes[i].geometry = s.passes[i].geometry ? 1 : 0;
+  }
+  o.build_ms = s.build_ms;
+  o.bytes_per_texel = s.bytes_per_texel;
+  o.fragments = s.fragments;
+  o.peak_bytes = s.peak_bytes;
+  *out_stats = o;
+  HS_CATCH
+}
+
+}  // extern "C"
