@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(hairshadow VERSION 0.1.0 LANGUAGES CXX)
+project(hairshadow VERSION 0.1.0 LANGUAGES C CXX)
 
 # ---------------------------------------------------------------------------------------------
 # Options (one prefix: HS_)
@@ -69,4 +69,17 @@ if(HS_BUILD_TESTS)
     HS_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data"
     HS_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/test_tmp")
   gtest_discover_tests(hs_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+  # The C example doubles as a test that the public header is plain C and the API works from C.
+  add_executable(hs_example_minimal examples/minimal.c)
+  set_target_properties(hs_example_minimal PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
+  target_compile_options(hs_example_minimal PRIVATE -Wall -Wextra -pedantic)
+  target_link_libraries(hs_example_minimal PRIVATE hairshadow)
+  add_test(NAME example.minimal_c COMMAND hs_example_minimal)
+
+  # The ctypes example: NumPy arrays handed over by pointer and stride, no copies in Python.
+  # Debian's python3 (with python3-numpy, as Blender's add-on will use), not a PATH-first pyenv.
+  set(HS_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with NumPy for the ctypes example test")
+  add_test(NAME example.python_ctypes
+    COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/python_ctypes.py $<TARGET_FILE:hairshadow>)
 endif()
