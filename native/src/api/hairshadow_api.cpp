@@ -315,7 +315,9 @@ HS_API HSStatus hsContextAddHair(HSContext context, const HSHairDesc* desc, uint
   check_pointer(desc, "desc");
   hs::Strands strands = strands_from_desc(*desc);
   std::lock_guard<std::mutex> lock(context->mutex);
-  context->scene.hair.push_back(std::move(strands));
+  hs::HairObject object;
+  object.strands = std::move(strands);
+  context->scene.hair.push_back(std::move(object));
   if (out_id) *out_id = uint32_t(context->scene.hair.size() - 1);
   HS_CATCH
 }
@@ -365,7 +367,15 @@ HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, ui
                                               std::to_string(hs::kMaxShadowResolution) + "] (0 = context default)");
   light.shadow_resolution = desc->shadow_resolution;
   std::lock_guard<std::mutex> lock(context->mutex);
-  context->scene.lights.push_back(light);
+  hs::SceneLight scene_light;
+  scene_light.view = light;
+  scene_light.shading.color = glm::vec3(desc->color[0], desc->color[1], desc->color[2]);
+  scene_light.shading.power = desc->power;
+  scene_light.shading.spot_size = desc->spot_size;
+  scene_light.shading.spot_blend = desc->spot_blend;
+  scene_light.shading.angle = desc->angle;
+  scene_light.shading.size = desc->size;
+  context->scene.lights.push_back(scene_light);
   if (out_index) *out_index = uint32_t(context->scene.lights.size() - 1);
   HS_CATCH
 }
@@ -390,7 +400,7 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
                                                std::to_string(context->scene.lights.size()) + " lights)");
   hs::cpu::BuildRequest req;
   req.hair = context->scene.hair_pointers();
-  req.light = context->scene.lights[light_index];
+  req.light = context->scene.lights[light_index].view;
   req.settings = context->settings;
   req.method = hs::parse_method(method);
   req.cancel = &context->cancel;
