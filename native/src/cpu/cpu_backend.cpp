@@ -55,7 +55,7 @@ class PassRunner {
   template <class F>
   void per_texel(const char* name, F f) {
     const auto t0 = Clock::now();
-    const size_t n = size_t(raster_.resolution()) * size_t(raster_.resolution());
+    const size_t n = size_t(raster_.width()) * size_t(raster_.height());
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024), [&](const tbb::blocked_range<size_t>& r) {
       if (cancelled()) return;
       for (size_t i = r.begin(); i != r.end(); ++i) f(i);

@@ -10,59 +10,84 @@
 namespace hs::cpu {
 namespace {
 
-// The texel-space box a segment can touch, in tiles (inclusive), or false if it misses the map.
-bool segment_tile_range(const ProjectedPoint& a, const ProjectedPoint& b, float support, int res, int tiles_x,
+// The texel-space box a segment can touch, in tiles (inclusive), or false if it misses the raster.
+bool segment_tile_range(const ProjectedPoint& a, const ProjectedPoint& b, float support, int width, int height,
                         int range[4]) {
   const float reach = 0.5f * std::max(a.width, b.width) + support;
   const float x0 = std::min(a.x, b.x) - reach, x1 = std::max(a.x, b.x) + reach;
   const float y0 = std::min(a.y, b.y) - reach, y1 = std::max(a.y, b.y) + reach;
-  if (!(x1 >= 0.0f && y1 >= 0.0f && x0 < float(res) && y0 < float(res))) return false;  // also rejects NaN
+  if (!(x1 >= 0.0f && y1 >= 0.0f && x0 < float(width) && y0 < float(height))) return false;  // also rejects NaN
   range[0] = int(std::max(x0, 0.0f)) / kTileSize;  // clamp in float: int() of a huge float is UB
   range[1] = int(std::max(y0, 0.0f)) / kTileSize;
-  range[2] = std::min(tiles_x - 1, int(std::min(x1, float(res - 1))) / kTileSize);
-  range[3] = std::min(tiles_x - 1, int(std::min(y1, float(res - 1))) / kTileSize);
+  range[2] = int(std::min(x1, float(width - 1))) / kTileSize;
+  range[3] = int(std::min(y1, float(height - 1))) / kTileSize;
   return true;
 }
 
 }  // namespace
 
-SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const LightView& view,
-                             const Settings& settings, uint64_t memory_limit_bytes)
-    : resolution_(view.resolution()),
-      tiles_x_((view.resolution() + kTileSize - 1) / kTileSize),
-      sigma_(settings.kernel_width),
-      support_(3.0f * settings.kernel_width),
-      cdf_(texel::gaussian_cdf_table().value) {
-  if (!(settings.kernel_width > 0.0f && settings.kernel_width <= 64.0f))
-    fail(Status::InvalidArgument, "kernel_width must be in (0, 64] texels");
-  size_t n_points = 0, n_segments = 0;
-  for (const Strands* s : hair) n_points += s->point_count(), n_segments += s->segment_count();
-  if (n_segments == 0)
-    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every strand is empty or has "
-                                  "one point)");
-  if (n_points >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^32 hair points");
-
-  // Project every point once (the "vertex shader").
-  points_.resize(n_points);
-  segment_first_point_.reserve(n_segments);
+std::vector<uint32_t> segment_first_points(const std::vector<const Strands*>& hair) {
+  std::vector<uint32_t> out;
   size_t base = 0;
   for (const Strands* s : hair) {
-    const float opacity_scale = settings.opacity_scale;
-    tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
-      const LightSample ls = view.project(s->points[i]);
-      ProjectedPoint& p = points_[base + i];
-      p.x = ls.x, p.y = ls.y, p.depth = ls.depth, p.inv_z = ls.inv_view_z;
-      p.width = 2.0f * s->radius[i] * view.texels_per_unit(ls.inv_view_z);
-      p.opacity = std::min(1.0f, s->opacity[i] * opacity_scale);
-    });
     for (size_t k = 0; k + 1 < s->offsets.size(); ++k)
-      for (uint32_t i = s->offsets[k]; i + 1 < s->offsets[k + 1]; ++i)
-        segment_first_point_.push_back(uint32_t(base + i));
+      for (uint32_t i = s->offsets[k]; i + 1 < s->offsets[k + 1]; ++i) out.push_back(uint32_t(base + i));
     base += s->point_count();
   }
+  return out;
+}
 
-  // Bin segments into tiles: count, prefix-sum, fill, then sort each tile's list so the order
-  // (and therefore every per-texel sum) is independent of the parallel schedule.
+namespace {
+std::vector<ProjectedPoint> project_for_light(const std::vector<const Strands*>& hair, const LightView& view,
+                                              const Settings& settings) {
+  size_t n_points = 0;
+  for (const Strands* s : hair) n_points += s->point_count();
+  if (n_points >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^32 hair points");
+  std::vector<ProjectedPoint> points(n_points);
+  size_t base = 0;
+  for (const Strands* s : hair) {
+    tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
+      const LightSample ls = view.project(s->points[i]);
+      ProjectedPoint& p = points[base + i];
+      p.x = ls.x, p.y = ls.y, p.depth = ls.depth, p.inv_z = ls.inv_view_z;
+      p.width = 2.0f * s->radius[i] * view.texels_per_unit(ls.inv_view_z);
+      p.opacity = std::min(1.0f, s->opacity[i] * settings.opacity_scale);
+    });
+    base += s->point_count();
+  }
+  return points;
+}
+}  // namespace
+
+SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const LightView& view,
+                             const Settings& settings, uint64_t memory_limit_bytes)
+    : SegmentRaster(project_for_light(hair, view, settings), segment_first_points(hair), view.resolution(),
+                    view.resolution(), settings.kernel_width, memory_limit_bytes) {}
+
+SegmentRaster::SegmentRaster(std::vector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point,
+                             int width, int height, float kernel_width, uint64_t memory_limit_bytes)
+    : width_(width),
+      height_(height),
+      tiles_x_((width + kTileSize - 1) / kTileSize),
+      tiles_y_((height + kTileSize - 1) / kTileSize),
+      sigma_(kernel_width),
+      support_(3.0f * kernel_width),
+      cdf_(texel::gaussian_cdf_table().value),
+      points_(std::move(points)),
+      segment_first_point_(std::move(segment_first_point)) {
+  if (!(kernel_width > 0.0f && kernel_width <= 64.0f))
+    fail(Status::InvalidArgument, "kernel_width must be in (0, 64] texels");
+  if (width <= 0 || height <= 0) fail(Status::InvalidArgument, "raster size must be positive");
+  if (segment_first_point_.empty())
+    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every strand is empty or has "
+                                  "one point)");
+  bin_segments(memory_limit_bytes);
+}
+
+// Bin segments into tiles: count, prefix-sum, fill, then sort each tile's list so the order (and
+// therefore every per-texel sum) is independent of the parallel schedule.
+void SegmentRaster::bin_segments(uint64_t memory_limit_bytes) {
+  const size_t n_segments = segment_first_point_.size();
   const uint32_t n_tiles = tile_count();
   std::vector<std::atomic<uint32_t>> counts(n_tiles);
   for (auto& c : counts) c.store(0, std::memory_order_relaxed);
@@ -70,7 +95,7 @@ SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const Ligh
   tbb::parallel_for(size_t(0), n_segments, [&](size_t i) {
     int r[4];
     const uint32_t p = segment_first_point_[i];
-    if (!segment_tile_range(points_[p], points_[p + 1], support_, resolution_, tiles_x_, r)) return;
+    if (!segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r)) return;
     uint64_t n = 0;
     for (int ty = r[1]; ty <= r[3]; ++ty)
       for (int tx = r[0]; tx <= r[2]; ++tx) counts[size_t(ty) * tiles_x_ + tx].fetch_add(1, std::memory_order_relaxed), ++n;
@@ -80,7 +105,7 @@ SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const Ligh
   const uint64_t bytes = entries * sizeof(uint32_t) + points_.size() * sizeof(ProjectedPoint);
   if (bytes > memory_limit_bytes || entries >= (uint64_t(1) << 32))
     fail(Status::OutOfMemory, "the segment tile lists need " + std::to_string(bytes >> 20) +
-                                  " MiB, over memory_limit_mb; lower shadow_resolution or kernel_width");
+                                  " MiB, over memory_limit_mb; lower the resolution or kernel_width");
   tile_offsets_.assign(n_tiles + 1, 0);
   for (uint32_t t = 0; t < n_tiles; ++t) tile_offsets_[t + 1] = tile_offsets_[t] + counts[t].load();
   tile_segments_.resize(entries);
@@ -89,7 +114,7 @@ SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const Ligh
   tbb::parallel_for(size_t(0), n_segments, [&](size_t i) {
     int r[4];
     const uint32_t p = segment_first_point_[i];
-    if (!segment_tile_range(points_[p], points_[p + 1], support_, resolution_, tiles_x_, r)) return;
+    if (!segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r)) return;
     for (int ty = r[1]; ty <= r[3]; ++ty)
       for (int tx = r[0]; tx <= r[2]; ++tx)
         tile_segments_[cursor[size_t(ty) * tiles_x_ + tx].fetch_add(1, std::memory_order_relaxed)] = uint32_t(i);

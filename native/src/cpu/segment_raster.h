@@ -33,11 +33,17 @@ struct ProjectedPoint {
 
 // One fragment: a (segment, texel) pair.
 struct Fragment {
-  uint32_t texel;   // y * resolution + x
+  uint32_t texel;   // y * width + x
   float depth;      // normalised depth of the nearest point of the segment
   float b;          // optical weight -ln(1 - a)
+  float a;          // opacity (coverage times strand opacity)
+  uint32_t segment; // index into the raster's segments
+  float t;          // position of the nearest point along the segment, [0, 1]
   bool core;        // inside the strand's own 1-texel-wide core: what a plain depth map rasterizes
 };
+
+// The segments of a set of strands as first-point indices into the concatenated point arrays.
+std::vector<uint32_t> segment_first_points(const std::vector<const Strands*>& hair);
 
 constexpr int kTileSize = 16;
 
@@ -47,10 +53,20 @@ class SegmentRaster {
   // tile lists would exceed `memory_limit_bytes`.
   SegmentRaster(const std::vector<const Strands*>& hair, const LightView& view, const Settings& settings,
                 uint64_t memory_limit_bytes);
+  // General form (the camera view uses it): points already projected into a width x height
+  // raster, segments as first-point indices. `opaque_depth` (width*height, or empty) drops
+  // fragments behind an opaque surface, so meshes hide hair in every method.
+  SegmentRaster(std::vector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point, int width,
+                int height, float kernel_width, uint64_t memory_limit_bytes);
+  void set_opaque_depth(const std::vector<float>* opaque_depth) { opaque_depth_ = opaque_depth; }
 
-  int resolution() const { return resolution_; }
+  int resolution() const { return width_; }  // square light views
+  int width() const { return width_; }
+  int height() const { return height_; }
   int tiles_x() const { return tiles_x_; }
-  uint32_t tile_count() const { return uint32_t(tiles_x_) * uint32_t(tiles_x_); }
+  uint32_t tile_count() const { return uint32_t(tiles_x_) * uint32_t(tiles_y_); }
+  const ProjectedPoint& point(uint32_t i) const { return points_[i]; }
+  uint32_t segment_first_point(uint32_t seg) const { return segment_first_point_[seg]; }
   size_t segment_count() const { return segment_first_point_.size(); }
   uint64_t tile_entries() const { return tile_segments_.size(); }
   uint64_t memory_bytes() const;
@@ -64,8 +80,11 @@ class SegmentRaster {
   template <class Visit>
   void rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit& visit) const;
 
-  int resolution_;
-  int tiles_x_;
+  void bin_segments(uint64_t memory_limit_bytes);
+
+  int width_, height_;
+  int tiles_x_, tiles_y_;
+  const std::vector<float>* opaque_depth_ = nullptr;
   float sigma_;
   float support_;                            // 3 sigma: the Gaussian tail beyond is dropped (0.27% of a
                                              // thin strand's coverage)
@@ -83,8 +102,8 @@ template <class Visit>
 void SegmentRaster::rasterize_tile(uint32_t tile, Visit&& visit) const {
   const int tx0 = int(tile % uint32_t(tiles_x_)) * kTileSize;
   const int ty0 = int(tile / uint32_t(tiles_x_)) * kTileSize;
-  const int tx1 = std::min(tx0 + kTileSize, resolution_);
-  const int ty1 = std::min(ty0 + kTileSize, resolution_);
+  const int tx1 = std::min(tx0 + kTileSize, width_);
+  const int ty1 = std::min(ty0 + kTileSize, height_);
   for (uint32_t i = tile_offsets_[tile]; i < tile_offsets_[tile + 1]; ++i)
     rasterize_segment(tile_segments_[i], tx0, ty0, tx1, ty1, visit);
 }
@@ -147,9 +166,13 @@ void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, i
       const float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
       const float depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
       Fragment f;
-      f.texel = uint32_t(y) * uint32_t(resolution_) + uint32_t(x);
+      f.texel = uint32_t(y) * uint32_t(width_) + uint32_t(x);
+      if (opaque_depth_ && depth > (*opaque_depth_)[f.texel]) continue;  // hidden behind a mesh
       f.depth = depth;
+      f.a = a;
       f.b = texel::optical_weight(a);
+      f.segment = seg;
+      f.t = t;
       f.core = across <= std::max(half_width, 0.5f) && along >= 0.0f && along < len;
       visit(f);
     }
