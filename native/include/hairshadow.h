@@ -110,7 +110,7 @@ HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name);
 
 /* Parameters by name (see README "Parameters"): shadow_resolution, clusters, uniform_bins,
  * osm_slices, dom_layers, threads, memory_limit_mb (integers); kernel_width, receiver_bias,
- * init_scale, opacity_scale, dom_exponent (floats). Out-of-range values are refused with
+ * init_scale, opacity_scale, dom_exponent, mesh_bias (floats). Out-of-range values are refused with
  * HS_ERROR_INVALID_ARGUMENT and leave the parameter unchanged. */
 HS_API HSStatus hsContextSetInt(HSContext context, const char* name, int64_t value);
 HS_API HSStatus hsContextSetFloat(HSContext context, const char* name, float value);
@@ -136,7 +136,8 @@ typedef struct HSHairDesc {
  * message naming the strand or point. Strands with 0 or 1 point are kept (they cast nothing). */
 HS_API HSStatus hsContextAddHair(HSContext context, const HSHairDesc* desc, uint32_t* out_id);
 
-/* A triangle mesh (stored for the rendering path; in this version meshes do not cast shadows). */
+/* An opaque triangle mesh. It casts shadows in every method: V is 0 behind it (from mesh_bias
+ * behind its surface on). */
 typedef struct HSMeshDesc {
   HSBuffer positions;  /* FLOAT3 or FLOAT4, object space */
   HSBuffer indices;    /* UINT32 or INT32, 3 per triangle */

@@ -400,6 +400,7 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
                                                std::to_string(context->scene.lights.size()) + " lights)");
   hs::cpu::BuildRequest req;
   req.hair = context->scene.hair_pointers();
+  req.meshes = context->scene.mesh_pointers();
   req.light = context->scene.lights[light_index].view;
   req.settings = context->settings;
   req.method = hs::parse_method(method);

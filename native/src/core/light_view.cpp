@@ -115,6 +115,19 @@ LightSample LightView::project(const glm::vec3& p) const {
   return s;
 }
 
+RasterProjection LightView::raster_projection() const {
+  RasterProjection r;
+  r.world_to_view = view_;
+  r.perspective = perspective_;
+  r.scale_x = r.scale_y = scale_;
+  r.offset_x = 0.5f * float(resolution_) - center_x_ * scale_;
+  r.offset_y = 0.5f * float(resolution_) - center_y_ * scale_;
+  r.near_z = near_;
+  r.far_z = far_;
+  r.width = r.height = resolution_;
+  return r;
+}
+
 std::string LightView::describe() const {
   std::ostringstream o;
   o << (perspective_ ? "perspective" : "orthographic") << " " << resolution_ << "x" << resolution_ << ", depth "

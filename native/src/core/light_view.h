@@ -9,6 +9,8 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
+#include "core/projection.h"
+
 namespace hs {
 
 enum class LightType { Sun = 0, Point = 1, Spot = 2, Area = 3 };
@@ -41,6 +43,8 @@ class LightView {
   // Texels per world unit for a length seen at view distance z (orthographic: any z).
   float texels_per_unit(float inv_view_z) const { return perspective_ ? scale_ * inv_view_z : scale_; }
   const glm::mat4& view_matrix() const { return view_; }
+  // The same mapping as project(), for the triangle rasterizer.
+  RasterProjection raster_projection() const;
   std::string describe() const;
 
  private:

@@ -28,6 +28,7 @@ const std::vector<Param>& table() {
       {"dom_exponent", false, nullptr, &Settings::dom_exponent, nullptr},
       {"kernel_width", false, nullptr, &Settings::kernel_width, nullptr},
       {"receiver_bias", false, nullptr, &Settings::receiver_bias, nullptr},
+      {"mesh_bias", false, nullptr, &Settings::mesh_bias, nullptr},
       {"init_scale", false, nullptr, &Settings::init_scale, nullptr},
       {"opacity_scale", false, nullptr, &Settings::opacity_scale, nullptr},
   };

@@ -94,6 +94,11 @@ struct Scene {
     for (const HairObject& h : hair) out.push_back(&h.strands);
     return out;
   }
+  std::vector<const Mesh*> mesh_pointers() const {
+    std::vector<const Mesh*> out;
+    for (const Mesh& m : meshes) out.push_back(&m);
+    return out;
+  }
 };
 
 }  // namespace hs

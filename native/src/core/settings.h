@@ -15,6 +15,8 @@ struct Settings {
   float dom_exponent = 3.1f;        // Unreal's LayerDistribution 0.5 -> exponent 3.1 ("dom_exponent")
   float kernel_width = 0.75f;       // Gaussian sigma of the strand prefilter, in texels ("kernel_width")
   float receiver_bias = 0.002f;     // subtracted from a receiver's normalised depth ("receiver_bias")
+  float mesh_bias = 0.01f;          // meshes occlude from this far behind their surface ("mesh_bias"), so
+                                    // a surface does not shadow itself (normalised depth)
   float init_scale = 1.0f;          // dc initial centres scaled toward z_min; the paper's variant is 0.25
   float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")
   int threads = 0;                  // 0 = all cores ("threads"); results never depend on it

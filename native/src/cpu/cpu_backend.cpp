@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "cpu/segment_raster.h"
+#include "cpu/triangle_raster.h"
 #include "shadow/texel_math.h"
 
 namespace hs::cpu {
@@ -276,6 +277,23 @@ void build_exact(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMa
   map.stats.bytes_per_texel = (4.0 * double(n_texels + 1) + 8.0 * double(total)) / double(n_texels);
 }
 
+std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias) {
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;
+  for (const Mesh* m : meshes) {
+    const uint32_t base = uint32_t(positions.size());
+    positions.insert(positions.end(), m->positions.begin(), m->positions.end());
+    for (uint32_t i : m->indices) indices.push_back(base + i);
+  }
+  const RasterProjection proj = view.raster_projection();
+  // Geometry between a perspective light and its near plane still occludes: clip only at the light.
+  const float clip_z = 1e-6f * std::max(1.0f, std::fabs(proj.far_z));
+  const std::vector<SurfaceSample> s = rasterize_triangles(positions, indices, proj, clip_z, false);
+  std::vector<float> depth(s.size());
+  for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? 3.0e38f : s[i].depth + bias;
+  return depth;
+}
+
 }  // namespace
 
 void validate_settings(const Settings& s) {
@@ -295,6 +313,7 @@ void validate_settings(const Settings& s) {
        "kernel_width must be in (0, 64] texels");
   need(std::isfinite(s.receiver_bias) && s.receiver_bias >= 0.0f && s.receiver_bias < 1.0f,
        "receiver_bias must be in [0, 1)");
+  need(std::isfinite(s.mesh_bias) && s.mesh_bias >= 0.0f && s.mesh_bias < 1.0f, "mesh_bias must be in [0, 1)");
   need(std::isfinite(s.init_scale) && s.init_scale > 0.0f && s.init_scale <= 1.0f, "init_scale must be in (0, 1]");
   need(std::isfinite(s.opacity_scale) && s.opacity_scale >= 0.0f && s.opacity_scale <= 1000.0f,
        "opacity_scale must be in [0, 1000]");
@@ -328,8 +347,17 @@ VisibilityMap build_visibility(const BuildRequest& req) {
     for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
     map.view = LightView::fit(req.light, casters, res);
     casters = {};
-    const SegmentRaster raster(req.hair, map.view, st, limit);
+    SegmentRaster raster(req.hair, map.view, st, limit);
     map.stats.passes.push_back({"setup", ms_since(t0), false});
+    if (!req.meshes.empty()) {
+      // Opaque casters first: their depth (plus mesh_bias, against self-shadowing) ends every
+      // texel's visibility function, and hair behind it is dropped before any method sees it.
+      const auto t1 = Clock::now();
+      check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
+      map.opaque_depth = mesh_depth(req.meshes, map.view, st.mesh_bias);
+      raster.set_opaque_depth(&map.opaque_depth);
+      map.stats.passes.push_back({"mesh depth", ms_since(t1), false});
+    }
     const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
 
     PassRunner run(raster, req.cancel, map.stats);
@@ -344,7 +372,7 @@ VisibilityMap build_visibility(const BuildRequest& req) {
       case Method::Exact: build_exact(run, n_texels, budget, map); break;
     }
     map.stats.peak_bytes = raster.memory_bytes() + map.texels.size() * 4 + map.exact_depth.size() * 8 +
-                           map.exact_offsets.size() * 4;
+                           map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4;
   });
   for (const PassTiming& p : map.stats.passes) map.stats.build_ms += p.ms;
   return map;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/light_view.h"
+#include "core/scene.h"
 #include "core/settings.h"
 #include "core/strands.h"
 #include "shadow/method.h"
@@ -15,6 +16,7 @@ namespace hs::cpu {
 
 struct BuildRequest {
   std::vector<const Strands*> hair;         // the shadow casters, already validated
+  std::vector<const Mesh*> meshes;          // opaque casters: V = 0 behind them in every method
   Light light;
   Settings settings;
   Method method = Method::Dc;

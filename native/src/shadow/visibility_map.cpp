@@ -49,7 +49,12 @@ float VisibilityMap::transmittance(const glm::vec3& p) const {
       const float w = (i ? wx : 1.0f - wx) * (j ? wy : 1.0f - wy);
       if (w == 0.0f) continue;
       const bool inside = x >= 0 && y >= 0 && x < resolution && y < resolution;
-      v += w * (inside ? std::exp(-texel_optical_depth(x, y, s)) : 1.0f);
+      if (!inside) {
+        v += w;
+        continue;
+      }
+      if (!opaque_depth.empty() && s > opaque_depth[size_t(y) * size_t(resolution) + size_t(x)]) continue;  // V = 0
+      v += w * std::exp(-texel_optical_depth(x, y, s));
     }
   return v;
 }

@@ -52,6 +52,7 @@ struct VisibilityMap {
   std::vector<uint32_t> exact_offsets;  // resolution^2 + 1
   std::vector<float> exact_depth;       // sorted per texel
   std::vector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
+  std::vector<float> opaque_depth;         // per texel, where meshes block all light; empty = no meshes
   BuildStats stats;
 
   // Optical depth T(s) of texel (x, y) at normalised depth s (no bias applied here).

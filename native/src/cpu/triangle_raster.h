@@ -1,0 +1,32 @@
+// Opaque triangles into a raster: near-plane clipping in view space, edge functions at pixel
+// centres, perspective-correct barycentrics. Used for meshes in light views (their depth makes
+// every method's V drop to 0 behind them) and in the camera view (depth-tested surfaces).
+//
+// Parallel over bands of rows; within a band triangles are visited in index order and a depth
+// tie keeps the lower index, so the result is independent of the thread count.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "core/projection.h"
+
+namespace hs::cpu {
+
+struct SurfaceSample {
+  float depth = 2.0f;         // normalised depth of the nearest surface; > 1 where none
+  uint32_t triangle = ~0u;    // index into the triangle list, ~0u where none
+  float b1 = 0.0f, b2 = 0.0f; // perspective-correct barycentrics of vertices 1 and 2
+  float view_z = 0.0f;        // distance along the view axis
+};
+
+// Rasterizes triangles (positions world space, 3 indices each) and keeps the nearest surface per
+// pixel. `clip_z`: view distance below which geometry is clipped away (camera clip_start, or a
+// small epsilon for perspective lights); ignored for orthographic projections unless clip_ortho.
+std::vector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& positions,
+                                               const std::vector<uint32_t>& indices, const RasterProjection& proj,
+                                               float clip_z, bool clip_ortho);
+
+}  // namespace hs::cpu
