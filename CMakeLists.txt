@@ -21,7 +21,9 @@ find_package(glm REQUIRED)
 find_package(TBB REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
-message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json found")
+find_package(OpenEXR 3.1 CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json, OpenEXR ${OpenEXR_VERSION}, libpng found")
 
 # Warnings live in one interface target so every target gets the same set.
 add_library(hs_warnings INTERFACE)
@@ -31,10 +33,11 @@ target_compile_options(hs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -
 # Core library: everything but the C API, linked statically into the shared library, the CLI
 # and the tests (tests exercise internals directly as well as through the C API).
 file(GLOB HS_CORE_SOURCES CONFIGURE_DEPENDS
-  native/src/core/*.cpp native/src/shadow/*.cpp native/src/cpu/*.cpp native/src/io/*.cpp)
+  native/src/core/*.cpp native/src/shadow/*.cpp native/src/cpu/*.cpp native/src/io/*.cpp native/src/render/*.cpp)
 add_library(hs_core STATIC ${HS_CORE_SOURCES})
 target_include_directories(hs_core PUBLIC native/src native/include)
-target_link_libraries(hs_core PUBLIC glm::glm TBB::tbb nlohmann_json::nlohmann_json PRIVATE hs_warnings)
+target_link_libraries(hs_core PUBLIC glm::glm TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE OpenEXR::OpenEXR PNG::PNG hs_warnings)
 target_compile_definitions(hs_core PUBLIC GLM_FORCE_XYZW_ONLY HS_VERSION_STRING="${PROJECT_VERSION}")
 set_target_properties(hs_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 

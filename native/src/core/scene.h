@@ -80,6 +80,10 @@ struct RenderSettings {
   std::string method = "dc";
   float ambient = 0.05f;               // ambient term, as a fraction of the lit colour
   glm::vec3 background{0.0f};          // linear RGB behind everything (alpha 0 there)
+  std::string oit = "clustered";       // camera-view blending: "clustered" (eye-space density
+                                       // clustering, the paper's suggestion) or "sorted" (reference)
+  int oit_clusters = 4;                // K of the eye-space clustering, 1..8
+  float camera_filter = 0.5f;          // Gaussian sigma of the strand prefilter in pixels
 };
 
 struct Scene {

@@ -10,6 +10,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
+#include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
 #include "cpu/triangle_raster.h"
 #include "shadow/texel_math.h"
@@ -17,63 +18,7 @@
 namespace hs::cpu {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
 constexpr float kNoDepth = 2.0f;  // z_min of a texel no fragment reached (outside [0, 1])
-
-// Runs the passes of one build: geometry passes over the tiles of the raster, per-texel steps over
-// the map, each timed into the stats under its name.
-class PassRunner {
- public:
-  PassRunner(const SegmentRaster& raster, const std::atomic<bool>* cancel, BuildStats& stats)
-      : raster_(raster), cancel_(cancel), stats_(stats) {}
-
-  template <class Visit>
-  void geometry(const char* name, Visit visit) {
-    const auto t0 = Clock::now();
-    const uint32_t n_tiles = raster_.tile_count();
-    const bool count = stats_.geometry_passes == 0;  // count fragments once, in the first pass
-    std::vector<uint64_t> per_tile(count ? n_tiles : 0, 0);
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n_tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
-      for (uint32_t t = r.begin(); t != r.end(); ++t) {
-        if (cancelled()) return;
-        if (count) {
-          uint64_t n = 0;
-          raster_.rasterize_tile(t, [&](const Fragment& f) { ++n, visit(f); });
-          per_tile[t] = n;
-        } else {
-          raster_.rasterize_tile(t, visit);
-        }
-      }
-    });
-    throw_if_cancelled();
-    if (count) stats_.fragments = std::accumulate(per_tile.begin(), per_tile.end(), uint64_t(0));
-    stats_.passes.push_back({name, ms_since(t0), true});
-    ++stats_.geometry_passes;
-  }
-
-  template <class F>
-  void per_texel(const char* name, F f) {
-    const auto t0 = Clock::now();
-    const size_t n = size_t(raster_.width()) * size_t(raster_.height());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024), [&](const tbb::blocked_range<size_t>& r) {
-      if (cancelled()) return;
-      for (size_t i = r.begin(); i != r.end(); ++i) f(i);
-    });
-    throw_if_cancelled();
-    stats_.passes.push_back({name, ms_since(t0), false});
-  }
-
- private:
-  bool cancelled() const { return cancel_ && cancel_->load(std::memory_order_relaxed); }
-  void throw_if_cancelled() const {
-    if (cancelled()) fail(Status::Cancelled, "visibility build cancelled");
-  }
-  const SegmentRaster& raster_;
-  const std::atomic<bool>* cancel_;
-  BuildStats& stats_;
-};
 
 void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
   if (bytes > limit)
@@ -296,6 +241,19 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
 
 }  // namespace
 
+void run_method_passes(PassRunner& run, Method method, const Settings& st, uint64_t budget, VisibilityMap& map) {
+  const size_t n_texels = size_t(run.raster().width()) * size_t(run.raster().height());
+  switch (method) {
+    case Method::Dc: build_dc(run, st, false, n_texels, budget, map); break;
+    case Method::DcFused: build_dc(run, st, true, n_texels, budget, map); break;
+    case Method::Uniform: build_uniform(run, st, n_texels, budget, map); break;
+    case Method::Osm: build_osm(run, st, n_texels, budget, map); break;
+    case Method::Dom: build_dom(run, st, n_texels, budget, map); break;
+    case Method::Depth: build_depth(run, n_texels, budget, map); break;
+    case Method::Exact: build_exact(run, n_texels, budget, map); break;
+  }
+}
+
 void validate_settings(const Settings& s) {
   const auto need = [](bool ok, const std::string& msg) {
     if (!ok) fail(Status::InvalidArgument, msg);
@@ -361,16 +319,7 @@ VisibilityMap build_visibility(const BuildRequest& req) {
     const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
 
     PassRunner run(raster, req.cancel, map.stats);
-    const size_t n_texels = size_t(res) * size_t(res);
-    switch (req.method) {
-      case Method::Dc: build_dc(run, st, false, n_texels, budget, map); break;
-      case Method::DcFused: build_dc(run, st, true, n_texels, budget, map); break;
-      case Method::Uniform: build_uniform(run, st, n_texels, budget, map); break;
-      case Method::Osm: build_osm(run, st, n_texels, budget, map); break;
-      case Method::Dom: build_dom(run, st, n_texels, budget, map); break;
-      case Method::Depth: build_depth(run, n_texels, budget, map); break;
-      case Method::Exact: build_exact(run, n_texels, budget, map); break;
-    }
+    run_method_passes(run, req.method, st, budget, map);
     map.stats.peak_bytes = raster.memory_bytes() + map.texels.size() * 4 + map.exact_depth.size() * 8 +
                            map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4;
   });

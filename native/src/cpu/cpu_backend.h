@@ -27,6 +27,12 @@ struct BuildRequest {
 // inside the hair, a memory limit, or cancellation. Deterministic for any thread count.
 VisibilityMap build_visibility(const BuildRequest& request);
 
+class PassRunner;
+// The passes of `method` over the runner's raster, filling `map`'s per-texel data and stats
+// (the camera view reuses them for eye-space clustering and the sorted reference).
+void run_method_passes(PassRunner& run, Method method, const Settings& settings, uint64_t budget_bytes,
+                       VisibilityMap& map);
+
 // Checks every range of `settings` (shared with the API and CLI). Throws InvalidArgument.
 void validate_settings(const Settings& settings);
 
