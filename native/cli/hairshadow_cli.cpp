@@ -1,6 +1,7 @@
 // The `hairshadow` command line: `eval` measures every shadow method's transmittance error against
 // the exact reference on real hair, `bench` measures their build cost against a plain depth map.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -15,7 +16,12 @@
 #include "core/error.h"
 #include "core/params.h"
 #include "cpu/cpu_backend.h"
+#include "io/exr_io.h"
 #include "io/hair_files.h"
+#include "io/png_io.h"
+#include "io/scene_file.h"
+#include "render/render_files.h"
+#include "render/renderer.h"
 
 namespace {
 
@@ -220,6 +226,108 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
   return 0;
 }
 
+// ---- render and export-deep ----------------------------------------------------------------------
+struct SceneInputs {
+  std::string scene;
+  std::string out, png;
+  std::string method, oit;
+  int width = 0, height = 0, shadow_res = 0;
+  std::vector<std::string> sets;
+  bool oit_error = false;
+  int light = 0;
+};
+
+void apply_sets(hs::Settings& settings, const std::vector<std::string>& sets) {
+  for (const std::string& kv : sets) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos) hs::fail(hs::Status::InvalidArgument, "--set expects NAME=VALUE, got '" + kv + "'");
+    char* end = nullptr;
+    const std::string value = kv.substr(eq + 1);
+    const double v = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end) hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number");
+    hs::set_param(settings, kv.substr(0, eq), v, v == std::floor(v));
+  }
+}
+
+hs::io::SceneFile load_scene(const SceneInputs& in) {
+  hs::io::SceneFile f = hs::io::load_scene_file(in.scene);
+  if (!in.method.empty()) {
+    hs::parse_method(in.method);
+    f.render.method = in.method;
+  }
+  if (!in.oit.empty()) f.render.oit = in.oit;
+  if (in.width) f.render.width = in.width;
+  if (in.height) f.render.height = in.height;
+  if (in.shadow_res) hs::set_param(f.settings, "shadow_resolution", in.shadow_res, true);
+  apply_sets(f.settings, in.sets);
+  return f;
+}
+
+int run_render(const SceneInputs& in) {
+  const hs::io::SceneFile f = load_scene(in);
+  const auto t0 = std::chrono::steady_clock::now();
+  const hs::render::RenderOutput out = hs::render::render(f.scene, f.render, f.settings);
+  const double frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<hs::io::ExrAttribute> attrs = {
+      {"hairshadow/version", std::string(HS_VERSION_STRING)},
+      {"hairshadow/scene", in.scene},
+      {"hairshadow/method", f.render.method},
+      {"hairshadow/oit", f.render.oit},
+      {"hairshadow/shadow_resolution", f.settings.shadow_resolution},
+      {"hairshadow/clusters", f.settings.clusters},
+      {"hairshadow/frame_ms", frame_ms}};
+  hs::io::write_exr(in.out, hs::render::render_image(out, attrs));
+  if (!in.png.empty()) hs::io::write_png_preview(in.png, out.width, out.height, out.rgba.data());
+  std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2, OIT %s\n", in.scene.c_str(), out.width, out.height,
+              f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution, f.render.oit.c_str());
+  for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
+  std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
+              "= camera view", out.camera_ms, "= frame", frame_ms);
+  std::printf("wrote %s%s%s\n", in.out.c_str(), in.png.empty() ? "" : " and ", in.png.c_str());
+  if (in.oit_error) {
+    hs::RenderSettings sorted = f.render;
+    sorted.oit = "sorted";
+    const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings);
+    double sum = 0.0, sum2 = 0.0, worst = 0.0;
+    size_t n = 0;
+    for (size_t i = 0; i < out.rgba.size(); ++i) {
+      if (ref.rgba[i - i % 4 + 3] <= 0.0f && out.rgba[i - i % 4 + 3] <= 0.0f) continue;  // background
+      const double e = std::fabs(double(out.rgba[i]) - double(ref.rgba[i]));
+      sum += e, sum2 += e * e, worst = std::max(worst, e), ++n;
+    }
+    std::printf("OIT error of '%s' against the sorted reference over %zu covered channel values: mean %.5f, rms "
+                "%.5f, max %.5f (linear premultiplied RGBA)\n",
+                f.render.oit.c_str(), n, n ? sum / double(n) : 0.0, n ? std::sqrt(sum2 / double(n)) : 0.0, worst);
+  }
+  return 0;
+}
+
+int run_export_deep(const SceneInputs& in) {
+  const hs::io::SceneFile f = load_scene(in);
+  if (in.light < 0 || size_t(in.light) >= f.scene.lights.size())
+    hs::fail(hs::Status::InvalidArgument, "--light " + std::to_string(in.light) + ": the scene has " +
+                                              std::to_string(f.scene.lights.size()) + " light(s)");
+  hs::cpu::BuildRequest req;
+  req.hair = f.scene.hair_pointers();
+  req.meshes = f.scene.mesh_pointers();
+  req.light = f.scene.lights[size_t(in.light)].view;
+  req.settings = f.settings;
+  req.method = hs::parse_method(f.render.method);
+  const hs::VisibilityMap map = hs::cpu::build_visibility(req);
+  hs::io::write_deep_exr(in.out, hs::render::deep_visibility_image(map));
+  std::printf("wrote %s: light %d, %s, %dx%d deep samples\n", in.out.c_str(), in.light, hs::method_name(map.method),
+              map.resolution, map.resolution);
+  return 0;
+}
+
+void add_scene_inputs(CLI::App& cmd, SceneInputs& in) {
+  cmd.add_option("scene", in.scene, "Scene file (JSON, see docs/SCENE_FORMAT.md)")->required();
+  cmd.add_option("-o,--output", in.out, "Output OpenEXR file")->required();
+  cmd.add_option("--method", in.method, "Shadow method (overrides the scene's render.method)");
+  cmd.add_option("--shadow-res", in.shadow_res, "Shadow resolution (overrides settings.shadow_resolution)");
+  cmd.add_option("--set", in.sets, "Any parameter as NAME=VALUE");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -233,9 +341,22 @@ int main(int argc, char** argv) {
   add_inputs(*bench, bench_in);
   bench->add_option("--repeats", repeats, "Timed repeats per method")->check(CLI::Range(1, 1000));
   bench->add_option("--warmup", warmup, "Untimed repeats first")->check(CLI::Range(0, 100));
+  SceneInputs render_in, deep_in;
+  CLI::App* render = app.add_subcommand("render", "Render a scene file to OpenEXR (and a PNG preview)");
+  add_scene_inputs(*render, render_in);
+  render->add_option("--png", render_in.png, "Also write an 8-bit sRGB preview");
+  render->add_option("--width", render_in.width, "Image width (overrides render.width)")->check(CLI::Range(1, 16384));
+  render->add_option("--height", render_in.height, "Image height (overrides render.height)")->check(CLI::Range(1, 16384));
+  render->add_option("--oit", render_in.oit, "Camera-view blending: clustered, sorted, or a method name");
+  render->add_flag("--oit-error", render_in.oit_error, "Also render the sorted reference and print the OIT error");
+  CLI::App* deep = app.add_subcommand("export-deep", "Write a light's visibility map as a deep OpenEXR image");
+  add_scene_inputs(*deep, deep_in);
+  deep->add_option("--light", deep_in.light, "Light index in the scene file")->required();
   CLI11_PARSE(app, argc, argv);
   try {
     if (eval->parsed()) return run_eval(eval_in);
+    if (render->parsed()) return run_render(render_in);
+    if (deep->parsed()) return run_export_deep(deep_in);
     return run_bench(bench_in, repeats, warmup);
   } catch (const hs::Error& e) {
     std::fprintf(stderr, "hairshadow: error: %s\n", e.what());

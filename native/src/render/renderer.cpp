@@ -175,14 +175,14 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     const auto to_eye = [&](const glm::vec3& p) {
       return cam.perspective ? glm::normalize(eye_pos - p) : -view_dir;
     };
-    const auto shade = [&](const glm::vec3& p, const auto& surface) {
+    const auto shade = [&](const glm::vec3& p, bool hair_receiver, const auto& surface) {
       Lit lit;
       float e_sum = 0.0f, ev_sum = 0.0f;
       for (size_t l = 0; l < scene.lights.size(); ++l) {
         glm::vec3 L;
         const float e = light_irradiance(scene.lights[l], p, L);
         if (e <= 0.0f) continue;
-        const float v = l < maps.size() && maps[l].resolution > 0 ? maps[l].transmittance(p) : 1.0f;
+        const float v = l < maps.size() && maps[l].resolution > 0 ? maps[l].transmittance(p, hair_receiver) : 1.0f;
         lit.radiance += scene.lights[l].shading.color * (e * v) * surface(L);
         e_sum += e;
         ev_sum += e * v;
@@ -224,7 +224,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       const glm::vec3 e = to_eye(p);
       if (glm::dot(n, e) < 0.0f) n = -n;  // shade the side the camera sees
       const glm::vec3 albedo = mesh_col[tri[0]];
-      const Lit lit = shade(p, [&](const glm::vec3& L) { return albedo * (std::max(0.0f, glm::dot(n, L)) / kPi); });
+      const Lit lit = shade(p, false, [&](const glm::vec3& L) { return albedo * (std::max(0.0f, glm::dot(n, L)) / kPi); });
       mesh_rgb[i] = lit.radiance + rs.ambient * albedo;
       mesh_vis[i] = lit.visibility;
     });
@@ -284,7 +284,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
         const glm::vec3 T = glm::normalize(B - A);
         const HairShading& hs = hair.shading[hair.point_object[p0]];
         const glm::vec3 E = to_eye(P);
-        const Lit lit = shade(P, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+        const Lit lit = shade(P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
         float T_front;
         if (oit == Method::Exact) {
           // Strictly in front: the sorted reference composites over the fragments before this one.

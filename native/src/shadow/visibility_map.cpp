@@ -33,7 +33,7 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
   return 0.0f;
 }
 
-float VisibilityMap::transmittance(const glm::vec3& p) const {
+float VisibilityMap::transmittance(const glm::vec3& p, bool with_opaque) const {
   const LightSample ls = view.project(p);
   const float s = ls.depth - receiver_bias;
   if (!(s > 0.0f)) return 1.0f;  // in front of every caster (or behind a perspective light)
@@ -53,7 +53,7 @@ float VisibilityMap::transmittance(const glm::vec3& p) const {
         v += w;
         continue;
       }
-      if (!opaque_depth.empty() && s > opaque_depth[size_t(y) * size_t(resolution) + size_t(x)]) continue;  // V = 0
+      if (with_opaque && !opaque_depth.empty() && s > opaque_depth[size_t(y) * size_t(resolution) + size_t(x)]) continue;  // V = 0
       v += w * std::exp(-texel_optical_depth(x, y, s));
     }
   return v;

@@ -59,7 +59,9 @@ struct VisibilityMap {
   float texel_optical_depth(int x, int y, float s) const;
   // V at a world point: projected, biased by receiver_bias, bilinear over the 4 nearest texels.
   // Points off the map or in front of the near plane are unshadowed (V = 1).
-  float transmittance(const glm::vec3& p) const;
+  // `with_opaque` = false leaves meshes out (hair transmittance only): mesh receivers use it, since
+  // the map covers the hair, not the meshes, and mesh self-shadowing would stop at its border.
+  float transmittance(const glm::vec3& p, bool with_opaque = true) const;
   // Batch form for arrays of receivers; parallel, deterministic.
   void transmittance(const glm::vec3* points, size_t count, float* out) const;
 };
