@@ -29,7 +29,10 @@ class Buffer(C.Structure):
 class HairDesc(C.Structure):
     _fields_ = [("points", Buffer), ("strand_offsets", Buffer), ("radius", Buffer), ("opacity", Buffer),
                 ("color", Buffer), ("default_radius", C.c_float), ("default_opacity", C.c_float),
-                ("transform", C.c_float * 16)]
+                ("transform", C.c_float * 16), ("use_melanin", C.c_int32), ("base_color", C.c_float * 3),
+                ("melanin", C.c_float), ("melanin_redness", C.c_float), ("tint", C.c_float * 3),
+                ("roughness", C.c_float), ("radial_roughness", C.c_float), ("opacity_scale", C.c_float),
+                ("radius_scale", C.c_float)]
 
 
 class LightDesc(C.Structure):

@@ -68,7 +68,10 @@ typedef enum HSStructType {
   HS_STRUCT_HAIR_DESC = 1,
   HS_STRUCT_MESH_DESC = 2,
   HS_STRUCT_LIGHT_DESC = 3,
-  HS_STRUCT_STATS = 4
+  HS_STRUCT_STATS = 4,
+  HS_STRUCT_CAMERA_DESC = 5,
+  HS_STRUCT_RENDER_DESC = 6,
+  HS_STRUCT_RENDER_STATS = 7
 } HSStructType;
 
 /* Size in bytes of the library's struct of that type, or 0 for an unknown type. */
@@ -130,6 +133,18 @@ typedef struct HSHairDesc {
   float default_radius;    /* world units; used when radius is absent */
   float default_opacity;   /* [0, 1]; used when opacity is absent */
   float transform[16];     /* object -> world, column-major; all zeros means identity */
+  /* Material, as Cycles' Principled Hair BSDF: use_melanin 0 takes `base_color`, 1 takes the melanin
+   * concentrations (plus tint). A zeroed material is replaced by the defaults (brown, roughness 0.3,
+   * opacity and radius scale 1). */
+  int32_t use_melanin;
+  float base_color[3];     /* linear RGB, the colour when use_melanin is 0 */
+  float melanin;           /* [0, 1] */
+  float melanin_redness;   /* [0, 1] */
+  float tint[3];
+  float roughness;         /* [0, 1] */
+  float radial_roughness;  /* [0, 1] */
+  float opacity_scale;     /* multiplies the strand opacity, [0, 1] */
+  float radius_scale;      /* multiplies the strand radius, > 0 */
 } HSHairDesc;
 
 /* Copies the hair in. Refuses NaN/Inf coordinates, bad offsets and out-of-range values with a
@@ -142,6 +157,9 @@ typedef struct HSMeshDesc {
   HSBuffer positions;  /* FLOAT3 or FLOAT4, object space */
   HSBuffer indices;    /* UINT32 or INT32, 3 per triangle */
   float transform[16]; /* object -> world, column-major; all zeros means identity */
+  HSBuffer normals;    /* FLOAT3 per vertex, or absent (flat shading) */
+  float color[3];      /* linear base colour; all zeros means the default grey 0.8 */
+  uint32_t _pad0;
 } HSMeshDesc;
 
 HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint32_t* out_id);
@@ -208,6 +226,57 @@ typedef struct HSStats {
 } HSStats;
 
 HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats);
+
+/* ---- Camera and rendering -------------------------------------------------------------------- */
+
+typedef enum HSCameraType { HS_CAMERA_PERSPECTIVE = 0, HS_CAMERA_ORTHOGRAPHIC = 1 } HSCameraType;
+typedef enum HSSensorFit { HS_SENSOR_FIT_AUTO = 0, HS_SENSOR_FIT_HORIZONTAL = 1, HS_SENSOR_FIT_VERTICAL = 2 } HSSensorFit;
+
+/* Blender's camera: looks down its local -Z with +Y up; framing as BKE_camera_params does. */
+typedef struct HSCameraDesc {
+  HSCameraType type;
+  HSSensorFit sensor_fit;
+  float camera_to_world[16]; /* column-major (Blender's matrix_world, transposed to columns) */
+  float lens_mm;
+  float sensor_width_mm;
+  float sensor_height_mm;
+  float ortho_scale;
+  float shift_x, shift_y;    /* in units of the sensor-fit dimension */
+  float clip_start, clip_end;
+} HSCameraDesc;
+
+HS_API HSStatus hsContextSetCamera(HSContext context, const HSCameraDesc* desc);
+
+typedef struct HSRenderDesc {
+  int32_t width, height;
+  const char* shadow_method; /* NULL = "dc" */
+  const char* oit;           /* "clustered" (eye-space clustering), "sorted" (reference); NULL = clustered */
+  float ambient;             /* fraction of the lit colour added unshadowed */
+  float camera_filter;       /* strand prefilter sigma in pixels; 0 = 0.5 */
+  int32_t oit_clusters;      /* 0 = 4 */
+  uint32_t _pad0;
+} HSRenderDesc;
+
+typedef struct HSImageImpl* HSImage;
+
+/* Renders the context's scene. Honours hsContextCancel() (HS_ERROR_CANCELLED). */
+HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* out_image);
+HS_API HSStatus hsImageRelease(HSImage image);
+HS_API HSStatus hsImageGetSize(HSImage image, int32_t* out_width, int32_t* out_height);
+/* Copies a channel, rows top to bottom: "rgba" (4 floats per pixel, linear premultiplied), "depth"
+ * (camera distance; 1e10 where nothing), "hair_alpha", "visibility" (1 = unshadowed). `count` is
+ * the capacity of `out` in floats and must be at least the channel's size. */
+HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, size_t count);
+
+typedef struct HSRenderStats {
+  double shadow_ms;   /* all lights' visibility maps */
+  double camera_ms;   /* meshes, hair in the camera view, compositing */
+  uint64_t camera_fragments;
+  int32_t lights;
+  uint32_t _pad0;
+} HSRenderStats;
+
+HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats);
 
 #ifdef __cplusplus
 }

@@ -19,6 +19,8 @@
 #include "core/error.h"
 #include "core/scene.h"
 #include "cpu/cpu_backend.h"
+#include "render/camera.h"
+#include "render/renderer.h"
 #include "shadow/visibility_map.h"
 
 static_assert(int(hs::Status::Internal) == HS_ERROR_INTERNAL, "hs::Status mirrors HSStatus");
@@ -30,6 +32,10 @@ struct HSContextImpl {
   const char* backend = "cpu";
   hs::Settings settings;
   hs::Scene scene;
+};
+
+struct HSImageImpl {
+  hs::render::RenderOutput output;
 };
 
 struct HSVisibilityImpl {
@@ -195,6 +201,45 @@ hs::Strands strands_from_desc(const HSHairDesc& d) {
   return s;
 }
 
+bool all_zero(const float* v, int n) {
+  for (int i = 0; i < n; ++i)
+    if (v[i] != 0.0f) return false;
+  return true;
+}
+
+void check_unit(float v, const char* what) {
+  if (!(v >= 0.0f && v <= 1.0f)) hs::fail(hs::Status::InvalidArgument, std::string(what) + " must be in [0, 1]");
+}
+
+hs::HairMaterial material_from_desc(const HSHairDesc& d) {
+  hs::HairMaterial m;
+  const bool zeroed = d.use_melanin == 0 && all_zero(d.base_color, 3) && d.melanin == 0.0f && d.melanin_redness == 0.0f &&
+                      all_zero(d.tint, 3) && d.roughness == 0.0f && d.radial_roughness == 0.0f &&
+                      d.opacity_scale == 0.0f && d.radius_scale == 0.0f;
+  if (zeroed) return m;
+  if (d.use_melanin != 0 && d.use_melanin != 1) hs::fail(hs::Status::InvalidArgument, "hair use_melanin must be 0 or 1");
+  m.mode = d.use_melanin ? hs::HairMaterial::Mode::Melanin : hs::HairMaterial::Mode::Color;
+  for (int i = 0; i < 3; ++i) {
+    if (!(d.base_color[i] >= 0.0f && std::isfinite(d.base_color[i])) || !(d.tint[i] >= 0.0f && std::isfinite(d.tint[i])))
+      hs::fail(hs::Status::InvalidArgument, "hair color and tint must be finite and >= 0");
+    m.color[i] = d.base_color[i];
+    m.tint[i] = d.tint[i];
+  }
+  check_unit(d.melanin, "hair melanin");
+  check_unit(d.melanin_redness, "hair melanin_redness");
+  check_unit(d.roughness, "hair roughness");
+  check_unit(d.radial_roughness, "hair radial_roughness");
+  check_unit(d.opacity_scale, "hair opacity_scale");
+  if (!(d.radius_scale > 0.0f && d.radius_scale < 1e6f)) hs::fail(hs::Status::InvalidArgument, "hair radius_scale must be > 0");
+  m.melanin = d.melanin;
+  m.melanin_redness = d.melanin_redness;
+  m.roughness = d.roughness;
+  m.radial_roughness = d.radial_roughness;
+  m.opacity = d.opacity_scale;
+  m.radius_scale = d.radius_scale;
+  return m;
+}
+
 HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
 
 }  // namespace
@@ -228,6 +273,9 @@ HS_API size_t hsGetStructSize(HSStructType type) {
     case HS_STRUCT_MESH_DESC: return sizeof(HSMeshDesc);
     case HS_STRUCT_LIGHT_DESC: return sizeof(HSLightDesc);
     case HS_STRUCT_STATS: return sizeof(HSStats);
+    case HS_STRUCT_CAMERA_DESC: return sizeof(HSCameraDesc);
+    case HS_STRUCT_RENDER_DESC: return sizeof(HSRenderDesc);
+    case HS_STRUCT_RENDER_STATS: return sizeof(HSRenderStats);
   }
   return 0;
 }
@@ -317,6 +365,7 @@ HS_API HSStatus hsContextAddHair(HSContext context, const HSHairDesc* desc, uint
   std::lock_guard<std::mutex> lock(context->mutex);
   hs::HairObject object;
   object.strands = std::move(strands);
+  object.material = material_from_desc(*desc);
   context->scene.hair.push_back(std::move(object));
   if (out_id) *out_id = uint32_t(context->scene.hair.size() - 1);
   HS_CATCH
@@ -338,7 +387,25 @@ HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint
   for (size_t i = 0; i < mesh.positions.size(); ++i)
     if (!std::isfinite(mesh.positions[i].x) || !std::isfinite(mesh.positions[i].y) || !std::isfinite(mesh.positions[i].z))
       hs::fail(hs::Status::InvalidArgument, "mesh vertex " + std::to_string(i) + " has a non-finite coordinate");
-  apply_transform(read_transform(desc->transform), mesh.positions);
+  const glm::mat4 xf = read_transform(desc->transform);
+  apply_transform(xf, mesh.positions);
+  mesh.normals = read_vec3(desc->normals, "mesh normals");
+  if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size())
+    hs::fail(hs::Status::InvalidArgument, "mesh normals must have one value per vertex");
+  const glm::mat3 normal_xf = glm::transpose(glm::inverse(glm::mat3(xf)));
+  for (glm::vec3& n : mesh.normals) {
+    if (!std::isfinite(n.x) || !std::isfinite(n.y) || !std::isfinite(n.z))
+      hs::fail(hs::Status::InvalidArgument, "mesh normals must be finite");
+    n = normal_xf * n;
+    const float len = glm::length(n);
+    n = len > 0.0f ? n / len : n;
+  }
+  if (!all_zero(desc->color, 3)) {
+    for (int i = 0; i < 3; ++i)
+      if (!(desc->color[i] >= 0.0f && std::isfinite(desc->color[i])))
+        hs::fail(hs::Status::InvalidArgument, "mesh color must be finite and >= 0");
+    mesh.color = glm::vec3(desc->color[0], desc->color[1], desc->color[2]);
+  }
   std::lock_guard<std::mutex> lock(context->mutex);
   context->scene.meshes.push_back(std::move(mesh));
   if (out_id) *out_id = uint32_t(context->scene.meshes.size() - 1);
@@ -462,6 +529,114 @@ HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats
   o.fragments = s.fragments;
   o.peak_bytes = s.peak_bytes;
   *out_stats = o;
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextSetCamera(HSContext context, const HSCameraDesc* desc) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::Camera c;
+  if (desc->type != HS_CAMERA_PERSPECTIVE && desc->type != HS_CAMERA_ORTHOGRAPHIC)
+    hs::fail(hs::Status::InvalidArgument, "camera type is unknown");
+  if (desc->sensor_fit < HS_SENSOR_FIT_AUTO || desc->sensor_fit > HS_SENSOR_FIT_VERTICAL)
+    hs::fail(hs::Status::InvalidArgument, "camera sensor_fit is unknown");
+  c.type = desc->type == HS_CAMERA_PERSPECTIVE ? hs::CameraType::Perspective : hs::CameraType::Orthographic;
+  c.sensor_fit = hs::SensorFit(int(desc->sensor_fit));
+  c.camera_to_world = read_transform(desc->camera_to_world);
+  for (float v : {desc->lens_mm, desc->sensor_width_mm, desc->sensor_height_mm, desc->ortho_scale, desc->shift_x,
+                  desc->shift_y, desc->clip_start, desc->clip_end})
+    if (!std::isfinite(v)) hs::fail(hs::Status::InvalidArgument, "camera has a non-finite field");
+  c.lens_mm = desc->lens_mm;
+  c.sensor_width_mm = desc->sensor_width_mm;
+  c.sensor_height_mm = desc->sensor_height_mm;
+  c.ortho_scale = desc->ortho_scale;
+  c.shift_x = desc->shift_x;
+  c.shift_y = desc->shift_y;
+  c.clip_start = desc->clip_start;
+  c.clip_end = desc->clip_end;
+  hs::render::camera_projection(c, 16, 16);  // validates lens, sensor, clip and the matrix
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->scene.camera = c;
+  context->scene.has_camera = true;
+  HS_CATCH
+}
+
+HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* out_image) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  check_pointer(out_image, "out_image");
+  *out_image = nullptr;
+  hs::RenderSettings rs;
+  rs.width = desc->width;
+  rs.height = desc->height;
+  if (desc->shadow_method) rs.method = hs::method_name(hs::parse_method(desc->shadow_method));
+  if (desc->oit) rs.oit = desc->oit;
+  if (rs.oit != "clustered" && rs.oit != "sorted") hs::parse_method(rs.oit);  // a method name works too
+  if (!std::isfinite(desc->ambient)) hs::fail(hs::Status::InvalidArgument, "ambient must be finite");
+  rs.ambient = desc->ambient;
+  if (desc->camera_filter != 0.0f) rs.camera_filter = desc->camera_filter;
+  if (desc->oit_clusters != 0) rs.oit_clusters = desc->oit_clusters;
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->cancel.store(false);
+  auto image = std::make_unique<HSImageImpl>();
+  image->output = hs::render::render(context->scene, rs, context->settings, &context->cancel);
+  register_handle(image.get());
+  *out_image = image.release();
+  HS_CATCH
+}
+
+HS_API HSStatus hsImageRelease(HSImage image) {
+  HS_TRY
+  if (!image) return HS_OK;
+  if (!unregister_handle(image)) hs::fail(hs::Status::InvalidArgument, "image is not a live handle (released twice?)");
+  delete image;
+  HS_CATCH
+}
+
+HS_API HSStatus hsImageGetSize(HSImage image, int32_t* out_width, int32_t* out_height) {
+  HS_TRY
+  check_handle(image, "image");
+  check_pointer(out_width, "out_width");
+  check_pointer(out_height, "out_height");
+  *out_width = image->output.width;
+  *out_height = image->output.height;
+  HS_CATCH
+}
+
+HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, size_t count) {
+  HS_TRY
+  check_handle(image, "image");
+  check_pointer(name, "name");
+  check_pointer(out, "out");
+  const hs::render::RenderOutput& o = image->output;
+  const std::string n = name;
+  const std::vector<float>* src = n == "rgba"         ? &o.rgba
+                                  : n == "depth"      ? &o.depth
+                                  : n == "hair_alpha" ? &o.hair_alpha
+                                  : n == "visibility" ? &o.visibility
+                                                      : nullptr;
+  if (!src)
+    hs::fail(hs::Status::InvalidArgument, "unknown image channel '" + n + "' (valid: rgba, depth, hair_alpha, visibility)");
+  if (count < src->size())
+    hs::fail(hs::Status::InvalidArgument, "channel '" + n + "' needs " + std::to_string(src->size()) +
+                                              " floats; the buffer holds " + std::to_string(count));
+  std::copy(src->begin(), src->end(), out);
+  HS_CATCH
+}
+
+HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats) {
+  HS_TRY
+  check_handle(image, "image");
+  check_pointer(out_stats, "out_stats");
+  HSRenderStats s;
+  std::memset(&s, 0, sizeof(s));
+  s.shadow_ms = image->output.shadow_ms;
+  s.camera_ms = image->output.camera_ms;
+  s.camera_fragments = image->output.camera_stats.fragments;
+  s.lights = int32_t(image->output.shadow_stats.size());
+  *out_stats = s;
   HS_CATCH
 }
 

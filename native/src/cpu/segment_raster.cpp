@@ -14,8 +14,13 @@ namespace {
 bool segment_tile_range(const ProjectedPoint& a, const ProjectedPoint& b, float support, int width, int height,
                         int range[4]) {
   const float reach = 0.5f * std::max(a.width, b.width) + support;
-  const float x0 = std::min(a.x, b.x) - reach, x1 = std::max(a.x, b.x) + reach;
-  const float y0 = std::min(a.y, b.y) - reach, y1 = std::max(a.y, b.y) + reach;
+  // The ribbon is a rectangle: `support` beyond each end, `reach` across. Its corners stick out
+  // support |ux| + reach |uy| beyond the end points in x (and likewise in y).
+  const float ex = b.x - a.x, ey = b.y - a.y, len = std::sqrt(ex * ex + ey * ey);
+  const float ux = len > 0.0f ? std::fabs(ex) / len : 1.0f, uy = len > 0.0f ? std::fabs(ey) / len : 1.0f;
+  const float mx = support * ux + reach * uy, my = support * uy + reach * ux;
+  const float x0 = std::min(a.x, b.x) - mx, x1 = std::max(a.x, b.x) + mx;
+  const float y0 = std::min(a.y, b.y) - my, y1 = std::max(a.y, b.y) + my;
   if (!(x1 >= 0.0f && y1 >= 0.0f && x0 < float(width) && y0 < float(height))) return false;  // also rejects NaN
   range[0] = int(std::max(x0, 0.0f)) / kTileSize;  // clamp in float: int() of a huge float is UB
   range[1] = int(std::max(y0, 0.0f)) / kTileSize;

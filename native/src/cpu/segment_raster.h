@@ -125,8 +125,11 @@ void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, i
   // -support <= along <= len + support. Each row gets the x-span where both hold, so long
   // diagonal segments do not scan their whole bounding box.
   const auto clip = [](float v, int lo, int hi) { return int(std::min(std::max(v, float(lo)), float(hi))); };
-  const int y_lo = clip(std::floor(std::min(p0.y, p1.y) - reach), ty0, ty1);
-  const int y_hi = clip(std::ceil(std::max(p0.y, p1.y) + reach), ty0, ty1);
+  // Rows: the rectangle's corners lie support |uy| + reach |ux| beyond the end points in y (a
+  // margin of just `reach` would cut the corners off diagonal ribbons).
+  const float reach_y = support_ * std::fabs(uy) + reach * std::fabs(ux);
+  const int y_lo = clip(std::floor(std::min(p0.y, p1.y) - reach_y), ty0, ty1);
+  const int y_hi = clip(std::ceil(std::max(p0.y, p1.y) + reach_y), ty0, ty1);
   for (int y = y_lo; y < y_hi; ++y) {
     const float cy = float(y) + 0.5f - p0.y;
     float lo = float(tx0) + 0.5f - p0.x, hi = float(tx1) - 0.5f - p0.x;  // texel centres, relative to p0

@@ -64,9 +64,9 @@ struct DeepImage {
   std::vector<ExrAttribute> attributes;
 };
 
-// Writes a ZIP-compressed deep scanline EXR with FLOAT channels Z, ZBack and A. Requires, for each
-// sample: finite Z, ZBack >= Z (not NaN, may be +Inf), alpha in [0, 1]; within a pixel,
-// non-decreasing Z. Attributes as in write_exr.
+// Writes a deep scanline EXR with FLOAT channels Z, ZBack and A, ZIPS-compressed (OpenEXR refuses
+// ZIP for deep data). Requires, for each sample: finite Z, ZBack >= Z (not NaN, may be +Inf),
+// alpha in [0, 1]; within a pixel, non-decreasing Z. Attributes as in write_exr.
 void write_deep_exr(const std::string& path, const DeepImage& image);
 
 // Reads a deep scanline EXR through DeepScanLineInputFile: Z and A are required, ZBack defaults

@@ -47,10 +47,9 @@ class Tokens {
 // Statements that carry nothing a shadow receiver needs. Anything else unknown is refused, so a
 // file with free-form surfaces (or one that is not OBJ at all) does not load as an empty mesh.
 bool ignored_statement(std::string_view keyword) {
-  static constexpr std::string_view kIgnored[] = {"vt",  "o",      "g",         "s",         "usemtl",
-                                                  "mtllib", "l",   "p",         "vp",        "mg",
-                                                  "lod", "bevel", "c_interp", "d_interp", "shadow_obj",
-                                                  "trace_obj", "usemap", "maplib"};
+  static constexpr std::string_view kIgnored[] = {
+      "vt", "o",   "g",     "s",        "usemtl",   "mtllib",     "l",         "p",      "vp",
+      "mg", "lod", "bevel", "c_interp", "d_interp", "shadow_obj", "trace_obj", "usemap", "maplib"};
   for (std::string_view k : kIgnored)
     if (keyword == k) return true;
   return false;
@@ -84,8 +83,8 @@ class ObjParser {
 
   Mesh finish() {
     if (corners_.empty())
-      fail(Status::Io, name_ + ": no triangles (" + std::to_string(positions_.size()) +
-                           " vertices and no faces)");
+      fail(Status::Io,
+           name_ + ": no triangles (" + std::to_string(positions_.size()) + " vertices and no faces)");
     Mesh mesh;
     mesh.name = name_;
     mesh.indices.reserve(corners_.size());
@@ -196,7 +195,8 @@ class ObjParser {
     Corner c;
     c.position = resolve(token, fields[0], positions_.size(), "vertex");
     // i//n leaves the texture field empty; i/ and i/t/ are malformed.
-    if (count >= 2 && !(count == 3 && fields[1].empty())) resolve(token, fields[1], texcoord_count_, "texture");
+    if (count >= 2 && !(count == 3 && fields[1].empty()))
+      resolve(token, fields[1], texcoord_count_, "texture");
     c.normal = count == 3 ? resolve(token, fields[2], normals_.size(), "normal") : kNoNormal;
     return c;
   }
@@ -214,9 +214,9 @@ class ObjParser {
       first_face_line_ = line_;
       with_normals_ = has_normals;
     } else if (has_normals != with_normals_) {
-      error(std::string("this face has ") + (has_normals ? "normals" : "no normals") + " but the face on line " +
-            std::to_string(first_face_line_) + (with_normals_ ? " has" : " has none") +
-            "; a mesh needs normals on every face or none");
+      error(std::string("this face has ") + (has_normals ? "normals" : "no normals") +
+            " but the face on line " + std::to_string(first_face_line_) +
+            (with_normals_ ? " has" : " has none") + "; a mesh needs normals on every face or none");
     }
     const size_t triangles = polygon_.size() - 2;
     if (triangles > kMaxObjTriangles - corners_.size() / 3)

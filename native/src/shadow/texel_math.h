@@ -11,9 +11,22 @@ constexpr int kMaxK = 8;                      // clusters, bins or layers per te
 constexpr float kSqrt3 = 1.7320508075688772f; // g: half-width of a uniform bin is sqrt(3) sigma
 constexpr float kMaxFragmentOpacity = 0.9999f; // a in [0, 1): b = -ln(1 - a) stays finite (b <= 9.21)
 
-// Optical weight of a fragment with opacity a (eq. 1): b = -ln(1 - a).
+// Optical weight of a fragment with opacity a (eq. 1): b = -ln(1 - a). It runs once per fragment
+// per pass, so libm's log1pf (a fifth of a pass's time) is replaced by: the Taylor series for small a,
+// where 1 - a would lose digits, and otherwise ln(x) = e ln 2 + 2 atanh((m - 1)/(m + 1)) with
+// x = m 2^e, m in [sqrt(1/2), sqrt(2)). Relative error below 5e-7 over [0, kMaxFragmentOpacity]
+// (checked against std::log1p in the tests).
 inline float optical_weight(float a) {
-  return -std::log1p(-(a < kMaxFragmentOpacity ? a : kMaxFragmentOpacity));
+  a = a < kMaxFragmentOpacity ? a : kMaxFragmentOpacity;
+  if (a < 0.1f)
+    return a * (1.0f + a * (1.0f / 2.0f + a * (1.0f / 3.0f + a * (1.0f / 4.0f + a * (1.0f / 5.0f + a * (1.0f / 6.0f +
+               a * (1.0f / 7.0f + a * (1.0f / 8.0f + a * (1.0f / 9.0f)))))))));
+  int e;
+  float m = std::frexp(1.0f - a, &e);  // 1 - a = m 2^e, m in [0.5, 1)
+  if (m < 0.70710678f) m *= 2.0f, --e;
+  const float u = (m - 1.0f) / (m + 1.0f), u2 = u * u;
+  const float ln_m = 2.0f * u * (1.0f + u2 * (1.0f / 3.0f + u2 * (0.2f + u2 * (1.0f / 7.0f + u2 * (1.0f / 9.0f)))));
+  return -(float(e) * 0.69314718056f + ln_m);
 }
 
 // Initial k-means centre k of K, uniform in [z_min, z_max] (the centres of K equal cells), scaled
