@@ -1,0 +1,351 @@
+// The camera view: shadows land where geometry says, meshes occlude in the light view, the
+// eye-space clustering matches the sorted reference within a stated bound, sub-pixel coverage is
+// conserved, the render EXR and the deep export round-trip, and the camera frames as Blender does.
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "core/error.h"
+#include "cpu/cpu_backend.h"
+#include "io/exr_io.h"
+#include "render/camera.h"
+#include "render/hair_color.h"
+#include "render/render_files.h"
+#include "render/renderer.h"
+#include "test_scenes.h"
+
+namespace {
+
+using hs_test::make_sheet;
+
+std::string tmp_path(const std::string& name) {
+  std::filesystem::create_directories(HS_TEST_TMP_DIR);
+  return std::string(HS_TEST_TMP_DIR) + "/render_" + name;
+}
+
+// When an image comparison fails, the actual, expected and diff images go beside the test log
+// (HS_TEST_TMP_DIR/image_failures) so the failure can be looked at, not only read.
+void write_failure_images(const std::string& name, const hs::render::RenderOutput& actual,
+                          const hs::render::RenderOutput& expected) {
+  const std::string dir = std::string(HS_TEST_TMP_DIR) + "/image_failures";
+  std::filesystem::create_directories(dir);
+  hs::render::RenderOutput diff = actual;
+  for (size_t i = 0; i < diff.rgba.size(); ++i) diff.rgba[i] = std::fabs(actual.rgba[i] - expected.rgba[i]);
+  for (size_t i = 3; i < diff.rgba.size(); i += 4) diff.rgba[i] = 1.0f;
+  hs::io::write_exr(dir + "/" + name + "_actual.exr", hs::render::render_image(actual, {}));
+  hs::io::write_exr(dir + "/" + name + "_expected.exr", hs::render::render_image(expected, {}));
+  hs::io::write_exr(dir + "/" + name + "_diff.exr", hs::render::render_image(diff, {}));
+  ADD_FAILURE() << "image comparison '" << name << "' failed; actual, expected and diff EXRs are in " << dir;
+}
+
+hs::Camera ortho_camera_looking_down(float height, float scale) {
+  hs::Camera c;
+  c.type = hs::CameraType::Orthographic;
+  c.ortho_scale = scale;
+  c.camera_to_world = glm::translate(glm::mat4(1.0f), glm::vec3(0.0f, 0.0f, height));  // looks down -Z
+  c.clip_start = 0.01f;
+  c.clip_end = 2.0f * height + 10.0f;
+  return c;
+}
+
+hs::Mesh quad(float x0, float x1, float y0, float y1, float z) {
+  hs::Mesh m;
+  m.positions = {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
+  m.indices = {0, 1, 2, 0, 2, 3};
+  return m;
+}
+
+hs::SceneLight sun(const glm::vec3& direction, float power = 3.0f) {
+  hs::SceneLight l;
+  l.view.type = hs::LightType::Sun;
+  l.view.direction = direction;
+  l.shading.power = power;
+  return l;
+}
+
+hs::HairObject hair_object(hs::Strands s) {
+  hs::HairObject h;
+  h.strands = std::move(s);
+  h.material.color = glm::vec3(0.5f);
+  return h;
+}
+
+// A cloud from test_scenes.h (unit ball) scaled to `size` metres; radii stay as given.
+hs::Strands scaled(hs::Strands s, float size) {
+  for (glm::vec3& p : s.points) p *= size;
+  return s;
+}
+
+// Pixel column of world x under an orthographic camera of `scale` metres across `width` pixels.
+int column_of(float x, float scale, int width) { return int((x / scale + 0.5f) * float(width)); }
+
+}  // namespace
+
+TEST(Render, StrandShadowLandsWhereGeometrySays) {
+  // A thick strand along Y at x = 0, 0.5 m above a ground plane, lit by a sun travelling at 45 degrees
+  // toward +X: its shadow is the line x = +0.5 on the plane.
+  hs::Scene scene;
+  hs::Strands s;
+  hs_test::add_strand(s, {{0.0f, -0.8f, 0.5f}, {0.0f, 0.0f, 0.5f}, {0.0f, 0.8f, 0.5f}}, 0.01f, 1.0f);
+  scene.hair.push_back(hair_object(s));
+  scene.meshes.push_back(quad(-1.0f, 1.0f, -1.0f, 1.0f, 0.0f));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(1.0f, 0.0f, -1.0f))));
+  scene.camera = ortho_camera_looking_down(3.0f, 2.0f);
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = rs.height = 200;
+  hs::Settings st;
+  st.shadow_resolution = 256;
+  const hs::render::RenderOutput out = hs::render::render(scene, rs, st);
+  // Scan the middle row: the darkest ground pixel in visibility must sit at x = 0.5 m.
+  const int row = 100, expected_col = column_of(0.5f, 2.0f, 200);
+  int darkest = -1;
+  float darkest_v = 2.0f;
+  for (int x = 0; x < 200; ++x) {
+    const size_t i = size_t(row) * 200 + size_t(x);
+    if (out.hair_alpha[i] > 0.01f) continue;  // the strand itself, seen from above
+    if (out.visibility[i] < darkest_v) darkest_v = out.visibility[i], darkest = x;
+  }
+  // 2 pixels = 2 cm: the light-view texel (~0.6 cm) plus the prefilter and bilinear lookup.
+  EXPECT_NEAR(darkest, expected_col, 2);
+  EXPECT_LT(darkest_v, 0.5f);  // a 2 cm opaque strand over a 1 cm pixel: well over half blocked
+  // Far from the shadow line the ground is fully lit, and darker ground pixels are darker in beauty.
+  const size_t lit = size_t(row) * 200 + size_t(column_of(-0.5f, 2.0f, 200));
+  EXPECT_FLOAT_EQ(out.visibility[lit], 1.0f);
+  EXPECT_LT(out.rgba[4 * (size_t(row) * 200 + size_t(darkest))], out.rgba[4 * lit]);
+}
+
+TEST(Render, MeshBetweenLightAndHairDarkensExactlyTheHairBehindIt) {
+  // A dense sheet of hair at z = 0 and an opaque square over x in [-0.25, 0.25] at z = 0.3; the sun
+  // travels straight down. Every method must give V = 0 under the square and V = 1 elsewhere on the
+  // sheet (no hair lies in front of the sheet).
+  hs::Strands sheet = make_sheet(0.0f, 0.5f, 0.01f, 0.002f, 0.8f, 0.5f, 11);
+  hs::Mesh occluder = quad(-0.25f, 0.25f, -0.6f, 0.6f, 0.3f);
+  for (hs::Method m : hs::all_methods()) {
+    hs::cpu::BuildRequest req;
+    req.hair = {&sheet};
+    req.meshes = {&occluder};
+    req.light.type = hs::LightType::Sun;
+    req.light.direction = {0.0f, 0.0f, -1.0f};
+    req.method = m;
+    req.settings.shadow_resolution = 128;
+    const hs::VisibilityMap map = hs::cpu::build_visibility(req);
+    for (float x : {-0.2f, -0.1f, 0.0f, 0.15f, 0.2f})
+      EXPECT_EQ(map.transmittance({x, 0.003f, 0.0f}), 0.0f) << hs::method_name(m) << " x=" << x;
+    // Outside, away from the square's edge by more than the bilinear footprint (2 texels = 1.6 cm).
+    for (float x : {-0.45f, -0.3f, 0.3f, 0.45f})
+      EXPECT_EQ(map.transmittance({x, 0.003f, 0.0f}), 1.0f) << hs::method_name(m) << " x=" << x;
+    // Hair fragments behind the mesh are dropped before any method sees them, and the receiver
+    // points on the mesh itself are not shadowed by it (mesh_bias).
+    EXPECT_EQ(map.transmittance({0.0f, 0.0f, 0.3f}), 1.0f) << hs::method_name(m);
+  }
+}
+
+TEST(Render, ClusteredOitMatchesTheSortedReference) {
+  // A cloud of curly strands seen from the side, many layers deep. The sorted reference composites
+  // every pixel's fragments in depth order; the eye-space clustering (K = 4) must stay within the
+  // bounds below, which were set from measurement with margin (the measured values are printed).
+  hs::Scene scene;
+  hs::Strands cloud = scaled(hs_test::make_cloud(600, 12, 7, 0.0015f, 0.6f), 0.3f);
+  scene.hair.push_back(hair_object(cloud));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.3f, 1.0f, -0.5f))));
+  hs::Camera cam;
+  cam.camera_to_world = glm::inverse(glm::lookAt(glm::vec3(0.0f, -1.5f, 0.0f), glm::vec3(0.0f), glm::vec3(0, 0, 1)));
+  cam.clip_start = 0.1f;
+  cam.clip_end = 10.0f;
+  scene.camera = cam;
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = 160;
+  rs.height = 120;
+  hs::Settings st;
+  st.shadow_resolution = 256;
+  rs.oit = "sorted";
+  const hs::render::RenderOutput ref = hs::render::render(scene, rs, st);
+  rs.oit = "clustered";
+  const hs::render::RenderOutput out = hs::render::render(scene, rs, st);
+  double sum = 0.0, worst = 0.0;
+  size_t n = 0, covered = 0;
+  for (size_t p = 0; p < ref.hair_alpha.size(); ++p) {
+    // Total hair alpha is exact in both (it is exp of the order-independent sum of b).
+    ASSERT_NEAR(out.hair_alpha[p], ref.hair_alpha[p], 1e-5f) << "pixel " << p;
+    if (ref.hair_alpha[p] < 0.01f) continue;
+    ++covered;
+    for (int c = 0; c < 3; ++c) {
+      const double e = std::fabs(double(out.rgba[4 * p + size_t(c)]) - double(ref.rgba[4 * p + size_t(c)]));
+      sum += e, worst = std::max(worst, e), ++n;
+    }
+  }
+  ASSERT_GT(covered, 2000u);  // the cloud covers a good part of the frame: the test has teeth
+  const double mae = sum / double(n);
+  std::printf("clustered OIT against sorted: mean |error| %.5f, max %.5f over %zu covered pixels\n", mae, worst,
+              covered);
+  const bool ok = mae < 0.003 && worst < 0.06;  // measured 0.0009 and 0.019 (K = 4)
+  EXPECT_TRUE(ok) << "mae " << mae << ", max " << worst;
+  if (!ok) write_failure_images("clustered_oit", out, ref);
+}
+
+TEST(Render, SubPixelStrandCoverageIsProportionalToWidth) {
+  // One straight strand across the image under an orthographic camera, 0.1 and 0.2 pixels wide:
+  // summed across a column, hair alpha equals width x opacity (the prefilter is normalised), and
+  // moving the strand by sub-pixel steps does not change it (no shimmer).
+  const auto column_sum = [](float width_px, float offset_px) {
+    hs::Scene scene;
+    const float scale = 2.0f;            // metres across 200 pixels: 1 cm per pixel
+    const float y = offset_px * 0.01f;   // sub-pixel offset of the strand
+    hs::Strands s;
+    hs_test::add_strand(s, {{-1.5f, y, 0.0f}, {1.5f, y, 0.0f}}, 0.5f * width_px * 0.01f, 1.0f);
+    scene.hair.push_back(hair_object(s));
+    scene.camera = ortho_camera_looking_down(1.0f, scale);
+    scene.has_camera = true;
+    hs::RenderSettings rs;
+    rs.width = rs.height = 200;
+    const hs::render::RenderOutput out = hs::render::render(scene, rs, hs::Settings{});
+    double sum = 0.0;
+    for (int row = 0; row < 200; ++row) sum += out.hair_alpha[size_t(row) * 200 + 100];
+    return sum;
+  };
+  for (float offset : {0.0f, 0.25f, 0.5f, 0.75f}) {
+    const double thin = column_sum(0.1f, offset), thick = column_sum(0.2f, offset);
+    // 2%: sampling a sigma = 0.5 px Gaussian at unit spacing sums to its integral within
+    // 2 exp(-2 pi^2 sigma^2) = 1.4% (Poisson summation), plus the 0.27% truncation at 3 sigma.
+    EXPECT_NEAR(thin, 0.1, 0.002) << "offset " << offset;
+    EXPECT_NEAR(thick, 0.2, 0.004) << "offset " << offset;
+    // Alpha composes as 1 - prod(1 - a), so doubling the width slightly less than doubles it.
+    EXPECT_NEAR(thick / thin, 2.0, 0.04) << "offset " << offset;
+  }
+}
+
+TEST(Render, ExrChannelsAndAttributesRoundTrip) {
+  hs::Scene scene;
+  scene.hair.push_back(hair_object(make_sheet(0.0f, 0.3f, 0.01f, 0.002f, 0.7f)));
+  scene.meshes.push_back(quad(-0.5f, 0.5f, -0.5f, 0.5f, -0.2f));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.2f, 0.1f, -1.0f))));
+  scene.camera = ortho_camera_looking_down(2.0f, 1.2f);
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = 64;
+  rs.height = 48;
+  hs::Settings st;
+  st.shadow_resolution = 128;
+  const hs::render::RenderOutput out = hs::render::render(scene, rs, st);
+  const std::string path = tmp_path("roundtrip.exr");
+  hs::io::write_exr(path, hs::render::render_image(out, {{"hairshadow/method", std::string("dc")}, {"hairshadow/k", 4}}));
+  const hs::io::FlatImage back = hs::io::read_exr(path);
+  ASSERT_EQ(back.width, 64);
+  ASSERT_EQ(back.height, 48);
+  const auto channel = [&](const std::string& name) -> const std::vector<float>& {
+    for (const auto& c : back.channels)
+      if (c.name == name) return c.pixels;
+    ADD_FAILURE() << "missing channel " << name;
+    static const std::vector<float> none;
+    return none;
+  };
+  // FLOAT channels are stored as 32-bit: bit-exact.
+  const std::vector<float>& R = channel("R");
+  const std::vector<float>& A = channel("A");
+  ASSERT_EQ(R.size(), size_t(64 * 48));
+  for (size_t i = 0; i < R.size(); ++i) {
+    ASSERT_EQ(R[i], out.rgba[4 * i]);
+    ASSERT_EQ(A[i], out.rgba[4 * i + 3]);
+  }
+  EXPECT_EQ(channel("Z"), out.depth);
+  EXPECT_EQ(channel("HairAlpha"), out.hair_alpha);
+  EXPECT_EQ(channel("HairVisibility"), out.visibility);
+  bool method = false, k = false, timing = false;
+  for (const auto& a : back.attributes) {
+    if (a.name == "hairshadow/method") method = std::get<std::string>(a.value) == "dc";
+    if (a.name == "hairshadow/k") k = std::get<int>(a.value) == 4;
+    if (a.name == "hairshadow/shadow_ms") timing = std::get<double>(a.value) > 0.0;
+  }
+  EXPECT_TRUE(method && k && timing);
+}
+
+TEST(Render, DeepExportRoundTripsTheVisibilityFunction) {
+  hs::Strands cloud = scaled(hs_test::make_cloud(200, 10, 3, 0.002f, 0.6f), 0.2f);
+  hs::Mesh floor = quad(-0.5f, 0.5f, -0.5f, 0.5f, -0.35f);
+  for (hs::Method m : {hs::Method::Dc, hs::Method::Exact, hs::Method::Dom, hs::Method::Uniform}) {
+    hs::cpu::BuildRequest req;
+    req.hair = {&cloud};
+    req.meshes = {&floor};
+    req.light.direction = {0.1f, 0.2f, -1.0f};
+    req.method = m;
+    req.settings.shadow_resolution = 32;
+    const hs::VisibilityMap map = hs::cpu::build_visibility(req);
+    const std::string path = tmp_path(std::string("deep_") + hs::method_name(m) + ".exr");
+    hs::io::write_deep_exr(path, hs::render::deep_visibility_image(map));
+    const hs::io::DeepImage back = hs::io::read_deep_exr(path);
+    ASSERT_EQ(back.width, 32);
+    const float near = map.view.near_z(), span = map.view.far_z() - near;
+    double worst = 0.0;
+    for (int y = 0; y < 32; ++y)
+      for (int x = 0; x < 32; ++x)
+        for (float s = -0.05f; s <= 1.3f; s += 0.0137f) {
+          const size_t i = size_t(y) * 32 + size_t(x);
+          float v = std::exp(-map.texel_optical_depth(x, y, s));
+          if (s > map.opaque_depth[i]) v = 0.0f;
+          const float back_v = hs::render::deep_transmittance(back, i, near + s * span);
+          worst = std::max(worst, double(std::fabs(back_v - v)));
+        }
+    // 2e-5: alpha is stored as float and (1 - A)^f is re-derived from it; bins with large optical
+    // depth are split, so no sample's alpha rounds to 1.
+    EXPECT_LT(worst, 2e-5) << hs::method_name(m);
+  }
+}
+
+TEST(Render, CameraFramesAsBlenderDoes) {
+  // 50 mm on a 36 mm sensor, 1920 x 1080, sensor fit auto (horizontal): a point at view angle
+  // tan = x/z lands at 960 + tan * 50/36 * 1920 pixels; Y is flipped (row 0 at the top).
+  hs::Camera c;  // at the origin looking down -Z
+  const hs::RasterProjection p = hs::render::camera_projection(c, 1920, 1080);
+  float x, y;
+  p.to_pixel({0.36f, 0.18f, -2.0f}, 2.0f, x, y);
+  EXPECT_NEAR(x, 960.0f + 0.18f * 50.0f / 36.0f * 1920.0f, 1e-2f);
+  EXPECT_NEAR(y, 540.0f - 0.09f * 50.0f / 36.0f * 1920.0f, 1e-2f);
+  // Portrait image with AUTO fit: the sensor width spans the (larger) height.
+  const hs::RasterProjection q = hs::render::camera_projection(c, 1080, 1920);
+  q.to_pixel({0.36f, 0.0f, -2.0f}, 2.0f, x, y);
+  EXPECT_NEAR(x, 540.0f + 0.18f * 50.0f / 36.0f * 1920.0f, 1e-2f);
+  // Shift is in units of the fit dimension; ortho scale spans the fit dimension.
+  c.shift_x = 0.1f;
+  c.type = hs::CameraType::Orthographic;
+  c.ortho_scale = 4.0f;
+  const hs::RasterProjection o = hs::render::camera_projection(c, 1920, 1080);
+  o.to_pixel({1.0f, 0.0f, -3.0f}, 3.0f, x, y);
+  EXPECT_NEAR(x, 960.0f + 1.0f / 4.0f * 1920.0f - 0.1f * 1920.0f, 1e-2f);
+  c.clip_start = 0.0f;
+  EXPECT_THROW(hs::render::camera_projection(c, 10, 10), hs::Error);
+}
+
+TEST(Render, HairColourFollowsCyclesPrincipledHair) {
+  // Direct colouring round-trips through Cycles' sigma_from_reflectance.
+  const glm::vec3 c(0.6f, 0.35f, 0.2f);
+  const glm::vec3 back = hs::render::reflectance_from_sigma(hs::render::sigma_from_reflectance(c, 0.3f), 0.3f);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(back[i], c[i], 1e-5f);  // float log/exp round trip
+  // Melanin: more melanin is darker, redness shifts toward red, zero melanin is (nearly) white.
+  hs::HairMaterial m;
+  m.mode = hs::HairMaterial::Mode::Melanin;
+  m.melanin = 0.0f;
+  EXPECT_GT(hs::render::hair_color(m).z, 0.99f);
+  m.melanin = 0.8f;
+  m.melanin_redness = 0.0f;
+  const glm::vec3 dark = hs::render::hair_color(m);
+  m.melanin_redness = 1.0f;
+  const glm::vec3 red = hs::render::hair_color(m);
+  EXPECT_LT(dark.x, 0.3f);
+  EXPECT_GT(red.x / red.z, dark.x / dark.z);
+}
+
+TEST(Render, RefusesEmptyScenesAndMissingCameras) {
+  hs::Scene scene;
+  EXPECT_THROW(hs::render::render(scene, hs::RenderSettings{}, hs::Settings{}), hs::Error);
+  scene.hair.push_back(hair_object(make_sheet(0.0f, 0.3f, 0.05f, 0.002f, 0.7f)));
+  try {
+    hs::render::render(scene, hs::RenderSettings{}, hs::Settings{});
+    FAIL() << "a scene without a camera must be refused";
+  } catch (const hs::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera"), std::string::npos) << e.what();
+  }
+}
