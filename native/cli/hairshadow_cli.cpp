@@ -229,7 +229,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
 // ---- render and export-deep ----------------------------------------------------------------------
 struct SceneInputs {
   std::string scene;
-  std::string out, png;
+  std::string out, png, visibility_png;
   std::string method, oit;
   int width = 0, height = 0, shadow_res = 0;
   std::vector<std::string> sets;
@@ -278,6 +278,16 @@ int run_render(const SceneInputs& in) {
       {"hairshadow/frame_ms", frame_ms}};
   hs::io::write_exr(in.out, hs::render::render_image(out, attrs));
   if (!in.png.empty()) hs::io::write_png_preview(in.png, out.width, out.height, out.rgba.data());
+  if (!in.visibility_png.empty()) {
+    // The HairVisibility AOV as grey over black: white is unshadowed, where anything was drawn.
+    std::vector<float> grey(out.rgba.size());
+    for (size_t i = 0; i < out.visibility.size(); ++i) {
+      const float a = out.rgba[4 * i + 3];
+      grey[4 * i] = grey[4 * i + 1] = grey[4 * i + 2] = out.visibility[i] * a;
+      grey[4 * i + 3] = 1.0f;
+    }
+    hs::io::write_png_preview(in.visibility_png, out.width, out.height, grey.data());
+  }
   std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2, OIT %s\n", in.scene.c_str(), out.width, out.height,
               f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution, f.render.oit.c_str());
   for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
@@ -345,6 +355,7 @@ int main(int argc, char** argv) {
   CLI::App* render = app.add_subcommand("render", "Render a scene file to OpenEXR (and a PNG preview)");
   add_scene_inputs(*render, render_in);
   render->add_option("--png", render_in.png, "Also write an 8-bit sRGB preview");
+  render->add_option("--visibility-png", render_in.visibility_png, "Also write the HairVisibility AOV as a grey PNG");
   render->add_option("--width", render_in.width, "Image width (overrides render.width)")->check(CLI::Range(1, 16384));
   render->add_option("--height", render_in.height, "Image height (overrides render.height)")->check(CLI::Range(1, 16384));
   render->add_option("--oit", render_in.oit, "Camera-view blending: clustered, sorted, or a method name");

@@ -103,7 +103,9 @@ std::vector<uint8_t> read_png_rgba8(const std::string& path, int* width, int* he
                 std::to_string(kMaxImageDimension));
   }
   image.format = PNG_FORMAT_RGBA;
-  std::vector<uint8_t> pixels(PNG_IMAGE_SIZE(image));
+  // Sized in size_t: PNG_IMAGE_SIZE multiplies in 32 bits and wraps above 4 GiB (libpng itself
+  // then refuses the read as too large instead of overrunning).
+  std::vector<uint8_t> pixels(size_t(image.width) * size_t(image.height) * 4);
   if (png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr) == 0) {
     fail(Status::Io, std::string(kFn) + ": cannot read " + quoted(path) + ": " + image.message);
   }

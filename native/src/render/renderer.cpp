@@ -20,6 +20,7 @@ namespace hs::render {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
+constexpr float kMaxShadedOpticalDepth = 14.0f;  // exp(-14) = 8e-7
 
 // Irradiance (W/m^2, Blender's units) a light delivers at p, and the direction towards it.
 float light_irradiance(const SceneLight& l, const glm::vec3& p, glm::vec3& to_light) {
@@ -277,14 +278,6 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       std::vector<float> acc(n_pixels * 6, 0.0f);
       const int K = eye.layers;
       run.geometry("resolve", [&](const cpu::Fragment& f) {
-        const uint32_t p0 = raster.segment_first_point(f.segment);
-        const glm::vec3& A = hair.world[p0];
-        const glm::vec3& B = hair.world[p0 + 1];
-        const glm::vec3 P = A + f.t * (B - A);
-        const glm::vec3 T = glm::normalize(B - A);
-        const HairShading& hs = hair.shading[hair.point_object[p0]];
-        const glm::vec3 E = to_eye(P);
-        const Lit lit = shade(P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
         float T_front;
         if (oit == Method::Exact) {
           // Strictly in front: the sorted reference composites over the fragments before this one.
@@ -295,14 +288,25 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
         } else {
           T_front = eye.texel_optical_depth(int(f.texel % uint32_t(rs.width)), int(f.texel / uint32_t(rs.width)), f.depth);
         }
-        const float w = f.a * std::exp(-T_front);
         float* a = &acc[size_t(f.texel) * 6];
+        if (T_front + f.b >= 0.69314718f) a[5] = a[5] == 0.0f ? f.depth + 1.0f : std::min(a[5], f.depth + 1.0f);
+        // Fragments behind an optical depth of 14 from the camera carry weight below 1e-6 each:
+        // they are not shaded (in dense hair that is most of them) and left out of the weights.
+        if (T_front > kMaxShadedOpticalDepth) return;
+        const float w = f.a * std::exp(-T_front);
+        const uint32_t p0 = raster.segment_first_point(f.segment);
+        const glm::vec3& A = hair.world[p0];
+        const glm::vec3& B = hair.world[p0 + 1];
+        const glm::vec3 P = A + f.t * (B - A);
+        const glm::vec3 T = glm::normalize(B - A);
+        const HairShading& hs = hair.shading[hair.point_object[p0]];
+        const glm::vec3 E = to_eye(P);
+        const Lit lit = shade(P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
         a[0] += w * (lit.radiance.x + rs.ambient * hs.color.x);
         a[1] += w * (lit.radiance.y + rs.ambient * hs.color.y);
         a[2] += w * (lit.radiance.z + rs.ambient * hs.color.z);
         a[3] += w;
         a[4] += w * lit.visibility;
-        if (T_front + f.b >= 0.69314718f) a[5] = a[5] == 0.0f ? f.depth + 1.0f : std::min(a[5], f.depth + 1.0f);
       });
       (void)K;
       // Total hair opacity is exact in every mode (sum b is order-independent); the weights only
