@@ -23,11 +23,15 @@ test: build
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j $(JOBS)
 
 # The main job, until the Blender engine takes it over: evaluate every method on the Sintel groom
-# against the exact reference, then benchmark their cost against a plain depth map.
+# against the exact reference, benchmark their cost against a plain depth map, then render the
+# Sintel example (hair and head, key and rim light) to EXR and PNG.
 demo: build
 	@test -f $(SINTEL)/sintel_hair.tfx || { echo "demo: Sintel data not found in $(SINTEL) (set SINTEL=...)"; exit 1; }
 	$(BUILD_DIR)/hairshadow eval --hair $(SINTEL)/sintel_hair.tfx --up y --methods all
-	$(BUILD_DIR)/hairshadow bench --hair $(SINTEL)/sintel_hair.tfx --up y --methods all --repeats 5
+	$(BUILD_DIR)/hairshadow bench --hair $(SINTEL)/sintel_hair.tfx --up y --methods all --repeats 3
+	@mkdir -p out
+	$(BUILD_DIR)/hairshadow render examples/sintel.json -o out/sintel.exr --png out/sintel.png \
+	  --visibility-png out/sintel_visibility.png
 
 bench: build
 	$(BUILD_DIR)/hairshadow bench --hair $(SINTEL)/sintel_hair.tfx --up y --methods all --repeats 9
