@@ -74,6 +74,7 @@ def main():
     ap.add_argument("--sintel", default="../shared/data/sintel")
     ap.add_argument("--quick", action="store_true", help="fewer resolutions and repeats")
     a = ap.parse_args()
+    os.makedirs("out", exist_ok=True)
     cli = os.path.join(a.build, "hairshadow")
     hair = ["--hair", os.path.join(a.sintel, "sintel_hair.tfx"), "--up", "y"]
     resolutions = [512, 1024] if a.quick else [256, 512, 1024, 2048]
@@ -142,6 +143,30 @@ def main():
             lines.append(f"| `{m}` | {e['median_ms']:.1f} | {e['min_ms']:.1f} | {e['max_ms']:.1f} | "
                          f"{e['ratio_to_depth']:.2f} | {passes} |")
         lines.append("")
+    # ---- the camera view ----------------------------------------------------------------------------
+    scene = "examples/sintel.json"
+    if os.path.exists(os.path.join(a.sintel, "sintel_head.obj")):
+        r = run(cli, ["render", scene, "-o", "out/results_sintel.exr", "--png", "docs/sintel.png",
+                      "--visibility-png", "docs/sintel_visibility.png", "--oit-error", "--json"])
+        lines += ["## Rendering the Sintel example (CPU backend)", "",
+                  f"`hairshadow render {scene}`: {r['width']}×{r['height']}, {r['lights']} lights (key sun and rim "
+                  f"point light), `{r['method']}` shadows at {r['shadow_resolution']}², eye-space clustering (K = 4) "
+                  "for blending. One frame, timed in one run:", "",
+                  "| stage | ms |", "|---|---|"]
+        for name, ms in r["timings_ms"].items():
+            lines.append(f"| {name} | {ms:.1f} |")
+        lines += [f"| **shadow maps** | **{r['shadow_ms']:.1f}** |", f"| **camera view** | **{r['camera_ms']:.1f}** |",
+                  f"| **frame** | **{r['frame_ms']:.1f}** |", "",
+                  f"Camera fragments per eye pass: {r['camera_fragments']:,}.", "",
+                  "Order-independent blending against the fully sorted reference (`--oit sorted`: every pixel's "
+                  "fragments sorted by depth and composited front to back), over the linear premultiplied RGBA of "
+                  f"{r['oit_error']['values']:,} covered channel values: mean |error| {r['oit_error']['mae']:.5f}, "
+                  f"RMS {r['oit_error']['rmse']:.5f}, max {r['oit_error']['max']:.4f}. The sorted reference's camera "
+                  f"view took {r['oit_error']['sorted_camera_ms']:.1f} ms.", "",
+                  "![Sintel rendered by hairshadow](sintel.png)", "",
+                  "![HairVisibility AOV (white = unshadowed)](sintel_visibility.png)", "",
+                  "*Sintel* © Blender Foundation (CC-BY), via Ben Dansie's \"Sintel Lite\"; the groom resampled by "
+                  "frostbitten-hair-webgpu.", ""]
     with open("docs/RESULTS.md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote docs/RESULTS.md and docs/error_vs_resolution.svg")

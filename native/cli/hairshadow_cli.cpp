@@ -234,6 +234,7 @@ struct SceneInputs {
   int width = 0, height = 0, shadow_res = 0;
   std::vector<std::string> sets;
   bool oit_error = false;
+  bool json = false;
   int light = 0;
 };
 
@@ -288,12 +289,22 @@ int run_render(const SceneInputs& in) {
     }
     hs::io::write_png_preview(in.visibility_png, out.width, out.height, grey.data());
   }
-  std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2, OIT %s\n", in.scene.c_str(), out.width, out.height,
-              f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution, f.render.oit.c_str());
-  for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
-  std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
-              "= camera view", out.camera_ms, "= frame", frame_ms);
-  std::printf("wrote %s%s%s\n", in.out.c_str(), in.png.empty() ? "" : " and ", in.png.c_str());
+  nlohmann::ordered_json j;
+  if (in.json) {
+    j["width"] = out.width, j["height"] = out.height, j["lights"] = f.scene.lights.size();
+    j["method"] = f.render.method, j["oit"] = f.render.oit, j["shadow_resolution"] = f.settings.shadow_resolution;
+    j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
+    j["camera_fragments"] = out.camera_stats.fragments;
+    for (const hs::render::RenderTiming& t : out.timings) j["timings_ms"][t.name] = t.ms;
+  } else {
+    std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2, OIT %s\n", in.scene.c_str(), out.width,
+                out.height, f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution,
+                f.render.oit.c_str());
+    for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
+    std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
+                "= camera view", out.camera_ms, "= frame", frame_ms);
+    std::printf("wrote %s%s%s\n", in.out.c_str(), in.png.empty() ? "" : " and ", in.png.c_str());
+  }
   if (in.oit_error) {
     hs::RenderSettings sorted = f.render;
     sorted.oit = "sorted";
@@ -305,10 +316,16 @@ int run_render(const SceneInputs& in) {
       const double e = std::fabs(double(out.rgba[i]) - double(ref.rgba[i]));
       sum += e, sum2 += e * e, worst = std::max(worst, e), ++n;
     }
-    std::printf("OIT error of '%s' against the sorted reference over %zu covered channel values: mean %.5f, rms "
-                "%.5f, max %.5f (linear premultiplied RGBA)\n",
-                f.render.oit.c_str(), n, n ? sum / double(n) : 0.0, n ? std::sqrt(sum2 / double(n)) : 0.0, worst);
+    const double mae = n ? sum / double(n) : 0.0, rms = n ? std::sqrt(sum2 / double(n)) : 0.0;
+    if (in.json) {
+      j["oit_error"] = {{"mae", mae}, {"rmse", rms}, {"max", worst}, {"values", n}, {"sorted_camera_ms", ref.camera_ms}};
+    } else {
+      std::printf("OIT error of '%s' against the sorted reference over %zu covered channel values: mean %.5f, rms "
+                  "%.5f, max %.5f (linear premultiplied RGBA); sorted camera view %.1f ms\n",
+                  f.render.oit.c_str(), n, mae, rms, worst, ref.camera_ms);
+    }
   }
+  if (in.json) std::cout << j.dump(2) << std::endl;
   return 0;
 }
 
@@ -360,6 +377,7 @@ int main(int argc, char** argv) {
   render->add_option("--height", render_in.height, "Image height (overrides render.height)")->check(CLI::Range(1, 16384));
   render->add_option("--oit", render_in.oit, "Camera-view blending: clustered, sorted, or a method name");
   render->add_flag("--oit-error", render_in.oit_error, "Also render the sorted reference and print the OIT error");
+  render->add_flag("--json", render_in.json, "Print timings (and the OIT error) as one JSON object");
   CLI::App* deep = app.add_subcommand("export-deep", "Write a light's visibility map as a deep OpenEXR image");
   add_scene_inputs(*deep, deep_in);
   deep->add_option("--light", deep_in.light, "Light index in the scene file")->required();

@@ -8,6 +8,7 @@
 #include <initializer_list>
 #include <limits>
 #include <memory>
+#include <set>
 #include <system_error>
 #include <utility>
 #include <vector>
@@ -62,7 +63,11 @@ constexpr Range kUnit{0.0, 1.0, false, false};
 // The value as it appears in the file, shortened, for "got ..." in messages.
 std::string shown(const json& value) {
   std::string text = value.dump();
-  if (text.size() > 40) text = text.substr(0, 37) + "...";
+  if (text.size() > 40) {
+    size_t cut = 37;
+    while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // whole UTF-8 only
+    text = text.substr(0, cut) + "...";
+  }
   return text;
 }
 
@@ -83,27 +88,28 @@ class SceneParser {
     out.path = name_;
     expect_object(root, "");
     check_keys(root, "", {"hair", "meshes", "lights", "camera", "render", "settings"});
-    if (const json* hair = find(root, "hair")) {
-      expect_array(*hair, "hair");
-      for (size_t i = 0; i < hair->size(); ++i)
-        out.scene.hair.push_back(hair_object((*hair)[i], index_path("hair", i)));
-    }
-    if (const json* meshes = find(root, "meshes")) {
-      expect_array(*meshes, "meshes");
-      for (size_t i = 0; i < meshes->size(); ++i)
-        out.scene.meshes.push_back(mesh((*meshes)[i], index_path("meshes", i)));
+    // The cheap sections first, so that a typo there is reported before any geometry is loaded.
+    if (const json* settings = find(root, "settings")) out.settings = shadow_settings(*settings, "settings");
+    if (const json* render = find(root, "render")) out.render = render_settings(*render, "render");
+    if (const json* camera = find(root, "camera")) {
+      out.scene.camera = this->camera(*camera, "camera");
+      out.scene.has_camera = true;
     }
     if (const json* lights = find(root, "lights")) {
       expect_array(*lights, "lights");
       for (size_t i = 0; i < lights->size(); ++i)
         out.scene.lights.push_back(light((*lights)[i], index_path("lights", i)));
     }
-    if (const json* camera = find(root, "camera")) {
-      out.scene.camera = this->camera(*camera, "camera");
-      out.scene.has_camera = true;
-    }
-    if (const json* render = find(root, "render")) out.render = render_settings(*render, "render");
-    if (const json* settings = find(root, "settings")) out.settings = shadow_settings(*settings, "settings");
+    const json* hair = find(root, "hair");
+    const json* meshes = find(root, "meshes");
+    if (hair) expect_array(*hair, "hair");
+    if (meshes) expect_array(*meshes, "meshes");
+    if (meshes)
+      for (size_t i = 0; i < meshes->size(); ++i)
+        out.scene.meshes.push_back(mesh((*meshes)[i], index_path("meshes", i)));
+    if (hair)
+      for (size_t i = 0; i < hair->size(); ++i)
+        out.scene.hair.push_back(hair_object((*hair)[i], index_path("hair", i)));
     return out;
   }
 
@@ -282,12 +288,11 @@ class SceneParser {
       error(path, "expected 16 numbers (column-major) or {\"translate\", \"rotate_deg\", \"scale\"}, got " +
                       shown(v));
     }
-    const double det = glm::determinant(glm::dmat3(m));
-    if (!(std::fabs(det) > 0.0) || !std::isfinite(det))
-      error(path, "the transform is singular (determinant 0)");
     for (int c = 0; c < 4; ++c)
       for (int r = 0; r < 4; ++r)
         if (!std::isfinite(float(m[c][r]))) error(path, "the transform overflows float");
+    if (!(std::fabs(glm::determinant(glm::dmat3(m))) > 0.0))
+      error(path, "the transform is singular (determinant 0)");
     return m;
   }
 
@@ -426,16 +431,15 @@ class SceneParser {
       if (!(length > 0.0)) error(key_path(path, "look_at"), "equals \"position\"");
       light.view.direction = glm::vec3(to / length);
     }
-    if (const json* res = find(v, "shadow_resolution"))
-      light.view.shadow_resolution =
-          integer(*res, key_path(path, "shadow_resolution"), 0, kMaxShadowResolution,
-                  "0 (the default) or an integer in [" + std::to_string(kMinShadowResolution) + ", " +
-                      std::to_string(kMaxShadowResolution) + "]");
-    if (light.view.shadow_resolution != 0 && light.view.shadow_resolution < kMinShadowResolution)
-      error(key_path(path, "shadow_resolution"), "expected 0 (the default) or an integer in [" +
-                                                     std::to_string(kMinShadowResolution) + ", " +
-                                                     std::to_string(kMaxShadowResolution) + "], got " +
-                                                     std::to_string(light.view.shadow_resolution));
+    if (const json* res = find(v, "shadow_resolution")) {
+      const std::string rpath = key_path(path, "shadow_resolution");
+      const std::string expected = "0 (the default) or an integer in [" +
+                                   std::to_string(kMinShadowResolution) + ", " +
+                                   std::to_string(kMaxShadowResolution) + "]";
+      light.view.shadow_resolution = integer(*res, rpath, 0, kMaxShadowResolution, expected);
+      if (light.view.shadow_resolution != 0 && light.view.shadow_resolution < kMinShadowResolution)
+        error(rpath, "expected " + expected + ", got " + shown(*res));
+    }
 
     LightShading& s = light.shading;
     s.color = color_or(v, path, "color", s.color);
@@ -530,7 +534,7 @@ class SceneParser {
       r.oit = choice(*oit, key_path(path, "oit"), {"clustered", "sorted"}) == 0 ? "clustered" : "sorted";
     if (const json* k = find(v, "oit_clusters"))
       r.oit_clusters = integer(*k, key_path(path, "oit_clusters"), 1, 8);
-    r.camera_filter = real_or(v, path, "camera_filter", Range{0.0, 64.0, true, false}, r.camera_filter);
+    r.camera_filter = real_or(v, path, "camera_filter", Range{0.0, 8.0, true, false}, r.camera_filter);
     return r;
   }
 
@@ -551,12 +555,64 @@ class SceneParser {
   std::string base_dir_;
 };
 
+// nlohmann keeps the last of two equal keys without a word; a repeated "power" is as much a trap
+// as a misspelt one, so the parse events are followed to refuse it with its JSON path.
+class DuplicateKeyCheck {
+ public:
+  explicit DuplicateKeyCheck(const std::string& name) : name_(name) {}
+
+  void event(json::parse_event_t event, const json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start: frames_.push_back({false, 0, {}, {}}); break;
+      case json::parse_event_t::array_start: frames_.push_back({true, 0, {}, {}}); break;
+      case json::parse_event_t::key: {
+        Frame& top = frames_.back();
+        top.key = parsed.get<std::string>();
+        if (!top.keys.insert(top.key).second)
+          fail(Status::InvalidArgument, (name_.empty() ? "" : name_ + ": ") + path() + ": duplicate key");
+        break;
+      }
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        frames_.pop_back();
+        next_element();
+        break;
+      case json::parse_event_t::value: next_element(); break;
+    }
+  }
+
+ private:
+  struct Frame {
+    bool array;
+    size_t index;     // arrays: the element being read
+    std::string key;  // objects: the latest key
+    std::set<std::string> keys;
+  };
+
+  void next_element() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+  }
+
+  std::string path() const {
+    std::string out;
+    for (const Frame& f : frames_) out = f.array ? index_path(out, f.index) : key_path(out, f.key);
+    return out;
+  }
+
+  std::string name_;
+  std::vector<Frame> frames_;
+};
+
 }  // namespace
 
 SceneFile parse_scene_json(const std::string& text, const std::string& base_dir, const std::string& name) {
   json root;
   try {
-    root = json::parse(text);
+    DuplicateKeyCheck check(name);
+    root = json::parse(text, [&check](int, json::parse_event_t event, json& parsed) {
+      check.event(event, parsed);
+      return true;
+    });
   } catch (const json::parse_error& e) {
     fail(Status::Io, name + ": malformed JSON at byte " + std::to_string(e.byte) + ": " + e.what());
   } catch (const json::exception& e) {  // e.g. a number too large for a double

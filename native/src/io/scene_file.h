@@ -18,7 +18,8 @@
 //                 "lens_mm": 50, "sensor_width_mm": 36, "sensor_height_mm": 24,
 //                 "sensor_fit": "auto"|"horizontal"|"vertical", "ortho_scale": 7.3142,
 //                 "shift": [0,0], "clip_start": 0.1, "clip_end": 100 },
-//     "render": { "width": 1280, "height": 720, "method": "dc", "ambient": 0.05, "background": [r,g,b] },
+//     "render": { "width": 1280, "height": 720, "method": "dc", "ambient": 0.05, "background": [r,g,b],
+//                 "oit": "clustered"|"sorted", "oit_clusters": 4, "camera_filter": 0.5 },
 //     "settings": { "shadow_resolution": 1024, ... any hs::param_names() entry }
 //   }
 //
@@ -55,9 +56,12 @@
 // melanin_redness and tint need melanin). Its opacity and radius_scale stay in HairMaterial; they
 // are not baked into the strands (the renderer applies them).
 //
+// Hair loading: "radius" and "opacity" are HairLoadOptions' defaults, used where the file has no
+// thickness or transparency of its own (.tfx: radius = "radius" x the strand's thickness).
+//
 // Paths inside the file are relative to the folder of the scene file (parse_scene_json: to
-// base_dir). Keys starting with "_" are comments and are skipped anywhere; any other unknown key
-// is an error, so a typo never passes silently.
+// base_dir). Keys starting with "_" are comments and are skipped anywhere; any other unknown key,
+// and any key given twice in one object, is an error, so a typo never passes silently.
 //
 // Errors (all hs::Error), each message "NAME: JSON.PATH: what", e.g.
 //   scene.json: lights[1].power: expected a number >= 0, got "bright"
