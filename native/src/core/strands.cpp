@@ -15,6 +15,13 @@ size_t Strands::segment_count() const {
   return n;
 }
 
+bool Strands::has_nonzero_segment() const {
+  for (size_t s = 0; s + 1 < offsets.size(); ++s)
+    for (uint32_t i = offsets[s]; i + 1 < offsets[s + 1]; ++i)
+      if (points[i] != points[i + 1]) return true;
+  return false;
+}
+
 void validate(const Strands& strands, const std::string& what) {
   const std::string prefix = what.empty() ? std::string() : what + ": ";
   if (strands.offsets.empty() || strands.offsets.front() != 0)

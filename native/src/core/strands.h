@@ -23,6 +23,7 @@ struct Strands {
   size_t strand_count() const { return offsets.empty() ? 0 : offsets.size() - 1; }
   size_t point_count() const { return points.size(); }
   size_t segment_count() const;         // sum over strands of max(0, points - 1)
+  bool has_nonzero_segment() const;     // some segment has length: the strands can cast a shadow
 };
 
 // Checks the invariants above and that every coordinate, radius and opacity is finite and in

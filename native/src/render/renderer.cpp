@@ -144,8 +144,10 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     const auto t_frame = cpu::Clock::now();
     HairScene hair = prepare_hair(scene);
     const std::vector<const Strands*> casters = hair.pointers();
+    // Hair made only of empty, one-point or zero-length strands draws and shadows nothing.
     size_t hair_segments = 0;
-    for (const Strands* s : casters) hair_segments += s->segment_count();
+    for (const Strands* s : casters)
+      if (s->has_nonzero_segment()) hair_segments += s->segment_count();
 
     // ---- one visibility map per light -----------------------------------------------------------
     std::vector<VisibilityMap> maps;
