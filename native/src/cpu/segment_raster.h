@@ -116,7 +116,9 @@ void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, i
   const float len2 = ex * ex + ey * ey;
   if (!(len2 > 1e-12f)) return;  // seen end-on or zero length: no projected area along the light
   const float len = std::sqrt(len2);
-  const float ux = ex / len, uy = ey / len;  // unit direction along the ribbon
+  const float inv_len = 1.0f / len;
+  const float ux = ex * inv_len, uy = ey * inv_len;  // unit direction along the ribbon
+  const bool perspective = p0.inv_z != 1.0f || p1.inv_z != 1.0f;
   const float max_half_width = 0.5f * std::max(p0.width, p1.width);
   const float reach = max_half_width + support_;
   const float inv_sigma = 1.0f / sigma_;
@@ -153,7 +155,7 @@ void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, i
       const float along = cx * ux + cy * uy;  // texels from p0 along the segment
       const float across = std::fabs(cx * uy - cy * ux);
       if (along < -support_ || along > len + support_ || across > reach) continue;  // float edge cases
-      const float t = std::min(std::max(along / len, 0.0f), 1.0f);
+      const float t = std::min(std::max(along * inv_len, 0.0f), 1.0f);
       const float half_width = 0.5f * (p0.width + t * (p1.width - p0.width));
       const float opacity = p0.opacity + t * (p1.opacity - p0.opacity);
       // Box (strand width) x box (segment length), both convolved with the Gaussian footprint.
@@ -165,11 +167,16 @@ void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, i
                                           texel::gaussian_cdf(cdf, -along * inv_sigma);
       const float a = opacity * cover_across * cover_along;
       if (a < kMinFragmentOpacity) continue;
-      // Perspective-correct depth at the nearest point: 1/z is linear in screen space.
-      const float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
-      const float depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
       Fragment f;
       f.texel = uint32_t(y) * uint32_t(width_) + uint32_t(x);
+      // Perspective-correct depth at the nearest point: 1/z is linear in screen space.
+      float depth;
+      if (perspective) {
+        const float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
+        depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
+      } else {
+        depth = p0.depth + t * (p1.depth - p0.depth);
+      }
       if (opaque_depth_ && depth > (*opaque_depth_)[f.texel]) continue;  // hidden behind a mesh
       f.depth = depth;
       f.a = a;

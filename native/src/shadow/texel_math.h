@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 namespace hs::texel {
 
@@ -21,8 +23,14 @@ inline float optical_weight(float a) {
   if (a < 0.1f)
     return a * (1.0f + a * (1.0f / 2.0f + a * (1.0f / 3.0f + a * (1.0f / 4.0f + a * (1.0f / 5.0f + a * (1.0f / 6.0f +
                a * (1.0f / 7.0f + a * (1.0f / 8.0f + a * (1.0f / 9.0f)))))))));
-  int e;
-  float m = std::frexp(1.0f - a, &e);  // 1 - a = m 2^e, m in [0.5, 1)
+  // 1 - a = m 2^e with m in [0.5, 1), read from the float's bits (1 - a >= 1e-4 is a normal float).
+  const float x = 1.0f - a;
+  uint32_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  int e = int((bits >> 23) & 0xffu) - 126;
+  bits = (bits & 0x807fffffu) | (126u << 23);
+  float m;
+  std::memcpy(&m, &bits, sizeof m);
   if (m < 0.70710678f) m *= 2.0f, --e;
   const float u = (m - 1.0f) / (m + 1.0f), u2 = u * u;
   const float ln_m = 2.0f * u * (1.0f + u2 * (1.0f / 3.0f + u2 * (0.2f + u2 * (1.0f / 7.0f + u2 * (1.0f / 9.0f)))));
