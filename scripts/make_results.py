@@ -151,7 +151,8 @@ def main():
         lines += ["## Rendering the Sintel example (CPU backend)", "",
                   f"`hairshadow render {scene}`: {r['width']}×{r['height']}, {r['lights']} lights (key sun and rim "
                   f"point light), `{r['method']}` shadows at {r['shadow_resolution']}², eye-space clustering (K = 4) "
-                  "for blending. One frame, timed in one run:", "",
+                  "for blending; strands of radius 0.15 mm and opacity 0.8 as the scene sets them. One frame, timed "
+                  "in one run:", "",
                   "| stage | ms |", "|---|---|"]
         for name, ms in r["timings_ms"].items():
             lines.append(f"| {name} | {ms:.1f} |")
