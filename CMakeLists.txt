@@ -41,6 +41,31 @@ target_link_libraries(hs_core PUBLIC glm::glm TBB::tbb nlohmann_json::nlohmann_j
 target_compile_definitions(hs_core PUBLIC GLM_FORCE_XYZW_ONLY HS_VERSION_STRING="${PROJECT_VERSION}")
 set_target_properties(hs_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
+# ---------------------------------------------------------------------------------------------
+# Vulkan compute backend (native/src/vulkan, shaders/): ON by default when the Vulkan headers
+# (libvulkan-dev) and glslc are found. The loader is opened at run time, never linked, so the
+# library still loads and runs on the CPU where Vulkan is missing.
+find_package(Vulkan QUIET)
+find_program(HS_GLSLC_EXECUTABLE NAMES glslc HINTS "${Vulkan_GLSLC_EXECUTABLE}")
+if(Vulkan_FOUND AND HS_GLSLC_EXECUTABLE)
+  set(HS_VULKAN_DEFAULT ON)
+else()
+  set(HS_VULKAN_DEFAULT OFF)
+endif()
+option(HS_ENABLE_VULKAN "Build the Vulkan compute backend (needs libvulkan-dev and glslc)" ${HS_VULKAN_DEFAULT})
+if(HS_ENABLE_VULKAN)
+  if(NOT Vulkan_FOUND OR NOT HS_GLSLC_EXECUTABLE)
+    message(FATAL_ERROR "HS_ENABLE_VULKAN is ON but the Vulkan headers or glslc are missing "
+                        "(Debian: apt-get install libvulkan-dev glslc), or configure with -DHS_ENABLE_VULKAN=OFF")
+  endif()
+  include(cmake/HsVulkanBackend.cmake)
+  hs_add_vulkan_backend(hs_core)
+  message(STATUS "hairshadow: Vulkan backend ON (Vulkan headers ${Vulkan_VERSION}, ${HS_GLSLC_EXECUTABLE})")
+else()
+  message(STATUS "hairshadow: Vulkan backend OFF (Vulkan headers found: ${Vulkan_FOUND}, glslc: ${HS_GLSLC_EXECUTABLE}); "
+                 "CPU backend only")
+endif()
+
 # The shared library exports the C API only (hidden visibility plus a version script).
 file(GLOB HS_API_SOURCES CONFIGURE_DEPENDS native/src/api/*.cpp)
 add_library(hairshadow SHARED ${HS_API_SOURCES})
@@ -81,6 +106,11 @@ if(HS_BUILD_TESTS)
   add_test(NAME example.minimal_c COMMAND hs_example_minimal)
 
   # The ctypes example: NumPy arrays handed over by pointer and stride, no copies in Python.
+  # The command line on bad input: clear errors (exit status 2), no crash, no hang.
+  if(HS_BUILD_CLI)
+    add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/test_cli.sh $<TARGET_FILE:hairshadow_cli>)
+  endif()
+
   # Debian's python3 (with python3-numpy, as Blender's add-on will use), not a PATH-first pyenv.
   set(HS_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with NumPy for the ctypes example test")
   add_test(NAME example.python_ctypes

@@ -117,8 +117,9 @@ struct Lit {
 RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings,
                     const std::atomic<bool>* cancel) {
   cpu::validate_settings(settings);
+  if (scene.hair.empty() && scene.meshes.empty())
+    fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
   if (!scene.has_camera) fail(Status::InvalidArgument, "render: the scene has no camera");
-  if (scene.hair.empty() && scene.meshes.empty()) fail(Status::InvalidArgument, "render: the scene is empty");
   if (rs.width < 1 || rs.height < 1 || rs.width > 16384 || rs.height > 16384)
     fail(Status::InvalidArgument, "render: image size must be in [1, 16384]");
   if (!(rs.camera_filter > 0.0f && rs.camera_filter <= 8.0f))

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The hairshadow command line on bad input: each case must exit with status 2 (a clear error), print
+# a message naming the problem, and never crash (status >= 128) or hang (timeout).
+# Usage: test_cli.sh path/to/hairshadow
+set -u
+cli="$1"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+passed=0
+failed=0
+
+expect_error() {  # expect_error "description" "substring of the message" args...
+  local what="$1" needle="$2"
+  shift 2
+  local out status
+  out=$(timeout 60 "$cli" "$@" 2>&1)
+  status=$?
+  if [ "$status" -eq 2 ] && grep -qF -- "$needle" <<<"$out"; then
+    passed=$((passed + 1))
+  else
+    failed=$((failed + 1))
+    echo "FAIL: $what: status $status, output: $out"
+  fi
+}
+
+printf 'HAIR' >"$tmp/truncated.hair"
+head -c 200 /dev/urandom >"$tmp/noise.tfx"
+printf '{"hair": [{"file": "nowhere.tfx"}]}' >"$tmp/missing_hair.json"
+printf '{"lights": [{"type": "sun", "power": "bright"}]}' >"$tmp/bad_power.json"
+printf '{"camera": {"type": "fisheye"}}' >"$tmp/bad_camera.json"
+printf '{"hair": [' >"$tmp/malformed.json"
+printf '{}' >"$tmp/empty.json"
+# A cyHair file with one strand of two points, one of them NaN.
+python3 - "$tmp/nan.hair" <<'PY'
+import struct, sys
+header = b"HAIR" + struct.pack("<4I5f", 1, 2, 2, 1, 0.0, 0.0, 1.0, 1.0, 1.0) + b"\0" * 88
+points = struct.pack("<6f", 0.0, 0.0, 0.0, float("nan"), 1.0, 0.0)
+open(sys.argv[1], "wb").write(header + points)
+PY
+# The same strand without the NaN: valid input for the option errors below.
+python3 - "$tmp/ok.hair" <<'PY'
+import struct, sys
+header = b"HAIR" + struct.pack("<4I5f", 1, 2, 2, 1, 0.0, 0.0, 1.0, 1.0, 1.0) + b"\0" * 88
+points = struct.pack("<6f", 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+open(sys.argv[1], "wb").write(header + points)
+PY
+
+expect_error "missing hair file" "cannot open" eval --hair "$tmp/none.tfx"
+expect_error "truncated cyHair file" "truncated.hair" eval --hair "$tmp/truncated.hair"
+expect_error "random bytes as TressFX" "noise.tfx" eval --hair "$tmp/noise.tfx"
+expect_error "NaN coordinate" "non-finite" eval --hair "$tmp/nan.hair"
+expect_error "shadow resolution 0" "shadow_resolution" eval --hair "$tmp/ok.hair" --shadow-res 0
+expect_error "unknown method" "unknown shadow method" eval --hair "$tmp/ok.hair" --methods dc,fancy
+expect_error "unknown parameter" "unknown parameter" bench --hair "$tmp/ok.hair" --set nope=1
+expect_error "bad light direction" "--light-dir" eval --hair "$tmp/ok.hair" --light-dir 1,2
+expect_error "scene: missing hair file" "hair[0].file" render "$tmp/missing_hair.json" -o "$tmp/o.exr"
+expect_error "scene: bad power" "lights[0].power" render "$tmp/bad_power.json" -o "$tmp/o.exr"
+expect_error "scene: bad camera type" "camera.type" render "$tmp/bad_camera.json" -o "$tmp/o.exr"
+expect_error "scene: malformed JSON" "malformed.json" render "$tmp/malformed.json" -o "$tmp/o.exr"
+expect_error "scene: empty" "empty" render "$tmp/empty.json" -o "$tmp/o.exr"
+expect_error "scene: missing file" "nowhere.json" render "$tmp/nowhere.json" -o "$tmp/o.exr"
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
