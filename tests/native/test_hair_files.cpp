@@ -1,7 +1,5 @@
 // Tests for the .tfx and .hair loaders on files built byte by byte in memory, plus the real
 // Sintel groom when the shared data folder is present.
-#include "io/hair_files.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -21,6 +19,7 @@
 
 #include "core/error.h"
 #include "core/strands.h"
+#include "io/hair_files.h"
 
 namespace {
 
@@ -116,7 +115,7 @@ std::vector<uint8_t> make_tfx(const TfxContent& content) {
 TfxContent two_strand_tfx() {
   TfxContent content;
   content.vertices_per_strand = 3;
-  content.positions = {{1.0f, 2.0f, 3.0f, 0.0f},   {1.0f, 2.5f, 3.25f, 1.0f}, {1.0f, 3.0f, 3.5f, 1.0f},
+  content.positions = {{1.0f, 2.0f, 3.0f, 0.0f},   {1.0f, 2.5f, 3.25f, 1.0f},   {1.0f, 3.0f, 3.5f, 1.0f},
                        {-1.0f, 0.5f, -2.0f, 0.0f}, {-1.5f, 0.75f, -2.0f, 1.0f}, {-2.0f, 1.0f, -2.0f, 1.0f}};
   return content;
 }
@@ -138,9 +137,9 @@ struct CyHairContent {
   uint32_t strand_count = 0;
   std::vector<uint16_t> segments;  // per strand; empty = absent (defaultSegments applies)
   std::vector<glm::vec3> points;
-  std::vector<float> thickness;      // per point; empty = absent
-  std::vector<float> transparency;   // per point; empty = absent
-  std::vector<glm::vec3> colors;     // per point; empty = absent
+  std::vector<float> thickness;     // per point; empty = absent
+  std::vector<float> transparency;  // per point; empty = absent
+  std::vector<glm::vec3> colors;    // per point; empty = absent
   uint32_t default_segments = 0;
   float default_thickness = 0.02f;
   float default_transparency = 0.25f;
@@ -176,9 +175,8 @@ CyHairContent three_strand_cyhair() {
   CyHairContent content;
   content.strand_count = 3;
   content.segments = {2, 0, 1};
-  content.points = {{0.0f, 1.0f, 2.0f}, {0.5f, 1.5f, 2.5f}, {1.0f, 2.0f, 3.0f},
-                    {4.0f, 5.0f, 6.0f},
-                    {-1.0f, -2.0f, -3.0f}, {-1.25f, -2.5f, -3.75f}};
+  content.points = {{0.0f, 1.0f, 2.0f}, {0.5f, 1.5f, 2.5f},    {1.0f, 2.0f, 3.0f},
+                    {4.0f, 5.0f, 6.0f}, {-1.0f, -2.0f, -3.0f}, {-1.25f, -2.5f, -3.75f}};
   return content;
 }
 
@@ -287,10 +285,12 @@ TEST(TfxLoader, ScalesDefaultRadiusByStrandThickness) {
 
 TEST(TfxLoader, ReadsVertexColours) {
   TfxContent content = two_strand_tfx();
-  for (int i = 0; i < 6; ++i) content.colors.push_back({0.125f * float(i), 0.5f, 1.0f - 0.125f * float(i), 0.3f});
+  for (int i = 0; i < 6; ++i)
+    content.colors.push_back({0.125f * float(i), 0.5f, 1.0f - 0.125f * float(i), 0.3f});
   const Strands strands = parse_tfx(make_tfx(content));
   ASSERT_EQ(strands.color.size(), 6u);
-  for (size_t i = 0; i < 6; ++i) expect_vec3_eq(strands.color[i], glm::vec3(content.colors[i]));  // alpha dropped
+  for (size_t i = 0; i < 6; ++i)
+    expect_vec3_eq(strands.color[i], glm::vec3(content.colors[i]));  // alpha dropped
 }
 
 TEST(TfxLoader, KeepsSinglePointStrands) {
@@ -322,9 +322,8 @@ TEST(TfxLoader, RejectsEveryTruncatedPrefix) {
   TfxContent content = two_strand_tfx();
   content.thickness = {1.0f, 2.0f};
   content.colors.assign(6, glm::vec4(0.5f));
-  expect_every_prefix_rejected(make_tfx(content), [](const uint8_t* data, size_t size) {
-    hs::io::parse_tfx(data, size, "cut.tfx");
-  });
+  expect_every_prefix_rejected(
+      make_tfx(content), [](const uint8_t* data, size_t size) { hs::io::parse_tfx(data, size, "cut.tfx"); });
 }
 
 TEST(TfxLoader, RejectsHugeStrandCountBeforeAllocating) {
@@ -365,9 +364,10 @@ TEST(TfxLoader, RejectsOffsetsPastEndOfFile) {
   content.thickness = {1.0f, 1.0f};
   content.colors.assign(6, glm::vec4(1.0f));
   const std::vector<uint8_t> good = make_tfx(content);
-  for (const auto& [field_at, field_name] : {std::pair<size_t, std::string>{kTfxPositionsAt, "offsetVertexPosition"},
-                                             {kTfxThicknessAt, "offsetStrandThickness"},
-                                             {kTfxColorsAt, "offsetVertexColor"}}) {
+  for (const auto& [field_at, field_name] :
+       {std::pair<size_t, std::string>{kTfxPositionsAt, "offsetVertexPosition"},
+        {kTfxThicknessAt, "offsetStrandThickness"},
+        {kTfxColorsAt, "offsetVertexColor"}}) {
     ByteWriter writer{good};
     writer.patch_u32(field_at, 100000);
     const std::string message = error_message(Status::Io, [&] { parse_tfx(writer.bytes); });
@@ -621,7 +621,8 @@ TEST(HairFiles, DirectoryIsIo) {
 }
 
 TEST(HairFiles, UnknownExtensionIsInvalidArgument) {
-  const std::string message = error_message(Status::InvalidArgument, [] { hs::io::load_hair_file("groom.abc"); });
+  const std::string message =
+      error_message(Status::InvalidArgument, [] { hs::io::load_hair_file("groom.abc"); });
   EXPECT_NE(message.find(".abc"), std::string::npos) << message;
   error_message(Status::InvalidArgument, [] { hs::io::load_hair_file("no_extension"); });
 }
