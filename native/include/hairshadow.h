@@ -33,6 +33,14 @@
 extern "C" {
 #endif
 
+/* Enums are 32-bit in both languages; in C++ the fixed underlying type also makes any value a
+ * caller passes (even an unknown one) well defined to read, so it can be refused cleanly. */
+#ifdef __cplusplus
+#define HS_ENUM(name) enum name : int32_t
+#else
+#define HS_ENUM(name) enum name
+#endif
+
 #define HS_VERSION_MAJOR 0
 #define HS_VERSION_MINOR 1
 #define HS_VERSION_PATCH 0
@@ -41,7 +49,7 @@ extern "C" {
 
 /* ---- Status and errors ------------------------------------------------------------------- */
 
-typedef enum HSStatus {
+typedef HS_ENUM(HSStatus) {
   HS_OK = 0,
   HS_ERROR_INVALID_ARGUMENT = 1,  /* bad value, handle, NaN input or unknown name */
   HS_ERROR_OUT_OF_MEMORY = 2,     /* allocation failed, or memory_limit_mb would be exceeded */
@@ -63,7 +71,7 @@ HS_API const char* hsGetVersionString(void);
 
 /* ---- Struct-size check: bindings assert their struct mirrors have these sizes -------------- */
 
-typedef enum HSStructType {
+typedef HS_ENUM(HSStructType) {
   HS_STRUCT_BUFFER = 0,
   HS_STRUCT_HAIR_DESC = 1,
   HS_STRUCT_MESH_DESC = 2,
@@ -79,7 +87,7 @@ HS_API size_t hsGetStructSize(HSStructType type);
 
 /* ---- Buffers ------------------------------------------------------------------------------- */
 
-typedef enum HSFormat {
+typedef HS_ENUM(HSFormat) {
   HS_FORMAT_UNDEFINED = 0,
   HS_FORMAT_FLOAT = 1,   /* float32 */
   HS_FORMAT_FLOAT2 = 2,
@@ -164,7 +172,7 @@ typedef struct HSMeshDesc {
 
 HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint32_t* out_id);
 
-typedef enum HSLightType { HS_LIGHT_SUN = 0, HS_LIGHT_POINT = 1, HS_LIGHT_SPOT = 2, HS_LIGHT_AREA = 3 } HSLightType;
+typedef HS_ENUM(HSLightType) { HS_LIGHT_SUN = 0, HS_LIGHT_POINT = 1, HS_LIGHT_SPOT = 2, HS_LIGHT_AREA = 3 } HSLightType;
 
 /* A light. The view is fitted to the casters: orthographic along `direction` for a sun,
  * perspective from `position` for point, spot and area lights. */
@@ -229,8 +237,8 @@ HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats
 
 /* ---- Camera and rendering -------------------------------------------------------------------- */
 
-typedef enum HSCameraType { HS_CAMERA_PERSPECTIVE = 0, HS_CAMERA_ORTHOGRAPHIC = 1 } HSCameraType;
-typedef enum HSSensorFit { HS_SENSOR_FIT_AUTO = 0, HS_SENSOR_FIT_HORIZONTAL = 1, HS_SENSOR_FIT_VERTICAL = 2 } HSSensorFit;
+typedef HS_ENUM(HSCameraType) { HS_CAMERA_PERSPECTIVE = 0, HS_CAMERA_ORTHOGRAPHIC = 1 } HSCameraType;
+typedef HS_ENUM(HSSensorFit) { HS_SENSOR_FIT_AUTO = 0, HS_SENSOR_FIT_HORIZONTAL = 1, HS_SENSOR_FIT_VERTICAL = 2 } HSSensorFit;
 
 /* Blender's camera: looks down its local -Z with +Y up; framing as BKE_camera_params does. */
 typedef struct HSCameraDesc {

@@ -288,6 +288,14 @@ VisibilityMap build_visibility(const BuildRequest& req) {
                                       std::to_string(kMinShadowResolution) + ", " +
                                       std::to_string(kMaxShadowResolution) + "]");
   const uint64_t limit = uint64_t(st.memory_limit_mb) << 20;
+  // Hair whose every segment has zero length casts nothing: refused like an empty scene rather than
+  // built into a map that silently shadows nothing.
+  bool casts = false;
+  for (const Strands* s : req.hair) casts = casts || s->has_nonzero_segment();
+  size_t segments = 0;
+  for (const Strands* s : req.hair) segments += s->segment_count();
+  if (segments > 0 && !casts)
+    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every segment has zero length)");
 
   VisibilityMap map;
   map.method = req.method;
