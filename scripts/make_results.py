@@ -101,6 +101,13 @@ def main():
                          f"{e['bytes_per_texel']:.0f} | {e['passes']} |")
     lines.append("")
 
+    lines += ["Reading the table: `dc` (48 B per texel, 4 passes) beats the paper's own comparison, `uniform` with",
+              "N = 2K = 8, and deep opacity maps with 4 layers at every light, and `dc-fused` matches `dc` with one",
+              "pass fewer. It does not beat opacity shadow maps at equal or larger memory: OSM-64 (256 B) is about",
+              "as accurate, and OSM-256 (1 KiB per texel) is clearly more accurate on this groom (see Variants),",
+              "against the paper's claim of higher quality than OSM-256. Errors grow with resolution for every deep",
+              "method once texels get smaller than the strand spacing, so fewer fragments share a texel.", ""]
+
     # ---- variants ----------------------------------------------------------------------------------
     lines += ["## Variants (sun above front, 1024²)", "", "| variant | mae | rmse | max | bytes/texel | passes |",
               "|---|---|---|---|---|---|"]
