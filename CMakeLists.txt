@@ -47,7 +47,7 @@ set_target_properties(hs_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY
 # library still loads and runs on the CPU where Vulkan is missing.
 find_package(Vulkan QUIET)
 find_program(HS_GLSLC_EXECUTABLE NAMES glslc HINTS "${Vulkan_GLSLC_EXECUTABLE}")
-if(Vulkan_FOUND AND HS_GLSLC_EXECUTABLE)
+if(Vulkan_FOUND AND HS_GLSLC_EXECUTABLE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/HsVulkanBackend.cmake)
   set(HS_VULKAN_DEFAULT ON)
 else()
   set(HS_VULKAN_DEFAULT OFF)
