@@ -192,6 +192,17 @@ typedef struct HSLightDesc {
 /* Appends a light; *out_index (if not NULL) receives its index for hsBuildVisibility(). */
 HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, uint32_t* out_index);
 
+/* Per-object ray visibility, as Cycles' visible_camera / visible_shadow: `flags` is a combination of
+ * HS_VISIBLE_CAMERA (drawn in the camera view) and HS_CAST_SHADOW (a caster in the light views).
+ * Objects start with both. `id` is the one hsContextAddHair / hsContextAddMesh returned. */
+typedef HS_ENUM(HSObjectKind) { HS_OBJECT_HAIR = 0, HS_OBJECT_MESH = 1 } HSObjectKind;
+#define HS_VISIBLE_CAMERA 1u
+#define HS_CAST_SHADOW 2u
+HS_API HSStatus hsContextSetObjectVisibility(HSContext context, HSObjectKind kind, uint32_t id, uint32_t flags);
+
+/* Per-light overrides by name: "kernel_width" (shadow softness in texels; 0 = the context's). */
+HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, const char* name, float value);
+
 /* Asks a build running on another thread to stop; that build returns HS_ERROR_CANCELLED.
  * Safe from any thread. */
 HS_API HSStatus hsContextCancel(HSContext context);

@@ -20,6 +20,7 @@ struct Light {
   glm::vec3 position{0.0f};            // point, spot, area
   glm::vec3 direction{0.0f, 0.0f, -1.0f};  // the way light travels (sun, spot, area)
   int shadow_resolution = 0;           // 0 = use Settings::shadow_resolution
+  float kernel_width = 0.0f;           // shadow softness override in texels; 0 = Settings::kernel_width
 };
 
 // Where a world point lands in the light view.

@@ -33,6 +33,8 @@ struct HairObject {
   Strands strands;                     // world space (transform applied)
   HairMaterial material;
   std::string name;
+  bool visible_camera = true;          // drawn in the camera view (Cycles' ray visibility)
+  bool casts_shadow = true;            // a caster in the light views
 };
 
 struct Mesh {
@@ -41,6 +43,8 @@ struct Mesh {
   std::vector<uint32_t> indices;       // 3 per triangle
   glm::vec3 color{0.8f};               // linear base colour
   std::string name;
+  bool visible_camera = true;
+  bool casts_shadow = true;
 };
 
 // Extended light fields used by shading (the shadow view only needs Light).
@@ -93,14 +97,17 @@ struct Scene {
   Camera camera;
   bool has_camera = false;
 
+  // The shadow casters (objects with casts_shadow).
   std::vector<const Strands*> hair_pointers() const {
     std::vector<const Strands*> out;
-    for (const HairObject& h : hair) out.push_back(&h.strands);
+    for (const HairObject& h : hair)
+      if (h.casts_shadow) out.push_back(&h.strands);
     return out;
   }
   std::vector<const Mesh*> mesh_pointers() const {
     std::vector<const Mesh*> out;
-    for (const Mesh& m : meshes) out.push_back(&m);
+    for (const Mesh& m : meshes)
+      if (m.casts_shadow) out.push_back(&m);
     return out;
   }
 };

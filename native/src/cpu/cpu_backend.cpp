@@ -280,8 +280,9 @@ void validate_settings(const Settings& s) {
 }
 
 VisibilityMap build_visibility(const BuildRequest& req) {
-  validate_settings(req.settings);
-  const Settings& st = req.settings;
+  Settings st = req.settings;
+  if (req.light.kernel_width > 0.0f) st.kernel_width = req.light.kernel_width;  // per-light softness
+  validate_settings(st);
   const int res = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : st.shadow_resolution;
   if (res < kMinShadowResolution || res > kMaxShadowResolution)
     fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(res) + " is out of range [" +

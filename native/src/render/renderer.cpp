@@ -80,16 +80,21 @@ glm::vec3 kajiya_kay(const glm::vec3& T, const glm::vec3& L, const glm::vec3& E,
 }
 
 struct HairScene {
-  std::vector<Strands> effective;       // radius and opacity with the material applied
-  std::vector<glm::vec3> world;         // all points, concatenated
-  std::vector<uint32_t> point_object;   // hair object of each point
+  std::vector<Strands> effective;       // per object: radius and opacity with the material applied
   std::vector<HairShading> shading;     // per object
-  std::vector<const Strands*> pointers() const {
-    std::vector<const Strands*> out;
-    for (const Strands& s : effective) out.push_back(&s);
-    return out;
-  }
+  std::vector<const Strands*> casters;  // objects that cast shadows
+  std::vector<const Strands*> camera;   // objects the camera sees
+  std::vector<glm::vec3> world;         // the camera objects' points, concatenated
+  std::vector<uint32_t> point_object;   // object of each of those points
 };
+
+// Hair made only of empty, one-point or zero-length strands draws and shadows nothing.
+size_t drawable_segments(const std::vector<const Strands*>& hair) {
+  size_t n = 0;
+  for (const Strands* s : hair)
+    if (s->has_nonzero_segment()) n += s->segment_count();
+  return n;
+}
 
 HairScene prepare_hair(const Scene& scene) {
   HairScene h;
@@ -98,11 +103,17 @@ HairScene prepare_hair(const Scene& scene) {
     Strands s = obj.strands;
     for (float& r : s.radius) r *= obj.material.radius_scale;
     for (float& a : s.opacity) a = std::min(1.0f, a * obj.material.opacity);
-    h.world.insert(h.world.end(), s.points.begin(), s.points.end());
-    h.point_object.insert(h.point_object.end(), s.points.size(), uint32_t(o));
     const float r = std::max(0.02f, obj.material.roughness);
     h.shading.push_back({hair_color(obj.material), 2.0f / (r * r), 1.0f / (r * r)});
     h.effective.push_back(std::move(s));
+  }
+  for (size_t o = 0; o < scene.hair.size(); ++o) {  // pointers once `effective` no longer moves
+    const Strands& s = h.effective[o];
+    if (scene.hair[o].casts_shadow) h.casters.push_back(&s);
+    if (!scene.hair[o].visible_camera) continue;
+    h.camera.push_back(&s);
+    h.world.insert(h.world.end(), s.points.begin(), s.points.end());
+    h.point_object.insert(h.point_object.end(), s.points.size(), uint32_t(o));
   }
   return h;
 }
@@ -143,12 +154,10 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
   tbb::task_arena arena(settings.threads > 0 ? settings.threads : tbb::task_arena::automatic);
   arena.execute([&] {
     const auto t_frame = cpu::Clock::now();
-    HairScene hair = prepare_hair(scene);
-    const std::vector<const Strands*> casters = hair.pointers();
-    // Hair made only of empty, one-point or zero-length strands draws and shadows nothing.
-    size_t hair_segments = 0;
-    for (const Strands* s : casters)
-      if (s->has_nonzero_segment()) hair_segments += s->segment_count();
+    const HairScene hair = prepare_hair(scene);
+    const std::vector<const Strands*>& casters = hair.casters;
+    const size_t hair_segments = drawable_segments(casters);
+    const size_t camera_segments = drawable_segments(hair.camera);
 
     // ---- one visibility map per light -----------------------------------------------------------
     std::vector<VisibilityMap> maps;
@@ -200,6 +209,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     std::vector<glm::vec3> mesh_pos, mesh_nrm, mesh_col;
     std::vector<uint32_t> mesh_idx;
     for (const Mesh& m : scene.meshes) {
+      if (!m.visible_camera) continue;
       const uint32_t base = uint32_t(mesh_pos.size());
       mesh_pos.insert(mesh_pos.end(), m.positions.begin(), m.positions.end());
       if (m.normals.size() == m.positions.size()) mesh_nrm.insert(mesh_nrm.end(), m.normals.begin(), m.normals.end());
@@ -238,12 +248,13 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     // ---- hair in the camera raster ----------------------------------------------------------------
     std::vector<glm::vec3> hair_rgb(n_pixels, glm::vec3(0.0f));
     std::vector<float> hair_alpha(n_pixels, 0.0f), hair_vis(n_pixels, 1.0f), hair_depth(n_pixels, 3.0e38f);
-    if (hair_segments > 0) {
+    if (camera_segments > 0) {
       t0 = cpu::Clock::now();
       std::vector<cpu::ProjectedPoint> pts(hair.world.size());
       {
         size_t base = 0;
-        for (const Strands& s : hair.effective) {
+        for (const Strands* sp : hair.camera) {
+          const Strands& s = *sp;
           tbb::parallel_for(size_t(0), s.point_count(), [&](size_t i) {
             const glm::vec4 v = cam.world_to_view * glm::vec4(s.points[i], 1.0f);
             const glm::vec3 vv(v.x, v.y, -v.z);
@@ -262,7 +273,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
           base += s.point_count();
         }
       }
-      cpu::SegmentRaster raster(std::move(pts), cpu::segment_first_points(casters), rs.width, rs.height,
+      cpu::SegmentRaster raster(std::move(pts), cpu::segment_first_points(hair.camera), rs.width, rs.height,
                                 rs.camera_filter, limit);
       raster.set_opaque_depth(&mesh_depth);
       out.timings.push_back({"hair setup", cpu::ms_since(t0)});
