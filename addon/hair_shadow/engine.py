@@ -1,0 +1,32 @@
+"""The RenderEngine: thin on purpose. Callbacks forward to final_render; no state lives on the
+instance (Blender creates one per render and may keep it around)."""
+import bpy
+
+from . import final_render
+
+
+class HairShadowRenderEngine(bpy.types.RenderEngine):
+    bl_idname = "HAIR_SHADOW"
+    bl_label = "Hair Shadow"
+    bl_use_preview = False               # material previews would render a sphere without hair
+    bl_use_postprocess = True            # compositor and sequencer run after our render
+    bl_use_shading_nodes_custom = False  # Blender's shader nodes (Principled Hair BSDF) stay editable
+    bl_use_eevee_viewport = True         # Material Preview shading uses EEVEE (we have no viewport render)
+
+    def __init__(self, *args, **kwargs):
+        # 4.4+ passes arguments and requires the base __init__; 3.x passes none (harmless there).
+        super().__init__(*args, **kwargs)
+
+    def render(self, depsgraph):
+        final_render.render(self, depsgraph)
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        final_render.register_passes(self, scene, renderlayer)
+
+
+def register():
+    bpy.utils.register_class(HairShadowRenderEngine)
+
+
+def unregister():
+    bpy.utils.unregister_class(HairShadowRenderEngine)

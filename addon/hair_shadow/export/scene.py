@@ -1,0 +1,76 @@
+"""The whole frame: walks depsgraph.object_instances (real objects and instances alike) into a
+core SceneData.
+
+What is honoured, and how (the library has one scene and no per-object ray flags):
+- hide_render / viewport visibility, collection exclusion: the depsgraph leaves those out.
+- "Show Emitter" (show_instancer_for_render / _for_viewport): DepsgraphObjectInstance.show_self.
+- A particle system's modifier Render / Viewport toggle: checked per system.
+- Cycles' visible_camera / visible_shadow: both off skips the object. Only one off cannot be
+  expressed (an object either is in the scene, drawn and casting, or is not): camera off + shadow
+  on skips the object (losing its shadow), camera on + shadow off keeps it (it still casts). Both
+  cases add a warning naming the object.
+"""
+import numpy as np
+
+from .. import compat
+from ..core.scene import SceneData
+from . import camera as camera_export, curves, lights, meshes, particles
+
+
+def world_background(scene):
+    """The film's background: None for a transparent film, else the world's viewport colour."""
+    if scene.render.film_transparent:
+        return None
+    world = scene.world
+    return tuple(float(c) for c in world.color[:3]) if world is not None else (0.05, 0.05, 0.05)
+
+
+def export_scene(depsgraph, camera_object=None, size=None):
+    """SceneData for an evaluated depsgraph. camera_object: the evaluated camera (default: the
+    scene's); size: (width, height) in pixels (default: the scene's render size)."""
+    scene = depsgraph.scene_eval
+    render = depsgraph.mode == 'RENDER'
+    width, height = size or camera_export.render_size(scene.render)
+    data = SceneData(width=width, height=height, background=world_background(scene))
+    if camera_object is None and scene.camera is not None:
+        camera_object = scene.camera.evaluated_get(depsgraph)
+    data.camera = camera_export.export_camera(camera_object, scene.render, data.warnings)
+
+    geometry_cache = {}
+    partial_visibility = []
+    for instance in depsgraph.object_instances:
+        obj = instance.object  # valid only inside this iteration: copy what is needed now
+        kind = obj.type
+        if kind == 'LIGHT':
+            light = lights.export_light(obj, np.array(instance.matrix_world), data.warnings)
+            if light is not None:
+                data.lights.append(light)
+            continue
+        if kind not in meshes.MESH_TYPES and kind != 'CURVES':
+            continue
+        visible_camera, visible_shadow = compat.ray_visibility(obj)
+        if not visible_camera:
+            if visible_shadow:
+                partial_visibility.append(f"'{obj.name}' (camera off: skipped, casts no shadow)")
+            continue
+        if not visible_shadow:
+            partial_visibility.append(f"'{obj.name}' (shadow off: still casts)")
+        matrix_world = np.array(instance.matrix_world, dtype=np.float64)
+        if instance.show_particles and kind == 'MESH' and len(obj.particle_systems):
+            emitter_matrix = np.array(obj.matrix_world, dtype=np.float64)
+            for psys in obj.particle_systems:
+                hair = particles.export_particle_system(obj, psys, matrix_world, emitter_matrix, render)
+                if hair is not None and hair.strand_count:
+                    data.hair.append(hair)
+        if not instance.show_self:
+            continue
+        if kind == 'CURVES':
+            hair = curves.export_curves(obj, matrix_world)
+            if hair is not None:
+                data.hair.append(hair)
+        else:
+            data.meshes.extend(meshes.export_mesh(obj, matrix_world, geometry_cache))
+    if partial_visibility:
+        data.warnings.append("ray visibility: only camera+shadow on/off together is supported; "
+                             + ", ".join(partial_visibility))
+    return data
