@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -22,6 +23,10 @@
 #include "render/camera.h"
 #include "render/renderer.h"
 #include "shadow/visibility_map.h"
+#if HS_HAVE_VULKAN
+#include "vulkan/vulkan_backend.h"
+#include "vulkan/vulkan_check.h"
+#endif
 
 static_assert(int(hs::Status::Internal) == HS_ERROR_INTERNAL, "hs::Status mirrors HSStatus");
 static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors HSLightType");
@@ -30,6 +35,9 @@ struct HSContextImpl {
   std::mutex mutex;  // one caller at a time; cancel does not take it
   std::atomic<bool> cancel{false};
   const char* backend = "cpu";
+#if HS_HAVE_VULKAN
+  std::unique_ptr<hs::vk::VulkanBackend> vulkan;  // set when backend is "vulkan"
+#endif
   hs::Settings settings;
   hs::Scene scene;
 };
@@ -242,6 +250,21 @@ hs::HairMaterial material_from_desc(const HSHairDesc& d) {
 
 HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
 
+// Hair whose every segment has zero length casts nothing, like strands of 0 or 1 point (which the
+// rasterizer refuses): a build of such a scene is refused too, not returned as an unshadowed map.
+void check_hair_casts(const std::vector<const hs::Strands*>& hair) {
+  bool any_segment = false;
+  for (const hs::Strands* s : hair)
+    for (size_t k = 0; k + 1 < s->offsets.size(); ++k)
+      for (uint32_t i = s->offsets[k]; i + 1 < s->offsets[k + 1]; ++i) {
+        if (s->points[i] != s->points[i + 1]) return;
+        any_segment = true;
+      }
+  if (any_segment)
+    hs::fail(hs::Status::InvalidArgument,
+             "the scene has no hair segments to cast shadows (every segment has zero length)");
+}
+
 }  // namespace
 
 // Every exported body: exceptions become a status and the thread's last error.
@@ -285,11 +308,19 @@ HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
   check_pointer(out_context, "out_context");
   *out_context = nullptr;
   const std::string name = backend ? backend : "auto";
+#if !HS_HAVE_VULKAN
   if (name == "vulkan")
     hs::fail(hs::Status::Unsupported, "the Vulkan backend is not built into this library; use \"cpu\" or \"auto\"");
-  if (name != "cpu" && name != "auto")
+#endif
+  if (name != "cpu" && name != "auto" && name != "vulkan")
     hs::fail(hs::Status::InvalidArgument, "unknown backend '" + name + "' (valid: cpu, vulkan, auto)");
   auto ctx = std::make_unique<HSContextImpl>();
+#if HS_HAVE_VULKAN
+  // "vulkan" throws Unsupported when there is no loader or device; "auto" falls back to the CPU
+  // (saying so once on stderr) unless a discrete or integrated GPU is present.
+  if (name != "cpu") ctx->vulkan = hs::vk::create_backend_for(name);
+  if (ctx->vulkan) ctx->backend = "vulkan";
+#endif
   register_handle(ctx.get());
   *out_context = ctx.release();
   HS_CATCH
@@ -447,6 +478,40 @@ HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, ui
   HS_CATCH
 }
 
+HS_API HSStatus hsContextSetObjectVisibility(HSContext context, HSObjectKind kind, uint32_t id, uint32_t flags) {
+  HS_TRY
+  check_handle(context, "context");
+  if (flags & ~(HS_VISIBLE_CAMERA | HS_CAST_SHADOW))
+    hs::fail(hs::Status::InvalidArgument, "unknown visibility flags " + std::to_string(flags));
+  std::lock_guard<std::mutex> lock(context->mutex);
+  const auto apply = [&](auto& objects, const char* what) {
+    if (id >= objects.size())
+      hs::fail(hs::Status::InvalidArgument, std::string(what) + " id " + std::to_string(id) + " was not added (" +
+                                                std::to_string(objects.size()) + " added)");
+    objects[id].visible_camera = (flags & HS_VISIBLE_CAMERA) != 0;
+    objects[id].casts_shadow = (flags & HS_CAST_SHADOW) != 0;
+  };
+  if (kind == HS_OBJECT_HAIR) apply(context->scene.hair, "hair");
+  else if (kind == HS_OBJECT_MESH) apply(context->scene.meshes, "mesh");
+  else hs::fail(hs::Status::InvalidArgument, "object kind " + std::to_string(int(kind)) + " is unknown");
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, const char* name, float value) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(name, "name");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  if (light_index >= context->scene.lights.size())
+    hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added");
+  if (std::string(name) != "kernel_width")
+    hs::fail(hs::Status::InvalidArgument, std::string("unknown light parameter '") + name + "' (valid: kernel_width)");
+  if (!(value >= 0.0f && value <= 64.0f))
+    hs::fail(hs::Status::InvalidArgument, "light kernel_width must be in [0, 64] texels (0 = the context's)");
+  context->scene.lights[light_index].view.kernel_width = value;
+  HS_CATCH
+}
+
 HS_API HSStatus hsContextCancel(HSContext context) {
   HS_TRY
   check_handle(context, "context");
@@ -472,9 +537,26 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
   req.settings = context->settings;
   req.method = hs::parse_method(method);
   req.cancel = &context->cancel;
+  check_hair_casts(req.hair);
   context->cancel.store(false);
   auto vis = std::make_unique<HSVisibilityImpl>();
+#if HS_HAVE_VULKAN
+  if (context->vulkan) {
+    try {
+      vis->map = context->vulkan->build_visibility(req);
+    } catch (const hs::vk::DeviceLostError& e) {
+      // The device is gone for good: this build and the context's later ones run on the CPU.
+      std::fprintf(stderr, "hairshadow: %s; continuing on the CPU backend\n", e.what());
+      context->vulkan.reset();
+      context->backend = "cpu";
+      vis->map = hs::cpu::build_visibility(req);
+    }
+  } else {
+    vis->map = hs::cpu::build_visibility(req);
+  }
+#else
   vis->map = hs::cpu::build_visibility(req);
+#endif
   vis->threads = context->settings.threads;
   register_handle(vis.get());
   *out_visibility = vis.release();
