@@ -115,4 +115,18 @@ if(HS_BUILD_TESTS)
   set(HS_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with NumPy for the ctypes example test")
   add_test(NAME example.python_ctypes
     COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/python_ctypes.py $<TARGET_FILE:hairshadow>)
+
+  # The add-on: its bpy-free core under plain Python, then the Blender suite in background Blender
+  # (serial: it times cancels and measures memory while starting Blender subprocesses).
+  add_test(NAME addon.core
+    COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run_core_tests.py --library $<TARGET_FILE:hairshadow>)
+  find_program(HS_BLENDER blender)
+  if(HS_BLENDER)
+    add_test(NAME addon.blender
+      COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run.py --blender-only --blender ${HS_BLENDER}
+              --library $<TARGET_FILE:hairshadow>)
+    set_tests_properties(addon.blender PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+  else()
+    message(STATUS "hairshadow: blender not found; the add-on's Blender tests are not registered")
+  endif()
 endif()

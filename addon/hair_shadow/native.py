@@ -73,6 +73,15 @@ class SensorFit(enum.IntEnum):
     VERTICAL = 2
 
 
+class ObjectKind(enum.IntEnum):
+    HAIR = 0
+    MESH = 1
+
+
+VISIBLE_CAMERA = 1  # HS_VISIBLE_CAMERA
+CAST_SHADOW = 2     # HS_CAST_SHADOW
+
+
 MAX_PASSES = 16
 IMAGE_CHANNELS = {"rgba": 4, "depth": 1, "hair_alpha": 1, "visibility": 1}
 
@@ -181,6 +190,8 @@ SIGNATURES = {
     "hsContextAddMesh": (_status, [_handle, C.POINTER(MeshDesc), C.POINTER(C.c_uint32)]),
     "hsContextAddLight": (_status, [_handle, C.POINTER(LightDesc), C.POINTER(C.c_uint32)]),
     "hsContextCancel": (_status, [_handle]),
+    "hsContextSetObjectVisibility": (_status, [_handle, C.c_int32, C.c_uint32, C.c_uint32]),
+    "hsContextSetLightFloat": (_status, [_handle, C.c_uint32, C.c_char_p, C.c_float]),
     "hsBuildVisibility": (_status, [_handle, C.c_uint32, C.c_char_p, C.POINTER(_handle)]),
     "hsVisibilityRelease": (_status, [_handle]),
     "hsVisibilityEvaluate": (_status, [_handle, C.POINTER(Buffer), _pf, C.c_size_t]),
@@ -470,6 +481,15 @@ class Context(_Handle):
         out = C.c_uint32()
         self.lib.check(self.lib.hsContextAddLight(self._live(), C.byref(desc), C.byref(out)))
         return out.value
+
+    def set_object_visibility(self, kind, object_id, visible_camera, casts_shadow):
+        """Cycles' ray visibility for an added object: kind ObjectKind.HAIR or .MESH."""
+        flags = (VISIBLE_CAMERA if visible_camera else 0) | (CAST_SHADOW if casts_shadow else 0)
+        self.lib.check(self.lib.hsContextSetObjectVisibility(self._live(), int(kind), object_id, flags))
+
+    def set_light_float(self, light_index, name, value):
+        """A per-light override, e.g. "kernel_width" (shadow softness in texels; 0 = the context's)."""
+        self.lib.check(self.lib.hsContextSetLightFloat(self._live(), light_index, name.encode(), float(value)))
 
     def set_camera(self, camera_to_world, type=CameraType.PERSPECTIVE, sensor_fit=SensorFit.AUTO, lens_mm=50.0,
                    sensor_width_mm=36.0, sensor_height_mm=24.0, ortho_scale=7.3142, shift_x=0.0, shift_y=0.0,

@@ -1,5 +1,5 @@
 """The add-on's settings as PropertyGroups: Scene.hair_shadow (engine), Light.hair_shadow
-(per-light shadow resolution) and Material.hair_shadow (strand opacity). Names, ranges and
+(per-light shadow resolution and softness) and Material.hair_shadow (strand opacity). Names, ranges and
 defaults come from core.settings, so the UI and the library agree."""
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
@@ -58,6 +58,8 @@ class HairShadowSceneSettings(bpy.types.PropertyGroup):
 class HairShadowLightSettings(bpy.types.PropertyGroup):
     shadow_resolution: IntProperty(name="Shadow Resolution", default=0, min=0, max=_res_max, soft_max=4096,
                                    description="This light's shadow map size (0 = the scene's setting)")
+    softness: FloatProperty(name="Softness", default=0.0, min=0.0, max=64.0, soft_max=8.0,
+                            description="This light's shadow filter width in texels (0 = the scene's kernel width)")
 
 
 class HairShadowMaterialSettings(bpy.types.PropertyGroup):

@@ -112,6 +112,7 @@ class DATA_PT_hair_shadow_light(HairShadowPanel, bpy.types.Panel):
                 layout.prop(light, "spot_size")
                 layout.prop(light, "spot_blend")
         layout.prop(light.hair_shadow, "shadow_resolution")
+        layout.prop(light.hair_shadow, "softness")
 
 
 class MATERIAL_PT_hair_shadow(HairShadowPanel, bpy.types.Panel):

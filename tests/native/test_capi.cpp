@@ -750,3 +750,47 @@ TEST(CApi, CancelFromAnotherThread) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+TEST(CApi, ObjectVisibilityAndLightOverrides) {
+  Context ctx;
+  const Hair h = sheet(8, 3);
+  const HSHairDesc d = h.desc();
+  uint32_t hair_id = 99;
+  ASSERT_HS_OK(hsContextAddHair(ctx, &d, &hair_id));
+  const HSLightDesc light = sun_desc();
+  uint32_t light_id = 99;
+  ASSERT_HS_OK(hsContextAddLight(ctx, &light, &light_id));
+  ASSERT_HS_OK(hsContextSetObjectVisibility(ctx, HS_OBJECT_HAIR, hair_id, HS_VISIBLE_CAMERA | HS_CAST_SHADOW));
+  EXPECT_HS_ERROR(hsContextSetObjectVisibility(ctx, HS_OBJECT_HAIR, hair_id + 1, 0), HS_ERROR_INVALID_ARGUMENT,
+                  "was not added");
+  EXPECT_HS_ERROR(hsContextSetObjectVisibility(ctx, HS_OBJECT_MESH, 0, 0), HS_ERROR_INVALID_ARGUMENT, "mesh id 0");
+  EXPECT_HS_ERROR(hsContextSetObjectVisibility(ctx, HS_OBJECT_HAIR, hair_id, 8u), HS_ERROR_INVALID_ARGUMENT,
+                  "unknown visibility flags");
+  HSObjectKind bad_kind;
+  set_raw(bad_kind, 7);
+  EXPECT_HS_ERROR(hsContextSetObjectVisibility(ctx, bad_kind, 0, 0), HS_ERROR_INVALID_ARGUMENT, "kind 7");
+  // Per-light softness: range-checked; a light index must exist.
+  ASSERT_HS_OK(hsContextSetLightFloat(ctx, light_id, "kernel_width", 2.0f));
+  EXPECT_HS_ERROR(hsContextSetLightFloat(ctx, light_id, "kernel_width", kNan), HS_ERROR_INVALID_ARGUMENT, "kernel_width");
+  EXPECT_HS_ERROR(hsContextSetLightFloat(ctx, light_id, "kernel_width", 65.0f), HS_ERROR_INVALID_ARGUMENT, "[0, 64]");
+  EXPECT_HS_ERROR(hsContextSetLightFloat(ctx, light_id, "softness", 1.0f), HS_ERROR_INVALID_ARGUMENT, "unknown light");
+  EXPECT_HS_ERROR(hsContextSetLightFloat(ctx, light_id + 1, "kernel_width", 1.0f), HS_ERROR_INVALID_ARGUMENT,
+                  "was not added");
+  EXPECT_HS_ERROR(hsContextSetLightFloat(ctx, light_id, nullptr, 1.0f), HS_ERROR_INVALID_ARGUMENT, "NULL");
+  // The override reaches the build: a wider kernel spreads the same sheet over more texels.
+  HSVisibility soft = nullptr, sharp = nullptr;
+  ASSERT_HS_OK(hsBuildVisibility(ctx, light_id, "exact", &soft));
+  ASSERT_HS_OK(hsContextSetLightFloat(ctx, light_id, "kernel_width", 0.0f));  // back to the context's 0.75
+  ASSERT_HS_OK(hsBuildVisibility(ctx, light_id, "exact", &sharp));
+  HSStats s1, s2;
+  ASSERT_HS_OK(hsVisibilityGetStats(soft, &s1));
+  ASSERT_HS_OK(hsVisibilityGetStats(sharp, &s2));
+  EXPECT_GT(s1.fragments, s2.fragments);
+  hsVisibilityRelease(soft);
+  hsVisibilityRelease(sharp);
+  // A hair object that casts no shadow leaves the scene without casters.
+  ASSERT_HS_OK(hsContextSetObjectVisibility(ctx, HS_OBJECT_HAIR, hair_id, HS_VISIBLE_CAMERA));
+  HSVisibility none = nullptr;
+  EXPECT_HS_ERROR(hsBuildVisibility(ctx, light_id, "dc", &none), HS_ERROR_INVALID_ARGUMENT, "no shadow casters");
+}

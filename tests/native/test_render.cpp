@@ -143,6 +143,36 @@ TEST(Render, MeshBetweenLightAndHairDarkensExactlyTheHairBehindIt) {
   }
 }
 
+TEST(Render, RayVisibilityFlags) {
+  // Cycles' visible_shadow off: the occluder is drawn but casts nothing; visible_camera off on the hair:
+  // it is not drawn but still shadows the ground.
+  hs::Scene scene;
+  hs::Strands s;
+  hs_test::add_strand(s, {{0.0f, -0.8f, 0.5f}, {0.0f, 0.8f, 0.5f}}, 0.01f, 1.0f);
+  scene.hair.push_back(hair_object(s));
+  scene.meshes.push_back(quad(-1.0f, 1.0f, -1.0f, 1.0f, 0.0f));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(1.0f, 0.0f, -1.0f))));
+  scene.camera = ortho_camera_looking_down(3.0f, 2.0f);
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = rs.height = 100;
+  hs::Settings st;
+  st.shadow_resolution = 128;
+  const size_t on_strand = 50 * 100 + 50, in_shadow = 50 * 100 + size_t(column_of(0.5f, 2.0f, 100));
+  const hs::render::RenderOutput both = hs::render::render(scene, rs, st);
+  EXPECT_GT(both.hair_alpha[on_strand], 0.3f);  // a 1-pixel-wide strand on a pixel border: about half
+  EXPECT_LT(both.visibility[in_shadow], 0.5f);
+  scene.hair[0].visible_camera = false;
+  const hs::render::RenderOutput hidden = hs::render::render(scene, rs, st);
+  EXPECT_EQ(hidden.hair_alpha[on_strand], 0.0f);
+  EXPECT_EQ(hidden.visibility[in_shadow], both.visibility[in_shadow]);  // the same map, the same shadow
+  scene.hair[0].visible_camera = true;
+  scene.hair[0].casts_shadow = false;
+  const hs::render::RenderOutput no_shadow = hs::render::render(scene, rs, st);
+  EXPECT_GT(no_shadow.hair_alpha[on_strand], 0.3f);
+  EXPECT_EQ(no_shadow.visibility[in_shadow], 1.0f);
+}
+
 TEST(Render, ClusteredOitMatchesTheSortedReference) {
   // A cloud of curly strands seen from the side, many layers deep. The sorted reference composites
   // every pixel's fragments in depth order; the eye-space clustering (K = 4) must stay within the

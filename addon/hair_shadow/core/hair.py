@@ -23,6 +23,8 @@ class HairData:
     opacity: float = 1.0                 # per strand opacity of the material
     transform: np.ndarray = None         # (4, 4) row-major object -> world; None = identity
     material: dict = field(default_factory=dict)  # HSHairDesc material fields (materials.HairMaterial.fields())
+    visible_camera: bool = True          # Cycles' ray visibility
+    casts_shadow: bool = True
 
     @property
     def strand_count(self):

@@ -21,6 +21,8 @@ class MeshData:
     normals: np.ndarray = None        # (n, 3) float32 per vertex, or None for flat shading
     transform: np.ndarray = None      # (4, 4) row-major object -> world
     color: tuple = (0.8, 0.8, 0.8)    # linear RGB
+    visible_camera: bool = True       # Cycles' ray visibility
+    casts_shadow: bool = True
 
     @property
     def triangle_count(self):
@@ -36,6 +38,7 @@ class LightData:
     color: tuple = (1.0, 1.0, 1.0)
     power: float = 10.0               # W (point, spot, area) or W/m^2 (sun)
     shadow_resolution: int = 0        # 0 = the context's
+    softness: float = 0.0             # shadow filter width in texels; 0 = the context's kernel_width
     spot_size: float = 0.785398
     spot_blend: float = 0.15
     angle: float = 0.0
@@ -107,18 +110,24 @@ def submit(context, scene):
     for h in scene.hair:
         if h.strand_count == 0:
             continue
-        context.add_hair(h.points, h.offsets, radius=h.radius, default_radius=h.default_radius,
-                         default_opacity=h.opacity, transform=h.transform, material=h.material)
+        hair_id = context.add_hair(h.points, h.offsets, radius=h.radius, default_radius=h.default_radius,
+                                   default_opacity=h.opacity, transform=h.transform, material=h.material)
+        if not (h.visible_camera and h.casts_shadow):
+            context.set_object_visibility(native.ObjectKind.HAIR, hair_id, h.visible_camera, h.casts_shadow)
     for m in scene.meshes:
         if m.triangle_count == 0:
             continue
         # HSMeshDesc reads an all-zero colour as "default grey": keep black black.
         color = m.color if any(c > 0.0 for c in m.color) else BLACK
-        context.add_mesh(m.positions, m.indices, normals=m.normals, transform=m.transform, color=color)
+        mesh_id = context.add_mesh(m.positions, m.indices, normals=m.normals, transform=m.transform, color=color)
+        if not (m.visible_camera and m.casts_shadow):
+            context.set_object_visibility(native.ObjectKind.MESH, mesh_id, m.visible_camera, m.casts_shadow)
     for light in scene.lights:
-        context.add_light(light.type, position=light.position, direction=light.direction, color=light.color,
+        light_index = context.add_light(light.type, position=light.position, direction=light.direction, color=light.color,
                           power=light.power, shadow_resolution=light.shadow_resolution, spot_size=light.spot_size,
                           spot_blend=light.spot_blend, angle=light.angle, size=light.size)
+        if light.softness > 0.0:
+            context.set_light_float(light_index, "kernel_width", light.softness)
     if scene.camera is not None:
         c = scene.camera
         context.set_camera(c.camera_to_world, type=c.type, sensor_fit=c.sensor_fit, lens_mm=c.lens_mm,

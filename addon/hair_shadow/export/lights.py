@@ -42,6 +42,7 @@ def export_light(obj, matrix_world, warnings):
     settings = getattr(light, "hair_shadow", None)
     if settings is not None:
         data.shadow_resolution = int(settings.shadow_resolution)
+        data.softness = float(getattr(settings, "softness", 0.0))
     if light.type == 'SUN':
         data.angle = float(light.angle)
     elif light.type == 'AREA':

@@ -5,10 +5,8 @@ What is honoured, and how (the library has one scene and no per-object ray flags
 - hide_render / viewport visibility, collection exclusion: the depsgraph leaves those out.
 - "Show Emitter" (show_instancer_for_render / _for_viewport): DepsgraphObjectInstance.show_self.
 - A particle system's modifier Render / Viewport toggle: checked per system.
-- Cycles' visible_camera / visible_shadow: both off skips the object. Only one off cannot be
-  expressed (an object either is in the scene, drawn and casting, or is not): camera off + shadow
-  on skips the object (losing its shadow), camera on + shadow off keeps it (it still casts). Both
-  cases add a warning naming the object.
+- Cycles' visible_camera / visible_shadow: both off skips the object; otherwise they become the
+  object's native flags (drawn in the camera view, a caster in the light views).
 """
 import numpy as np
 
@@ -37,7 +35,6 @@ def export_scene(depsgraph, camera_object=None, size=None):
     data.camera = camera_export.export_camera(camera_object, scene.render, data.warnings)
 
     geometry_cache = {}
-    partial_visibility = []
     for instance in depsgraph.object_instances:
         obj = instance.object  # valid only inside this iteration: copy what is needed now
         kind = obj.type
@@ -49,12 +46,9 @@ def export_scene(depsgraph, camera_object=None, size=None):
         if kind not in meshes.MESH_TYPES and kind != 'CURVES':
             continue
         visible_camera, visible_shadow = compat.ray_visibility(obj)
-        if not visible_camera:
-            if visible_shadow:
-                partial_visibility.append(f"'{obj.name}' (camera off: skipped, casts no shadow)")
+        if not visible_camera and not visible_shadow:
             continue
-        if not visible_shadow:
-            partial_visibility.append(f"'{obj.name}' (shadow off: still casts)")
+        first_hair, first_mesh = len(data.hair), len(data.meshes)
         matrix_world = np.array(instance.matrix_world, dtype=np.float64)
         if instance.show_particles and kind == 'MESH' and len(obj.particle_systems):
             emitter_matrix = np.array(obj.matrix_world, dtype=np.float64)
@@ -70,7 +64,6 @@ def export_scene(depsgraph, camera_object=None, size=None):
                 data.hair.append(hair)
         else:
             data.meshes.extend(meshes.export_mesh(obj, matrix_world, geometry_cache))
-    if partial_visibility:
-        data.warnings.append("ray visibility: only camera+shadow on/off together is supported; "
-                             + ", ".join(partial_visibility))
+        for item in data.hair[first_hair:] + data.meshes[first_mesh:]:
+            item.visible_camera, item.casts_shadow = visible_camera, visible_shadow
     return data

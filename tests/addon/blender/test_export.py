@@ -308,8 +308,12 @@ class MeshLightCameraTest(unittest.TestCase):
         self.assertEqual(helpers.last_frame()["meshes"], 0)
         cube.visible_camera, cube.visible_shadow = True, False
         helpers.render()
-        self.assertEqual(helpers.last_frame()["meshes"], 1)  # drawn, and still casting
-        self.assertTrue(any("shadow off" in w for w in helpers.last_frame()["warnings"]))
+        self.assertEqual(helpers.last_frame()["meshes"], 1)  # drawn; flagged as not casting
+        self.assertFalse(any("visibility" in w for w in helpers.last_frame()["warnings"]))
+        from hair_shadow.export import scene as scene_export
+        data = scene_export.export_scene(bpy.context.evaluated_depsgraph_get())
+        flags = [(m.visible_camera, m.casts_shadow) for m in data.meshes if m.name.startswith(cube.name)]
+        self.assertEqual(flags, [(True, False)])
 
 
 class MaterialTest(unittest.TestCase):
