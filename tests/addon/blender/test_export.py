@@ -312,7 +312,7 @@ class MeshLightCameraTest(unittest.TestCase):
         self.assertFalse(any("visibility" in w for w in helpers.last_frame()["warnings"]))
         from hair_shadow.export import scene as scene_export
         data = scene_export.export_scene(bpy.context.evaluated_depsgraph_get())
-        flags = [(m.visible_camera, m.casts_shadow) for m in data.meshes if m.name.startswith(cube.name)]
+        flags = [(m.visible_camera, m.casts_shadow) for m in data.meshes if m.name.startswith(cube.name + "[")]
         self.assertEqual(flags, [(True, False)])
 
 
