@@ -9,6 +9,7 @@ import datetime
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 
@@ -175,6 +176,23 @@ def main():
                   "![HairVisibility AOV (white = unshadowed)](sintel_visibility.png)", "",
                   "*Sintel* © Blender Foundation (CC-BY), via Ben Dansie's \"Sintel Lite\"; the groom resampled by "
                   "frostbitten-hair-webgpu.", ""]
+    # ---- the Blender add-on ------------------------------------------------------------------------
+    library = os.path.join(a.build, "libhairshadow.so")
+    if shutil.which("blender") and not a.quick:
+        env = dict(os.environ, PATH="/usr/bin:" + os.environ.get("PATH", ""))
+        tests = subprocess.run(["/usr/bin/python3", "tests/addon/run.py", "--blender-only", "--library", library],
+                               capture_output=True, text=True, env=env)
+        measures = [l.split("MEASURE ", 1)[1] for l in tests.stdout.splitlines() if "MEASURE " in l]
+        demo = subprocess.run(["/usr/bin/python3", "scripts/addon/demo.py", "--library", library, "--out", "out/demo"],
+                              capture_output=True, text=True, env=env)
+        frames = [l.strip() for l in demo.stdout.splitlines() if "Hair Shadow: frame" in l and "total" in l]
+        lines += ["## The Blender add-on (Blender 3.4.1, background mode, CPU backend)", "",
+                  "From the add-on's test suite (`tests/addon/run.py`), one run:", ""]
+        lines += [f"- {m}" for m in measures] or ["- (the Blender suite printed no measurements)"]
+        lines += ["", "The demo's frame (`scripts/addon/demo.py`: the example scene built by "
+                  "`examples/blender/make_example_scene.py`, rendered with `blender -b -E HAIR_SHADOW`):", ""]
+        lines += [f"- {f}" for f in frames[-1:]] or ["- (the demo printed no frame line)"]
+        lines.append("")
     with open("docs/RESULTS.md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote docs/RESULTS.md and docs/error_vs_resolution.svg")
