@@ -3,6 +3,7 @@
 // the thread-local message. Nothing here ever aborts or exits.
 #pragma once
 
+#include <new>
 #include <stdexcept>
 #include <string>
 
@@ -30,5 +31,16 @@ class Error : public std::runtime_error {
 };
 
 [[noreturn]] inline void fail(Status status, const std::string& message) { throw Error(status, message); }
+
+// Runs `work`, turning an allocation failure into Status::OutOfMemory with `what` as the message
+// (loaders use it: a file may pass every size check and still not fit).
+template <class Work>
+auto guard_allocation(const std::string& what, const Work& work) -> decltype(work()) {
+  try {
+    return work();
+  } catch (const std::bad_alloc&) {
+    fail(Status::OutOfMemory, what);
+  }
+}
 
 }  // namespace hs

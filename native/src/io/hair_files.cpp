@@ -101,16 +101,6 @@ Strands finish(Strands&& strands, const std::string& name) {
   return std::move(strands);
 }
 
-// Turns an allocation failure (possible even below max_points) into the library's status.
-template <class Parse>
-Strands guard_allocation(const std::string& name, const Parse& parse) {
-  try {
-    return parse();
-  } catch (const std::bad_alloc&) {
-    fail(Status::OutOfMemory, name + ": out of memory while loading hair");
-  }
-}
-
 // --------------------------------------------------------------------------------------------
 // TressFX
 
@@ -384,19 +374,21 @@ std::vector<uint8_t> read_hair_file(const std::string& path, uint64_t header_byt
 Strands parse_tfx(const uint8_t* data, size_t size, const std::string& name, const HairLoadOptions& options) {
   check_options(options, name);
   if (data == nullptr && size != 0) fail(Status::InvalidArgument, name + ": null data with a nonzero size");
-  return guard_allocation(name, [&] { return parse_tfx_unguarded(data, size, name, options); });
+  return guard_allocation(name + ": out of memory while loading hair",
+                          [&] { return parse_tfx_unguarded(data, size, name, options); });
 }
 
 Strands parse_cyhair(const uint8_t* data, size_t size, const std::string& name,
                      const HairLoadOptions& options) {
   check_options(options, name);
   if (data == nullptr && size != 0) fail(Status::InvalidArgument, name + ": null data with a nonzero size");
-  return guard_allocation(name, [&] { return parse_cyhair_unguarded(data, size, name, options); });
+  return guard_allocation(name + ": out of memory while loading hair",
+                          [&] { return parse_cyhair_unguarded(data, size, name, options); });
 }
 
 Strands load_tfx(const std::string& path, const HairLoadOptions& options) {
   check_options(options, path);
-  return guard_allocation(path, [&] {
+  return guard_allocation(path + ": out of memory while loading hair", [&] {
     const std::vector<uint8_t> bytes = read_hair_file(
         path, kTfxHeaderBytes,
         [&](const uint8_t* header, uint64_t size) { check_tfx_header(header, size, path, options); });
@@ -406,7 +398,7 @@ Strands load_tfx(const std::string& path, const HairLoadOptions& options) {
 
 Strands load_cyhair(const std::string& path, const HairLoadOptions& options) {
   check_options(options, path);
-  return guard_allocation(path, [&] {
+  return guard_allocation(path + ": out of memory while loading hair", [&] {
     const std::vector<uint8_t> bytes = read_hair_file(
         path, kCyHairHeaderBytes,
         [&](const uint8_t* header, uint64_t size) { check_cyhair_header(header, size, path, options); });

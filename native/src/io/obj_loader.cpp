@@ -240,15 +240,6 @@ class ObjParser {
   bool with_normals_ = false;
 };
 
-template <class Parse>
-Mesh guard_allocation(const std::string& name, const Parse& parse) {
-  try {
-    return parse();
-  } catch (const std::bad_alloc&) {
-    fail(Status::OutOfMemory, name + ": out of memory while loading the mesh");
-  }
-}
-
 struct FileCloser {
   void operator()(std::FILE* file) const { std::fclose(file); }
 };
@@ -256,7 +247,7 @@ struct FileCloser {
 }  // namespace
 
 Mesh parse_obj(const std::string& text, const std::string& name, UpAxis up) {
-  return guard_allocation(name, [&] {
+  return guard_allocation(name + ": out of memory while loading the mesh", [&] {
     ObjParser parser(name, up);
     std::string_view rest(text);
     while (!rest.empty()) {
@@ -276,7 +267,7 @@ Mesh load_obj(const std::string& path, UpAxis up) {
   if (!std::filesystem::is_regular_file(path, error))  // fopen also opens directories
     fail(Status::Io, "cannot read '" + path + "': not a regular file");
 
-  Mesh mesh = guard_allocation(path, [&] {
+  Mesh mesh = guard_allocation(path + ": out of memory while loading the mesh", [&] {
     // Streamed in blocks, so a large file is never held in memory as text.
     ObjParser parser(path, up);
     std::vector<char> block(size_t(1) << 20);
