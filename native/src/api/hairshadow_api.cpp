@@ -85,6 +85,14 @@ bool is_live(const void* h) {
   return h && handles().count(h) == 1;
 }
 
+// Releases a live handle (NULL is a no-op); an unknown or twice-released one is refused.
+template <class T>
+void release_handle(T* h, const char* what) {
+  if (!h) return;
+  if (!unregister_handle(h)) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is not a live handle (released twice?)");
+  delete h;
+}
+
 template <class T>
 T* check_handle(T* h, const char* what) {
   if (!h) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is NULL");
@@ -328,9 +336,7 @@ HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
 
 HS_API HSStatus hsContextRelease(HSContext context) {
   HS_TRY
-  if (!context) return HS_OK;
-  if (!unregister_handle(context)) hs::fail(hs::Status::InvalidArgument, "context is not a live handle (released twice?)");
-  delete context;
+  release_handle(context, "context");
   HS_CATCH
 }
 
@@ -565,10 +571,7 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
 
 HS_API HSStatus hsVisibilityRelease(HSVisibility visibility) {
   HS_TRY
-  if (!visibility) return HS_OK;
-  if (!unregister_handle(visibility))
-    hs::fail(hs::Status::InvalidArgument, "visibility is not a live handle (released twice?)");
-  delete visibility;
+  release_handle(visibility, "visibility");
   HS_CATCH
 }
 
@@ -671,9 +674,7 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
 
 HS_API HSStatus hsImageRelease(HSImage image) {
   HS_TRY
-  if (!image) return HS_OK;
-  if (!unregister_handle(image)) hs::fail(hs::Status::InvalidArgument, "image is not a live handle (released twice?)");
-  delete image;
+  release_handle(image, "image");
   HS_CATCH
 }
 
