@@ -7,6 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libglm-dev libtbb-dev libcli11-dev nlohmann-json3-dev libopenexr-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libvulkan-dev glslc mesa-vulkan-drivers   # Vulkan backend: headers, shader compiler, lavapipe for the tests
   python3 python3-numpy blender
 )
 

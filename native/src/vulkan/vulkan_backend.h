@@ -1,0 +1,64 @@
+// The Vulkan backend: the CPU backend's passes (cpu/cpu_backend.cpp) as compute dispatches, one to
+// one, with the same names, the same per-texel math (shaders/texel_math.glsl mirrors
+// shadow/texel_math.h) and the same VisibilityMap layout, read back to the host so that lookup
+// and evaluation stay shared. What runs where:
+//   host:  light-view fit, projection and 16x16 tile binning (vulkan/light_tiles.h, the CPU's
+//          code step for step), mesh opaque depth (cpu/triangle_raster.h), exact's prefix of
+//          offsets; all timed into "setup" / "mesh depth", uploads included
+//   GPU:   every geometry pass (one workgroup per tile, one invocation per texel, segments in the
+//          tile's order: no atomics, the CPU's summation order) and every per-texel step
+//          ("means", "bins", exact's "sort"), each timed with GPU timestamps
+//   then:  "readback" of the map (host-timed), a pass the CPU does not have
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "cpu/cpu_backend.h"
+#include "shadow/visibility_map.h"
+
+namespace hs::vk {
+
+class Device;
+class PipelineLayout;
+class ComputePipeline;
+enum class DeviceChoice;
+
+class VulkanBackend {
+ public:
+  // Creates a device of the kind `choice` allows. Throws hs::Error(Unsupported) naming what is
+  // missing: the loader, a driver, or a suitable device.
+  static std::unique_ptr<VulkanBackend> create(DeviceChoice choice);
+  VulkanBackend(const VulkanBackend&) = delete;
+  VulkanBackend& operator=(const VulkanBackend&) = delete;
+  ~VulkanBackend();
+
+  // Builds one light's visibility map, like cpu::build_visibility (same checks, same errors, same
+  // layout); stats.backend is "vulkan". Also throws hs::Error(OutOfMemory) naming the buffer that
+  // did not fit on the device, and DeviceLostError (device_lost_error.h) when the device is lost: the
+  // backend is then unusable and the caller should rebuild on the CPU.
+  VisibilityMap build_visibility(const cpu::BuildRequest& request);
+
+  std::string device_description() const;  // "llvmpipe (...) (cpu, Vulkan 1.3)"
+  const Device& device() const { return *device_; }
+
+ private:
+  VulkanBackend() = default;
+  const ComputePipeline& pipeline(const std::string& name);  // built on first use, then kept
+  // Loop back-edges one shader invocation may run before the driver ends its loops (llvmpipe in
+  // Mesa 22: 65535, silently), measured once by shaders/loop_probe.comp; 0 = no limit found.
+  uint64_t loop_limit();
+
+  std::unique_ptr<Device> device_;  // first: destroyed last
+  std::unique_ptr<PipelineLayout> layout_;
+  std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
+  int64_t loop_limit_ = -1;  // -1 = not measured yet
+};
+
+// What hsContextCreate() asks for: "vulkan" forces Vulkan (any device, lavapipe included; throws
+// when there is none), "auto" takes a discrete or integrated GPU and otherwise returns nullptr
+// after one line on stderr saying why the CPU backend is used.
+std::unique_ptr<VulkanBackend> create_backend_for(const std::string& selection);
+
+}  // namespace hs::vk

@@ -1,0 +1,73 @@
+// dc per-texel step "bins" (pass 4): sigma_k from the spread sums, then texel::cluster_bins into
+// the map's L[K], R[K] (B[K] zeroed for the histogram). With HS_FUSED (dc-fused): means and
+// sigma from the moments about the initial centres, and the means are written for the histogram.
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
+#include "pass_common.glsl"
+#include "texel_math.glsl"
+
+layout(std430, set = 0, binding = HS_BINDING_DEPTH_RANGE) readonly buffer DepthRangeBuffer {
+  float depth_range[];
+};
+layout(std430, set = 0, binding = HS_BINDING_SUMS) readonly buffer SumsBuffer { float sums[]; };
+#ifdef HS_FUSED
+layout(std430, set = 0, binding = HS_BINDING_MEANS) writeonly buffer MeansBuffer { float means[]; };
+layout(std430, set = 0, binding = HS_BINDING_CLUSTER_COUNT) writeonly buffer ClusterCountBuffer {
+  uint cluster_count[];
+};
+#else
+layout(std430, set = 0, binding = HS_BINDING_MEANS) readonly buffer MeansBuffer { float means[]; };
+layout(std430, set = 0, binding = HS_BINDING_CLUSTER_COUNT) readonly buffer ClusterCountBuffer {
+  uint cluster_count[];
+};
+#endif
+layout(std430, set = 0, binding = HS_BINDING_TEXELS) writeonly buffer TexelsBuffer { float texels[]; };
+
+void main() {
+  if (!owns_texel()) return;
+  const uint texel = owned_texel_index();
+  const int K = params.layers;
+  const float z_min = depth_range[2u * texel], z_max = depth_range[2u * texel + 1u];
+  float mu[HS_MAX_K], sigma[HS_MAX_K], L[HS_MAX_K], R[HS_MAX_K];
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) mu[k] = 0.0, sigma[k] = 0.0, L[k] = 0.0, R[k] = 0.0;
+  int n = 0;
+#ifdef HS_FUSED
+  const uint base = texel * uint(3 * K);
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    const float W = k < K ? sums[base + uint(k)] : 0.0;
+    if (W > 0.0) {
+      const float c = initial_centre(k, K, z_min, z_max, params.init_scale);
+      precise float mean_offset = sums[base + uint(K + k)] / W;
+      precise float m = c + mean_offset;
+      precise float variance = sums[base + uint(2 * K + k)] / W - mean_offset * mean_offset;
+      mu[n] = m;
+      sigma[n] = sqrt(max(0.0, variance));
+      ++n;
+    }
+  }
+  if (n > 0) cluster_bins(mu, sigma, n, z_min, z_max, L, R);
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
+    if (k < K) means[texel * uint(K) + uint(k)] = mu[k];
+  cluster_count[texel] = uint(n);
+#else
+  const uint base = texel * uint(2 * K);
+  n = int(cluster_count[texel]);
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    if (k < K) {
+      mu[k] = means[texel * uint(K) + uint(k)];
+      const float W = sums[base + uint(k)];
+      if (k < n) sigma[k] = W > 0.0 ? sqrt(sums[base + uint(K + k)] / W) : 0.0;
+    }
+  }
+  if (n > 0) cluster_bins(mu, sigma, n, z_min, z_max, L, R);
+#endif
+  const uint t = texel * uint(3 * K);
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    if (k < K) {
+      texels[t + uint(k)] = L[k];
+      texels[t + uint(K + k)] = R[k];
+      texels[t + uint(2 * K + k)] = 0.0;
+    }
+  }
+}

@@ -1,0 +1,26 @@
+// dc, dc-fused, uniform pass 1 "depth range": nearest and farthest fragment per texel.
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
+#include "tile_raster.glsl"
+
+layout(std430, set = 0, binding = HS_BINDING_DEPTH_RANGE) writeonly buffer DepthRangeBuffer {
+  float depth_range[];
+};
+
+float g_z_min, g_z_max;
+
+void visit(Fragment f) {
+  g_z_min = min(g_z_min, f.depth);
+  g_z_max = max(g_z_max, f.depth);
+}
+
+void main() {
+  g_z_min = 2.0;  // kNoDepth: outside [0, 1]
+  g_z_max = -1.0;
+  rasterize_tile();
+  if (!owns_texel()) return;
+  const uint texel = owned_texel_index();
+  depth_range[2u * texel] = g_z_min;
+  depth_range[2u * texel + 1u] = g_z_max;
+}

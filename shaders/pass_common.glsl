@@ -1,0 +1,24 @@
+// What every light-view pass shares: the 16x16 workgroup over one tile, the push constants, and
+// the texel each invocation owns. Geometry passes (tile_raster.glsl) and per-texel passes (bins,
+// means, sort) use the same grid, so a dispatch is always (tiles_x, tiles_y, 1) workgroups.
+#ifndef HS_PASS_COMMON_GLSL
+#define HS_PASS_COMMON_GLSL
+
+#include "raster_shared.h"
+
+layout(local_size_x = HS_TILE_SIZE, local_size_y = HS_TILE_SIZE, local_size_z = 1) in;
+
+layout(push_constant) uniform PassParamsBlock { PassParams params; };
+
+// The texel this invocation owns, and whether it lies on the raster (edge tiles are partial).
+ivec2 owned_texel() { return ivec2(gl_WorkGroupID.xy) * HS_TILE_SIZE + ivec2(gl_LocalInvocationID.xy); }
+bool owns_texel() {
+  const ivec2 p = owned_texel();
+  return p.x < params.width && p.y < params.height;
+}
+uint owned_texel_index() {
+  const ivec2 p = owned_texel();
+  return uint(p.y) * uint(params.width) + uint(p.x);
+}
+
+#endif  // HS_PASS_COMMON_GLSL

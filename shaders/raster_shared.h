@@ -1,0 +1,85 @@
+// Layouts shared by the light-view compute shaders and the Vulkan backend (C++): the projected
+// points, the descriptor bindings, and the push constants of every pass. This file compiles as
+// GLSL (included by shaders/*.comp) and as C++ (included by native/src/vulkan/); every struct is
+// std430-compatible by construction (scalars only, no vec3) and its C++ size is static_asserted.
+#ifndef HS_RASTER_SHARED_H
+#define HS_RASTER_SHARED_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace hs::gpu {
+using uint = uint32_t;
+#define HS_SHARED_SIZE(T, bytes) \
+  static_assert(sizeof(T) == (bytes), #T " must match its std430 layout in GLSL");
+#else
+#define HS_SHARED_SIZE(T, bytes)
+#endif
+
+// Texels per tile side: one 16x16 workgroup owns one tile (mirrors hs::cpu::kTileSize).
+#define HS_TILE_SIZE 16
+// Segments staged in shared memory per batch (80 bytes each: 10 KiB, under the 16 KiB that
+// Vulkan guarantees).
+#define HS_SEGMENT_BATCH 128
+// Segments per iteration of a tile's inner loop (unrolled): the loop's back-edges per tile are
+// entries / HS_SEGMENT_UNROLL + 2 entries / HS_SEGMENT_BATCH.
+#define HS_SEGMENT_UNROLL 8
+// Clusters, bins or layers held in registers per texel (mirrors hs::texel::kMaxK).
+#define HS_MAX_K 8
+
+// Descriptor set 0: every pass of a build sees the same buffers; each shader declares the ones it
+// uses. Unused bindings hold a small placeholder buffer.
+#define HS_BINDING_POINTS 0          // GpuPoint[points]
+#define HS_BINDING_SEGMENTS 1        // uint[segments]: first point of each segment (joins p and p + 1)
+#define HS_BINDING_TILE_OFFSETS 2    // uint[tiles + 1]: CSR offsets into the tile lists
+#define HS_BINDING_TILE_SEGMENTS 3   // uint[entries]: segment indices per tile, ascending
+#define HS_BINDING_CDF 4             // float[1025]: texel::gaussian_cdf_table()
+#define HS_BINDING_OPAQUE_DEPTH 5    // float[texels]: mesh depth + mesh_bias; hair behind it is dropped
+#define HS_BINDING_TILE_FRAGMENTS 6  // uint[tiles]: fragments rasterized per tile (first geometry pass)
+#define HS_BINDING_DEPTH_RANGE 7     // float[2 texels]: (z_min, z_max) per texel
+#define HS_BINDING_SUMS 8            // float[texels * acc * K]: per-cluster sums, the CPU's layout
+#define HS_BINDING_MEANS 9           // float[texels * K]: cluster means mu_k
+#define HS_BINDING_CLUSTER_COUNT 10  // uint[texels]: non-empty clusters per texel
+#define HS_BINDING_TEXELS 11         // float[texels * stride]: the VisibilityMap layout, read back as is
+#define HS_BINDING_EXACT_OFFSETS 12  // uint[texels + 1]: exact: fragment counts, then CSR offsets
+#define HS_BINDING_EXACT_DEPTH 13    // float[fragments]: exact: depths, sorted per texel by the sort pass
+#define HS_BINDING_EXACT_T 14        // float[fragments]: exact: b, then T just after each fragment
+#define HS_BINDING_COUNT 15
+
+// PassParams::flags
+#define HS_FLAG_COUNT_FRAGMENTS 1u   // write HS_BINDING_TILE_FRAGMENTS
+#define HS_FLAG_OPAQUE_DEPTH 2u      // test fragments against HS_BINDING_OPAQUE_DEPTH
+
+// A point of a strand in light-view terms: hs::cpu::ProjectedPoint, field for field (24 bytes,
+// scalar alignment, so the host uploads the CPU's projected points unchanged).
+struct GpuPoint {
+  float x;        // texel coordinates
+  float y;
+  float depth;    // normalised linear depth
+  float inv_z;    // 1 / view distance (1 under an orthographic light)
+  float width;    // projected strand width in texels
+  float opacity;  // strand opacity times opacity_scale, in [0, 1]
+};
+HS_SHARED_SIZE(GpuPoint, 24)
+
+// Push constants of every pass (64 bytes; Vulkan guarantees 128).
+struct PassParams {
+  int width;          // raster size in texels
+  int height;
+  int tiles_x;        // tiles per row: tile = tile_y * tiles_x + tile_x
+  int layers;         // K clusters (dc), N bins (uniform), N slices (osm), K layers (dom)
+  uint flags;         // HS_FLAG_*
+  float sigma;        // Gaussian sigma of the strand prefilter, in texels (kernel_width)
+  float support;      // 3 sigma: the footprint's reach beyond the strand, in texels
+  float init_scale;   // dc: initial centres scaled toward z_min (Settings::init_scale)
+  float dom_layer_end[HS_MAX_K];  // dom: D_k of texel::dom_layer_end for span 1, computed on the host
+                                  // so both backends cut layers at the same depths (std::pow and
+                                  // GLSL pow may differ in the last bit)
+};
+HS_SHARED_SIZE(PassParams, 64)
+
+#ifdef __cplusplus
+}  // namespace hs::gpu
+#undef HS_SHARED_SIZE
+#endif
+
+#endif  // HS_RASTER_SHARED_H

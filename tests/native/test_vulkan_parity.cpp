@@ -1,0 +1,579 @@
+// The Vulkan backend against the CPU reference on the same inputs, for every method, per texel:
+// an outlier rule plus an aggregate bound on the evaluated visibility. Then its faults (no
+// loader, no device, device lost, out of device memory) and its lifetime (contexts created and
+// destroyed repeatedly without leaking Vulkan objects). On a machine without a Vulkan device
+// (or a build without the backend) every test skips with a message; CI installs Mesa's lavapipe
+// (scripts/install-deps.sh) so that they run there.
+#include <gtest/gtest.h>
+
+#if HS_HAVE_VULKAN
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <glm/geometric.hpp>
+
+#include "core/error.h"
+#include "hairshadow.h"
+#include "io/hair_files.h"
+#include "shadow/method.h"
+#include "shadow/visibility_map.h"
+#include "test_scenes.h"
+#include "vulkan/vulkan_backend.h"
+#include "vulkan/vulkan_check.h"
+#include "vulkan/vulkan_device.h"
+#include "vulkan/vulkan_resources.h"
+
+namespace {
+
+using hs::Method;
+using hs::VisibilityMap;
+
+// Sets (or, with nullptr, unsets) an environment variable for one scope and restores it after.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const char* value) : name_(name) {
+    const char* old = std::getenv(name);
+    had_ = old != nullptr;
+    if (had_) old_ = old;
+    if (value)
+      setenv(name, value, 1);
+    else
+      unsetenv(name);
+  }
+  ~ScopedEnv() {
+    if (had_)
+      setenv(name_.c_str(), old_.c_str(), 1);
+    else
+      unsetenv(name_.c_str());
+  }
+
+ private:
+  std::string name_, old_;
+  bool had_ = false;
+};
+
+// One backend for the whole suite: device creation and shader compiles are paid once.
+hs::vk::VulkanBackend* shared_backend(std::string* why_not = nullptr) {
+  static std::unique_ptr<hs::vk::VulkanBackend> backend;
+  static std::string error;
+  static bool tried = false;
+  if (!tried) {
+    tried = true;
+    try {
+      backend = hs::vk::VulkanBackend::create(hs::vk::DeviceChoice::Any);
+      std::printf("[ vulkan  ] device: %s\n", backend->device_description().c_str());
+    } catch (const hs::Error& e) {
+      error = e.what();
+    }
+  }
+  if (why_not) *why_not = error;
+  return backend.get();
+}
+
+#define SKIP_WITHOUT_VULKAN()                                     \
+  std::string why_no_vulkan;                                      \
+  hs::vk::VulkanBackend* vulkan = shared_backend(&why_no_vulkan); \
+  if (!vulkan) GTEST_SKIP() << "no Vulkan device (" << why_no_vulkan << "); install mesa-vulkan-drivers"
+
+hs::cpu::BuildRequest request(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
+                              const hs::Settings& st, Method method) {
+  hs::cpu::BuildRequest req;
+  req.hair = hair;
+  req.light = light;
+  req.settings = st;
+  req.method = method;
+  return req;
+}
+
+// A ground quad under the hair (z = -1.2, facing +Z) whose opaque depth cuts some of it off.
+hs::Mesh make_ground(float z) {
+  hs::Mesh m;
+  m.positions = {{-3, -3, z}, {3, -3, z}, {3, 3, z}, {-3, 3, z}};
+  m.indices = {0, 1, 2, 0, 2, 3};
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parity rule. Both backends rasterize the same projected points (projection and binning run on
+// the host, in the CPU's code) and each texel's sums are accumulated in the same order (one GPU
+// invocation owns a texel and walks its tile's segments in index order), in float on both sides,
+// with `precise` in the shaders so no multiply-add is fused. So the sums are not a source of
+// difference; the arithmetic is. Vulkan rounds +, - and * correctly but allows 2.5 ulp for a
+// division (Mesa computes a * (1 / b)) and an implementation-defined sqrt, so a fragment's t, depth
+// and b can differ in the last bit (seen: 0.15% of fragment depths, by 1 ulp). That has three
+// effects:
+//   - T(s) moves by a few ulps of float: the tolerance 1e-4 + 1e-4 T absorbs it (sums of up to a
+//     few hundred b, each within ~1e-7 relative).
+//   - A fragment right at the edge of a ribbon's 3-sigma support is added or dropped (b <~ 3e-3).
+//     Under dc that can also move the texel's z_min or z_max, and so its initial centres.
+//   - A fragment sitting on a cluster or bin boundary changes cluster, which moves its b, and the
+//     bin edges, within the texel.
+// The last two are discrete and rare, so they are counted as outliers, not given a tolerance:
+//   outlier:   |T_gpu(s) - T_cpu(s)| > 1e-4 + 1e-4 T_cpu(s) at one of the probe depths s. At most
+//              0.5% of texels may be outliers. Measured on lavapipe: 0.18% at worst (dc, point
+//              light, K = 8), none for every other method.
+//   aggregate: mean |V_gpu - V_cpu| at receivers inside the hair below 1e-4 (measured <= 2.2e-7)
+//              and max below 0.05 (measured <= 4.7e-4). A re-clustered texel redistributes T within
+//              its depth range without changing its total, so V moves by a little; a wrong pass
+//              (for example a tile the driver cut short) shows as max |dV| ~ 1.
+struct Parity {
+  size_t texels = 0, identical = 0, outliers = 0;
+  double max_t_diff = 0.0;
+  double mean_v_diff = 0.0, max_v_diff = 0.0;
+};
+
+Parity compare(const VisibilityMap& gpu, const VisibilityMap& cpu, const std::vector<glm::vec3>& receivers) {
+  Parity p;
+  EXPECT_EQ(gpu.method, cpu.method);
+  EXPECT_EQ(gpu.resolution, cpu.resolution);
+  EXPECT_EQ(gpu.layers, cpu.layers);
+  EXPECT_EQ(gpu.stride, cpu.stride);
+  EXPECT_EQ(gpu.texels.size(), cpu.texels.size());
+  EXPECT_EQ(gpu.exact_offsets.size(), cpu.exact_offsets.size());
+  EXPECT_EQ(gpu.opaque_depth, cpu.opaque_depth);
+  if (gpu.resolution != cpu.resolution || gpu.stride != cpu.stride ||
+      gpu.texels.size() != cpu.texels.size() || gpu.exact_offsets.size() != cpu.exact_offsets.size())
+    return p;
+  const int res = cpu.resolution;
+  const float probes[] = {0.05f, 0.15f, 0.25f, 0.35f, 0.45f, 0.55f, 0.65f, 0.75f, 0.85f, 0.95f, 2.0f};
+  for (int y = 0; y < res; ++y)
+    for (int x = 0; x < res; ++x) {
+      const size_t i = size_t(y) * size_t(res) + size_t(x);
+      ++p.texels;
+      bool same = true;
+      if (cpu.method == Method::Exact) {
+        same = cpu.exact_offsets[i] == gpu.exact_offsets[i] &&
+               cpu.exact_offsets[i + 1] == gpu.exact_offsets[i + 1];
+        for (uint32_t j = cpu.exact_offsets[i]; same && j < cpu.exact_offsets[i + 1]; ++j)
+          same = cpu.exact_depth[j] == gpu.exact_depth[j] &&
+                 cpu.exact_optical_depth[j] == gpu.exact_optical_depth[j];
+      } else {
+        same = std::memcmp(&cpu.texels[i * size_t(cpu.stride)], &gpu.texels[i * size_t(cpu.stride)],
+                           sizeof(float) * size_t(cpu.stride)) == 0;
+      }
+      p.identical += same;
+      bool outlier = false;
+      for (float s : probes) {
+        const double tc = cpu.texel_optical_depth(x, y, s), tg = gpu.texel_optical_depth(x, y, s);
+        if (std::isinf(tc) || std::isinf(tg)) {  // depth maps: "behind" is infinite on both or neither
+          outlier = outlier || std::isinf(tc) != std::isinf(tg);
+          continue;
+        }
+        const double d = std::fabs(tg - tc);
+        p.max_t_diff = std::max(p.max_t_diff, d);
+        outlier = outlier || d > 1e-4 + 1e-4 * tc;
+      }
+      p.outliers += outlier;
+    }
+  const std::vector<float> vc = hs_test::transmittance(cpu, receivers),
+                           vg = hs_test::transmittance(gpu, receivers);
+  for (size_t i = 0; i < receivers.size(); ++i) {
+    const double d = std::fabs(double(vg[i]) - double(vc[i]));
+    p.mean_v_diff += d;
+    p.max_v_diff = std::max(p.max_v_diff, d);
+  }
+  if (!receivers.empty()) p.mean_v_diff /= double(receivers.size());
+  return p;
+}
+
+void expect_parity(const char* what, const VisibilityMap& gpu, const VisibilityMap& cpu,
+                   const std::vector<glm::vec3>& receivers) {
+  SCOPED_TRACE(what);
+  const Parity p = compare(gpu, cpu, receivers);
+  std::printf(
+      "[ parity  ] %-28s %zu texels: %zu bit-identical, %zu outliers, max |dT| %.3g; "
+      "mean |dV| %.3g, max |dV| %.3g\n",
+      what, p.texels, p.identical, p.outliers, p.max_t_diff, p.mean_v_diff, p.max_v_diff);
+  EXPECT_LE(double(p.outliers), 0.005 * double(p.texels)) << "texels whose T(s) differs beyond 1e-4 + 1e-4 T";
+  EXPECT_LT(p.mean_v_diff, 1e-4);
+  EXPECT_LT(p.max_v_diff, 0.05);
+  // The same passes under the same names, plus the GPU's readback; the same fragment count.
+  std::vector<std::string> names_cpu, names_gpu;
+  for (const hs::PassTiming& t : cpu.stats.passes) names_cpu.push_back(t.name);
+  for (const hs::PassTiming& t : gpu.stats.passes) names_gpu.push_back(t.name);
+  names_cpu.push_back("readback");
+  EXPECT_EQ(names_gpu, names_cpu);
+  EXPECT_EQ(gpu.stats.geometry_passes, cpu.stats.geometry_passes);
+  EXPECT_EQ(gpu.stats.bytes_per_texel, cpu.stats.bytes_per_texel);
+  EXPECT_NEAR(double(gpu.stats.fragments), double(cpu.stats.fragments), 1e-4 * double(cpu.stats.fragments));
+  EXPECT_EQ(gpu.stats.backend, "vulkan");
+  EXPECT_EQ(cpu.stats.backend, "cpu");
+  double sum = 0.0;
+  for (const hs::PassTiming& t : gpu.stats.passes) {
+    EXPECT_GE(t.ms, 0.0) << t.name;
+    sum += t.ms;
+  }
+  EXPECT_NEAR(gpu.stats.build_ms, sum, 1e-9 * sum + 1e-12);
+  EXPECT_GT(gpu.stats.peak_bytes, 0u);
+}
+
+void check_all_methods(const char* scene, const std::vector<const hs::Strands*>& hair,
+                       const std::vector<const hs::Mesh*>& meshes, const hs::Light& light, hs::Settings st,
+                       const std::vector<glm::vec3>& receivers, hs::vk::VulkanBackend& vulkan) {
+  for (Method m : hs::all_methods()) {
+    hs::cpu::BuildRequest req = request(hair, light, st, m);
+    req.meshes = meshes;
+    const VisibilityMap cpu = hs::cpu::build_visibility(req);
+    const VisibilityMap gpu = vulkan.build_visibility(req);
+    expect_parity((std::string(scene) + " " + hs::method_name(m)).c_str(), gpu, cpu, receivers);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+TEST(VulkanParity, EveryMethodOnACloudUnderASun) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(600, 16, 7, 0.004f, 0.6f);
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f)));
+  check_all_methods("cloud/sun 128", {&cloud}, {}, light, hs_test::settings(128, 0.75f),
+                    hs_test::segment_midpoints(cloud), *vulkan);
+}
+
+// A perspective light (1/z weighting, perspective-correct depth), a resolution that is not a
+// multiple of the tile size (partial edge tiles), K = 8 and many uniform bins and slices.
+TEST(VulkanParity, EveryMethodUnderAPointLightWithPartialTiles) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(400, 24, 11, 0.005f, 0.5f);
+  const hs::Light light = hs_test::point_light(glm::vec3(0.5f, -0.4f, 4.0f));
+  hs::Settings st = hs_test::settings(100, 1.0f);
+  st.clusters = 8;
+  st.uniform_bins = 32;
+  st.osm_slices = 256;
+  st.dom_layers = 6;
+  st.init_scale = 0.25f;
+  check_all_methods("cloud/point 100 K8", {&cloud}, {}, light, st, hs_test::segment_midpoints(cloud),
+                    *vulkan);
+}
+
+// Meshes: their opaque depth (host-rasterized, uploaded) drops hair behind them in every pass.
+TEST(VulkanParity, EveryMethodWithAMeshOccluder) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 5, 0.004f, 0.7f);
+  const hs::Strands sheet = hs_test::make_sheet(-0.3f, 1.0f, 0.02f, 0.003f, 0.8f, 0.5f, 4);
+  const hs::Mesh ground = make_ground(0.1f);  // through the middle of the cloud
+  const hs::Light light = hs_test::sun(glm::vec3(0.0f, 0.1f, -1.0f));
+  std::vector<glm::vec3> rx = hs_test::segment_midpoints(cloud);
+  for (const glm::vec3& p : hs_test::segment_midpoints(sheet)) rx.push_back(p);
+  check_all_methods("cloud+sheet+mesh 64", {&cloud, &sheet}, {&ground}, light, hs_test::settings(64, 0.75f),
+                    rx, *vulkan);
+}
+
+// Discrete GPUs: device-local memory is not mapped, so uploads and readbacks go through staging
+// buffers and copy commands. Forced here on a device whose memory is all host-visible.
+TEST(VulkanParity, ThroughStagingBuffers) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(200, 12, 9, 0.004f, 0.6f);
+  const hs::Mesh ground = make_ground(0.0f);
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.1f, -1.0f)));
+  ScopedEnv unmapped("HS_VULKAN_FAULT", "unmapped-device-memory");
+  for (Method m : {Method::Dc, Method::Exact}) {
+    hs::cpu::BuildRequest req = request({&cloud}, light, hs_test::settings(48, 0.75f), m);
+    req.meshes = {&ground};
+    expect_parity((std::string("staging 48 ") + hs::method_name(m)).c_str(), vulkan->build_visibility(req),
+                  hs::cpu::build_visibility(req), hs_test::segment_midpoints(cloud));
+  }
+}
+
+// Real hair: every second strand of the Sintel groom (85,500 of its 171,000 segments) at 128^2,
+// dc only, to keep the suite quick on lavapipe (every method agrees on the whole groom too), and
+// the build times of both backends for the record. Skipped when the shared data is absent.
+TEST(VulkanParity, SintelDc) {
+  SKIP_WITHOUT_VULKAN();
+  const char* override_dir = std::getenv("HS_SHARED_DATA");
+  const std::filesystem::path path =
+      std::filesystem::path(override_dir && *override_dir ? override_dir : HS_SHARED_DATA_DIR) / "sintel" /
+      "sintel_hair.tfx";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "Sintel data not found at " << path;
+  hs::io::HairLoadOptions options;
+  options.up = hs::io::UpAxis::Y;
+  const hs::Strands groom = hs::io::load_tfx(path.string(), options);
+  hs::Strands hair;
+  for (size_t k = 0; k < groom.strand_count(); k += 2) {
+    const uint32_t b = groom.offsets[k], e = groom.offsets[k + 1];
+    const std::vector<glm::vec3> pts(groom.points.begin() + b, groom.points.begin() + e);
+    hs_test::add_strand(hair, pts, groom.radius[b], groom.opacity[b]);
+  }
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.4f, 0.6f, -1.0f)));
+  hs::Settings st;
+  st.shadow_resolution = 128;
+  std::vector<glm::vec3> rx = hs_test::segment_midpoints(hair);
+  rx.resize(std::min<size_t>(rx.size(), 20000));
+  const hs::cpu::BuildRequest req = request({&hair}, light, st, Method::Dc);
+  const VisibilityMap cpu = hs::cpu::build_visibility(req);
+  const VisibilityMap gpu = vulkan->build_visibility(req);
+  expect_parity("half sintel 128 dc", gpu, cpu, rx);
+  std::printf("[ timing  ] half sintel 128 dc: cpu %.1f ms, vulkan %.1f ms (%s)\n", cpu.stats.build_ms,
+              gpu.stats.build_ms, vulkan->device_description().c_str());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors a build reports the CPU's way: bad settings, empty scenes, memory limits, cancellation.
+TEST(VulkanErrors, SameRefusalsAsTheCpu) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(50, 8, 3, 0.004f, 0.6f);
+  const hs::Light light = hs_test::sun(glm::vec3(0, 0, -1));
+  const auto status_of = [&](const hs::cpu::BuildRequest& req) {
+    try {
+      vulkan->build_visibility(req);
+    } catch (const hs::Error& e) {
+      return e.status();
+    }
+    return hs::Status::Ok;
+  };
+  hs::Settings st = hs_test::settings(64);
+  st.clusters = 9;
+  EXPECT_EQ(status_of(request({&cloud}, light, st, Method::Dc)), hs::Status::InvalidArgument);
+  const hs::Strands one_point = [] {
+    hs::Strands s;
+    hs_test::add_strand(s, {glm::vec3(0.0f)}, 0.01f, 0.5f);
+    return s;
+  }();
+  EXPECT_EQ(status_of(request({&one_point}, light, hs_test::settings(64), Method::Dc)),
+            hs::Status::InvalidArgument);
+  st = hs_test::settings(4096);
+  st.memory_limit_mb = 16;
+  EXPECT_EQ(status_of(request({&cloud}, light, st, Method::Dc)), hs::Status::OutOfMemory);
+  std::atomic<bool> cancel{true};
+  hs::cpu::BuildRequest req = request({&cloud}, light, hs_test::settings(64), Method::Dc);
+  req.cancel = &cancel;
+  EXPECT_EQ(status_of(req), hs::Status::Cancelled);
+}
+
+// A buffer larger than the device allows (lavapipe: maxStorageBufferRange = 128 MiB) is refused
+// with a message that names the buffer, before anything runs.
+TEST(VulkanFaults, BufferOverTheDeviceLimitIsNamed) {
+  SKIP_WITHOUT_VULKAN();
+  const uint64_t range = vulkan->device().info().limits.maxStorageBufferRange;
+  hs::Settings st = hs_test::settings(2048);
+  st.clusters = 8;  // dc sums: 2048^2 texels x 16 floats = 256 MiB
+  if (range >= uint64_t(2048) * 2048 * 16 * 4)
+    GTEST_SKIP() << "this device allows storage buffers of " << (range >> 20) << " MiB";
+  const hs::Strands cloud = hs_test::make_cloud(50, 8, 3, 0.004f, 0.6f);
+  try {
+    vulkan->build_visibility(request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), st, Method::Dc));
+    FAIL() << "expected OutOfMemory";
+  } catch (const hs::Error& e) {
+    EXPECT_EQ(e.status(), hs::Status::OutOfMemory);
+    EXPECT_NE(std::string(e.what()).find("cluster sums per texel"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("maxStorageBufferRange"), std::string::npos) << e.what();
+  }
+}
+
+TEST(VulkanFaults, OutOfDeviceMemoryNamesWhatDidNotFit) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(50, 8, 3, 0.004f, 0.6f);
+  ScopedEnv fault("HS_VULKAN_FAULT", "out-of-device-memory:segment tile lists");
+  try {
+    vulkan->build_visibility(
+        request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), hs_test::settings(64), Method::Dc));
+    FAIL() << "expected OutOfMemory";
+  } catch (const hs::Error& e) {
+    EXPECT_EQ(e.status(), hs::Status::OutOfMemory);
+    EXPECT_NE(std::string(e.what()).find("out of device memory allocating segment tile lists"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// A missing loader and a loader without drivers are errors saying so, for "vulkan"; "auto" and
+// the C API carry on with the CPU.
+TEST(VulkanFaults, NoLoaderIsAClearErrorAndAutoUsesTheCpu) {
+  {
+    ScopedEnv loader("HS_VULKAN_LOADER", "/nonexistent/libvulkan.so.1");
+    try {
+      hs::vk::VulkanBackend::create(hs::vk::DeviceChoice::Any);
+      FAIL() << "expected Unsupported";
+    } catch (const hs::Error& e) {
+      EXPECT_EQ(e.status(), hs::Status::Unsupported);
+      EXPECT_NE(std::string(e.what()).find("loader /nonexistent/libvulkan.so.1 could not be opened"),
+                std::string::npos)
+          << e.what();
+    }
+    HSContext ctx = nullptr;
+    EXPECT_EQ(hsContextCreate("vulkan", &ctx), HS_ERROR_UNSUPPORTED);
+    const char* message = nullptr;
+    EXPECT_EQ(hsGetLastError(&message), HS_ERROR_UNSUPPORTED);
+    EXPECT_NE(std::string(message).find("loader"), std::string::npos) << message;
+    ASSERT_EQ(hsContextCreate("auto", &ctx), HS_OK);
+    const char* backend = nullptr;
+    ASSERT_EQ(hsContextGetBackend(ctx, &backend), HS_OK);
+    EXPECT_STREQ(backend, "cpu");
+    EXPECT_EQ(hsContextRelease(ctx), HS_OK);
+  }
+  {
+    ScopedEnv loader("HS_VULKAN_LOADER", nullptr);
+    ScopedEnv icd("VK_ICD_FILENAMES", "/nonexistent/icd.json");
+    ScopedEnv icd2("VK_DRIVER_FILES", "/nonexistent/icd.json");
+    try {
+      hs::vk::VulkanBackend::create(hs::vk::DeviceChoice::Any);
+      FAIL() << "expected Unsupported";
+    } catch (const hs::Error& e) {
+      EXPECT_EQ(e.status(), hs::Status::Unsupported);
+      const std::string m = e.what();  // (or no loader at all, on a machine without one)
+      EXPECT_TRUE(m.find("no driver") != std::string::npos || m.find("no device") != std::string::npos ||
+                  m.find("loader") != std::string::npos)
+          << m;
+    }
+  }
+}
+
+// A device lost during a build: the C API redoes it on the CPU, says so on stderr, and the
+// context stays on the CPU. The backend itself reports DeviceLostError.
+TEST(VulkanFaults, DeviceLostFallsBackToTheCpu) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(80, 8, 3, 0.004f, 0.6f);
+  {
+    ScopedEnv fault("HS_VULKAN_FAULT", "device-lost");
+    EXPECT_THROW(vulkan->build_visibility(request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)),
+                                                  hs_test::settings(32), Method::Depth)),
+                 hs::vk::DeviceLostError);
+  }
+  HSContext ctx = nullptr;
+  ASSERT_EQ(hsContextCreate("vulkan", &ctx), HS_OK);
+  const char* backend = nullptr;
+  ASSERT_EQ(hsContextGetBackend(ctx, &backend), HS_OK);
+  EXPECT_STREQ(backend, "vulkan");
+  HSHairDesc hair;
+  std::memset(&hair, 0, sizeof hair);
+  hair.points = {cloud.points.data(), sizeof(glm::vec3), cloud.points.size(), HS_FORMAT_FLOAT3, 0};
+  hair.strand_offsets = {cloud.offsets.data(), sizeof(uint32_t), cloud.offsets.size(), HS_FORMAT_UINT32, 0};
+  hair.default_radius = 0.004f;
+  hair.default_opacity = 0.6f;
+  ASSERT_EQ(hsContextAddHair(ctx, &hair, nullptr), HS_OK);
+  HSLightDesc light;
+  std::memset(&light, 0, sizeof light);
+  light.type = HS_LIGHT_SUN;
+  light.direction[2] = -1.0f;
+  ASSERT_EQ(hsContextAddLight(ctx, &light, nullptr), HS_OK);
+  ASSERT_EQ(hsContextSetInt(ctx, "shadow_resolution", 32), HS_OK);
+  HSVisibility vis = nullptr;
+  HSStats stats;
+  ASSERT_EQ(hsBuildVisibility(ctx, 0, "dc", &vis), HS_OK);
+  ASSERT_EQ(hsVisibilityGetStats(vis, &stats), HS_OK);
+  EXPECT_STREQ(stats.backend, "vulkan");
+  EXPECT_EQ(hsVisibilityRelease(vis), HS_OK);
+  {
+    ScopedEnv fault("HS_VULKAN_FAULT", "device-lost");
+    ASSERT_EQ(hsBuildVisibility(ctx, 0, "dc", &vis), HS_OK);
+  }
+  ASSERT_EQ(hsVisibilityGetStats(vis, &stats), HS_OK);
+  EXPECT_STREQ(stats.backend, "cpu");
+  EXPECT_EQ(stats.geometry_passes, 4);
+  ASSERT_EQ(hsContextGetBackend(ctx, &backend), HS_OK);
+  EXPECT_STREQ(backend, "cpu");
+  EXPECT_EQ(hsVisibilityRelease(vis), HS_OK);
+  EXPECT_EQ(hsContextRelease(ctx), HS_OK);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Lifetime: 100 backends (instance + device + pipeline layout) created and destroyed, a few of
+// them building, leave no wrapped Vulkan object alive and no file descriptor open; the same
+// through the C API does not grow the process.
+size_t open_fds() {
+  size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) (void)e, ++n;
+  return n;
+}
+
+size_t resident_kib() {
+  std::ifstream statm("/proc/self/statm");
+  size_t pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * size_t(sysconf(_SC_PAGESIZE)) / 1024;
+}
+
+TEST(VulkanLifetime, HundredContextsWithoutLeaks) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(40, 8, 3, 0.004f, 0.6f);
+  const hs::cpu::BuildRequest req =
+      request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), hs_test::settings(32), Method::Depth);
+  const int64_t live0 = hs::vk::live_objects();
+  const size_t fds0 = open_fds();
+  for (int i = 0; i < 100; ++i) {
+    std::unique_ptr<hs::vk::VulkanBackend> b = hs::vk::VulkanBackend::create(hs::vk::DeviceChoice::Any);
+    if (i % 25 == 0) {
+      EXPECT_EQ(b->build_visibility(req).stats.backend, "vulkan");
+    }
+  }
+  EXPECT_EQ(hs::vk::live_objects(), live0);
+  EXPECT_LE(open_fds(), fds0);
+
+  // Through the C API: warm up (the driver's one-time allocations), then 100 more may not grow
+  // the resident set by more than 8 MiB (a leaked device costs lavapipe several MiB each).
+  for (int i = 0; i < 5; ++i) {
+    HSContext ctx = nullptr;
+    ASSERT_EQ(hsContextCreate("vulkan", &ctx), HS_OK);
+    ASSERT_EQ(hsContextRelease(ctx), HS_OK);
+  }
+  const size_t rss0 = resident_kib();
+  for (int i = 0; i < 100; ++i) {
+    HSContext ctx = nullptr;
+    ASSERT_EQ(hsContextCreate("vulkan", &ctx), HS_OK);
+    ASSERT_EQ(hsContextRelease(ctx), HS_OK);
+  }
+  const size_t rss1 = resident_kib();
+  std::printf("[ leaks   ] resident set %zu -> %zu KiB over 100 C-API contexts\n", rss0, rss1);
+  EXPECT_LT(rss1, rss0 + 8 * 1024);
+  EXPECT_LE(open_fds(), fds0);
+}
+
+}  // namespace
+
+#else  // !HS_HAVE_VULKAN
+
+TEST(VulkanParity, Skipped) { GTEST_SKIP() << "built without the Vulkan backend (HS_ENABLE_VULKAN=OFF)"; }
+
+#endif
+
+// ---------------------------------------------------------------------------------------------
+// Backend selection by name (vulkan/shadow_backend.h), in builds with and without Vulkan.
+#include "test_scenes.h"
+#include "vulkan/shadow_backend.h"
+
+TEST(VulkanBackendChoice, ByName) {
+  EXPECT_STREQ(hs::ShadowBackend("cpu").name(), "cpu");
+  try {
+    hs::ShadowBackend("metal");
+    ADD_FAILURE() << "expected InvalidArgument";
+  } catch (const hs::Error& e) {
+    EXPECT_EQ(e.status(), hs::Status::InvalidArgument);
+    EXPECT_NE(std::string(e.what()).find("unknown backend 'metal'"), std::string::npos) << e.what();
+  }
+  // "auto": a GPU through Vulkan, else the CPU (lavapipe is no GPU).
+  const std::string chosen = hs::ShadowBackend("auto").name();
+  EXPECT_TRUE(chosen == "cpu" || chosen == "vulkan") << chosen;
+  // "vulkan": Vulkan where a device exists, else Unsupported naming Vulkan.
+  try {
+    hs::ShadowBackend forced("vulkan");
+    EXPECT_STREQ(forced.name(), "vulkan");
+    hs::cpu::BuildRequest req;
+    const hs::Strands cloud = hs_test::make_cloud(40, 8, 3, 0.004f, 0.6f);
+    req.hair = {&cloud};
+    req.light = hs_test::sun(glm::vec3(0, 0, -1));
+    req.settings = hs_test::settings(32);
+    req.method = hs::Method::Dc;
+    EXPECT_EQ(forced.build(req).stats.backend, "vulkan");
+#if HS_HAVE_VULKAN
+    // A lost device: the build is redone on the CPU, and the backend stays there.
+    setenv("HS_VULKAN_FAULT", "device-lost", 1);
+    const hs::VisibilityMap map = forced.build(req);
+    unsetenv("HS_VULKAN_FAULT");
+    EXPECT_EQ(map.stats.backend, "cpu");
+    EXPECT_EQ(map.stats.geometry_passes, 4);
+    EXPECT_STREQ(forced.name(), "cpu");
+#endif
+  } catch (const hs::Error& e) {
+    EXPECT_EQ(e.status(), hs::Status::Unsupported);
+    EXPECT_NE(std::string(e.what()).find("Vulkan"), std::string::npos) << e.what();
+  }
+}
