@@ -22,6 +22,7 @@
 #include "io/scene_file.h"
 #include "render/render_files.h"
 #include "render/renderer.h"
+#include "vulkan/shadow_backend.h"
 
 namespace {
 
@@ -35,6 +36,7 @@ struct Inputs {
   float radius = 1e-4f;
   float opacity = 0.5f;
   bool json = false;
+  std::string backend = "cpu";
 };
 
 void add_inputs(CLI::App& cmd, Inputs& in) {
@@ -49,6 +51,7 @@ void add_inputs(CLI::App& cmd, Inputs& in) {
   cmd.add_option("--radius", in.radius, "Strand radius (world units) where the file has none");
   cmd.add_option("--opacity", in.opacity, "Strand opacity where the file has none");
   cmd.add_flag("--json", in.json, "Print one JSON object instead of a table");
+  cmd.add_option("--backend", in.backend, "Build on: cpu, vulkan or auto")->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
 }
 
 glm::vec3 parse_vec3(const std::string& s, const char* what) {
@@ -67,6 +70,7 @@ struct Loaded {
   std::vector<hs::Method> methods;
   std::vector<glm::vec3> samples;  // segment midpoints of every strand
   size_t segments = 0;
+  std::shared_ptr<hs::ShadowBackend> backend;
 };
 
 Loaded load(const Inputs& in) {
@@ -95,6 +99,7 @@ Loaded load(const Inputs& in) {
     if (glm::length(L.light.direction) == 0.0f) hs::fail(hs::Status::InvalidArgument, "--light-dir must be non-zero");
   }
   L.methods = hs::parse_method_list(in.methods);
+  L.backend = std::make_shared<hs::ShadowBackend>(in.backend);
   for (const hs::Strands& s : L.hair) {
     L.segments += s.segment_count();
     for (size_t k = 0; k + 1 < s.offsets.size(); ++k)
@@ -110,14 +115,14 @@ hs::VisibilityMap build(const Loaded& L, hs::Method m) {
   req.light = L.light;
   req.settings = L.settings;
   req.method = m;
-  return hs::cpu::build_visibility(req);
+  return L.backend->build(req);
 }
 
 std::string describe(const Loaded& L, const hs::VisibilityMap& map) {
   std::ostringstream o;
   o << L.hair.size() << " hair file(s), " << L.segments << " segments; " << map.view.describe() << "; "
     << (L.light.type == hs::LightType::Sun ? "sun" : "point") << " light; K=" << L.settings.clusters
-    << ", kernel " << L.settings.kernel_width << " texels";
+    << ", kernel " << L.settings.kernel_width << " texels; " << L.backend->name() << " backend";
   return o.str();
 }
 
@@ -236,6 +241,7 @@ struct SceneInputs {
   bool oit_error = false;
   bool json = false;
   int light = 0;
+  std::string backend = "cpu";
 };
 
 void apply_sets(hs::Settings& settings, const std::vector<std::string>& sets) {
@@ -266,8 +272,10 @@ hs::io::SceneFile load_scene(const SceneInputs& in) {
 
 int run_render(const SceneInputs& in) {
   const hs::io::SceneFile f = load_scene(in);
+  hs::ShadowBackend backend(in.backend);
+  const hs::render::ShadowBuilder build = [&](const hs::cpu::BuildRequest& r) { return backend.build(r); };
   const auto t0 = std::chrono::steady_clock::now();
-  const hs::render::RenderOutput out = hs::render::render(f.scene, f.render, f.settings);
+  const hs::render::RenderOutput out = hs::render::render(f.scene, f.render, f.settings, nullptr, build);
   const double frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::vector<hs::io::ExrAttribute> attrs = {
       {"hairshadow/version", std::string(HS_VERSION_STRING)},
@@ -293,13 +301,14 @@ int run_render(const SceneInputs& in) {
   if (in.json) {
     j["width"] = out.width, j["height"] = out.height, j["lights"] = f.scene.lights.size();
     j["method"] = f.render.method, j["oit"] = f.render.oit, j["shadow_resolution"] = f.settings.shadow_resolution;
+    j["backend"] = backend.name();
     j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
     j["camera_fragments"] = out.camera_stats.fragments;
     for (const hs::render::RenderTiming& t : out.timings) j["timings_ms"][t.name] = t.ms;
   } else {
-    std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2, OIT %s\n", in.scene.c_str(), out.width,
-                out.height, f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution,
-                f.render.oit.c_str());
+    std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend, OIT %s\n", in.scene.c_str(),
+                out.width, out.height, f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution,
+                backend.name(), f.render.oit.c_str());
     for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
     std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
                 "= camera view", out.camera_ms, "= frame", frame_ms);
@@ -308,7 +317,7 @@ int run_render(const SceneInputs& in) {
   if (in.oit_error) {
     hs::RenderSettings sorted = f.render;
     sorted.oit = "sorted";
-    const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings);
+    const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings, nullptr, build);
     double sum = 0.0, sum2 = 0.0, worst = 0.0;
     size_t n = 0;
     for (size_t i = 0; i < out.rgba.size(); ++i) {
@@ -340,7 +349,8 @@ int run_export_deep(const SceneInputs& in) {
   req.light = f.scene.lights[size_t(in.light)].view;
   req.settings = f.settings;
   req.method = hs::parse_method(f.render.method);
-  const hs::VisibilityMap map = hs::cpu::build_visibility(req);
+  hs::ShadowBackend backend(in.backend);
+  const hs::VisibilityMap map = backend.build(req);
   hs::io::write_deep_exr(in.out, hs::render::deep_visibility_image(map));
   std::printf("wrote %s: light %d, %s, %dx%d deep samples\n", in.out.c_str(), in.light, hs::method_name(map.method),
               map.resolution, map.resolution);
@@ -353,6 +363,8 @@ void add_scene_inputs(CLI::App& cmd, SceneInputs& in) {
   cmd.add_option("--method", in.method, "Shadow method (overrides the scene's render.method)");
   cmd.add_option("--shadow-res", in.shadow_res, "Shadow resolution (overrides settings.shadow_resolution)");
   cmd.add_option("--set", in.sets, "Any parameter as NAME=VALUE");
+  cmd.add_option("--backend", in.backend, "Build the shadow maps on: cpu, vulkan or auto")
+      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
 }
 
 }  // namespace

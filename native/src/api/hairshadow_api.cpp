@@ -23,10 +23,7 @@
 #include "render/camera.h"
 #include "render/renderer.h"
 #include "shadow/visibility_map.h"
-#if HS_HAVE_VULKAN
-#include "vulkan/vulkan_backend.h"
-#include "vulkan/vulkan_check.h"
-#endif
+#include "vulkan/shadow_backend.h"
 
 static_assert(int(hs::Status::Internal) == HS_ERROR_INTERNAL, "hs::Status mirrors HSStatus");
 static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors HSLightType");
@@ -34,10 +31,7 @@ static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors 
 struct HSContextImpl {
   std::mutex mutex;  // one caller at a time; cancel does not take it
   std::atomic<bool> cancel{false};
-  const char* backend = "cpu";
-#if HS_HAVE_VULKAN
-  std::unique_ptr<hs::vk::VulkanBackend> vulkan;  // set when backend is "vulkan"
-#endif
+  std::unique_ptr<hs::ShadowBackend> shadow;  // cpu or vulkan; a lost device moves it to the CPU
   hs::Settings settings;
   hs::Scene scene;
 };
@@ -258,21 +252,6 @@ hs::HairMaterial material_from_desc(const HSHairDesc& d) {
 
 HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
 
-// Hair whose every segment has zero length casts nothing, like strands of 0 or 1 point (which the
-// rasterizer refuses): a build of such a scene is refused too, not returned as an unshadowed map.
-void check_hair_casts(const std::vector<const hs::Strands*>& hair) {
-  bool any_segment = false;
-  for (const hs::Strands* s : hair)
-    for (size_t k = 0; k + 1 < s->offsets.size(); ++k)
-      for (uint32_t i = s->offsets[k]; i + 1 < s->offsets[k + 1]; ++i) {
-        if (s->points[i] != s->points[i + 1]) return;
-        any_segment = true;
-      }
-  if (any_segment)
-    hs::fail(hs::Status::InvalidArgument,
-             "the scene has no hair segments to cast shadows (every segment has zero length)");
-}
-
 }  // namespace
 
 // Every exported body: exceptions become a status and the thread's last error.
@@ -316,19 +295,10 @@ HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
   check_pointer(out_context, "out_context");
   *out_context = nullptr;
   const std::string name = backend ? backend : "auto";
-#if !HS_HAVE_VULKAN
-  if (name == "vulkan")
-    hs::fail(hs::Status::Unsupported, "the Vulkan backend is not built into this library; use \"cpu\" or \"auto\"");
-#endif
-  if (name != "cpu" && name != "auto" && name != "vulkan")
-    hs::fail(hs::Status::InvalidArgument, "unknown backend '" + name + "' (valid: cpu, vulkan, auto)");
   auto ctx = std::make_unique<HSContextImpl>();
-#if HS_HAVE_VULKAN
-  // "vulkan" throws Unsupported when there is no loader or device; "auto" falls back to the CPU
-  // (saying so once on stderr) unless a discrete or integrated GPU is present.
-  if (name != "cpu") ctx->vulkan = hs::vk::create_backend_for(name);
-  if (ctx->vulkan) ctx->backend = "vulkan";
-#endif
+  // "vulkan" throws Unsupported when the backend is not built in or there is no loader or device;
+  // "auto" takes a discrete or integrated GPU, else the CPU (saying so once on stderr).
+  ctx->shadow = std::make_unique<hs::ShadowBackend>(name);
   register_handle(ctx.get());
   *out_context = ctx.release();
   HS_CATCH
@@ -344,7 +314,7 @@ HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name) {
   HS_TRY
   check_handle(context, "context");
   check_pointer(out_name, "out_name");
-  *out_name = context->backend;
+  *out_name = context->shadow->name();
   HS_CATCH
 }
 
@@ -543,26 +513,9 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
   req.settings = context->settings;
   req.method = hs::parse_method(method);
   req.cancel = &context->cancel;
-  check_hair_casts(req.hair);
   context->cancel.store(false);
   auto vis = std::make_unique<HSVisibilityImpl>();
-#if HS_HAVE_VULKAN
-  if (context->vulkan) {
-    try {
-      vis->map = context->vulkan->build_visibility(req);
-    } catch (const hs::vk::DeviceLostError& e) {
-      // The device is gone for good: this build and the context's later ones run on the CPU.
-      std::fprintf(stderr, "hairshadow: %s; continuing on the CPU backend\n", e.what());
-      context->vulkan.reset();
-      context->backend = "cpu";
-      vis->map = hs::cpu::build_visibility(req);
-    }
-  } else {
-    vis->map = hs::cpu::build_visibility(req);
-  }
-#else
-  vis->map = hs::cpu::build_visibility(req);
-#endif
+  vis->map = context->shadow->build(req);
   vis->threads = context->settings.threads;
   register_handle(vis.get());
   *out_visibility = vis.release();
@@ -666,7 +619,8 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
   std::lock_guard<std::mutex> lock(context->mutex);
   context->cancel.store(false);
   auto image = std::make_unique<HSImageImpl>();
-  image->output = hs::render::render(context->scene, rs, context->settings, &context->cancel);
+  image->output = hs::render::render(context->scene, rs, context->settings, &context->cancel,
+                                     [&](const hs::cpu::BuildRequest& r) { return context->shadow->build(r); });
   register_handle(image.get());
   *out_image = image.release();
   HS_CATCH

@@ -254,6 +254,14 @@ void run_method_passes(PassRunner& run, Method method, const Settings& st, uint6
   }
 }
 
+void check_casters(const std::vector<const Strands*>& hair) {
+  bool casts = false;
+  size_t segments = 0;
+  for (const Strands* s : hair) casts = casts || s->has_nonzero_segment(), segments += s->segment_count();
+  if (segments > 0 && !casts)
+    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every segment has zero length)");
+}
+
 void validate_settings(const Settings& s) {
   const auto need = [](bool ok, const std::string& msg) {
     if (!ok) fail(Status::InvalidArgument, msg);
@@ -289,14 +297,7 @@ VisibilityMap build_visibility(const BuildRequest& req) {
                                       std::to_string(kMinShadowResolution) + ", " +
                                       std::to_string(kMaxShadowResolution) + "]");
   const uint64_t limit = uint64_t(st.memory_limit_mb) << 20;
-  // Hair whose every segment has zero length casts nothing: refused like an empty scene rather than
-  // built into a map that silently shadows nothing.
-  bool casts = false;
-  for (const Strands* s : req.hair) casts = casts || s->has_nonzero_segment();
-  size_t segments = 0;
-  for (const Strands* s : req.hair) segments += s->segment_count();
-  if (segments > 0 && !casts)
-    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every segment has zero length)");
+  check_casters(req.hair);
 
   VisibilityMap map;
   map.method = req.method;

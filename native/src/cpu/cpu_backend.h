@@ -33,6 +33,10 @@ class PassRunner;
 void run_method_passes(PassRunner& run, Method method, const Settings& settings, uint64_t budget_bytes,
                        VisibilityMap& map);
 
+// Hair whose every segment has zero length casts nothing: refused (InvalidArgument) like an empty
+// scene rather than built into a map that silently shadows nothing. Both backends call it.
+void check_casters(const std::vector<const Strands*>& hair);
+
 // Checks every range of `settings` (shared with the API and CLI). Throws InvalidArgument.
 void validate_settings(const Settings& settings);
 

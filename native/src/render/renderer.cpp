@@ -126,7 +126,7 @@ struct Lit {
 }  // namespace
 
 RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings,
-                    const std::atomic<bool>* cancel) {
+                    const std::atomic<bool>* cancel, const ShadowBuilder& build_shadow) {
   cpu::validate_settings(settings);
   if (scene.hair.empty() && scene.meshes.empty())
     fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
@@ -175,7 +175,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
         maps.emplace_back();  // meshes only: no hair shadows (mesh self-shadowing is not modelled)
         continue;
       }
-      maps.push_back(cpu::build_visibility(req));
+      maps.push_back(build_shadow ? build_shadow(req) : cpu::build_visibility(req));
       out.shadow_stats.push_back(maps.back().stats);
       out.timings.push_back({"shadow " + std::to_string(l) + " (" + std::string(method_name(shadow_method)) + ")",
                              maps.back().stats.build_ms});

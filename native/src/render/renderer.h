@@ -9,11 +9,13 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "core/scene.h"
 #include "core/settings.h"
+#include "cpu/cpu_backend.h"
 #include "shadow/visibility_map.h"
 
 namespace hs::render {
@@ -39,9 +41,12 @@ struct RenderOutput {
 // Blender's value for "nothing here" in its Z pass.
 constexpr float kNoDepth = 1.0e10f;
 
+// Builds a light's visibility map: the backend's build (cpu::build_visibility when empty).
+using ShadowBuilder = std::function<VisibilityMap(const cpu::BuildRequest&)>;
+
 // Throws hs::Error for an empty scene, a missing camera, bad settings, a memory limit or
 // cancellation.
 RenderOutput render(const Scene& scene, const RenderSettings& render, const Settings& settings,
-                    const std::atomic<bool>* cancel = nullptr);
+                    const std::atomic<bool>* cancel = nullptr, const ShadowBuilder& build_shadow = {});
 
 }  // namespace hs::render

@@ -226,8 +226,10 @@ const ComputePipeline& VulkanBackend::pipeline(const std::string& name) {
 }
 
 VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
-  cpu::validate_settings(req.settings);
-  const Settings& st = req.settings;
+  Settings st = req.settings;
+  if (req.light.kernel_width > 0.0f) st.kernel_width = req.light.kernel_width;  // per-light softness
+  cpu::validate_settings(st);
+  cpu::check_casters(req.hair);
   const int res = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : st.shadow_resolution;
   if (res < kMinShadowResolution || res > kMaxShadowResolution)
     fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(res) + " is out of range [" +
