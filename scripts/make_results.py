@@ -151,6 +151,30 @@ def main():
             lines.append(f"| `{m}` | {e['median_ms']:.1f} | {e['min_ms']:.1f} | {e['max_ms']:.1f} | "
                          f"{e['ratio_to_depth']:.2f} | {passes} |")
         lines.append("")
+    # ---- backends ------------------------------------------------------------------------------------
+    probe = subprocess.run([cli, "eval"] + hair + ["--shadow-res", "16", "--methods", "depth", "--backend", "vulkan"],
+                           capture_output=True, text=True)
+    if probe.returncode == 0:
+        res = "256"
+        methods = ["dc", "dc-fused", "uniform", "osm", "dom", "depth"]
+        rows = {}
+        for backend in ("cpu", "vulkan"):
+            rows[backend] = run(cli, ["bench"] + hair + LIGHTS[0][1] + ["--shadow-res", res, "--methods", ",".join(methods),
+                                                                         "--repeats", "1", "--warmup", "0", "--backend",
+                                                                         backend, "--json"])
+        lines += [f"## Backends (Sintel, sun above front, {res}², one build each, same run)", "",
+                  "No GPU was available to this project's machines, so the Vulkan backend ran on Mesa's lavapipe "
+                  "(llvmpipe: Vulkan emulated on the CPU). Lavapipe executes both sides of every branch under a SIMD "
+                  "mask, so every texel pays for every segment of its tile: these are CPU-emulated figures and say "
+                  "nothing about GPU speed. Both backends give the same texels (parity tests: outliers below 0.5 %, "
+                  "mean |ΔV| below 1e-4).", "",
+                  "| method | CPU ms | × depth (CPU) | lavapipe ms | × depth (lavapipe) |", "|---|---|---|---|---|"]
+        for m in methods:
+            c, v = rows["cpu"][m], rows["vulkan"][m]
+            lines.append(f"| `{m}` | {c['median_ms']:.1f} | {c['ratio_to_depth']:.2f} | {v['median_ms']:.1f} | "
+                         f"{v['ratio_to_depth']:.2f} |")
+        lines.append("")
+
     # ---- the camera view ----------------------------------------------------------------------------
     scene = "examples/sintel.json"
     if os.path.exists(os.path.join(a.sintel, "sintel_head.obj")):
