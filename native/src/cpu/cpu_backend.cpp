@@ -287,17 +287,35 @@ void validate_settings(const Settings& s) {
   need(s.memory_limit_mb >= 16 && s.memory_limit_mb <= (int64_t(1) << 24), "memory_limit_mb must be in [16, 2^24]");
 }
 
-VisibilityMap build_visibility(const BuildRequest& req) {
-  Settings st = req.settings;
-  if (req.light.kernel_width > 0.0f) st.kernel_width = req.light.kernel_width;  // per-light softness
-  validate_settings(st);
-  const int res = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : st.shadow_resolution;
-  if (res < kMinShadowResolution || res > kMaxShadowResolution)
-    fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(res) + " is out of range [" +
+PreparedRequest prepare_request(const BuildRequest& req) {
+  PreparedRequest p;
+  p.settings = req.settings;
+  if (req.light.kernel_width > 0.0f) p.settings.kernel_width = req.light.kernel_width;  // per-light softness
+  validate_settings(p.settings);
+  p.resolution = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : p.settings.shadow_resolution;
+  if (p.resolution < kMinShadowResolution || p.resolution > kMaxShadowResolution)
+    fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(p.resolution) + " is out of range [" +
                                       std::to_string(kMinShadowResolution) + ", " +
                                       std::to_string(kMaxShadowResolution) + "]");
-  const uint64_t limit = uint64_t(st.memory_limit_mb) << 20;
+  p.memory_limit = uint64_t(p.settings.memory_limit_mb) << 20;
   check_casters(req.hair);
+  return p;
+}
+
+LightView fit_light_view(const BuildRequest& req, int resolution) {
+  std::vector<glm::vec3> casters;
+  size_t n = 0;
+  for (const Strands* s : req.hair) n += s->point_count();
+  casters.reserve(n);
+  for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
+  return LightView::fit(req.light, casters, resolution);
+}
+
+VisibilityMap build_visibility(const BuildRequest& req) {
+  const PreparedRequest prepared = prepare_request(req);
+  const Settings& st = prepared.settings;
+  const int res = prepared.resolution;
+  const uint64_t limit = prepared.memory_limit;
 
   VisibilityMap map;
   map.method = req.method;
@@ -308,13 +326,7 @@ VisibilityMap build_visibility(const BuildRequest& req) {
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {
     const auto t0 = Clock::now();
-    std::vector<glm::vec3> casters;
-    size_t n = 0;
-    for (const Strands* s : req.hair) n += s->point_count();
-    casters.reserve(n);
-    for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
-    map.view = LightView::fit(req.light, casters, res);
-    casters = {};
+    map.view = fit_light_view(req, res);
     SegmentRaster raster(req.hair, map.view, st, limit);
     map.stats.passes.push_back({"setup", ms_since(t0), false});
     if (!req.meshes.empty()) {

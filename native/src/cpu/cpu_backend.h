@@ -33,6 +33,18 @@ class PassRunner;
 void run_method_passes(PassRunner& run, Method method, const Settings& settings, uint64_t budget_bytes,
                        VisibilityMap& map);
 
+// What both backends derive from a request before any pass: the settings with the light's
+// overrides applied and validated, the light view's resolution and the memory limit, after the
+// casters are checked. Throws InvalidArgument like build_visibility.
+struct PreparedRequest {
+  Settings settings;
+  int resolution = 0;
+  uint64_t memory_limit = 0;  // bytes
+};
+PreparedRequest prepare_request(const BuildRequest& request);
+// The light view fitted to the request's hair casters.
+LightView fit_light_view(const BuildRequest& request, int resolution);
+
 // Hair whose every segment has zero length casts nothing: refused (InvalidArgument) like an empty
 // scene rather than built into a map that silently shadows nothing. Both backends call it.
 void check_casters(const std::vector<const Strands*>& hair);

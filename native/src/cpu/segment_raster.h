@@ -66,6 +66,12 @@ class SegmentRaster {
   int tiles_x() const { return tiles_x_; }
   uint32_t tile_count() const { return uint32_t(tiles_x_) * uint32_t(tiles_y_); }
   const ProjectedPoint& point(uint32_t i) const { return points_[i]; }
+  // The flat arrays themselves, for the Vulkan backend's upload (it rasterizes the same lists).
+  const std::vector<ProjectedPoint>& points() const { return points_; }
+  const std::vector<uint32_t>& segments() const { return segment_first_point_; }
+  const std::vector<uint32_t>& tile_offsets() const { return tile_offsets_; }
+  const std::vector<uint32_t>& tile_segments() const { return tile_segments_; }
+  int tiles_y() const { return tiles_y_; }
   uint32_t segment_first_point(uint32_t seg) const { return segment_first_point_[seg]; }
   size_t segment_count() const { return segment_first_point_.size(); }
   uint64_t tile_entries() const { return tile_segments_.size(); }

@@ -1,7 +1,6 @@
 // The light view's segments, projected and binned into 16x16-texel tiles on the host: the input
-// of every GPU pass. The computation is hs::cpu::SegmentRaster's constructor step for step
-// (segment_raster.cpp: projection, segment_tile_range, count / fill / per-tile sort), so the
-// GPU rasterizes exactly the CPU's points in exactly the CPU's per-tile order.
+// of every GPU pass. It is hs::cpu::SegmentRaster's own setup (projection, tile binning, per-tile
+// sort), copied out, so the GPU rasterizes exactly the CPU's points in exactly the CPU's order.
 #pragma once
 
 #include <cstdint>

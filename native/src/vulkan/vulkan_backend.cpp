@@ -226,16 +226,10 @@ const ComputePipeline& VulkanBackend::pipeline(const std::string& name) {
 }
 
 VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
-  Settings st = req.settings;
-  if (req.light.kernel_width > 0.0f) st.kernel_width = req.light.kernel_width;  // per-light softness
-  cpu::validate_settings(st);
-  cpu::check_casters(req.hair);
-  const int res = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : st.shadow_resolution;
-  if (res < kMinShadowResolution || res > kMaxShadowResolution)
-    fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(res) + " is out of range [" +
-                                      std::to_string(kMinShadowResolution) + ", " +
-                                      std::to_string(kMaxShadowResolution) + "]");
-  const uint64_t limit = uint64_t(st.memory_limit_mb) << 20;
+  const cpu::PreparedRequest prepared = cpu::prepare_request(req);
+  const Settings& st = prepared.settings;
+  const int res = prepared.resolution;
+  const uint64_t limit = prepared.memory_limit;
   const Device& dev = *device_;
   dev.reset_peak();
   const uint64_t device_base = dev.allocated_bytes();
@@ -252,13 +246,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
   arena.execute([&] {
     // ---- setup: fit, project, bin (host), pipelines, uploads --------------------------------
     const auto t0 = Clock::now();
-    std::vector<glm::vec3> casters;
-    size_t n_points = 0;
-    for (const Strands* s : req.hair) n_points += s->point_count();
-    casters.reserve(n_points);
-    for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
-    map.view = LightView::fit(req.light, casters, res);
-    casters = {};
+    map.view = cpu::fit_light_view(req, res);
     const LightTiles tiles = bin_light_tiles(req.hair, map.view, st, limit);
     const size_t n = size_t(res) * size_t(res);
     const Method method = req.method;
