@@ -153,7 +153,6 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
 
   tbb::task_arena arena(settings.threads > 0 ? settings.threads : tbb::task_arena::automatic);
   arena.execute([&] {
-    const auto t_frame = cpu::Clock::now();
     const HairScene hair = prepare_hair(scene);
     const std::vector<const Strands*>& casters = hair.casters;
     const size_t hair_segments = drawable_segments(casters);
@@ -290,7 +289,6 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       // Resolve: shade each fragment once and weight it by its transmittance from the camera,
       // w = a exp(-T(d)). Sums per pixel: colour, weight, visibility, and the 50%-opacity depth.
       std::vector<float> acc(n_pixels * 6, 0.0f);
-      const int K = eye.layers;
       run.geometry("resolve", [&](const cpu::Fragment& f) {
         float T_front;
         if (oit == Method::Exact) {
@@ -322,7 +320,6 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
         a[3] += w;
         a[4] += w * lit.visibility;
       });
-      (void)K;
       // Total hair opacity is exact in every mode (sum b is order-independent); the weights only
       // distribute it, so they are normalised to it.
       tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
@@ -367,7 +364,6 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     });
     out.timings.push_back({"composite", cpu::ms_since(t0)});
     out.camera_ms = cpu::ms_since(t_camera);
-    (void)t_frame;
   });
   return out;
 }
