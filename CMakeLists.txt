@@ -86,6 +86,15 @@ if(HS_BUILD_CLI)
   target_link_libraries(hairshadow_cli PRIVATE hs_core CLI11::CLI11 hs_warnings)
 endif()
 
+# Micro-benchmarks (Google Benchmark): not run by the tests; `hairshadow bench` times whole builds.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(hs_microbench bench/microbench.cpp)
+  target_link_libraries(hs_microbench PRIVATE hs_core benchmark::benchmark hs_warnings)
+else()
+  message(STATUS "hairshadow: Google Benchmark not found; hs_microbench is not built")
+endif()
+
 if(HS_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -1,0 +1,109 @@
+// Micro-benchmarks (Google Benchmark) of the pieces every pass is made of: fragment generation,
+// each method's per-texel update, the lookup, and the optical weight. `hairshadow bench` times
+// whole builds on real hair; these isolate the costs behind those numbers.
+//
+//   build/hs_microbench --benchmark_filter=Raster
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+#include "cpu/cpu_backend.h"
+#include "cpu/segment_raster.h"
+#include "shadow/texel_math.h"
+
+namespace {
+
+// A reproducible cloud of curly strands in the unit ball (a linear congruential walk).
+hs::Strands cloud(int strands, int points) {
+  hs::Strands s;
+  uint32_t state = 12345;
+  const auto next = [&] {
+    state = state * 1664525u + 1013904223u;
+    return float(state >> 8) / float(1u << 24) * 2.0f - 1.0f;
+  };
+  for (int i = 0; i < strands; ++i) {
+    glm::vec3 p(next(), next(), next());
+    p *= 0.7f;
+    glm::vec3 dir(next(), next(), next());
+    for (int k = 0; k < points; ++k) {
+      s.points.push_back(p);
+      s.radius.push_back(0.002f);
+      s.opacity.push_back(0.6f);
+      dir = glm::normalize(dir + 0.6f * glm::vec3(next(), next(), next()) + glm::vec3(1e-3f));
+      p += 0.05f * dir;
+    }
+    s.offsets.push_back(uint32_t(s.points.size()));
+  }
+  return s;
+}
+
+const hs::Strands& bench_cloud() {
+  static const hs::Strands c = cloud(4000, 16);  // 60,000 segments
+  return c;
+}
+
+void RasterFragments(benchmark::State& state) {
+  hs::Settings st;
+  st.shadow_resolution = int(state.range(0));
+  hs::Light sun;
+  sun.direction = {0.3f, 0.2f, -1.0f};
+  const std::vector<const hs::Strands*> hair = {&bench_cloud()};
+  const hs::LightView view = hs::LightView::fit(sun, bench_cloud().points, st.shadow_resolution);
+  const hs::cpu::SegmentRaster raster(hair, view, st, uint64_t(1) << 32);
+  uint64_t fragments = 0;
+  for (auto _ : state) {
+    float sink = 0.0f;
+    for (uint32_t t = 0; t < raster.tile_count(); ++t)
+      raster.rasterize_tile(t, [&](const hs::cpu::Fragment& f) { sink += f.b, ++fragments; });
+    benchmark::DoNotOptimize(sink);
+  }
+  state.counters["fragments/s"] = benchmark::Counter(double(fragments), benchmark::Counter::kIsRate);
+}
+BENCHMARK(RasterFragments)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
+
+void Build(benchmark::State& state) {
+  hs::cpu::BuildRequest req;
+  req.hair = {&bench_cloud()};
+  req.light.direction = {0.3f, 0.2f, -1.0f};
+  req.method = hs::all_methods()[size_t(state.range(0))];
+  req.settings.shadow_resolution = 512;
+  for (auto _ : state) benchmark::DoNotOptimize(hs::cpu::build_visibility(req).stats.fragments);
+  state.SetLabel(hs::method_name(req.method));
+}
+BENCHMARK(Build)->DenseRange(0, int(hs::all_methods().size()) - 1)->Unit(benchmark::kMillisecond);
+
+void Lookup(benchmark::State& state) {
+  hs::cpu::BuildRequest req;
+  req.hair = {&bench_cloud()};
+  req.light.direction = {0.3f, 0.2f, -1.0f};
+  req.method = state.range(0) ? hs::Method::Exact : hs::Method::Dc;
+  req.settings.shadow_resolution = 512;
+  const hs::VisibilityMap map = hs::cpu::build_visibility(req);
+  const std::vector<glm::vec3>& points = bench_cloud().points;
+  for (auto _ : state) {
+    float sum = 0.0f;
+    for (const glm::vec3& p : points) sum += map.transmittance(p);
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(points.size()));
+  state.SetLabel(hs::method_name(req.method));
+}
+BENCHMARK(Lookup)->Arg(0)->Arg(1);
+
+void OpticalWeight(benchmark::State& state) {
+  std::vector<float> a(4096);
+  for (size_t i = 0; i < a.size(); ++i) a[i] = float(i) / float(a.size());
+  for (auto _ : state) {
+    float sum = 0.0f;
+    for (float x : a) sum += state.range(0) ? hs::texel::optical_weight(x) : -std::log1p(-std::min(x, 0.9999f));
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(a.size()));
+  state.SetLabel(state.range(0) ? "texel::optical_weight" : "std::log1p");
+}
+BENCHMARK(OpticalWeight)->Arg(0)->Arg(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
