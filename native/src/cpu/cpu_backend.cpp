@@ -20,12 +20,6 @@ namespace {
 
 constexpr float kNoDepth = 2.0f;  // z_min of a texel no fragment reached (outside [0, 1])
 
-void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
-  if (bytes > limit)
-    fail(Status::OutOfMemory, std::string(what) + " needs " + std::to_string(bytes >> 20) +
-                                  " MiB, over memory_limit_mb (" + std::to_string(limit >> 20) +
-                                  " MiB); lower shadow_resolution");
-}
 
 // Pass 1 of dc, dc-fused and uniform: nearest and farthest fragment per texel.
 void depth_range_pass(PassRunner& run, const char* name, std::vector<float>& z_min, std::vector<float>& z_max) {
@@ -222,6 +216,16 @@ void build_exact(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMa
   map.stats.bytes_per_texel = (4.0 * double(n_texels + 1) + 8.0 * double(total)) / double(n_texels);
 }
 
+
+}  // namespace
+
+void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
+  if (bytes > limit)
+    fail(Status::OutOfMemory, std::string(what) + " needs " + std::to_string(bytes >> 20) +
+                                  " MiB, over memory_limit_mb (" + std::to_string(limit >> 20) +
+                                  " MiB); lower shadow_resolution");
+}
+
 std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias) {
   std::vector<glm::vec3> positions;
   std::vector<uint32_t> indices;
@@ -238,8 +242,6 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
   for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? 3.0e38f : s[i].depth + bias;
   return depth;
 }
-
-}  // namespace
 
 void run_method_passes(PassRunner& run, Method method, const Settings& st, uint64_t budget, VisibilityMap& map) {
   const size_t n_texels = size_t(run.raster().width()) * size_t(run.raster().height());

@@ -45,6 +45,11 @@ PreparedRequest prepare_request(const BuildRequest& request);
 // The light view fitted to the request's hair casters.
 LightView fit_light_view(const BuildRequest& request, int resolution);
 
+// Refuses (OutOfMemory, naming `what`) a buffer of `bytes` over `limit`; both backends use it.
+void check_memory(uint64_t bytes, uint64_t limit, const char* what);
+// Meshes' opaque depth per light-view texel (nearest surface + `bias`; 3e38 where none).
+std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias);
+
 // Hair whose every segment has zero length casts nothing: refused (InvalidArgument) like an empty
 // scene rather than built into a map that silently shadows nothing. Both backends call it.
 void check_casters(const std::vector<const Strands*>& hair);

@@ -38,31 +38,6 @@ using cpu::ms_since;
 
 constexpr float kNoDepth = 2.0f;  // as cpu_backend.cpp
 
-// cpu_backend.cpp's check_memory: the same budget, the same message.
-void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
-  if (bytes > limit)
-    fail(Status::OutOfMemory, std::string(what) + " needs " + std::to_string(bytes >> 20) +
-                                  " MiB, over memory_limit_mb (" + std::to_string(limit >> 20) +
-                                  " MiB); lower shadow_resolution");
-}
-
-// cpu_backend.cpp's mesh_depth: meshes' opaque depth (+ mesh_bias) per texel, on the host.
-std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias) {
-  std::vector<glm::vec3> positions;
-  std::vector<uint32_t> indices;
-  for (const Mesh* m : meshes) {
-    const uint32_t base = uint32_t(positions.size());
-    positions.insert(positions.end(), m->positions.begin(), m->positions.end());
-    for (uint32_t i : m->indices) indices.push_back(base + i);
-  }
-  const RasterProjection proj = view.raster_projection();
-  const float clip_z = 1e-6f * std::max(1.0f, std::fabs(proj.far_z));
-  const std::vector<cpu::SurfaceSample> s = cpu::rasterize_triangles(positions, indices, proj, clip_z, false);
-  std::vector<float> depth(s.size());
-  for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? 3.0e38f : s[i].depth + bias;
-  return depth;
-}
-
 // The buffers of one build, by binding. Missing ones are bound to a small placeholder. A deque:
 // adding a buffer keeps the others where they are.
 struct BuildBuffers {
@@ -308,8 +283,8 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
     params.init_scale = st.init_scale;
     if (!req.meshes.empty()) {
       const auto t1 = Clock::now();
-      check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
-      map.opaque_depth = mesh_depth(req.meshes, map.view, st.mesh_bias);
+      cpu::check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
+      map.opaque_depth = cpu::mesh_depth(req.meshes, map.view, st.mesh_bias);
       upload(HS_BINDING_OPAQUE_DEPTH, "mesh opaque depth", map.opaque_depth.data(),
              map.opaque_depth.size() * sizeof(float));
       params.flags |= HS_FLAG_OPAQUE_DEPTH;
@@ -325,7 +300,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
       case Method::Dc:
       case Method::DcFused:
         map.layers = K, map.stride = 3 * K;
-        check_memory(n * sizeof(float) * uint64_t(2 + (fused ? 3 : 2) * K + K + 3 * K) + n, budget,
+        cpu::check_memory(n * sizeof(float) * uint64_t(2 + (fused ? 3 : 2) * K + K + 3 * K) + n, budget,
                      "density clustering");
         texel_buffer(HS_BINDING_DEPTH_RANGE, "depth range per texel", 8);
         texel_buffer(HS_BINDING_SUMS, "cluster sums per texel", 4 * uint64_t((fused ? 3 : 2) * K));
@@ -337,7 +312,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         break;
       case Method::Uniform:
         map.layers = st.uniform_bins, map.stride = 2 + st.uniform_bins;
-        check_memory(n * sizeof(float) * uint64_t(2 + st.uniform_bins), budget, "uniform histogram");
+        cpu::check_memory(n * sizeof(float) * uint64_t(2 + st.uniform_bins), budget, "uniform histogram");
         texel_buffer(HS_BINDING_DEPTH_RANGE, "depth range per texel", 8);
         texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4 * uint64_t(map.stride));
         params.layers = st.uniform_bins;
@@ -345,7 +320,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         break;
       case Method::Osm:
         map.layers = st.osm_slices, map.stride = st.osm_slices;
-        check_memory(n * sizeof(float) * uint64_t(st.osm_slices), budget, "opacity shadow map");
+        cpu::check_memory(n * sizeof(float) * uint64_t(st.osm_slices), budget, "opacity shadow map");
         texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4 * uint64_t(map.stride));
         params.layers = st.osm_slices;
         map.stats.bytes_per_texel = 4.0 * st.osm_slices;
@@ -353,7 +328,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
       case Method::Dom:
         map.layers = st.dom_layers, map.stride = 1 + st.dom_layers;
         map.dom_exponent = st.dom_exponent;
-        check_memory(n * sizeof(float) * uint64_t(1 + st.dom_layers), budget, "deep opacity map");
+        cpu::check_memory(n * sizeof(float) * uint64_t(1 + st.dom_layers), budget, "deep opacity map");
         texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4 * uint64_t(map.stride));
         params.layers = st.dom_layers;
         for (int k = 0; k < st.dom_layers; ++k)
@@ -362,13 +337,13 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         break;
       case Method::Depth:
         map.layers = 1, map.stride = 1;
-        check_memory(n * sizeof(float), budget, "depth map");
+        cpu::check_memory(n * sizeof(float), budget, "depth map");
         texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4);
         map.stats.bytes_per_texel = 4.0;
         break;
       case Method::Exact:
         map.layers = 0, map.stride = 0;
-        check_memory(n * sizeof(uint32_t) * 2, budget, "exact reference (offsets)");
+        cpu::check_memory(n * sizeof(uint32_t) * 2, budget, "exact reference (offsets)");
         buf.add(dev, HS_BINDING_EXACT_OFFSETS, "exact fragment offsets",
                 (uint64_t(n) + 1) * sizeof(uint32_t));
         break;
@@ -414,7 +389,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         const uint32_t deepest = n ? *std::max_element(count.begin(), count.end()) : 0;
         check_loop_limit(sort_back_edges(deepest), max_loops, dev,
                          "sorting the deepest texel (" + std::to_string(deepest) + " fragments)");
-        check_memory(total * 8 + n * 8, budget, "exact reference (every fragment)");
+        cpu::check_memory(total * 8 + n * 8, budget, "exact reference (every fragment)");
         if (total >= (uint64_t(1) << 32))
           fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
         map.exact_offsets.assign(n + 1, 0);
