@@ -13,71 +13,13 @@
 #include "cpu/segment_raster.h"
 #include "cpu/triangle_raster.h"
 #include "render/camera.h"
+#include "render/camera_frame.h"
 #include "render/hair_color.h"
+#include "render/shading.h"
 #include "shadow/texel_math.h"
 
 namespace hs::render {
 namespace {
-
-constexpr float kPi = 3.14159265358979f;
-constexpr float kMaxShadedOpticalDepth = 14.0f;  // exp(-14) = 8e-7
-
-// Irradiance (W/m^2, Blender's units) a light delivers at p, and the direction towards it.
-float light_irradiance(const SceneLight& l, const glm::vec3& p, glm::vec3& to_light) {
-  const LightShading& s = l.shading;
-  if (l.view.type == LightType::Sun) {
-    to_light = -glm::normalize(l.view.direction);
-    return s.power;  // a sun's strength is irradiance
-  }
-  const glm::vec3 d = l.view.position - p;
-  const float r2 = std::max(glm::dot(d, d), 1e-8f);
-  to_light = d / std::sqrt(r2);
-  switch (l.view.type) {
-    case LightType::Point: return s.power / (4.0f * kPi * r2);
-    case LightType::Spot: {
-      // Cycles' spot attenuation: the cosine to the axis, cut at the cone, smoothstepped by blend.
-      const float cos_axis = glm::dot(-to_light, glm::normalize(l.view.direction));
-      const float cos_half = std::cos(0.5f * s.spot_size);
-      if (cos_axis <= cos_half) return 0.0f;
-      float att = cos_axis;
-      const float smooth = (1.0f - cos_half) * s.spot_blend;
-      const float t = cos_axis - cos_half;
-      if (smooth > 0.0f && t < smooth) {
-        const float x = t / smooth;
-        att *= x * x * (3.0f - 2.0f * x);
-      }
-      return s.power / (4.0f * kPi * r2) * att;
-    }
-    case LightType::Area: {
-      // Approximated as a point source with a Lambertian (cosine) lobe about its direction.
-      const float cos_emit = std::max(0.0f, glm::dot(-to_light, glm::normalize(l.view.direction)));
-      return s.power / (kPi * r2) * cos_emit;
-    }
-    case LightType::Sun: break;
-  }
-  return 0.0f;
-}
-
-struct HairShading {
-  glm::vec3 color;
-  float exponent1, exponent2;  // primary and secondary lobe exponents from the roughness
-};
-
-// Kajiya-Kay with two shifted lobes (Scheuermann's form), per unit irradiance, divided by pi like a
-// diffuse BRDF so a white hair facing the light reads as a white diffuse surface would.
-glm::vec3 kajiya_kay(const glm::vec3& T, const glm::vec3& L, const glm::vec3& E, const HairShading& h) {
-  const float tl = glm::dot(T, L);
-  const float sin_tl = std::sqrt(std::max(0.0f, 1.0f - tl * tl));
-  const glm::vec3 H = glm::normalize(L + E);
-  const float th = glm::dot(T, H);
-  const auto lobe = [&](float shift, float exponent) {
-    const float x = std::min(1.0f, std::max(-1.0f, th + shift));
-    return std::pow(std::sqrt(std::max(0.0f, 1.0f - x * x)), exponent);
-  };
-  const float spec1 = 0.12f * lobe(-0.08f, h.exponent1);
-  const float spec2 = 0.35f * lobe(0.12f, h.exponent2);
-  return (h.color * sin_tl + glm::vec3(spec1) + h.color * spec2) * (1.0f / kPi);
-}
 
 struct HairScene {
   std::vector<Strands> effective;       // per object: radius and opacity with the material applied
@@ -103,8 +45,7 @@ HairScene prepare_hair(const Scene& scene) {
     Strands s = obj.strands;
     for (float& r : s.radius) r *= obj.material.radius_scale;
     for (float& a : s.opacity) a = std::min(1.0f, a * obj.material.opacity);
-    const float r = std::max(0.02f, obj.material.roughness);
-    h.shading.push_back({hair_color(obj.material), 2.0f / (r * r), 1.0f / (r * r)});
+    h.shading.push_back(hair_shading(hair_color(obj.material), obj.material.roughness));
     h.effective.push_back(std::move(s));
   }
   for (size_t o = 0; o < scene.hair.size(); ++o) {  // pointers once `effective` no longer moves
@@ -118,15 +59,198 @@ HairScene prepare_hair(const Scene& scene) {
   return h;
 }
 
+// The camera-visible hair in the camera raster, with mesh_depth as its opaque depth.
+std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const HairScene& hair, const CameraFrame& f) {
+  const Camera& camera = f.scene->camera;
+  const RasterProjection& cam = f.camera;
+  const float opacity_scale = f.settings->opacity_scale;
+  std::vector<cpu::ProjectedPoint> pts(hair.world.size());
+  size_t base = 0;
+  for (const Strands* sp : hair.camera) {
+    const Strands& s = *sp;
+    tbb::parallel_for(size_t(0), s.point_count(), [&](size_t i) {
+      const glm::vec4 v = cam.world_to_view * glm::vec4(s.points[i], 1.0f);
+      const glm::vec3 vv(v.x, v.y, -v.z);
+      cpu::ProjectedPoint& p = pts[base + i];
+      if (vv.z < camera.clip_start || vv.z > camera.clip_end) {
+        // Outside the clip range: off-raster, so its segments are not drawn (not clipped).
+        p = {-1e30f, -1e30f, 0.0f, 1.0f, 0.0f, 0.0f};
+        return;
+      }
+      cam.to_pixel(vv, vv.z, p.x, p.y);
+      p.depth = cam.depth(vv.z);
+      p.inv_z = cam.perspective ? 1.0f / vv.z : 1.0f;
+      p.width = 2.0f * s.radius[i] * cam.scale_x * p.inv_z;
+      p.opacity = std::min(1.0f, s.opacity[i] * opacity_scale);
+    });
+    base += s.point_count();
+  }
+  auto raster = std::make_unique<cpu::SegmentRaster>(std::move(pts), cpu::segment_first_points(hair.camera),
+                                                     cam.width, cam.height, f.render->camera_filter,
+                                                     f.memory_limit);
+  raster->set_opaque_depth(&f.mesh_depth);
+  return raster;
+}
+
 struct Lit {
   glm::vec3 radiance{0.0f};
   float visibility = 1.0f;  // irradiance-weighted V over the lights; 1 without lights
 };
 
+// Sums each light's irradiance x V x BRDF at p (hair receivers see meshes' shadows too).
+template <class Surface>
+Lit shade(const CameraFrame& f, const glm::vec3& p, bool hair_receiver, const Surface& surface) {
+  Lit lit;
+  float e_sum = 0.0f, ev_sum = 0.0f;
+  const std::vector<SceneLight>& lights = f.scene->lights;
+  const std::vector<VisibilityMap>& maps = *f.maps;
+  for (size_t l = 0; l < lights.size(); ++l) {
+    glm::vec3 L;
+    const float e = light_irradiance(lights[l], p, L);
+    if (e <= 0.0f) continue;
+    const float v = l < maps.size() && maps[l].resolution > 0 ? maps[l].transmittance(p, hair_receiver) : 1.0f;
+    lit.radiance += lights[l].shading.color * (e * v) * surface(L);
+    e_sum += e;
+    ev_sum += e * v;
+  }
+  lit.visibility = e_sum > 0.0f ? ev_sum / e_sum : 1.0f;
+  return lit;
+}
+
+glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
+  return f.camera.perspective ? glm::normalize(f.eye_position - p) : -f.view_direction;
+}
+
 }  // namespace
 
+void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, RenderOutput& out) {
+  const RenderSettings& rs = *f.render;
+  const size_t n_pixels = f.pixel_count();
+  const auto check_cancel = [&] {
+    if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
+  };
+
+  // ---- meshes: shade the visible surface of each pixel ------------------------------------------
+  auto t0 = cpu::Clock::now();
+  std::vector<glm::vec3> mesh_rgb(n_pixels, glm::vec3(0.0f));
+  std::vector<float> mesh_vis(n_pixels, 1.0f);
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+    const cpu::SurfaceSample& s = f.surface[i];
+    if (!(f.mesh_depth[i] <= 1.0f)) return;
+    const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
+    const std::vector<glm::vec3>& P = f.mesh_positions;
+    const std::vector<glm::vec3>& N = f.mesh_normals;
+    const float b0 = 1.0f - s.b1 - s.b2;
+    const glm::vec3 p = b0 * P[tri[0]] + s.b1 * P[tri[1]] + s.b2 * P[tri[2]];
+    glm::vec3 n = b0 * N[tri[0]] + s.b1 * N[tri[1]] + s.b2 * N[tri[2]];
+    if (glm::dot(n, n) < 1e-12f) n = glm::cross(P[tri[1]] - P[tri[0]], P[tri[2]] - P[tri[0]]);
+    n = glm::normalize(n);
+    if (glm::dot(n, to_eye(f, p)) < 0.0f) n = -n;  // shade the side the camera sees
+    const glm::vec3 albedo = f.mesh_colors[tri[0]];
+    const Lit lit = shade(f, p, false, [&](const glm::vec3& L) { return lambert(albedo, n, L); });
+    mesh_rgb[i] = lit.radiance + rs.ambient * albedo;
+    mesh_vis[i] = lit.visibility;
+  });
+  out.timings.push_back({"mesh shading", cpu::ms_since(t0)});
+  check_cancel();
+
+  // ---- hair: eye-space passes, then resolve ---------------------------------------------------------
+  std::vector<glm::vec3> hair_rgb(n_pixels, glm::vec3(0.0f));
+  std::vector<float> hair_alpha(n_pixels, 0.0f), hair_vis(n_pixels, 1.0f), hair_depth(n_pixels, 3.0e38f);
+  if (f.hair) {
+    const cpu::SegmentRaster& raster = *f.hair;
+    // Eye-space visibility function per pixel, from the same passes as a light view.
+    VisibilityMap eye;
+    eye.method = f.oit;
+    eye.resolution = rs.width;
+    cpu::PassRunner run(raster, cancel, eye.stats);
+    Settings eye_settings = *f.settings;
+    eye_settings.clusters = rs.oit_clusters;
+    cpu::run_method_passes(run, f.oit, eye_settings, f.memory_limit, eye);
+
+    // Resolve: shade each fragment once and weight it by its transmittance from the camera,
+    // w = a exp(-T(d)). Sums per pixel: colour, weight, visibility, and the 50%-opacity depth.
+    std::vector<float> acc(n_pixels * 6, 0.0f);
+    run.geometry("resolve", [&](const cpu::Fragment& frag) {
+      float T_front;
+      if (f.oit == Method::Exact) {
+        // Strictly in front: the sorted reference composites over the fragments before this one.
+        const uint32_t begin = eye.exact_offsets[frag.texel], end = eye.exact_offsets[frag.texel + 1];
+        const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, frag.depth);
+        const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
+        T_front = n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
+      } else {
+        T_front = eye.texel_optical_depth(int(frag.texel % uint32_t(rs.width)), int(frag.texel / uint32_t(rs.width)),
+                                          frag.depth);
+      }
+      float* a = &acc[size_t(frag.texel) * 6];
+      if (T_front + frag.b >= 0.69314718f) a[5] = a[5] == 0.0f ? frag.depth + 1.0f : std::min(a[5], frag.depth + 1.0f);
+      // In dense hair most fragments lie behind kMaxShadedOpticalDepth: not shaded, not weighed.
+      if (T_front > kMaxShadedOpticalDepth) return;
+      const float w = frag.a * std::exp(-T_front);
+      const uint32_t p0 = raster.segment_first_point(frag.segment);
+      const glm::vec3& A = f.hair_world[p0];
+      const glm::vec3& B = f.hair_world[p0 + 1];
+      const glm::vec3 P = A + frag.t * (B - A);
+      const glm::vec3 T = glm::normalize(B - A);
+      const HairShading& hs = f.hair_shading[f.point_object[p0]];
+      const glm::vec3 E = to_eye(f, P);
+      const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+      a[0] += w * (lit.radiance.x + rs.ambient * hs.color.x);
+      a[1] += w * (lit.radiance.y + rs.ambient * hs.color.y);
+      a[2] += w * (lit.radiance.z + rs.ambient * hs.color.z);
+      a[3] += w;
+      a[4] += w * lit.visibility;
+    });
+    // Total hair opacity is exact in every mode (sum b is order-independent); the weights only
+    // distribute it, so they are normalised to it.
+    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+      const float* a = &acc[i * 6];
+      if (a[3] <= 0.0f) return;
+      float T_total;
+      const int x = int(i % size_t(rs.width)), y = int(i / size_t(rs.width));
+      if (f.oit == Method::Exact) {
+        const uint32_t end = eye.exact_offsets[i + 1];
+        T_total = end > eye.exact_offsets[i] ? eye.exact_optical_depth[end - 1] : 0.0f;
+      } else {
+        T_total = eye.texel_optical_depth(x, y, 2.0f);
+      }
+      const float alpha = 1.0f - std::exp(-T_total);
+      hair_alpha[i] = alpha;
+      hair_rgb[i] = glm::vec3(a[0], a[1], a[2]) * (alpha / a[3]);
+      hair_vis[i] = a[4] / a[3];
+      if (a[5] > 0.0f) hair_depth[i] = a[5] - 1.0f;
+    });
+    out.camera_stats = eye.stats;
+    for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
+  }
+
+  // ---- composite: hair over the meshes over a transparent background --------------------------
+  t0 = cpu::Clock::now();
+  out.rgba.assign(n_pixels * 4, 0.0f);
+  out.depth.assign(n_pixels, kNoDepth);
+  out.hair_alpha = hair_alpha;
+  out.visibility.assign(n_pixels, 1.0f);
+  const Camera& camera = f.scene->camera;
+  const float range = camera.clip_end - camera.clip_start;
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+    const bool mesh = f.mesh_depth[i] <= 1.0f;
+    const float ha = hair_alpha[i];
+    const glm::vec3 c = hair_rgb[i] + (mesh ? (1.0f - ha) * mesh_rgb[i] : glm::vec3(0.0f));
+    out.rgba[4 * i + 0] = c.x;
+    out.rgba[4 * i + 1] = c.y;
+    out.rgba[4 * i + 2] = c.z;
+    out.rgba[4 * i + 3] = mesh ? 1.0f : ha;
+    const float d = hair_depth[i] <= 1.0f ? hair_depth[i] : (mesh ? f.mesh_depth[i] : -1.0f);
+    if (d >= 0.0f) out.depth[i] = camera.clip_start + d * range;
+    out.visibility[i] = ha * hair_vis[i] + (1.0f - ha) * (mesh ? mesh_vis[i] : 1.0f);
+  });
+  out.timings.push_back({"composite", cpu::ms_since(t0)});
+}
+
 RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings,
-                    const std::atomic<bool>* cancel, const ShadowBuilder& build_shadow) {
+                    const std::atomic<bool>* cancel, const ShadowBuilder& build_shadow,
+                    const CameraPasses& camera_passes) {
   cpu::validate_settings(settings);
   if (scene.hair.empty() && scene.meshes.empty())
     fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
@@ -153,7 +277,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
 
   tbb::task_arena arena(settings.threads > 0 ? settings.threads : tbb::task_arena::automatic);
   arena.execute([&] {
-    const HairScene hair = prepare_hair(scene);
+    HairScene hair = prepare_hair(scene);
     const std::vector<const Strands*>& casters = hair.casters;
     const size_t hair_segments = drawable_segments(casters);
     const size_t camera_segments = drawable_segments(hair.camera);
@@ -181,188 +305,50 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       out.shadow_ms += maps.back().stats.build_ms;
     }
     const auto t_camera = cpu::Clock::now();
-    const RasterProjection cam = camera_projection(scene.camera, rs.width, rs.height);
-    const glm::vec3 eye_pos = camera_position(scene.camera);
-    const glm::vec3 view_dir = -glm::normalize(glm::vec3(scene.camera.camera_to_world[2]));  // camera looks down -Z
-    const auto to_eye = [&](const glm::vec3& p) {
-      return cam.perspective ? glm::normalize(eye_pos - p) : -view_dir;
-    };
-    const auto shade = [&](const glm::vec3& p, bool hair_receiver, const auto& surface) {
-      Lit lit;
-      float e_sum = 0.0f, ev_sum = 0.0f;
-      for (size_t l = 0; l < scene.lights.size(); ++l) {
-        glm::vec3 L;
-        const float e = light_irradiance(scene.lights[l], p, L);
-        if (e <= 0.0f) continue;
-        const float v = l < maps.size() && maps[l].resolution > 0 ? maps[l].transmittance(p, hair_receiver) : 1.0f;
-        lit.radiance += scene.lights[l].shading.color * (e * v) * surface(L);
-        e_sum += e;
-        ev_sum += e * v;
-      }
-      lit.visibility = e_sum > 0.0f ? ev_sum / e_sum : 1.0f;
-      return lit;
-    };
+    CameraFrame f;
+    f.scene = &scene;
+    f.render = &rs;
+    f.settings = &settings;
+    f.memory_limit = limit;
+    f.maps = &maps;
+    f.camera = camera_projection(scene.camera, rs.width, rs.height);
+    f.eye_position = camera_position(scene.camera);
+    f.view_direction = -glm::normalize(glm::vec3(scene.camera.camera_to_world[2]));  // camera looks down -Z
+    f.oit = oit;
 
-    // ---- meshes: depth-tested opaque surfaces ---------------------------------------------------
+    // ---- meshes: the nearest surface per pixel (host, for both backends) -------------------------
     auto t0 = cpu::Clock::now();
-    std::vector<glm::vec3> mesh_pos, mesh_nrm, mesh_col;
-    std::vector<uint32_t> mesh_idx;
     for (const Mesh& m : scene.meshes) {
       if (!m.visible_camera) continue;
-      const uint32_t base = uint32_t(mesh_pos.size());
-      mesh_pos.insert(mesh_pos.end(), m.positions.begin(), m.positions.end());
-      if (m.normals.size() == m.positions.size()) mesh_nrm.insert(mesh_nrm.end(), m.normals.begin(), m.normals.end());
-      else mesh_nrm.insert(mesh_nrm.end(), m.positions.size(), glm::vec3(0.0f));  // flat
-      mesh_col.insert(mesh_col.end(), m.positions.size(), m.color);
-      for (uint32_t i : m.indices) mesh_idx.push_back(base + i);
+      const uint32_t base = uint32_t(f.mesh_positions.size());
+      f.mesh_positions.insert(f.mesh_positions.end(), m.positions.begin(), m.positions.end());
+      if (m.normals.size() == m.positions.size())
+        f.mesh_normals.insert(f.mesh_normals.end(), m.normals.begin(), m.normals.end());
+      else
+        f.mesh_normals.insert(f.mesh_normals.end(), m.positions.size(), glm::vec3(0.0f));  // flat
+      f.mesh_colors.insert(f.mesh_colors.end(), m.positions.size(), m.color);
+      for (uint32_t i : m.indices) f.mesh_indices.push_back(base + i);
     }
-    const std::vector<cpu::SurfaceSample> surf =
-        cpu::rasterize_triangles(mesh_pos, mesh_idx, cam, scene.camera.clip_start, true);
-    std::vector<float> mesh_depth(n_pixels);
-    std::vector<glm::vec3> mesh_rgb(n_pixels, glm::vec3(0.0f));
-    std::vector<float> mesh_vis(n_pixels, 1.0f);
+    f.surface = cpu::rasterize_triangles(f.mesh_positions, f.mesh_indices, f.camera, scene.camera.clip_start, true);
+    f.mesh_depth.resize(n_pixels);
     tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      const cpu::SurfaceSample& s = surf[i];
-      if (s.triangle == ~0u || s.depth > 1.0f) {
-        mesh_depth[i] = 3.0e38f;
-        return;
-      }
-      mesh_depth[i] = s.depth;
-      const uint32_t* tri = &mesh_idx[size_t(s.triangle) * 3];
-      const float b0 = 1.0f - s.b1 - s.b2;
-      const glm::vec3 p = b0 * mesh_pos[tri[0]] + s.b1 * mesh_pos[tri[1]] + s.b2 * mesh_pos[tri[2]];
-      glm::vec3 n = b0 * mesh_nrm[tri[0]] + s.b1 * mesh_nrm[tri[1]] + s.b2 * mesh_nrm[tri[2]];
-      if (glm::dot(n, n) < 1e-12f) n = glm::cross(mesh_pos[tri[1]] - mesh_pos[tri[0]], mesh_pos[tri[2]] - mesh_pos[tri[0]]);
-      n = glm::normalize(n);
-      const glm::vec3 e = to_eye(p);
-      if (glm::dot(n, e) < 0.0f) n = -n;  // shade the side the camera sees
-      const glm::vec3 albedo = mesh_col[tri[0]];
-      const Lit lit = shade(p, false, [&](const glm::vec3& L) { return albedo * (std::max(0.0f, glm::dot(n, L)) / kPi); });
-      mesh_rgb[i] = lit.radiance + rs.ambient * albedo;
-      mesh_vis[i] = lit.visibility;
+      const cpu::SurfaceSample& s = f.surface[i];
+      f.mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
     });
     out.timings.push_back({"meshes", cpu::ms_since(t0)});
     check_cancel();
 
-    // ---- hair in the camera raster ----------------------------------------------------------------
-    std::vector<glm::vec3> hair_rgb(n_pixels, glm::vec3(0.0f));
-    std::vector<float> hair_alpha(n_pixels, 0.0f), hair_vis(n_pixels, 1.0f), hair_depth(n_pixels, 3.0e38f);
+    // ---- hair in the camera raster: projection and tile binning (host) --------------------------
     if (camera_segments > 0) {
       t0 = cpu::Clock::now();
-      std::vector<cpu::ProjectedPoint> pts(hair.world.size());
-      {
-        size_t base = 0;
-        for (const Strands* sp : hair.camera) {
-          const Strands& s = *sp;
-          tbb::parallel_for(size_t(0), s.point_count(), [&](size_t i) {
-            const glm::vec4 v = cam.world_to_view * glm::vec4(s.points[i], 1.0f);
-            const glm::vec3 vv(v.x, v.y, -v.z);
-            cpu::ProjectedPoint& p = pts[base + i];
-            if (vv.z < scene.camera.clip_start || vv.z > scene.camera.clip_end) {
-              // Outside the clip range: off-raster, so its segments are not drawn (not clipped).
-              p = {-1e30f, -1e30f, 0.0f, 1.0f, 0.0f, 0.0f};
-              return;
-            }
-            cam.to_pixel(vv, vv.z, p.x, p.y);
-            p.depth = cam.depth(vv.z);
-            p.inv_z = cam.perspective ? 1.0f / vv.z : 1.0f;
-            p.width = 2.0f * s.radius[i] * cam.scale_x * p.inv_z;
-            p.opacity = std::min(1.0f, s.opacity[i] * settings.opacity_scale);
-          });
-          base += s.point_count();
-        }
-      }
-      cpu::SegmentRaster raster(std::move(pts), cpu::segment_first_points(hair.camera), rs.width, rs.height,
-                                rs.camera_filter, limit);
-      raster.set_opaque_depth(&mesh_depth);
+      f.hair = camera_hair_raster(hair, f);
+      f.hair_world = std::move(hair.world);
+      f.point_object = std::move(hair.point_object);
+      f.hair_shading = std::move(hair.shading);
       out.timings.push_back({"hair setup", cpu::ms_since(t0)});
-
-      // Eye-space visibility function per pixel, from the same passes as a light view.
-      VisibilityMap eye;
-      eye.method = oit;
-      eye.resolution = rs.width;
-      cpu::PassRunner run(raster, cancel, eye.stats);
-      Settings eye_settings = settings;
-      eye_settings.clusters = rs.oit_clusters;
-      cpu::run_method_passes(run, oit, eye_settings, limit, eye);
-
-      // Resolve: shade each fragment once and weight it by its transmittance from the camera,
-      // w = a exp(-T(d)). Sums per pixel: colour, weight, visibility, and the 50%-opacity depth.
-      std::vector<float> acc(n_pixels * 6, 0.0f);
-      run.geometry("resolve", [&](const cpu::Fragment& f) {
-        float T_front;
-        if (oit == Method::Exact) {
-          // Strictly in front: the sorted reference composites over the fragments before this one.
-          const uint32_t begin = eye.exact_offsets[f.texel], end = eye.exact_offsets[f.texel + 1];
-          const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, f.depth);
-          const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
-          T_front = n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
-        } else {
-          T_front = eye.texel_optical_depth(int(f.texel % uint32_t(rs.width)), int(f.texel / uint32_t(rs.width)), f.depth);
-        }
-        float* a = &acc[size_t(f.texel) * 6];
-        if (T_front + f.b >= 0.69314718f) a[5] = a[5] == 0.0f ? f.depth + 1.0f : std::min(a[5], f.depth + 1.0f);
-        // Fragments behind an optical depth of 14 from the camera carry weight below 1e-6 each:
-        // they are not shaded (in dense hair that is most of them) and left out of the weights.
-        if (T_front > kMaxShadedOpticalDepth) return;
-        const float w = f.a * std::exp(-T_front);
-        const uint32_t p0 = raster.segment_first_point(f.segment);
-        const glm::vec3& A = hair.world[p0];
-        const glm::vec3& B = hair.world[p0 + 1];
-        const glm::vec3 P = A + f.t * (B - A);
-        const glm::vec3 T = glm::normalize(B - A);
-        const HairShading& hs = hair.shading[hair.point_object[p0]];
-        const glm::vec3 E = to_eye(P);
-        const Lit lit = shade(P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
-        a[0] += w * (lit.radiance.x + rs.ambient * hs.color.x);
-        a[1] += w * (lit.radiance.y + rs.ambient * hs.color.y);
-        a[2] += w * (lit.radiance.z + rs.ambient * hs.color.z);
-        a[3] += w;
-        a[4] += w * lit.visibility;
-      });
-      // Total hair opacity is exact in every mode (sum b is order-independent); the weights only
-      // distribute it, so they are normalised to it.
-      tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-        const float* a = &acc[i * 6];
-        if (a[3] <= 0.0f) return;
-        float T_total;
-        const int x = int(i % size_t(rs.width)), y = int(i / size_t(rs.width));
-        if (oit == Method::Exact) {
-          const uint32_t end = eye.exact_offsets[i + 1];
-          T_total = end > eye.exact_offsets[i] ? eye.exact_optical_depth[end - 1] : 0.0f;
-        } else {
-          T_total = eye.texel_optical_depth(x, y, 2.0f);
-        }
-        const float alpha = 1.0f - std::exp(-T_total);
-        hair_alpha[i] = alpha;
-        hair_rgb[i] = glm::vec3(a[0], a[1], a[2]) * (alpha / a[3]);
-        hair_vis[i] = a[4] / a[3];
-        if (a[5] > 0.0f) hair_depth[i] = a[5] - 1.0f;
-      });
-      out.camera_stats = eye.stats;
-      for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
     }
-
-    // ---- composite: hair over the meshes over a transparent background --------------------------
-    t0 = cpu::Clock::now();
-    out.rgba.assign(n_pixels * 4, 0.0f);
-    out.depth.assign(n_pixels, kNoDepth);
-    out.hair_alpha = hair_alpha;
-    out.visibility.assign(n_pixels, 1.0f);
-    const float range = scene.camera.clip_end - scene.camera.clip_start;
-    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      const bool mesh = mesh_depth[i] <= 1.0f;
-      const float ha = hair_alpha[i];
-      const glm::vec3 c = hair_rgb[i] + (mesh ? (1.0f - ha) * mesh_rgb[i] : glm::vec3(0.0f));
-      out.rgba[4 * i + 0] = c.x;
-      out.rgba[4 * i + 1] = c.y;
-      out.rgba[4 * i + 2] = c.z;
-      out.rgba[4 * i + 3] = mesh ? 1.0f : ha;
-      const float d = hair_depth[i] <= 1.0f ? hair_depth[i] : (mesh ? mesh_depth[i] : -1.0f);
-      if (d >= 0.0f) out.depth[i] = scene.camera.clip_start + d * range;
-      out.visibility[i] = ha * hair_vis[i] + (1.0f - ha) * (mesh ? mesh_vis[i] : 1.0f);
-    });
-    out.timings.push_back({"composite", cpu::ms_since(t0)});
+    if (camera_passes) camera_passes(f, cancel, out);
+    else cpu_camera_passes(f, cancel, out);
     out.camera_ms = cpu::ms_since(t_camera);
   });
   return out;

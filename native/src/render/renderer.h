@@ -36,6 +36,7 @@ struct RenderOutput {
   double camera_ms = 0.0;         // everything after them
   std::vector<BuildStats> shadow_stats;
   BuildStats camera_stats;        // the eye-space passes
+  std::string camera_backend = "cpu";  // what ran the camera passes: "cpu" or "vulkan"
 };
 
 // Blender's value for "nothing here" in its Z pass.
@@ -43,10 +44,14 @@ constexpr float kNoDepth = 1.0e10f;
 
 // Builds a light's visibility map: the backend's build (cpu::build_visibility when empty).
 using ShadowBuilder = std::function<VisibilityMap(const cpu::BuildRequest&)>;
+// Runs the camera passes on a backend (cpu_camera_passes in camera_frame.h when empty).
+struct CameraFrame;
+using CameraPasses = std::function<void(const CameraFrame&, const std::atomic<bool>*, RenderOutput&)>;
 
 // Throws hs::Error for an empty scene, a missing camera, bad settings, a memory limit or
 // cancellation.
 RenderOutput render(const Scene& scene, const RenderSettings& render, const Settings& settings,
-                    const std::atomic<bool>* cancel = nullptr, const ShadowBuilder& build_shadow = {});
+                    const std::atomic<bool>* cancel = nullptr, const ShadowBuilder& build_shadow = {},
+                    const CameraPasses& camera_passes = {});
 
 }  // namespace hs::render
