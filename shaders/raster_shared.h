@@ -17,7 +17,7 @@ using uint = uint32_t;
 
 // Texels per tile side: one 16x16 workgroup owns one tile (mirrors hs::cpu::kTileSize).
 #define HS_TILE_SIZE 16
-// Segments staged in shared memory per batch (80 bytes each: 10 KiB, under the 16 KiB that
+// Segments staged in shared memory per batch (84 bytes each: 10.5 KiB, under the 16 KiB that
 // Vulkan guarantees).
 #define HS_SEGMENT_BATCH 128
 // Segments per iteration of a tile's inner loop (unrolled): the loop's back-edges per tile are
@@ -43,11 +43,29 @@ using uint = uint32_t;
 #define HS_BINDING_EXACT_OFFSETS 12  // uint[texels + 1]: exact: fragment counts, then CSR offsets
 #define HS_BINDING_EXACT_DEPTH 13    // float[fragments]: exact: depths, sorted per texel by the sort pass
 #define HS_BINDING_EXACT_T 14        // float[fragments]: exact: b, then T just after each fragment
-#define HS_BINDING_COUNT 15
+#define HS_BINDING_COUNT 15          // the light views' pipeline layout
+// The camera view's layout extends it (camera_shared.h): bindings 0..14 as above over the camera
+// raster, then these.
+#define HS_BINDING_HAIR_WORLD 15     // float[3 points]: the camera-visible hair points, world space
+#define HS_BINDING_POINT_OBJECT 16   // uint[points]: hair object of each point
+#define HS_BINDING_HAIR_OBJECTS 17   // GpuHairObject[objects]
+#define HS_BINDING_LIGHTS 18         // GpuLight[lights]
+#define HS_BINDING_LIGHT_TEXELS 19   // float[]: every light's VisibilityMap::texels, concatenated
+#define HS_BINDING_LIGHT_OPAQUE 20   // float[]: every light's opaque_depth, concatenated
+#define HS_BINDING_LIGHT_EXACT_OFFSETS 21  // uint[]: exact lights' CSR offsets, concatenated
+#define HS_BINDING_LIGHT_EXACT_DEPTH 22    // float[]: exact lights' sorted depths, concatenated
+#define HS_BINDING_LIGHT_EXACT_T 23        // float[]: exact lights' optical depths, concatenated
+#define HS_BINDING_SURFACE 24        // GpuSurface[pixels]: the meshes' visibility buffer
+#define HS_BINDING_MESH_VERTICES 25  // GpuMeshVertex[vertices]
+#define HS_BINDING_MESH_INDICES 26   // uint[3 triangles]
+#define HS_BINDING_FRAME 27          // GpuFrame
+#define HS_BINDING_IMAGE 28          // float[8 pixels]: HS_IMAGE_* channels per pixel
+#define HS_CAMERA_BINDING_COUNT 29
 
 // PassParams::flags
 #define HS_FLAG_COUNT_FRAGMENTS 1u   // write HS_BINDING_TILE_FRAGMENTS
 #define HS_FLAG_OPAQUE_DEPTH 2u      // test fragments against HS_BINDING_OPAQUE_DEPTH
+#define HS_FLAG_EXACT 4u             // camera resolve: the eye-space map is exact's CSR lists
 
 // A point of a strand in light-view terms: hs::cpu::ProjectedPoint, field for field (24 bytes,
 // scalar alignment, so the host uploads the CPU's projected points unchanged).

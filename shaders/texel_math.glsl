@@ -83,6 +83,23 @@ int histogram_bin(float L[HS_MAX_K], float R[HS_MAX_K], float mu[HS_MAX_K], int 
   return found >= 0 ? found : nearest_centre(mu, n, d);
 }
 
+// T(s) from K bins [L_k, R_k] holding B_k each, spread uniformly over the bin.
+float optical_depth_bins(float L[HS_MAX_K], float R[HS_MAX_K], float B[HS_MAX_K], int n, float s) {
+  precise float T = 0.0;
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    precise float w = R[k] - L[k];
+    precise float f;
+    if (w > 0.0) {
+      f = (s - L[k]) / w;
+      f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+    } else {
+      f = s > L[k] ? 1.0 : 0.0;
+    }
+    if (k < n) T += B[k] * f;
+  }
+  return T;
+}
+
 int uniform_bin(float lo, float hi, int N, float d) {
   if (!(hi > lo)) return 0;
   precise float x = (d - lo) / (hi - lo) * float(N);

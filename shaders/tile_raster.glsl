@@ -35,8 +35,10 @@ layout(std430, set = 0, binding = HS_BINDING_TILE_FRAGMENTS) writeonly buffer Ti
 
 const float kMinFragmentOpacity = 1e-6;
 
-// One fragment: hs::cpu::Fragment without the segment index (no light pass reads it).
+// One fragment: hs::cpu::Fragment, with the segment's first point instead of its index (the camera
+// resolve reads the segment's world points; the light passes ignore it).
 struct Fragment {
+  uint first_point;  // the segment joins points first_point and first_point + 1
   uint texel;   // y * width + x
   float depth;  // normalised depth of the nearest point of the segment
   float b;      // optical weight -ln(1 - a)
@@ -57,6 +59,7 @@ int clip_to(float v, int lo, int hi) { return int(min(max(v, float(lo)), float(h
 // four integer compares.
 struct StagedSegment {
   GpuPoint p0, p1;
+  uint first;  // index of p0
   float len, ux, uy, reach;
   int y_lo, y_hi, x_lo, x_hi;  // empty (y_lo = y_hi) for segments seen end-on
 };
@@ -66,6 +69,7 @@ shared uint s_fragments;
 
 StagedSegment stage_segment(GpuPoint p0, GpuPoint p1, int tx0, int ty0, int tx1, int ty1) {
   StagedSegment s;
+  s.first = 0u;
   s.p0 = p0;
   s.p1 = p1;
   s.y_lo = 0, s.y_hi = 0, s.x_lo = 0, s.x_hi = 0;
@@ -136,6 +140,7 @@ uint rasterize_segment_texel(uint j, int x, int y, int tx0, int tx1) {
   precise float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
   precise float depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
   Fragment f;
+  f.first_point = s_segments[j].first;
   f.texel = uint(y) * uint(params.width) + uint(x);
   const bool behind_mesh = (params.flags & HS_FLAG_OPAQUE_DEPTH) != 0u && depth > opaque_depth[f.texel];
   if (behind_mesh) return 0u;
@@ -165,6 +170,7 @@ void rasterize_tile() {
     if (lane < HS_SEGMENT_BATCH && base + lane < end) {
       const uint first = segment_first_point[tile_segments[base + lane]];
       s_segments[lane] = stage_segment(points[first], points[first + 1u], tx0, ty0, tx1, ty1);
+      s_segments[lane].first = first;
     }
     barrier();
     const uint n = min(uint(HS_SEGMENT_BATCH), end - base);

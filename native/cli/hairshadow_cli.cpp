@@ -273,9 +273,8 @@ hs::io::SceneFile load_scene(const SceneInputs& in) {
 int run_render(const SceneInputs& in) {
   const hs::io::SceneFile f = load_scene(in);
   hs::ShadowBackend backend(in.backend);
-  const hs::render::ShadowBuilder build = [&](const hs::cpu::BuildRequest& r) { return backend.build(r); };
   const auto t0 = std::chrono::steady_clock::now();
-  const hs::render::RenderOutput out = hs::render::render(f.scene, f.render, f.settings, nullptr, build);
+  const hs::render::RenderOutput out = backend.render(f.scene, f.render, f.settings);
   const double frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::vector<hs::io::ExrAttribute> attrs = {
       {"hairshadow/version", std::string(HS_VERSION_STRING)},
@@ -302,13 +301,14 @@ int run_render(const SceneInputs& in) {
     j["width"] = out.width, j["height"] = out.height, j["lights"] = f.scene.lights.size();
     j["method"] = f.render.method, j["oit"] = f.render.oit, j["shadow_resolution"] = f.settings.shadow_resolution;
     j["backend"] = backend.name();
+    j["camera_backend"] = out.camera_backend;
     j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
     j["camera_fragments"] = out.camera_stats.fragments;
     for (const hs::render::RenderTiming& t : out.timings) j["timings_ms"][t.name] = t.ms;
   } else {
-    std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend, OIT %s\n", in.scene.c_str(),
-                out.width, out.height, f.scene.lights.size(), f.render.method.c_str(), f.settings.shadow_resolution,
-                backend.name(), f.render.oit.c_str());
+    std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend (camera view: %s), OIT %s\n",
+                in.scene.c_str(), out.width, out.height, f.scene.lights.size(), f.render.method.c_str(),
+                f.settings.shadow_resolution, backend.name(), out.camera_backend.c_str(), f.render.oit.c_str());
     for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
     std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
                 "= camera view", out.camera_ms, "= frame", frame_ms);
@@ -317,7 +317,7 @@ int run_render(const SceneInputs& in) {
   if (in.oit_error) {
     hs::RenderSettings sorted = f.render;
     sorted.oit = "sorted";
-    const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings, nullptr, build);
+    const hs::render::RenderOutput ref = backend.render(f.scene, sorted, f.settings);
     double sum = 0.0, sum2 = 0.0, worst = 0.0;
     size_t n = 0;
     for (size_t i = 0; i < out.rgba.size(); ++i) {

@@ -22,6 +22,7 @@
 #include <unistd.h>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 
 #include "core/error.h"
 #include "hairshadow.h"
@@ -29,6 +30,9 @@
 #include "shadow/method.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"
+#include "render/camera_frame.h"
+#include "render/renderer.h"
+#include "vulkan/shadow_backend.h"
 #include "vulkan/vulkan_backend.h"
 #include "vulkan/vulkan_check.h"
 #include "vulkan/vulkan_device.h"
@@ -525,6 +529,221 @@ TEST(VulkanLifetime, HundredContextsWithoutLeaks) {
   std::printf("[ leaks   ] resident set %zu -> %zu KiB over 100 C-API contexts\n", rss0, rss1);
   EXPECT_LT(rss1, rss0 + 8 * 1024);
   EXPECT_LE(open_fds(), fds0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The camera view: render::cpu_camera_passes against VulkanBackend::camera_passes on the same
+// frame (the same light maps, built on the CPU, so only the camera passes differ), per pixel and
+// per channel (RGBA, Z, HairAlpha, HairVisibility).
+//
+// Parity rule. The eye-space passes are the light views' shaders, so they differ from the CPU as
+// the parity rule above says (a last-bit division moving an edge fragment or a fragment across a
+// cluster boundary). The resolve then adds the GPU's exp, pow, sqrt and normalize, which Vulkan
+// allows a few ulp (exp: 3 + 2|x| ulp), and multiply-adds the driver may fuse in the shading
+// (camera_shading.glsl marks only the lookup arithmetic precise). Shading is smooth in those, so:
+//   outlier:   a pixel where any channel differs by more than 1e-3 + 1e-3 |v| (Z: 1e-4 relative,
+//              it is a distance in metres). At most 0.5% of covered pixels may be outliers.
+//              Measured on lavapipe: 0.13% at worst (clustered, K = 4), none under sorted OIT.
+//   aggregate: mean |d| over covered channel values below 1e-4, max below 0.05 (a pixel's clusters
+//              re-formed by one moved fragment shift its colour by a few 1e-3; a wrong pass, such
+//              as a tile cut short, shows as differences near 1). Measured: mean <= 2.8e-6, max
+//              <= 0.0096 (clustered); sorted: mean 3.4e-8, max 1.5e-6.
+struct ImageParity {
+  size_t pixels = 0, covered = 0, outliers = 0;
+  double mean = 0.0, max = 0.0;
+};
+
+ImageParity compare_images(const hs::render::RenderOutput& gpu, const hs::render::RenderOutput& cpu) {
+  ImageParity p;
+  EXPECT_EQ(gpu.width, cpu.width);
+  EXPECT_EQ(gpu.height, cpu.height);
+  EXPECT_EQ(gpu.rgba.size(), cpu.rgba.size());
+  EXPECT_EQ(gpu.depth.size(), cpu.depth.size());
+  if (gpu.rgba.size() != cpu.rgba.size() || gpu.depth.size() != cpu.depth.size()) return p;
+  size_t values = 0;
+  for (size_t i = 0; i < cpu.depth.size(); ++i) {
+    ++p.pixels;
+    if (cpu.rgba[4 * i + 3] <= 0.0f && gpu.rgba[4 * i + 3] <= 0.0f) continue;  // background
+    ++p.covered;
+    bool outlier = false;
+    const auto check = [&](double g, double c, double tolerance) {
+      const double d = std::fabs(g - c);
+      p.mean += d, ++values;
+      p.max = std::max(p.max, d);
+      outlier = outlier || !(d <= tolerance);
+    };
+    for (int k = 0; k < 4; ++k) {
+      const double c = cpu.rgba[4 * i + k];
+      check(gpu.rgba[4 * i + k], c, 1e-3 + 1e-3 * std::fabs(c));
+    }
+    check(gpu.hair_alpha[i], cpu.hair_alpha[i], 1e-3 + 1e-3 * cpu.hair_alpha[i]);
+    check(gpu.visibility[i], cpu.visibility[i], 1e-3 + 1e-3 * cpu.visibility[i]);
+    const double zc = cpu.depth[i], zg = gpu.depth[i];
+    outlier = outlier || !(std::fabs(zg - zc) <= 1e-4 * std::fabs(zc) + 1e-6);
+    p.outliers += outlier;
+  }
+  if (values) p.mean /= double(values);
+  return p;
+}
+
+// Renders `scene` twice with CPU-built maps: camera passes on the CPU, then on the device.
+void expect_camera_parity(const char* what, const hs::Scene& scene, const hs::RenderSettings& rs,
+                          const hs::Settings& st, hs::vk::VulkanBackend& vulkan) {
+  SCOPED_TRACE(what);
+  const hs::render::RenderOutput cpu = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput gpu = hs::render::render(
+      scene, rs, st, nullptr, {},
+      [&](const hs::render::CameraFrame& f, const std::atomic<bool>* c, hs::render::RenderOutput& out) {
+        vulkan.camera_passes(f, c, out);
+      });
+  EXPECT_EQ(cpu.camera_backend, "cpu");
+  EXPECT_EQ(gpu.camera_backend, "vulkan");
+  const ImageParity p = compare_images(gpu, cpu);
+  std::printf("[ camera  ] %-34s %zu px, %zu covered: %zu outliers; mean |d| %.3g, max |d| %.3g\n", what, p.pixels,
+              p.covered, p.outliers, p.mean, p.max);
+  EXPECT_GT(p.covered, p.pixels / 20) << "the scene should cover part of the image";
+  EXPECT_LE(double(p.outliers), 0.005 * double(p.covered));
+  EXPECT_LT(p.mean, 1e-4);
+  EXPECT_LT(p.max, 0.05);
+  // The eye-space passes under the CPU's names, the same fragments, plus the device's readback.
+  // Without hair in view the CPU runs no eye-space pass; the device still runs "resolve" (it
+  // shades and composites the meshes).
+  std::vector<std::string> names_cpu, names_gpu;
+  for (const hs::PassTiming& t : cpu.camera_stats.passes) names_cpu.push_back(t.name);
+  for (const hs::PassTiming& t : gpu.camera_stats.passes) names_gpu.push_back(t.name);
+  if (names_cpu.empty()) names_cpu.push_back("resolve");
+  names_cpu.push_back("readback");
+  EXPECT_EQ(names_gpu, names_cpu);
+  EXPECT_NEAR(double(gpu.camera_stats.fragments), double(cpu.camera_stats.fragments),
+              1e-4 * double(cpu.camera_stats.fragments) + 0.5);
+}
+
+hs::HairObject camera_hair(hs::Strands s, const glm::vec3& color, float roughness) {
+  hs::HairObject h;
+  h.strands = std::move(s);
+  h.material.color = color;
+  h.material.roughness = roughness;
+  return h;
+}
+
+hs::SceneLight scene_light(hs::LightType type, const glm::vec3& position, const glm::vec3& direction, float power,
+                           const glm::vec3& color) {
+  hs::SceneLight l;
+  l.view.type = type;
+  l.view.position = position;
+  l.view.direction = direction;
+  l.shading.power = power;
+  l.shading.color = color;
+  return l;
+}
+
+// Two hair objects (different colours and roughness) over a ground mesh with smooth normals,
+// seen by a perspective camera; a sun and a spot light, both shadowing.
+hs::Scene camera_scene() {
+  hs::Scene scene;
+  hs::Strands a = hs_test::make_cloud(300, 12, 7, 0.004f, 0.6f);
+  hs::Strands b = hs_test::make_cloud(200, 10, 8, 0.003f, 0.8f);
+  for (glm::vec3& p : b.points) p = 0.6f * p + glm::vec3(0.5f, 0.2f, 0.3f);
+  scene.hair.push_back(camera_hair(std::move(a), {0.55f, 0.35f, 0.2f}, 0.3f));
+  scene.hair.push_back(camera_hair(std::move(b), {0.2f, 0.3f, 0.6f}, 0.15f));
+  hs::Mesh ground = make_ground(-1.1f);
+  ground.normals.assign(4, glm::vec3(0.0f, 0.0f, 1.0f));
+  ground.color = {0.7f, 0.6f, 0.5f};
+  scene.meshes.push_back(ground);
+  scene.lights.push_back(scene_light(hs::LightType::Sun, {}, glm::normalize(glm::vec3(0.4f, 0.3f, -1.0f)), 3.0f,
+                                     {1.0f, 0.95f, 0.9f}));
+  hs::SceneLight spot = scene_light(hs::LightType::Spot, {-2.0f, -1.0f, 3.0f},
+                                    glm::normalize(glm::vec3(2.0f, 1.0f, -3.2f)), 300.0f, {0.8f, 0.9f, 1.0f});
+  spot.shading.spot_size = 0.9f;
+  spot.shading.spot_blend = 0.3f;
+  scene.lights.push_back(spot);
+  hs::Camera cam;
+  cam.camera_to_world =
+      glm::inverse(glm::lookAt(glm::vec3(0.8f, -3.2f, 1.2f), glm::vec3(0.0f, 0.0f, -0.3f), glm::vec3(0, 0, 1)));
+  cam.clip_start = 0.1f;
+  cam.clip_end = 20.0f;
+  scene.camera = cam;
+  scene.has_camera = true;
+  return scene;
+}
+
+TEST(VulkanCamera, ClusteredAndSortedOitWithMeshesAndTwoLights) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Scene scene = camera_scene();
+  hs::RenderSettings rs;
+  rs.width = 150;  // not a multiple of the tile size: partial edge tiles
+  rs.height = 100;
+  hs::Settings st;
+  st.shadow_resolution = 128;
+  rs.oit = "clustered";
+  expect_camera_parity("clustered K4, dc shadows", scene, rs, st, *vulkan);
+  rs.oit = "sorted";
+  expect_camera_parity("sorted, dc shadows", scene, rs, st, *vulkan);
+  rs.oit = "clustered";
+  rs.oit_clusters = 8;
+  rs.camera_filter = 0.8f;
+  expect_camera_parity("clustered K8, filter 0.8", scene, rs, st, *vulkan);
+}
+
+// Each shadow method's lookup in the resolve (camera_shading.glsl mirrors VisibilityMap).
+TEST(VulkanCamera, EveryShadowMethodsLookup) {
+  SKIP_WITHOUT_VULKAN();
+  hs::Scene scene = camera_scene();
+  scene.lights[1] = scene_light(hs::LightType::Point, {1.5f, -1.5f, 3.5f}, {0, 0, -1}, 400.0f, {1.0f, 1.0f, 1.0f});
+  hs::RenderSettings rs;
+  rs.width = 64;
+  rs.height = 48;
+  hs::Settings st;
+  st.shadow_resolution = 64;
+  st.osm_slices = 20;
+  for (hs::Method m : hs::all_methods()) {
+    rs.method = hs::method_name(m);
+    expect_camera_parity((std::string("shadows ") + hs::method_name(m)).c_str(), scene, rs, st, *vulkan);
+  }
+}
+
+// No hair in the camera (meshes only, hair still shadowing), an area light, an orthographic camera.
+TEST(VulkanCamera, MeshesOnlyAndOrthographic) {
+  SKIP_WITHOUT_VULKAN();
+  hs::Scene scene = camera_scene();
+  scene.lights[1] = scene_light(hs::LightType::Area, {0.0f, -2.0f, 3.0f}, glm::normalize(glm::vec3(0, 0.5f, -1)),
+                                200.0f, {1.0f, 0.9f, 0.8f});
+  hs::RenderSettings rs;
+  rs.width = 80;
+  rs.height = 60;
+  hs::Settings st;
+  st.shadow_resolution = 64;
+  for (hs::HairObject& h : scene.hair) h.visible_camera = false;
+  expect_camera_parity("meshes only (hair casts)", scene, rs, st, *vulkan);
+  for (hs::HairObject& h : scene.hair) h.visible_camera = true;
+  hs::Camera& cam = scene.camera;
+  cam.type = hs::CameraType::Orthographic;
+  cam.ortho_scale = 3.5f;
+  expect_camera_parity("orthographic camera", scene, rs, st, *vulkan);
+}
+
+// A whole frame on the Vulkan backend (maps built on the device too) through ShadowBackend, as the
+// CLI and the C API run it, against the CPU backend: the same bounds.
+TEST(VulkanCamera, WholeFrameThroughTheBackend) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Scene scene = camera_scene();
+  hs::RenderSettings rs;
+  rs.width = 96;
+  rs.height = 64;
+  hs::Settings st;
+  st.shadow_resolution = 96;
+  hs::ShadowBackend gpu_backend("vulkan"), cpu_backend("cpu");
+  const hs::render::RenderOutput gpu = gpu_backend.render(scene, rs, st);
+  const hs::render::RenderOutput cpu = cpu_backend.render(scene, rs, st);
+  EXPECT_EQ(gpu.camera_backend, "vulkan");
+  ASSERT_EQ(gpu.shadow_stats.size(), 2u);
+  EXPECT_EQ(gpu.shadow_stats[0].backend, "vulkan");
+  const ImageParity p = compare_images(gpu, cpu);
+  std::printf("[ camera  ] %-34s %zu px, %zu covered: %zu outliers; mean |d| %.3g, max |d| %.3g\n",
+              "whole frame (maps on the device)", p.pixels, p.covered, p.outliers, p.mean, p.max);
+  EXPECT_LE(double(p.outliers), 0.005 * double(p.covered));
+  EXPECT_LT(p.mean, 1e-4);
+  EXPECT_LT(p.max, 0.05);
 }
 
 }  // namespace

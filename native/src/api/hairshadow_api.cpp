@@ -619,8 +619,7 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
   std::lock_guard<std::mutex> lock(context->mutex);
   context->cancel.store(false);
   auto image = std::make_unique<HSImageImpl>();
-  image->output = hs::render::render(context->scene, rs, context->settings, &context->cancel,
-                                     [&](const hs::cpu::BuildRequest& r) { return context->shadow->build(r); });
+  image->output = context->shadow->render(context->scene, rs, context->settings, &context->cancel);
   register_handle(image.get());
   *out_image = image.release();
   HS_CATCH

@@ -44,6 +44,10 @@ class LightView {
   // Texels per world unit for a length seen at view distance z (orthographic: any z).
   float texels_per_unit(float inv_view_z) const { return perspective_ ? scale_ * inv_view_z : scale_; }
   const glm::mat4& view_matrix() const { return view_; }
+  // project()'s window: texels per unit (of tan angle, perspective) and the window centre.
+  float scale() const { return scale_; }
+  float center_x() const { return center_x_; }
+  float center_y() const { return center_y_; }
   // The same mapping as project(), for the triangle rasterizer.
   RasterProjection raster_projection() const;
   std::string describe() const;

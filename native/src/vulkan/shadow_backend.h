@@ -8,15 +8,22 @@
 //   "auto"    a discrete or integrated GPU through Vulkan, else the CPU (one line on stderr, once
 //             per process, says why)
 // A device lost during a build moves the backend to the CPU for good, with a line on stderr; the
-// build that lost it is redone on the CPU.
+// build that lost it is redone on the CPU. render() runs a whole frame: shadow maps and the camera
+// view on this backend; where the device cannot run the camera view (too few storage-buffer
+// bindings, or a driver loop limit the frame would exceed) that part runs on the CPU, said once
+// per process on stderr and in RenderOutput::camera_backend.
 #pragma once
 
+#include <atomic>
 #include <cstdio>
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "core/error.h"
 #include "cpu/cpu_backend.h"
+#include "render/camera_frame.h"
+#include "render/renderer.h"
 #include "shadow/visibility_map.h"
 #if HS_HAVE_VULKAN
 #include "vulkan/device_lost_error.h"
@@ -60,6 +67,34 @@ class ShadowBackend {
     }
 #endif
     return cpu::build_visibility(request);
+  }
+
+  // render::render with this backend's shadow builds and camera passes.
+  render::RenderOutput render(const Scene& scene, const RenderSettings& render_settings, const Settings& settings,
+                              const std::atomic<bool>* cancel = nullptr) {
+    const render::ShadowBuilder shadow = [this](const cpu::BuildRequest& r) { return build(r); };
+    const render::CameraPasses camera = [this](const render::CameraFrame& f, const std::atomic<bool>* c,
+                                               render::RenderOutput& out) {
+#if HS_HAVE_VULKAN
+      if (vulkan_) {
+        const size_t timings = out.timings.size();
+        try {
+          vulkan_->camera_passes(f, c, out);
+          return;
+        } catch (const vk::DeviceLostError& e) {
+          std::fprintf(stderr, "hairshadow: %s; continuing on the CPU backend\n", e.what());
+          vulkan_.reset();
+        } catch (const Error& e) {
+          if (e.status() != Status::Unsupported) throw;
+          static std::once_flag once;
+          std::call_once(once, [&] { std::fprintf(stderr, "hairshadow: the camera view runs on the CPU: %s\n", e.what()); });
+        }
+        out.timings.resize(timings);
+      }
+#endif
+      render::cpu_camera_passes(f, c, out);
+    };
+    return render::render(scene, render_settings, settings, cancel, shadow, camera);
   }
 
  private:

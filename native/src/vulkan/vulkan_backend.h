@@ -2,27 +2,46 @@
 // one, with the same names, the same per-texel math (shaders/texel_math.glsl mirrors
 // shadow/texel_math.h) and the same VisibilityMap layout, read back to the host so that lookup
 // and evaluation stay shared. What runs where:
-//   host:  light-view fit, projection and 16x16 tile binning (vulkan/light_tiles.h, the CPU's
-//          code step for step), mesh opaque depth (cpu/triangle_raster.h), exact's prefix of
-//          offsets; all timed into "setup" / "mesh depth", uploads included
+//   host:  light-view fit, projection and 16x16 tile binning (cpu::SegmentRaster itself, so both
+//          backends rasterize the same lists), mesh opaque depth (cpu/triangle_raster.h), exact's
+//          prefix of offsets; all timed into "setup" / "mesh depth", uploads included
 //   GPU:   every geometry pass (one workgroup per tile, one invocation per texel, segments in the
 //          tile's order: no atomics, the CPU's summation order) and every per-texel step
 //          ("means", "bins", exact's "sort"), each timed with GPU timestamps
 //   then:  "readback" of the map (host-timed), a pass the CPU does not have
+// The camera view (camera_view.cpp) runs render::cpu_camera_passes the same way: the eye-space
+// passes of the OIT method over the camera raster, then one resolve pass that shades, blends and
+// composites every pixel (shaders/camera_resolve.comp).
 #pragma once
 
+#include <atomic>
+#include <deque>
 #include <map>
 #include <memory>
 #include <string>
 
 #include "cpu/cpu_backend.h"
+#include "cpu/segment_raster.h"
 #include "shadow/visibility_map.h"
+
+namespace hs::render {
+struct CameraFrame;
+struct RenderOutput;
+}  // namespace hs::render
+
+namespace hs::gpu {
+struct PassParams;
+}  // namespace hs::gpu
 
 namespace hs::vk {
 
 class Device;
+class Buffer;
 class PipelineLayout;
 class ComputePipeline;
+class DescriptorSet;
+class GpuPassRunner;
+struct BuildBuffers;
 enum class DeviceChoice;
 
 class VulkanBackend {
@@ -40,18 +59,36 @@ class VulkanBackend {
   // backend is then unusable and the caller should rebuild on the CPU.
   VisibilityMap build_visibility(const cpu::BuildRequest& request);
 
+  // render::cpu_camera_passes on the device: fills the same images, timings and camera_stats
+  // (backend "vulkan"). Throws like build_visibility, and Unsupported where the device allows
+  // fewer storage buffers per stage than the camera view binds (HS_CAMERA_BINDING_COUNT).
+  void camera_passes(const render::CameraFrame& frame, const std::atomic<bool>* cancel, render::RenderOutput& out);
+
   std::string device_description() const;  // "llvmpipe (...) (cpu, Vulkan 1.3)"
   const Device& device() const { return *device_; }
 
  private:
   VulkanBackend() = default;
   const ComputePipeline& pipeline(const std::string& name);  // built on first use, then kept
+  const PipelineLayout& camera_layout();                     // created on first use
+  // The raster's points, segments and tile lists, and the CDF table, into their bindings.
+  void upload_raster(const cpu::SegmentRaster& raster, BuildBuffers& buf);
+  // Refuses (Unsupported) a raster whose densest tile would run past the driver's loop limit;
+  // `per_entry`: loop back-edges a pass adds per segment of a tile.
+  void check_densest_tile(const cpu::SegmentRaster& raster, uint64_t own_loops, uint64_t per_entry);
+  // Allocates `method`'s buffers (after the CPU's budget checks) and runs its passes over the
+  // raster bound in `buf`, leaving the results on the device. Fills map's layout fields,
+  // bytes_per_texel and, for exact, exact_offsets; the descriptor sets it makes go to `sets`.
+  void run_method(Method method, const Settings& settings, const gpu::PassParams& params, uint64_t budget,
+                  BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run,
+                  std::deque<DescriptorSet>& sets, VisibilityMap& map);
   // Loop back-edges one shader invocation may run before the driver ends its loops (llvmpipe in
   // Mesa 22: 65535, silently), measured once by shaders/loop_probe.comp; 0 = no limit found.
   uint64_t loop_limit();
 
   std::unique_ptr<Device> device_;  // first: destroyed last
-  std::unique_ptr<PipelineLayout> layout_;
+  std::unique_ptr<PipelineLayout> layout_;         // the light views' bindings
+  std::unique_ptr<PipelineLayout> camera_layout_;  // the camera view's: a superset
   std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
   int64_t loop_limit_ = -1;  // -1 = not measured yet
 };

@@ -75,7 +75,7 @@ PhysicalDeviceInfo describe_physical_device(const InstanceFunctions& fn, VkPhysi
       chosen = int(f);
   }
   const VkPhysicalDeviceLimits& l = props.limits;
-  const uint32_t shared_bytes = HS_SEGMENT_BATCH * 80 + 16;  // tile_raster.glsl: StagedSegment[] + a counter
+  const uint32_t shared_bytes = HS_SEGMENT_BATCH * 84 + 16;  // tile_raster.glsl: StagedSegment[] + a counter
   if (d.api_version < kRequiredApi)
     d.unusable = "supports Vulkan " + version_string(d.api_version) + ", needs 1.2";
   else if (chosen < 0)

@@ -1,0 +1,261 @@
+// VulkanBackend::camera_passes: render::cpu_camera_passes (render/renderer.cpp) on the device.
+//   host:  everything render() prepared for both backends (the meshes' visibility buffer, the hair
+//          projected and binned into the camera raster), packed and uploaded: "camera upload"
+//   GPU:   the OIT method's eye-space passes over the camera raster (the light views' shaders,
+//          under the CPU's "eye ..." names), then "eye resolve" (shaders/camera_resolve.comp):
+//          per pixel, every hair fragment shaded with each light's V looked up in its map,
+//          blended by its eye-space transmittance, then the mesh surface shaded and composited
+//   then:  "readback" of the image
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+#include <glm/geometric.hpp>
+
+#include "camera_shared.h"
+#include "core/error.h"
+#include "cpu/cpu_backend.h"
+#include "cpu/pass_runner.h"
+#include "render/camera_frame.h"
+#include "render/renderer.h"
+#include "shadow/texel_math.h"
+#include "vulkan/gpu_passes.h"
+#include "vulkan/vulkan_backend.h"
+
+namespace hs::vk {
+
+static_assert(HS_METHOD_DC == int(Method::Dc) && HS_METHOD_DC_FUSED == int(Method::DcFused) &&
+                  HS_METHOD_EXACT == int(Method::Exact) && HS_METHOD_UNIFORM == int(Method::Uniform) &&
+                  HS_METHOD_OSM == int(Method::Osm) && HS_METHOD_DOM == int(Method::Dom) &&
+                  HS_METHOD_DEPTH == int(Method::Depth),
+              "shaders/camera_shared.h numbers the methods as hs::Method");
+static_assert(HS_LIGHT_SUN == int(LightType::Sun) && HS_LIGHT_POINT == int(LightType::Point) &&
+                  HS_LIGHT_SPOT == int(LightType::Spot) && HS_LIGHT_AREA == int(LightType::Area),
+              "shaders/camera_shared.h numbers the light types as hs::LightType");
+static_assert(render::kNoDepth == 1.0e10f, "camera_resolve.comp hard-codes kNoDepth");
+static_assert(render::kMaxShadedOpticalDepth == 14.0f, "camera_shading.glsl hard-codes it");
+
+namespace {
+
+// Every light's map and shading, concatenated into the buffers camera_shading.glsl reads.
+struct PackedLights {
+  std::vector<gpu::GpuLight> lights;
+  std::vector<float> texels, opaque, exact_depth, exact_t;
+  std::vector<uint32_t> exact_offsets;
+};
+
+PackedLights pack_lights(const render::CameraFrame& f) {
+  PackedLights p;
+  const std::vector<SceneLight>& lights = f.scene->lights;
+  const std::vector<VisibilityMap>& maps = *f.maps;
+  for (size_t l = 0; l < lights.size(); ++l) {
+    gpu::GpuLight g{};
+    const SceneLight& sl = lights[l];
+    g.type = int(sl.view.type);
+    g.position_x = sl.view.position.x, g.position_y = sl.view.position.y, g.position_z = sl.view.position.z;
+    const glm::vec3 dir = glm::normalize(sl.view.direction);  // shading.h normalises it each time
+    g.direction_x = dir.x, g.direction_y = dir.y, g.direction_z = dir.z;
+    g.power = sl.shading.power;
+    g.color_r = sl.shading.color.x, g.color_g = sl.shading.color.y, g.color_b = sl.shading.color.z;
+    g.cos_half = std::cos(0.5f * sl.shading.spot_size);
+    g.spot_blend = sl.shading.spot_blend;
+    g.opaque_offset = HS_NO_OFFSET;
+    const VisibilityMap* m = l < maps.size() && maps[l].resolution > 0 ? &maps[l] : nullptr;
+    if (m) {
+      g.has_map = 1;
+      const glm::mat4& v = m->view.view_matrix();
+      for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) g.view[c * 4 + r] = v[c][r];
+      g.perspective = m->view.perspective() ? 1u : 0u;
+      g.method = int(m->method);
+      g.resolution = m->resolution;
+      g.layers = m->layers;
+      g.stride = m->stride;
+      g.scale = m->view.scale();
+      g.center_x = m->view.center_x();
+      g.center_y = m->view.center_y();
+      g.near_z = m->view.near_z();
+      g.far_z = m->view.far_z();
+      g.receiver_bias = m->receiver_bias;
+      if (m->method == Method::Dom)
+        for (int k = 0; k < m->layers && k < HS_MAX_K; ++k)
+          g.dom_layer_end[k] = texel::dom_layer_end(k, m->layers, m->dom_exponent, 1.0f);
+      const auto offset = [](size_t n) {
+        if (n >= HS_NO_OFFSET) fail(Status::OutOfMemory, "Vulkan camera view: the lights' maps exceed 2^32 entries");
+        return uint32_t(n);
+      };
+      g.texel_offset = offset(p.texels.size());
+      p.texels.insert(p.texels.end(), m->texels.begin(), m->texels.end());
+      if (!m->opaque_depth.empty()) {
+        g.opaque_offset = offset(p.opaque.size());
+        p.opaque.insert(p.opaque.end(), m->opaque_depth.begin(), m->opaque_depth.end());
+      }
+      if (m->method == Method::Exact) {
+        g.exact_offset = offset(p.exact_offsets.size());
+        g.exact_base = offset(p.exact_depth.size());
+        p.exact_offsets.insert(p.exact_offsets.end(), m->exact_offsets.begin(), m->exact_offsets.end());
+        p.exact_depth.insert(p.exact_depth.end(), m->exact_depth.begin(), m->exact_depth.end());
+        p.exact_t.insert(p.exact_t.end(), m->exact_optical_depth.begin(), m->exact_optical_depth.end());
+      }
+    }
+    p.lights.push_back(g);
+  }
+  return p;
+}
+
+// Loop back-edges camera_shading.glsl runs per hair fragment: each light's loop iteration and,
+// for uniform and osm, the loops over their bins (by 8) in the lookups of its 4 texels. The
+// bisections of exact are unrolled.
+uint64_t back_edges_per_fragment(const render::CameraFrame& f) {
+  uint64_t n = 0;
+  for (size_t l = 0; l < f.scene->lights.size(); ++l) {
+    n += 1;
+    if (l >= f.maps->size()) continue;
+    const VisibilityMap& m = (*f.maps)[l];
+    if (m.method == Method::Uniform || m.method == Method::Osm) n += 4 * (uint64_t(m.layers) / 8 + 1);
+  }
+  return n;
+}
+
+}  // namespace
+
+void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomic<bool>* cancel,
+                                  render::RenderOutput& out) {
+  const RenderSettings& rs = *f.render;
+  const Device& dev = *device_;
+  const size_t n = f.pixel_count();
+  const int width = f.camera.width, height = f.camera.height;
+  const TileGrid grid{(width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
+  const uint64_t limit = f.memory_limit;
+
+  // ---- setup: pipelines, then every input uploaded --------------------------------------------
+  auto t0 = cpu::Clock::now();
+  camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
+  for (const std::string& name : method_pipelines(f.oit, dev.info().float64)) pipeline(name);
+  const ComputePipeline& resolve = pipeline("camera_resolve");
+  if (f.hair) check_densest_tile(*f.hair, 0, back_edges_per_fragment(f));
+
+  BuildBuffers buf;
+  const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
+  if (f.hair) {
+    upload_raster(*f.hair, buf);
+  } else {  // meshes only: an empty tile grid, so the resolve pass still visits every pixel
+    const std::vector<uint32_t> empty(grid.tile_count() + 1, 0);
+    buf.add_filled(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", empty.data(), empty.size() * sizeof(uint32_t));
+  }
+  const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
+                                         uint64_t(grid.tile_count()) * sizeof(uint32_t));
+  buf.add_filled(dev, HS_BINDING_OPAQUE_DEPTH, "camera mesh depth", f.mesh_depth.data(), n * sizeof(float));
+
+  // Hair points in world space, their objects, the objects' shading.
+  buf.add_filled(dev, HS_BINDING_HAIR_WORLD, "camera hair points (world)", f.hair_world.data(),
+                 f.hair_world.size() * sizeof(glm::vec3));
+  buf.add_filled(dev, HS_BINDING_POINT_OBJECT, "hair point objects", f.point_object.data(),
+                 f.point_object.size() * sizeof(uint32_t));
+  std::vector<gpu::GpuHairObject> objects;
+  for (const render::HairShading& h : f.hair_shading)
+    objects.push_back({h.color.x, h.color.y, h.color.z, h.exponent1, h.exponent2, 0.0f, 0.0f, 0.0f});
+  buf.add_filled(dev, HS_BINDING_HAIR_OBJECTS, "hair materials", objects.data(),
+                 objects.size() * sizeof(gpu::GpuHairObject));
+
+  // Lights and their maps.
+  const PackedLights lights = pack_lights(f);
+  cpu::check_memory((lights.texels.size() + lights.opaque.size() + lights.exact_depth.size() * 2 +
+                     lights.exact_offsets.size()) * 4,
+                    limit, "the lights' maps on the device");
+  buf.add_filled(dev, HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
+  buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
+                 lights.texels.size() * sizeof(float));
+  buf.add_filled(dev, HS_BINDING_LIGHT_OPAQUE, "light mesh depth", lights.opaque.data(),
+                 lights.opaque.size() * sizeof(float));
+  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_OFFSETS, "light exact offsets", lights.exact_offsets.data(),
+                 lights.exact_offsets.size() * sizeof(uint32_t));
+  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_DEPTH, "light exact depths", lights.exact_depth.data(),
+                 lights.exact_depth.size() * sizeof(float));
+  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_T, "light exact optical depths", lights.exact_t.data(),
+                 lights.exact_t.size() * sizeof(float));
+
+  // Meshes: the visibility buffer and the vertices it points into.
+  std::vector<gpu::GpuSurface> surface(n);
+  for (size_t i = 0; i < n; ++i) {
+    const cpu::SurfaceSample& s = f.surface[i];
+    const bool hit = f.mesh_depth[i] <= 1.0f;
+    surface[i] = {hit ? s.triangle : HS_NO_OFFSET, hit ? s.depth : 2.0f, s.b1, s.b2};
+  }
+  buf.add_filled(dev, HS_BINDING_SURFACE, "camera mesh surfaces", surface.data(), n * sizeof(gpu::GpuSurface));
+  std::vector<gpu::GpuMeshVertex> vertices(f.mesh_positions.size());
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    const glm::vec3 &p = f.mesh_positions[v], &nm = f.mesh_normals[v], &c = f.mesh_colors[v];
+    vertices[v] = {p.x, p.y, p.z, nm.x, nm.y, nm.z, c.x, c.y, c.z};
+  }
+  buf.add_filled(dev, HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
+                 vertices.size() * sizeof(gpu::GpuMeshVertex));
+  buf.add_filled(dev, HS_BINDING_MESH_INDICES, "mesh triangles", f.mesh_indices.data(),
+                 f.mesh_indices.size() * sizeof(uint32_t));
+
+  gpu::GpuFrame frame{};
+  frame.eye_x = f.eye_position.x, frame.eye_y = f.eye_position.y, frame.eye_z = f.eye_position.z;
+  frame.view_x = f.view_direction.x, frame.view_y = f.view_direction.y, frame.view_z = f.view_direction.z;
+  frame.perspective = f.camera.perspective ? 1u : 0u;
+  frame.light_count = uint32_t(f.scene->lights.size());
+  frame.ambient = rs.ambient;
+  frame.clip_start = f.scene->camera.clip_start;
+  frame.clip_range = f.scene->camera.clip_end - f.scene->camera.clip_start;
+  frame.has_hair = f.hair ? 1u : 0u;
+  buf.add_filled(dev, HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
+  cpu::check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
+  const Buffer& image = buf.add(dev, HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
+  out.timings.push_back({"camera upload", cpu::ms_since(t0)});
+
+  // ---- eye-space passes, then resolve -----------------------------------------------------------
+  gpu::PassParams params{};
+  params.width = width;
+  params.height = height;
+  params.tiles_x = grid.tiles_x;
+  params.sigma = rs.camera_filter;
+  params.support = 3.0f * rs.camera_filter;
+  params.init_scale = f.settings->init_scale;
+  params.flags = HS_FLAG_OPAQUE_DEPTH;
+  VisibilityMap eye;
+  eye.method = f.oit;
+  eye.resolution = width;
+  eye.stats.method = f.oit;
+  eye.stats.backend = "vulkan";
+  GpuPassRunner run(dev, grid, tile_fragments, cancel, eye.stats);
+  std::deque<DescriptorSet> sets;
+  if (f.hair) {
+    Settings eye_settings = *f.settings;
+    eye_settings.clusters = rs.oit_clusters;
+    const uint64_t budget = limit > f.hair->memory_bytes() ? limit - f.hair->memory_bytes() : 0;
+    run_method(f.oit, eye_settings, params, budget, buf, placeholder, run, sets, eye);
+  }
+  params.layers = rs.oit_clusters;
+  if (f.oit == Method::Exact) params.flags |= HS_FLAG_EXACT;
+  sets.push_back(dev.create_descriptor_set(camera_layout(), buf.bindings(placeholder, HS_CAMERA_BINDING_COUNT)));
+  run.use(sets.back());
+  if (f.hair) run.geometry("resolve", resolve, params);
+  else run.per_texel("resolve", resolve, params);
+
+  // ---- readback ------------------------------------------------------------------------------------
+  t0 = cpu::Clock::now();
+  std::vector<float> pixels(n * HS_IMAGE_STRIDE);
+  dev.download(image, pixels.data(), pixels.size() * sizeof(float));
+  out.rgba.resize(n * 4);
+  out.depth.resize(n);
+  out.hair_alpha.resize(n);
+  out.visibility.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const float* p = &pixels[i * HS_IMAGE_STRIDE];
+    std::copy(p + HS_IMAGE_R, p + HS_IMAGE_R + 4, &out.rgba[4 * i]);
+    out.depth[i] = p[HS_IMAGE_DEPTH];
+    out.hair_alpha[i] = p[HS_IMAGE_HAIR_ALPHA];
+    out.visibility[i] = p[HS_IMAGE_VISIBILITY];
+  }
+  eye.stats.passes.push_back({"readback", cpu::ms_since(t0), false});
+  for (const PassTiming& p : eye.stats.passes) eye.stats.build_ms += p.ms;
+  out.camera_stats = eye.stats;
+  for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
+  out.camera_backend = "vulkan";
+}
+
+}  // namespace hs::vk

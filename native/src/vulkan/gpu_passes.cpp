@@ -1,0 +1,108 @@
+#include "vulkan/gpu_passes.h"
+
+#include <numeric>
+
+#include "core/error.h"
+#include "cpu/pass_runner.h"
+
+namespace hs::vk {
+
+const Buffer& BuildBuffers::add(const Device& device, int binding, const std::string& name, uint64_t bytes) {
+  owned.push_back(device.create_buffer(name, bytes, MemoryKind::DeviceLocal));
+  at[binding] = &owned.back();
+  return owned.back();
+}
+
+const Buffer& BuildBuffers::add_filled(const Device& device, int binding, const std::string& name, const void* data,
+                                       uint64_t bytes) {
+  const Buffer& b = add(device, binding, name, bytes > 0 ? bytes : 16);
+  if (bytes > 0) device.upload(b, data, bytes);
+  return b;
+}
+
+std::vector<const Buffer*> BuildBuffers::bindings(const Buffer& placeholder, int count) const {
+  std::vector<const Buffer*> out(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) out[size_t(i)] = at[i] ? at[i] : &placeholder;
+  return out;
+}
+
+GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments,
+                             const std::atomic<bool>* cancel, BuildStats& stats)
+    : device_(device),
+      grid_(grid),
+      tile_fragments_(tile_fragments),
+      cancel_(cancel),
+      stats_(stats),
+      cmd_(device.create_command_buffer()),
+      queries_(device.create_timestamp_queries(2)) {}
+
+void GpuPassRunner::geometry(const char* name, const ComputePipeline& p, gpu::PassParams params) {
+  const bool count = stats_.geometry_passes == 0;
+  if (count) params.flags |= HS_FLAG_COUNT_FRAGMENTS;
+  run(name, p, params, true);
+  if (count) {
+    std::vector<uint32_t> per_tile(grid_.tile_count());
+    device_.download(tile_fragments_, per_tile.data(), per_tile.size() * sizeof(uint32_t));
+    stats_.fragments = std::accumulate(per_tile.begin(), per_tile.end(), uint64_t(0));
+  }
+  ++stats_.geometry_passes;
+}
+
+void GpuPassRunner::per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params) {
+  run(name, p, params, false);
+}
+
+void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry) {
+  throw_if_cancelled();
+  const bool timestamps = device_.info().timestamps;
+  cmd_.begin();
+  if (timestamps) {
+    cmd_.reset_queries(queries_);
+    cmd_.timestamp(queries_, 0);
+  }
+  cmd_.bind(p, *set_);
+  cmd_.push_constants(p.layout(), &params, sizeof(params));
+  cmd_.dispatch(uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y), 1);
+  cmd_.compute_barrier();
+  if (timestamps) cmd_.timestamp(queries_, 1);
+  cmd_.end();
+  const auto t0 = cpu::Clock::now();
+  cmd_.submit_and_wait(std::string("the '") + name + "' pass");
+  const double ms = timestamps ? queries_.elapsed_ms(0, 1) : cpu::ms_since(t0);
+  stats_.passes.push_back({name, ms, geometry});
+  throw_if_cancelled();
+}
+
+void GpuPassRunner::throw_if_cancelled() const {
+  if (cancel_ && cancel_->load(std::memory_order_relaxed)) fail(Status::Cancelled, "visibility build cancelled");
+}
+
+uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
+  return entries / HS_SEGMENT_UNROLL + 2 * (entries / HS_SEGMENT_BATCH + 1) + own_loops + 16;
+}
+
+uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }
+
+void check_loop_limit(uint64_t need, uint64_t limit, const Device& dev, const std::string& what) {
+  if (limit == 0 || need <= limit) return;
+  fail(Status::Unsupported, "Vulkan: " + dev.info().describe() + " ends every shader loop after " +
+                                std::to_string(limit) + " iterations, and " + what + " needs about " +
+                                std::to_string(need) +
+                                "; raise shadow_resolution, or use the cpu backend or a driver "
+                                "without this limit (it is llvmpipe's, in Mesa 22)");
+}
+
+std::vector<std::string> method_pipelines(Method method, bool float64) {
+  switch (method) {
+    case Method::Dc: return {"depth_range", "cluster_means", "means", "cluster_spread", "bins", "histogram"};
+    case Method::DcFused: return {"depth_range", "cluster_means_fused", "bins_fused", "histogram"};
+    case Method::Uniform: return {"depth_range", "uniform_histogram"};
+    case Method::Osm: return {"osm_slices"};
+    case Method::Dom: return {"dom_front", "dom_layers"};
+    case Method::Depth: return {"depth_map"};
+    case Method::Exact: return {"exact_count", "exact_fill", float64 ? "exact_sort_f64" : "exact_sort"};
+  }
+  return {};
+}
+
+}  // namespace hs::vk

@@ -1,0 +1,80 @@
+// What the light-view builds (vulkan_backend.cpp) and the camera view (camera_view.cpp) share:
+// the buffers of one build by binding, the pass runner (one submission per pass, GPU timestamps),
+// the loop-limit guard, and each method's passes over a tiled segment raster.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "camera_shared.h"
+#include "core/settings.h"
+#include "raster_shared.h"
+#include "shadow/visibility_map.h"
+#include "vulkan/vulkan_device.h"
+
+namespace hs::vk {
+
+// The buffers of one build, by binding. Missing ones are bound to a small placeholder. A deque:
+// adding a buffer keeps the others where they are.
+struct BuildBuffers {
+  std::deque<Buffer> owned;
+  const Buffer* at[HS_CAMERA_BINDING_COUNT] = {};
+
+  const Buffer& add(const Device& device, int binding, const std::string& name, uint64_t bytes);
+  // add(), then upload `bytes` of `data` (an empty array still gets a 16-byte buffer).
+  const Buffer& add_filled(const Device& device, int binding, const std::string& name, const void* data,
+                           uint64_t bytes);
+  std::vector<const Buffer*> bindings(const Buffer& placeholder, int count) const;
+};
+
+// The tile grid a pass dispatches over: one workgroup per 16x16 tile.
+struct TileGrid {
+  int tiles_x = 0, tiles_y = 0;
+  uint32_t tile_count() const { return uint32_t(tiles_x) * uint32_t(tiles_y); }
+};
+
+// Runs passes one submission each (cancellation and device loss are noticed between passes),
+// timed by GPU timestamps around the dispatch when the queue has them, else on the host.
+class GpuPassRunner {
+ public:
+  GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments, const std::atomic<bool>* cancel,
+                BuildStats& stats);
+
+  void use(const DescriptorSet& set) { set_ = &set; }
+  // A rasterization of every segment: one workgroup per tile. The first one counts fragments.
+  void geometry(const char* name, const ComputePipeline& p, gpu::PassParams params);
+  // A step per texel over the same grid.
+  void per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params);
+
+ private:
+  void run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry);
+  void throw_if_cancelled() const;
+
+  const Device& device_;
+  TileGrid grid_;
+  const Buffer& tile_fragments_;
+  const std::atomic<bool>* cancel_;
+  BuildStats& stats_;
+  CommandBuffer cmd_;
+  TimestampQueries queries_;
+  const DescriptorSet* set_ = nullptr;
+};
+
+// Loop back-edges one invocation of a geometry pass runs over a tile of `entries` segments
+// (tile_raster.glsl: the batch loop, and the segment loop unrolled by HS_SEGMENT_UNROLL), plus
+// the pass's own loops.
+uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
+// exact_sort.comp over a texel of n fragments: heapify (n / 2), extract (n), prefix sum (n); the
+// sift-down is unrolled.
+uint64_t sort_back_edges(uint64_t n);
+// Throws Unsupported when `need` back-edges exceed the driver's limit (0 = none).
+void check_loop_limit(uint64_t need, uint64_t limit, const Device& dev, const std::string& what);
+
+// The shader names each method's passes use (to build the pipelines before timing anything).
+std::vector<std::string> method_pipelines(Method method, bool float64);
+
+}  // namespace hs::vk

@@ -1,0 +1,245 @@
+// The camera view's shading on the GPU: GLSL mirror of native/src/render/shading.h (light
+// irradiance, Kajiya-Kay, Lambert) and of VisibilityMap::transmittance / texel_optical_depth
+// (native/src/shadow/visibility_map.cpp), reading every light's map from the concatenated buffers
+// of camera_shared.h. Same names, same arithmetic; edit the files together.
+#ifndef HS_CAMERA_SHADING_GLSL
+#define HS_CAMERA_SHADING_GLSL
+
+#include "camera_shared.h"
+#include "texel_math.glsl"
+
+layout(std430, set = 0, binding = HS_BINDING_LIGHTS) readonly buffer LightsBuffer { GpuLight lights[]; };
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_TEXELS) readonly buffer LightTexelsBuffer {
+  float light_texels[];
+};
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_OPAQUE) readonly buffer LightOpaqueBuffer {
+  float light_opaque[];
+};
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_OFFSETS) readonly buffer LightExactOffsetsBuffer {
+  uint light_exact_offsets[];
+};
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_DEPTH) readonly buffer LightExactDepthBuffer {
+  float light_exact_depth[];
+};
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_T) readonly buffer LightExactTBuffer {
+  float light_exact_t[];
+};
+layout(std430, set = 0, binding = HS_BINDING_FRAME) readonly buffer FrameBuffer { GpuFrame frame; };
+
+const float kPi = 3.14159265358979;
+const float kMaxShadedOpticalDepth = 14.0;
+const float kOpaque = 1e30;  // the optical depth behind a depth map's caster (the CPU's infinity)
+
+// texel::optical_depth_uniform over N bins stored at light_texels[at ...]; unrolled by 8 (N is a
+// multiple of nothing in particular, so the tail is guarded).
+float optical_depth_uniform_at(uint at, float lo, float hi, int N, float s) {
+  if (!(hi > lo)) {  // every fragment at one depth: a single step
+    precise float total = 0.0;
+    for (int j = 0; j < N; j += 8)
+      [[unroll]] for (int u = 0; u < 8; ++u)
+        if (j + u < N) total += light_texels[at + uint(j + u)];
+    return s > lo ? total : 0.0;
+  }
+  precise float x = (s - lo) / (hi - lo) * float(N);  // in bin units
+  precise float T = 0.0;
+  for (int j = 0; j < N; j += 8)
+    [[unroll]] for (int u = 0; u < 8; ++u) {
+      precise float f = x - float(j + u);
+      f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+      if (j + u < N) T += light_texels[at + uint(j + u)] * f;
+    }
+  return T;
+}
+
+// texel::optical_depth_dom with span 1 and the host's layer ends.
+float optical_depth_dom_at(uint l, uint at, int K, float s) {
+  const float z0 = light_texels[at];
+  precise float T = 0.0;
+  precise float start = z0;
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    precise float end = z0 + lights[l].dom_layer_end[k];
+    precise float w = end - start;
+    precise float f = w > 0.0 ? (s - start) / w : (s > start ? 1.0 : 0.0);
+    f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+    if (k < K) {
+      T += light_texels[at + 1u + uint(k)] * f;
+      start = end;
+    }
+  }
+  return T;
+}
+
+// VisibilityMap::texel_optical_depth.
+float light_texel_optical_depth(uint l, int x, int y, float s) {
+  const uint texel = uint(y) * uint(lights[l].resolution) + uint(x);
+  const int method = lights[l].method;
+  const int K = lights[l].layers;
+  if (method == HS_METHOD_EXACT) {
+    // T(s) = sum of b over fragments strictly in front of s: lower_bound, then the prefix before it.
+    const uint o = lights[l].exact_offset + texel;
+    const uint begin = lights[l].exact_base + light_exact_offsets[o];
+    uint lo = begin, hi = lights[l].exact_base + light_exact_offsets[o + 1u];
+    [[unroll]] for (int step = 0; step < 32; ++step)  // unrolled: no loop back-edges (llvmpipe)
+      if (lo < hi) {
+        const uint mid = lo + (hi - lo) / 2u;
+        if (light_exact_depth[mid] < s) lo = mid + 1u;
+        else hi = mid;
+      }
+    return lo == begin ? 0.0 : light_exact_t[lo - 1u];
+  }
+  const uint t = lights[l].texel_offset + texel * uint(lights[l].stride);
+  if (method == HS_METHOD_DC || method == HS_METHOD_DC_FUSED) {
+    float L[HS_MAX_K], R[HS_MAX_K], B[HS_MAX_K];
+    [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+      L[k] = k < K ? light_texels[t + uint(k)] : 0.0;
+      R[k] = k < K ? light_texels[t + uint(K + k)] : 0.0;
+      B[k] = k < K ? light_texels[t + uint(2 * K + k)] : 0.0;
+    }
+    return optical_depth_bins(L, R, B, K, s);
+  }
+  if (method == HS_METHOD_UNIFORM)
+    return light_texels[t + 1u] >= light_texels[t]
+               ? optical_depth_uniform_at(t + 2u, light_texels[t], light_texels[t + 1u], K, s)
+               : 0.0;
+  if (method == HS_METHOD_OSM) return optical_depth_uniform_at(t, 0.0, 1.0, K, s);
+  if (method == HS_METHOD_DOM) return optical_depth_dom_at(l, t, K, s);
+  return s > light_texels[t] ? kOpaque : 0.0;  // depth
+}
+
+// VisibilityMap::transmittance: projected, biased, bilinear over the 4 nearest texels of
+// evaluated V; off the map or in front of the near plane V = 1.
+float light_transmittance(uint l, vec3 p, bool with_opaque) {
+  if (lights[l].has_map == 0u) return 1.0;
+  const mat4 view = mat4(lights[l].view[0], lights[l].view[1], lights[l].view[2], lights[l].view[3],
+                         lights[l].view[4], lights[l].view[5], lights[l].view[6], lights[l].view[7],
+                         lights[l].view[8], lights[l].view[9], lights[l].view[10], lights[l].view[11],
+                         lights[l].view[12], lights[l].view[13], lights[l].view[14], lights[l].view[15]);
+  const vec4 q = view * vec4(p, 1.0);
+  const float z = -q.z;
+  precise float x = q.x, y = q.y;
+  if (lights[l].perspective != 0u) {
+    if (z <= 0.0) return 1.0;  // behind the light
+    precise float inv_z = 1.0 / z;
+    x *= inv_z;
+    y *= inv_z;
+  }
+  const int res = lights[l].resolution;
+  precise float sx = (x - lights[l].center_x) * lights[l].scale + 0.5 * float(res);
+  precise float sy = (y - lights[l].center_y) * lights[l].scale + 0.5 * float(res);
+  precise float depth = (z - lights[l].near_z) / (lights[l].far_z - lights[l].near_z);
+  precise float s = depth - lights[l].receiver_bias;
+  if (!(s > 0.0)) return 1.0;
+  precise float fx = sx - 0.5, fy = sy - 0.5;
+  if (!(fx > -1.0 && fy > -1.0 && fx < float(res) && fy < float(res))) return 1.0;
+  const int x0 = int(floor(fx)), y0 = int(floor(fy));
+  precise float wx = fx - float(x0), wy = fy - float(y0);
+  const bool opaque = with_opaque && lights[l].opaque_offset != HS_NO_OFFSET;
+  precise float v = 0.0;
+  [[unroll]] for (int j = 0; j < 2; ++j)
+    [[unroll]] for (int i = 0; i < 2; ++i) {
+      const int tx = x0 + i, ty = y0 + j;
+      precise float w = (i == 1 ? wx : 1.0 - wx) * (j == 1 ? wy : 1.0 - wy);
+      if (w != 0.0) {
+        const bool inside = tx >= 0 && ty >= 0 && tx < res && ty < res;
+        if (!inside) {
+          v += w;
+        } else {
+          const uint texel = uint(ty) * uint(res) + uint(tx);
+          const bool blocked = opaque && s > light_opaque[lights[l].opaque_offset + texel];  // V = 0
+          if (!blocked) v += w * exp(-light_texel_optical_depth(l, tx, ty, s));
+        }
+      }
+    }
+  return v;
+}
+
+// render::light_irradiance.
+float light_irradiance(uint l, vec3 p, out vec3 to_light) {
+  const vec3 direction = vec3(lights[l].direction_x, lights[l].direction_y, lights[l].direction_z);
+  const float power = lights[l].power;
+  const int type = lights[l].type;
+  if (type == HS_LIGHT_SUN) {
+    to_light = -direction;
+    return power;  // a sun's strength is irradiance
+  }
+  const vec3 d = vec3(lights[l].position_x, lights[l].position_y, lights[l].position_z) - p;
+  const float r2 = max(dot(d, d), 1e-8);
+  to_light = d / sqrt(r2);
+  if (type == HS_LIGHT_POINT) return power / (4.0 * kPi * r2);
+  if (type == HS_LIGHT_SPOT) {
+    const float cos_axis = dot(-to_light, direction);
+    const float cos_half = lights[l].cos_half;
+    if (cos_axis <= cos_half) return 0.0;
+    float att = cos_axis;
+    const float smooth_width = (1.0 - cos_half) * lights[l].spot_blend;
+    const float t = cos_axis - cos_half;
+    if (smooth_width > 0.0 && t < smooth_width) {
+      const float u = t / smooth_width;
+      att *= u * u * (3.0 - 2.0 * u);
+    }
+    return power / (4.0 * kPi * r2) * att;
+  }
+  const float cos_emit = max(0.0, dot(-to_light, direction));  // area: a point with a cosine lobe
+  return power / (kPi * r2) * cos_emit;
+}
+
+vec3 light_color(uint l) { return vec3(lights[l].color_r, lights[l].color_g, lights[l].color_b); }
+
+// render::kajiya_kay.
+vec3 kajiya_kay(vec3 T, vec3 L, vec3 E, vec3 color, float exponent1, float exponent2) {
+  const float tl = dot(T, L);
+  const float sin_tl = sqrt(max(0.0, 1.0 - tl * tl));
+  const vec3 H = normalize(L + E);
+  const float th = dot(T, H);
+  const float x1 = min(1.0, max(-1.0, th - 0.08));
+  const float x2 = min(1.0, max(-1.0, th + 0.12));
+  const float spec1 = 0.12 * pow(sqrt(max(0.0, 1.0 - x1 * x1)), exponent1);
+  const float spec2 = 0.35 * pow(sqrt(max(0.0, 1.0 - x2 * x2)), exponent2);
+  return (color * sin_tl + vec3(spec1) + color * spec2) * (1.0 / kPi);
+}
+
+vec3 lambert(vec3 albedo, vec3 n, vec3 L) { return albedo * (max(0.0, dot(n, L)) / kPi); }
+
+vec3 to_eye(vec3 p) {
+  return frame.perspective != 0u ? normalize(vec3(frame.eye_x, frame.eye_y, frame.eye_z) - p)
+                                 : -vec3(frame.view_x, frame.view_y, frame.view_z);
+}
+
+// renderer.cpp's shade() for a hair fragment (hair receivers see meshes' shadows too) and for a
+// mesh pixel (maps cover the hair, not the meshes: no opaque test). Returns the radiance; the
+// irradiance-weighted V goes to `visibility` (1 without lit lights).
+vec3 shade_hair(vec3 P, vec3 T, vec3 E, vec3 color, float exponent1, float exponent2, out float visibility) {
+  vec3 radiance = vec3(0.0);
+  float e_sum = 0.0, ev_sum = 0.0;
+  for (uint l = 0u; l < frame.light_count; ++l) {
+    vec3 L;
+    const float e = light_irradiance(l, P, L);
+    if (e > 0.0) {
+      const float v = light_transmittance(l, P, true);
+      radiance += light_color(l) * (e * v) * kajiya_kay(T, L, E, color, exponent1, exponent2);
+      e_sum += e;
+      ev_sum += e * v;
+    }
+  }
+  visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
+  return radiance;
+}
+
+vec3 shade_mesh(vec3 p, vec3 n, vec3 albedo, out float visibility) {
+  vec3 radiance = vec3(0.0);
+  float e_sum = 0.0, ev_sum = 0.0;
+  for (uint l = 0u; l < frame.light_count; ++l) {
+    vec3 L;
+    const float e = light_irradiance(l, p, L);
+    if (e > 0.0) {
+      const float v = light_transmittance(l, p, false);
+      radiance += light_color(l) * (e * v) * lambert(albedo, n, L);
+      e_sum += e;
+      ev_sum += e * v;
+    }
+  }
+  visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
+  return radiance;
+}
+
+#endif  // HS_CAMERA_SHADING_GLSL
