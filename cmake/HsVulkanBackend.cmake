@@ -21,6 +21,11 @@ function(hs_add_vulkan_backend target)
   target_compile_definitions(${target} PUBLIC HS_HAVE_VULKAN=1)
 
   # One entry per pipeline: name, source, permutation defines.
+  hs_glsl_shader(${target} bin_project bin_project.comp)
+  hs_glsl_shader(${target} bin_count bin_tiles.comp)
+  hs_glsl_shader(${target} bin_fill bin_tiles.comp DEFINES HS_FILL)
+  hs_glsl_shader(${target} bin_offsets bin_offsets.comp)
+  hs_glsl_shader(${target} bin_sort bin_sort.comp)
   hs_glsl_shader(${target} depth_range depth_range.comp)
   hs_glsl_shader(${target} cluster_means cluster_means.comp)
   hs_glsl_shader(${target} cluster_means_fused cluster_means.comp DEFINES HS_FUSED)

@@ -18,7 +18,9 @@ layout(std430, set = 0, binding = HS_BINDING_EXACT_DEPTH) readonly buffer EyeExa
   float eye_exact_depth[];
 };
 layout(std430, set = 0, binding = HS_BINDING_EXACT_T) readonly buffer EyeExactTBuffer { float eye_exact_t[]; };
-layout(std430, set = 0, binding = HS_BINDING_HAIR_WORLD) readonly buffer HairWorldBuffer { float hair_world[]; };
+layout(std430, set = 0, binding = HS_BINDING_STRAND_POINTS) readonly buffer StrandPointsBuffer {
+  GpuStrandPoint strand_points[];
+};
 layout(std430, set = 0, binding = HS_BINDING_POINT_OBJECT) readonly buffer PointObjectBuffer {
   uint point_object[];
 };
@@ -59,7 +61,7 @@ float front_optical_depth(float d) {
   return lo == g_begin ? 0.0 : eye_exact_t[lo - 1u];
 }
 
-vec3 world_point(uint i) { return vec3(hair_world[3u * i], hair_world[3u * i + 1u], hair_world[3u * i + 2u]); }
+vec3 world_point(uint i) { return vec3(strand_points[i].x, strand_points[i].y, strand_points[i].z); }
 
 void visit(Fragment f) {
   const float T_front = front_optical_depth(f.depth);

@@ -43,24 +43,28 @@ using uint = uint32_t;
 #define HS_BINDING_EXACT_OFFSETS 12  // uint[texels + 1]: exact: fragment counts, then CSR offsets
 #define HS_BINDING_EXACT_DEPTH 13    // float[fragments]: exact: depths, sorted per texel by the sort pass
 #define HS_BINDING_EXACT_T 14        // float[fragments]: exact: b, then T just after each fragment
-#define HS_BINDING_COUNT 15          // the light views' pipeline layout
-// The camera view's layout extends it (camera_shared.h): bindings 0..14 as above over the camera
+// Setup on the device (projection and tile binning, bin_*.comp), before the passes above:
+#define HS_BINDING_STRAND_POINTS 15  // GpuStrandPoint[points]: world position, radius, opacity
+#define HS_BINDING_PROJECTION 16     // GpuProjection: world -> raster of this build
+#define HS_BINDING_TILE_COUNTS 17    // uint[tiles + 2]: segments per tile, then fill cursors; the
+                                     // last two: total entries and the densest tile's count
+#define HS_BINDING_COUNT 18          // the light views' pipeline layout
+// The camera view's layout extends it (camera_shared.h): bindings 0..17 as above over the camera
 // raster, then these.
-#define HS_BINDING_HAIR_WORLD 15     // float[3 points]: the camera-visible hair points, world space
-#define HS_BINDING_POINT_OBJECT 16   // uint[points]: hair object of each point
-#define HS_BINDING_HAIR_OBJECTS 17   // GpuHairObject[objects]
-#define HS_BINDING_LIGHTS 18         // GpuLight[lights]
-#define HS_BINDING_LIGHT_TEXELS 19   // float[]: every light's VisibilityMap::texels, concatenated
-#define HS_BINDING_LIGHT_OPAQUE 20   // float[]: every light's opaque_depth, concatenated
-#define HS_BINDING_LIGHT_EXACT_OFFSETS 21  // uint[]: exact lights' CSR offsets, concatenated
-#define HS_BINDING_LIGHT_EXACT_DEPTH 22    // float[]: exact lights' sorted depths, concatenated
-#define HS_BINDING_LIGHT_EXACT_T 23        // float[]: exact lights' optical depths, concatenated
-#define HS_BINDING_SURFACE 24        // GpuSurface[pixels]: the meshes' visibility buffer
-#define HS_BINDING_MESH_VERTICES 25  // GpuMeshVertex[vertices]
-#define HS_BINDING_MESH_INDICES 26   // uint[3 triangles]
-#define HS_BINDING_FRAME 27          // GpuFrame
-#define HS_BINDING_IMAGE 28          // float[8 pixels]: HS_IMAGE_* channels per pixel
-#define HS_CAMERA_BINDING_COUNT 29
+#define HS_BINDING_POINT_OBJECT 18   // uint[points]: hair object of each point
+#define HS_BINDING_HAIR_OBJECTS 19   // GpuHairObject[objects]
+#define HS_BINDING_LIGHTS 20         // GpuLight[lights]
+#define HS_BINDING_LIGHT_TEXELS 21   // float[]: every light's VisibilityMap::texels, concatenated
+#define HS_BINDING_LIGHT_OPAQUE 22   // float[]: every light's opaque_depth, concatenated
+#define HS_BINDING_LIGHT_EXACT_OFFSETS 23  // uint[]: exact lights' CSR offsets, concatenated
+#define HS_BINDING_LIGHT_EXACT_DEPTH 24    // float[]: exact lights' sorted depths, concatenated
+#define HS_BINDING_LIGHT_EXACT_T 25        // float[]: exact lights' optical depths, concatenated
+#define HS_BINDING_SURFACE 26        // GpuSurface[pixels]: the meshes' visibility buffer
+#define HS_BINDING_MESH_VERTICES 27  // GpuMeshVertex[vertices]
+#define HS_BINDING_MESH_INDICES 28   // uint[3 triangles]
+#define HS_BINDING_FRAME 29          // GpuFrame
+#define HS_BINDING_IMAGE 30          // float[8 pixels]: HS_IMAGE_* channels per pixel
+#define HS_CAMERA_BINDING_COUNT 31   // lavapipe allows 32 per stage
 
 // PassParams::flags
 #define HS_FLAG_COUNT_FRAGMENTS 1u   // write HS_BINDING_TILE_FRAGMENTS
@@ -94,6 +98,40 @@ struct PassParams {
                                   // GLSL pow may differ in the last bit)
 };
 HS_SHARED_SIZE(PassParams, 64)
+
+// A strand point as the host uploads it (Strands: position, radius, opacity).
+struct GpuStrandPoint {
+  float x, y, z;
+  float radius;
+  float opacity;
+};
+HS_SHARED_SIZE(GpuStrandPoint, 20)
+
+// How bin_project.comp maps world points into the raster: a light view (LightView::project and
+// SegmentRaster's projection, mode HS_PROJECT_LIGHT) or the camera (renderer.cpp's
+// camera_hair_raster, mode HS_PROJECT_CAMERA), each with its own arithmetic.
+#define HS_PROJECT_LIGHT 0u
+#define HS_PROJECT_CAMERA 1u
+struct GpuProjection {
+  float view[16];      // world -> view, column-major (glm)
+  uint mode;
+  uint perspective;
+  float scale;         // light: texels per unit (of tan angle); camera: scale_x
+  float scale_y;       // camera
+  float center_x, center_y;  // light
+  float offset_x, offset_y;  // camera
+  int resolution;      // light: the map's side
+  int height;          // camera: image height (flip_y)
+  uint flip_y;         // camera
+  float clip_start, clip_end;  // camera: points outside are off-raster
+  float near_z, far_z;
+  float opacity_scale;
+  uint point_count;
+  uint segment_count;
+  float support;       // 3 sigma of the prefilter, in texels (binning)
+  uint pad0;
+};
+HS_SHARED_SIZE(GpuProjection, 144)
 
 #ifdef __cplusplus
 }  // namespace hs::gpu

@@ -9,6 +9,7 @@
 #if HS_HAVE_VULKAN
 
 #include <algorithm>
+#include <iterator>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +26,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "core/error.h"
+#include "cpu/segment_raster.h"
 #include "hairshadow.h"
 #include "io/hair_files.h"
 #include "shadow/method.h"
@@ -191,6 +193,10 @@ Parity compare(const VisibilityMap& gpu, const VisibilityMap& cpu, const std::ve
   return p;
 }
 
+bool is_device_setup_pass(const std::string& name) {
+  return name == "project" || name.rfind("bin ", 0) == 0;
+}
+
 void expect_parity(const char* what, const VisibilityMap& gpu, const VisibilityMap& cpu,
                    const std::vector<glm::vec3>& receivers) {
   SCOPED_TRACE(what);
@@ -202,11 +208,14 @@ void expect_parity(const char* what, const VisibilityMap& gpu, const VisibilityM
   EXPECT_LE(double(p.outliers), 0.005 * double(p.texels)) << "texels whose T(s) differs beyond 1e-4 + 1e-4 T";
   EXPECT_LT(p.mean_v_diff, 1e-4);
   EXPECT_LT(p.max_v_diff, 0.05);
-  // The same passes under the same names, plus the GPU's readback; the same fragment count.
-  std::vector<std::string> names_cpu, names_gpu;
+  // The same passes under the same names, plus the GPU's readback; the same fragment count. The
+  // CPU's "setup" includes projection and binning, which the device runs as passes of their own.
+  std::vector<std::string> names_cpu, names_gpu, setup_gpu;
   for (const hs::PassTiming& t : cpu.stats.passes) names_cpu.push_back(t.name);
-  for (const hs::PassTiming& t : gpu.stats.passes) names_gpu.push_back(t.name);
+  for (const hs::PassTiming& t : gpu.stats.passes)
+    (is_device_setup_pass(t.name) ? setup_gpu : names_gpu).push_back(t.name);
   names_cpu.push_back("readback");
+  EXPECT_EQ(setup_gpu, (std::vector<std::string>{"project", "bin count", "bin offsets", "bin fill", "bin sort"}));
   EXPECT_EQ(names_gpu, names_cpu);
   EXPECT_EQ(gpu.stats.geometry_passes, cpu.stats.geometry_passes);
   EXPECT_EQ(gpu.stats.bytes_per_texel, cpu.stats.bytes_per_texel);
@@ -532,6 +541,71 @@ TEST(VulkanLifetime, HundredContextsWithoutLeaks) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Projection and binning on the device (bin_*.comp) against cpu::SegmentRaster on the same inputs.
+// The projection mirrors the CPU's arithmetic with no fused multiply-add; what Vulkan leaves open
+// is the last bit of a division (2.5 ulp) and of sqrt. So points must agree to 1e-5 relative;
+// under a sun, whose projection divides only for the depth, the lists must be the CPU's exactly
+// (same tiles per segment, ascending after the sort); under a point light a last-bit 1/z may move a
+// segment's reach across a tile border, so at most 0.1% of entries may differ. Measured on
+// lavapipe: bit-identical points and identical lists in all three cases.
+void expect_same_binning(const char* what, const std::vector<const hs::Strands*>& hair, const hs::LightView& view,
+                         const hs::Settings& st, hs::vk::VulkanBackend& vulkan, bool exact_lists) {
+  SCOPED_TRACE(what);
+  const hs::cpu::SegmentRaster cpu(hair, view, st, uint64_t(1) << 32);
+  const hs::vk::VulkanBackend::BinnedLists gpu = vulkan.bin_light_view(hair, view, st);
+  ASSERT_EQ(gpu.points.size(), cpu.points().size());
+  double worst = 0.0;
+  for (size_t i = 0; i < gpu.points.size(); ++i) {
+    const hs::cpu::ProjectedPoint &g = gpu.points[i], &c = cpu.points()[i];
+    const float d[6] = {g.x - c.x, g.y - c.y, g.depth - c.depth, g.inv_z - c.inv_z, g.width - c.width,
+                        g.opacity - c.opacity};
+    const float scale[6] = {std::fabs(c.x) + 1.0f, std::fabs(c.y) + 1.0f, 1.0f, std::fabs(c.inv_z) + 1.0f,
+                            std::fabs(c.width) + 1e-3f, 1.0f};
+    for (int k = 0; k < 6; ++k) worst = std::max(worst, double(std::fabs(d[k]) / scale[k]));
+  }
+  EXPECT_LT(worst, 1e-5) << "largest relative difference of a projected point";
+  ASSERT_EQ(gpu.tile_offsets.size(), cpu.tile_offsets().size());
+  size_t differing = 0;
+  if (exact_lists) {
+    EXPECT_EQ(gpu.tile_offsets, cpu.tile_offsets());
+    EXPECT_EQ(gpu.tile_segments, cpu.tile_segments());
+  } else {
+    for (uint32_t t = 0; t + 1 < gpu.tile_offsets.size(); ++t) {
+      const std::vector<uint32_t> a(gpu.tile_segments.begin() + gpu.tile_offsets[t],
+                                    gpu.tile_segments.begin() + gpu.tile_offsets[t + 1]);
+      const std::vector<uint32_t> b(cpu.tile_segments().begin() + cpu.tile_offsets()[t],
+                                    cpu.tile_segments().begin() + cpu.tile_offsets()[t + 1]);
+      EXPECT_TRUE(std::is_sorted(a.begin(), a.end())) << "tile " << t;
+      std::vector<uint32_t> sym;
+      std::set_symmetric_difference(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(sym));
+      differing += sym.size();
+    }
+    EXPECT_LE(double(differing), 1e-3 * double(cpu.tile_entries()));
+  }
+  std::printf("[ binning ] %-28s %zu points (max rel. diff %.3g), %zu entries, %zu differing\n", what,
+              gpu.points.size(), worst, gpu.tile_segments.size(), differing);
+}
+
+TEST(VulkanBinning, SameListsAsTheCpu) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(500, 16, 13, 0.004f, 0.6f);
+  const hs::Strands sheet = hs_test::make_sheet(-0.3f, 1.0f, 0.02f, 0.003f, 0.8f, 0.5f, 4);
+  const std::vector<const hs::Strands*> hair = {&cloud, &sheet};
+  std::vector<glm::vec3> points = cloud.points;
+  points.insert(points.end(), sheet.points.begin(), sheet.points.end());
+  hs::Settings st = hs_test::settings(100, 0.75f);  // partial edge tiles
+  const hs::LightView sun = hs::LightView::fit(hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))), points, 100);
+  expect_same_binning("sun 100", hair, sun, st, *vulkan, true);
+  // A long list per tile (coarse map, wide kernel): the sort's in-place path (> 4096 entries).
+  st.kernel_width = 4.0f;
+  const hs::LightView coarse = hs::LightView::fit(hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), points, 24);
+  expect_same_binning("sun 24, kernel 4", hair, coarse, st, *vulkan, true);
+  st.kernel_width = 1.0f;
+  const hs::LightView point = hs::LightView::fit(hs_test::point_light(glm::vec3(0.5f, -0.4f, 4.0f)), points, 128);
+  expect_same_binning("point 128", hair, point, st, *vulkan, false);
+}
+
+// ---------------------------------------------------------------------------------------------
 // The camera view: render::cpu_camera_passes against VulkanBackend::camera_passes on the same
 // frame (the same light maps, built on the CPU, so only the camera passes differ), per pixel and
 // per channel (RGBA, Z, HairAlpha, HairVisibility).
@@ -610,7 +684,8 @@ void expect_camera_parity(const char* what, const hs::Scene& scene, const hs::Re
   // shades and composites the meshes).
   std::vector<std::string> names_cpu, names_gpu;
   for (const hs::PassTiming& t : cpu.camera_stats.passes) names_cpu.push_back(t.name);
-  for (const hs::PassTiming& t : gpu.camera_stats.passes) names_gpu.push_back(t.name);
+  for (const hs::PassTiming& t : gpu.camera_stats.passes)
+    if (!is_device_setup_pass(t.name)) names_gpu.push_back(t.name);
   if (names_cpu.empty()) names_cpu.push_back("resolve");
   names_cpu.push_back("readback");
   EXPECT_EQ(names_gpu, names_cpu);

@@ -1,7 +1,6 @@
 // What the camera passes of one frame start from, prepared on the host by render() for either
 // backend: the lights' visibility maps, the meshes rasterized into the camera (a visibility buffer:
-// triangle and barycentrics per pixel), and the camera-visible hair projected and binned into the
-// camera raster. The CPU backend runs the camera passes in renderer.cpp (cpu_camera_passes), the
+// triangle and barycentrics per pixel), and the camera-visible hair. The CPU backend runs the camera passes in renderer.cpp (cpu_camera_passes), the
 // Vulkan backend in vulkan/camera_view.cpp; both fill the same RenderOutput images.
 #pragma once
 
@@ -14,7 +13,7 @@
 #include "core/projection.h"
 #include "core/scene.h"
 #include "core/settings.h"
-#include "cpu/segment_raster.h"
+#include "core/strands.h"
 #include "cpu/triangle_raster.h"
 #include "render/shading.h"
 #include "shadow/visibility_map.h"
@@ -42,13 +41,13 @@ struct CameraFrame {
   std::vector<cpu::SurfaceSample> surface;
   std::vector<float> mesh_depth;
 
-  // Camera-visible hair: world points (the raster's points, in its order), each point's object
-  // and per-object shading; null raster when the camera sees no hair. The raster drops fragments
-  // behind mesh_depth.
-  std::vector<glm::vec3> hair_world;
+  // Camera-visible hair (radius and opacity with the material applied), each point's object in
+  // their concatenation, and per-object shading. Each backend projects and bins the hair into the
+  // camera raster itself ("hair setup" on the CPU, the setup passes on the device); fragments
+  // behind mesh_depth are dropped.
+  std::vector<const Strands*> hair;
   std::vector<uint32_t> point_object;
   std::vector<HairShading> hair_shading;
-  std::unique_ptr<cpu::SegmentRaster> hair;
 
   size_t pixel_count() const { return size_t(camera.width) * size_t(camera.height); }
 };

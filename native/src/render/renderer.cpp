@@ -26,8 +26,7 @@ struct HairScene {
   std::vector<HairShading> shading;     // per object
   std::vector<const Strands*> casters;  // objects that cast shadows
   std::vector<const Strands*> camera;   // objects the camera sees
-  std::vector<glm::vec3> world;         // the camera objects' points, concatenated
-  std::vector<uint32_t> point_object;   // object of each of those points
+  std::vector<uint32_t> point_object;   // object of each of the camera objects' points, concatenated
 };
 
 // Hair made only of empty, one-point or zero-length strands draws and shadows nothing.
@@ -53,20 +52,19 @@ HairScene prepare_hair(const Scene& scene) {
     if (scene.hair[o].casts_shadow) h.casters.push_back(&s);
     if (!scene.hair[o].visible_camera) continue;
     h.camera.push_back(&s);
-    h.world.insert(h.world.end(), s.points.begin(), s.points.end());
     h.point_object.insert(h.point_object.end(), s.points.size(), uint32_t(o));
   }
   return h;
 }
 
 // The camera-visible hair in the camera raster, with mesh_depth as its opaque depth.
-std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const HairScene& hair, const CameraFrame& f) {
+std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const CameraFrame& f, size_t points) {
   const Camera& camera = f.scene->camera;
   const RasterProjection& cam = f.camera;
   const float opacity_scale = f.settings->opacity_scale;
-  std::vector<cpu::ProjectedPoint> pts(hair.world.size());
+  std::vector<cpu::ProjectedPoint> pts(points);
   size_t base = 0;
-  for (const Strands* sp : hair.camera) {
+  for (const Strands* sp : f.hair) {
     const Strands& s = *sp;
     tbb::parallel_for(size_t(0), s.point_count(), [&](size_t i) {
       const glm::vec4 v = cam.world_to_view * glm::vec4(s.points[i], 1.0f);
@@ -85,9 +83,8 @@ std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const HairScene& hair, co
     });
     base += s.point_count();
   }
-  auto raster = std::make_unique<cpu::SegmentRaster>(std::move(pts), cpu::segment_first_points(hair.camera),
-                                                     cam.width, cam.height, f.render->camera_filter,
-                                                     f.memory_limit);
+  auto raster = std::make_unique<cpu::SegmentRaster>(std::move(pts), cpu::segment_first_points(f.hair), cam.width,
+                                                     cam.height, f.render->camera_filter, f.memory_limit);
   raster->set_opaque_depth(&f.mesh_depth);
   return raster;
 }
@@ -157,8 +154,13 @@ void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, Re
   // ---- hair: eye-space passes, then resolve ---------------------------------------------------------
   std::vector<glm::vec3> hair_rgb(n_pixels, glm::vec3(0.0f));
   std::vector<float> hair_alpha(n_pixels, 0.0f), hair_vis(n_pixels, 1.0f), hair_depth(n_pixels, 3.0e38f);
-  if (f.hair) {
-    const cpu::SegmentRaster& raster = *f.hair;
+  if (!f.hair.empty()) {
+    t0 = cpu::Clock::now();
+    std::vector<glm::vec3> world;  // the raster's points in world space, in its order
+    for (const Strands* s : f.hair) world.insert(world.end(), s->points.begin(), s->points.end());
+    const std::unique_ptr<cpu::SegmentRaster> hair_raster = camera_hair_raster(f, world.size());
+    const cpu::SegmentRaster& raster = *hair_raster;
+    out.timings.push_back({"hair setup", cpu::ms_since(t0)});
     // Eye-space visibility function per pixel, from the same passes as a light view.
     VisibilityMap eye;
     eye.method = f.oit;
@@ -189,8 +191,8 @@ void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, Re
       if (T_front > kMaxShadedOpticalDepth) return;
       const float w = frag.a * std::exp(-T_front);
       const uint32_t p0 = raster.segment_first_point(frag.segment);
-      const glm::vec3& A = f.hair_world[p0];
-      const glm::vec3& B = f.hair_world[p0 + 1];
+      const glm::vec3& A = world[p0];
+      const glm::vec3& B = world[p0 + 1];
       const glm::vec3 P = A + frag.t * (B - A);
       const glm::vec3 T = glm::normalize(B - A);
       const HairShading& hs = f.hair_shading[f.point_object[p0]];
@@ -338,14 +340,10 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     out.timings.push_back({"meshes", cpu::ms_since(t0)});
     check_cancel();
 
-    // ---- hair in the camera raster: projection and tile binning (host) --------------------------
     if (camera_segments > 0) {
-      t0 = cpu::Clock::now();
-      f.hair = camera_hair_raster(hair, f);
-      f.hair_world = std::move(hair.world);
+      f.hair = hair.camera;
       f.point_object = std::move(hair.point_object);
       f.hair_shading = std::move(hair.shading);
-      out.timings.push_back({"hair setup", cpu::ms_since(t0)});
     }
     if (camera_passes) camera_passes(f, cancel, out);
     else cpu_camera_passes(f, cancel, out);

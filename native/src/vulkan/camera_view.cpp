@@ -128,28 +128,19 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   const TileGrid grid{(width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
   const uint64_t limit = f.memory_limit;
 
-  // ---- setup: pipelines, then every input uploaded --------------------------------------------
+  // ---- setup: pipelines, then every input uploaded; the hair binned on the device ------------
   auto t0 = cpu::Clock::now();
   camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
+  const bool has_hair = !f.hair.empty();
+  for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
   for (const std::string& name : method_pipelines(f.oit, dev.info().float64)) pipeline(name);
   const ComputePipeline& resolve = pipeline("camera_resolve");
-  if (f.hair) check_densest_tile(*f.hair, 0, back_edges_per_fragment(f));
 
   BuildBuffers buf;
   const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
-  if (f.hair) {
-    upload_raster(*f.hair, buf);
-  } else {  // meshes only: an empty tile grid, so the resolve pass still visits every pixel
-    const std::vector<uint32_t> empty(grid.tile_count() + 1, 0);
-    buf.add_filled(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", empty.data(), empty.size() * sizeof(uint32_t));
-  }
   const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
                                          uint64_t(grid.tile_count()) * sizeof(uint32_t));
   buf.add_filled(dev, HS_BINDING_OPAQUE_DEPTH, "camera mesh depth", f.mesh_depth.data(), n * sizeof(float));
-
-  // Hair points in world space, their objects, the objects' shading.
-  buf.add_filled(dev, HS_BINDING_HAIR_WORLD, "camera hair points (world)", f.hair_world.data(),
-                 f.hair_world.size() * sizeof(glm::vec3));
   buf.add_filled(dev, HS_BINDING_POINT_OBJECT, "hair point objects", f.point_object.data(),
                  f.point_object.size() * sizeof(uint32_t));
   std::vector<gpu::GpuHairObject> objects;
@@ -201,13 +192,13 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   frame.ambient = rs.ambient;
   frame.clip_start = f.scene->camera.clip_start;
   frame.clip_range = f.scene->camera.clip_end - f.scene->camera.clip_start;
-  frame.has_hair = f.hair ? 1u : 0u;
+  frame.has_hair = has_hair ? 1u : 0u;
   buf.add_filled(dev, HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
   cpu::check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
   const Buffer& image = buf.add(dev, HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
   out.timings.push_back({"camera upload", cpu::ms_since(t0)});
 
-  // ---- eye-space passes, then resolve -----------------------------------------------------------
+  // ---- hair setup, eye-space passes, then resolve -------------------------------------------------
   gpu::PassParams params{};
   params.width = width;
   params.height = height;
@@ -223,17 +214,42 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   eye.stats.backend = "vulkan";
   GpuPassRunner run(dev, grid, tile_fragments, cancel, eye.stats);
   std::deque<DescriptorSet> sets;
-  if (f.hair) {
+  DeviceTiles tiles;
+  if (has_hair) {
+    gpu::GpuProjection projection{};
+    const RasterProjection& cam = f.camera;
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) projection.view[c * 4 + r] = cam.world_to_view[c][r];
+    projection.mode = HS_PROJECT_CAMERA;
+    projection.perspective = cam.perspective ? 1u : 0u;
+    projection.scale = cam.scale_x;
+    projection.scale_y = cam.scale_y;
+    projection.offset_x = cam.offset_x;
+    projection.offset_y = cam.offset_y;
+    projection.height = cam.height;
+    projection.flip_y = cam.flip_y ? 1u : 0u;
+    projection.clip_start = f.scene->camera.clip_start;
+    projection.clip_end = f.scene->camera.clip_end;
+    projection.near_z = cam.near_z;
+    projection.far_z = cam.far_z;
+    projection.opacity_scale = f.settings->opacity_scale;
+    tiles = bin_on_device(f.hair, projection, width, height, rs.camera_filter, limit, buf, placeholder, run, sets);
+    check_densest_tile(tiles, 0, back_edges_per_fragment(f));
+  } else {  // meshes only: an empty tile grid, so the resolve pass still visits every pixel
+    const std::vector<uint32_t> empty(grid.tile_count() + 1, 0);
+    buf.add_filled(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", empty.data(), empty.size() * sizeof(uint32_t));
+  }
+  if (has_hair) {  // the eye-space map of the OIT method
     Settings eye_settings = *f.settings;
     eye_settings.clusters = rs.oit_clusters;
-    const uint64_t budget = limit > f.hair->memory_bytes() ? limit - f.hair->memory_bytes() : 0;
+    const uint64_t budget = limit > tiles.memory_bytes() ? limit - tiles.memory_bytes() : 0;
     run_method(f.oit, eye_settings, params, budget, buf, placeholder, run, sets, eye);
   }
   params.layers = rs.oit_clusters;
   if (f.oit == Method::Exact) params.flags |= HS_FLAG_EXACT;
   sets.push_back(dev.create_descriptor_set(camera_layout(), buf.bindings(placeholder, HS_CAMERA_BINDING_COUNT)));
   run.use(sets.back());
-  if (f.hair) run.geometry("resolve", resolve, params);
+  if (has_hair) run.geometry("resolve", resolve, params);
   else run.per_texel("resolve", resolve, params);
 
   // ---- readback ------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 #include "vulkan/gpu_passes.h"
 
+#include <algorithm>
 #include <numeric>
 
 #include "core/error.h"
@@ -39,7 +40,7 @@ GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& 
 void GpuPassRunner::geometry(const char* name, const ComputePipeline& p, gpu::PassParams params) {
   const bool count = stats_.geometry_passes == 0;
   if (count) params.flags |= HS_FLAG_COUNT_FRAGMENTS;
-  run(name, p, params, true);
+  run(name, p, params, true, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
   if (count) {
     std::vector<uint32_t> per_tile(grid_.tile_count());
     device_.download(tile_fragments_, per_tile.data(), per_tile.size() * sizeof(uint32_t));
@@ -49,10 +50,20 @@ void GpuPassRunner::geometry(const char* name, const ComputePipeline& p, gpu::Pa
 }
 
 void GpuPassRunner::per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params) {
-  run(name, p, params, false);
+  run(name, p, params, false, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
 }
 
-void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry) {
+void GpuPassRunner::dispatch(const char* name, const ComputePipeline& p, const gpu::PassParams& params,
+                             uint64_t groups) {
+  constexpr uint64_t kMaxX = 65535;  // Vulkan's guaranteed maxComputeWorkGroupCount
+  if (groups == 0) return;
+  const uint64_t y = (groups + kMaxX - 1) / kMaxX;
+  if (y > kMaxX) fail(Status::OutOfMemory, std::string("the '") + name + "' pass: too many workgroups");
+  run(name, p, params, false, uint32_t(std::min(groups, kMaxX)), uint32_t(y));
+}
+
+void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
+                        uint32_t groups_x, uint32_t groups_y) {
   throw_if_cancelled();
   const bool timestamps = device_.info().timestamps;
   cmd_.begin();
@@ -62,7 +73,7 @@ void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::P
   }
   cmd_.bind(p, *set_);
   cmd_.push_constants(p.layout(), &params, sizeof(params));
-  cmd_.dispatch(uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y), 1);
+  cmd_.dispatch(groups_x, groups_y, 1);
   cmd_.compute_barrier();
   if (timestamps) cmd_.timestamp(queries_, 1);
   cmd_.end();
@@ -82,6 +93,14 @@ uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
 }
 
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }
+
+uint64_t bin_sort_back_edges(uint64_t n) {
+  if (n < 2) return 16;
+  uint64_t levels = 0;
+  while ((uint64_t(1) << levels) < n) ++levels;
+  const uint64_t steps = levels * (levels + 1) / 2;
+  return steps * (((uint64_t(1) << levels) / 2 + 255) / 256 + 1) + levels + 2 * (n / 256 + 1) + 16;
+}
 
 void check_loop_limit(uint64_t need, uint64_t limit, const Device& dev, const std::string& what) {
   if (limit == 0 || need <= limit) return;

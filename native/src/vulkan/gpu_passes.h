@@ -49,9 +49,13 @@ class GpuPassRunner {
   void geometry(const char* name, const ComputePipeline& p, gpu::PassParams params);
   // A step per texel over the same grid.
   void per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params);
+  // Any other dispatch (the setup passes): `groups` workgroups of a 1D shader, spread over x and
+  // y when there are more than a dispatch's x may hold.
+  void dispatch(const char* name, const ComputePipeline& p, const gpu::PassParams& params, uint64_t groups);
 
  private:
-  void run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry);
+  void run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
+           uint32_t groups_x, uint32_t groups_y);
   void throw_if_cancelled() const;
 
   const Device& device_;
@@ -63,6 +67,23 @@ class GpuPassRunner {
   TimestampQueries queries_;
   const DescriptorSet* set_ = nullptr;
 };
+
+// A raster's tile lists as the setup passes left them on the device (bindings 0..3), with what
+// the host needs to know of them.
+struct DeviceTiles {
+  int width = 0, height = 0;
+  TileGrid grid;
+  uint64_t points = 0, segments = 0, entries = 0;
+  uint32_t densest = 0;  // segments in the fullest tile
+  // What SegmentRaster::memory_bytes() counts for the same lists.
+  uint64_t memory_bytes() const {
+    return points * sizeof(gpu::GpuPoint) + segments * 4 + (uint64_t(grid.tile_count()) + 1) * 4 + entries * 4;
+  }
+};
+
+// bin_sort.comp over a list of n entries: the bitonic network's steps, each a loop over the
+// pairs by 256, plus the loads and stores.
+uint64_t bin_sort_back_edges(uint64_t n);
 
 // Loop back-edges one invocation of a geometry pass runs over a tile of `entries` segments
 // (tile_raster.glsl: the batch loop, and the segment loop unrolled by HS_SEGMENT_UNROLL), plus

@@ -9,6 +9,8 @@
 #include <numeric>
 #include <optional>
 
+#include <glm/mat4x4.hpp>
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
@@ -33,6 +35,28 @@ static_assert(texel::kCdfTableSize == 1025, "shaders/texel_math.glsl hard-codes 
 
 using cpu::Clock;
 using cpu::ms_since;
+
+namespace {
+
+// bin_project.comp's parameters for a light view (LightView::project's window and depth range).
+gpu::GpuProjection light_projection(const LightView& view, float opacity_scale) {
+  gpu::GpuProjection p{};
+  const glm::mat4& m = view.view_matrix();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) p.view[c * 4 + r] = m[c][r];
+  p.mode = HS_PROJECT_LIGHT;
+  p.perspective = view.perspective() ? 1u : 0u;
+  p.scale = view.scale();
+  p.center_x = view.center_x();
+  p.center_y = view.center_y();
+  p.resolution = view.resolution();
+  p.near_z = view.near_z();
+  p.far_z = view.far_z();
+  p.opacity_scale = opacity_scale;
+  return p;
+}
+
+}  // namespace
 
 // ---------------------------------------------------------------------------------------------
 std::unique_ptr<VulkanBackend> VulkanBackend::create(DeviceChoice choice) {
@@ -103,26 +127,107 @@ const ComputePipeline& VulkanBackend::pipeline(const std::string& name) {
   return *it->second;
 }
 
-void VulkanBackend::upload_raster(const cpu::SegmentRaster& raster, BuildBuffers& buf) {
+DeviceTiles VulkanBackend::bin_on_device(const std::vector<const Strands*>& hair, const gpu::GpuProjection& base,
+                                         int width, int height, float kernel_width, uint64_t limit,
+                                         BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run,
+                                         std::deque<DescriptorSet>& sets) {
   const Device& dev = *device_;
-  buf.add_filled(dev, HS_BINDING_POINTS, "projected hair points", raster.points().data(),
-                 raster.points().size() * sizeof(gpu::GpuPoint));
-  buf.add_filled(dev, HS_BINDING_SEGMENTS, "segment list", raster.segments().data(),
-                 raster.segments().size() * sizeof(uint32_t));
-  buf.add_filled(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", raster.tile_offsets().data(),
-                 raster.tile_offsets().size() * sizeof(uint32_t));
-  buf.add_filled(dev, HS_BINDING_TILE_SEGMENTS, "segment tile lists", raster.tile_segments().data(),
-                 raster.tile_segments().size() * sizeof(uint32_t));
+  // The SegmentRaster constructor's refusals, in its words.
+  if (!(kernel_width > 0.0f && kernel_width <= 64.0f))
+    fail(Status::InvalidArgument, "kernel_width must be in (0, 64] texels");
+  if (width <= 0 || height <= 0) fail(Status::InvalidArgument, "raster size must be positive");
+  DeviceTiles t;
+  t.width = width, t.height = height;
+  t.grid = {(width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
+  for (const Strands* s : hair) t.points += s->point_count();
+  if (t.points >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^32 hair points");
+  const std::vector<uint32_t> segments = cpu::segment_first_points(hair);
+  if (segments.empty())
+    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every strand is empty or has "
+                                  "one point)");
+  t.segments = segments.size();
+
+  // Host: pack the strands as the device reads them.
+  std::vector<gpu::GpuStrandPoint> packed(t.points);
+  size_t base_point = 0;
+  for (const Strands* s : hair) {
+    tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
+      const glm::vec3& p = s->points[i];
+      packed[base_point + i] = {p.x, p.y, p.z, s->radius[i], s->opacity[i]};
+    });
+    base_point += s->point_count();
+  }
+  gpu::GpuProjection projection = base;
+  projection.point_count = uint32_t(t.points);
+  projection.segment_count = uint32_t(t.segments);
+  projection.support = 3.0f * kernel_width;
+  const uint32_t tiles = t.grid.tile_count();
+  const std::vector<uint32_t> zeros(size_t(tiles) + 3, 0);
+  buf.add_filled(dev, HS_BINDING_STRAND_POINTS, "hair points", packed.data(), packed.size() * sizeof(packed[0]));
+  buf.add_filled(dev, HS_BINDING_SEGMENTS, "segment list", segments.data(), segments.size() * sizeof(uint32_t));
+  buf.add_filled(dev, HS_BINDING_PROJECTION, "projection", &projection, sizeof(projection));
+  const Buffer& counts =
+      buf.add_filled(dev, HS_BINDING_TILE_COUNTS, "tile counts", zeros.data(), zeros.size() * sizeof(uint32_t));
   buf.add_filled(dev, HS_BINDING_CDF, "Gaussian CDF table", texel::gaussian_cdf_table().value,
                  sizeof(float) * texel::kCdfTableSize);
+  buf.add(dev, HS_BINDING_POINTS, "projected hair points", t.points * sizeof(gpu::GpuPoint));
+  buf.add(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", (uint64_t(tiles) + 1) * sizeof(uint32_t));
+
+  gpu::PassParams params{};
+  params.width = width;
+  params.height = height;
+  params.tiles_x = t.grid.tiles_x;
+  sets.push_back(dev.create_descriptor_set(*layout_, buf.bindings(placeholder, HS_BINDING_COUNT)));
+  run.use(sets.back());
+  run.dispatch("project", pipeline("bin_project"), params, (t.points + 255) / 256);
+  run.dispatch("bin count", pipeline("bin_count"), params, (t.segments + 255) / 256);
+  run.dispatch("bin offsets", pipeline("bin_offsets"), params, 1);
+  std::vector<uint32_t> totals(zeros.size());
+  dev.download(counts, totals.data(), totals.size() * sizeof(uint32_t));
+  t.entries = totals[tiles];
+  t.densest = totals[size_t(tiles) + 1];
+  const uint64_t bytes = t.entries * sizeof(uint32_t) + t.points * sizeof(gpu::GpuPoint);
+  if (totals[size_t(tiles) + 2] != 0 || bytes > limit)
+    fail(Status::OutOfMemory, "the segment tile lists need " +
+                                  std::string(totals[size_t(tiles) + 2] ? "over 16 GiB" : std::to_string(bytes >> 20) + " MiB") +
+                                  ", over memory_limit_mb; lower the resolution or kernel_width");
+  buf.add(dev, HS_BINDING_TILE_SEGMENTS, "segment tile lists", std::max<uint64_t>(t.entries, 1) * sizeof(uint32_t));
+  sets.push_back(dev.create_descriptor_set(*layout_, buf.bindings(placeholder, HS_BINDING_COUNT)));
+  run.use(sets.back());
+  run.dispatch("bin fill", pipeline("bin_fill"), params, (t.segments + 255) / 256);
+  check_loop_limit(bin_sort_back_edges(t.densest), loop_limit(), dev,
+                   "sorting the densest tile (" + std::to_string(t.densest) + " segments)");
+  run.per_texel("bin sort", pipeline("bin_sort"), params);
+  return t;
 }
 
-void VulkanBackend::check_densest_tile(const cpu::SegmentRaster& raster, uint64_t own_loops, uint64_t per_entry) {
-  uint32_t densest = 0;
-  for (uint32_t t = 0; t < raster.tile_count(); ++t)
-    densest = std::max(densest, raster.tile_offsets()[t + 1] - raster.tile_offsets()[t]);
-  check_loop_limit(geometry_back_edges(densest, own_loops) + uint64_t(densest) * per_entry, loop_limit(), *device_,
-                   "the densest tile (" + std::to_string(densest) + " segments)");
+VulkanBackend::BinnedLists VulkanBackend::bin_light_view(const std::vector<const Strands*>& hair,
+                                                          const LightView& view, const Settings& st) {
+  const Device& dev = *device_;
+  const int res = view.resolution();
+  const TileGrid grid{(res + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (res + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
+  BuildBuffers buf;
+  const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
+  const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
+                                         uint64_t(grid.tile_count()) * sizeof(uint32_t));
+  BuildStats stats;
+  GpuPassRunner run(dev, grid, tile_fragments, nullptr, stats);
+  std::deque<DescriptorSet> sets;
+  const DeviceTiles t = bin_on_device(hair, light_projection(view, st.opacity_scale), res, res, st.kernel_width,
+                                      uint64_t(st.memory_limit_mb) << 20, buf, placeholder, run, sets);
+  BinnedLists out;
+  out.points.resize(t.points);
+  out.tile_offsets.resize(size_t(grid.tile_count()) + 1);
+  out.tile_segments.resize(t.entries);
+  dev.download(*buf.at[HS_BINDING_POINTS], out.points.data(), out.points.size() * sizeof(cpu::ProjectedPoint));
+  dev.download(*buf.at[HS_BINDING_TILE_OFFSETS], out.tile_offsets.data(), out.tile_offsets.size() * 4);
+  dev.download(*buf.at[HS_BINDING_TILE_SEGMENTS], out.tile_segments.data(), out.tile_segments.size() * 4);
+  return out;
+}
+
+void VulkanBackend::check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry) {
+  check_loop_limit(geometry_back_edges(tiles.densest, own_loops) + uint64_t(tiles.densest) * per_entry, loop_limit(),
+                   *device_, "the densest tile (" + std::to_string(tiles.densest) + " segments)");
 }
 
 void VulkanBackend::run_method(Method method, const Settings& st, const gpu::PassParams& base_params, uint64_t budget,
@@ -262,32 +367,34 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
 
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {
-    // ---- setup: fit, project, bin (host, the CPU's own code), pipelines, uploads -------------
+    // ---- setup: fit (host), pipelines, then projection and binning on the device -------------
     const auto t0 = Clock::now();
     map.view = cpu::fit_light_view(req, res);
-    const cpu::SegmentRaster raster(req.hair, map.view, st, limit);
     const size_t n = size_t(res) * size_t(res);
     const Method method = req.method;
-
     // Pipelines first: building one (a shader compile) can take longer than a pass.
+    for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
     for (const std::string& name : method_pipelines(method, dev.info().float64)) pipeline(name);
-    const uint64_t own_loops = method == Method::Uniform ? uint64_t(st.uniform_bins)
-                               : method == Method::Osm   ? uint64_t(st.osm_slices)
-                                                         : 0;
-    check_densest_tile(raster, own_loops, 0);
-
+    const TileGrid grid{(res + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (res + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
     BuildBuffers buf;
     const Buffer& placeholder =
         buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
-    upload_raster(raster, buf);
     const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
-                                           uint64_t(raster.tile_count()) * sizeof(uint32_t));
+                                           uint64_t(grid.tile_count()) * sizeof(uint32_t));
+    GpuPassRunner run(dev, grid, tile_fragments, req.cancel, stats);
+    std::deque<DescriptorSet> sets;
     stats.passes.push_back({"setup", ms_since(t0), false});
+    const DeviceTiles tiles = bin_on_device(req.hair, light_projection(map.view, st.opacity_scale), res, res,
+                                            st.kernel_width, limit, buf, placeholder, run, sets);
+    const uint64_t own_loops = method == Method::Uniform ? uint64_t(st.uniform_bins)
+                               : method == Method::Osm   ? uint64_t(st.osm_slices)
+                                                         : 0;
+    check_densest_tile(tiles, own_loops, 0);
 
     gpu::PassParams params{};
-    params.width = raster.width();
-    params.height = raster.height();
-    params.tiles_x = raster.tiles_x();
+    params.width = res;
+    params.height = res;
+    params.tiles_x = grid.tiles_x;
     params.sigma = st.kernel_width;
     params.support = 3.0f * st.kernel_width;
     params.init_scale = st.init_scale;
@@ -300,10 +407,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
       params.flags |= HS_FLAG_OPAQUE_DEPTH;
       stats.passes.push_back({"mesh depth", ms_since(t1), false});
     }
-    const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
-
-    GpuPassRunner run(dev, {raster.tiles_x(), raster.tiles_y()}, tile_fragments, req.cancel, stats);
-    std::deque<DescriptorSet> sets;
+    const uint64_t budget = limit > tiles.memory_bytes() ? limit - tiles.memory_bytes() : 0;
     run_method(method, st, params, budget, buf, placeholder, run, sets, map);
 
     // ---- readback: the map's own layout ------------------------------------------------------
@@ -319,8 +423,8 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
       dev.download(*buf.at[HS_BINDING_TEXELS], map.texels.data(), map.texels.size() * sizeof(float));
     }
     stats.passes.push_back({"readback", ms_since(t2), false});
-    // Host tile lists plus everything the device held at once, plus the map read back.
-    map.stats.peak_bytes = raster.memory_bytes() + (dev.peak_bytes() - device_base) + map.texels.size() * 4 +
+    // Everything the device held at once, plus the map read back.
+    map.stats.peak_bytes = (dev.peak_bytes() - device_base) + map.texels.size() * 4 +
                            map.exact_depth.size() * 8 + map.exact_offsets.size() * 4 +
                            map.opaque_depth.size() * 4;
   });

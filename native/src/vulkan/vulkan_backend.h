@@ -2,10 +2,11 @@
 // one, with the same names, the same per-texel math (shaders/texel_math.glsl mirrors
 // shadow/texel_math.h) and the same VisibilityMap layout, read back to the host so that lookup
 // and evaluation stay shared. What runs where:
-//   host:  light-view fit, projection and 16x16 tile binning (cpu::SegmentRaster itself, so both
-//          backends rasterize the same lists), mesh opaque depth (cpu/triangle_raster.h), exact's
+//   host:  light-view fit, packing the strands, mesh opaque depth (cpu/triangle_raster.h), exact's
 //          prefix of offsets; all timed into "setup" / "mesh depth", uploads included
-//   GPU:   every geometry pass (one workgroup per tile, one invocation per texel, segments in the
+//   GPU:   projection and 16x16 tile binning, as SegmentRaster does them ("project", "bin count",
+//          "bin offsets", "bin fill", "bin sort": passes the CPU has as part of its "setup"), then
+//          every geometry pass (one workgroup per tile, one invocation per texel, segments in the
 //          tile's order: no atomics, the CPU's summation order) and every per-texel step
 //          ("means", "bins", exact's "sort"), each timed with GPU timestamps
 //   then:  "readback" of the map (host-timed), a pass the CPU does not have
@@ -31,6 +32,7 @@ struct RenderOutput;
 
 namespace hs::gpu {
 struct PassParams;
+struct GpuProjection;
 }  // namespace hs::gpu
 
 namespace hs::vk {
@@ -42,6 +44,7 @@ class ComputePipeline;
 class DescriptorSet;
 class GpuPassRunner;
 struct BuildBuffers;
+struct DeviceTiles;
 enum class DeviceChoice;
 
 class VulkanBackend {
@@ -64,6 +67,14 @@ class VulkanBackend {
   // fewer storage buffers per stage than the camera view binds (HS_CAMERA_BINDING_COUNT).
   void camera_passes(const render::CameraFrame& frame, const std::atomic<bool>* cancel, render::RenderOutput& out);
 
+  // The setup passes alone over a light view, read back: what cpu::SegmentRaster holds for the
+  // same inputs (tests compare the two).
+  struct BinnedLists {
+    std::vector<cpu::ProjectedPoint> points;
+    std::vector<uint32_t> tile_offsets, tile_segments;
+  };
+  BinnedLists bin_light_view(const std::vector<const Strands*>& hair, const LightView& view, const Settings& settings);
+
   std::string device_description() const;  // "llvmpipe (...) (cpu, Vulkan 1.3)"
   const Device& device() const { return *device_; }
 
@@ -71,11 +82,16 @@ class VulkanBackend {
   VulkanBackend() = default;
   const ComputePipeline& pipeline(const std::string& name);  // built on first use, then kept
   const PipelineLayout& camera_layout();                     // created on first use
-  // The raster's points, segments and tile lists, and the CDF table, into their bindings.
-  void upload_raster(const cpu::SegmentRaster& raster, BuildBuffers& buf);
-  // Refuses (Unsupported) a raster whose densest tile would run past the driver's loop limit;
+  // The setup passes: `hair` packed and uploaded, then projected by `projection` into a width x
+  // height raster and binned into tiles on the device ("project", "bin count", "bin offsets",
+  // "bin fill", "bin sort"), leaving bindings 0..4 as the passes read them. The same checks and
+  // errors as the SegmentRaster constructor, and its memory limit on the lists.
+  DeviceTiles bin_on_device(const std::vector<const Strands*>& hair, const gpu::GpuProjection& projection, int width,
+                            int height, float kernel_width, uint64_t memory_limit, BuildBuffers& buf,
+                            const Buffer& placeholder, GpuPassRunner& run, std::deque<DescriptorSet>& sets);
+  // Refuses (Unsupported) lists whose densest tile would run past the driver's loop limit;
   // `per_entry`: loop back-edges a pass adds per segment of a tile.
-  void check_densest_tile(const cpu::SegmentRaster& raster, uint64_t own_loops, uint64_t per_entry);
+  void check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry);
   // Allocates `method`'s buffers (after the CPU's budget checks) and runs its passes over the
   // raster bound in `buf`, leaving the results on the device. Fills map's layout fields,
   // bytes_per_texel and, for exact, exact_offsets; the descriptor sets it makes go to `sets`.
