@@ -98,10 +98,12 @@ def render(engine, depsgraph):
         engine.update_progress(1.0)
         stats = frame.stats
         message = (f"frame {scene.frame_current}: {width}x{height}, {summary}; export {export_ms:.0f} ms, "
-                   f"shadows {stats.get('shadow_ms', 0.0):.0f} ms, camera {stats.get('camera_ms', 0.0):.0f} ms, "
+                   f"shadows {stats.get('shadow_ms', 0.0):.0f} ms, camera {stats.get('camera_ms', 0.0):.0f} ms "
+                   f"({stats.get('camera_backend', 'cpu')}), "
                    f"total {(time.perf_counter() - started) * 1000.0:.0f} ms")
         engine.update_stats("", f"{STATS_PREFIX} | {message}")
         last_frame.update(shadow_ms=stats.get("shadow_ms"), camera_ms=stats.get("camera_ms"),
+                          camera_backend=stats.get("camera_backend"),
                           total_ms=(time.perf_counter() - started) * 1000.0)
         print(f"{STATS_PREFIX}: {message}")
     except native.HSError as e:

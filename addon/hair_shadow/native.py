@@ -160,7 +160,7 @@ class RenderDesc(C.Structure):
 
 class RenderStats(C.Structure):
     _fields_ = [("shadow_ms", C.c_double), ("camera_ms", C.c_double), ("camera_fragments", C.c_uint64),
-                ("lights", C.c_int32), ("_pad0", C.c_uint32)]
+                ("lights", C.c_int32), ("camera_on_device", C.c_uint32)]
 
 
 STRUCTS = {StructType.BUFFER: Buffer, StructType.HAIR_DESC: HairDesc, StructType.MESH_DESC: MeshDesc,
@@ -408,7 +408,7 @@ class Image(_Handle):
         s = RenderStats()
         self.lib.check(self.lib.hsImageGetStats(self._live(), C.byref(s)))
         return {"shadow_ms": s.shadow_ms, "camera_ms": s.camera_ms, "camera_fragments": s.camera_fragments,
-                "lights": s.lights}
+                "lights": s.lights, "camera_backend": "vulkan" if s.camera_on_device else "cpu"}
 
 
 class Context(_Handle):

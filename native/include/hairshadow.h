@@ -292,7 +292,7 @@ typedef struct HSRenderStats {
   double camera_ms;   /* meshes, hair in the camera view, compositing */
   uint64_t camera_fragments;
   int32_t lights;
-  uint32_t _pad0;
+  uint32_t camera_on_device; /* 1: the camera view ran on the Vulkan device, 0: on the CPU */
 } HSRenderStats;
 
 HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats);

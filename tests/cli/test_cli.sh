@@ -60,5 +60,41 @@ expect_error "scene: malformed JSON" "malformed.json" render "$tmp/malformed.jso
 expect_error "scene: empty" "empty" render "$tmp/empty.json" -o "$tmp/o.exr"
 expect_error "scene: missing file" "nowhere.json" render "$tmp/nowhere.json" -o "$tmp/o.exr"
 
+# Backends: with the Vulkan loader pointed at no driver, "vulkan" is a clear error and "auto" renders
+# on the CPU, saying so; where a Vulkan device exists, "vulkan" runs the whole frame on it.
+cat >"$tmp/strand.json" <<JSON
+{"hair": [{"file": "$tmp/ok.hair", "up": "z", "radius": 0.01}],
+ "lights": [{"type": "sun", "direction": [0.3, 0.2, -1], "power": 3}],
+ "camera": {"type": "perspective", "position": [0, -3, 0.5], "look_at": [0, 0.5, 0], "up": [0, 0, 1]},
+ "render": {"width": 48, "height": 32}, "settings": {"shadow_resolution": 32}}
+JSON
+VK_ICD_FILENAMES=/nonexistent.json expect_error "vulkan without a driver" "Vulkan" render "$tmp/strand.json" -o "$tmp/v.exr" --backend vulkan
+expect_ok() {  # expect_ok "description" "substring of the output" args...  (with the environment given)
+  local what="$1" needle="$2"
+  shift 2
+  local out status
+  out=$(timeout 120 "$@" 2>&1)
+  status=$?
+  if [ "$status" -eq 0 ] && grep -qF -- "$needle" <<<"$out"; then
+    passed=$((passed + 1))
+  else
+    failed=$((failed + 1))
+    echo "FAIL: $what: status $status, output: $out"
+  fi
+}
+expect_ok "auto without a driver falls back to the CPU" "on the cpu backend (camera view: cpu)" \
+  env VK_ICD_FILENAMES=/nonexistent.json "$cli" render "$tmp/strand.json" -o "$tmp/a.exr" --backend auto
+out=$(timeout 300 "$cli" render "$tmp/strand.json" -o "$tmp/g.exr" --backend vulkan 2>&1)
+status=$?
+if [ "$status" -eq 0 ]; then
+  expect_ok "vulkan renders the whole frame on the device" "on the vulkan backend (camera view: vulkan)" \
+    "$cli" render "$tmp/strand.json" -o "$tmp/g.exr" --backend vulkan
+elif [ "$status" -eq 2 ] && grep -qF "Vulkan:" <<<"$out"; then
+  echo "note: no Vulkan device here ($out); the device render case is skipped"
+else
+  failed=$((failed + 1))
+  echo "FAIL: vulkan render: status $status, output: $out"
+fi
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -672,6 +672,7 @@ HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats) {
   s.camera_ms = image->output.camera_ms;
   s.camera_fragments = image->output.camera_stats.fragments;
   s.lights = int32_t(image->output.shadow_stats.size());
+  s.camera_on_device = image->output.camera_backend == "vulkan" ? 1u : 0u;
   *out_stats = s;
   HS_CATCH
 }

@@ -130,6 +130,7 @@ class ErrorsTest(unittest.TestCase):
         if native.backend_available('vulkan')[0]:
             self.assertIsNone(render_catching())
             self.assertIsNone(helpers.last_frame()["error"])
+            self.assertEqual(helpers.last_frame()["camera_backend"], "vulkan")  # the whole frame on the device
         else:
             self.assert_reported_and_empty("Vulkan")
 
