@@ -12,9 +12,6 @@ layout(std430, set = 0, binding = HS_BINDING_LIGHTS) readonly buffer LightsBuffe
 layout(std430, set = 0, binding = HS_BINDING_LIGHT_TEXELS) readonly buffer LightTexelsBuffer {
   float light_texels[];
 };
-layout(std430, set = 0, binding = HS_BINDING_LIGHT_OPAQUE) readonly buffer LightOpaqueBuffer {
-  float light_opaque[];
-};
 layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_OFFSETS) readonly buffer LightExactOffsetsBuffer {
   uint light_exact_offsets[];
 };
@@ -145,7 +142,7 @@ float light_transmittance(uint l, vec3 p, bool with_opaque) {
           v += w;
         } else {
           const uint texel = uint(ty) * uint(res) + uint(tx);
-          const bool blocked = opaque && s > light_opaque[lights[l].opaque_offset + texel];  // V = 0
+          const bool blocked = opaque && s > light_texels[lights[l].opaque_offset + texel];  // V = 0
           if (!blocked) v += w * exp(-light_texel_optical_depth(l, tx, ty, s));
         }
       }

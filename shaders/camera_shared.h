@@ -30,7 +30,7 @@ namespace hs::gpu {
 #define HS_LIGHT_SPOT 2
 #define HS_LIGHT_AREA 3
 
-#define HS_NO_OFFSET 0xffffffffu
+#define HS_NO_OFFSET 0xffffffffu  // == HS_NO_TRIANGLE
 
 // One light: its visibility map's lookup parameters (VisibilityMap and LightView, field for
 // field) and its shading (SceneLight). Host-computed values (cos_half, the normalised direction,
@@ -48,7 +48,7 @@ struct GpuLight {
   float near_z, far_z;
   float receiver_bias;
   uint texel_offset;     // into HS_BINDING_LIGHT_TEXELS
-  uint opaque_offset;    // into HS_BINDING_LIGHT_OPAQUE; HS_NO_OFFSET without meshes
+  uint opaque_offset;    // into HS_BINDING_LIGHT_TEXELS (opaque_depth); HS_NO_OFFSET without meshes
   uint exact_offset;     // into HS_BINDING_LIGHT_EXACT_OFFSETS (exact)
   uint exact_base;       // added to those offsets: into the exact depth and T arrays
   float dom_layer_end[HS_MAX_K];  // texel::dom_layer_end(k, layers, exponent, 1)
@@ -69,21 +69,6 @@ struct GpuHairObject {
   float pad0, pad1, pad2;
 };
 HS_SHARED_SIZE(GpuHairObject, 32)
-
-struct GpuMeshVertex {
-  float px, py, pz;
-  float nx, ny, nz;  // zero: flat (the face normal)
-  float r, g, b;
-};
-HS_SHARED_SIZE(GpuMeshVertex, 36)
-
-// cpu::SurfaceSample without view_z.
-struct GpuSurface {
-  uint triangle;  // HS_NO_OFFSET where none
-  float depth;    // normalised camera depth; > 1 where none
-  float b1, b2;
-};
-HS_SHARED_SIZE(GpuSurface, 16)
 
 struct GpuFrame {
   float eye_x, eye_y, eye_z;

@@ -46,22 +46,24 @@ using uint = uint32_t;
 // Setup on the device (projection and tile binning, bin_*.comp), before the passes above:
 #define HS_BINDING_STRAND_POINTS 15  // GpuStrandPoint[points]: world position, radius, opacity
 #define HS_BINDING_PROJECTION 16     // GpuProjection: world -> raster of this build
-#define HS_BINDING_TILE_COUNTS 17    // uint[tiles + 2]: segments per tile, then fill cursors; the
-                                     // last two: total entries and the densest tile's count
-#define HS_BINDING_COUNT 18          // the light views' pipeline layout
-// The camera view's layout extends it (camera_shared.h): bindings 0..17 as above over the camera
+#define HS_BINDING_TILE_COUNTS 17    // uint[tiles + 3]: entries per tile, then fill cursors; then
+                                     // the total entries, the densest tile's count, an overflow flag
+// Meshes on the device (mesh_*.comp): setup, binned like the segments (their own tile lists, in
+// their own descriptor set), then rasterized per tile.
+#define HS_BINDING_MESH_VERTICES 18  // GpuMeshVertex[vertices]
+#define HS_BINDING_MESH_INDICES 19   // uint[3 triangles]
+#define HS_BINDING_SCREEN_TRIANGLES 20  // GpuScreenTriangle[2 triangles]: after near-plane clipping
+#define HS_BINDING_SURFACE 21        // GpuSurface[pixels]: the meshes' visibility buffer
+#define HS_BINDING_COUNT 22          // the light views' pipeline layout
+// The camera view's layout extends it (camera_shared.h): bindings 0..21 as above over the camera
 // raster, then these.
-#define HS_BINDING_POINT_OBJECT 18   // uint[points]: hair object of each point
-#define HS_BINDING_HAIR_OBJECTS 19   // GpuHairObject[objects]
-#define HS_BINDING_LIGHTS 20         // GpuLight[lights]
-#define HS_BINDING_LIGHT_TEXELS 21   // float[]: every light's VisibilityMap::texels, concatenated
-#define HS_BINDING_LIGHT_OPAQUE 22   // float[]: every light's opaque_depth, concatenated
-#define HS_BINDING_LIGHT_EXACT_OFFSETS 23  // uint[]: exact lights' CSR offsets, concatenated
-#define HS_BINDING_LIGHT_EXACT_DEPTH 24    // float[]: exact lights' sorted depths, concatenated
-#define HS_BINDING_LIGHT_EXACT_T 25        // float[]: exact lights' optical depths, concatenated
-#define HS_BINDING_SURFACE 26        // GpuSurface[pixels]: the meshes' visibility buffer
-#define HS_BINDING_MESH_VERTICES 27  // GpuMeshVertex[vertices]
-#define HS_BINDING_MESH_INDICES 28   // uint[3 triangles]
+#define HS_BINDING_POINT_OBJECT 22   // uint[points]: hair object of each point
+#define HS_BINDING_HAIR_OBJECTS 23   // GpuHairObject[objects]
+#define HS_BINDING_LIGHTS 24         // GpuLight[lights]
+#define HS_BINDING_LIGHT_TEXELS 25   // float[]: every light's VisibilityMap::texels and opaque_depth
+#define HS_BINDING_LIGHT_EXACT_OFFSETS 26  // uint[]: exact lights' CSR offsets, concatenated
+#define HS_BINDING_LIGHT_EXACT_DEPTH 27    // float[]: exact lights' sorted depths, concatenated
+#define HS_BINDING_LIGHT_EXACT_T 28        // float[]: exact lights' optical depths, concatenated
 #define HS_BINDING_FRAME 29          // GpuFrame
 #define HS_BINDING_IMAGE 30          // float[8 pixels]: HS_IMAGE_* channels per pixel
 #define HS_CAMERA_BINDING_COUNT 31   // lavapipe allows 32 per stage
@@ -70,6 +72,8 @@ using uint = uint32_t;
 #define HS_FLAG_COUNT_FRAGMENTS 1u   // write HS_BINDING_TILE_FRAGMENTS
 #define HS_FLAG_OPAQUE_DEPTH 2u      // test fragments against HS_BINDING_OPAQUE_DEPTH
 #define HS_FLAG_EXACT 4u             // camera resolve: the eye-space map is exact's CSR lists
+#define HS_FLAG_BIN_TRIANGLES 8u     // bin_tiles: bin screen triangles, not segments
+#define HS_FLAG_MESH_LIGHT 16u       // mesh_raster: write a light's opaque depth (depth + mesh_bias)
 
 // A point of a strand in light-view terms: hs::cpu::ProjectedPoint, field for field (24 bytes,
 // scalar alignment, so the host uploads the CPU's projected points unchanged).
@@ -129,9 +133,40 @@ struct GpuProjection {
   uint point_count;
   uint segment_count;
   float support;       // 3 sigma of the prefilter, in texels (binning)
+  uint clip_triangles; // mesh_setup: clip at clip_start (perspective, or the camera's ortho clip)
+  float mesh_bias;     // mesh_raster under HS_FLAG_MESH_LIGHT: added to the opaque depth
   uint pad0;
 };
-HS_SHARED_SIZE(GpuProjection, 144)
+HS_SHARED_SIZE(GpuProjection, 152)
+
+// A mesh vertex (the camera view reads normal and colour too).
+struct GpuMeshVertex {
+  float px, py, pz;
+  float nx, ny, nz;  // zero: flat (the face normal)
+  float r, g, b;
+};
+HS_SHARED_SIZE(GpuMeshVertex, 36)
+
+// cpu::SurfaceSample without view_z.
+struct GpuSurface {
+  uint triangle;  // HS_NO_TRIANGLE where none
+  float depth;    // normalised depth; > 1 where none
+  float b1, b2;
+};
+HS_SHARED_SIZE(GpuSurface, 16)
+#define HS_NO_TRIANGLE 0xffffffffu
+
+// triangle_raster.cpp's ScreenTriangle: one triangle after near-plane clipping, projected.
+struct GpuScreenTriangle {
+  float x0, x1, x2, y0, y1, y2;
+  float q0, q1, q2;      // 1 / z (perspective) or 1
+  float dq0, dq1, dq2;   // depth * q
+  float b1q0, b1q1, b1q2, b2q0, b2q1, b2q2;
+  float min_y, max_y;
+  uint triangle;         // the source triangle
+  uint valid;            // 0: clipped away, off-screen or not finite
+};
+HS_SHARED_SIZE(GpuScreenTriangle, 88)
 
 #ifdef __cplusplus
 }  // namespace hs::gpu

@@ -305,6 +305,11 @@ int run_render(const SceneInputs& in) {
     j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
     j["camera_fragments"] = out.camera_stats.fragments;
     for (const hs::render::RenderTiming& t : out.timings) j["timings_ms"][t.name] = t.ms;
+    for (const hs::BuildStats& s : out.shadow_stats) {
+      nlohmann::ordered_json passes;
+      for (const hs::PassTiming& p : s.passes) passes[p.name] = p.ms;
+      j["shadow_passes_ms"].push_back(passes);
+    }
   } else {
     std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend (camera view: %s), OIT %s\n",
                 in.scene.c_str(), out.width, out.height, f.scene.lights.size(), f.render.method.c_str(),

@@ -147,7 +147,17 @@ Parity compare(const VisibilityMap& gpu, const VisibilityMap& cpu, const std::ve
   EXPECT_EQ(gpu.stride, cpu.stride);
   EXPECT_EQ(gpu.texels.size(), cpu.texels.size());
   EXPECT_EQ(gpu.exact_offsets.size(), cpu.exact_offsets.size());
-  EXPECT_EQ(gpu.opaque_depth, cpu.opaque_depth);
+  // Mesh opaque depth, rasterized on the device in the CPU's arithmetic: a last-bit division may
+  // move a texel on a triangle's edge in or out, so up to 0.1% of texels may differ in coverage,
+  // and covered ones by 1e-6 (measured on lavapipe: identical).
+  EXPECT_EQ(gpu.opaque_depth.size(), cpu.opaque_depth.size());
+  if (gpu.opaque_depth.size() == cpu.opaque_depth.size() && !cpu.opaque_depth.empty()) {
+    size_t differ = 0;
+    for (size_t i = 0; i < cpu.opaque_depth.size(); ++i)
+      differ += !(std::fabs(gpu.opaque_depth[i] - cpu.opaque_depth[i]) <= 1e-6f ||
+                  gpu.opaque_depth[i] == cpu.opaque_depth[i]);
+    EXPECT_LE(double(differ), 1e-3 * double(cpu.opaque_depth.size())) << "mesh opaque depth texels that differ";
+  }
   if (gpu.resolution != cpu.resolution || gpu.stride != cpu.stride ||
       gpu.texels.size() != cpu.texels.size() || gpu.exact_offsets.size() != cpu.exact_offsets.size())
     return p;
@@ -193,8 +203,10 @@ Parity compare(const VisibilityMap& gpu, const VisibilityMap& cpu, const std::ve
   return p;
 }
 
+// Passes only the device has: projection and binning of the hair, and the meshes' rasterization.
 bool is_device_setup_pass(const std::string& name) {
-  return name == "project" || name.rfind("bin ", 0) == 0;
+  return name == "project" || name.rfind("bin ", 0) == 0 || name == "mesh setup" ||
+         name.rfind("mesh bin ", 0) == 0 || name == "mesh raster";
 }
 
 void expect_parity(const char* what, const VisibilityMap& gpu, const VisibilityMap& cpu,
@@ -215,7 +227,12 @@ void expect_parity(const char* what, const VisibilityMap& gpu, const VisibilityM
   for (const hs::PassTiming& t : gpu.stats.passes)
     (is_device_setup_pass(t.name) ? setup_gpu : names_gpu).push_back(t.name);
   names_cpu.push_back("readback");
-  EXPECT_EQ(setup_gpu, (std::vector<std::string>{"project", "bin count", "bin offsets", "bin fill", "bin sort"}));
+  std::vector<std::string> expected_setup = {"project", "bin count", "bin offsets", "bin fill", "bin sort"};
+  if (std::find(names_cpu.begin(), names_cpu.end(), "mesh depth") != names_cpu.end())
+    for (const char* name : {"mesh setup", "mesh bin count", "mesh bin offsets", "mesh bin fill", "mesh bin sort",
+                             "mesh raster"})
+      expected_setup.push_back(name);
+  EXPECT_EQ(setup_gpu, expected_setup);
   EXPECT_EQ(names_gpu, names_cpu);
   EXPECT_EQ(gpu.stats.geometry_passes, cpu.stats.geometry_passes);
   EXPECT_EQ(gpu.stats.bytes_per_texel, cpu.stats.bytes_per_texel);

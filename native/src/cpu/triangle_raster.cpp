@@ -92,7 +92,7 @@ std::vector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& pos
   std::vector<std::vector<const ScreenTriangle*>> bands(static_cast<size_t>(n_bands));
   for (const auto& list : per_tri)
     for (const ScreenTriangle& st : list) {
-      const int b0 = std::max(0, int(std::floor(st.min_y - 0.5f)) / kBandRows);
+      const int b0 = std::max(0, int(std::max(std::floor(st.min_y - 0.5f), 0.0f)) / kBandRows);
       const int b1 = std::min(n_bands - 1, int(std::min(st.max_y, float(H))) / kBandRows);
       for (int b = b0; b <= b1; ++b) bands[size_t(b)].push_back(&st);
     }
@@ -105,8 +105,9 @@ std::vector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& pos
       const float area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]);
       if (std::fabs(area) < 1e-12f) continue;
       const float inv_area = 1.0f / area;
-      const int py0 = std::max(y0, int(std::ceil(st->min_y - 0.5f)));
-      const int py1 = std::min(y1 - 1, int(std::floor(st->max_y - 0.5f)));
+      // Clamped in float first: int() of a huge float (a vertex near the clip plane) is undefined.
+      const int py0 = std::max(y0, int(std::max(std::ceil(st->min_y - 0.5f), -1.0f)));
+      const int py1 = std::min(y1 - 1, int(std::min(std::floor(st->max_y - 0.5f), float(H))));
       const float fx0 = std::max(0.0f, std::min({X[0], X[1], X[2]}) - 0.5f);
       const float fx1 = std::min(float(W - 1), std::max({X[0], X[1], X[2]}) - 0.5f);
       if (fx0 > fx1) continue;

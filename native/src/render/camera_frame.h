@@ -1,6 +1,5 @@
 // What the camera passes of one frame start from, prepared on the host by render() for either
-// backend: the lights' visibility maps, the meshes rasterized into the camera (a visibility buffer:
-// triangle and barycentrics per pixel), and the camera-visible hair. The CPU backend runs the camera passes in renderer.cpp (cpu_camera_passes), the
+// backend: the lights' visibility maps, the camera, and the meshes and hair it sees. The CPU backend runs the camera passes in renderer.cpp (cpu_camera_passes), the
 // Vulkan backend in vulkan/camera_view.cpp; both fill the same RenderOutput images.
 #pragma once
 
@@ -14,7 +13,6 @@
 #include "core/scene.h"
 #include "core/settings.h"
 #include "core/strands.h"
-#include "cpu/triangle_raster.h"
 #include "render/shading.h"
 #include "shadow/visibility_map.h"
 
@@ -34,12 +32,10 @@ struct CameraFrame {
   glm::vec3 view_direction{0.0f, 0.0f, -1.0f};
   Method oit = Method::DcFused;  // dc-fused ("clustered") or exact ("sorted")
 
-  // Meshes the camera sees, concatenated; per pixel the nearest surface and its normalised depth
-  // (3e38 where none: hair is kept there).
+  // Meshes the camera sees, concatenated. Each backend rasterizes them into the camera raster
+  // ("meshes"): per pixel the nearest surface, whose depth also hides the hair behind it.
   std::vector<glm::vec3> mesh_positions, mesh_normals, mesh_colors;  // per vertex; zero normal = flat
   std::vector<uint32_t> mesh_indices;
-  std::vector<cpu::SurfaceSample> surface;
-  std::vector<float> mesh_depth;
 
   // Camera-visible hair (radius and opacity with the material applied), each point's object in
   // their concatenation, and per-object shading. Each backend projects and bins the hair into the

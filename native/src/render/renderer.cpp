@@ -58,7 +58,8 @@ HairScene prepare_hair(const Scene& scene) {
 }
 
 // The camera-visible hair in the camera raster, with mesh_depth as its opaque depth.
-std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const CameraFrame& f, size_t points) {
+std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const CameraFrame& f, size_t points,
+                                                       const std::vector<float>& mesh_depth) {
   const Camera& camera = f.scene->camera;
   const RasterProjection& cam = f.camera;
   const float opacity_scale = f.settings->opacity_scale;
@@ -85,7 +86,7 @@ std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const CameraFrame& f, siz
   }
   auto raster = std::make_unique<cpu::SegmentRaster>(std::move(pts), cpu::segment_first_points(f.hair), cam.width,
                                                      cam.height, f.render->camera_filter, f.memory_limit);
-  raster->set_opaque_depth(&f.mesh_depth);
+  raster->set_opaque_depth(&mesh_depth);
   return raster;
 }
 
@@ -127,13 +128,22 @@ void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, Re
     if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
   };
 
-  // ---- meshes: shade the visible surface of each pixel ------------------------------------------
+  // ---- meshes: the nearest surface per pixel, shaded ---------------------------------------------
   auto t0 = cpu::Clock::now();
+  const std::vector<cpu::SurfaceSample> surface = cpu::rasterize_triangles(
+      f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
+  std::vector<float> mesh_depth(n_pixels);  // 3e38 where no mesh: hair is kept there
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+    const cpu::SurfaceSample& s = surface[i];
+    mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
+  });
+  out.timings.push_back({"meshes", cpu::ms_since(t0)});
+  t0 = cpu::Clock::now();
   std::vector<glm::vec3> mesh_rgb(n_pixels, glm::vec3(0.0f));
   std::vector<float> mesh_vis(n_pixels, 1.0f);
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const cpu::SurfaceSample& s = f.surface[i];
-    if (!(f.mesh_depth[i] <= 1.0f)) return;
+    const cpu::SurfaceSample& s = surface[i];
+    if (!(mesh_depth[i] <= 1.0f)) return;
     const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
     const std::vector<glm::vec3>& P = f.mesh_positions;
     const std::vector<glm::vec3>& N = f.mesh_normals;
@@ -158,7 +168,7 @@ void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, Re
     t0 = cpu::Clock::now();
     std::vector<glm::vec3> world;  // the raster's points in world space, in its order
     for (const Strands* s : f.hair) world.insert(world.end(), s->points.begin(), s->points.end());
-    const std::unique_ptr<cpu::SegmentRaster> hair_raster = camera_hair_raster(f, world.size());
+    const std::unique_ptr<cpu::SegmentRaster> hair_raster = camera_hair_raster(f, world.size(), mesh_depth);
     const cpu::SegmentRaster& raster = *hair_raster;
     out.timings.push_back({"hair setup", cpu::ms_since(t0)});
     // Eye-space visibility function per pixel, from the same passes as a light view.
@@ -236,14 +246,14 @@ void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, Re
   const Camera& camera = f.scene->camera;
   const float range = camera.clip_end - camera.clip_start;
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const bool mesh = f.mesh_depth[i] <= 1.0f;
+    const bool mesh = mesh_depth[i] <= 1.0f;
     const float ha = hair_alpha[i];
     const glm::vec3 c = hair_rgb[i] + (mesh ? (1.0f - ha) * mesh_rgb[i] : glm::vec3(0.0f));
     out.rgba[4 * i + 0] = c.x;
     out.rgba[4 * i + 1] = c.y;
     out.rgba[4 * i + 2] = c.z;
     out.rgba[4 * i + 3] = mesh ? 1.0f : ha;
-    const float d = hair_depth[i] <= 1.0f ? hair_depth[i] : (mesh ? f.mesh_depth[i] : -1.0f);
+    const float d = hair_depth[i] <= 1.0f ? hair_depth[i] : (mesh ? mesh_depth[i] : -1.0f);
     if (d >= 0.0f) out.depth[i] = camera.clip_start + d * range;
     out.visibility[i] = ha * hair_vis[i] + (1.0f - ha) * (mesh ? mesh_vis[i] : 1.0f);
   });
@@ -318,8 +328,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     f.view_direction = -glm::normalize(glm::vec3(scene.camera.camera_to_world[2]));  // camera looks down -Z
     f.oit = oit;
 
-    // ---- meshes: the nearest surface per pixel (host, for both backends) -------------------------
-    auto t0 = cpu::Clock::now();
+    // The meshes the camera sees, concatenated.
     for (const Mesh& m : scene.meshes) {
       if (!m.visible_camera) continue;
       const uint32_t base = uint32_t(f.mesh_positions.size());
@@ -331,15 +340,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       f.mesh_colors.insert(f.mesh_colors.end(), m.positions.size(), m.color);
       for (uint32_t i : m.indices) f.mesh_indices.push_back(base + i);
     }
-    f.surface = cpu::rasterize_triangles(f.mesh_positions, f.mesh_indices, f.camera, scene.camera.clip_start, true);
-    f.mesh_depth.resize(n_pixels);
-    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      const cpu::SurfaceSample& s = f.surface[i];
-      f.mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
-    });
-    out.timings.push_back({"meshes", cpu::ms_since(t0)});
     check_cancel();
-
     if (camera_segments > 0) {
       f.hair = hair.camera;
       f.point_object = std::move(hair.point_object);

@@ -1,7 +1,9 @@
 // VulkanBackend::camera_passes: render::cpu_camera_passes (render/renderer.cpp) on the device.
-//   host:  everything render() prepared for both backends (the meshes' visibility buffer, the hair
-//          projected and binned into the camera raster), packed and uploaded: "camera upload"
-//   GPU:   the OIT method's eye-space passes over the camera raster (the light views' shaders,
+//   host:  everything render() prepared for both backends (lights' maps, meshes, hair), packed and
+//          uploaded: "camera upload"
+//   GPU:   the meshes rasterized into a visibility buffer ("mesh setup", "mesh bin ...", "mesh
+//          raster"), the hair projected and binned ("project", "bin ..."), then the OIT method's
+//          eye-space passes over the camera raster (the light views' shaders,
 //          under the CPU's "eye ..." names), then "eye resolve" (shaders/camera_resolve.comp):
 //          per pixel, every hair fragment shaded with each light's V looked up in its map,
 //          blended by its eye-space transmittance, then the mesh surface shaded and composited
@@ -40,7 +42,7 @@ namespace {
 // Every light's map and shading, concatenated into the buffers camera_shading.glsl reads.
 struct PackedLights {
   std::vector<gpu::GpuLight> lights;
-  std::vector<float> texels, opaque, exact_depth, exact_t;
+  std::vector<float> texels, exact_depth, exact_t;  // texels: every map's texels and opaque depth
   std::vector<uint32_t> exact_offsets;
 };
 
@@ -87,8 +89,8 @@ PackedLights pack_lights(const render::CameraFrame& f) {
       g.texel_offset = offset(p.texels.size());
       p.texels.insert(p.texels.end(), m->texels.begin(), m->texels.end());
       if (!m->opaque_depth.empty()) {
-        g.opaque_offset = offset(p.opaque.size());
-        p.opaque.insert(p.opaque.end(), m->opaque_depth.begin(), m->opaque_depth.end());
+        g.opaque_offset = offset(p.texels.size());
+        p.texels.insert(p.texels.end(), m->opaque_depth.begin(), m->opaque_depth.end());
       }
       if (m->method == Method::Exact) {
         g.exact_offset = offset(p.exact_offsets.size());
@@ -133,6 +135,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
   const bool has_hair = !f.hair.empty();
   for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
+  for (const char* name : {"mesh_setup", "mesh_raster"}) pipeline(name);
   for (const std::string& name : method_pipelines(f.oit, dev.info().float64)) pipeline(name);
   const ComputePipeline& resolve = pipeline("camera_resolve");
 
@@ -140,7 +143,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
   const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
                                          uint64_t(grid.tile_count()) * sizeof(uint32_t));
-  buf.add_filled(dev, HS_BINDING_OPAQUE_DEPTH, "camera mesh depth", f.mesh_depth.data(), n * sizeof(float));
+  const Buffer& mesh_depth = buf.add(dev, HS_BINDING_OPAQUE_DEPTH, "camera mesh depth", uint64_t(n) * sizeof(float));
   buf.add_filled(dev, HS_BINDING_POINT_OBJECT, "hair point objects", f.point_object.data(),
                  f.point_object.size() * sizeof(uint32_t));
   std::vector<gpu::GpuHairObject> objects;
@@ -151,14 +154,12 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
 
   // Lights and their maps.
   const PackedLights lights = pack_lights(f);
-  cpu::check_memory((lights.texels.size() + lights.opaque.size() + lights.exact_depth.size() * 2 +
+  cpu::check_memory((lights.texels.size() + lights.exact_depth.size() * 2 +
                      lights.exact_offsets.size()) * 4,
                     limit, "the lights' maps on the device");
   buf.add_filled(dev, HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
   buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
                  lights.texels.size() * sizeof(float));
-  buf.add_filled(dev, HS_BINDING_LIGHT_OPAQUE, "light mesh depth", lights.opaque.data(),
-                 lights.opaque.size() * sizeof(float));
   buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_OFFSETS, "light exact offsets", lights.exact_offsets.data(),
                  lights.exact_offsets.size() * sizeof(uint32_t));
   buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_DEPTH, "light exact depths", lights.exact_depth.data(),
@@ -166,23 +167,17 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_T, "light exact optical depths", lights.exact_t.data(),
                  lights.exact_t.size() * sizeof(float));
 
-  // Meshes: the visibility buffer and the vertices it points into.
-  std::vector<gpu::GpuSurface> surface(n);
-  for (size_t i = 0; i < n; ++i) {
-    const cpu::SurfaceSample& s = f.surface[i];
-    const bool hit = f.mesh_depth[i] <= 1.0f;
-    surface[i] = {hit ? s.triangle : HS_NO_OFFSET, hit ? s.depth : 2.0f, s.b1, s.b2};
-  }
-  buf.add_filled(dev, HS_BINDING_SURFACE, "camera mesh surfaces", surface.data(), n * sizeof(gpu::GpuSurface));
+  // Meshes: their vertices, and the visibility buffer the mesh passes fill.
   std::vector<gpu::GpuMeshVertex> vertices(f.mesh_positions.size());
   for (size_t v = 0; v < vertices.size(); ++v) {
     const glm::vec3 &p = f.mesh_positions[v], &nm = f.mesh_normals[v], &c = f.mesh_colors[v];
     vertices[v] = {p.x, p.y, p.z, nm.x, nm.y, nm.z, c.x, c.y, c.z};
   }
-  buf.add_filled(dev, HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
-                 vertices.size() * sizeof(gpu::GpuMeshVertex));
-  buf.add_filled(dev, HS_BINDING_MESH_INDICES, "mesh triangles", f.mesh_indices.data(),
-                 f.mesh_indices.size() * sizeof(uint32_t));
+  const Buffer& vertex_buffer = buf.add_filled(dev, HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
+                                               vertices.size() * sizeof(gpu::GpuMeshVertex));
+  const Buffer& index_buffer = buf.add_filled(dev, HS_BINDING_MESH_INDICES, "mesh triangles", f.mesh_indices.data(),
+                                              f.mesh_indices.size() * sizeof(uint32_t));
+  const Buffer& surface = buf.add(dev, HS_BINDING_SURFACE, "camera mesh surfaces", uint64_t(n) * sizeof(gpu::GpuSurface));
 
   gpu::GpuFrame frame{};
   frame.eye_x = f.eye_position.x, frame.eye_y = f.eye_position.y, frame.eye_z = f.eye_position.z;
@@ -214,6 +209,9 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   eye.stats.backend = "vulkan";
   GpuPassRunner run(dev, grid, tile_fragments, cancel, eye.stats);
   std::deque<DescriptorSet> sets;
+  // Meshes first: their depth hides the hair behind them in every pass.
+  raster_meshes_on_device(vertex_buffer, index_buffer, f.mesh_indices.size() / 3, f.camera,
+                          f.scene->camera.clip_start, true, 0.0f, false, limit, mesh_depth, &surface, run);
   DeviceTiles tiles;
   if (has_hair) {
     gpu::GpuProjection projection{};

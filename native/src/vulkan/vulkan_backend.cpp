@@ -1,6 +1,7 @@
 #include "vulkan/vulkan_backend.h"
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <cstddef>
 #include <cstdio>
@@ -127,6 +128,44 @@ const ComputePipeline& VulkanBackend::pipeline(const std::string& name) {
   return *it->second;
 }
 
+void VulkanBackend::bin_items(DeviceTiles& t, uint64_t items, uint32_t flags, const std::string& prefix,
+                              uint64_t limit, BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run,
+                              std::deque<DescriptorSet>& sets) {
+  const Device& dev = *device_;
+  const uint32_t tiles = t.grid.tile_count();
+  const std::vector<uint32_t> zeros(size_t(tiles) + 3, 0);
+  const Buffer& counts =
+      buf.add_filled(dev, HS_BINDING_TILE_COUNTS, "tile counts", zeros.data(), zeros.size() * sizeof(uint32_t));
+  buf.add(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", (uint64_t(tiles) + 1) * sizeof(uint32_t));
+  gpu::PassParams params{};
+  params.width = t.width;
+  params.height = t.height;
+  params.tiles_x = t.grid.tiles_x;
+  params.flags = flags;
+  sets.push_back(dev.create_descriptor_set(*layout_, buf.bindings(placeholder, HS_BINDING_COUNT)));
+  run.use(sets.back());
+  run.dispatch((prefix + "bin count").c_str(), pipeline("bin_count"), params, (items + 255) / 256);
+  run.dispatch((prefix + "bin offsets").c_str(), pipeline("bin_offsets"), params, 1);
+  std::vector<uint32_t> totals(zeros.size());
+  dev.download(counts, totals.data(), totals.size() * sizeof(uint32_t));
+  t.entries = totals[tiles];
+  t.densest = totals[size_t(tiles) + 1];
+  const uint64_t bytes = t.entries * sizeof(uint32_t) + t.points * sizeof(gpu::GpuPoint);
+  if (totals[size_t(tiles) + 2] != 0 || bytes > limit)
+    fail(Status::OutOfMemory, "the " + std::string(prefix.empty() ? "segment" : "triangle") + " tile lists need " +
+                                  (totals[size_t(tiles) + 2] ? std::string("over 16 GiB")
+                                                             : std::to_string(bytes >> 20) + " MiB") +
+                                  ", over memory_limit_mb; lower the resolution or kernel_width");
+  buf.add(dev, HS_BINDING_TILE_SEGMENTS, prefix.empty() ? "segment tile lists" : "triangle tile lists",
+          std::max<uint64_t>(t.entries, 1) * sizeof(uint32_t));
+  sets.push_back(dev.create_descriptor_set(*layout_, buf.bindings(placeholder, HS_BINDING_COUNT)));
+  run.use(sets.back());
+  run.dispatch((prefix + "bin fill").c_str(), pipeline("bin_fill"), params, (items + 255) / 256);
+  check_loop_limit(bin_sort_back_edges(t.densest), loop_limit(), dev,
+                   "sorting the densest tile (" + std::to_string(t.densest) + " entries)");
+  run.per_texel((prefix + "bin sort").c_str(), pipeline("bin_sort"), params);
+}
+
 DeviceTiles VulkanBackend::bin_on_device(const std::vector<const Strands*>& hair, const gpu::GpuProjection& base,
                                          int width, int height, float kernel_width, uint64_t limit,
                                          BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run,
@@ -161,17 +200,12 @@ DeviceTiles VulkanBackend::bin_on_device(const std::vector<const Strands*>& hair
   projection.point_count = uint32_t(t.points);
   projection.segment_count = uint32_t(t.segments);
   projection.support = 3.0f * kernel_width;
-  const uint32_t tiles = t.grid.tile_count();
-  const std::vector<uint32_t> zeros(size_t(tiles) + 3, 0);
   buf.add_filled(dev, HS_BINDING_STRAND_POINTS, "hair points", packed.data(), packed.size() * sizeof(packed[0]));
   buf.add_filled(dev, HS_BINDING_SEGMENTS, "segment list", segments.data(), segments.size() * sizeof(uint32_t));
   buf.add_filled(dev, HS_BINDING_PROJECTION, "projection", &projection, sizeof(projection));
-  const Buffer& counts =
-      buf.add_filled(dev, HS_BINDING_TILE_COUNTS, "tile counts", zeros.data(), zeros.size() * sizeof(uint32_t));
   buf.add_filled(dev, HS_BINDING_CDF, "Gaussian CDF table", texel::gaussian_cdf_table().value,
                  sizeof(float) * texel::kCdfTableSize);
   buf.add(dev, HS_BINDING_POINTS, "projected hair points", t.points * sizeof(gpu::GpuPoint));
-  buf.add(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", (uint64_t(tiles) + 1) * sizeof(uint32_t));
 
   gpu::PassParams params{};
   params.width = width;
@@ -180,25 +214,59 @@ DeviceTiles VulkanBackend::bin_on_device(const std::vector<const Strands*>& hair
   sets.push_back(dev.create_descriptor_set(*layout_, buf.bindings(placeholder, HS_BINDING_COUNT)));
   run.use(sets.back());
   run.dispatch("project", pipeline("bin_project"), params, (t.points + 255) / 256);
-  run.dispatch("bin count", pipeline("bin_count"), params, (t.segments + 255) / 256);
-  run.dispatch("bin offsets", pipeline("bin_offsets"), params, 1);
-  std::vector<uint32_t> totals(zeros.size());
-  dev.download(counts, totals.data(), totals.size() * sizeof(uint32_t));
-  t.entries = totals[tiles];
-  t.densest = totals[size_t(tiles) + 1];
-  const uint64_t bytes = t.entries * sizeof(uint32_t) + t.points * sizeof(gpu::GpuPoint);
-  if (totals[size_t(tiles) + 2] != 0 || bytes > limit)
-    fail(Status::OutOfMemory, "the segment tile lists need " +
-                                  std::string(totals[size_t(tiles) + 2] ? "over 16 GiB" : std::to_string(bytes >> 20) + " MiB") +
-                                  ", over memory_limit_mb; lower the resolution or kernel_width");
-  buf.add(dev, HS_BINDING_TILE_SEGMENTS, "segment tile lists", std::max<uint64_t>(t.entries, 1) * sizeof(uint32_t));
+  bin_items(t, t.segments, 0, "", limit, buf, placeholder, run, sets);
+  return t;
+}
+
+void VulkanBackend::raster_meshes_on_device(const Buffer& vertices, const Buffer& indices, uint64_t triangles,
+                                            const RasterProjection& proj, float clip_z, bool clip, float mesh_bias,
+                                            bool light, uint64_t limit, const Buffer& opaque_depth,
+                                            const Buffer* surface, GpuPassRunner& run) {
+  const Device& dev = *device_;
+  BuildBuffers buf;  // its own tile lists; the outputs are bound from the caller's buffers
+  const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
+  std::deque<DescriptorSet> sets;
+  DeviceTiles t;
+  t.width = proj.width, t.height = proj.height;
+  t.grid = {(proj.width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (proj.height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
+  gpu::GpuProjection p{};
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) p.view[c * 4 + r] = proj.world_to_view[c][r];
+  p.mode = HS_PROJECT_CAMERA;
+  p.perspective = proj.perspective ? 1u : 0u;
+  p.scale = proj.scale_x;
+  p.scale_y = proj.scale_y;
+  p.offset_x = proj.offset_x;
+  p.offset_y = proj.offset_y;
+  p.height = proj.height;
+  p.flip_y = proj.flip_y ? 1u : 0u;
+  p.near_z = proj.near_z;
+  p.far_z = proj.far_z;
+  p.clip_start = clip_z;
+  p.clip_triangles = (proj.perspective || clip) ? 1u : 0u;
+  p.mesh_bias = mesh_bias;
+  p.segment_count = uint32_t(2 * triangles);
+  if (2 * triangles >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^31 mesh triangles");
+  cpu::check_memory(2 * triangles * sizeof(gpu::GpuScreenTriangle), limit, "mesh screen triangles");
+  buf.at[HS_BINDING_MESH_VERTICES] = &vertices;
+  buf.at[HS_BINDING_MESH_INDICES] = &indices;
+  buf.add_filled(dev, HS_BINDING_PROJECTION, "mesh projection", &p, sizeof(p));
+  buf.add(dev, HS_BINDING_SCREEN_TRIANGLES, "mesh screen triangles",
+          std::max<uint64_t>(2 * triangles, 1) * sizeof(gpu::GpuScreenTriangle));
+  buf.at[HS_BINDING_OPAQUE_DEPTH] = &opaque_depth;
+  if (surface) buf.at[HS_BINDING_SURFACE] = surface;
+  gpu::PassParams params{};
+  params.width = proj.width;
+  params.height = proj.height;
+  params.tiles_x = t.grid.tiles_x;
+  params.flags = light ? HS_FLAG_MESH_LIGHT : 0u;
   sets.push_back(dev.create_descriptor_set(*layout_, buf.bindings(placeholder, HS_BINDING_COUNT)));
   run.use(sets.back());
-  run.dispatch("bin fill", pipeline("bin_fill"), params, (t.segments + 255) / 256);
-  check_loop_limit(bin_sort_back_edges(t.densest), loop_limit(), dev,
-                   "sorting the densest tile (" + std::to_string(t.densest) + " segments)");
-  run.per_texel("bin sort", pipeline("bin_sort"), params);
-  return t;
+  run.dispatch("mesh setup", pipeline("mesh_setup"), params, (triangles + 255) / 256);
+  bin_items(t, 2 * triangles, HS_FLAG_BIN_TRIANGLES, "mesh ", limit, buf, placeholder, run, sets);
+  check_loop_limit(t.densest + 16, loop_limit(), dev,
+                   "the densest tile of mesh triangles (" + std::to_string(t.densest) + ")");
+  run.per_texel("mesh raster", pipeline("mesh_raster"), params);
 }
 
 VulkanBackend::BinnedLists VulkanBackend::bin_light_view(const std::vector<const Strands*>& hair,
@@ -374,6 +442,8 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
     const Method method = req.method;
     // Pipelines first: building one (a shader compile) can take longer than a pass.
     for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
+    if (!req.meshes.empty())
+      for (const char* name : {"mesh_setup", "mesh_raster"}) pipeline(name);
     for (const std::string& name : method_pipelines(method, dev.info().float64)) pipeline(name);
     const TileGrid grid{(res + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (res + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
     BuildBuffers buf;
@@ -399,13 +469,28 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
     params.support = 3.0f * st.kernel_width;
     params.init_scale = st.init_scale;
     if (!req.meshes.empty()) {
+      // cpu::mesh_depth on the device: packed on the host ("mesh depth"), rasterized in passes.
       const auto t1 = Clock::now();
       cpu::check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
-      map.opaque_depth = cpu::mesh_depth(req.meshes, map.view, st.mesh_bias);
-      buf.add_filled(dev, HS_BINDING_OPAQUE_DEPTH, "mesh opaque depth", map.opaque_depth.data(),
-                     map.opaque_depth.size() * sizeof(float));
-      params.flags |= HS_FLAG_OPAQUE_DEPTH;
+      std::vector<gpu::GpuMeshVertex> vertices;
+      std::vector<uint32_t> indices;
+      for (const Mesh* m : req.meshes) {
+        const uint32_t first = uint32_t(vertices.size());
+        for (const glm::vec3& v : m->positions) vertices.push_back({v.x, v.y, v.z, 0, 0, 0, 0, 0, 0});
+        for (uint32_t i : m->indices) indices.push_back(first + i);
+      }
+      const RasterProjection proj = map.view.raster_projection();
+      // Geometry between a perspective light and its near plane still occludes: clip only at the light.
+      const float clip_z = 1e-6f * std::max(1.0f, std::fabs(proj.far_z));
+      const Buffer& opaque = buf.add(dev, HS_BINDING_OPAQUE_DEPTH, "mesh opaque depth", uint64_t(n) * sizeof(float));
+      const Buffer& vertex_buffer = buf.add_filled(dev, HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
+                                                   vertices.size() * sizeof(gpu::GpuMeshVertex));
+      const Buffer& index_buffer = buf.add_filled(dev, HS_BINDING_MESH_INDICES, "mesh triangles", indices.data(),
+                                                  indices.size() * sizeof(uint32_t));
       stats.passes.push_back({"mesh depth", ms_since(t1), false});
+      raster_meshes_on_device(vertex_buffer, index_buffer, indices.size() / 3, proj, clip_z, false, st.mesh_bias, true,
+                              limit, opaque, nullptr, run);
+      params.flags |= HS_FLAG_OPAQUE_DEPTH;
     }
     const uint64_t budget = limit > tiles.memory_bytes() ? limit - tiles.memory_bytes() : 0;
     run_method(method, st, params, budget, buf, placeholder, run, sets, map);
@@ -421,6 +506,10 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
     } else {
       map.texels.resize(n * size_t(map.stride));
       dev.download(*buf.at[HS_BINDING_TEXELS], map.texels.data(), map.texels.size() * sizeof(float));
+    }
+    if (!req.meshes.empty()) {
+      map.opaque_depth.resize(n);
+      dev.download(*buf.at[HS_BINDING_OPAQUE_DEPTH], map.opaque_depth.data(), n * sizeof(float));
     }
     stats.passes.push_back({"readback", ms_since(t2), false});
     // Everything the device held at once, plus the map read back.

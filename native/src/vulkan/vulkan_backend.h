@@ -22,6 +22,7 @@
 #include <string>
 
 #include "cpu/cpu_backend.h"
+#include "core/projection.h"
 #include "cpu/segment_raster.h"
 #include "shadow/visibility_map.h"
 
@@ -89,6 +90,18 @@ class VulkanBackend {
   DeviceTiles bin_on_device(const std::vector<const Strands*>& hair, const gpu::GpuProjection& projection, int width,
                             int height, float kernel_width, uint64_t memory_limit, BuildBuffers& buf,
                             const Buffer& placeholder, GpuPassRunner& run, std::deque<DescriptorSet>& sets);
+  // "bin count", "bin offsets", "bin fill", "bin sort" (names after `prefix`) over `items`
+  // segments (flags 0) or screen triangles (HS_FLAG_BIN_TRIANGLES) already on the device: the
+  // tile lists into buf's bindings, their size into `tiles`.
+  void bin_items(DeviceTiles& tiles, uint64_t items, uint32_t flags, const std::string& prefix, uint64_t memory_limit,
+                 BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run, std::deque<DescriptorSet>& sets);
+  // cpu::rasterize_triangles on the device ("mesh setup", "mesh bin ...", "mesh raster"): a
+  // light's opaque depth (depth + mesh_bias; `light`) or the camera's visibility buffer into
+  // `surface` and its normalised depth into `opaque_depth`.
+  void raster_meshes_on_device(const Buffer& vertices, const Buffer& indices, uint64_t triangles,
+                               const RasterProjection& projection, float clip_z, bool clip_ortho, float mesh_bias,
+                               bool light, uint64_t memory_limit, const Buffer& opaque_depth, const Buffer* surface,
+                               GpuPassRunner& run);
   // Refuses (Unsupported) lists whose densest tile would run past the driver's loop limit;
   // `per_entry`: loop back-edges a pass adds per segment of a tile.
   void check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry);
