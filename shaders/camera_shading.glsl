@@ -12,15 +12,7 @@ layout(std430, set = 0, binding = HS_BINDING_LIGHTS) readonly buffer LightsBuffe
 layout(std430, set = 0, binding = HS_BINDING_LIGHT_TEXELS) readonly buffer LightTexelsBuffer {
   float light_texels[];
 };
-layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_OFFSETS) readonly buffer LightExactOffsetsBuffer {
-  uint light_exact_offsets[];
-};
-layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_DEPTH) readonly buffer LightExactDepthBuffer {
-  float light_exact_depth[];
-};
-layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT_T) readonly buffer LightExactTBuffer {
-  float light_exact_t[];
-};
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT) readonly buffer LightExactBuffer { uint light_exact[]; };
 layout(std430, set = 0, binding = HS_BINDING_FRAME) readonly buffer FrameBuffer { GpuFrame frame; };
 
 const float kPi = 3.14159265358979;
@@ -74,15 +66,16 @@ float light_texel_optical_depth(uint l, int x, int y, float s) {
   if (method == HS_METHOD_EXACT) {
     // T(s) = sum of b over fragments strictly in front of s: lower_bound, then the prefix before it.
     const uint o = lights[l].exact_offset + texel;
-    const uint begin = lights[l].exact_base + light_exact_offsets[o];
-    uint lo = begin, hi = lights[l].exact_base + light_exact_offsets[o + 1u];
+    const uint begin = light_exact[o];
+    uint lo = begin, hi = light_exact[o + 1u];
+    const uint depth_at = lights[l].exact_depth_at;
     [[unroll]] for (int step = 0; step < 32; ++step)  // unrolled: no loop back-edges (llvmpipe)
       if (lo < hi) {
         const uint mid = lo + (hi - lo) / 2u;
-        if (light_exact_depth[mid] < s) lo = mid + 1u;
+        if (uintBitsToFloat(light_exact[depth_at + mid]) < s) lo = mid + 1u;
         else hi = mid;
       }
-    return lo == begin ? 0.0 : light_exact_t[lo - 1u];
+    return lo == begin ? 0.0 : uintBitsToFloat(light_exact[lights[l].exact_t_at + lo - 1u]);
   }
   const uint t = lights[l].texel_offset + texel * uint(lights[l].stride);
   if (method == HS_METHOD_DC || method == HS_METHOD_DC_FUSED) {
@@ -208,16 +201,19 @@ vec3 to_eye(vec3 p) {
 vec3 shade_hair(vec3 P, vec3 T, vec3 E, vec3 color, float exponent1, float exponent2, out float visibility) {
   vec3 radiance = vec3(0.0);
   float e_sum = 0.0, ev_sum = 0.0;
-  for (uint l = 0u; l < frame.light_count; ++l) {
-    vec3 L;
-    const float e = light_irradiance(l, P, L);
-    if (e > 0.0) {
-      const float v = light_transmittance(l, P, true);
-      radiance += light_color(l) * (e * v) * kajiya_kay(T, L, E, color, exponent1, exponent2);
-      e_sum += e;
-      ev_sum += e * v;
+  // Lights 4 at a time: the loop's back-edges count against llvmpipe's limit per fragment.
+  for (uint l0 = 0u; l0 < frame.light_count; l0 += 4u)
+    [[unroll]] for (uint u = 0u; u < 4u; ++u) {
+      const uint l = l0 + u;
+      vec3 L;
+      const float e = l < frame.light_count ? light_irradiance(l, P, L) : 0.0;
+      if (e > 0.0) {
+        const float v = light_transmittance(l, P, true);
+        radiance += light_color(l) * (e * v) * kajiya_kay(T, L, E, color, exponent1, exponent2);
+        e_sum += e;
+        ev_sum += e * v;
+      }
     }
-  }
   visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
   return radiance;
 }
@@ -225,16 +221,18 @@ vec3 shade_hair(vec3 P, vec3 T, vec3 E, vec3 color, float exponent1, float expon
 vec3 shade_mesh(vec3 p, vec3 n, vec3 albedo, out float visibility) {
   vec3 radiance = vec3(0.0);
   float e_sum = 0.0, ev_sum = 0.0;
-  for (uint l = 0u; l < frame.light_count; ++l) {
-    vec3 L;
-    const float e = light_irradiance(l, p, L);
-    if (e > 0.0) {
-      const float v = light_transmittance(l, p, false);
-      radiance += light_color(l) * (e * v) * lambert(albedo, n, L);
-      e_sum += e;
-      ev_sum += e * v;
+  for (uint l0 = 0u; l0 < frame.light_count; l0 += 4u)
+    [[unroll]] for (uint u = 0u; u < 4u; ++u) {
+      const uint l = l0 + u;
+      vec3 L;
+      const float e = l < frame.light_count ? light_irradiance(l, p, L) : 0.0;
+      if (e > 0.0) {
+        const float v = light_transmittance(l, p, false);
+        radiance += light_color(l) * (e * v) * lambert(albedo, n, L);
+        e_sum += e;
+        ev_sum += e * v;
+      }
     }
-  }
   visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
   return radiance;
 }

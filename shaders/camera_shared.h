@@ -49,8 +49,8 @@ struct GpuLight {
   float receiver_bias;
   uint texel_offset;     // into HS_BINDING_LIGHT_TEXELS
   uint opaque_offset;    // into HS_BINDING_LIGHT_TEXELS (opaque_depth); HS_NO_OFFSET without meshes
-  uint exact_offset;     // into HS_BINDING_LIGHT_EXACT_OFFSETS (exact)
-  uint exact_base;       // added to those offsets: into the exact depth and T arrays
+  uint exact_offset;     // exact: where its CSR offsets start in HS_BINDING_LIGHT_EXACT
+  uint exact_depth_at;   // exact: where its sorted depths start there (offsets index from it)
   float dom_layer_end[HS_MAX_K];  // texel::dom_layer_end(k, layers, exponent, 1)
   int type;              // HS_LIGHT_*
   float position_x, position_y, position_z;
@@ -59,7 +59,8 @@ struct GpuLight {
   float color_r, color_g, color_b;
   float cos_half;        // spot: cos(spot_size / 2)
   float spot_blend;
-  float pad0, pad1, pad2;
+  uint exact_t_at;       // exact: where its optical depths start in HS_BINDING_LIGHT_EXACT
+  float pad0, pad1;
 };
 HS_SHARED_SIZE(GpuLight, 224)
 

@@ -15,6 +15,7 @@ layout(std430, set = 0, binding = HS_BINDING_SCREEN_TRIANGLES) readonly buffer S
 layout(std430, set = 0, binding = HS_BINDING_PROJECTION) readonly buffer ProjectionBuffer { GpuProjection projection; };
 layout(std430, set = 0, binding = HS_BINDING_SURFACE) writeonly buffer SurfaceBuffer { GpuSurface surface[]; };
 layout(std430, set = 0, binding = HS_BINDING_OPAQUE_DEPTH) writeonly buffer OpaqueDepthBuffer { float opaque_depth[]; };
+layout(std430, set = 0, binding = HS_BINDING_STATUS) buffer StatusBuffer { uint pass_status[]; };
 
 const uint kBatch = 64u;  // 5.5 KiB of shared memory
 shared GpuScreenTriangle s_tris[kBatch];
@@ -29,6 +30,7 @@ void main() {
   precise float cx = float(p.x) + 0.5, cy = float(p.y) + 0.5;
   float best = 2.0;  // SurfaceSample's "none"
   uint best_tri = HS_NO_TRIANGLE;
+  uint visited = 0u;  // triangles walked: fewer than the tile's if the driver ended the loop early
   float best_b1 = 0.0, best_b2 = 0.0;
   for (uint base = begin; base < end; base += kBatch) {
     if (lane < kBatch && base + lane < end) s_tris[lane] = screen_triangles[tile_lists[base + lane]];
@@ -36,6 +38,7 @@ void main() {
     const uint n = min(kBatch, end - base);
     if (owner)
       for (uint j = 0u; j < n; ++j) {
+        ++visited;
         const GpuScreenTriangle st = s_tris[j];
         precise float area = (st.x1 - st.x0) * (st.y2 - st.y0) - (st.x2 - st.x0) * (st.y1 - st.y0);
         if (abs(area) < 1e-12) continue;
@@ -63,6 +66,7 @@ void main() {
     barrier();
   }
   if (!owner) return;
+  if (visited != end - begin) atomicAdd(pass_status[0], 1u);  // the host refuses the result
   const uint pixel = owned_texel_index();
   if ((params.flags & HS_FLAG_MESH_LIGHT) != 0u) {
     opaque_depth[pixel] = best_tri == HS_NO_TRIANGLE ? 3.0e38 : best + projection.mesh_bias;

@@ -54,19 +54,18 @@ using uint = uint32_t;
 #define HS_BINDING_MESH_INDICES 19   // uint[3 triangles]
 #define HS_BINDING_SCREEN_TRIANGLES 20  // GpuScreenTriangle[2 triangles]: after near-plane clipping
 #define HS_BINDING_SURFACE 21        // GpuSurface[pixels]: the meshes' visibility buffer
-#define HS_BINDING_COUNT 22          // the light views' pipeline layout
-// The camera view's layout extends it (camera_shared.h): bindings 0..21 as above over the camera
+#define HS_BINDING_STATUS 22         // uint[4]: [0] invocations whose loops the driver ended early
+#define HS_BINDING_COUNT 23          // the light views' pipeline layout
+// The camera view's layout extends it (camera_shared.h): bindings 0..22 as above over the camera
 // raster, then these.
-#define HS_BINDING_POINT_OBJECT 22   // uint[points]: hair object of each point
-#define HS_BINDING_HAIR_OBJECTS 23   // GpuHairObject[objects]
-#define HS_BINDING_LIGHTS 24         // GpuLight[lights]
-#define HS_BINDING_LIGHT_TEXELS 25   // float[]: every light's VisibilityMap::texels and opaque_depth
-#define HS_BINDING_LIGHT_EXACT_OFFSETS 26  // uint[]: exact lights' CSR offsets, concatenated
-#define HS_BINDING_LIGHT_EXACT_DEPTH 27    // float[]: exact lights' sorted depths, concatenated
-#define HS_BINDING_LIGHT_EXACT_T 28        // float[]: exact lights' optical depths, concatenated
-#define HS_BINDING_FRAME 29          // GpuFrame
-#define HS_BINDING_IMAGE 30          // float[8 pixels]: HS_IMAGE_* channels per pixel
-#define HS_CAMERA_BINDING_COUNT 31   // lavapipe allows 32 per stage
+#define HS_BINDING_POINT_OBJECT 23   // uint[points]: hair object of each point
+#define HS_BINDING_HAIR_OBJECTS 24   // GpuHairObject[objects]
+#define HS_BINDING_LIGHTS 25         // GpuLight[lights]
+#define HS_BINDING_LIGHT_TEXELS 26   // float[]: every light's VisibilityMap::texels and opaque_depth
+#define HS_BINDING_LIGHT_EXACT 27    // uint[]: exact lights' CSR offsets, depths and T (float bits)
+#define HS_BINDING_FRAME 28          // GpuFrame
+#define HS_BINDING_IMAGE 29          // float[8 pixels]: HS_IMAGE_* channels per pixel
+#define HS_CAMERA_BINDING_COUNT 30   // lavapipe allows 32 per stage
 
 // PassParams::flags
 #define HS_FLAG_COUNT_FRAGMENTS 1u   // write HS_BINDING_TILE_FRAGMENTS

@@ -32,6 +32,7 @@ layout(std430, set = 0, binding = HS_BINDING_OPAQUE_DEPTH) readonly buffer Opaqu
 layout(std430, set = 0, binding = HS_BINDING_TILE_FRAGMENTS) writeonly buffer TileFragmentsBuffer {
   uint tile_fragments[];
 };
+layout(std430, set = 0, binding = HS_BINDING_STATUS) buffer StatusBuffer { uint pass_status[]; };
 
 const float kMinFragmentOpacity = 1e-6;
 
@@ -166,6 +167,7 @@ void rasterize_tile() {
   if (lane == 0u) s_fragments = 0u;
   barrier();
   uint fragments = 0u;
+  uint visited = 0u;  // segments walked: fewer than the tile's if the driver ended the loop early
   for (uint base = begin; base < end; base += HS_SEGMENT_BATCH) {
     if (lane < HS_SEGMENT_BATCH && base + lane < end) {
       const uint first = segment_first_point[tile_segments[base + lane]];
@@ -178,10 +180,14 @@ void rasterize_tile() {
     if (owner)
       for (uint j = 0u; j < n; j += HS_SEGMENT_UNROLL) {
         [[unroll]] for (uint u = 0u; u < HS_SEGMENT_UNROLL; ++u)
-          if (j + u < n) fragments += rasterize_segment_texel(j + u, p.x, p.y, tx0, tx1);
+          if (j + u < n) {
+            ++visited;
+            fragments += rasterize_segment_texel(j + u, p.x, p.y, tx0, tx1);
+          }
       }
     barrier();
   }
+  if (owner && visited != end - begin) atomicAdd(pass_status[0], 1u);  // the host refuses the result
   if ((params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u) {
     if (fragments != 0u) atomicAdd(s_fragments, fragments);
     barrier();

@@ -239,6 +239,7 @@ struct SceneInputs {
   int width = 0, height = 0, shadow_res = 0;
   std::vector<std::string> sets;
   bool oit_error = false;
+  bool cpu_error = false;
   bool json = false;
   int light = 0;
   std::string backend = "cpu";
@@ -319,26 +320,55 @@ int run_render(const SceneInputs& in) {
                 "= camera view", out.camera_ms, "= frame", frame_ms);
     std::printf("wrote %s%s%s\n", in.out.c_str(), in.png.empty() ? "" : " and ", in.png.c_str());
   }
+  // Mean, RMS and max |difference| of two renders' linear premultiplied RGBA over the channel
+  // values covered in either.
+  struct ImageError {
+    double mae = 0.0, rms = 0.0, max = 0.0;
+    size_t values = 0;
+  };
+  const auto image_error = [](const hs::render::RenderOutput& a, const hs::render::RenderOutput& b) {
+    ImageError e;
+    double sum = 0.0, sum2 = 0.0;
+    for (size_t i = 0; i < a.rgba.size(); ++i) {
+      if (b.rgba[i - i % 4 + 3] <= 0.0f && a.rgba[i - i % 4 + 3] <= 0.0f) continue;  // background
+      const double d = std::fabs(double(a.rgba[i]) - double(b.rgba[i]));
+      sum += d, sum2 += d * d, e.max = std::max(e.max, d), ++e.values;
+    }
+    e.mae = e.values ? sum / double(e.values) : 0.0;
+    e.rms = e.values ? std::sqrt(sum2 / double(e.values)) : 0.0;
+    return e;
+  };
   if (in.oit_error) {
     hs::RenderSettings sorted = f.render;
     sorted.oit = "sorted";
     const hs::render::RenderOutput ref = backend.render(f.scene, sorted, f.settings);
-    double sum = 0.0, sum2 = 0.0, worst = 0.0;
-    size_t n = 0;
-    for (size_t i = 0; i < out.rgba.size(); ++i) {
-      if (ref.rgba[i - i % 4 + 3] <= 0.0f && out.rgba[i - i % 4 + 3] <= 0.0f) continue;  // background
-      const double e = std::fabs(double(out.rgba[i]) - double(ref.rgba[i]));
-      sum += e, sum2 += e * e, worst = std::max(worst, e), ++n;
-    }
-    const double mae = n ? sum / double(n) : 0.0, rms = n ? std::sqrt(sum2 / double(n)) : 0.0;
+    const ImageError e = image_error(out, ref);
     if (in.json) {
-      j["oit_error"] = {{"mae", mae}, {"rmse", rms}, {"max", worst}, {"values", n}, {"sorted_camera_ms", ref.camera_ms}};
+      j["oit_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
+                        {"sorted_camera_ms", ref.camera_ms}};
     } else {
       std::printf("OIT error of '%s' against the sorted reference over %zu covered channel values: mean %.5f, rms "
                   "%.5f, max %.5f (linear premultiplied RGBA); sorted camera view %.1f ms\n",
-                  f.render.oit.c_str(), n, mae, rms, worst, ref.camera_ms);
+                  f.render.oit.c_str(), e.values, e.mae, e.rms, e.max, ref.camera_ms);
     }
   }
+  if (in.cpu_error) {
+    hs::ShadowBackend cpu("cpu");
+    const auto t1 = std::chrono::steady_clock::now();
+    const hs::render::RenderOutput ref = cpu.render(f.scene, f.render, f.settings);
+    const double cpu_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    const ImageError e = image_error(out, ref);
+    if (in.json) {
+      j["cpu_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
+                        {"cpu_frame_ms", cpu_ms}, {"cpu_shadow_ms", ref.shadow_ms}, {"cpu_camera_ms", ref.camera_ms}};
+      for (const hs::render::RenderTiming& t : ref.timings) j["cpu_error"]["cpu_timings_ms"][t.name] = t.ms;
+    } else {
+      std::printf("difference to the CPU backend over %zu covered channel values: mean %.3g, rms %.3g, max %.3g "
+                  "(linear premultiplied RGBA); CPU frame %.1f ms\n",
+                  e.values, e.mae, e.rms, e.max, cpu_ms);
+    }
+  }
+
   if (in.json) std::cout << j.dump(2) << std::endl;
   return 0;
 }
@@ -394,6 +424,8 @@ int main(int argc, char** argv) {
   render->add_option("--height", render_in.height, "Image height (overrides render.height)")->check(CLI::Range(1, 16384));
   render->add_option("--oit", render_in.oit, "Camera-view blending: clustered, sorted, or a method name");
   render->add_flag("--oit-error", render_in.oit_error, "Also render the sorted reference and print the OIT error");
+  render->add_flag("--cpu-error", render_in.cpu_error,
+                   "Also render on the CPU backend and print the difference (checks a GPU backend)");
   render->add_flag("--json", render_in.json, "Print timings (and the OIT error) as one JSON object");
   CLI::App* deep = app.add_subcommand("export-deep", "Write a light's visibility map as a deep OpenEXR image");
   add_scene_inputs(*deep, deep_in);

@@ -838,6 +838,43 @@ TEST(VulkanCamera, WholeFrameThroughTheBackend) {
   EXPECT_LT(p.max, 0.05);
 }
 
+// A driver that ends shader loops early (llvmpipe's limit) leaves a pass short; the shaders count
+// the segments they walked, and the host refuses such a pass instead of returning what it made.
+// In a frame the camera view then runs on the CPU.
+TEST(VulkanFaults, LoopsEndedEarlyAreRefused) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(100, 8, 3, 0.004f, 0.6f);
+  const hs::cpu::BuildRequest req = request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), hs_test::settings(32), Method::Dc);
+  {
+    ScopedEnv cut("HS_VULKAN_FAULT", "loops-cut");
+    try {
+      vulkan->build_visibility(req);
+      ADD_FAILURE() << "expected Unsupported";
+    } catch (const hs::Error& e) {
+      EXPECT_EQ(e.status(), hs::Status::Unsupported);
+      EXPECT_NE(std::string(e.what()).find("ended the loops"), std::string::npos) << e.what();
+    }
+    hs::Scene scene = camera_scene();
+    hs::RenderSettings rs;
+    rs.width = 32, rs.height = 24;
+    hs::Settings st;
+    st.shadow_resolution = 32;
+    const hs::render::RenderOutput out = hs::render::render(
+        scene, rs, st, nullptr, {}, [&](const hs::render::CameraFrame& f, const std::atomic<bool>* c,
+                                        hs::render::RenderOutput& o) {
+          try {
+            vulkan->camera_passes(f, c, o);
+            ADD_FAILURE() << "expected Unsupported from the camera passes";
+          } catch (const hs::Error& e) {
+            EXPECT_EQ(e.status(), hs::Status::Unsupported) << e.what();
+            hs::render::cpu_camera_passes(f, c, o);
+          }
+        });
+    EXPECT_EQ(out.camera_backend, "cpu");
+  }
+  EXPECT_NO_THROW(vulkan->build_visibility(req));  // and the backend is fine afterwards
+}
+
 }  // namespace
 
 #else  // !HS_HAVE_VULKAN

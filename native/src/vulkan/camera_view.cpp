@@ -10,6 +10,7 @@
 //   then:  "readback" of the image
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <deque>
 
 #include <glm/geometric.hpp>
@@ -42,8 +43,8 @@ namespace {
 // Every light's map and shading, concatenated into the buffers camera_shading.glsl reads.
 struct PackedLights {
   std::vector<gpu::GpuLight> lights;
-  std::vector<float> texels, exact_depth, exact_t;  // texels: every map's texels and opaque depth
-  std::vector<uint32_t> exact_offsets;
+  std::vector<float> texels;    // every map's texels and opaque depth
+  std::vector<uint32_t> exact;  // exact maps: CSR offsets, depths, optical depths (float bits)
 };
 
 PackedLights pack_lights(const render::CameraFrame& f) {
@@ -93,11 +94,18 @@ PackedLights pack_lights(const render::CameraFrame& f) {
         p.texels.insert(p.texels.end(), m->opaque_depth.begin(), m->opaque_depth.end());
       }
       if (m->method == Method::Exact) {
-        g.exact_offset = offset(p.exact_offsets.size());
-        g.exact_base = offset(p.exact_depth.size());
-        p.exact_offsets.insert(p.exact_offsets.end(), m->exact_offsets.begin(), m->exact_offsets.end());
-        p.exact_depth.insert(p.exact_depth.end(), m->exact_depth.begin(), m->exact_depth.end());
-        p.exact_t.insert(p.exact_t.end(), m->exact_optical_depth.begin(), m->exact_optical_depth.end());
+        const auto append_bits = [&](const std::vector<float>& v) {
+          const size_t at = p.exact.size();
+          p.exact.resize(at + v.size());
+          if (!v.empty()) std::memcpy(&p.exact[at], v.data(), v.size() * sizeof(float));
+        };
+        g.exact_offset = offset(p.exact.size());
+        p.exact.insert(p.exact.end(), m->exact_offsets.begin(), m->exact_offsets.end());
+        g.exact_depth_at = offset(p.exact.size());
+        append_bits(m->exact_depth);
+        g.exact_t_at = offset(p.exact.size());
+        append_bits(m->exact_optical_depth);
+        offset(p.exact.size());
       }
     }
     p.lights.push_back(g);
@@ -105,16 +113,16 @@ PackedLights pack_lights(const render::CameraFrame& f) {
   return p;
 }
 
-// Loop back-edges camera_shading.glsl runs per hair fragment: each light's loop iteration and,
-// for uniform and osm, the loops over their bins (by 8) in the lookups of its 4 texels. The
-// bisections of exact are unrolled.
+// Loop back-edges camera_shading.glsl runs per hair fragment: the light loop (4 lights per
+// iteration, and its exit) and, for uniform and osm, the loops over their bins (by 8) in the
+// lookups of a light's 4 texels. The bisections of exact are unrolled. llvmpipe counts them per
+// SIMD group, where a segment any lane draws costs the whole group, so this is per segment.
 uint64_t back_edges_per_fragment(const render::CameraFrame& f) {
-  uint64_t n = 0;
-  for (size_t l = 0; l < f.scene->lights.size(); ++l) {
-    n += 1;
-    if (l >= f.maps->size()) continue;
+  const uint64_t lights = f.scene->lights.size();
+  uint64_t n = (lights + 3) / 4 + 1;
+  for (size_t l = 0; l < lights && l < f.maps->size(); ++l) {
     const VisibilityMap& m = (*f.maps)[l];
-    if (m.method == Method::Uniform || m.method == Method::Osm) n += 4 * (uint64_t(m.layers) / 8 + 1);
+    if (m.method == Method::Uniform || m.method == Method::Osm) n += 4 * (uint64_t(m.layers) / 8 + 2);
   }
   return n;
 }
@@ -154,18 +162,12 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
 
   // Lights and their maps.
   const PackedLights lights = pack_lights(f);
-  cpu::check_memory((lights.texels.size() + lights.exact_depth.size() * 2 +
-                     lights.exact_offsets.size()) * 4,
-                    limit, "the lights' maps on the device");
+  cpu::check_memory((lights.texels.size() + lights.exact.size()) * 4, limit, "the lights' maps on the device");
   buf.add_filled(dev, HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
   buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
                  lights.texels.size() * sizeof(float));
-  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_OFFSETS, "light exact offsets", lights.exact_offsets.data(),
-                 lights.exact_offsets.size() * sizeof(uint32_t));
-  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_DEPTH, "light exact depths", lights.exact_depth.data(),
-                 lights.exact_depth.size() * sizeof(float));
-  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT_T, "light exact optical depths", lights.exact_t.data(),
-                 lights.exact_t.size() * sizeof(float));
+  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT, "light exact lists", lights.exact.data(),
+                 lights.exact.size() * sizeof(uint32_t));
 
   // Meshes: their vertices, and the visibility buffer the mesh passes fill.
   std::vector<gpu::GpuMeshVertex> vertices(f.mesh_positions.size());
@@ -207,7 +209,8 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   eye.resolution = width;
   eye.stats.method = f.oit;
   eye.stats.backend = "vulkan";
-  GpuPassRunner run(dev, grid, tile_fragments, cancel, eye.stats);
+  GpuPassRunner run(dev, grid, tile_fragments, cancel, eye.stats, loop_limit() != 0);
+  buf.at[HS_BINDING_STATUS] = &run.status();
   std::deque<DescriptorSet> sets;
   // Meshes first: their depth hides the hair behind them in every pass.
   raster_meshes_on_device(vertex_buffer, index_buffer, f.mesh_indices.size() / 3, f.camera,

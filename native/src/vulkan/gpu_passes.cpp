@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "cpu/pass_runner.h"
+#include "vulkan/vulkan_check.h"
 
 namespace hs::vk {
 
@@ -28,14 +29,20 @@ std::vector<const Buffer*> BuildBuffers::bindings(const Buffer& placeholder, int
 }
 
 GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments,
-                             const std::atomic<bool>* cancel, BuildStats& stats)
+                             const std::atomic<bool>* cancel, BuildStats& stats, bool check_loops)
     : device_(device),
       grid_(grid),
       tile_fragments_(tile_fragments),
       cancel_(cancel),
       stats_(stats),
       cmd_(device.create_command_buffer()),
-      queries_(device.create_timestamp_queries(2)) {}
+      queries_(device.create_timestamp_queries(2)),
+      status_(device.create_buffer("pass status", 16, MemoryKind::DeviceLocal)),
+      check_loops_(check_loops || fault_injected("loops-cut")) {
+  // "loops-cut" (tests): every pass reads as if the driver had ended its loops early.
+  const uint32_t initial[4] = {fault_injected("loops-cut") ? 1u : 0u, 0, 0, 0};
+  device_.upload(status_, initial, sizeof(initial));
+}
 
 void GpuPassRunner::geometry(const char* name, const ComputePipeline& p, gpu::PassParams params) {
   const bool count = stats_.geometry_passes == 0;
@@ -82,6 +89,15 @@ void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::P
   const double ms = timestamps ? queries_.elapsed_ms(0, 1) : cpu::ms_since(t0);
   stats_.passes.push_back({name, ms, geometry});
   throw_if_cancelled();
+  if (check_loops_) {
+    uint32_t cut = 0;
+    device_.download(status_, &cut, sizeof(cut));
+    if (cut != 0)
+      fail(Status::Unsupported, "Vulkan: " + device_.info().describe() + " ended the loops of " +
+                                    std::to_string(cut) + " invocations of the '" + name +
+                                    "' pass early (llvmpipe in Mesa 22 stops every shader loop after 65535 "
+                                    "iterations); the result was refused. Use the cpu backend, or a finer raster");
+  }
 }
 
 void GpuPassRunner::throw_if_cancelled() const {

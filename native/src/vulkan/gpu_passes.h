@@ -41,8 +41,11 @@ struct TileGrid {
 // timed by GPU timestamps around the dispatch when the queue has them, else on the host.
 class GpuPassRunner {
  public:
+  // `check_loops`: after each geometry pass, read HS_BINDING_STATUS and refuse (Unsupported) a
+  // pass whose loops the driver ended early (llvmpipe's limit); bind status() there.
   GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments, const std::atomic<bool>* cancel,
-                BuildStats& stats);
+                BuildStats& stats, bool check_loops);
+  const Buffer& status() const { return status_; }
 
   void use(const DescriptorSet& set) { set_ = &set; }
   // A rasterization of every segment: one workgroup per tile. The first one counts fragments.
@@ -66,6 +69,8 @@ class GpuPassRunner {
   CommandBuffer cmd_;
   TimestampQueries queries_;
   const DescriptorSet* set_ = nullptr;
+  Buffer status_;
+  bool check_loops_;
 };
 
 // A raster's tile lists as the setup passes left them on the device (bindings 0..3), with what

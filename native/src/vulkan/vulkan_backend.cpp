@@ -255,6 +255,7 @@ void VulkanBackend::raster_meshes_on_device(const Buffer& vertices, const Buffer
           std::max<uint64_t>(2 * triangles, 1) * sizeof(gpu::GpuScreenTriangle));
   buf.at[HS_BINDING_OPAQUE_DEPTH] = &opaque_depth;
   if (surface) buf.at[HS_BINDING_SURFACE] = surface;
+  buf.at[HS_BINDING_STATUS] = &run.status();
   gpu::PassParams params{};
   params.width = proj.width;
   params.height = proj.height;
@@ -279,7 +280,8 @@ VulkanBackend::BinnedLists VulkanBackend::bin_light_view(const std::vector<const
   const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
                                          uint64_t(grid.tile_count()) * sizeof(uint32_t));
   BuildStats stats;
-  GpuPassRunner run(dev, grid, tile_fragments, nullptr, stats);
+  GpuPassRunner run(dev, grid, tile_fragments, nullptr, stats, loop_limit() != 0);
+  buf.at[HS_BINDING_STATUS] = &run.status();
   std::deque<DescriptorSet> sets;
   const DeviceTiles t = bin_on_device(hair, light_projection(view, st.opacity_scale), res, res, st.kernel_width,
                                       uint64_t(st.memory_limit_mb) << 20, buf, placeholder, run, sets);
@@ -451,7 +453,8 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
     const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
                                            uint64_t(grid.tile_count()) * sizeof(uint32_t));
-    GpuPassRunner run(dev, grid, tile_fragments, req.cancel, stats);
+    GpuPassRunner run(dev, grid, tile_fragments, req.cancel, stats, loop_limit() != 0);
+    buf.at[HS_BINDING_STATUS] = &run.status();
     std::deque<DescriptorSet> sets;
     stats.passes.push_back({"setup", ms_since(t0), false});
     const DeviceTiles tiles = bin_on_device(req.hair, light_projection(map.view, st.opacity_scale), res, res,

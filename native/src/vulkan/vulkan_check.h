@@ -26,7 +26,8 @@ void check(VkResult result, const char* call);
 // allocations report VK_ERROR_OUT_OF_DEVICE_MEMORY, and "out-of-device-memory:<text>" only those
 // of buffers whose name contains <text>; "unmapped-device-memory" leaves device-local buffers
 // unmapped even where they are host-visible, so uploads and readbacks take the staging path of
-// discrete GPUs (tested on lavapipe, whose memory is all host-visible). Unset in normal use.
+// discrete GPUs (tested on lavapipe, whose memory is all host-visible); "loops-cut" makes every
+// pass read back as if the driver had ended its shader loops early. Unset in normal use.
 bool fault_injected(const char* fault, const std::string& subject = std::string());
 
 }  // namespace hs::vk
