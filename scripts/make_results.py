@@ -174,6 +174,31 @@ def main():
             lines.append(f"| `{m}` | {c['median_ms']:.1f} | {c['ratio_to_depth']:.2f} | {v['median_ms']:.1f} | "
                          f"{v['ratio_to_depth']:.2f} |")
         lines.append("")
+        # A whole frame (shadows and camera view) on the device, against the CPU backend.
+        if os.path.exists(os.path.join(a.sintel, "sintel_head.obj")):
+            w, h, sres = 640, 360, 256
+            f = run(cli, ["render", "examples/sintel.json", "-o", "out/results_vulkan.exr", "--width", str(w),
+                          "--height", str(h), "--set", f"shadow_resolution={sres}", "--backend", "vulkan",
+                          "--cpu-error", "--json"])
+            e = f["cpu_error"]
+            lines += [f"### A whole frame on both backends (Sintel example at {w}×{h}, 2 lights at {sres}², same run)", "",
+                      f"`hairshadow render examples/sintel.json --backend vulkan --cpu-error`: the camera view ran on "
+                      f"the **{f['camera_backend']}** backend. Lavapipe again, so CPU-emulated; the point is that the "
+                      "whole frame runs on the device (setup passes included) and matches the CPU: over "
+                      f"{e['values']:,} covered channel values of linear premultiplied RGBA the difference is "
+                      f"mean {e['mae']:.2g}, max {e['max']:.2g}.", "",
+                      "| stage | CPU ms | lavapipe ms |", "|---|---|---|"]
+            cpu_t = e.get("cpu_timings_ms", {})
+            names = list(dict.fromkeys(list(cpu_t) + list(f["timings_ms"])))
+            for name in names:
+                c = f"{cpu_t[name]:.1f}" if name in cpu_t else "–"
+                v = f"{f['timings_ms'][name]:.1f}" if name in f["timings_ms"] else "–"
+                lines.append(f"| {name} | {c} | {v} |")
+            lines += [f"| **shadow maps** | **{e['cpu_shadow_ms']:.1f}** | **{f['shadow_ms']:.1f}** |",
+                      f"| **camera view** | **{e['cpu_camera_ms']:.1f}** | **{f['camera_ms']:.1f}** |",
+                      f"| **frame** | **{e['cpu_frame_ms']:.1f}** | **{f['frame_ms']:.1f}** |", "",
+                      "Stages only the device has are its setup passes (projection, binning, mesh rasterization: "
+                      "part of \"setup\", \"meshes\" and \"hair setup\" on the CPU), the uploads and the readbacks.", ""]
 
     # ---- the camera view ----------------------------------------------------------------------------
     scene = "examples/sintel.json"
@@ -195,7 +220,14 @@ def main():
                   "fragments sorted by depth and composited front to back), over the linear premultiplied RGBA of "
                   f"{r['oit_error']['values']:,} covered channel values: mean |error| {r['oit_error']['mae']:.5f}, "
                   f"RMS {r['oit_error']['rmse']:.5f}, max {r['oit_error']['max']:.4f}. The sorted reference's camera "
-                  f"view took {r['oit_error']['sorted_camera_ms']:.1f} ms.", "",
+                  f"view took {r['oit_error']['sorted_camera_ms']:.1f} ms.", ""]
+        hd = run(cli, ["render", scene, "-o", "out/results_sintel_1080.exr", "--width", "1920", "--height", "1080",
+                       "--json"])
+        lines += [f"At 1920×1080 (same scene, CPU backend, same run): shadow maps {hd['shadow_ms']:.1f} ms, camera "
+                  f"view {hd['camera_ms']:.1f} ms, frame {hd['frame_ms']:.1f} ms, "
+                  f"{hd['camera_fragments']:,} camera fragments per eye pass. The Vulkan backend's figures on a GPU "
+                  "(targets: `dc` at 1024² within 1 ms, a frame at 200 fps or more) could not be measured: no GPU "
+                  "was lent to this project.", "",
                   "![Sintel rendered by hairshadow](sintel.png)", "",
                   "![HairVisibility AOV (white = unshadowed)](sintel_visibility.png)", "",
                   "*Sintel* © Blender Foundation (CC-BY), via Ben Dansie's \"Sintel Lite\"; the groom resampled by "

@@ -19,27 +19,34 @@ const float kPi = 3.14159265358979;
 const float kMaxShadedOpticalDepth = 14.0;
 const float kOpaque = 1e30;  // the optical depth behind a depth map's caster (the CPU's infinity)
 
-// texel::optical_depth_uniform over N bins stored at light_texels[at ...]; unrolled by 8 (N is a
-// multiple of nothing in particular, so the tail is guarded).
+// The lookups are compiled per method family (HS_LOOKUP_*, one pipeline each): a frame's lights
+// all use one method, and code for the others would still run on llvmpipe, which executes every
+// branch under a mask and counts every loop it enters against its loop limit.
+#if !defined(HS_LOOKUP_BINS) && !defined(HS_LOOKUP_UNIFORM) && !defined(HS_LOOKUP_DOM) && \
+    !defined(HS_LOOKUP_DEPTH) && !defined(HS_LOOKUP_EXACT)
+#error "define one HS_LOOKUP_* (cmake/HsVulkanBackend.cmake)"
+#endif
+
+#ifdef HS_LOOKUP_UNIFORM
+// texel::optical_depth_uniform over N bins stored at light_texels[at ...], in one loop unrolled by
+// 8 (both of its cases at once: a loop llvmpipe enters counts even where its mask is empty).
 float optical_depth_uniform_at(uint at, float lo, float hi, int N, float s) {
-  if (!(hi > lo)) {  // every fragment at one depth: a single step
-    precise float total = 0.0;
-    for (int j = 0; j < N; j += 8)
-      [[unroll]] for (int u = 0; u < 8; ++u)
-        if (j + u < N) total += light_texels[at + uint(j + u)];
-    return s > lo ? total : 0.0;
-  }
-  precise float x = (s - lo) / (hi - lo) * float(N);  // in bin units
-  precise float T = 0.0;
+  const bool single_step = !(hi > lo);  // every fragment at one depth
+  precise float x = single_step ? 0.0 : (s - lo) / (hi - lo) * float(N);  // in bin units
+  precise float T = 0.0, total = 0.0;
   for (int j = 0; j < N; j += 8)
     [[unroll]] for (int u = 0; u < 8; ++u) {
       precise float f = x - float(j + u);
       f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
-      if (j + u < N) T += light_texels[at + uint(j + u)] * f;
+      const float B = j + u < N ? light_texels[at + uint(j + u)] : 0.0;
+      T += B * f;
+      total += B;
     }
-  return T;
+  return single_step ? (s > lo ? total : 0.0) : T;
 }
+#endif
 
+#ifdef HS_LOOKUP_DOM
 // texel::optical_depth_dom with span 1 and the host's layer ends.
 float optical_depth_dom_at(uint l, uint at, int K, float s) {
   const float z0 = light_texels[at];
@@ -57,43 +64,47 @@ float optical_depth_dom_at(uint l, uint at, int K, float s) {
   }
   return T;
 }
+#endif
 
-// VisibilityMap::texel_optical_depth.
+// VisibilityMap::texel_optical_depth, for this pipeline's method family.
 float light_texel_optical_depth(uint l, int x, int y, float s) {
   const uint texel = uint(y) * uint(lights[l].resolution) + uint(x);
-  const int method = lights[l].method;
   const int K = lights[l].layers;
-  if (method == HS_METHOD_EXACT) {
-    // T(s) = sum of b over fragments strictly in front of s: lower_bound, then the prefix before it.
-    const uint o = lights[l].exact_offset + texel;
-    const uint begin = light_exact[o];
-    uint lo = begin, hi = light_exact[o + 1u];
-    const uint depth_at = lights[l].exact_depth_at;
-    [[unroll]] for (int step = 0; step < 32; ++step)  // unrolled: no loop back-edges (llvmpipe)
-      if (lo < hi) {
-        const uint mid = lo + (hi - lo) / 2u;
-        if (uintBitsToFloat(light_exact[depth_at + mid]) < s) lo = mid + 1u;
-        else hi = mid;
-      }
-    return lo == begin ? 0.0 : uintBitsToFloat(light_exact[lights[l].exact_t_at + lo - 1u]);
-  }
-  const uint t = lights[l].texel_offset + texel * uint(lights[l].stride);
-  if (method == HS_METHOD_DC || method == HS_METHOD_DC_FUSED) {
-    float L[HS_MAX_K], R[HS_MAX_K], B[HS_MAX_K];
-    [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
-      L[k] = k < K ? light_texels[t + uint(k)] : 0.0;
-      R[k] = k < K ? light_texels[t + uint(K + k)] : 0.0;
-      B[k] = k < K ? light_texels[t + uint(2 * K + k)] : 0.0;
+  float T = 0.0;
+#if defined(HS_LOOKUP_EXACT)
+  // T(s) = sum of b over fragments strictly in front of s: lower_bound, then the prefix before it.
+  const uint o = lights[l].exact_offset + texel;
+  const uint begin = light_exact[o];
+  uint lo = begin, hi = light_exact[o + 1u];
+  const uint depth_at = lights[l].exact_depth_at;
+  [[unroll]] for (int step = 0; step < 32; ++step)  // unrolled: no loop back-edges (llvmpipe)
+    if (lo < hi) {
+      const uint mid = lo + (hi - lo) / 2u;
+      if (uintBitsToFloat(light_exact[depth_at + mid]) < s) lo = mid + 1u;
+      else hi = mid;
     }
-    return optical_depth_bins(L, R, B, K, s);
+  T = lo == begin ? 0.0 : uintBitsToFloat(light_exact[lights[l].exact_t_at + lo - 1u]);
+#else
+  const uint t = lights[l].texel_offset + texel * uint(lights[l].stride);
+#if defined(HS_LOOKUP_BINS)  // dc, dc-fused
+  float L[HS_MAX_K], R[HS_MAX_K], B[HS_MAX_K];
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    L[k] = k < K ? light_texels[t + uint(k)] : 0.0;
+    R[k] = k < K ? light_texels[t + uint(K + k)] : 0.0;
+    B[k] = k < K ? light_texels[t + uint(2 * K + k)] : 0.0;
   }
-  if (method == HS_METHOD_UNIFORM)
-    return light_texels[t + 1u] >= light_texels[t]
-               ? optical_depth_uniform_at(t + 2u, light_texels[t], light_texels[t + 1u], K, s)
-               : 0.0;
-  if (method == HS_METHOD_OSM) return optical_depth_uniform_at(t, 0.0, 1.0, K, s);
-  if (method == HS_METHOD_DOM) return optical_depth_dom_at(l, t, K, s);
-  return s > light_texels[t] ? kOpaque : 0.0;  // depth
+  T = optical_depth_bins(L, R, B, K, s);
+#elif defined(HS_LOOKUP_UNIFORM)  // uniform (z_min, z_max, B[N]), osm (B[N] over [0, 1])
+  const bool osm = lights[l].method == HS_METHOD_OSM;
+  const float lo = osm ? 0.0 : light_texels[t], hi = osm ? 1.0 : light_texels[t + 1u];
+  T = osm || hi >= lo ? optical_depth_uniform_at(osm ? t : t + 2u, lo, hi, K, s) : 0.0;
+#elif defined(HS_LOOKUP_DOM)
+  T = optical_depth_dom_at(l, t, K, s);
+#else  // depth
+  T = s > light_texels[t] ? kOpaque : 0.0;
+#endif
+#endif
+  return T;
 }
 
 // VisibilityMap::transmittance: projected, biased, bilinear over the 4 nearest texels of
@@ -201,19 +212,16 @@ vec3 to_eye(vec3 p) {
 vec3 shade_hair(vec3 P, vec3 T, vec3 E, vec3 color, float exponent1, float exponent2, out float visibility) {
   vec3 radiance = vec3(0.0);
   float e_sum = 0.0, ev_sum = 0.0;
-  // Lights 4 at a time: the loop's back-edges count against llvmpipe's limit per fragment.
-  for (uint l0 = 0u; l0 < frame.light_count; l0 += 4u)
-    [[unroll]] for (uint u = 0u; u < 4u; ++u) {
-      const uint l = l0 + u;
-      vec3 L;
-      const float e = l < frame.light_count ? light_irradiance(l, P, L) : 0.0;
-      if (e > 0.0) {
-        const float v = light_transmittance(l, P, true);
-        radiance += light_color(l) * (e * v) * kajiya_kay(T, L, E, color, exponent1, exponent2);
-        e_sum += e;
-        ev_sum += e * v;
-      }
+  for (uint l = 0u; l < frame.light_count; ++l) {
+    vec3 L;
+    const float e = light_irradiance(l, P, L);
+    if (e > 0.0) {
+      const float v = light_transmittance(l, P, true);
+      radiance += light_color(l) * (e * v) * kajiya_kay(T, L, E, color, exponent1, exponent2);
+      e_sum += e;
+      ev_sum += e * v;
     }
+  }
   visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
   return radiance;
 }
@@ -221,18 +229,16 @@ vec3 shade_hair(vec3 P, vec3 T, vec3 E, vec3 color, float exponent1, float expon
 vec3 shade_mesh(vec3 p, vec3 n, vec3 albedo, out float visibility) {
   vec3 radiance = vec3(0.0);
   float e_sum = 0.0, ev_sum = 0.0;
-  for (uint l0 = 0u; l0 < frame.light_count; l0 += 4u)
-    [[unroll]] for (uint u = 0u; u < 4u; ++u) {
-      const uint l = l0 + u;
-      vec3 L;
-      const float e = l < frame.light_count ? light_irradiance(l, p, L) : 0.0;
-      if (e > 0.0) {
-        const float v = light_transmittance(l, p, false);
-        radiance += light_color(l) * (e * v) * lambert(albedo, n, L);
-        e_sum += e;
-        ev_sum += e * v;
-      }
+  for (uint l = 0u; l < frame.light_count; ++l) {
+    vec3 L;
+    const float e = light_irradiance(l, p, L);
+    if (e > 0.0) {
+      const float v = light_transmittance(l, p, false);
+      radiance += light_color(l) * (e * v) * lambert(albedo, n, L);
+      e_sum += e;
+      ev_sum += e * v;
     }
+  }
   visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
   return radiance;
 }

@@ -787,7 +787,7 @@ TEST(VulkanCamera, EveryShadowMethodsLookup) {
   rs.height = 48;
   hs::Settings st;
   st.shadow_resolution = 64;
-  st.osm_slices = 20;
+  st.osm_slices = 12;  // osm's lookup loops over its slices: few, to stay within llvmpipe's loop limit
   for (hs::Method m : hs::all_methods()) {
     rs.method = hs::method_name(m);
     expect_camera_parity((std::string("shadows ") + hs::method_name(m)).c_str(), scene, rs, st, *vulkan);

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <deque>
+#include <optional>
 
 #include <glm/geometric.hpp>
 
@@ -113,18 +114,40 @@ PackedLights pack_lights(const render::CameraFrame& f) {
   return p;
 }
 
-// Loop back-edges camera_shading.glsl runs per hair fragment: the light loop (4 lights per
-// iteration, and its exit) and, for uniform and osm, the loops over their bins (by 8) in the
-// lookups of a light's 4 texels. The bisections of exact are unrolled. llvmpipe counts them per
-// SIMD group, where a segment any lane draws costs the whole group, so this is per segment.
+// Loop back-edges camera_shading.glsl runs per hair fragment: the light loop (and its exit) and,
+// for uniform and osm, the loop over their bins (by 8) in the lookups of a light's 4 texels. The bisections of exact are unrolled. llvmpipe runs every branch
+// under a mask, so each segment of a tile costs this whether or not it draws; counted twice per
+// iteration, which matched what its limit cut on Sintel (the shaders' own count is the backstop).
 uint64_t back_edges_per_fragment(const render::CameraFrame& f) {
   const uint64_t lights = f.scene->lights.size();
-  uint64_t n = (lights + 3) / 4 + 1;
+  uint64_t n = 2 * (lights + 1);
   for (size_t l = 0; l < lights && l < f.maps->size(); ++l) {
     const VisibilityMap& m = (*f.maps)[l];
     if (m.method == Method::Uniform || m.method == Method::Osm) n += 4 * (uint64_t(m.layers) / 8 + 2);
   }
   return n;
+}
+
+// The resolve pipeline for the lights' maps: one per method family (camera_shading.glsl). Every
+// map of a frame has the frame's shadow method; anything else is refused (the CPU takes over).
+std::string resolve_pipeline(const render::CameraFrame& f) {
+  std::optional<Method> method;
+  for (const VisibilityMap& m : *f.maps) {
+    if (m.resolution == 0) continue;
+    if (method && *method != m.method)
+      fail(Status::Unsupported, "Vulkan camera view: the lights' maps use different methods");
+    method = m.method;
+  }
+  switch (method.value_or(Method::Dc)) {
+    case Method::Dc:
+    case Method::DcFused: return "camera_resolve_bins";
+    case Method::Uniform:
+    case Method::Osm: return "camera_resolve_uniform";
+    case Method::Dom: return "camera_resolve_dom";
+    case Method::Depth: return "camera_resolve_depth";
+    case Method::Exact: return "camera_resolve_exact";
+  }
+  return "camera_resolve_bins";
 }
 
 }  // namespace
@@ -145,7 +168,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
   for (const char* name : {"mesh_setup", "mesh_raster"}) pipeline(name);
   for (const std::string& name : method_pipelines(f.oit, dev.info().float64)) pipeline(name);
-  const ComputePipeline& resolve = pipeline("camera_resolve");
+  const ComputePipeline& resolve = pipeline(resolve_pipeline(f));
 
   BuildBuffers buf;
   const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
