@@ -24,7 +24,8 @@ void main() {
   const GpuStrandPoint sp = strand_points[i];
   precise vec4 q = (column(0) * sp.x + column(1) * sp.y) + (column(2) * sp.z + column(3));
   GpuPoint p;
-  p.opacity = min(1.0, sp.opacity * projection.opacity_scale);
+  precise float opacity = sp.opacity * projection.opacity_scale;
+  p.opacity = min(1.0, opacity);
   const bool perspective = projection.perspective != 0u;
   if (projection.mode == HS_PROJECT_LIGHT) {
     precise float z = -q.z;
@@ -41,12 +42,12 @@ void main() {
       y *= inv_z;
     }
     precise float half_res = 0.5 * float(projection.resolution);
-    p.x = (x - projection.center_x) * projection.scale + half_res;
-    p.y = (y - projection.center_y) * projection.scale + half_res;
-    p.depth = (z - projection.near_z) / (projection.far_z - projection.near_z);
-    p.inv_z = inv_z;
+    precise float sx = (x - projection.center_x) * projection.scale + half_res;
+    precise float sy = (y - projection.center_y) * projection.scale + half_res;
+    precise float depth = (z - projection.near_z) / (projection.far_z - projection.near_z);
     precise float texels_per_unit = perspective ? projection.scale * inv_z : projection.scale;
-    p.width = 2.0 * sp.radius * texels_per_unit;
+    precise float width = 2.0 * sp.radius * texels_per_unit;
+    p.x = sx, p.y = sy, p.depth = depth, p.inv_z = inv_z, p.width = width;
   } else {
     precise float z = -q.z;
     if (z < projection.clip_start || z > projection.clip_end) {
@@ -56,12 +57,13 @@ void main() {
       return;
     }
     precise float px = perspective ? q.x / z : q.x, py = perspective ? q.y / z : q.y;
-    p.x = px * projection.scale + projection.offset_x;
+    precise float x = px * projection.scale + projection.offset_x;
     precise float y = py * projection.scale_y + projection.offset_y;
-    p.y = projection.flip_y != 0u ? float(projection.height) - y : y;
-    p.depth = (z - projection.near_z) / (projection.far_z - projection.near_z);
-    p.inv_z = perspective ? 1.0 / z : 1.0;
-    p.width = 2.0 * sp.radius * projection.scale * p.inv_z;
+    precise float flipped = float(projection.height) - y;
+    precise float depth = (z - projection.near_z) / (projection.far_z - projection.near_z);
+    precise float inv_z = perspective ? 1.0 / z : 1.0;
+    precise float width = 2.0 * sp.radius * projection.scale * inv_z;
+    p.x = x, p.y = projection.flip_y != 0u ? flipped : y, p.depth = depth, p.inv_z = inv_z, p.width = width;
   }
   points[i] = p;
 }

@@ -14,6 +14,7 @@ layout(std430, set = 0, binding = HS_BINDING_SEGMENTS) readonly buffer SegmentsB
   uint segment_first_point[];
 };
 layout(std430, set = 0, binding = HS_BINDING_TILE_COUNTS) buffer TileCountsBuffer { uint tile_counts[]; };
+layout(std430, set = 0, binding = HS_BINDING_STATUS) buffer StatusBuffer { uint pass_status[]; };
 #ifdef HS_FILL
 layout(std430, set = 0, binding = HS_BINDING_TILE_SEGMENTS) writeonly buffer TileSegmentsBuffer {
   uint tile_segments[];
@@ -47,8 +48,10 @@ void main() {
     const uint p = segment_first_point[item];
     if (!segment_tile_range(points[p], points[p + 1u], projection.support, params.width, params.height, r)) return;
   }
+  uint visited = 0u;  // tiles walked: fewer than the rectangle's if the driver ended the loop early
   for (int ty = r.y; ty <= r.w; ++ty)
     for (int tx = r.x; tx <= r.z; ++tx) {
+      ++visited;
       const uint tile = uint(ty) * uint(params.tiles_x) + uint(tx);
 #ifdef HS_FILL
       tile_segments[atomicAdd(tile_counts[tile], 1u)] = item;
@@ -56,4 +59,5 @@ void main() {
       atomicAdd(tile_counts[tile], 1u);
 #endif
     }
+  if (visited != uint(r.z - r.x + 1) * uint(r.w - r.y + 1)) atomicAdd(pass_status[0], 1u);  // refused by the host
 }

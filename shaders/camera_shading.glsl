@@ -111,12 +111,13 @@ float light_texel_optical_depth(uint l, int x, int y, float s) {
 // evaluated V; off the map or in front of the near plane V = 1.
 float light_transmittance(uint l, vec3 p, bool with_opaque) {
   if (lights[l].has_map == 0u) return 1.0;
-  const mat4 view = mat4(lights[l].view[0], lights[l].view[1], lights[l].view[2], lights[l].view[3],
-                         lights[l].view[4], lights[l].view[5], lights[l].view[6], lights[l].view[7],
-                         lights[l].view[8], lights[l].view[9], lights[l].view[10], lights[l].view[11],
-                         lights[l].view[12], lights[l].view[13], lights[l].view[14], lights[l].view[15]);
-  const vec4 q = view * vec4(p, 1.0);
-  const float z = -q.z;
+  // glm's order, (c0 x + c1 y) + (c2 z + c3), unfused: LightView::project.
+  const vec4 c0 = vec4(lights[l].view[0], lights[l].view[1], lights[l].view[2], lights[l].view[3]);
+  const vec4 c1 = vec4(lights[l].view[4], lights[l].view[5], lights[l].view[6], lights[l].view[7]);
+  const vec4 c2 = vec4(lights[l].view[8], lights[l].view[9], lights[l].view[10], lights[l].view[11]);
+  const vec4 c3 = vec4(lights[l].view[12], lights[l].view[13], lights[l].view[14], lights[l].view[15]);
+  precise vec4 q = (c0 * p.x + c1 * p.y) + (c2 * p.z + c3);
+  precise float z = -q.z;
   precise float x = q.x, y = q.y;
   if (lights[l].perspective != 0u) {
     if (z <= 0.0) return 1.0;  // behind the light

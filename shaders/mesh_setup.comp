@@ -34,7 +34,7 @@ vec3 to_view(uint v) {
 
 void main() {
   const uint t = dispatch_index();
-  if (t >= projection.segment_count) return;  // segment_count: triangles here
+  if (t >= projection.segment_count / 2u) return;  // segment_count: the 2 screen triangles per triangle
   ClipVertex in_v[3];
   in_v[0] = ClipVertex(to_view(mesh_indices[3u * t]), 0.0, 0.0);
   in_v[1] = ClipVertex(to_view(mesh_indices[3u * t + 1u]), 1.0, 0.0);
@@ -68,7 +68,8 @@ void main() {
       const ClipVertex v = poly[i == 0 ? 0 : (i == 1 ? k : k + 1)];
       precise float px = perspective ? v.view.x / v.view.z : v.view.x;
       precise float py = perspective ? v.view.y / v.view.z : v.view.y;
-      X[i] = px * projection.scale + projection.offset_x;
+      precise float x = px * projection.scale + projection.offset_x;
+      X[i] = x;
       precise float y = py * projection.scale_y + projection.offset_y;
       Y[i] = projection.flip_y != 0u ? float(projection.height) - y : y;
       precise float q = perspective ? 1.0 / v.view.z : 1.0;

@@ -814,6 +814,25 @@ TEST(VulkanCamera, MeshesOnlyAndOrthographic) {
   expect_camera_parity("orthographic camera", scene, rs, st, *vulkan);
 }
 
+// Blending by a method the device's resolve does not read (the C API accepts any method as `oit`)
+// is refused by the device and done by the CPU, through ShadowBackend, with the same image.
+TEST(VulkanCamera, OtherBlendingMethodsRunOnTheCpu) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Scene scene = camera_scene();
+  hs::RenderSettings rs;
+  rs.width = 40, rs.height = 30;
+  rs.oit = "uniform";
+  hs::Settings st;
+  st.shadow_resolution = 48;
+  hs::ShadowBackend gpu_backend("vulkan"), cpu_backend("cpu");
+  const hs::render::RenderOutput gpu = gpu_backend.render(scene, rs, st);
+  const hs::render::RenderOutput cpu = cpu_backend.render(scene, rs, st);
+  EXPECT_EQ(gpu.camera_backend, "cpu");
+  const ImageParity p = compare_images(gpu, cpu);  // maps from the device, camera view on the CPU
+  EXPECT_LE(double(p.outliers), 0.005 * double(p.covered));
+  EXPECT_LT(p.mean, 1e-4);
+}
+
 // A whole frame on the Vulkan backend (maps built on the device too) through ShadowBackend, as the
 // CLI and the C API run it, against the CPU backend: the same bounds.
 TEST(VulkanCamera, WholeFrameThroughTheBackend) {

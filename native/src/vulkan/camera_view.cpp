@@ -164,6 +164,11 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   // ---- setup: pipelines, then every input uploaded; the hair binned on the device ------------
   auto t0 = cpu::Clock::now();
   camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
+  // The resolve reads the eye-space map as dc-fused's clusters or exact's lists; the C API also
+  // lets any method blend, which the CPU handles.
+  if (f.oit != Method::DcFused && f.oit != Method::Dc && f.oit != Method::Exact)
+    fail(Status::Unsupported, std::string("Vulkan camera view: order-independent blending by '") +
+                                  method_name(f.oit) + "' is done on the CPU (the device blends by dc, dc-fused or exact)");
   const bool has_hair = !f.hair.empty();
   for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
   for (const char* name : {"mesh_setup", "mesh_raster"}) pipeline(name);
@@ -266,8 +271,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   if (has_hair) {  // the eye-space map of the OIT method
     Settings eye_settings = *f.settings;
     eye_settings.clusters = rs.oit_clusters;
-    const uint64_t budget = limit > tiles.memory_bytes() ? limit - tiles.memory_bytes() : 0;
-    run_method(f.oit, eye_settings, params, budget, buf, placeholder, run, sets, eye);
+    run_method(f.oit, eye_settings, params, limit, buf, placeholder, run, sets, eye);  // the CPU's budget
   }
   params.layers = rs.oit_clusters;
   if (f.oit == Method::Exact) params.flags |= HS_FLAG_EXACT;

@@ -265,7 +265,7 @@ void VulkanBackend::raster_meshes_on_device(const Buffer& vertices, const Buffer
   run.use(sets.back());
   run.dispatch("mesh setup", pipeline("mesh_setup"), params, (triangles + 255) / 256);
   bin_items(t, 2 * triangles, HS_FLAG_BIN_TRIANGLES, "mesh ", limit, buf, placeholder, run, sets);
-  check_loop_limit(t.densest + 16, loop_limit(), dev,
+  check_loop_limit(uint64_t(t.densest) + t.densest / 64 + 16, loop_limit(), dev,
                    "the densest tile of mesh triangles (" + std::to_string(t.densest) + ")");
   run.per_texel("mesh raster", pipeline("mesh_raster"), params);
 }
