@@ -844,17 +844,25 @@ TEST(VulkanCamera, WholeFrameThroughTheBackend) {
   hs::Settings st;
   st.shadow_resolution = 96;
   hs::ShadowBackend gpu_backend("vulkan"), cpu_backend("cpu");
-  const hs::render::RenderOutput gpu = gpu_backend.render(scene, rs, st);
-  const hs::render::RenderOutput cpu = cpu_backend.render(scene, rs, st);
-  EXPECT_EQ(gpu.camera_backend, "vulkan");
-  ASSERT_EQ(gpu.shadow_stats.size(), 2u);
-  EXPECT_EQ(gpu.shadow_stats[0].backend, "vulkan");
-  const ImageParity p = compare_images(gpu, cpu);
-  std::printf("[ camera  ] %-34s %zu px, %zu covered: %zu outliers; mean |d| %.3g, max |d| %.3g\n",
-              "whole frame (maps on the device)", p.pixels, p.covered, p.outliers, p.mean, p.max);
-  EXPECT_LE(double(p.outliers), 0.005 * double(p.covered));
-  EXPECT_LT(p.mean, 1e-4);
-  EXPECT_LT(p.max, 0.05);
+  for (const char* method : {"dc", "exact"}) {  // texel maps and exact's lists, kept on the device
+    SCOPED_TRACE(method);
+    rs.method = method;
+    const hs::render::RenderOutput gpu = gpu_backend.render(scene, rs, st);
+    const hs::render::RenderOutput cpu = cpu_backend.render(scene, rs, st);
+    EXPECT_EQ(gpu.camera_backend, "vulkan");
+    ASSERT_EQ(gpu.shadow_stats.size(), 2u);
+    EXPECT_EQ(gpu.shadow_stats[0].backend, "vulkan");
+    // The maps built in the frame were copied on the device, not uploaded again.
+    EXPECT_TRUE(std::any_of(gpu.timings.begin(), gpu.timings.end(),
+                            [](const hs::render::RenderTiming& t) { return t.name == "light maps (device copy)"; }));
+    const ImageParity p = compare_images(gpu, cpu);
+    std::printf("[ camera  ] %-34s %zu px, %zu covered: %zu outliers; mean |d| %.3g, max |d| %.3g\n",
+                (std::string("whole frame, ") + method + " maps on the device").c_str(), p.pixels, p.covered,
+                p.outliers, p.mean, p.max);
+    EXPECT_LE(double(p.outliers), 0.005 * double(p.covered));
+    EXPECT_LT(p.mean, 1e-4);
+    EXPECT_LT(p.max, 0.05);
+  }
 }
 
 // A driver that ends shader loops early (llvmpipe's limit) leaves a pass short; the shaders count

@@ -41,17 +41,50 @@ static_assert(render::kMaxShadedOpticalDepth == 14.0f, "camera_shading.glsl hard
 
 namespace {
 
-// Every light's map and shading, concatenated into the buffers camera_shading.glsl reads.
+// Every light's map and shading, concatenated into the buffers camera_shading.glsl reads: from the
+// maps' host copies, or, when every map of the frame is still on the device, by device copies.
+struct DeviceCopy {
+  const Buffer* src;
+  uint64_t bytes, dst_offset;
+};
 struct PackedLights {
   std::vector<gpu::GpuLight> lights;
-  std::vector<float> texels;    // every map's texels and opaque depth
-  std::vector<uint32_t> exact;  // exact maps: CSR offsets, depths, optical depths (float bits)
+  uint64_t texel_count = 0, exact_count = 0;  // floats (texels and opaque depths), uints (exact)
+  bool on_device = false;                     // copies below, else the host arrays
+  std::vector<float> texels;                  // every map's texels and opaque depth
+  std::vector<uint32_t> exact;                // exact maps: CSR offsets, depths, optical depths (float bits)
+  std::vector<DeviceCopy> texel_copies, exact_copies;
 };
 
-PackedLights pack_lights(const render::CameraFrame& f) {
+PackedLights pack_lights(const render::CameraFrame& f, const VulkanBackend& backend) {
   PackedLights p;
   const std::vector<SceneLight>& lights = f.scene->lights;
   const std::vector<VisibilityMap>& maps = *f.maps;
+  p.on_device = true;
+  for (const VisibilityMap& m : maps)
+    if (m.resolution > 0 && !backend.resident(m)) p.on_device = false;
+  const auto offset = [](uint64_t n) {
+    if (n >= HS_NO_OFFSET) fail(Status::OutOfMemory, "Vulkan camera view: the lights' maps exceed 2^32 entries");
+    return uint32_t(n);
+  };
+  const auto add_texels = [&](const std::vector<float>& host, const Buffer* device) {
+    const uint32_t at = offset(p.texel_count);
+    if (p.on_device) p.texel_copies.push_back({device, host.size() * 4, uint64_t(at) * 4});
+    else p.texels.insert(p.texels.end(), host.begin(), host.end());
+    p.texel_count += host.size();
+    return at;
+  };
+  const auto add_exact = [&](const void* host, uint64_t count, const Buffer* device) {
+    const uint32_t at = offset(p.exact_count);
+    if (p.on_device) {
+      p.exact_copies.push_back({device, count * 4, uint64_t(at) * 4});
+    } else {
+      p.exact.resize(at + count);
+      if (count) std::memcpy(&p.exact[at], host, count * 4);
+    }
+    p.exact_count += count;
+    return at;
+  };
   for (size_t l = 0; l < lights.size(); ++l) {
     gpu::GpuLight g{};
     const SceneLight& sl = lights[l];
@@ -66,10 +99,11 @@ PackedLights pack_lights(const render::CameraFrame& f) {
     g.opaque_offset = HS_NO_OFFSET;
     const VisibilityMap* m = l < maps.size() && maps[l].resolution > 0 ? &maps[l] : nullptr;
     if (m) {
+      const VulkanBackend::ResidentMap* r = p.on_device ? backend.resident(*m) : nullptr;
       g.has_map = 1;
       const glm::mat4& v = m->view.view_matrix();
       for (int c = 0; c < 4; ++c)
-        for (int r = 0; r < 4; ++r) g.view[c * 4 + r] = v[c][r];
+        for (int rr = 0; rr < 4; ++rr) g.view[c * 4 + rr] = v[c][rr];
       g.perspective = m->view.perspective() ? 1u : 0u;
       g.method = int(m->method);
       g.resolution = m->resolution;
@@ -84,29 +118,14 @@ PackedLights pack_lights(const render::CameraFrame& f) {
       if (m->method == Method::Dom)
         for (int k = 0; k < m->layers && k < HS_MAX_K; ++k)
           g.dom_layer_end[k] = texel::dom_layer_end(k, m->layers, m->dom_exponent, 1.0f);
-      const auto offset = [](size_t n) {
-        if (n >= HS_NO_OFFSET) fail(Status::OutOfMemory, "Vulkan camera view: the lights' maps exceed 2^32 entries");
-        return uint32_t(n);
-      };
-      g.texel_offset = offset(p.texels.size());
-      p.texels.insert(p.texels.end(), m->texels.begin(), m->texels.end());
-      if (!m->opaque_depth.empty()) {
-        g.opaque_offset = offset(p.texels.size());
-        p.texels.insert(p.texels.end(), m->opaque_depth.begin(), m->opaque_depth.end());
-      }
+      g.texel_offset = add_texels(m->texels, r ? r->texels.get() : nullptr);
+      if (!m->opaque_depth.empty()) g.opaque_offset = add_texels(m->opaque_depth, r ? r->opaque.get() : nullptr);
       if (m->method == Method::Exact) {
-        const auto append_bits = [&](const std::vector<float>& v) {
-          const size_t at = p.exact.size();
-          p.exact.resize(at + v.size());
-          if (!v.empty()) std::memcpy(&p.exact[at], v.data(), v.size() * sizeof(float));
-        };
-        g.exact_offset = offset(p.exact.size());
-        p.exact.insert(p.exact.end(), m->exact_offsets.begin(), m->exact_offsets.end());
-        g.exact_depth_at = offset(p.exact.size());
-        append_bits(m->exact_depth);
-        g.exact_t_at = offset(p.exact.size());
-        append_bits(m->exact_optical_depth);
-        offset(p.exact.size());
+        g.exact_offset = add_exact(m->exact_offsets.data(), m->exact_offsets.size(), r ? r->exact_offsets.get() : nullptr);
+        g.exact_depth_at = add_exact(m->exact_depth.data(), m->exact_depth.size(), r ? r->exact_depth.get() : nullptr);
+        g.exact_t_at =
+            add_exact(m->exact_optical_depth.data(), m->exact_optical_depth.size(), r ? r->exact_t.get() : nullptr);
+        offset(p.exact_count);
       }
     }
     p.lights.push_back(g);
@@ -189,13 +208,31 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
                  objects.size() * sizeof(gpu::GpuHairObject));
 
   // Lights and their maps.
-  const PackedLights lights = pack_lights(f);
-  cpu::check_memory((lights.texels.size() + lights.exact.size()) * 4, limit, "the lights' maps on the device");
+  const PackedLights lights = pack_lights(f, *this);
+  cpu::check_memory((lights.texel_count + lights.exact_count) * 4, limit, "the lights' maps on the device");
   buf.add_filled(dev, HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
-  buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
-                 lights.texels.size() * sizeof(float));
-  buf.add_filled(dev, HS_BINDING_LIGHT_EXACT, "light exact lists", lights.exact.data(),
-                 lights.exact.size() * sizeof(uint32_t));
+  if (lights.on_device) {  // every map is still on the device: copy there, no upload
+    const auto t_copy = cpu::Clock::now();
+    const Buffer& texels = buf.add(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps",
+                                   std::max<uint64_t>(lights.texel_count * 4, 16));
+    const Buffer& exact = buf.add(dev, HS_BINDING_LIGHT_EXACT, "light exact lists",
+                                  std::max<uint64_t>(lights.exact_count * 4, 16));
+    CommandBuffer copy = dev.create_command_buffer();
+    copy.begin();
+    for (const DeviceCopy& c : lights.texel_copies)
+      if (c.bytes) copy.copy(*c.src, texels, c.bytes, 0, c.dst_offset);
+    for (const DeviceCopy& c : lights.exact_copies)
+      if (c.bytes) copy.copy(*c.src, exact, c.bytes, 0, c.dst_offset);
+    copy.compute_barrier();
+    copy.end();
+    copy.submit_and_wait("the copy of the lights' maps");
+    out.timings.push_back({"light maps (device copy)", cpu::ms_since(t_copy)});
+  } else {
+    buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
+                   lights.texels.size() * sizeof(float));
+    buf.add_filled(dev, HS_BINDING_LIGHT_EXACT, "light exact lists", lights.exact.data(),
+                   lights.exact.size() * sizeof(uint32_t));
+  }
 
   // Meshes: their vertices, and the visibility buffer the mesh passes fill.
   std::vector<gpu::GpuMeshVertex> vertices(f.mesh_positions.size());

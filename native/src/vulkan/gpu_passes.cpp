@@ -28,6 +28,15 @@ std::vector<const Buffer*> BuildBuffers::bindings(const Buffer& placeholder, int
   return out;
 }
 
+Buffer BuildBuffers::take(int binding) {
+  for (Buffer& b : owned)
+    if (&b == at[binding]) {
+      at[binding] = nullptr;
+      return std::move(b);
+    }
+  fail(Status::Internal, "Vulkan: no buffer of this build at binding " + std::to_string(binding));
+}
+
 GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments,
                              const std::atomic<bool>* cancel, BuildStats& stats, bool check_loops)
     : device_(device),

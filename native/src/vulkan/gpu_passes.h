@@ -29,6 +29,8 @@ struct BuildBuffers {
   const Buffer& add_filled(const Device& device, int binding, const std::string& name, const void* data,
                            uint64_t bytes);
   std::vector<const Buffer*> bindings(const Buffer& placeholder, int count) const;
+  // Moves the buffer at `binding` (owned here) out, unbinding it.
+  Buffer take(int binding);
 };
 
 // The tile grid a pass dispatches over: one workgroup per 16x16 tile.

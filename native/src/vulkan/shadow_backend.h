@@ -94,6 +94,19 @@ class ShadowBackend {
 #endif
       render::cpu_camera_passes(f, c, out);
     };
+#if HS_HAVE_VULKAN
+    // Maps stay on the device for the frame's camera view, and are freed after it.
+    // (A device lost mid-frame resets vulkan_; the guard then has nothing to free.)
+    struct Frame {
+      std::unique_ptr<vk::VulkanBackend>& backend;
+      explicit Frame(std::unique_ptr<vk::VulkanBackend>& b) : backend(b) {
+        if (backend) backend->begin_frame();
+      }
+      ~Frame() {
+        if (backend) backend->end_frame();
+      }
+    } frame(vulkan_);
+#endif
     return render::render(scene, render_settings, settings, cancel, shadow, camera);
   }
 

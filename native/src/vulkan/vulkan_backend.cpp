@@ -69,12 +69,28 @@ std::unique_ptr<VulkanBackend> VulkanBackend::create(DeviceChoice choice) {
 }
 
 VulkanBackend::~VulkanBackend() {
+  resident_.clear();
   pipelines_.clear();
   camera_layout_.reset();
   layout_.reset();
 }
 
 std::string VulkanBackend::device_description() const { return device_->info().describe(); }
+
+void VulkanBackend::begin_frame() {
+  resident_.clear();
+  in_frame_ = true;
+}
+
+void VulkanBackend::end_frame() {
+  resident_.clear();
+  in_frame_ = false;
+}
+
+const VulkanBackend::ResidentMap* VulkanBackend::resident(const VisibilityMap& map) const {
+  const auto it = map.device_id ? resident_.find(map.device_id) : resident_.end();
+  return it == resident_.end() ? nullptr : &it->second;
+}
 
 uint64_t VulkanBackend::loop_limit() {
   if (loop_limit_ >= 0) return uint64_t(loop_limit_);
@@ -515,6 +531,20 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
       dev.download(*buf.at[HS_BINDING_OPAQUE_DEPTH], map.opaque_depth.data(), n * sizeof(float));
     }
     stats.passes.push_back({"readback", ms_since(t2), false});
+    if (in_frame_) {  // keep the device copy for the camera view of this frame
+      ResidentMap r;
+      const auto keep = [&](int binding) { return std::make_unique<Buffer>(buf.take(binding)); };
+      if (method == Method::Exact) {
+        r.exact_offsets = keep(HS_BINDING_EXACT_OFFSETS);
+        r.exact_depth = keep(HS_BINDING_EXACT_DEPTH);
+        r.exact_t = keep(HS_BINDING_EXACT_T);
+      } else {
+        r.texels = keep(HS_BINDING_TEXELS);
+      }
+      if (!req.meshes.empty()) r.opaque = keep(HS_BINDING_OPAQUE_DEPTH);
+      map.device_id = next_map_id_++;
+      resident_.emplace(map.device_id, std::move(r));
+    }
     // Everything the device held at once, plus the map read back.
     map.stats.peak_bytes = (dev.peak_bytes() - device_base) + map.texels.size() * 4 +
                            map.exact_depth.size() * 8 + map.exact_offsets.size() * 4 +

@@ -63,6 +63,19 @@ class VulkanBackend {
   // backend is then unusable and the caller should rebuild on the CPU.
   VisibilityMap build_visibility(const cpu::BuildRequest& request);
 
+  // A frame: between begin_frame() and end_frame(), the maps build_visibility makes keep their
+  // device buffers (VisibilityMap::device_id), and camera_passes copies them on the device
+  // instead of uploading the host copies again. end_frame() frees them; so does the next
+  // begin_frame() and the destructor.
+  void begin_frame();
+  void end_frame();
+  struct ResidentMap {
+    std::unique_ptr<Buffer> texels, opaque;                      // texels: null for exact
+    std::unique_ptr<Buffer> exact_offsets, exact_depth, exact_t;  // exact only
+  };
+  // The device copy of a map built in this frame, or nullptr.
+  const ResidentMap* resident(const VisibilityMap& map) const;
+
   // render::cpu_camera_passes on the device: fills the same images, timings and camera_stats
   // (backend "vulkan"). Throws like build_visibility, and Unsupported where the device allows
   // fewer storage buffers per stage than the camera view binds (HS_CAMERA_BINDING_COUNT).
@@ -119,6 +132,9 @@ class VulkanBackend {
   std::unique_ptr<PipelineLayout> layout_;         // the light views' bindings
   std::unique_ptr<PipelineLayout> camera_layout_;  // the camera view's: a superset
   std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
+  bool in_frame_ = false;
+  uint64_t next_map_id_ = 1;
+  std::map<uint64_t, ResidentMap> resident_;
   int64_t loop_limit_ = -1;  // -1 = not measured yet
 };
 

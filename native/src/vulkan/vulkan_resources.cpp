@@ -206,8 +206,9 @@ void CommandBuffer::compute_barrier() {
                                      1, &barrier, 0, nullptr, 0, nullptr);
 }
 
-void CommandBuffer::copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes) {
-  VkBufferCopy region{0, 0, bytes};
+void CommandBuffer::copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes, VkDeviceSize src_offset,
+                         VkDeviceSize dst_offset) {
+  VkBufferCopy region{src_offset, dst_offset, bytes};
   device_->fn().vkCmdCopyBuffer(cmd_, src.handle(), dst.handle(), 1, &region);
 }
 

@@ -181,7 +181,8 @@ class CommandBuffer {
   void push_constants(const PipelineLayout& layout, const void* data, uint32_t bytes);
   void dispatch(uint32_t x, uint32_t y, uint32_t z);
   void compute_barrier();  // shader writes visible to the next dispatch's reads and writes
-  void copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes);
+  void copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes, VkDeviceSize src_offset = 0,
+            VkDeviceSize dst_offset = 0);
   void reset_queries(const TimestampQueries& q);
   void timestamp(const TimestampQueries& q, uint32_t index);
 
