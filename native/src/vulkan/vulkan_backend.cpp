@@ -70,6 +70,7 @@ std::unique_ptr<VulkanBackend> VulkanBackend::create(DeviceChoice choice) {
 
 VulkanBackend::~VulkanBackend() {
   resident_.clear();
+  resident_strands_.clear();
   pipelines_.clear();
   camera_layout_.reset();
   layout_.reset();
@@ -79,11 +80,13 @@ std::string VulkanBackend::device_description() const { return device_->info().d
 
 void VulkanBackend::begin_frame() {
   resident_.clear();
+  resident_strands_.clear();
   in_frame_ = true;
 }
 
 void VulkanBackend::end_frame() {
   resident_.clear();
+  resident_strands_.clear();
   in_frame_ = false;
 }
 
@@ -196,28 +199,51 @@ DeviceTiles VulkanBackend::bin_on_device(const std::vector<const Strands*>& hair
   t.grid = {(width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
   for (const Strands* s : hair) t.points += s->point_count();
   if (t.points >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^32 hair points");
-  const std::vector<uint32_t> segments = cpu::segment_first_points(hair);
-  if (segments.empty())
-    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every strand is empty or has "
-                                  "one point)");
-  t.segments = segments.size();
-
-  // Host: pack the strands as the device reads them.
-  std::vector<gpu::GpuStrandPoint> packed(t.points);
-  size_t base_point = 0;
-  for (const Strands* s : hair) {
-    tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
-      const glm::vec3& p = s->points[i];
-      packed[base_point + i] = {p.x, p.y, p.z, s->radius[i], s->opacity[i]};
-    });
-    base_point += s->point_count();
+  // In a frame the same strands (every light's casters, often the camera's hair too) are packed
+  // and uploaded once.
+  std::vector<size_t> sizes;
+  for (const Strands* s : hair) sizes.push_back(s->point_count());
+  const ResidentStrands* cached = nullptr;
+  for (const ResidentStrands& r : resident_strands_)
+    if (r.strands == hair && r.sizes == sizes) cached = &r;
+  if (cached) {
+    t.segments = cached->segments_count;
+    buf.at[HS_BINDING_STRAND_POINTS] = cached->points.get();
+    buf.at[HS_BINDING_SEGMENTS] = cached->segments.get();
+  } else {
+    const std::vector<uint32_t> segments = cpu::segment_first_points(hair);
+    if (segments.empty())
+      fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every strand is empty or has "
+                                    "one point)");
+    t.segments = segments.size();
+    // Host: pack the strands as the device reads them.
+    std::vector<gpu::GpuStrandPoint> packed(t.points);
+    size_t base_point = 0;
+    for (const Strands* s : hair) {
+      tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
+        const glm::vec3& p = s->points[i];
+        packed[base_point + i] = {p.x, p.y, p.z, s->radius[i], s->opacity[i]};
+      });
+      base_point += s->point_count();
+    }
+    buf.add_filled(dev, HS_BINDING_STRAND_POINTS, "hair points", packed.data(), packed.size() * sizeof(packed[0]));
+    buf.add_filled(dev, HS_BINDING_SEGMENTS, "segment list", segments.data(), segments.size() * sizeof(uint32_t));
+    if (in_frame_) {  // kept for the frame's next build over the same strands
+      ResidentStrands r;
+      r.strands = hair;
+      r.sizes = sizes;
+      r.segments_count = t.segments;
+      r.points = std::make_unique<Buffer>(buf.take(HS_BINDING_STRAND_POINTS));
+      r.segments = std::make_unique<Buffer>(buf.take(HS_BINDING_SEGMENTS));
+      resident_strands_.push_back(std::move(r));
+      buf.at[HS_BINDING_STRAND_POINTS] = resident_strands_.back().points.get();
+      buf.at[HS_BINDING_SEGMENTS] = resident_strands_.back().segments.get();
+    }
   }
   gpu::GpuProjection projection = base;
   projection.point_count = uint32_t(t.points);
   projection.segment_count = uint32_t(t.segments);
   projection.support = 3.0f * kernel_width;
-  buf.add_filled(dev, HS_BINDING_STRAND_POINTS, "hair points", packed.data(), packed.size() * sizeof(packed[0]));
-  buf.add_filled(dev, HS_BINDING_SEGMENTS, "segment list", segments.data(), segments.size() * sizeof(uint32_t));
   buf.add_filled(dev, HS_BINDING_PROJECTION, "projection", &projection, sizeof(projection));
   buf.add_filled(dev, HS_BINDING_CDF, "Gaussian CDF table", texel::gaussian_cdf_table().value,
                  sizeof(float) * texel::kCdfTableSize);

@@ -65,8 +65,8 @@ class VulkanBackend {
 
   // A frame: between begin_frame() and end_frame(), the maps build_visibility makes keep their
   // device buffers (VisibilityMap::device_id), and camera_passes copies them on the device
-  // instead of uploading the host copies again. end_frame() frees them; so does the next
-  // begin_frame() and the destructor.
+  // instead of uploading the host copies again; strands are packed and uploaded once for all the
+  // builds over them. end_frame() frees it all; so do the next begin_frame() and the destructor.
   void begin_frame();
   void end_frame();
   struct ResidentMap {
@@ -135,6 +135,13 @@ class VulkanBackend {
   bool in_frame_ = false;
   uint64_t next_map_id_ = 1;
   std::map<uint64_t, ResidentMap> resident_;
+  struct ResidentStrands {  // packed strands uploaded in this frame, by the strands they came from
+    std::vector<const Strands*> strands;
+    std::vector<size_t> sizes;
+    uint64_t segments_count = 0;
+    std::unique_ptr<Buffer> points, segments;
+  };
+  std::vector<ResidentStrands> resident_strands_;
   int64_t loop_limit_ = -1;  // -1 = not measured yet
 };
 
