@@ -75,7 +75,7 @@ void visit(Fragment f) {
   const vec3 color = vec3(hair_objects[o].color_r, hair_objects[o].color_g, hair_objects[o].color_b);
   float visibility;
   const vec3 radiance =
-      shade_hair(P, T, to_eye(P), color, hair_objects[o].exponent1, hair_objects[o].exponent2, visibility);
+      shade(P, true, T, to_eye(P), color, hair_objects[o].exponent1, hair_objects[o].exponent2, visibility);
   g_rgb += w * (radiance + frame.ambient * color);
   g_w += w;
   g_wv += w * visibility;
@@ -134,7 +134,7 @@ void main() {
     n = normalize(n);
     if (dot(n, to_eye(p)) < 0.0) n = -n;  // shade the side the camera sees
     const vec3 albedo = vec3(mesh_vertices[i0].r, mesh_vertices[i0].g, mesh_vertices[i0].b);
-    mesh_rgb = shade_mesh(p, n, albedo, mesh_vis) + frame.ambient * albedo;
+    mesh_rgb = shade(p, false, n, vec3(0.0), albedo, 0.0, 0.0, mesh_vis) + frame.ambient * albedo;
   }
 
   // Composite: hair over the meshes over a transparent background.

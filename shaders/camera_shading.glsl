@@ -207,35 +207,21 @@ vec3 to_eye(vec3 p) {
                                  : -vec3(frame.view_x, frame.view_y, frame.view_z);
 }
 
-// renderer.cpp's shade() for a hair fragment (hair receivers see meshes' shadows too) and for a
-// mesh pixel (maps cover the hair, not the meshes: no opaque test). Returns the radiance; the
-// irradiance-weighted V goes to `visibility` (1 without lit lights).
-vec3 shade_hair(vec3 P, vec3 T, vec3 E, vec3 color, float exponent1, float exponent2, out float visibility) {
-  vec3 radiance = vec3(0.0);
-  float e_sum = 0.0, ev_sum = 0.0;
-  for (uint l = 0u; l < frame.light_count; ++l) {
-    vec3 L;
-    const float e = light_irradiance(l, P, L);
-    if (e > 0.0) {
-      const float v = light_transmittance(l, P, true);
-      radiance += light_color(l) * (e * v) * kajiya_kay(T, L, E, color, exponent1, exponent2);
-      e_sum += e;
-      ev_sum += e * v;
-    }
-  }
-  visibility = e_sum > 0.0 ? ev_sum / e_sum : 1.0;
-  return radiance;
-}
-
-vec3 shade_mesh(vec3 p, vec3 n, vec3 albedo, out float visibility) {
+// renderer.cpp's shade(): each light's irradiance x V x BRDF at p. A hair fragment (tangent T,
+// Kajiya-Kay) sees meshes' shadows too; a mesh pixel (normal n, Lambert) does not: the maps cover
+// the hair, not the meshes. Returns the radiance; the irradiance-weighted V goes to `visibility`
+// (1 without lit lights).
+vec3 shade(vec3 p, bool hair, vec3 T_or_n, vec3 E, vec3 color, float exponent1, float exponent2,
+           out float visibility) {
   vec3 radiance = vec3(0.0);
   float e_sum = 0.0, ev_sum = 0.0;
   for (uint l = 0u; l < frame.light_count; ++l) {
     vec3 L;
     const float e = light_irradiance(l, p, L);
     if (e > 0.0) {
-      const float v = light_transmittance(l, p, false);
-      radiance += light_color(l) * (e * v) * lambert(albedo, n, L);
+      const float v = light_transmittance(l, p, hair);
+      const vec3 brdf = hair ? kajiya_kay(T_or_n, L, E, color, exponent1, exponent2) : lambert(color, T_or_n, L);
+      radiance += light_color(l) * (e * v) * brdf;
       e_sum += e;
       ev_sum += e * v;
     }

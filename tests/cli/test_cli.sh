@@ -9,19 +9,21 @@ trap 'rm -rf "$tmp"' EXIT
 passed=0
 failed=0
 
-expect_error() {  # expect_error "description" "substring of the message" args...
-  local what="$1" needle="$2"
-  shift 2
+expect_status() {  # expect_status STATUS "description" "substring of the output" command...
+  local want="$1" what="$2" needle="$3"
+  shift 3
   local out status
-  out=$(timeout 60 "$cli" "$@" 2>&1)
+  out=$(timeout 120 "$@" 2>&1)
   status=$?
-  if [ "$status" -eq 2 ] && grep -qF -- "$needle" <<<"$out"; then
+  if [ "$status" -eq "$want" ] && grep -qF -- "$needle" <<<"$out"; then
     passed=$((passed + 1))
   else
     failed=$((failed + 1))
     echo "FAIL: $what: status $status, output: $out"
   fi
 }
+expect_error() { expect_status 2 "$1" "$2" "$cli" "${@:3}"; }  # expect_error "description" "message" args...
+expect_ok() { expect_status 0 "$@"; }                          # expect_ok "description" "output" command...
 
 printf 'HAIR' >"$tmp/truncated.hair"
 head -c 200 /dev/urandom >"$tmp/noise.tfx"
@@ -69,19 +71,6 @@ cat >"$tmp/strand.json" <<JSON
  "render": {"width": 48, "height": 32}, "settings": {"shadow_resolution": 32}}
 JSON
 VK_ICD_FILENAMES=/nonexistent.json expect_error "vulkan without a driver" "Vulkan" render "$tmp/strand.json" -o "$tmp/v.exr" --backend vulkan
-expect_ok() {  # expect_ok "description" "substring of the output" args...  (with the environment given)
-  local what="$1" needle="$2"
-  shift 2
-  local out status
-  out=$(timeout 120 "$@" 2>&1)
-  status=$?
-  if [ "$status" -eq 0 ] && grep -qF -- "$needle" <<<"$out"; then
-    passed=$((passed + 1))
-  else
-    failed=$((failed + 1))
-    echo "FAIL: $what: status $status, output: $out"
-  fi
-}
 expect_ok "auto without a driver falls back to the CPU" "on the cpu backend (camera view: cpu)" \
   env VK_ICD_FILENAMES=/nonexistent.json "$cli" render "$tmp/strand.json" -o "$tmp/a.exr" --backend auto
 out=$(timeout 300 "$cli" render "$tmp/strand.json" -o "$tmp/g.exr" --backend vulkan 2>&1)

@@ -282,22 +282,9 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
                           f.scene->camera.clip_start, true, 0.0f, false, limit, mesh_depth, &surface, run);
   DeviceTiles tiles;
   if (has_hair) {
-    gpu::GpuProjection projection{};
-    const RasterProjection& cam = f.camera;
-    for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r) projection.view[c * 4 + r] = cam.world_to_view[c][r];
-    projection.mode = HS_PROJECT_CAMERA;
-    projection.perspective = cam.perspective ? 1u : 0u;
-    projection.scale = cam.scale_x;
-    projection.scale_y = cam.scale_y;
-    projection.offset_x = cam.offset_x;
-    projection.offset_y = cam.offset_y;
-    projection.height = cam.height;
-    projection.flip_y = cam.flip_y ? 1u : 0u;
+    gpu::GpuProjection projection = raster_projection_params(f.camera);
     projection.clip_start = f.scene->camera.clip_start;
     projection.clip_end = f.scene->camera.clip_end;
-    projection.near_z = cam.near_z;
-    projection.far_z = cam.far_z;
     projection.opacity_scale = f.settings->opacity_scale;
     tiles = bin_on_device(f.hair, projection, width, height, rs.camera_filter, limit, buf, placeholder, run, sets);
     check_densest_tile(tiles, 0, back_edges_per_fragment(f));

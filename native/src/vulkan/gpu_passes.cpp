@@ -113,6 +113,23 @@ void GpuPassRunner::throw_if_cancelled() const {
   if (cancel_ && cancel_->load(std::memory_order_relaxed)) fail(Status::Cancelled, "visibility build cancelled");
 }
 
+gpu::GpuProjection raster_projection_params(const RasterProjection& r) {
+  gpu::GpuProjection p{};
+  for (int c = 0; c < 4; ++c)
+    for (int k = 0; k < 4; ++k) p.view[c * 4 + k] = r.world_to_view[c][k];
+  p.mode = HS_PROJECT_CAMERA;
+  p.perspective = r.perspective ? 1u : 0u;
+  p.scale = r.scale_x;
+  p.scale_y = r.scale_y;
+  p.offset_x = r.offset_x;
+  p.offset_y = r.offset_y;
+  p.height = r.height;
+  p.flip_y = r.flip_y ? 1u : 0u;
+  p.near_z = r.near_z;
+  p.far_z = r.far_z;
+  return p;
+}
+
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
   return entries / HS_SEGMENT_UNROLL + 2 * (entries / HS_SEGMENT_BATCH + 1) + own_loops + 16;
 }

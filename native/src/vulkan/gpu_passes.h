@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "camera_shared.h"
+#include "core/projection.h"
 #include "core/settings.h"
 #include "raster_shared.h"
 #include "shadow/visibility_map.h"
@@ -87,6 +88,10 @@ struct DeviceTiles {
     return points * sizeof(gpu::GpuPoint) + segments * 4 + (uint64_t(grid.tile_count()) + 1) * 4 + entries * 4;
   }
 };
+
+// bin_project.comp's and mesh_setup.comp's parameters for a camera-form raster projection
+// (RasterProjection: the camera, or a light view's raster_projection() for its meshes).
+gpu::GpuProjection raster_projection_params(const RasterProjection& projection);
 
 // bin_sort.comp over a list of n entries: the bitonic network's steps, each a loop over the
 // pairs by 256, plus the loads and stores.

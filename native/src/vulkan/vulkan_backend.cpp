@@ -271,19 +271,7 @@ void VulkanBackend::raster_meshes_on_device(const Buffer& vertices, const Buffer
   DeviceTiles t;
   t.width = proj.width, t.height = proj.height;
   t.grid = {(proj.width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (proj.height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
-  gpu::GpuProjection p{};
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r) p.view[c * 4 + r] = proj.world_to_view[c][r];
-  p.mode = HS_PROJECT_CAMERA;
-  p.perspective = proj.perspective ? 1u : 0u;
-  p.scale = proj.scale_x;
-  p.scale_y = proj.scale_y;
-  p.offset_x = proj.offset_x;
-  p.offset_y = proj.offset_y;
-  p.height = proj.height;
-  p.flip_y = proj.flip_y ? 1u : 0u;
-  p.near_z = proj.near_z;
-  p.far_z = proj.far_z;
+  gpu::GpuProjection p = raster_projection_params(proj);
   p.clip_start = clip_z;
   p.clip_triangles = (proj.perspective || clip) ? 1u : 0u;
   p.mesh_bias = mesh_bias;
