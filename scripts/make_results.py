@@ -199,7 +199,8 @@ def main():
                       f"| **camera view** | **{e['cpu_camera_ms']:.1f}** | **{f['camera_ms']:.1f}** |",
                       f"| **frame** | **{e['cpu_frame_ms']:.1f}** | **{f['frame_ms']:.1f}** |", "",
                       "Stages only the device has are its setup passes (projection, binning, mesh rasterization: "
-                      "part of \"setup\", \"meshes\" and \"hair setup\" on the CPU), the uploads and the readbacks.", ""]
+                      "part of \"setup\", \"meshes\" and \"hair setup\" on the CPU), the uploads and the readbacks. "
+                      "\"camera setup\" includes building the camera pipelines, once per process.", ""]
 
     # ---- the camera view ----------------------------------------------------------------------------
     scene = "examples/sintel.json"

@@ -1,6 +1,6 @@
 // VulkanBackend::camera_passes: render::cpu_camera_passes (render/renderer.cpp) on the device.
-//   host:  everything render() prepared for both backends (lights' maps, meshes, hair), packed and
-//          uploaded: "camera upload"
+//   host:  pipelines (built once per backend), then everything render() prepared for both
+//          backends (lights' maps, meshes, hair), packed and uploaded: "camera setup"
 //   GPU:   the meshes rasterized into a visibility buffer ("mesh setup", "mesh bin ...", "mesh
 //          raster"), the hair projected and binned ("project", "bin ..."), then the OIT method's
 //          eye-space passes over the camera raster (the light views' shaders,
@@ -258,7 +258,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   buf.add_filled(dev, HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
   cpu::check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
   const Buffer& image = buf.add(dev, HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
-  out.timings.push_back({"camera upload", cpu::ms_since(t0)});
+  out.timings.push_back({"camera setup", cpu::ms_since(t0)});
 
   // ---- hair setup, eye-space passes, then resolve -------------------------------------------------
   gpu::PassParams params{};
