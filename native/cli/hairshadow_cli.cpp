@@ -240,6 +240,7 @@ struct SceneInputs {
   std::vector<std::string> sets;
   bool oit_error = false;
   bool cpu_error = false;
+  int repeats = 1;
   bool json = false;
   int light = 0;
   std::string backend = "cpu";
@@ -274,9 +275,17 @@ hs::io::SceneFile load_scene(const SceneInputs& in) {
 int run_render(const SceneInputs& in) {
   const hs::io::SceneFile f = load_scene(in);
   hs::ShadowBackend backend(in.backend);
-  const auto t0 = std::chrono::steady_clock::now();
-  const hs::render::RenderOutput out = backend.render(f.scene, f.render, f.settings);
-  const double frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // With --repeats the frame is rendered that many times on one backend (pipelines and device
+  // built once, as in an interactive session); the last frame is written and reported.
+  hs::render::RenderOutput out;
+  double frame_ms = 0.0;
+  std::vector<double> frames_ms;
+  for (int r = 0; r < in.repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    out = backend.render(f.scene, f.render, f.settings);
+    frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    frames_ms.push_back(frame_ms);
+  }
   std::vector<hs::io::ExrAttribute> attrs = {
       {"hairshadow/version", std::string(HS_VERSION_STRING)},
       {"hairshadow/scene", in.scene},
@@ -304,6 +313,7 @@ int run_render(const SceneInputs& in) {
     j["backend"] = backend.name();
     j["camera_backend"] = out.camera_backend;
     j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
+    if (in.repeats > 1) j["frames_ms"] = frames_ms;
     j["camera_fragments"] = out.camera_stats.fragments;
     for (const hs::render::RenderTiming& t : out.timings) j["timings_ms"][t.name] = t.ms;
     for (const hs::BuildStats& s : out.shadow_stats) {
@@ -427,6 +437,8 @@ int main(int argc, char** argv) {
   render->add_flag("--cpu-error", render_in.cpu_error,
                    "Also render on the CPU backend and print the difference (checks a GPU backend)");
   render->add_flag("--json", render_in.json, "Print timings (and the OIT error) as one JSON object");
+  render->add_option("--repeats", render_in.repeats, "Render the frame this many times on one backend; report the last")
+      ->check(CLI::Range(1, 1000));
   CLI::App* deep = app.add_subcommand("export-deep", "Write a light's visibility map as a deep OpenEXR image");
   add_scene_inputs(*deep, deep_in);
   deep->add_option("--light", deep_in.light, "Light index in the scene file")->required();

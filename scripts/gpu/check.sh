@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Runs on the GPU machine (see scripts/gpu/pack.sh): the Vulkan parity tests on the real device,
+# then the numbers docs/RESULTS.md asks for, all under $OUT (one file each):
+#   card.txt            the GPU and driver
+#   parity.txt          hs_tests --gtest_filter='Vulkan*' (parity against the CPU backend)
+#   bench_1024.json     hairshadow bench --backend vulkan, Sintel, sun above front, 1024^2
+#   bench_2048.json     the same at 2048^2 (dc, dc-fused, dom, depth: ratios to depth in the JSON)
+#   frame_1080.json     hairshadow render examples/sintel.json at 1920x1080, 5 frames on one backend
+#   cpu_1080.json       the same frame on the CPU backend of that machine (16 cores), for the ratio
+set -u
+out="${OUT:-out/gpu}"
+mkdir -p "$out"
+if [ -z "${HS_GPU_CHECK_HERE:-}" ]; then  # set to try the script on a machine with its own loader
+  for f in .gl/*.deb; do dpkg -x "$f" /; done
+  ldconfig
+fi
+if [ -e /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json ]; then
+  export VK_DRIVER_FILES=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
+  export __EGL_VENDOR_LIBRARY_FILENAMES=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
+fi
+export LD_LIBRARY_PATH="$PWD/.gpu/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+export HS_SHARED_DATA="$PWD/.gpu/data"
+if [ ! -e ../shared/data/sintel ]; then  # examples/sintel.json's paths (the device gets no ../shared)
+  mkdir -p ../shared/data && ln -s "$PWD/.gpu/data/sintel" ../shared/data/sintel
+fi
+bin=.gpu/bin
+hair=(--hair .gpu/data/sintel/sintel_hair.tfx --up y --light-dir 0.4,0.3,-1)
+{ nvidia-smi -L; nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv; } >"$out/card.txt" 2>&1
+timeout 240 "$bin/hs_tests" --gtest_filter='Vulkan*' >"$out/parity.txt" 2>&1
+echo "parity: exit $?" >>"$out/card.txt"
+for res in 1024 2048; do
+  timeout 60 "$bin/hairshadow" bench "${hair[@]}" --shadow-res "$res" --methods dc,dc-fused,dom,depth \
+    --repeats 10 --warmup 2 --backend vulkan --json >"$out/bench_$res.json" 2>>"$out/card.txt"
+done
+timeout 60 "$bin/hairshadow" render examples/sintel.json -o /tmp/frame.exr --width 1920 --height 1080 \
+  --backend vulkan --repeats 5 --cpu-error --json >"$out/frame_1080.json" 2>>"$out/card.txt"
+timeout 60 "$bin/hairshadow" render examples/sintel.json -o /tmp/frame_cpu.exr --width 1920 --height 1080 \
+  --backend cpu --repeats 2 --json >"$out/cpu_1080.json" 2>>"$out/card.txt"
+tail -3 "$out/parity.txt"
+cat "$out/card.txt"
