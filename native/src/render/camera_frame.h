@@ -1,6 +1,7 @@
 // What the camera passes of one frame start from, prepared on the host by render() for either
-// backend: the lights' visibility maps, the camera, and the meshes and hair it sees. The CPU backend runs the camera passes in renderer.cpp (cpu_camera_passes), the
-// Vulkan backend in vulkan/camera_view.cpp; both fill the same RenderOutput images.
+// backend: the lights' visibility maps, the camera, and the meshes and hair it sees. The CPU
+// backend runs the camera passes in renderer.cpp (cpu_camera_passes), the Vulkan backend in
+// vulkan/camera_view.cpp; both fill the same RenderOutput images.
 #pragma once
 
 #include <atomic>
@@ -30,7 +31,7 @@ struct CameraFrame {
   RasterProjection camera;  // width x height, row 0 at the top
   glm::vec3 eye_position{0.0f};
   glm::vec3 view_direction{0.0f, 0.0f, -1.0f};
-  Method oit = Method::DcFused;  // dc-fused ("clustered") or exact ("sorted")
+  Method oit = Method::DcFused;  // dc-fused ("clustered"), exact ("sorted"), or any method (C API)
 
   // Meshes the camera sees, concatenated. Each backend rasterizes them into the camera raster
   // ("meshes"): per pixel the nearest surface, whose depth also hides the hair behind it.
@@ -40,7 +41,7 @@ struct CameraFrame {
   // Camera-visible hair (radius and opacity with the material applied), each point's object in
   // their concatenation, and per-object shading. Each backend projects and bins the hair into the
   // camera raster itself ("hair setup" on the CPU, the setup passes on the device); fragments
-  // behind mesh_depth are dropped.
+  // behind a mesh are dropped.
   std::vector<const Strands*> hair;
   std::vector<uint32_t> point_object;
   std::vector<HairShading> hair_shading;

@@ -35,7 +35,7 @@ struct RenderOutput {
   double shadow_ms = 0.0;         // all lights' visibility maps
   double camera_ms = 0.0;         // everything after them
   std::vector<BuildStats> shadow_stats;
-  BuildStats camera_stats;        // the eye-space passes
+  BuildStats camera_stats;        // the camera passes (eye-space passes, resolve; the device's setup)
   std::string camera_backend = "cpu";  // what ran the camera passes: "cpu" or "vulkan"
 };
 
