@@ -30,16 +30,24 @@ add_library(hs_warnings INTERFACE)
 target_compile_options(hs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers)
 
 # ---------------------------------------------------------------------------------------------
-# Core library: everything but the C API, linked statically into the shared library, the CLI
-# and the tests (tests exercise internals directly as well as through the C API).
-file(GLOB HS_CORE_SOURCES CONFIGURE_DEPENDS
-  native/src/core/*.cpp native/src/shadow/*.cpp native/src/cpu/*.cpp native/src/io/*.cpp native/src/render/*.cpp)
-add_library(hs_core STATIC ${HS_CORE_SOURCES})
-target_include_directories(hs_core PUBLIC native/src native/include)
-target_link_libraries(hs_core PUBLIC glm::glm TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE OpenEXR::OpenEXR PNG::PNG hs_warnings)
+# The library in layers (docs/DESIGN.md), one static target each, dependencies pointing down:
+#   core -> shadow -> io, backend -> cpu, vulkan -> select; backend, io -> render -> api, cli
+# A layer compiles against an include view that holds only the layers it may use
+# (cmake/HsLayers.cmake), so a wrong-way include fails to compile.
+include(cmake/HsLayers.cmake)
+hs_layer(hs_core core SEES core)
+target_link_libraries(hs_core PUBLIC glm::glm TBB::tbb)
 target_compile_definitions(hs_core PUBLIC GLM_FORCE_XYZW_ONLY HS_VERSION_STRING="${PROJECT_VERSION}")
-set_target_properties(hs_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+hs_layer(hs_shadow shadow SEES core shadow SHADERS)
+target_link_libraries(hs_shadow PUBLIC hs_core)
+hs_layer(hs_io io SEES core shadow io)
+target_link_libraries(hs_io PUBLIC hs_shadow nlohmann_json::nlohmann_json PRIVATE OpenEXR::OpenEXR PNG::PNG)
+hs_layer(hs_backend backend SEES core shadow backend)
+target_link_libraries(hs_backend PUBLIC hs_shadow)
+hs_layer(hs_cpu cpu SEES core shadow backend cpu SHADERS)
+target_link_libraries(hs_cpu PUBLIC hs_backend)
+hs_layer(hs_render render SEES core shadow io backend render)
+target_link_libraries(hs_render PUBLIC hs_backend hs_io)
 
 # ---------------------------------------------------------------------------------------------
 # Vulkan compute backend (native/src/vulkan, shaders/): ON by default when the Vulkan headers
@@ -59,17 +67,29 @@ if(HS_ENABLE_VULKAN)
                         "(Debian: apt-get install libvulkan-dev glslc), or configure with -DHS_ENABLE_VULKAN=OFF")
   endif()
   include(cmake/HsVulkanBackend.cmake)
-  hs_add_vulkan_backend(hs_core)
+  hs_layer(hs_vulkan vulkan SEES core shadow backend vulkan SHADERS)
+  target_link_libraries(hs_vulkan PUBLIC hs_backend)
+  hs_add_vulkan_backend(hs_vulkan)
   message(STATUS "hairshadow: Vulkan backend ON (Vulkan headers ${Vulkan_VERSION}, ${HS_GLSLC_EXECUTABLE})")
 else()
   message(STATUS "hairshadow: Vulkan backend OFF (Vulkan headers found: ${Vulkan_FOUND}, glslc: ${HS_GLSLC_EXECUTABLE}); "
                  "CPU backend only")
 endif()
 
+# Backend selection by name, with the CPU as the fallback of a device backend.
+hs_layer(hs_select select SEES core shadow backend cpu vulkan select)
+target_link_libraries(hs_select PUBLIC hs_backend PRIVATE hs_cpu $<TARGET_NAME_IF_EXISTS:hs_vulkan>)
+
+# Every layer, for the tests and benchmarks, which exercise internals directly.
+add_library(hs_all INTERFACE)
+target_link_libraries(hs_all INTERFACE hs_render hs_select hs_cpu $<TARGET_NAME_IF_EXISTS:hs_vulkan>)
+target_include_directories(hs_all INTERFACE native/src native/include shaders)
+
 # The shared library exports the C API only (hidden visibility plus a version script).
 file(GLOB HS_API_SOURCES CONFIGURE_DEPENDS native/src/api/*.cpp)
 add_library(hairshadow SHARED ${HS_API_SOURCES})
-target_link_libraries(hairshadow PRIVATE hs_core hs_warnings)
+target_link_libraries(hairshadow PRIVATE hs_render hs_select hs_warnings)
+hs_layer_view(hairshadow api SEES core shadow io backend render select api)
 target_include_directories(hairshadow PUBLIC native/include)
 target_compile_definitions(hairshadow PRIVATE HS_BUILDING_LIBRARY)
 set_target_properties(hairshadow PROPERTIES
@@ -83,14 +103,15 @@ if(HS_BUILD_CLI)
   file(GLOB HS_CLI_SOURCES CONFIGURE_DEPENDS native/cli/*.cpp)
   add_executable(hairshadow_cli ${HS_CLI_SOURCES})
   set_target_properties(hairshadow_cli PROPERTIES OUTPUT_NAME hairshadow)
-  target_link_libraries(hairshadow_cli PRIVATE hs_core CLI11::CLI11 hs_warnings)
+  target_link_libraries(hairshadow_cli PRIVATE hs_render hs_select CLI11::CLI11 hs_warnings)
+  hs_layer_view(hairshadow_cli cli SEES core shadow io backend render select)
 endif()
 
 # Micro-benchmarks (Google Benchmark): not run by the tests; `hairshadow bench` times whole builds.
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(hs_microbench bench/microbench.cpp)
-  target_link_libraries(hs_microbench PRIVATE hs_core benchmark::benchmark hs_warnings)
+  target_link_libraries(hs_microbench PRIVATE hs_all benchmark::benchmark hs_warnings)
 else()
   message(STATUS "hairshadow: Google Benchmark not found; hs_microbench is not built")
 endif()
@@ -101,11 +122,16 @@ if(HS_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB HS_TEST_SOURCES CONFIGURE_DEPENDS tests/native/*.cpp)
   add_executable(hs_tests ${HS_TEST_SOURCES})
-  target_link_libraries(hs_tests PRIVATE hs_core hairshadow GTest::gtest GTest::gtest_main hs_warnings ${CMAKE_DL_LIBS})
+  target_link_libraries(hs_tests PRIVATE hs_all hairshadow GTest::gtest GTest::gtest_main hs_warnings ${CMAKE_DL_LIBS})
   target_compile_definitions(hs_tests PRIVATE
     HS_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data"
     HS_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/test_tmp")
   gtest_discover_tests(hs_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+  # The layering: every allowed include compiles in a layer's view, every wrong-way one fails.
+  add_test(NAME layers.include_views
+    COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DVIEWS=${CMAKE_BINARY_DIR}/layers
+            -DSHADERS=${CMAKE_CURRENT_SOURCE_DIR}/shaders -DOUT=${CMAKE_BINARY_DIR}/layer_probes -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/check_layers.cmake)
 
   # The C example doubles as a test that the public header is plain C and the API works from C.
   add_executable(hs_example_minimal examples/minimal.c)

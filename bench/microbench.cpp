@@ -63,7 +63,7 @@ void RasterFragments(benchmark::State& state) {
 BENCHMARK(RasterFragments)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 void Build(benchmark::State& state) {
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   req.hair = {&bench_cloud()};
   req.light.direction = {0.3f, 0.2f, -1.0f};
   req.method = hs::all_methods()[size_t(state.range(0))];
@@ -74,7 +74,7 @@ void Build(benchmark::State& state) {
 BENCHMARK(Build)->DenseRange(0, int(hs::all_methods().size()) - 1)->Unit(benchmark::kMillisecond);
 
 void Lookup(benchmark::State& state) {
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   req.hair = {&bench_cloud()};
   req.light.direction = {0.3f, 0.2f, -1.0f};
   req.method = state.range(0) ? hs::Method::Exact : hs::Method::Dc;

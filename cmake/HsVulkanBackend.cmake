@@ -1,6 +1,7 @@
-# The Vulkan compute backend, added to an existing target (hs_core): its sources, the embedded
-# shaders, and the Vulkan headers. No link to libvulkan: the loader is opened with dlopen at run
-# time (native/src/vulkan/vulkan_loader.cpp), so the library still loads where Vulkan is absent.
+# The Vulkan compute backend's build around its layer target (hs_vulkan, made by hs_layer with the
+# sources of native/src/vulkan): the embedded shaders and the Vulkan headers. No link to libvulkan:
+# the loader is opened with dlopen at run time (native/src/vulkan/vulkan_loader.cpp), so the
+# library still loads where Vulkan is absent.
 #
 #   hs_add_vulkan_backend(<target>)
 
@@ -9,9 +10,6 @@ set(HS_SHADER_DIR "${HS_SOURCE_ROOT}/shaders")
 include("${CMAKE_CURRENT_LIST_DIR}/HsGlslShaders.cmake")
 
 function(hs_add_vulkan_backend target)
-  file(GLOB sources CONFIGURE_DEPENDS "${HS_SOURCE_ROOT}/native/src/vulkan/*.cpp")
-  target_sources(${target} PRIVATE ${sources})
-  target_include_directories(${target} PRIVATE "${HS_SHADER_DIR}")
   if(TARGET Vulkan::Headers)
     target_link_libraries(${target} PRIVATE Vulkan::Headers)
   else()

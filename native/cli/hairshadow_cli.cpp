@@ -15,14 +15,13 @@
 
 #include "core/error.h"
 #include "core/params.h"
-#include "cpu/cpu_backend.h"
 #include "io/exr_io.h"
 #include "io/hair_files.h"
 #include "io/png_io.h"
 #include "io/scene_file.h"
 #include "render/render_files.h"
 #include "render/renderer.h"
-#include "vulkan/shadow_backend.h"
+#include "select/backend_select.h"
 
 namespace {
 
@@ -70,7 +69,7 @@ struct Loaded {
   std::vector<hs::Method> methods;
   std::vector<glm::vec3> samples;  // segment midpoints of every strand
   size_t segments = 0;
-  std::shared_ptr<hs::ShadowBackend> backend;
+  std::shared_ptr<hs::Backend> backend;
 };
 
 Loaded load(const Inputs& in) {
@@ -99,7 +98,7 @@ Loaded load(const Inputs& in) {
     if (glm::length(L.light.direction) == 0.0f) hs::fail(hs::Status::InvalidArgument, "--light-dir must be non-zero");
   }
   L.methods = hs::parse_method_list(in.methods);
-  L.backend = std::make_shared<hs::ShadowBackend>(in.backend);
+  L.backend = hs::create_backend(in.backend);
   for (const hs::Strands& s : L.hair) {
     L.segments += s.segment_count();
     for (size_t k = 0; k + 1 < s.offsets.size(); ++k)
@@ -110,12 +109,12 @@ Loaded load(const Inputs& in) {
 }
 
 hs::VisibilityMap build(const Loaded& L, hs::Method m) {
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   for (const hs::Strands& s : L.hair) req.hair.push_back(&s);
   req.light = L.light;
   req.settings = L.settings;
   req.method = m;
-  return L.backend->build(req);
+  return L.backend->build_visibility(req);
 }
 
 std::string describe(const Loaded& L, const hs::VisibilityMap& map) {
@@ -274,7 +273,7 @@ hs::io::SceneFile load_scene(const SceneInputs& in) {
 
 int run_render(const SceneInputs& in) {
   const hs::io::SceneFile f = load_scene(in);
-  hs::ShadowBackend backend(in.backend);
+  const std::unique_ptr<hs::Backend> backend = hs::create_backend(in.backend);
   // With --repeats the frame is rendered that many times on one backend (pipelines and device
   // built once, as in an interactive session); the last frame is written and reported.
   hs::render::RenderOutput out;
@@ -282,7 +281,7 @@ int run_render(const SceneInputs& in) {
   std::vector<double> frames_ms;
   for (int r = 0; r < in.repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
-    out = backend.render(f.scene, f.render, f.settings);
+    out = hs::render::render(f.scene, f.render, f.settings, *backend);
     frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     frames_ms.push_back(frame_ms);
   }
@@ -310,7 +309,7 @@ int run_render(const SceneInputs& in) {
   if (in.json) {
     j["width"] = out.width, j["height"] = out.height, j["lights"] = f.scene.lights.size();
     j["method"] = f.render.method, j["oit"] = f.render.oit, j["shadow_resolution"] = f.settings.shadow_resolution;
-    j["backend"] = backend.name();
+    j["backend"] = backend->name();
     j["camera_backend"] = out.camera_backend;
     j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
     if (in.repeats > 1) j["frames_ms"] = frames_ms;
@@ -324,7 +323,7 @@ int run_render(const SceneInputs& in) {
   } else {
     std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend (camera view: %s), OIT %s\n",
                 in.scene.c_str(), out.width, out.height, f.scene.lights.size(), f.render.method.c_str(),
-                f.settings.shadow_resolution, backend.name(), out.camera_backend.c_str(), f.render.oit.c_str());
+                f.settings.shadow_resolution, backend->name(), out.camera_backend.c_str(), f.render.oit.c_str());
     for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
     std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
                 "= camera view", out.camera_ms, "= frame", frame_ms);
@@ -351,7 +350,7 @@ int run_render(const SceneInputs& in) {
   if (in.oit_error) {
     hs::RenderSettings sorted = f.render;
     sorted.oit = "sorted";
-    const hs::render::RenderOutput ref = backend.render(f.scene, sorted, f.settings);
+    const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings, *backend);
     const ImageError e = image_error(out, ref);
     if (in.json) {
       j["oit_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
@@ -363,9 +362,9 @@ int run_render(const SceneInputs& in) {
     }
   }
   if (in.cpu_error) {
-    hs::ShadowBackend cpu("cpu");
+    const std::unique_ptr<hs::Backend> cpu = hs::create_backend("cpu");
     const auto t1 = std::chrono::steady_clock::now();
-    const hs::render::RenderOutput ref = cpu.render(f.scene, f.render, f.settings);
+    const hs::render::RenderOutput ref = hs::render::render(f.scene, f.render, f.settings, *cpu);
     const double cpu_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
     const ImageError e = image_error(out, ref);
     if (in.json) {
@@ -388,14 +387,14 @@ int run_export_deep(const SceneInputs& in) {
   if (in.light < 0 || size_t(in.light) >= f.scene.lights.size())
     hs::fail(hs::Status::InvalidArgument, "--light " + std::to_string(in.light) + ": the scene has " +
                                               std::to_string(f.scene.lights.size()) + " light(s)");
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   req.hair = f.scene.hair_pointers();
   req.meshes = f.scene.mesh_pointers();
   req.light = f.scene.lights[size_t(in.light)].view;
   req.settings = f.settings;
   req.method = hs::parse_method(f.render.method);
-  hs::ShadowBackend backend(in.backend);
-  const hs::VisibilityMap map = backend.build(req);
+  const std::unique_ptr<hs::Backend> backend = hs::create_backend(in.backend);
+  const hs::VisibilityMap map = backend->build_visibility(req);
   hs::io::write_deep_exr(in.out, hs::render::deep_visibility_image(map));
   std::printf("wrote %s: light %d, %s, %dx%d deep samples\n", in.out.c_str(), in.light, hs::method_name(map.method),
               map.resolution, map.resolution);

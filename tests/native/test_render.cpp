@@ -20,6 +20,12 @@ namespace {
 
 using hs_test::make_sheet;
 
+// The frames of these tests run on the CPU backend, the reference.
+hs::render::RenderOutput render_cpu(const hs::Scene& scene, const hs::RenderSettings& rs, const hs::Settings& st) {
+  hs::cpu::CpuBackend cpu;
+  return hs::render::render(scene, rs, st, cpu);
+}
+
 std::string tmp_path(const std::string& name) {
   std::filesystem::create_directories(HS_TEST_TMP_DIR);
   return std::string(HS_TEST_TMP_DIR) + "/render_" + name;
@@ -98,7 +104,7 @@ TEST(Render, StrandShadowLandsWhereGeometrySays) {
   rs.width = rs.height = 200;
   hs::Settings st;
   st.shadow_resolution = 256;
-  const hs::render::RenderOutput out = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput out = render_cpu(scene, rs, st);
   // Scan the middle row: the darkest ground pixel in visibility must sit at x = 0.5 m.
   const int row = 100, expected_col = column_of(0.5f, 2.0f, 200);
   int darkest = -1;
@@ -124,7 +130,7 @@ TEST(Render, MeshBetweenLightAndHairDarkensExactlyTheHairBehindIt) {
   hs::Strands sheet = make_sheet(0.0f, 0.5f, 0.01f, 0.002f, 0.8f, 0.5f, 11);
   hs::Mesh occluder = quad(-0.25f, 0.25f, -0.6f, 0.6f, 0.3f);
   for (hs::Method m : hs::all_methods()) {
-    hs::cpu::BuildRequest req;
+    hs::BuildRequest req;
     req.hair = {&sheet};
     req.meshes = {&occluder};
     req.light.type = hs::LightType::Sun;
@@ -159,16 +165,16 @@ TEST(Render, RayVisibilityFlags) {
   hs::Settings st;
   st.shadow_resolution = 128;
   const size_t on_strand = 50 * 100 + 50, in_shadow = 50 * 100 + size_t(column_of(0.5f, 2.0f, 100));
-  const hs::render::RenderOutput both = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput both = render_cpu(scene, rs, st);
   EXPECT_GT(both.hair_alpha[on_strand], 0.3f);  // a 1-pixel-wide strand on a pixel border: about half
   EXPECT_LT(both.visibility[in_shadow], 0.5f);
   scene.hair[0].visible_camera = false;
-  const hs::render::RenderOutput hidden = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput hidden = render_cpu(scene, rs, st);
   EXPECT_EQ(hidden.hair_alpha[on_strand], 0.0f);
   EXPECT_EQ(hidden.visibility[in_shadow], both.visibility[in_shadow]);  // the same map, the same shadow
   scene.hair[0].visible_camera = true;
   scene.hair[0].casts_shadow = false;
-  const hs::render::RenderOutput no_shadow = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput no_shadow = render_cpu(scene, rs, st);
   EXPECT_GT(no_shadow.hair_alpha[on_strand], 0.3f);
   EXPECT_EQ(no_shadow.visibility[in_shadow], 1.0f);
 }
@@ -193,9 +199,9 @@ TEST(Render, ClusteredOitMatchesTheSortedReference) {
   hs::Settings st;
   st.shadow_resolution = 256;
   rs.oit = "sorted";
-  const hs::render::RenderOutput ref = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput ref = render_cpu(scene, rs, st);
   rs.oit = "clustered";
-  const hs::render::RenderOutput out = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput out = render_cpu(scene, rs, st);
   double sum = 0.0, worst = 0.0;
   size_t n = 0, covered = 0;
   for (size_t p = 0; p < ref.hair_alpha.size(); ++p) {
@@ -232,7 +238,7 @@ TEST(Render, SubPixelStrandCoverageIsProportionalToWidth) {
     scene.has_camera = true;
     hs::RenderSettings rs;
     rs.width = rs.height = 200;
-    const hs::render::RenderOutput out = hs::render::render(scene, rs, hs::Settings{});
+    const hs::render::RenderOutput out = render_cpu(scene, rs, hs::Settings{});
     double sum = 0.0;
     for (int row = 0; row < 200; ++row) sum += out.hair_alpha[size_t(row) * 200 + 100];
     return sum;
@@ -260,7 +266,7 @@ TEST(Render, ExrChannelsAndAttributesRoundTrip) {
   rs.height = 48;
   hs::Settings st;
   st.shadow_resolution = 128;
-  const hs::render::RenderOutput out = hs::render::render(scene, rs, st);
+  const hs::render::RenderOutput out = render_cpu(scene, rs, st);
   const std::string path = tmp_path("roundtrip.exr");
   hs::io::write_exr(path, hs::render::render_image(out, {{"hairshadow/method", std::string("dc")}, {"hairshadow/k", 4}}));
   const hs::io::FlatImage back = hs::io::read_exr(path);
@@ -297,7 +303,7 @@ TEST(Render, DeepExportRoundTripsTheVisibilityFunction) {
   hs::Strands cloud = scaled(hs_test::make_cloud(200, 10, 3, 0.002f, 0.6f), 0.2f);
   hs::Mesh floor = quad(-0.5f, 0.5f, -0.5f, 0.5f, -0.35f);
   for (hs::Method m : {hs::Method::Dc, hs::Method::Exact, hs::Method::Dom, hs::Method::Uniform}) {
-    hs::cpu::BuildRequest req;
+    hs::BuildRequest req;
     req.hair = {&cloud};
     req.meshes = {&floor};
     req.light.direction = {0.1f, 0.2f, -1.0f};
@@ -370,10 +376,10 @@ TEST(Render, HairColourFollowsCyclesPrincipledHair) {
 
 TEST(Render, RefusesEmptyScenesAndMissingCameras) {
   hs::Scene scene;
-  EXPECT_THROW(hs::render::render(scene, hs::RenderSettings{}, hs::Settings{}), hs::Error);
+  EXPECT_THROW(render_cpu(scene, hs::RenderSettings{}, hs::Settings{}), hs::Error);
   scene.hair.push_back(hair_object(make_sheet(0.0f, 0.3f, 0.05f, 0.002f, 0.7f)));
   try {
-    hs::render::render(scene, hs::RenderSettings{}, hs::Settings{});
+    render_cpu(scene, hs::RenderSettings{}, hs::Settings{});
     FAIL() << "a scene without a camera must be refused";
   } catch (const hs::Error& e) {
     EXPECT_NE(std::string(e.what()).find("camera"), std::string::npos) << e.what();

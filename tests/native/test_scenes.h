@@ -124,7 +124,7 @@ inline hs::Settings settings(int resolution, float kernel_width = 1.0f) {
 
 inline hs::VisibilityMap build(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
                                const hs::Settings& st, hs::Method method) {
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   req.hair = hair;
   req.light = light;
   req.settings = st;

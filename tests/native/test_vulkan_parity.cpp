@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,9 +33,10 @@
 #include "shadow/method.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"
-#include "render/camera_frame.h"
+#include "backend/camera_frame.h"
+#include "cpu/cpu_backend.h"
 #include "render/renderer.h"
-#include "vulkan/shadow_backend.h"
+#include "select/backend_select.h"
 #include "vulkan/vulkan_backend.h"
 #include "vulkan/vulkan_check.h"
 #include "vulkan/vulkan_device.h"
@@ -44,6 +46,26 @@ namespace {
 
 using hs::Method;
 using hs::VisibilityMap;
+
+// Maps built by the CPU backend, the camera view by `camera` (a test's own choice of backend).
+class CpuMapsCameraBy final : public hs::Backend {
+ public:
+  using CameraView = std::function<void(const hs::CameraFrame&, const std::atomic<bool>*, hs::CameraImages&)>;
+  explicit CpuMapsCameraBy(CameraView camera) : camera_(std::move(camera)) {}
+  const char* name() const override { return "cpu"; }
+  VisibilityMap build_visibility(const hs::BuildRequest& r) override { return hs::cpu::build_visibility(r); }
+  void camera_view(const hs::CameraFrame& f, const std::atomic<bool>* c, hs::CameraImages& out) override {
+    camera_(f, c, out);
+  }
+
+ private:
+  CameraView camera_;
+};
+
+hs::render::RenderOutput render_on_cpu(const hs::Scene& scene, const hs::RenderSettings& rs, const hs::Settings& st) {
+  hs::cpu::CpuBackend cpu;
+  return hs::render::render(scene, rs, st, cpu);
+}
 
 // Sets (or, with nullptr, unsets) an environment variable for one scope and restores it after.
 class ScopedEnv {
@@ -92,9 +114,9 @@ hs::vk::VulkanBackend* shared_backend(std::string* why_not = nullptr) {
   hs::vk::VulkanBackend* vulkan = shared_backend(&why_no_vulkan); \
   if (!vulkan) GTEST_SKIP() << "no Vulkan device (" << why_no_vulkan << "); install mesa-vulkan-drivers"
 
-hs::cpu::BuildRequest request(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
+hs::BuildRequest request(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
                               const hs::Settings& st, Method method) {
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   req.hair = hair;
   req.light = light;
   req.settings = st;
@@ -252,7 +274,7 @@ void check_all_methods(const char* scene, const std::vector<const hs::Strands*>&
                        const std::vector<const hs::Mesh*>& meshes, const hs::Light& light, hs::Settings st,
                        const std::vector<glm::vec3>& receivers, hs::vk::VulkanBackend& vulkan) {
   for (Method m : hs::all_methods()) {
-    hs::cpu::BuildRequest req = request(hair, light, st, m);
+    hs::BuildRequest req = request(hair, light, st, m);
     req.meshes = meshes;
     const VisibilityMap cpu = hs::cpu::build_visibility(req);
     const VisibilityMap gpu = vulkan.build_visibility(req);
@@ -307,7 +329,7 @@ TEST(VulkanParity, ThroughStagingBuffers) {
   const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.1f, -1.0f)));
   ScopedEnv unmapped("HS_VULKAN_FAULT", "unmapped-device-memory");
   for (Method m : {Method::Dc, Method::Exact}) {
-    hs::cpu::BuildRequest req = request({&cloud}, light, hs_test::settings(48, 0.75f), m);
+    hs::BuildRequest req = request({&cloud}, light, hs_test::settings(48, 0.75f), m);
     req.meshes = {&ground};
     expect_parity((std::string("staging 48 ") + hs::method_name(m)).c_str(), vulkan->build_visibility(req),
                   hs::cpu::build_visibility(req), hs_test::segment_midpoints(cloud));
@@ -338,7 +360,7 @@ TEST(VulkanParity, SintelDc) {
   st.shadow_resolution = 128;
   std::vector<glm::vec3> rx = hs_test::segment_midpoints(hair);
   rx.resize(std::min<size_t>(rx.size(), 20000));
-  const hs::cpu::BuildRequest req = request({&hair}, light, st, Method::Dc);
+  const hs::BuildRequest req = request({&hair}, light, st, Method::Dc);
   const VisibilityMap cpu = hs::cpu::build_visibility(req);
   const VisibilityMap gpu = vulkan->build_visibility(req);
   expect_parity("half sintel 128 dc", gpu, cpu, rx);
@@ -352,7 +374,7 @@ TEST(VulkanErrors, SameRefusalsAsTheCpu) {
   SKIP_WITHOUT_VULKAN();
   const hs::Strands cloud = hs_test::make_cloud(50, 8, 3, 0.004f, 0.6f);
   const hs::Light light = hs_test::sun(glm::vec3(0, 0, -1));
-  const auto status_of = [&](const hs::cpu::BuildRequest& req) {
+  const auto status_of = [&](const hs::BuildRequest& req) {
     try {
       vulkan->build_visibility(req);
     } catch (const hs::Error& e) {
@@ -374,7 +396,7 @@ TEST(VulkanErrors, SameRefusalsAsTheCpu) {
   st.memory_limit_mb = 16;
   EXPECT_EQ(status_of(request({&cloud}, light, st, Method::Dc)), hs::Status::OutOfMemory);
   std::atomic<bool> cancel{true};
-  hs::cpu::BuildRequest req = request({&cloud}, light, hs_test::settings(64), Method::Dc);
+  hs::BuildRequest req = request({&cloud}, light, hs_test::settings(64), Method::Dc);
   req.cancel = &cancel;
   EXPECT_EQ(status_of(req), hs::Status::Cancelled);
 }
@@ -466,7 +488,7 @@ TEST(VulkanFaults, DeviceLostFallsBackToTheCpu) {
     ScopedEnv fault("HS_VULKAN_FAULT", "device-lost");
     EXPECT_THROW(vulkan->build_visibility(request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)),
                                                   hs_test::settings(32), Method::Depth)),
-                 hs::vk::DeviceLostError);
+                 hs::DeviceLostError);
   }
   HSContext ctx = nullptr;
   ASSERT_EQ(hsContextCreate("vulkan", &ctx), HS_OK);
@@ -525,7 +547,7 @@ size_t resident_kib() {
 TEST(VulkanLifetime, HundredContextsWithoutLeaks) {
   SKIP_WITHOUT_VULKAN();
   const hs::Strands cloud = hs_test::make_cloud(40, 8, 3, 0.004f, 0.6f);
-  const hs::cpu::BuildRequest req =
+  const hs::BuildRequest req =
       request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), hs_test::settings(32), Method::Depth);
   const int64_t live0 = hs::vk::live_objects();
   const size_t fds0 = open_fds();
@@ -573,7 +595,7 @@ void expect_same_binning(const char* what, const std::vector<const hs::Strands*>
   ASSERT_EQ(gpu.points.size(), cpu.points().size());
   double worst = 0.0;
   for (size_t i = 0; i < gpu.points.size(); ++i) {
-    const hs::cpu::ProjectedPoint &g = gpu.points[i], &c = cpu.points()[i];
+    const hs::gpu::GpuPoint &g = gpu.points[i], &c = cpu.points()[i];
     const float d[6] = {g.x - c.x, g.y - c.y, g.depth - c.depth, g.inv_z - c.inv_z, g.width - c.width,
                         g.opacity - c.opacity};
     const float scale[6] = {std::fabs(c.x) + 1.0f, std::fabs(c.y) + 1.0f, 1.0f, std::fabs(c.inv_z) + 1.0f,
@@ -623,7 +645,7 @@ TEST(VulkanBinning, SameListsAsTheCpu) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The camera view: render::cpu_camera_passes against VulkanBackend::camera_passes on the same
+// The camera view: the CPU backend's camera view against VulkanBackend::camera_view on the same
 // frame (the same light maps, built on the CPU, so only the camera passes differ), per pixel and
 // per channel (RGBA, Z, HairAlpha, HairVisibility).
 //
@@ -681,12 +703,10 @@ ImageParity compare_images(const hs::render::RenderOutput& gpu, const hs::render
 void expect_camera_parity(const char* what, const hs::Scene& scene, const hs::RenderSettings& rs,
                           const hs::Settings& st, hs::vk::VulkanBackend& vulkan) {
   SCOPED_TRACE(what);
-  const hs::render::RenderOutput cpu = hs::render::render(scene, rs, st);
-  const hs::render::RenderOutput gpu = hs::render::render(
-      scene, rs, st, nullptr, {},
-      [&](const hs::render::CameraFrame& f, const std::atomic<bool>* c, hs::render::RenderOutput& out) {
-        vulkan.camera_passes(f, c, out);
-      });
+  const hs::render::RenderOutput cpu = render_on_cpu(scene, rs, st);
+  CpuMapsCameraBy camera_on_device(
+      [&](const hs::CameraFrame& f, const std::atomic<bool>* c, hs::CameraImages& out) { vulkan.camera_view(f, c, out); });
+  const hs::render::RenderOutput gpu = hs::render::render(scene, rs, st, camera_on_device);
   EXPECT_EQ(cpu.camera_backend, "cpu");
   EXPECT_EQ(gpu.camera_backend, "vulkan");
   const ImageParity p = compare_images(gpu, cpu);
@@ -815,7 +835,7 @@ TEST(VulkanCamera, MeshesOnlyAndOrthographic) {
 }
 
 // Blending by a method the device's resolve does not read (the C API accepts any method as `oit`)
-// is refused by the device and done by the CPU, through ShadowBackend, with the same image.
+// is refused by the device and done by the CPU, through the selected backend, with the same image.
 TEST(VulkanCamera, OtherBlendingMethodsRunOnTheCpu) {
   SKIP_WITHOUT_VULKAN();
   const hs::Scene scene = camera_scene();
@@ -824,16 +844,16 @@ TEST(VulkanCamera, OtherBlendingMethodsRunOnTheCpu) {
   rs.oit = "uniform";
   hs::Settings st;
   st.shadow_resolution = 48;
-  hs::ShadowBackend gpu_backend("vulkan"), cpu_backend("cpu");
-  const hs::render::RenderOutput gpu = gpu_backend.render(scene, rs, st);
-  const hs::render::RenderOutput cpu = cpu_backend.render(scene, rs, st);
+  const std::unique_ptr<hs::Backend> gpu_backend = hs::create_backend("vulkan"), cpu_backend = hs::create_backend("cpu");
+  const hs::render::RenderOutput gpu = hs::render::render(scene, rs, st, *gpu_backend);
+  const hs::render::RenderOutput cpu = hs::render::render(scene, rs, st, *cpu_backend);
   EXPECT_EQ(gpu.camera_backend, "cpu");
   const ImageParity p = compare_images(gpu, cpu);  // maps from the device, camera view on the CPU
   EXPECT_LE(double(p.outliers), 0.005 * double(p.covered));
   EXPECT_LT(p.mean, 1e-4);
 }
 
-// A whole frame on the Vulkan backend (maps built on the device too) through ShadowBackend, as the
+// A whole frame on the Vulkan backend (maps built on the device too) through the selected backend, as the
 // CLI and the C API run it, against the CPU backend: the same bounds.
 TEST(VulkanCamera, WholeFrameThroughTheBackend) {
   SKIP_WITHOUT_VULKAN();
@@ -843,12 +863,12 @@ TEST(VulkanCamera, WholeFrameThroughTheBackend) {
   rs.height = 64;
   hs::Settings st;
   st.shadow_resolution = 96;
-  hs::ShadowBackend gpu_backend("vulkan"), cpu_backend("cpu");
+  const std::unique_ptr<hs::Backend> gpu_backend = hs::create_backend("vulkan"), cpu_backend = hs::create_backend("cpu");
   for (const char* method : {"dc", "exact"}) {  // texel maps and exact's lists, kept on the device
     SCOPED_TRACE(method);
     rs.method = method;
-    const hs::render::RenderOutput gpu = gpu_backend.render(scene, rs, st);
-    const hs::render::RenderOutput cpu = cpu_backend.render(scene, rs, st);
+    const hs::render::RenderOutput gpu = hs::render::render(scene, rs, st, *gpu_backend);
+    const hs::render::RenderOutput cpu = hs::render::render(scene, rs, st, *cpu_backend);
     EXPECT_EQ(gpu.camera_backend, "vulkan");
     ASSERT_EQ(gpu.shadow_stats.size(), 2u);
     EXPECT_EQ(gpu.shadow_stats[0].backend, "vulkan");
@@ -871,7 +891,7 @@ TEST(VulkanCamera, WholeFrameThroughTheBackend) {
 TEST(VulkanFaults, LoopsEndedEarlyAreRefused) {
   SKIP_WITHOUT_VULKAN();
   const hs::Strands cloud = hs_test::make_cloud(100, 8, 3, 0.004f, 0.6f);
-  const hs::cpu::BuildRequest req = request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), hs_test::settings(32), Method::Dc);
+  const hs::BuildRequest req = request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), hs_test::settings(32), Method::Dc);
   {
     ScopedEnv cut("HS_VULKAN_FAULT", "loops-cut");
     try {
@@ -886,17 +906,16 @@ TEST(VulkanFaults, LoopsEndedEarlyAreRefused) {
     rs.width = 32, rs.height = 24;
     hs::Settings st;
     st.shadow_resolution = 32;
-    const hs::render::RenderOutput out = hs::render::render(
-        scene, rs, st, nullptr, {}, [&](const hs::render::CameraFrame& f, const std::atomic<bool>* c,
-                                        hs::render::RenderOutput& o) {
-          try {
-            vulkan->camera_passes(f, c, o);
-            ADD_FAILURE() << "expected Unsupported from the camera passes";
-          } catch (const hs::Error& e) {
-            EXPECT_EQ(e.status(), hs::Status::Unsupported) << e.what();
-            hs::render::cpu_camera_passes(f, c, o);
-          }
-        });
+    CpuMapsCameraBy camera_refused([&](const hs::CameraFrame& f, const std::atomic<bool>* c, hs::CameraImages& o) {
+      try {
+        vulkan->camera_view(f, c, o);
+        ADD_FAILURE() << "expected Unsupported from the camera passes";
+      } catch (const hs::Error& e) {
+        EXPECT_EQ(e.status(), hs::Status::Unsupported) << e.what();
+        hs::cpu::camera_view(f, c, o);
+      }
+    });
+    const hs::render::RenderOutput out = hs::render::render(scene, rs, st, camera_refused);
     EXPECT_EQ(out.camera_backend, "cpu");
   }
   EXPECT_NO_THROW(vulkan->build_visibility(req));  // and the backend is fine afterwards
@@ -911,41 +930,41 @@ TEST(VulkanParity, Skipped) { GTEST_SKIP() << "built without the Vulkan backend 
 #endif
 
 // ---------------------------------------------------------------------------------------------
-// Backend selection by name (vulkan/shadow_backend.h), in builds with and without Vulkan.
+// Backend selection by name (select/backend_select.h), in builds with and without Vulkan.
+#include "select/backend_select.h"
 #include "test_scenes.h"
-#include "vulkan/shadow_backend.h"
 
 TEST(VulkanBackendChoice, ByName) {
-  EXPECT_STREQ(hs::ShadowBackend("cpu").name(), "cpu");
+  EXPECT_STREQ(hs::create_backend("cpu")->name(), "cpu");
   try {
-    hs::ShadowBackend("metal");
+    hs::create_backend("metal");
     ADD_FAILURE() << "expected InvalidArgument";
   } catch (const hs::Error& e) {
     EXPECT_EQ(e.status(), hs::Status::InvalidArgument);
     EXPECT_NE(std::string(e.what()).find("unknown backend 'metal'"), std::string::npos) << e.what();
   }
   // "auto": a GPU through Vulkan, else the CPU (lavapipe is no GPU).
-  const std::string chosen = hs::ShadowBackend("auto").name();
+  const std::string chosen = hs::create_backend("auto")->name();
   EXPECT_TRUE(chosen == "cpu" || chosen == "vulkan") << chosen;
   // "vulkan": Vulkan where a device exists, else Unsupported naming Vulkan.
   try {
-    hs::ShadowBackend forced("vulkan");
-    EXPECT_STREQ(forced.name(), "vulkan");
-    hs::cpu::BuildRequest req;
+    const std::unique_ptr<hs::Backend> forced = hs::create_backend("vulkan");
+    EXPECT_STREQ(forced->name(), "vulkan");
+    hs::BuildRequest req;
     const hs::Strands cloud = hs_test::make_cloud(40, 8, 3, 0.004f, 0.6f);
     req.hair = {&cloud};
     req.light = hs_test::sun(glm::vec3(0, 0, -1));
     req.settings = hs_test::settings(32);
     req.method = hs::Method::Dc;
-    EXPECT_EQ(forced.build(req).stats.backend, "vulkan");
+    EXPECT_EQ(forced->build_visibility(req).stats.backend, "vulkan");
 #if HS_HAVE_VULKAN
     // A lost device: the build is redone on the CPU, and the backend stays there.
     setenv("HS_VULKAN_FAULT", "device-lost", 1);
-    const hs::VisibilityMap map = forced.build(req);
+    const hs::VisibilityMap map = forced->build_visibility(req);
     unsetenv("HS_VULKAN_FAULT");
     EXPECT_EQ(map.stats.backend, "cpu");
     EXPECT_EQ(map.stats.geometry_passes, 4);
-    EXPECT_STREQ(forced.name(), "cpu");
+    EXPECT_STREQ(forced->name(), "cpu");
 #endif
   } catch (const hs::Error& e) {
     EXPECT_EQ(e.status(), hs::Status::Unsupported);

@@ -19,11 +19,10 @@
 #include "core/params.h"
 #include "core/error.h"
 #include "core/scene.h"
-#include "cpu/cpu_backend.h"
 #include "render/camera.h"
 #include "render/renderer.h"
+#include "select/backend_select.h"
 #include "shadow/visibility_map.h"
-#include "vulkan/shadow_backend.h"
 
 static_assert(int(hs::Status::Internal) == HS_ERROR_INTERNAL, "hs::Status mirrors HSStatus");
 static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors HSLightType");
@@ -31,7 +30,7 @@ static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors 
 struct HSContextImpl {
   std::mutex mutex;  // one caller at a time; cancel does not take it
   std::atomic<bool> cancel{false};
-  std::unique_ptr<hs::ShadowBackend> shadow;  // cpu or vulkan; a lost device moves it to the CPU
+  std::unique_ptr<hs::Backend> backend;  // cpu or vulkan; a lost device moves it to the CPU
   hs::Settings settings;
   hs::Scene scene;
 };
@@ -298,7 +297,7 @@ HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
   auto ctx = std::make_unique<HSContextImpl>();
   // "vulkan" throws Unsupported when the backend is not built in or there is no loader or device;
   // "auto" takes a discrete or integrated GPU, else the CPU (saying so once on stderr).
-  ctx->shadow = std::make_unique<hs::ShadowBackend>(name);
+  ctx->backend = hs::create_backend(name);
   register_handle(ctx.get());
   *out_context = ctx.release();
   HS_CATCH
@@ -314,7 +313,7 @@ HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name) {
   HS_TRY
   check_handle(context, "context");
   check_pointer(out_name, "out_name");
-  *out_name = context->shadow->name();
+  *out_name = context->backend->name();
   HS_CATCH
 }
 
@@ -506,7 +505,7 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
   if (light_index >= context->scene.lights.size())
     hs::fail(hs::Status::InvalidOperation, "light index " + std::to_string(light_index) + " was not added (" +
                                                std::to_string(context->scene.lights.size()) + " lights)");
-  hs::cpu::BuildRequest req;
+  hs::BuildRequest req;
   req.hair = context->scene.hair_pointers();
   req.meshes = context->scene.mesh_pointers();
   req.light = context->scene.lights[light_index].view;
@@ -515,7 +514,7 @@ HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const
   req.cancel = &context->cancel;
   context->cancel.store(false);
   auto vis = std::make_unique<HSVisibilityImpl>();
-  vis->map = context->shadow->build(req);
+  vis->map = context->backend->build_visibility(req);
   vis->threads = context->settings.threads;
   register_handle(vis.get());
   *out_visibility = vis.release();
@@ -619,7 +618,7 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
   std::lock_guard<std::mutex> lock(context->mutex);
   context->cancel.store(false);
   auto image = std::make_unique<HSImageImpl>();
-  image->output = context->shadow->render(context->scene, rs, context->settings, &context->cancel);
+  image->output = hs::render::render(context->scene, rs, context->settings, *context->backend, &context->cancel);
   register_handle(image.get());
   *out_image = image.release();
   HS_CATCH

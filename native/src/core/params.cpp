@@ -3,7 +3,6 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "cpu/cpu_backend.h"
 
 namespace hs {
 namespace {
@@ -45,6 +44,31 @@ const Param& find(const std::string& name) {
 
 }  // namespace
 
+void validate_settings(const Settings& s) {
+  const auto need = [](bool ok, const std::string& msg) {
+    if (!ok) fail(Status::InvalidArgument, msg);
+  };
+  need(s.shadow_resolution >= kMinShadowResolution && s.shadow_resolution <= kMaxShadowResolution,
+       "shadow_resolution " + std::to_string(s.shadow_resolution) + " is out of range [" +
+           std::to_string(kMinShadowResolution) + ", " + std::to_string(kMaxShadowResolution) + "]");
+  need(s.clusters >= 1 && s.clusters <= kMaxClusters, "clusters must be in [1, 8]");
+  need(s.uniform_bins >= 1 && s.uniform_bins <= kMaxSlices, "uniform_bins must be in [1, 256]");
+  need(s.osm_slices >= 1 && s.osm_slices <= kMaxSlices, "osm_slices must be in [1, 256]");
+  need(s.dom_layers >= 1 && s.dom_layers <= kMaxClusters, "dom_layers must be in [1, 8]");
+  need(std::isfinite(s.dom_exponent) && s.dom_exponent >= 0.1f && s.dom_exponent <= 10.0f,
+       "dom_exponent must be in [0.1, 10]");
+  need(std::isfinite(s.kernel_width) && s.kernel_width > 0.0f && s.kernel_width <= 64.0f,
+       "kernel_width must be in (0, 64] texels");
+  need(std::isfinite(s.receiver_bias) && s.receiver_bias >= 0.0f && s.receiver_bias < 1.0f,
+       "receiver_bias must be in [0, 1)");
+  need(std::isfinite(s.mesh_bias) && s.mesh_bias >= 0.0f && s.mesh_bias < 1.0f, "mesh_bias must be in [0, 1)");
+  need(std::isfinite(s.init_scale) && s.init_scale > 0.0f && s.init_scale <= 1.0f, "init_scale must be in (0, 1]");
+  need(std::isfinite(s.opacity_scale) && s.opacity_scale >= 0.0f && s.opacity_scale <= 1000.0f,
+       "opacity_scale must be in [0, 1000]");
+  need(s.threads >= 0 && s.threads <= 1024, "threads must be in [0, 1024]");
+  need(s.memory_limit_mb >= 16 && s.memory_limit_mb <= (int64_t(1) << 24), "memory_limit_mb must be in [16, 2^24]");
+}
+
 void set_param(Settings& settings, const std::string& name, double value, bool as_int) {
   const Param& p = find(name);
   if (!std::isfinite(value)) fail(Status::InvalidArgument, "parameter '" + name + "' must be finite");
@@ -63,7 +87,7 @@ void set_param(Settings& settings, const std::string& name, double value, bool a
   } else {
     next.*p.f = float(value);
   }
-  cpu::validate_settings(next);
+  validate_settings(next);
   settings = next;
 }
 

@@ -15,4 +15,7 @@ void set_param(Settings& settings, const std::string& name, double value, bool a
 double get_param(const Settings& settings, const std::string& name, bool as_int);
 std::vector<std::string> param_names();
 
+// Checks every range of `settings` (the API, the CLI and both backends). Throws InvalidArgument.
+void validate_settings(const Settings& settings);
+
 }  // namespace hs

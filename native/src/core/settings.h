@@ -1,5 +1,5 @@
 // Settings shared by every shadow method and both backends. Names match the C API's
-// hsContextSet{Int,Float} parameter names (see api/params.cpp).
+// hsContextSet{Int,Float} parameter names (see core/params.cpp).
 #pragma once
 
 #include <cstdint>

@@ -48,4 +48,15 @@ void validate(const Strands& strands, const std::string& what) {
   }
 }
 
+std::vector<uint32_t> segment_first_points(const std::vector<const Strands*>& hair) {
+  std::vector<uint32_t> out;
+  size_t base = 0;
+  for (const Strands* s : hair) {
+    for (size_t k = 0; k + 1 < s->offsets.size(); ++k)
+      for (uint32_t i = s->offsets[k]; i + 1 < s->offsets[k + 1]; ++i) out.push_back(uint32_t(base + i));
+    base += s->point_count();
+  }
+  return out;
+}
+
 }  // namespace hs

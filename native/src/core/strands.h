@@ -32,4 +32,8 @@ struct Strands {
 // (e.g. the file name).
 void validate(const Strands& strands, const std::string& what);
 
+// The segments of a set of strands as first-point indices into their concatenated point arrays
+// (segment i joins points p and p + 1): the topology both backends rasterize.
+std::vector<uint32_t> segment_first_points(const std::vector<const Strands*>& hair);
+
 }  // namespace hs

@@ -219,13 +219,6 @@ void build_exact(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMa
 
 }  // namespace
 
-void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
-  if (bytes > limit)
-    fail(Status::OutOfMemory, std::string(what) + " needs " + std::to_string(bytes >> 20) +
-                                  " MiB, over memory_limit_mb (" + std::to_string(limit >> 20) +
-                                  " MiB); lower shadow_resolution");
-}
-
 std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias) {
   std::vector<glm::vec3> positions;
   std::vector<uint32_t> indices;
@@ -235,8 +228,7 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
     for (uint32_t i : m->indices) indices.push_back(base + i);
   }
   const RasterProjection proj = view.raster_projection();
-  // Geometry between a perspective light and its near plane still occludes: clip only at the light.
-  const float clip_z = 1e-6f * std::max(1.0f, std::fabs(proj.far_z));
+  const float clip_z = light_mesh_clip_z(proj.far_z);
   const std::vector<SurfaceSample> s = rasterize_triangles(positions, indices, proj, clip_z, false);
   std::vector<float> depth(s.size());
   for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? 3.0e38f : s[i].depth + bias;
@@ -254,63 +246,6 @@ void run_method_passes(PassRunner& run, Method method, const Settings& st, uint6
     case Method::Depth: build_depth(run, n_texels, budget, map); break;
     case Method::Exact: build_exact(run, n_texels, budget, map); break;
   }
-}
-
-void check_casters(const std::vector<const Strands*>& hair) {
-  bool casts = false;
-  size_t segments = 0;
-  for (const Strands* s : hair) casts = casts || s->has_nonzero_segment(), segments += s->segment_count();
-  if (segments > 0 && !casts)
-    fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every segment has zero length)");
-}
-
-void validate_settings(const Settings& s) {
-  const auto need = [](bool ok, const std::string& msg) {
-    if (!ok) fail(Status::InvalidArgument, msg);
-  };
-  need(s.shadow_resolution >= kMinShadowResolution && s.shadow_resolution <= kMaxShadowResolution,
-       "shadow_resolution " + std::to_string(s.shadow_resolution) + " is out of range [" +
-           std::to_string(kMinShadowResolution) + ", " + std::to_string(kMaxShadowResolution) + "]");
-  need(s.clusters >= 1 && s.clusters <= kMaxClusters, "clusters must be in [1, 8]");
-  need(s.uniform_bins >= 1 && s.uniform_bins <= kMaxSlices, "uniform_bins must be in [1, 256]");
-  need(s.osm_slices >= 1 && s.osm_slices <= kMaxSlices, "osm_slices must be in [1, 256]");
-  need(s.dom_layers >= 1 && s.dom_layers <= kMaxClusters, "dom_layers must be in [1, 8]");
-  need(std::isfinite(s.dom_exponent) && s.dom_exponent >= 0.1f && s.dom_exponent <= 10.0f,
-       "dom_exponent must be in [0.1, 10]");
-  need(std::isfinite(s.kernel_width) && s.kernel_width > 0.0f && s.kernel_width <= 64.0f,
-       "kernel_width must be in (0, 64] texels");
-  need(std::isfinite(s.receiver_bias) && s.receiver_bias >= 0.0f && s.receiver_bias < 1.0f,
-       "receiver_bias must be in [0, 1)");
-  need(std::isfinite(s.mesh_bias) && s.mesh_bias >= 0.0f && s.mesh_bias < 1.0f, "mesh_bias must be in [0, 1)");
-  need(std::isfinite(s.init_scale) && s.init_scale > 0.0f && s.init_scale <= 1.0f, "init_scale must be in (0, 1]");
-  need(std::isfinite(s.opacity_scale) && s.opacity_scale >= 0.0f && s.opacity_scale <= 1000.0f,
-       "opacity_scale must be in [0, 1000]");
-  need(s.threads >= 0 && s.threads <= 1024, "threads must be in [0, 1024]");
-  need(s.memory_limit_mb >= 16 && s.memory_limit_mb <= (int64_t(1) << 24), "memory_limit_mb must be in [16, 2^24]");
-}
-
-PreparedRequest prepare_request(const BuildRequest& req) {
-  PreparedRequest p;
-  p.settings = req.settings;
-  if (req.light.kernel_width > 0.0f) p.settings.kernel_width = req.light.kernel_width;  // per-light softness
-  validate_settings(p.settings);
-  p.resolution = req.light.shadow_resolution > 0 ? req.light.shadow_resolution : p.settings.shadow_resolution;
-  if (p.resolution < kMinShadowResolution || p.resolution > kMaxShadowResolution)
-    fail(Status::InvalidArgument, "light shadow_resolution " + std::to_string(p.resolution) + " is out of range [" +
-                                      std::to_string(kMinShadowResolution) + ", " +
-                                      std::to_string(kMaxShadowResolution) + "]");
-  p.memory_limit = uint64_t(p.settings.memory_limit_mb) << 20;
-  check_casters(req.hair);
-  return p;
-}
-
-LightView fit_light_view(const BuildRequest& req, int resolution) {
-  std::vector<glm::vec3> casters;
-  size_t n = 0;
-  for (const Strands* s : req.hair) n += s->point_count();
-  casters.reserve(n);
-  for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
-  return LightView::fit(req.light, casters, resolution);
 }
 
 VisibilityMap build_visibility(const BuildRequest& req) {

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <atomic>
-#include <chrono>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -12,15 +11,11 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "core/timing.h"
 #include "cpu/segment_raster.h"
 #include "shadow/visibility_map.h"
 
 namespace hs::cpu {
-
-using Clock = std::chrono::steady_clock;
-inline double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 class PassRunner {
  public:

@@ -31,17 +31,6 @@ bool segment_tile_range(const ProjectedPoint& a, const ProjectedPoint& b, float 
 
 }  // namespace
 
-std::vector<uint32_t> segment_first_points(const std::vector<const Strands*>& hair) {
-  std::vector<uint32_t> out;
-  size_t base = 0;
-  for (const Strands* s : hair) {
-    for (size_t k = 0; k + 1 < s->offsets.size(); ++k)
-      for (uint32_t i = s->offsets[k]; i + 1 < s->offsets[k + 1]; ++i) out.push_back(uint32_t(base + i));
-    base += s->point_count();
-  }
-  return out;
-}
-
 namespace {
 std::vector<ProjectedPoint> project_for_light(const std::vector<const Strands*>& hair, const LightView& view,
                                               const Settings& settings) {

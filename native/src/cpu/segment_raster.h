@@ -17,19 +17,13 @@
 #include "core/light_view.h"
 #include "core/settings.h"
 #include "core/strands.h"
+#include "raster_shared.h"
 #include "shadow/texel_math.h"
 
 namespace hs::cpu {
 
-// A point of a strand in light-view terms.
-struct ProjectedPoint {
-  float x, y;       // texel coordinates
-  float depth;      // normalised linear depth
-  float inv_z;      // 1 / view distance (1 under an orthographic light), for perspective-correct depth
-  float width;      // projected strand width in texels: 2 r times texels per unit, so 1/depth under
-                    // a perspective light (the paper's reciprocal-depth weighting)
-  float opacity;    // strand opacity times Settings::opacity_scale, in [0, 1]
-};
+// A point of a strand in light-view terms: the layout the device reads too (raster_shared.h).
+using ProjectedPoint = gpu::GpuPoint;
 
 // One fragment: a (segment, texel) pair.
 struct Fragment {
@@ -42,10 +36,7 @@ struct Fragment {
   bool core;        // inside the strand's own 1-texel-wide core: what a plain depth map rasterizes
 };
 
-// The segments of a set of strands as first-point indices into the concatenated point arrays.
-std::vector<uint32_t> segment_first_points(const std::vector<const Strands*>& hair);
-
-constexpr int kTileSize = 16;
+constexpr int kTileSize = HS_TILE_SIZE;
 
 class SegmentRaster {
  public:

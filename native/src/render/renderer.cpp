@@ -7,15 +7,12 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "backend/shading.h"
 #include "core/error.h"
-#include "cpu/cpu_backend.h"
-#include "cpu/pass_runner.h"
-#include "cpu/segment_raster.h"
-#include "cpu/triangle_raster.h"
+#include "core/params.h"
+#include "core/timing.h"
 #include "render/camera.h"
-#include "render/camera_frame.h"
 #include "render/hair_color.h"
-#include "render/shading.h"
 #include "shadow/texel_math.h"
 
 namespace hs::render {
@@ -57,216 +54,9 @@ HairScene prepare_hair(const Scene& scene) {
   return h;
 }
 
-// The camera-visible hair in the camera raster, with mesh_depth as its opaque depth.
-std::unique_ptr<cpu::SegmentRaster> camera_hair_raster(const CameraFrame& f, size_t points,
-                                                       const std::vector<float>& mesh_depth) {
-  const Camera& camera = f.scene->camera;
-  const RasterProjection& cam = f.camera;
-  const float opacity_scale = f.settings->opacity_scale;
-  std::vector<cpu::ProjectedPoint> pts(points);
-  size_t base = 0;
-  for (const Strands* sp : f.hair) {
-    const Strands& s = *sp;
-    tbb::parallel_for(size_t(0), s.point_count(), [&](size_t i) {
-      const glm::vec4 v = cam.world_to_view * glm::vec4(s.points[i], 1.0f);
-      const glm::vec3 vv(v.x, v.y, -v.z);
-      cpu::ProjectedPoint& p = pts[base + i];
-      if (vv.z < camera.clip_start || vv.z > camera.clip_end) {
-        // Outside the clip range: off-raster, so its segments are not drawn (not clipped).
-        p = {-1e30f, -1e30f, 0.0f, 1.0f, 0.0f, 0.0f};
-        return;
-      }
-      cam.to_pixel(vv, vv.z, p.x, p.y);
-      p.depth = cam.depth(vv.z);
-      p.inv_z = cam.perspective ? 1.0f / vv.z : 1.0f;
-      p.width = 2.0f * s.radius[i] * cam.scale_x * p.inv_z;
-      p.opacity = std::min(1.0f, s.opacity[i] * opacity_scale);
-    });
-    base += s.point_count();
-  }
-  auto raster = std::make_unique<cpu::SegmentRaster>(std::move(pts), cpu::segment_first_points(f.hair), cam.width,
-                                                     cam.height, f.render->camera_filter, f.memory_limit);
-  raster->set_opaque_depth(&mesh_depth);
-  return raster;
-}
-
-struct Lit {
-  glm::vec3 radiance{0.0f};
-  float visibility = 1.0f;  // irradiance-weighted V over the lights; 1 without lights
-};
-
-// Sums each light's irradiance x V x BRDF at p (hair receivers see meshes' shadows too).
-template <class Surface>
-Lit shade(const CameraFrame& f, const glm::vec3& p, bool hair_receiver, const Surface& surface) {
-  Lit lit;
-  float e_sum = 0.0f, ev_sum = 0.0f;
-  const std::vector<SceneLight>& lights = f.scene->lights;
-  const std::vector<VisibilityMap>& maps = *f.maps;
-  for (size_t l = 0; l < lights.size(); ++l) {
-    glm::vec3 L;
-    const float e = light_irradiance(lights[l], p, L);
-    if (e <= 0.0f) continue;
-    const float v = l < maps.size() && maps[l].resolution > 0 ? maps[l].transmittance(p, hair_receiver) : 1.0f;
-    lit.radiance += lights[l].shading.color * (e * v) * surface(L);
-    e_sum += e;
-    ev_sum += e * v;
-  }
-  lit.visibility = e_sum > 0.0f ? ev_sum / e_sum : 1.0f;
-  return lit;
-}
-
-glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
-  return f.camera.perspective ? glm::normalize(f.eye_position - p) : -f.view_direction;
-}
-
 }  // namespace
 
-void cpu_camera_passes(const CameraFrame& f, const std::atomic<bool>* cancel, RenderOutput& out) {
-  const RenderSettings& rs = *f.render;
-  const size_t n_pixels = f.pixel_count();
-  const auto check_cancel = [&] {
-    if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
-  };
-
-  // ---- meshes: the nearest surface per pixel, shaded ---------------------------------------------
-  auto t0 = cpu::Clock::now();
-  const std::vector<cpu::SurfaceSample> surface = cpu::rasterize_triangles(
-      f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
-  std::vector<float> mesh_depth(n_pixels);  // 3e38 where no mesh: hair is kept there
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const cpu::SurfaceSample& s = surface[i];
-    mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
-  });
-  out.timings.push_back({"meshes", cpu::ms_since(t0)});
-  t0 = cpu::Clock::now();
-  std::vector<glm::vec3> mesh_rgb(n_pixels, glm::vec3(0.0f));
-  std::vector<float> mesh_vis(n_pixels, 1.0f);
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const cpu::SurfaceSample& s = surface[i];
-    if (!(mesh_depth[i] <= 1.0f)) return;
-    const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
-    const std::vector<glm::vec3>& P = f.mesh_positions;
-    const std::vector<glm::vec3>& N = f.mesh_normals;
-    const float b0 = 1.0f - s.b1 - s.b2;
-    const glm::vec3 p = b0 * P[tri[0]] + s.b1 * P[tri[1]] + s.b2 * P[tri[2]];
-    glm::vec3 n = b0 * N[tri[0]] + s.b1 * N[tri[1]] + s.b2 * N[tri[2]];
-    if (glm::dot(n, n) < 1e-12f) n = glm::cross(P[tri[1]] - P[tri[0]], P[tri[2]] - P[tri[0]]);
-    n = glm::normalize(n);
-    if (glm::dot(n, to_eye(f, p)) < 0.0f) n = -n;  // shade the side the camera sees
-    const glm::vec3 albedo = f.mesh_colors[tri[0]];
-    const Lit lit = shade(f, p, false, [&](const glm::vec3& L) { return lambert(albedo, n, L); });
-    mesh_rgb[i] = lit.radiance + rs.ambient * albedo;
-    mesh_vis[i] = lit.visibility;
-  });
-  out.timings.push_back({"mesh shading", cpu::ms_since(t0)});
-  check_cancel();
-
-  // ---- hair: eye-space passes, then resolve ---------------------------------------------------------
-  std::vector<glm::vec3> hair_rgb(n_pixels, glm::vec3(0.0f));
-  std::vector<float> hair_alpha(n_pixels, 0.0f), hair_vis(n_pixels, 1.0f), hair_depth(n_pixels, 3.0e38f);
-  if (!f.hair.empty()) {
-    t0 = cpu::Clock::now();
-    std::vector<glm::vec3> world;  // the raster's points in world space, in its order
-    for (const Strands* s : f.hair) world.insert(world.end(), s->points.begin(), s->points.end());
-    const std::unique_ptr<cpu::SegmentRaster> hair_raster = camera_hair_raster(f, world.size(), mesh_depth);
-    const cpu::SegmentRaster& raster = *hair_raster;
-    out.timings.push_back({"hair setup", cpu::ms_since(t0)});
-    // Eye-space visibility function per pixel, from the same passes as a light view.
-    VisibilityMap eye;
-    eye.method = f.oit;
-    eye.resolution = rs.width;
-    cpu::PassRunner run(raster, cancel, eye.stats);
-    Settings eye_settings = *f.settings;
-    eye_settings.clusters = rs.oit_clusters;
-    cpu::run_method_passes(run, f.oit, eye_settings, f.memory_limit, eye);
-
-    // Resolve: shade each fragment once and weight it by its transmittance from the camera,
-    // w = a exp(-T(d)). Sums per pixel: colour, weight, visibility, and the 50%-opacity depth.
-    std::vector<float> acc(n_pixels * 6, 0.0f);
-    run.geometry("resolve", [&](const cpu::Fragment& frag) {
-      float T_front;
-      if (f.oit == Method::Exact) {
-        // Strictly in front: the sorted reference composites over the fragments before this one.
-        const uint32_t begin = eye.exact_offsets[frag.texel], end = eye.exact_offsets[frag.texel + 1];
-        const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, frag.depth);
-        const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
-        T_front = n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
-      } else {
-        T_front = eye.texel_optical_depth(int(frag.texel % uint32_t(rs.width)), int(frag.texel / uint32_t(rs.width)),
-                                          frag.depth);
-      }
-      float* a = &acc[size_t(frag.texel) * 6];
-      if (T_front + frag.b >= 0.69314718f) a[5] = a[5] == 0.0f ? frag.depth + 1.0f : std::min(a[5], frag.depth + 1.0f);
-      // In dense hair most fragments lie behind kMaxShadedOpticalDepth: not shaded, not weighed.
-      if (T_front > kMaxShadedOpticalDepth) return;
-      const float w = frag.a * std::exp(-T_front);
-      const uint32_t p0 = raster.segment_first_point(frag.segment);
-      const glm::vec3& A = world[p0];
-      const glm::vec3& B = world[p0 + 1];
-      const glm::vec3 P = A + frag.t * (B - A);
-      const glm::vec3 T = glm::normalize(B - A);
-      const HairShading& hs = f.hair_shading[f.point_object[p0]];
-      const glm::vec3 E = to_eye(f, P);
-      const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
-      a[0] += w * (lit.radiance.x + rs.ambient * hs.color.x);
-      a[1] += w * (lit.radiance.y + rs.ambient * hs.color.y);
-      a[2] += w * (lit.radiance.z + rs.ambient * hs.color.z);
-      a[3] += w;
-      a[4] += w * lit.visibility;
-    });
-    // Total hair opacity is exact in every mode (sum b is order-independent); the weights only
-    // distribute it, so they are normalised to it.
-    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      const float* a = &acc[i * 6];
-      if (a[3] <= 0.0f) return;
-      float T_total;
-      const int x = int(i % size_t(rs.width)), y = int(i / size_t(rs.width));
-      if (f.oit == Method::Exact) {
-        const uint32_t end = eye.exact_offsets[i + 1];
-        T_total = end > eye.exact_offsets[i] ? eye.exact_optical_depth[end - 1] : 0.0f;
-      } else {
-        T_total = eye.texel_optical_depth(x, y, 2.0f);
-      }
-      const float alpha = 1.0f - std::exp(-T_total);
-      hair_alpha[i] = alpha;
-      hair_rgb[i] = glm::vec3(a[0], a[1], a[2]) * (alpha / a[3]);
-      hair_vis[i] = a[4] / a[3];
-      if (a[5] > 0.0f) hair_depth[i] = a[5] - 1.0f;
-    });
-    out.camera_stats = eye.stats;
-    for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
-  }
-
-  // ---- composite: hair over the meshes over a transparent background --------------------------
-  t0 = cpu::Clock::now();
-  out.rgba.assign(n_pixels * 4, 0.0f);
-  out.depth.assign(n_pixels, kNoDepth);
-  out.hair_alpha = hair_alpha;
-  out.visibility.assign(n_pixels, 1.0f);
-  const Camera& camera = f.scene->camera;
-  const float range = camera.clip_end - camera.clip_start;
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const bool mesh = mesh_depth[i] <= 1.0f;
-    const float ha = hair_alpha[i];
-    const glm::vec3 c = hair_rgb[i] + (mesh ? (1.0f - ha) * mesh_rgb[i] : glm::vec3(0.0f));
-    out.rgba[4 * i + 0] = c.x;
-    out.rgba[4 * i + 1] = c.y;
-    out.rgba[4 * i + 2] = c.z;
-    out.rgba[4 * i + 3] = mesh ? 1.0f : ha;
-    const float d = hair_depth[i] <= 1.0f ? hair_depth[i] : (mesh ? mesh_depth[i] : -1.0f);
-    if (d >= 0.0f) out.depth[i] = camera.clip_start + d * range;
-    out.visibility[i] = ha * hair_vis[i] + (1.0f - ha) * (mesh ? mesh_vis[i] : 1.0f);
-  });
-  out.timings.push_back({"composite", cpu::ms_since(t0)});
-}
-
-RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings,
-                    const std::atomic<bool>* cancel, const ShadowBuilder& build_shadow,
-                    const CameraPasses& camera_passes) {
-  cpu::validate_settings(settings);
-  if (scene.hair.empty() && scene.meshes.empty())
-    fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
-  if (!scene.has_camera) fail(Status::InvalidArgument, "render: the scene has no camera");
+void validate_render_settings(const RenderSettings& rs) {
   if (rs.width < 1 || rs.height < 1 || rs.width > 16384 || rs.height > 16384)
     fail(Status::InvalidArgument, "render: image size must be in [1, 16384]");
   if (!(rs.camera_filter > 0.0f && rs.camera_filter <= 8.0f))
@@ -274,6 +64,15 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
   if (rs.oit_clusters < 1 || rs.oit_clusters > texel::kMaxK)
     fail(Status::InvalidArgument, "render: oit_clusters must be in [1, 8]");
   if (!(rs.ambient >= 0.0f && rs.ambient <= 10.0f)) fail(Status::InvalidArgument, "render: ambient must be in [0, 10]");
+}
+
+RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings, Backend& backend,
+                    const std::atomic<bool>* cancel) {
+  validate_settings(settings);
+  if (scene.hair.empty() && scene.meshes.empty())
+    fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
+  if (!scene.has_camera) fail(Status::InvalidArgument, "render: the scene has no camera");
+  validate_render_settings(rs);
   const Method shadow_method = parse_method(rs.method);
   const Method oit = parse_method(rs.oit == "clustered" ? "dc-fused" : rs.oit == "sorted" ? "exact" : rs.oit);
   const uint64_t limit = uint64_t(settings.memory_limit_mb) << 20;
@@ -289,6 +88,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
 
   tbb::task_arena arena(settings.threads > 0 ? settings.threads : tbb::task_arena::automatic);
   arena.execute([&] {
+    const FrameScope frame(backend);
     HairScene hair = prepare_hair(scene);
     const std::vector<const Strands*>& casters = hair.casters;
     const size_t hair_segments = drawable_segments(casters);
@@ -299,7 +99,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     for (size_t l = 0; l < scene.lights.size(); ++l) {
       check_cancel();
       if (hair_segments == 0 && scene.meshes.empty()) break;
-      cpu::BuildRequest req;
+      BuildRequest req;
       req.hair = casters;
       req.meshes = scene.mesh_pointers();
       req.light = scene.lights[l].view;
@@ -310,13 +110,13 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
         maps.emplace_back();  // meshes only: no hair shadows (mesh self-shadowing is not modelled)
         continue;
       }
-      maps.push_back(build_shadow ? build_shadow(req) : cpu::build_visibility(req));
+      maps.push_back(backend.build_visibility(req));
       out.shadow_stats.push_back(maps.back().stats);
       out.timings.push_back({"shadow " + std::to_string(l) + " (" + std::string(method_name(shadow_method)) + ")",
                              maps.back().stats.build_ms});
       out.shadow_ms += maps.back().stats.build_ms;
     }
-    const auto t_camera = cpu::Clock::now();
+    const auto t_camera = Clock::now();
     CameraFrame f;
     f.scene = &scene;
     f.render = &rs;
@@ -346,9 +146,8 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       f.point_object = std::move(hair.point_object);
       f.hair_shading = std::move(hair.shading);
     }
-    if (camera_passes) camera_passes(f, cancel, out);
-    else cpu_camera_passes(f, cancel, out);
-    out.camera_ms = cpu::ms_since(t_camera);
+    backend.camera_view(f, cancel, out);
+    out.camera_ms = ms_since(t_camera);
   });
   return out;
 }

@@ -54,9 +54,13 @@ struct VisibilityMap {
   std::vector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
   std::vector<float> opaque_depth;         // per texel, where meshes block all light; empty = no meshes
   BuildStats stats;
-  // Nonzero while the Vulkan backend that built the map still holds a copy of it on the device
-  // (during one frame, see VulkanBackend::begin_frame): the camera view then copies it there.
-  uint64_t device_id = 0;
+  // Set while the backend that built the map still holds its own copy of it (during one frame, see
+  // Backend::begin_frame), so that frame's camera view can use that copy. Opaque to everyone but
+  // that backend, which recognises its own maps by `owner`.
+  struct Residency {
+    const void* owner = nullptr;
+    uint64_t id = 0;
+  } residency;
 
   // Optical depth T(s) of texel (x, y) at normalised depth s (no bias applied here).
   float texel_optical_depth(int x, int y, float s) const;

@@ -1,4 +1,4 @@
-// VulkanBackend::camera_passes: render::cpu_camera_passes (render/renderer.cpp) on the device.
+// VulkanBackend::camera_view: the CPU's camera view (cpu/camera_view.cpp) on the device.
 //   host:  pipelines (built once per backend), then everything render() prepared for both
 //          backends (lights' maps, meshes, hair), packed and uploaded: "camera setup"
 //   GPU:   the meshes rasterized into a visibility buffer ("mesh setup", "mesh bin ...", "mesh
@@ -18,10 +18,10 @@
 
 #include "camera_shared.h"
 #include "core/error.h"
-#include "cpu/cpu_backend.h"
-#include "cpu/pass_runner.h"
-#include "render/camera_frame.h"
-#include "render/renderer.h"
+#include "backend/build_request.h"
+#include "backend/camera_frame.h"
+#include "backend/shading.h"
+#include "core/timing.h"
 #include "shadow/texel_math.h"
 #include "vulkan/gpu_passes.h"
 #include "vulkan/vulkan_backend.h"
@@ -36,8 +36,8 @@ static_assert(HS_METHOD_DC == int(Method::Dc) && HS_METHOD_DC_FUSED == int(Metho
 static_assert(HS_LIGHT_SUN == int(LightType::Sun) && HS_LIGHT_POINT == int(LightType::Point) &&
                   HS_LIGHT_SPOT == int(LightType::Spot) && HS_LIGHT_AREA == int(LightType::Area),
               "shaders/camera_shared.h numbers the light types as hs::LightType");
-static_assert(render::kNoDepth == 1.0e10f, "camera_resolve.comp hard-codes kNoDepth");
-static_assert(render::kMaxShadedOpticalDepth == 14.0f, "camera_shading.glsl hard-codes it");
+static_assert(kEmptyZ == 1.0e10f, "camera_resolve.comp hard-codes kEmptyZ");
+static_assert(kMaxShadedOpticalDepth == 14.0f, "camera_shading.glsl hard-codes it");
 
 namespace {
 
@@ -56,7 +56,7 @@ struct PackedLights {
   std::vector<DeviceCopy> texel_copies, exact_copies;
 };
 
-PackedLights pack_lights(const render::CameraFrame& f, const VulkanBackend& backend) {
+PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
   PackedLights p;
   const std::vector<SceneLight>& lights = f.scene->lights;
   const std::vector<VisibilityMap>& maps = *f.maps;
@@ -137,7 +137,7 @@ PackedLights pack_lights(const render::CameraFrame& f, const VulkanBackend& back
 // for uniform and osm, the loop over their bins (by 8) in the lookups of a light's 4 texels. The bisections of exact are unrolled. llvmpipe runs every branch
 // under a mask, so each segment of a tile costs this whether or not it draws; counted twice per
 // iteration, which matched what its limit cut on Sintel (the shaders' own count is the backstop).
-uint64_t back_edges_per_fragment(const render::CameraFrame& f) {
+uint64_t back_edges_per_fragment(const CameraFrame& f) {
   const uint64_t lights = f.scene->lights.size();
   uint64_t n = 2 * (lights + 1);
   for (size_t l = 0; l < lights && l < f.maps->size(); ++l) {
@@ -149,7 +149,7 @@ uint64_t back_edges_per_fragment(const render::CameraFrame& f) {
 
 // The resolve pipeline for the lights' maps: one per method family (camera_shading.glsl). Every
 // map of a frame has the frame's shadow method; anything else is refused (the CPU takes over).
-std::string resolve_pipeline(const render::CameraFrame& f) {
+std::string resolve_pipeline(const CameraFrame& f) {
   std::optional<Method> method;
   for (const VisibilityMap& m : *f.maps) {
     if (m.resolution == 0) continue;
@@ -171,8 +171,7 @@ std::string resolve_pipeline(const render::CameraFrame& f) {
 
 }  // namespace
 
-void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomic<bool>* cancel,
-                                  render::RenderOutput& out) {
+void VulkanBackend::camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out) {
   const RenderSettings& rs = *f.render;
   const Device& dev = *device_;
   const size_t n = f.pixel_count();
@@ -181,7 +180,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   const uint64_t limit = f.memory_limit;
 
   // ---- setup: pipelines, then every input uploaded; the hair binned on the device ------------
-  auto t0 = cpu::Clock::now();
+  auto t0 = Clock::now();
   camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
   // The resolve reads the eye-space map as dc-fused's clusters or exact's lists; the C API also
   // lets any method blend, which the CPU handles.
@@ -202,17 +201,17 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   buf.add_filled(dev, HS_BINDING_POINT_OBJECT, "hair point objects", f.point_object.data(),
                  f.point_object.size() * sizeof(uint32_t));
   std::vector<gpu::GpuHairObject> objects;
-  for (const render::HairShading& h : f.hair_shading)
+  for (const HairShading& h : f.hair_shading)
     objects.push_back({h.color.x, h.color.y, h.color.z, h.exponent1, h.exponent2, 0.0f, 0.0f, 0.0f});
   buf.add_filled(dev, HS_BINDING_HAIR_OBJECTS, "hair materials", objects.data(),
                  objects.size() * sizeof(gpu::GpuHairObject));
 
   // Lights and their maps.
   const PackedLights lights = pack_lights(f, *this);
-  cpu::check_memory((lights.texel_count + lights.exact_count) * 4, limit, "the lights' maps on the device");
+  check_memory((lights.texel_count + lights.exact_count) * 4, limit, "the lights' maps on the device");
   buf.add_filled(dev, HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
   if (lights.on_device) {  // every map is still on the device: copy there, no upload
-    const auto t_copy = cpu::Clock::now();
+    const auto t_copy = Clock::now();
     const Buffer& texels = buf.add(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps",
                                    std::max<uint64_t>(lights.texel_count * 4, 16));
     const Buffer& exact = buf.add(dev, HS_BINDING_LIGHT_EXACT, "light exact lists",
@@ -226,7 +225,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
     copy.compute_barrier();
     copy.end();
     copy.submit_and_wait("the copy of the lights' maps");
-    out.timings.push_back({"light maps (device copy)", cpu::ms_since(t_copy)});
+    out.timings.push_back({"light maps (device copy)", ms_since(t_copy)});
   } else {
     buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
                    lights.texels.size() * sizeof(float));
@@ -256,9 +255,9 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   frame.clip_range = f.scene->camera.clip_end - f.scene->camera.clip_start;
   frame.has_hair = has_hair ? 1u : 0u;
   buf.add_filled(dev, HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
-  cpu::check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
+  check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
   const Buffer& image = buf.add(dev, HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
-  out.timings.push_back({"camera setup", cpu::ms_since(t0)});
+  out.timings.push_back({"camera setup", ms_since(t0)});
 
   // ---- hair setup, eye-space passes, then resolve -------------------------------------------------
   gpu::PassParams params{};
@@ -305,7 +304,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
   else run.per_texel("resolve", resolve, params);
 
   // ---- readback ------------------------------------------------------------------------------------
-  t0 = cpu::Clock::now();
+  t0 = Clock::now();
   std::vector<float> pixels(n * HS_IMAGE_STRIDE);
   dev.download(image, pixels.data(), pixels.size() * sizeof(float));
   out.rgba.resize(n * 4);
@@ -319,7 +318,7 @@ void VulkanBackend::camera_passes(const render::CameraFrame& f, const std::atomi
     out.hair_alpha[i] = p[HS_IMAGE_HAIR_ALPHA];
     out.visibility[i] = p[HS_IMAGE_VISIBILITY];
   }
-  eye.stats.passes.push_back({"readback", cpu::ms_since(t0), false});
+  eye.stats.passes.push_back({"readback", ms_since(t0), false});
   for (const PassTiming& p : eye.stats.passes) eye.stats.build_ms += p.ms;
   out.camera_stats = eye.stats;
   for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});

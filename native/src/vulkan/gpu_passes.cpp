@@ -4,7 +4,7 @@
 #include <numeric>
 
 #include "core/error.h"
-#include "cpu/pass_runner.h"
+#include "core/timing.h"
 #include "vulkan/vulkan_check.h"
 
 namespace hs::vk {
@@ -93,9 +93,9 @@ void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::P
   cmd_.compute_barrier();
   if (timestamps) cmd_.timestamp(queries_, 1);
   cmd_.end();
-  const auto t0 = cpu::Clock::now();
+  const auto t0 = Clock::now();
   cmd_.submit_and_wait(std::string("the '") + name + "' pass");
-  const double ms = timestamps ? queries_.elapsed_ms(0, 1) : cpu::ms_since(t0);
+  const double ms = timestamps ? queries_.elapsed_ms(0, 1) : ms_since(t0);
   stats_.passes.push_back({name, ms, geometry});
   throw_if_cancelled();
   if (check_loops_) {

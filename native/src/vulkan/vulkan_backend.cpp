@@ -15,27 +15,19 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
-#include "cpu/pass_runner.h"
-#include "cpu/triangle_raster.h"
+#include "core/timing.h"
 #include "raster_shared.h"
 #include "shadow/texel_math.h"
 #include "vulkan/embedded_shaders.h"
 #include "vulkan/gpu_passes.h"
 #include "vulkan/vulkan_check.h"
 #include "vulkan/vulkan_device.h"
+#include "vulkan/vulkan_factory.h"
 
 namespace hs::vk {
 
-static_assert(HS_TILE_SIZE == cpu::kTileSize,
-              "shaders/raster_shared.h and cpu/segment_raster.h agree on tiles");
 static_assert(HS_MAX_K == texel::kMaxK, "shaders/raster_shared.h and shadow/texel_math.h agree on K");
-static_assert(sizeof(gpu::GpuPoint) == sizeof(cpu::ProjectedPoint), "points upload unchanged");
-static_assert(offsetof(cpu::ProjectedPoint, opacity) == offsetof(gpu::GpuPoint, opacity),
-              "points upload unchanged");
 static_assert(texel::kCdfTableSize == 1025, "shaders/texel_math.glsl hard-codes the table size");
-
-using cpu::Clock;
-using cpu::ms_since;
 
 namespace {
 
@@ -91,7 +83,7 @@ void VulkanBackend::end_frame() {
 }
 
 const VulkanBackend::ResidentMap* VulkanBackend::resident(const VisibilityMap& map) const {
-  const auto it = map.device_id ? resident_.find(map.device_id) : resident_.end();
+  const auto it = map.residency.owner == this ? resident_.find(map.residency.id) : resident_.end();
   return it == resident_.end() ? nullptr : &it->second;
 }
 
@@ -211,7 +203,7 @@ DeviceTiles VulkanBackend::bin_on_device(const std::vector<const Strands*>& hair
     buf.at[HS_BINDING_STRAND_POINTS] = cached->points.get();
     buf.at[HS_BINDING_SEGMENTS] = cached->segments.get();
   } else {
-    const std::vector<uint32_t> segments = cpu::segment_first_points(hair);
+    const std::vector<uint32_t> segments = segment_first_points(hair);
     if (segments.empty())
       fail(Status::InvalidArgument, "the scene has no hair segments to cast shadows (every strand is empty or has "
                                     "one point)");
@@ -277,7 +269,7 @@ void VulkanBackend::raster_meshes_on_device(const Buffer& vertices, const Buffer
   p.mesh_bias = mesh_bias;
   p.segment_count = uint32_t(2 * triangles);
   if (2 * triangles >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^31 mesh triangles");
-  cpu::check_memory(2 * triangles * sizeof(gpu::GpuScreenTriangle), limit, "mesh screen triangles");
+  check_memory(2 * triangles * sizeof(gpu::GpuScreenTriangle), limit, "mesh screen triangles");
   buf.at[HS_BINDING_MESH_VERTICES] = &vertices;
   buf.at[HS_BINDING_MESH_INDICES] = &indices;
   buf.add_filled(dev, HS_BINDING_PROJECTION, "mesh projection", &p, sizeof(p));
@@ -319,7 +311,7 @@ VulkanBackend::BinnedLists VulkanBackend::bin_light_view(const std::vector<const
   out.points.resize(t.points);
   out.tile_offsets.resize(size_t(grid.tile_count()) + 1);
   out.tile_segments.resize(t.entries);
-  dev.download(*buf.at[HS_BINDING_POINTS], out.points.data(), out.points.size() * sizeof(cpu::ProjectedPoint));
+  dev.download(*buf.at[HS_BINDING_POINTS], out.points.data(), out.points.size() * sizeof(gpu::GpuPoint));
   dev.download(*buf.at[HS_BINDING_TILE_OFFSETS], out.tile_offsets.data(), out.tile_offsets.size() * 4);
   dev.download(*buf.at[HS_BINDING_TILE_SEGMENTS], out.tile_segments.data(), out.tile_segments.size() * 4);
   return out;
@@ -346,7 +338,7 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
     case Method::Dc:
     case Method::DcFused:
       map.layers = K, map.stride = 3 * K;
-      cpu::check_memory(n * sizeof(float) * uint64_t(2 + (fused ? 3 : 2) * K + K + 3 * K) + n, budget,
+      check_memory(n * sizeof(float) * uint64_t(2 + (fused ? 3 : 2) * K + K + 3 * K) + n, budget,
                         "density clustering");
       texel_buffer(HS_BINDING_DEPTH_RANGE, "depth range per texel", 8);
       texel_buffer(HS_BINDING_SUMS, "cluster sums per texel", 4 * uint64_t((fused ? 3 : 2) * K));
@@ -358,7 +350,7 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
       break;
     case Method::Uniform:
       map.layers = st.uniform_bins, map.stride = 2 + st.uniform_bins;
-      cpu::check_memory(n * sizeof(float) * uint64_t(2 + st.uniform_bins), budget, "uniform histogram");
+      check_memory(n * sizeof(float) * uint64_t(2 + st.uniform_bins), budget, "uniform histogram");
       texel_buffer(HS_BINDING_DEPTH_RANGE, "depth range per texel", 8);
       texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4 * uint64_t(map.stride));
       params.layers = st.uniform_bins;
@@ -366,7 +358,7 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
       break;
     case Method::Osm:
       map.layers = st.osm_slices, map.stride = st.osm_slices;
-      cpu::check_memory(n * sizeof(float) * uint64_t(st.osm_slices), budget, "opacity shadow map");
+      check_memory(n * sizeof(float) * uint64_t(st.osm_slices), budget, "opacity shadow map");
       texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4 * uint64_t(map.stride));
       params.layers = st.osm_slices;
       map.stats.bytes_per_texel = 4.0 * st.osm_slices;
@@ -374,7 +366,7 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
     case Method::Dom:
       map.layers = st.dom_layers, map.stride = 1 + st.dom_layers;
       map.dom_exponent = st.dom_exponent;
-      cpu::check_memory(n * sizeof(float) * uint64_t(1 + st.dom_layers), budget, "deep opacity map");
+      check_memory(n * sizeof(float) * uint64_t(1 + st.dom_layers), budget, "deep opacity map");
       texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4 * uint64_t(map.stride));
       params.layers = st.dom_layers;
       for (int k = 0; k < st.dom_layers; ++k)
@@ -383,13 +375,13 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
       break;
     case Method::Depth:
       map.layers = 1, map.stride = 1;
-      cpu::check_memory(n * sizeof(float), budget, "depth map");
+      check_memory(n * sizeof(float), budget, "depth map");
       texel_buffer(HS_BINDING_TEXELS, "visibility map texels", 4);
       map.stats.bytes_per_texel = 4.0;
       break;
     case Method::Exact:
       map.layers = 0, map.stride = 0;
-      cpu::check_memory(n * sizeof(uint32_t) * 2, budget, "exact reference (offsets)");
+      check_memory(n * sizeof(uint32_t) * 2, budget, "exact reference (offsets)");
       buf.add(dev, HS_BINDING_EXACT_OFFSETS, "exact fragment offsets", (uint64_t(n) + 1) * sizeof(uint32_t));
       break;
   }
@@ -431,7 +423,7 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
       const uint32_t deepest = n ? *std::max_element(count.begin(), count.end()) : 0;
       check_loop_limit(sort_back_edges(deepest), loop_limit(), dev,
                        "sorting the deepest texel (" + std::to_string(deepest) + " fragments)");
-      cpu::check_memory(total * 8 + n * 8, budget, "exact reference (every fragment)");
+      check_memory(total * 8 + n * 8, budget, "exact reference (every fragment)");
       if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
       map.exact_offsets.assign(n + 1, 0);
       for (size_t i = 0; i < n; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
@@ -448,8 +440,8 @@ void VulkanBackend::run_method(Method method, const Settings& st, const gpu::Pas
   }
 }
 
-VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
-  const cpu::PreparedRequest prepared = cpu::prepare_request(req);
+VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
+  const PreparedRequest prepared = prepare_request(req);
   const Settings& st = prepared.settings;
   const int res = prepared.resolution;
   const uint64_t limit = prepared.memory_limit;
@@ -469,7 +461,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
   arena.execute([&] {
     // ---- setup: fit (host), pipelines, then projection and binning on the device -------------
     const auto t0 = Clock::now();
-    map.view = cpu::fit_light_view(req, res);
+    map.view = fit_light_view(req, res);
     const size_t n = size_t(res) * size_t(res);
     const Method method = req.method;
     // Pipelines first: building one (a shader compile) can take longer than a pass.
@@ -502,9 +494,9 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
     params.support = 3.0f * st.kernel_width;
     params.init_scale = st.init_scale;
     if (!req.meshes.empty()) {
-      // cpu::mesh_depth on the device: packed on the host ("mesh depth"), rasterized in passes.
+      // The CPU's mesh_depth on the device: packed on the host ("mesh depth"), rasterized in passes.
       const auto t1 = Clock::now();
-      cpu::check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
+      check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
       std::vector<gpu::GpuMeshVertex> vertices;
       std::vector<uint32_t> indices;
       for (const Mesh* m : req.meshes) {
@@ -513,8 +505,7 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         for (uint32_t i : m->indices) indices.push_back(first + i);
       }
       const RasterProjection proj = map.view.raster_projection();
-      // Geometry between a perspective light and its near plane still occludes: clip only at the light.
-      const float clip_z = 1e-6f * std::max(1.0f, std::fabs(proj.far_z));
+      const float clip_z = light_mesh_clip_z(proj.far_z);
       const Buffer& opaque = buf.add(dev, HS_BINDING_OPAQUE_DEPTH, "mesh opaque depth", uint64_t(n) * sizeof(float));
       const Buffer& vertex_buffer = buf.add_filled(dev, HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
                                                    vertices.size() * sizeof(gpu::GpuMeshVertex));
@@ -556,8 +547,8 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
         r.texels = keep(HS_BINDING_TEXELS);
       }
       if (!req.meshes.empty()) r.opaque = keep(HS_BINDING_OPAQUE_DEPTH);
-      map.device_id = next_map_id_++;
-      resident_.emplace(map.device_id, std::move(r));
+      map.residency = {this, next_map_id_++};
+      resident_.emplace(map.residency.id, std::move(r));
     }
     // Everything the device held at once, plus the map read back.
     map.stats.peak_bytes = (dev.peak_bytes() - device_base) + map.texels.size() * 4 +
@@ -568,18 +559,8 @@ VisibilityMap VulkanBackend::build_visibility(const cpu::BuildRequest& req) {
   return map;
 }
 
-// ---------------------------------------------------------------------------------------------
-std::unique_ptr<VulkanBackend> create_backend_for(const std::string& selection) {
-  if (selection == "vulkan") return VulkanBackend::create(DeviceChoice::Any);
-  try {
-    return VulkanBackend::create(DeviceChoice::GpuOnly);
-  } catch (const Error& e) {
-    // Said once per process: contexts are created often (every Blender render).
-    static std::once_flag once;
-    std::call_once(
-        once, [&] { std::fprintf(stderr, "hairshadow: backend \"auto\" uses the CPU: %s\n", e.what()); });
-    return nullptr;
-  }
+std::unique_ptr<Backend> create_vulkan_backend(bool gpu_only) {
+  return VulkanBackend::create(gpu_only ? DeviceChoice::GpuOnly : DeviceChoice::Any);
 }
 
 }  // namespace hs::vk

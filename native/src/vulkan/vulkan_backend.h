@@ -2,15 +2,15 @@
 // one, with the same names, the same per-texel math (shaders/texel_math.glsl mirrors
 // shadow/texel_math.h) and the same VisibilityMap layout, read back to the host so that lookup
 // and evaluation stay shared. What runs where:
-//   host:  light-view fit, packing the strands, mesh opaque depth (cpu/triangle_raster.h), exact's
-//          prefix of offsets; all timed into "setup" / "mesh depth", uploads included
+//   host:  light-view fit, packing the strands and meshes, exact's prefix of offsets; timed into
+//          "setup" / "mesh depth", uploads included
 //   GPU:   projection and 16x16 tile binning, as SegmentRaster does them ("project", "bin count",
 //          "bin offsets", "bin fill", "bin sort": passes the CPU has as part of its "setup"), then
 //          every geometry pass (one workgroup per tile, one invocation per texel, segments in the
 //          tile's order: no atomics, the CPU's summation order) and every per-texel step
 //          ("means", "bins", exact's "sort"), each timed with GPU timestamps
 //   then:  "readback" of the map (host-timed), a pass the CPU does not have
-// The camera view (camera_view.cpp) runs render::cpu_camera_passes the same way: the eye-space
+// The camera view (camera_view.cpp) runs the CPU's camera view (cpu/camera_view.cpp) the same way: the eye-space
 // passes of the OIT method over the camera raster, then one resolve pass that shades, blends and
 // composites every pixel (shaders/camera_resolve.comp).
 #pragma once
@@ -21,20 +21,10 @@
 #include <memory>
 #include <string>
 
-#include "cpu/cpu_backend.h"
+#include "backend/backend.h"
 #include "core/projection.h"
-#include "cpu/segment_raster.h"
+#include "raster_shared.h"
 #include "shadow/visibility_map.h"
-
-namespace hs::render {
-struct CameraFrame;
-struct RenderOutput;
-}  // namespace hs::render
-
-namespace hs::gpu {
-struct PassParams;
-struct GpuProjection;
-}  // namespace hs::gpu
 
 namespace hs::vk {
 
@@ -48,27 +38,29 @@ struct BuildBuffers;
 struct DeviceTiles;
 enum class DeviceChoice;
 
-class VulkanBackend {
+class VulkanBackend final : public Backend {
  public:
   // Creates a device of the kind `choice` allows. Throws hs::Error(Unsupported) naming what is
   // missing: the loader, a driver, or a suitable device.
   static std::unique_ptr<VulkanBackend> create(DeviceChoice choice);
   VulkanBackend(const VulkanBackend&) = delete;
   VulkanBackend& operator=(const VulkanBackend&) = delete;
-  ~VulkanBackend();
+  ~VulkanBackend() override;
 
-  // Builds one light's visibility map, like cpu::build_visibility (same checks, same errors, same
+  const char* name() const override { return "vulkan"; }
+
+  // Builds one light's visibility map like the CPU backend (same checks, same errors, same
   // layout); stats.backend is "vulkan". Also throws hs::Error(OutOfMemory) naming the buffer that
-  // did not fit on the device, and DeviceLostError (device_lost_error.h) when the device is lost: the
+  // did not fit on the device, and DeviceLostError (backend/backend.h) when the device is lost: the
   // backend is then unusable and the caller should rebuild on the CPU.
-  VisibilityMap build_visibility(const cpu::BuildRequest& request);
+  VisibilityMap build_visibility(const BuildRequest& request) override;
 
   // A frame: between begin_frame() and end_frame(), the maps build_visibility makes keep their
-  // device buffers (VisibilityMap::device_id), and camera_passes copies them on the device
+  // device buffers (VisibilityMap::residency), and camera_view copies them on the device
   // instead of uploading the host copies again; strands are packed and uploaded once for all the
   // builds over them. end_frame() frees it all; so do the next begin_frame() and the destructor.
-  void begin_frame();
-  void end_frame();
+  void begin_frame() override;
+  void end_frame() override;
   struct ResidentMap {
     std::unique_ptr<Buffer> texels, opaque;                      // texels: null for exact
     std::unique_ptr<Buffer> exact_offsets, exact_depth, exact_t;  // exact only
@@ -76,15 +68,15 @@ class VulkanBackend {
   // The device copy of a map built in this frame, or nullptr.
   const ResidentMap* resident(const VisibilityMap& map) const;
 
-  // render::cpu_camera_passes on the device: fills the same images, timings and camera_stats
+  // The CPU's camera view on the device: fills the same images, timings and camera_stats
   // (backend "vulkan"). Throws like build_visibility, and Unsupported where the device allows
   // fewer storage buffers per stage than the camera view binds (HS_CAMERA_BINDING_COUNT).
-  void camera_passes(const render::CameraFrame& frame, const std::atomic<bool>* cancel, render::RenderOutput& out);
+  void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) override;
 
-  // The setup passes alone over a light view, read back: what cpu::SegmentRaster holds for the
+  // The setup passes alone over a light view, read back: what the CPU's SegmentRaster holds for the
   // same inputs (tests compare the two).
   struct BinnedLists {
-    std::vector<cpu::ProjectedPoint> points;
+    std::vector<gpu::GpuPoint> points;
     std::vector<uint32_t> tile_offsets, tile_segments;
   };
   BinnedLists bin_light_view(const std::vector<const Strands*>& hair, const LightView& view, const Settings& settings);
@@ -108,7 +100,7 @@ class VulkanBackend {
   // tile lists into buf's bindings, their size into `tiles`.
   void bin_items(DeviceTiles& tiles, uint64_t items, uint32_t flags, const std::string& prefix, uint64_t memory_limit,
                  BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run, std::deque<DescriptorSet>& sets);
-  // cpu::rasterize_triangles on the device ("mesh setup", "mesh bin ...", "mesh raster"): a
+  // The CPU's rasterize_triangles on the device ("mesh setup", "mesh bin ...", "mesh raster"): a
   // light's opaque depth (depth + mesh_bias; `light`) or the camera's visibility buffer into
   // `surface` and its normalised depth into `opaque_depth`.
   void raster_meshes_on_device(const Buffer& vertices, const Buffer& indices, uint64_t triangles,
@@ -144,10 +136,5 @@ class VulkanBackend {
   std::vector<ResidentStrands> resident_strands_;
   int64_t loop_limit_ = -1;  // -1 = not measured yet
 };
-
-// What hsContextCreate() asks for: "vulkan" forces Vulkan (any device, lavapipe included; throws
-// when there is none), "auto" takes a discrete or integrated GPU and otherwise returns nullptr
-// after one line on stderr saying why the CPU backend is used.
-std::unique_ptr<VulkanBackend> create_backend_for(const std::string& selection);
 
 }  // namespace hs::vk

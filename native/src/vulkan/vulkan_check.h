@@ -8,7 +8,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "vulkan/device_lost_error.h"
+#include "backend/backend.h"
 
 namespace hs::vk {
 

@@ -1,25 +1,25 @@
-// What the camera passes of one frame start from, prepared on the host by render() for either
-// backend: the lights' visibility maps, the camera, and the meshes and hair it sees. The CPU
-// backend runs the camera passes in renderer.cpp (cpu_camera_passes), the Vulkan backend in
-// vulkan/camera_view.cpp; both fill the same RenderOutput images.
+// What the camera view of one frame starts from, prepared on the host by render::render for any
+// backend (the lights' visibility maps, the camera, and the meshes and hair it sees), and the
+// images a backend's camera view fills (CameraImages).
 #pragma once
 
-#include <atomic>
-#include <memory>
+#include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/vec3.hpp>
 
+#include "backend/shading.h"
 #include "core/projection.h"
 #include "core/scene.h"
 #include "core/settings.h"
 #include "core/strands.h"
-#include "render/shading.h"
 #include "shadow/visibility_map.h"
 
-namespace hs::render {
+namespace hs {
 
-struct RenderOutput;
+// Blender's Z for "nothing here": what the depth image holds where no surface is seen.
+constexpr float kEmptyZ = 1.0e10f;
 
 struct CameraFrame {
   const Scene* scene = nullptr;
@@ -49,8 +49,22 @@ struct CameraFrame {
   size_t pixel_count() const { return size_t(camera.width) * size_t(camera.height); }
 };
 
-// The CPU's camera passes: mesh shading, the eye-space passes, resolve and composite. Fills
-// out.rgba, depth, hair_alpha, visibility, camera_stats and appends to out.timings.
-void cpu_camera_passes(const CameraFrame& frame, const std::atomic<bool>* cancel, RenderOutput& out);
+struct RenderTiming {
+  std::string name;
+  double ms = 0.0;
+};
 
-}  // namespace hs::render
+// The camera view's images and what it measured. render::RenderOutput extends it with the frame's
+// shadow builds.
+struct CameraImages {
+  int width = 0, height = 0;
+  std::vector<float> rgba;        // linear, premultiplied, 4 floats per pixel, row 0 at the top
+  std::vector<float> depth;       // camera distance of the visible surface; kEmptyZ where nothing
+  std::vector<float> hair_alpha;  // hair coverage in front of any mesh
+  std::vector<float> visibility;  // light-weighted V at the visible surface; 1 = unshadowed
+  std::vector<RenderTiming> timings;
+  BuildStats camera_stats;        // the camera passes (eye-space passes, resolve; the device's setup)
+  std::string camera_backend = "cpu";  // what ran the camera passes: "cpu" or "vulkan"
+};
+
+}  // namespace hs

@@ -1,6 +1,6 @@
-// Shading of the camera view: each light's irradiance at a point and the hair and mesh BRDFs.
-// shaders/camera_shading.glsl mirrors these functions one to one (same names, same arithmetic);
-// edit the two files together.
+// Shading of the camera view: each light's irradiance at a point and the hair and mesh BRDFs, as
+// both backends' camera views apply them. shaders/camera_shading.glsl mirrors these functions one to
+// one (same names, same arithmetic); edit the two files together.
 #pragma once
 
 #include <algorithm>
@@ -11,7 +11,7 @@
 
 #include "core/scene.h"
 
-namespace hs::render {
+namespace hs {
 
 constexpr float kPi = 3.14159265358979f;
 // Fragments behind this optical depth from the camera weigh exp(-14) = 8e-7 or less: not shaded.
@@ -84,4 +84,4 @@ inline glm::vec3 lambert(const glm::vec3& albedo, const glm::vec3& n, const glm:
   return albedo * (std::max(0.0f, glm::dot(n, L)) / kPi);
 }
 
-}  // namespace hs::render
+}  // namespace hs

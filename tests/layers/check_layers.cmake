@@ -1,0 +1,56 @@
+# Checks that the layer include views (cmake/HsLayers.cmake) enforce the layering: for each layer,
+# an include of every layer it may use compiles, and an include of each layer it may not use fails
+# to compile. Run by ctest as
+#   cmake -DCXX=<compiler> -DVIEWS=<build>/layers -DSHADERS=<source>/shaders -DOUT=<dir> -P check_layers.cmake
+#
+# What each layer may include (docs/DESIGN.md draws it):
+set(allowed_core core)
+set(allowed_shadow core shadow)
+set(allowed_io core shadow io)
+set(allowed_backend core shadow backend)
+set(allowed_cpu core shadow backend cpu)
+set(allowed_vulkan core shadow backend vulkan)
+set(allowed_select core shadow backend cpu vulkan select)
+set(allowed_render core shadow io backend render)
+set(layers core shadow io backend cpu vulkan select render)
+# One header per layer to probe with.
+set(header_core core/error.h)
+set(header_shadow shadow/method.h)
+set(header_io io/hair_files.h)
+set(header_backend backend/build_request.h)
+set(header_cpu cpu/cpu_backend.h)
+set(header_vulkan vulkan/vulkan_factory.h)
+set(header_select select/backend_select.h)
+set(header_render render/renderer.h)
+
+file(MAKE_DIRECTORY "${OUT}")
+set(failures 0)
+set(checked 0)
+foreach(layer IN LISTS layers)
+  if(NOT EXISTS "${VIEWS}/${layer}")
+    continue()  # not built (vulkan without the backend)
+  endif()
+  foreach(other IN LISTS layers)
+    if(other STREQUAL "vulkan" AND NOT EXISTS "${VIEWS}/vulkan")
+      continue()
+    endif()
+    set(probe "${OUT}/${layer}_includes_${other}.cpp")
+    file(WRITE "${probe}" "#include \"${header_${other}}\"\nint main() { return 0; }\n")
+    execute_process(COMMAND "${CXX}" -std=c++17 -fsyntax-only -DHS_HAVE_VULKAN=1 -I "${VIEWS}/${layer}"
+                            -I "${SHADERS}" "${probe}"
+                    RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+    list(FIND allowed_${layer} ${other} at)
+    math(EXPR checked "${checked} + 1")
+    if(at GREATER -1 AND NOT rc EQUAL 0)
+      message(SEVERE_WARNING "${layer}/ may include ${other}/ but ${header_${other}} does not compile in its view")
+      math(EXPR failures "${failures} + 1")
+    elseif(at EQUAL -1 AND rc EQUAL 0)
+      message(SEVERE_WARNING "${layer}/ must not include ${other}/, yet ${header_${other}} compiles in its view")
+      math(EXPR failures "${failures} + 1")
+    endif()
+  endforeach()
+endforeach()
+if(failures GREATER 0)
+  message(FATAL_ERROR "${failures} of ${checked} layer checks failed")
+endif()
+message(STATUS "layers: ${checked} include checks, each allowed include compiles and each wrong-way one fails")
