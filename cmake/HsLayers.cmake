@@ -4,16 +4,17 @@
 # ("shadow/method.h"), so an include of a layer outside the view finds no file and fails to
 # compile; the layers cannot grow a wrong-way dependency by accident.
 #
-#   hs_layer(<target> <dir> SEES <layer>... [SHADERS])
-#       a static library of native/src/<dir>/*.cpp that may include the listed layers (and, with
-#       SHADERS, the shaders/*_shared.h headers compiled by both C++ and GLSL)
-#   hs_layer_view(<target> <view> SEES <layer>... [SHADERS])
+#   hs_layer(<target> <dir> SEES <layer>...)
+#       a static library of native/src/<dir>/*.cpp that may include the listed layers
+#   hs_layer_view(<target> <view> SEES <layer>...)
 #       the same include view for an existing target (the shared library, the CLI)
+# Every view also sees shaders/, whose *_shared.h headers (kernels and layouts compiled as both C++
+# and GLSL) sit below every layer.
 
 get_filename_component(HS_SOURCE_ROOT "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)
 
 function(hs_layer_view target view)
-  cmake_parse_arguments(ARG "SHADERS" "" "SEES" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SEES" ${ARGN})
   set(dir "${CMAKE_BINARY_DIR}/layers/${view}")
   file(REMOVE_RECURSE "${dir}")
   file(MAKE_DIRECTORY "${dir}")
@@ -22,10 +23,7 @@ function(hs_layer_view target view)
       file(CREATE_LINK "${HS_SOURCE_ROOT}/native/src/${layer}" "${dir}/${layer}" SYMBOLIC)
     endif()
   endforeach()
-  target_include_directories(${target} PRIVATE "${dir}")
-  if(ARG_SHADERS)
-    target_include_directories(${target} PRIVATE "${HS_SOURCE_ROOT}/shaders")
-  endif()
+  target_include_directories(${target} PRIVATE "${dir}" "${HS_SOURCE_ROOT}/shaders")
 endfunction()
 
 function(hs_layer target dir)

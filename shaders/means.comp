@@ -18,6 +18,7 @@ void main() {
   const uint base = texel * uint(2 * K);
   float W[HS_MAX_K], M[HS_MAX_K], mu[HS_MAX_K];
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
+    mu[k] = 0.0;  // the entries past the non-empty clusters, as the CPU's zeroed means
     W[k] = k < K ? sums[base + uint(k)] : 0.0;
     M[k] = k < K ? sums[base + uint(K + k)] : 0.0;
   }

@@ -5,6 +5,8 @@
 #ifndef HS_RASTER_SHARED_H
 #define HS_RASTER_SHARED_H
 
+#include "shared_lang.h"
+
 #ifdef __cplusplus
 #include <cstdint>
 namespace hs::gpu {
@@ -23,8 +25,6 @@ using uint = uint32_t;
 // Segments per iteration of a tile's inner loop (unrolled): the loop's back-edges per tile are
 // entries / HS_SEGMENT_UNROLL + 2 entries / HS_SEGMENT_BATCH.
 #define HS_SEGMENT_UNROLL 8
-// Clusters, bins or layers held in registers per texel (mirrors hs::texel::kMaxK).
-#define HS_MAX_K 8
 
 // Descriptor set 0: every pass of a build sees the same buffers; each shader declares the ones it
 // uses. Unused bindings hold a small placeholder buffer.

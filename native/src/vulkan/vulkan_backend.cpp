@@ -26,8 +26,6 @@
 
 namespace hs::vk {
 
-static_assert(HS_MAX_K == texel::kMaxK, "shaders/raster_shared.h and shadow/texel_math.h agree on K");
-static_assert(texel::kCdfTableSize == 1025, "shaders/texel_math.glsl hard-codes the table size");
 
 namespace {
 
