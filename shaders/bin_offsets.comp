@@ -3,6 +3,7 @@
 // the host, the total entries, the densest tile's count and whether the total overflowed 32 bits.
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "bin_common.glsl"
 
 layout(local_size_x = 256) in;

@@ -4,6 +4,7 @@
 // fused multiply-adds; glm's matrix product is (c0 x + c1 y) + (c2 z + c3 w)).
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "bin_common.glsl"
 
 layout(local_size_x = 256) in;

@@ -5,6 +5,7 @@
 // are skipped. Lists up to 4096 entries are sorted in shared memory, longer ones in place.
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "bin_common.glsl"
 
 layout(local_size_x = 256) in;

@@ -5,6 +5,7 @@
 // HS_FLAG_BIN_TRIANGLES the items are mesh_setup's screen triangles instead.
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "bin_common.glsl"
 
 layout(local_size_x = 256) in;
@@ -46,7 +47,9 @@ void main() {
     if (!triangle_tile_range(screen_triangles[item], params.width, params.height, r)) return;
   } else {
     const uint p = segment_first_point[item];
-    if (!segment_tile_range(points[p], points[p + 1u], projection.support, params.width, params.height, r)) return;
+    if (!segment_tile_range(points[p], points[p + 1u], projection.support, params.width, params.height, r.x, r.y, r.z,
+                            r.w))
+      return;
   }
   uint visited = 0u;  // tiles walked: fewer than the rectangle's if the driver ended the loop early
   for (int ty = r.y; ty <= r.w; ++ty)

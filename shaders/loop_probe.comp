@@ -4,6 +4,7 @@
 // exceed a limit instead of returning truncated results).
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "pass_common.glsl"
 
 layout(std430, set = 0, binding = HS_BINDING_TEXELS) writeonly buffer ResultBuffer { uint result[]; };

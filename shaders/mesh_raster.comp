@@ -5,6 +5,7 @@
 // visibility buffer (camera) or, under HS_FLAG_MESH_LIGHT, a light's opaque depth.
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 #include "pass_common.glsl"
 
 layout(std430, set = 0, binding = HS_BINDING_TILE_OFFSETS) readonly buffer TileOffsetsBuffer { uint tile_offsets[]; };

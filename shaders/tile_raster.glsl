@@ -1,5 +1,6 @@
-// The segment rasterizer of the light view on the GPU: GLSL mirror of
-// hs::cpu::SegmentRaster::rasterize_tile / rasterize_segment (native/src/cpu/segment_raster.h).
+// The segment rasterizer of the light view on the GPU: hs::cpu::SegmentRaster::rasterize_tile
+// (native/src/cpu/segment_raster.h) with one invocation per texel, over the same kernel
+// (segment_raster_shared.h).
 //
 // One 16x16 workgroup owns one tile and one invocation owns one texel of it. The workgroup stages
 // the tile's segment list in shared memory, batch by batch, and every invocation walks the
@@ -14,7 +15,7 @@
 #define HS_TILE_RASTER_GLSL
 
 #include "pass_common.glsl"
-#include "texel_math.glsl"
+#include "segment_raster_shared.h"
 
 layout(std430, set = 0, binding = HS_BINDING_POINTS) readonly buffer PointsBuffer { GpuPoint points[]; };
 layout(std430, set = 0, binding = HS_BINDING_SEGMENTS) readonly buffer SegmentsBuffer {
@@ -34,8 +35,6 @@ layout(std430, set = 0, binding = HS_BINDING_TILE_FRAGMENTS) writeonly buffer Ti
 };
 layout(std430, set = 0, binding = HS_BINDING_STATUS) buffer StatusBuffer { uint pass_status[]; };
 
-const float kMinFragmentOpacity = 1e-6;
-
 // One fragment: hs::cpu::Fragment, with the segment's first point instead of its index (the camera
 // resolve reads the segment's world points; the light passes ignore it).
 struct Fragment {
@@ -50,106 +49,29 @@ struct Fragment {
 
 void visit(Fragment f);
 
-int clip_to(float v, int lo, int hi) { return int(min(max(v, float(lo)), float(hi))); }
-
-// A segment as the workgroup stages it: its points, the per-segment quantities of
-// rasterize_segment (computed once by the staging invocation, with the same expressions, so every
-// invocation sees the values it would have computed itself) and the texels it can reach in this
-// tile: rows [y_lo, y_hi) exactly as the CPU clips them, and a column range that contains every
-// row span (the ribbon's bounding box plus a texel), so most invocations reject a segment with
-// four integer compares.
-struct StagedSegment {
-  GpuPoint p0, p1;
-  uint first;  // index of p0
-  float len, ux, uy, reach;
-  int y_lo, y_hi, x_lo, x_hi;  // empty (y_lo = y_hi) for segments seen end-on
-};
-
 shared StagedSegment s_segments[HS_SEGMENT_BATCH];
 shared uint s_fragments;
 
-StagedSegment stage_segment(GpuPoint p0, GpuPoint p1, int tx0, int ty0, int tx1, int ty1) {
-  StagedSegment s;
-  s.first = 0u;
-  s.p0 = p0;
-  s.p1 = p1;
-  s.y_lo = 0, s.y_hi = 0, s.x_lo = 0, s.x_hi = 0;
-  s.len = 0.0, s.ux = 0.0, s.uy = 0.0, s.reach = 0.0;
-  precise float ex = p1.x - p0.x, ey = p1.y - p0.y;
-  precise float len2 = ex * ex + ey * ey;
-  if (!(len2 > 1e-12)) return s;  // seen end-on or zero length: no projected area along the light
-  precise float len = sqrt(len2);
-  precise float ux = ex / len, uy = ey / len;
-  precise float max_half_width = 0.5 * max(p0.width, p1.width);
-  precise float reach = max_half_width + params.support;
-  precise float reach_y = params.support * abs(uy) + reach * abs(ux);
-  s.len = len, s.ux = ux, s.uy = uy, s.reach = reach;
-  s.y_lo = clip_to(floor(min(p0.y, p1.y) - reach_y), ty0, ty1);
-  s.y_hi = clip_to(ceil(max(p0.y, p1.y) + reach_y), ty0, ty1);
-  const float reach_x = params.support * abs(ux) + reach * abs(uy);
-  s.x_lo = clip_to(floor(min(p0.x, p1.x) - reach_x) - 1.0, tx0, tx1);
-  s.x_hi = clip_to(ceil(max(p0.x, p1.x) + reach_x) + 1.0, tx0, tx1);
-  return s;
-}
-
-// rasterize_segment restricted to texel (x, y): the same spans, tests and arithmetic, so the
-// texel gets a fragment exactly when the CPU's row span visits it (up to the last bit of a
-// division: see tests/native/test_vulkan_parity.cpp). Returns the fragment count (0 or 1).
+// rasterize_segment restricted to texel (x, y): the texel gets a fragment exactly when the CPU's
+// row span visits it, with the same value. Returns the fragment count (0 or 1).
 uint rasterize_segment_texel(uint j, int x, int y, int tx0, int tx1) {
   if (y < s_segments[j].y_lo || y >= s_segments[j].y_hi || x < s_segments[j].x_lo || x >= s_segments[j].x_hi)
     return 0u;
-  const GpuPoint p0 = s_segments[j].p0, p1 = s_segments[j].p1;
-  const float len = s_segments[j].len, ux = s_segments[j].ux, uy = s_segments[j].uy;
-  const float reach = s_segments[j].reach;
-  const float support = params.support;
-  precise float inv_sigma = 1.0 / params.sigma;
-  precise float cy = float(y) + 0.5 - p0.y;
-  precise float lo = float(tx0) + 0.5 - p0.x, hi = float(tx1) - 0.5 - p0.x;  // texel centres, relative to p0
-  // across = cx * uy - cy * ux in [-reach, reach]
-  if (abs(uy) > 1e-6) {
-    precise float a = (cy * ux - reach) / uy, b = (cy * ux + reach) / uy;
-    lo = max(lo, min(a, b)), hi = min(hi, max(a, b));
-  } else if (abs(cy) > reach) {
-    return 0u;
-  }
-  // along = cx * ux + cy * uy in [-support, len + support]
-  if (abs(ux) > 1e-6) {
-    precise float a = (-support - cy * uy) / ux, b = (len + support - cy * uy) / ux;
-    lo = max(lo, min(a, b)), hi = min(hi, max(a, b));
-  }
-  if (lo > hi) return 0u;
-  const int x_lo = clip_to(ceil(lo + p0.x - 0.5), tx0, tx1);
-  const int x_hi = clip_to(floor(hi + p0.x - 0.5) + 1.0, tx0, tx1);
-  if (x < x_lo || x >= x_hi) return 0u;
-  precise float cx = float(x) + 0.5 - p0.x;
-  precise float along = cx * ux + cy * uy;  // texels from p0 along the segment
-  precise float across = abs(cx * uy - cy * ux);
-  if (along < -support || along > len + support || across > reach) return 0u;  // float edge cases
-  precise float t = min(max(along / len, 0.0), 1.0);
-  precise float half_width = 0.5 * (p0.width + t * (p1.width - p0.width));
-  precise float opacity = p0.opacity + t * (p1.opacity - p0.opacity);
-  // Box (strand width) x box (segment length), both convolved with the Gaussian footprint.
-  precise float cover_across = gaussian_cdf((half_width - across) * inv_sigma) -
-                               gaussian_cdf((-half_width - across) * inv_sigma);
-  precise float cover_along =
-      (along > support && along < len - support)
-          ? 1.0
-          : gaussian_cdf((len - along) * inv_sigma) - gaussian_cdf(-along * inv_sigma);
-  precise float a = opacity * cover_across * cover_along;
-  if (a < kMinFragmentOpacity) return 0u;
-  // Perspective-correct depth at the nearest point: 1/z is linear in screen space.
-  precise float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
-  precise float depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
+  const StagedSegment s = s_segments[j];
+  int x_lo, x_hi;
+  if (!row_span(s, y, params.support, tx0, tx1, x_lo, x_hi) || x < x_lo || x >= x_hi) return 0u;
+  FragmentSample hit;
+  if (!fragment_at(s, x, y, params.support, 1.0 / params.sigma, hit)) return 0u;
   Fragment f;
-  f.first_point = s_segments[j].first;
+  f.first_point = s.first;
   f.texel = uint(y) * uint(params.width) + uint(x);
-  const bool behind_mesh = (params.flags & HS_FLAG_OPAQUE_DEPTH) != 0u && depth > opaque_depth[f.texel];
+  const bool behind_mesh = (params.flags & HS_FLAG_OPAQUE_DEPTH) != 0u && hit.depth > opaque_depth[f.texel];
   if (behind_mesh) return 0u;
-  f.depth = depth;
-  f.a = a;
-  f.b = optical_weight(a);
-  f.t = t;
-  f.core = across <= max(half_width, 0.5) && along >= 0.0 && along < len;
+  f.depth = hit.depth;
+  f.a = hit.a;
+  f.b = optical_weight(hit.a);
+  f.t = hit.t;
+  f.core = hit.core;
   visit(f);
   return 1u;
 }
@@ -171,8 +93,7 @@ void rasterize_tile() {
   for (uint base = begin; base < end; base += HS_SEGMENT_BATCH) {
     if (lane < HS_SEGMENT_BATCH && base + lane < end) {
       const uint first = segment_first_point[tile_segments[base + lane]];
-      s_segments[lane] = stage_segment(points[first], points[first + 1u], tx0, ty0, tx1, ty1);
-      s_segments[lane].first = first;
+      s_segments[lane] = stage_segment(points[first], points[first + 1u], first, params.support, tx0, ty0, tx1, ty1);
     }
     barrier();
     const uint n = min(uint(HS_SEGMENT_BATCH), end - base);

@@ -9,29 +9,6 @@
 
 namespace hs::cpu {
 namespace {
-
-// The texel-space box a segment can touch, in tiles (inclusive), or false if it misses the raster.
-bool segment_tile_range(const ProjectedPoint& a, const ProjectedPoint& b, float support, int width, int height,
-                        int range[4]) {
-  const float reach = 0.5f * std::max(a.width, b.width) + support;
-  // The ribbon is a rectangle: `support` beyond each end, `reach` across. Its corners stick out
-  // support |ux| + reach |uy| beyond the end points in x (and likewise in y).
-  const float ex = b.x - a.x, ey = b.y - a.y, len = std::sqrt(ex * ex + ey * ey);
-  const float ux = len > 0.0f ? std::fabs(ex) / len : 1.0f, uy = len > 0.0f ? std::fabs(ey) / len : 1.0f;
-  const float mx = support * ux + reach * uy, my = support * uy + reach * ux;
-  const float x0 = std::min(a.x, b.x) - mx, x1 = std::max(a.x, b.x) + mx;
-  const float y0 = std::min(a.y, b.y) - my, y1 = std::max(a.y, b.y) + my;
-  if (!(x1 >= 0.0f && y1 >= 0.0f && x0 < float(width) && y0 < float(height))) return false;  // also rejects NaN
-  range[0] = int(std::max(x0, 0.0f)) / kTileSize;  // clamp in float: int() of a huge float is UB
-  range[1] = int(std::max(y0, 0.0f)) / kTileSize;
-  range[2] = int(std::min(x1, float(width - 1))) / kTileSize;
-  range[3] = int(std::min(y1, float(height - 1))) / kTileSize;
-  return true;
-}
-
-}  // namespace
-
-namespace {
 std::vector<ProjectedPoint> project_for_light(const std::vector<const Strands*>& hair, const LightView& view,
                                               const Settings& settings) {
   size_t n_points = 0;
@@ -89,7 +66,8 @@ void SegmentRaster::bin_segments(uint64_t memory_limit_bytes) {
   tbb::parallel_for(size_t(0), n_segments, [&](size_t i) {
     int r[4];
     const uint32_t p = segment_first_point_[i];
-    if (!segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r)) return;
+    if (!raster::segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r[0], r[1], r[2], r[3]))
+      return;
     uint64_t n = 0;
     for (int ty = r[1]; ty <= r[3]; ++ty)
       for (int tx = r[0]; tx <= r[2]; ++tx) counts[size_t(ty) * tiles_x_ + tx].fetch_add(1, std::memory_order_relaxed), ++n;
@@ -108,7 +86,8 @@ void SegmentRaster::bin_segments(uint64_t memory_limit_bytes) {
   tbb::parallel_for(size_t(0), n_segments, [&](size_t i) {
     int r[4];
     const uint32_t p = segment_first_point_[i];
-    if (!segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r)) return;
+    if (!raster::segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r[0], r[1], r[2], r[3]))
+      return;
     for (int ty = r[1]; ty <= r[3]; ++ty)
       for (int tx = r[0]; tx <= r[2]; ++tx)
         tile_segments_[cursor[size_t(ty) * tiles_x_ + tx].fetch_add(1, std::memory_order_relaxed)] = uint32_t(i);

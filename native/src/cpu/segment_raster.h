@@ -1,7 +1,6 @@
-// The segment rasterizer of the light view (paper §3.4), shared by every shadow method: each
-// segment is a screen-aligned ribbon whose opacity profile is the strand's width (a box)
-// convolved with a Gaussian of sigma = kernel_width texels, across and along the segment. Along
-// the segment the box is [0, L], so consecutive segments of a strand sum to one seamless ribbon.
+// The segment rasterizer of the light view (paper §3.4), shared by every shadow method. Its kernel
+// (a segment's ribbon, each row's span of texels and each texel's fragment) is
+// shaders/segment_raster_shared.h, the text the device runs too.
 //
 // Data is flat and tiled so that it maps one to one onto a compute shader: points are projected
 // once, segments are binned into 16x16-texel tiles, and a pass walks each tile's segments in
@@ -18,6 +17,7 @@
 #include "core/settings.h"
 #include "core/strands.h"
 #include "raster_shared.h"
+#include "segment_raster_shared.h"
 #include "shadow/texel_math.h"
 
 namespace hs::cpu {
@@ -92,8 +92,7 @@ class SegmentRaster {
   std::vector<uint32_t> tile_segments_;      // segment indices per tile, ascending
 };
 
-// Fragments below this opacity are dropped; every method sees the same fragment set.
-constexpr float kMinFragmentOpacity = 1e-6f;
+using raster::kMinFragmentOpacity;
 
 template <class Visit>
 void SegmentRaster::rasterize_tile(uint32_t tile, Visit&& visit) const {
@@ -107,80 +106,26 @@ void SegmentRaster::rasterize_tile(uint32_t tile, Visit&& visit) const {
 
 template <class Visit>
 void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit& visit) const {
-  const ProjectedPoint& p0 = points_[segment_first_point_[seg]];
-  const ProjectedPoint& p1 = points_[segment_first_point_[seg] + 1];
-  const float ex = p1.x - p0.x, ey = p1.y - p0.y;
-  const float len2 = ex * ex + ey * ey;
-  if (!(len2 > 1e-12f)) return;  // seen end-on or zero length: no projected area along the light
-  const float len = std::sqrt(len2);
-  const float inv_len = 1.0f / len;
-  const float ux = ex * inv_len, uy = ey * inv_len;  // unit direction along the ribbon
-  const bool perspective = p0.inv_z != 1.0f || p1.inv_z != 1.0f;
-  const float max_half_width = 0.5f * std::max(p0.width, p1.width);
-  const float reach = max_half_width + support_;
+  const uint32_t first = segment_first_point_[seg];
+  const raster::StagedSegment s =
+      raster::stage_segment(points_[first], points_[first + 1], first, support_, tx0, ty0, tx1, ty1);
   const float inv_sigma = 1.0f / sigma_;
-  const float* cdf = cdf_;
-  // The ribbon is the intersection of two slabs in texel space: |across| <= reach and
-  // -support <= along <= len + support. Each row gets the x-span where both hold, so long
-  // diagonal segments do not scan their whole bounding box.
-  const auto clip = [](float v, int lo, int hi) { return int(std::min(std::max(v, float(lo)), float(hi))); };
-  // Rows: the rectangle's corners lie support |uy| + reach |ux| beyond the end points in y (a
-  // margin of just `reach` would cut the corners off diagonal ribbons).
-  const float reach_y = support_ * std::fabs(uy) + reach * std::fabs(ux);
-  const int y_lo = clip(std::floor(std::min(p0.y, p1.y) - reach_y), ty0, ty1);
-  const int y_hi = clip(std::ceil(std::max(p0.y, p1.y) + reach_y), ty0, ty1);
-  for (int y = y_lo; y < y_hi; ++y) {
-    const float cy = float(y) + 0.5f - p0.y;
-    float lo = float(tx0) + 0.5f - p0.x, hi = float(tx1) - 0.5f - p0.x;  // texel centres, relative to p0
-    // across = cx * uy - cy * ux in [-reach, reach]
-    if (std::fabs(uy) > 1e-6f) {
-      const float a = (cy * ux - reach) / uy, b = (cy * ux + reach) / uy;
-      lo = std::max(lo, std::min(a, b)), hi = std::min(hi, std::max(a, b));
-    } else if (std::fabs(cy) > reach) {
-      continue;
-    }
-    // along = cx * ux + cy * uy in [-support, len + support]
-    if (std::fabs(ux) > 1e-6f) {
-      const float a = (-support_ - cy * uy) / ux, b = (len + support_ - cy * uy) / ux;
-      lo = std::max(lo, std::min(a, b)), hi = std::min(hi, std::max(a, b));
-    }
-    if (lo > hi) continue;
-    const int x_lo = clip(std::ceil(lo + p0.x - 0.5f), tx0, tx1);
-    const int x_hi = clip(std::floor(hi + p0.x - 0.5f) + 1.0f, tx0, tx1);
+  const float* cdf_table = cdf_;
+  for (int y = s.y_lo; y < s.y_hi; ++y) {
+    int x_lo, x_hi;
+    if (!raster::row_span(s, y, support_, tx0, tx1, x_lo, x_hi)) continue;
     for (int x = x_lo; x < x_hi; ++x) {
-      const float cx = float(x) + 0.5f - p0.x;
-      const float along = cx * ux + cy * uy;  // texels from p0 along the segment
-      const float across = std::fabs(cx * uy - cy * ux);
-      if (along < -support_ || along > len + support_ || across > reach) continue;  // float edge cases
-      const float t = std::min(std::max(along * inv_len, 0.0f), 1.0f);
-      const float half_width = 0.5f * (p0.width + t * (p1.width - p0.width));
-      const float opacity = p0.opacity + t * (p1.opacity - p0.opacity);
-      // Box (strand width) x box (segment length), both convolved with the Gaussian footprint.
-      const float cover_across = texel::gaussian_cdf(cdf, (half_width - across) * inv_sigma) -
-                                 texel::gaussian_cdf(cdf, (-half_width - across) * inv_sigma);
-      const float cover_along = (along > support_ && along < len - support_)
-                                    ? 1.0f
-                                    : texel::gaussian_cdf(cdf, (len - along) * inv_sigma) -
-                                          texel::gaussian_cdf(cdf, -along * inv_sigma);
-      const float a = opacity * cover_across * cover_along;
-      if (a < kMinFragmentOpacity) continue;
+      raster::FragmentSample hit;
+      if (!raster::fragment_at(s, x, y, support_, inv_sigma, cdf_table, hit)) continue;
       Fragment f;
       f.texel = uint32_t(y) * uint32_t(width_) + uint32_t(x);
-      // Perspective-correct depth at the nearest point: 1/z is linear in screen space.
-      float depth;
-      if (perspective) {
-        const float q = p0.inv_z + t * (p1.inv_z - p0.inv_z);
-        depth = (p0.depth * p0.inv_z + t * (p1.depth * p1.inv_z - p0.depth * p0.inv_z)) / q;
-      } else {
-        depth = p0.depth + t * (p1.depth - p0.depth);
-      }
-      if (opaque_depth_ && depth > (*opaque_depth_)[f.texel]) continue;  // hidden behind a mesh
-      f.depth = depth;
-      f.a = a;
-      f.b = texel::optical_weight(a);
+      if (opaque_depth_ && hit.depth > (*opaque_depth_)[f.texel]) continue;  // hidden behind a mesh
+      f.depth = hit.depth;
+      f.a = hit.a;
+      f.b = texel::optical_weight(hit.a);
       f.segment = seg;
-      f.t = t;
-      f.core = across <= std::max(half_width, 0.5f) && along >= 0.0f && along < len;
+      f.t = hit.t;
+      f.core = hit.core;
       visit(f);
     }
   }
