@@ -37,7 +37,6 @@ layout(std430, set = 0, binding = HS_BINDING_MESH_INDICES) readonly buffer MeshI
 layout(std430, set = 0, binding = HS_BINDING_IMAGE) writeonly buffer ImageBuffer { float image[]; };
 
 const float kLn2 = 0.69314718;
-const float kNoDepth = 1.0e10;  // render::kNoDepth
 
 // The owned pixel's eye-space map: K bins (clustered) or a CSR list (sorted).
 int g_K;
@@ -145,7 +144,7 @@ void main() {
   image[o + 1u] = c.g;
   image[o + 2u] = c.b;
   image[o + HS_IMAGE_A] = mesh ? 1.0 : hair_alpha;
-  image[o + HS_IMAGE_DEPTH] = d >= 0.0 ? frame.clip_start + d * frame.clip_range : kNoDepth;
+  image[o + HS_IMAGE_DEPTH] = d >= 0.0 ? frame.clip_start + d * frame.clip_range : kEmptyZ;
   image[o + HS_IMAGE_HAIR_ALPHA] = hair_alpha;
   image[o + HS_IMAGE_VISIBILITY] = hair_alpha * hair_vis + (1.0 - hair_alpha) * (mesh ? mesh_vis : 1.0);
   image[o + 7u] = 0.0;

@@ -1,10 +1,11 @@
-// The camera view's shading on the GPU: GLSL mirror of native/src/render/shading.h (light
-// irradiance, Kajiya-Kay, Lambert) and of VisibilityMap::transmittance / texel_optical_depth
-// (native/src/shadow/visibility_map.cpp), reading every light's map from the concatenated buffers
-// of camera_shared.h. Same names, same arithmetic; edit the files together.
+// The camera view's shading on the GPU: the shared kernels of camera_shading_shared.h (light
+// irradiance, Kajiya-Kay, Lambert) over GpuLight, and the lookups of VisibilityMap::transmittance /
+// texel_optical_depth (native/src/shadow/visibility_map.cpp), reading every light's map from the
+// concatenated buffers of camera_shared.h.
 #ifndef HS_CAMERA_SHADING_GLSL
 #define HS_CAMERA_SHADING_GLSL
 
+#include "camera_shading_shared.h"
 #include "camera_shared.h"
 #include "texel_math.glsl"
 
@@ -15,8 +16,6 @@ layout(std430, set = 0, binding = HS_BINDING_LIGHT_TEXELS) readonly buffer Light
 layout(std430, set = 0, binding = HS_BINDING_LIGHT_EXACT) readonly buffer LightExactBuffer { uint light_exact[]; };
 layout(std430, set = 0, binding = HS_BINDING_FRAME) readonly buffer FrameBuffer { GpuFrame frame; };
 
-const float kPi = 3.14159265358979;
-const float kMaxShadedOpticalDepth = 14.0;
 const float kOpaque = 1e30;  // the optical depth behind a depth map's caster (the CPU's infinity)
 
 // The lookups are compiled per method family (HS_LOOKUP_*, one pipeline each): a frame's lights
@@ -155,52 +154,13 @@ float light_transmittance(uint l, vec3 p, bool with_opaque) {
   return v;
 }
 
-// render::light_irradiance.
 float light_irradiance(uint l, vec3 p, out vec3 to_light) {
-  const vec3 direction = vec3(lights[l].direction_x, lights[l].direction_y, lights[l].direction_z);
-  const float power = lights[l].power;
-  const int type = lights[l].type;
-  if (type == HS_LIGHT_SUN) {
-    to_light = -direction;
-    return power;  // a sun's strength is irradiance
-  }
-  const vec3 d = vec3(lights[l].position_x, lights[l].position_y, lights[l].position_z) - p;
-  const float r2 = max(dot(d, d), 1e-8);
-  to_light = d / sqrt(r2);
-  if (type == HS_LIGHT_POINT) return power / (4.0 * kPi * r2);
-  if (type == HS_LIGHT_SPOT) {
-    const float cos_axis = dot(-to_light, direction);
-    const float cos_half = lights[l].cos_half;
-    if (cos_axis <= cos_half) return 0.0;
-    float att = cos_axis;
-    const float smooth_width = (1.0 - cos_half) * lights[l].spot_blend;
-    const float t = cos_axis - cos_half;
-    if (smooth_width > 0.0 && t < smooth_width) {
-      const float u = t / smooth_width;
-      att *= u * u * (3.0 - 2.0 * u);
-    }
-    return power / (4.0 * kPi * r2) * att;
-  }
-  const float cos_emit = max(0.0, dot(-to_light, direction));  // area: a point with a cosine lobe
-  return power / (kPi * r2) * cos_emit;
+  return light_irradiance(lights[l].type, vec3(lights[l].position_x, lights[l].position_y, lights[l].position_z),
+                          vec3(lights[l].direction_x, lights[l].direction_y, lights[l].direction_z),
+                          lights[l].power, lights[l].cos_half, lights[l].spot_blend, p, to_light);
 }
 
 vec3 light_color(uint l) { return vec3(lights[l].color_r, lights[l].color_g, lights[l].color_b); }
-
-// render::kajiya_kay.
-vec3 kajiya_kay(vec3 T, vec3 L, vec3 E, vec3 color, float exponent1, float exponent2) {
-  const float tl = dot(T, L);
-  const float sin_tl = sqrt(max(0.0, 1.0 - tl * tl));
-  const vec3 H = normalize(L + E);
-  const float th = dot(T, H);
-  const float x1 = min(1.0, max(-1.0, th - 0.08));
-  const float x2 = min(1.0, max(-1.0, th + 0.12));
-  const float spec1 = 0.12 * pow(sqrt(max(0.0, 1.0 - x1 * x1)), exponent1);
-  const float spec2 = 0.35 * pow(sqrt(max(0.0, 1.0 - x2 * x2)), exponent2);
-  return (color * sin_tl + vec3(spec1) + color * spec2) * (1.0 / kPi);
-}
-
-vec3 lambert(vec3 albedo, vec3 n, vec3 L) { return albedo * (max(0.0, dot(n, L)) / kPi); }
 
 vec3 to_eye(vec3 p) {
   return frame.perspective != 0u ? normalize(vec3(frame.eye_x, frame.eye_y, frame.eye_z) - p)

@@ -5,6 +5,7 @@
 #ifndef HS_CAMERA_SHARED_H
 #define HS_CAMERA_SHARED_H
 
+#include "enums_shared.h"
 #include "raster_shared.h"
 
 #ifdef __cplusplus
@@ -14,21 +15,6 @@ namespace hs::gpu {
 #else
 #define HS_SHARED_SIZE(T, bytes)
 #endif
-
-// hs::Method, for GpuLight::method (static_asserted against the enum in camera_view.cpp).
-#define HS_METHOD_DC 0
-#define HS_METHOD_DC_FUSED 1
-#define HS_METHOD_EXACT 2
-#define HS_METHOD_UNIFORM 3
-#define HS_METHOD_OSM 4
-#define HS_METHOD_DOM 5
-#define HS_METHOD_DEPTH 6
-
-// hs::LightType
-#define HS_LIGHT_SUN 0
-#define HS_LIGHT_POINT 1
-#define HS_LIGHT_SPOT 2
-#define HS_LIGHT_AREA 3
 
 #define HS_NO_OFFSET 0xffffffffu  // == HS_NO_TRIANGLE
 

@@ -18,9 +18,6 @@
 
 namespace hs {
 
-// Blender's Z for "nothing here": what the depth image holds where no surface is seen.
-constexpr float kEmptyZ = 1.0e10f;
-
 struct CameraFrame {
   const Scene* scene = nullptr;
   const RenderSettings* render = nullptr;

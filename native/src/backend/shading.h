@@ -1,56 +1,28 @@
-// Shading of the camera view: each light's irradiance at a point and the hair and mesh BRDFs, as
-// both backends' camera views apply them. shaders/camera_shading.glsl mirrors these functions one to
-// one (same names, same arithmetic); edit the two files together.
+// Shading of the camera view on the CPU: the shared kernels of shaders/camera_shading_shared.h (the
+// text the resolve shader runs too) over the scene's own types.
 #pragma once
 
-#include <algorithm>
 #include <cmath>
 
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
+#include "camera_shading_shared.h"
 #include "core/scene.h"
 
 namespace hs {
 
-constexpr float kPi = 3.14159265358979f;
-// Fragments behind this optical depth from the camera weigh exp(-14) = 8e-7 or less: not shaded.
-constexpr float kMaxShadedOpticalDepth = 14.0f;
+using shading::kEmptyZ;
+using shading::kMaxShadedOpticalDepth;
+using shading::kPi;
 
 // Irradiance (W/m^2, Blender's units) a light delivers at p, and the direction towards it.
 inline float light_irradiance(const SceneLight& l, const glm::vec3& p, glm::vec3& to_light) {
-  const LightShading& s = l.shading;
-  if (l.view.type == LightType::Sun) {
-    to_light = -glm::normalize(l.view.direction);
-    return s.power;  // a sun's strength is irradiance
-  }
-  const glm::vec3 d = l.view.position - p;
-  const float r2 = std::max(glm::dot(d, d), 1e-8f);
-  to_light = d / std::sqrt(r2);
-  switch (l.view.type) {
-    case LightType::Point: return s.power / (4.0f * kPi * r2);
-    case LightType::Spot: {
-      // Cycles' spot attenuation: the cosine to the axis, cut at the cone, smoothstepped by blend.
-      const float cos_axis = glm::dot(-to_light, glm::normalize(l.view.direction));
-      const float cos_half = std::cos(0.5f * s.spot_size);
-      if (cos_axis <= cos_half) return 0.0f;
-      float att = cos_axis;
-      const float smooth = (1.0f - cos_half) * s.spot_blend;
-      const float t = cos_axis - cos_half;
-      if (smooth > 0.0f && t < smooth) {
-        const float x = t / smooth;
-        att *= x * x * (3.0f - 2.0f * x);
-      }
-      return s.power / (4.0f * kPi * r2) * att;
-    }
-    case LightType::Area: {
-      // Approximated as a point source with a Lambertian (cosine) lobe about its direction.
-      const float cos_emit = std::max(0.0f, glm::dot(-to_light, glm::normalize(l.view.direction)));
-      return s.power / (kPi * r2) * cos_emit;
-    }
-    case LightType::Sun: break;
-  }
-  return 0.0f;
+  const LightType type = l.view.type;
+  const glm::vec3 direction = type == LightType::Point ? l.view.direction : glm::normalize(l.view.direction);
+  const float cos_half = type == LightType::Spot ? std::cos(0.5f * l.shading.spot_size) : 0.0f;
+  return shading::light_irradiance(int(type), l.view.position, direction, l.shading.power, cos_half,
+                                   l.shading.spot_blend, p, to_light);
 }
 
 struct HairShading {
@@ -59,29 +31,13 @@ struct HairShading {
 };
 
 inline HairShading hair_shading(const glm::vec3& color, float roughness) {
-  const float r = std::max(0.02f, roughness);
-  return {color, 2.0f / (r * r), 1.0f / (r * r)};
+  return {color, shading::kajiya_kay_exponent(roughness, 2.0f), shading::kajiya_kay_exponent(roughness, 1.0f)};
 }
 
-// Kajiya-Kay with two shifted lobes (Scheuermann's form), per unit irradiance, divided by pi like a
-// diffuse BRDF so a white hair facing the light reads as a white diffuse surface would.
 inline glm::vec3 kajiya_kay(const glm::vec3& T, const glm::vec3& L, const glm::vec3& E, const HairShading& h) {
-  const float tl = glm::dot(T, L);
-  const float sin_tl = std::sqrt(std::max(0.0f, 1.0f - tl * tl));
-  const glm::vec3 H = glm::normalize(L + E);
-  const float th = glm::dot(T, H);
-  const auto lobe = [&](float shift, float exponent) {
-    const float x = std::min(1.0f, std::max(-1.0f, th + shift));
-    return std::pow(std::sqrt(std::max(0.0f, 1.0f - x * x)), exponent);
-  };
-  const float spec1 = 0.12f * lobe(-0.08f, h.exponent1);
-  const float spec2 = 0.35f * lobe(0.12f, h.exponent2);
-  return (h.color * sin_tl + glm::vec3(spec1) + h.color * spec2) * (1.0f / kPi);
+  return shading::kajiya_kay(T, L, E, h.color, h.exponent1, h.exponent2);
 }
 
-// Lambert, for meshes.
-inline glm::vec3 lambert(const glm::vec3& albedo, const glm::vec3& n, const glm::vec3& L) {
-  return albedo * (std::max(0.0f, glm::dot(n, L)) / kPi);
-}
+using shading::lambert;
 
 }  // namespace hs

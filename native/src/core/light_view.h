@@ -10,10 +10,12 @@
 #include <glm/vec3.hpp>
 
 #include "core/projection.h"
+#include "enums_shared.h"
 
 namespace hs {
 
-enum class LightType { Sun = 0, Point = 1, Spot = 2, Area = 3 };
+// Numbered by shaders/enums_shared.h, which the shaders read too.
+enum class LightType { Sun = HS_LIGHT_TYPE_SUN, Point = HS_LIGHT_TYPE_POINT, Spot = HS_LIGHT_TYPE_SPOT, Area = HS_LIGHT_TYPE_AREA };
 
 struct Light {
   LightType type = LightType::Sun;

@@ -28,16 +28,6 @@
 
 namespace hs::vk {
 
-static_assert(HS_METHOD_DC == int(Method::Dc) && HS_METHOD_DC_FUSED == int(Method::DcFused) &&
-                  HS_METHOD_EXACT == int(Method::Exact) && HS_METHOD_UNIFORM == int(Method::Uniform) &&
-                  HS_METHOD_OSM == int(Method::Osm) && HS_METHOD_DOM == int(Method::Dom) &&
-                  HS_METHOD_DEPTH == int(Method::Depth),
-              "shaders/camera_shared.h numbers the methods as hs::Method");
-static_assert(HS_LIGHT_SUN == int(LightType::Sun) && HS_LIGHT_POINT == int(LightType::Point) &&
-                  HS_LIGHT_SPOT == int(LightType::Spot) && HS_LIGHT_AREA == int(LightType::Area),
-              "shaders/camera_shared.h numbers the light types as hs::LightType");
-static_assert(kEmptyZ == 1.0e10f, "camera_resolve.comp hard-codes kEmptyZ");
-static_assert(kMaxShadedOpticalDepth == 14.0f, "camera_shading.glsl hard-codes it");
 
 namespace {
 
