@@ -151,6 +151,11 @@ if(HS_BUILD_TESTS)
   add_test(NAME example.python_ctypes
     COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/python_ctypes.py $<TARGET_FILE:hairshadow>)
 
+  # README's "Parameters" tables are the library's parameter table, printed by the script.
+  add_test(NAME docs.readme_parameters
+    COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/parameters_table.py --library $<TARGET_FILE:hairshadow>
+            --check ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
+
   # The add-on: its bpy-free core under plain Python, then the Blender suite in background Blender
   # (serial: it times cancels and measures memory while starting Blender subprocesses).
   add_test(NAME addon.core

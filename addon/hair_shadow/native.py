@@ -13,6 +13,7 @@ import ctypes as C
 import enum
 import os
 import sys
+from typing import NamedTuple
 
 import numpy as np
 
@@ -53,6 +54,17 @@ class StructType(enum.IntEnum):
     CAMERA_DESC = 5
     RENDER_DESC = 6
     RENDER_STATS = 7
+    PARAMETER_INFO = 8
+
+
+class ParameterTable(enum.IntEnum):
+    CONTEXT = 0  # hsContextSet{Int,Float} names
+    RENDER = 1   # HSRenderDesc's numeric fields
+
+
+class ParameterType(enum.IntEnum):
+    INT = 0
+    FLOAT = 1
 
 
 class LightType(enum.IntEnum):
@@ -77,6 +89,9 @@ class ObjectKind(enum.IntEnum):
     HAIR = 0
     MESH = 1
 
+
+PARAMETER_MIN_INCLUSIVE = 1  # HS_PARAMETER_MIN_INCLUSIVE
+PARAMETER_MAX_INCLUSIVE = 2  # HS_PARAMETER_MAX_INCLUSIVE
 
 VISIBLE_CAMERA = 1  # HS_VISIBLE_CAMERA
 CAST_SHADOW = 2     # HS_CAST_SHADOW
@@ -163,9 +178,48 @@ class RenderStats(C.Structure):
                 ("lights", C.c_int32), ("camera_on_device", C.c_uint32)]
 
 
+class ParameterInfo(C.Structure):
+    _fields_ = [("name", C.c_char_p), ("units", C.c_char_p), ("description", C.c_char_p), ("type", _c_enum),
+                ("flags", C.c_uint32), ("default_value", C.c_double), ("min_value", C.c_double),
+                ("max_value", C.c_double)]
+
+
+class Parameter(NamedTuple):
+    """One row of the library's parameter table (hsGetParameterInfo), as Python values."""
+    name: str
+    type: ParameterType
+    default: float         # an int for INT parameters
+    min: float
+    max: float
+    min_inclusive: bool
+    max_inclusive: bool
+    units: str
+    description: str
+
+    def contains(self, value):
+        """Whether the library accepts `value` (FLOAT parameters compare as float32, as stored)."""
+        if self.type == ParameterType.FLOAT:
+            value, lo, hi = (float(np.float32(v)) for v in (value, self.min, self.max))
+        else:
+            lo, hi = self.min, self.max
+        return (value >= lo if self.min_inclusive else value > lo) and (value <= hi if self.max_inclusive else value < hi)
+
+    def inclusive_bounds(self):
+        """(min, max) a UI may offer as closed bounds: an open end moves to the nearest value inside
+        (the next integer, or the adjacent float32)."""
+        def inside(end, toward, inclusive):
+            if inclusive:
+                return end
+            if self.type == ParameterType.INT:
+                return end + (1 if toward > end else -1)
+            return float(np.nextafter(np.float32(end), np.float32(toward)))
+        return inside(self.min, self.max, self.min_inclusive), inside(self.max, self.min, self.max_inclusive)
+
+
 STRUCTS = {StructType.BUFFER: Buffer, StructType.HAIR_DESC: HairDesc, StructType.MESH_DESC: MeshDesc,
            StructType.LIGHT_DESC: LightDesc, StructType.STATS: Stats, StructType.CAMERA_DESC: CameraDesc,
-           StructType.RENDER_DESC: RenderDesc, StructType.RENDER_STATS: RenderStats}
+           StructType.RENDER_DESC: RenderDesc, StructType.RENDER_STATS: RenderStats,
+           StructType.PARAMETER_INFO: ParameterInfo}
 
 # ---- signatures: every function in hairshadow.h -------------------------------------------------
 
@@ -178,6 +232,8 @@ SIGNATURES = {
     "hsGetVersion": (C.c_uint32, []),
     "hsGetVersionString": (C.c_char_p, []),
     "hsGetStructSize": (C.c_size_t, [_c_enum]),
+    "hsGetParameterCount": (_status, [_c_enum, C.POINTER(C.c_uint32)]),
+    "hsGetParameterInfo": (_status, [_c_enum, C.c_uint32, C.POINTER(ParameterInfo)]),
     "hsContextCreate": (_status, [C.c_char_p, C.POINTER(_handle)]),
     "hsContextRelease": (_status, [_handle]),
     "hsContextGetBackend": (_status, [_handle, C.POINTER(C.c_char_p)]),
@@ -256,6 +312,30 @@ class Library:
 
     def version_string(self):
         return self.hsGetVersionString().decode()
+
+    def parameters(self, table=ParameterTable.CONTEXT):
+        """The library's parameter table as {name: Parameter}, in the library's order (read once)."""
+        cache = self.__dict__.setdefault("_parameters", {})
+        if table not in cache:
+            count = C.c_uint32()
+            self.check(self.hsGetParameterCount(int(table), C.byref(count)))
+            rows = {}
+            for i in range(count.value):
+                info = ParameterInfo()
+                self.check(self.hsGetParameterInfo(int(table), i, C.byref(info)))
+                kind = ParameterType(info.type)
+                number = int if kind == ParameterType.INT else float
+                default = number(info.default_value)
+                if kind == ParameterType.FLOAT:  # the float32 as written, 0.002 rather than 0.0020000000949949026
+                    default = float(str(np.float32(default)))
+                rows[info.name.decode()] = Parameter(
+                    name=info.name.decode(), type=kind, default=default,
+                    min=number(info.min_value), max=number(info.max_value),
+                    min_inclusive=bool(info.flags & PARAMETER_MIN_INCLUSIVE),
+                    max_inclusive=bool(info.flags & PARAMETER_MAX_INCLUSIVE),
+                    units=info.units.decode(), description=info.description.decode())
+            cache[table] = rows
+        return cache[table]
 
     def check(self, status):
         """Raises HSError with the library's message for a non-OK status (same thread as the call)."""

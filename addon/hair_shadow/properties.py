@@ -1,53 +1,55 @@
 """The add-on's settings as PropertyGroups: Scene.hair_shadow (engine), Light.hair_shadow
-(per-light shadow resolution and softness) and Material.hair_shadow (strand opacity). Names, ranges and
-defaults come from core.settings, so the UI and the library agree."""
+(per-light shadow resolution and softness) and Material.hair_shadow (strand opacity).
+
+Numeric properties are made at registration from the library's parameter table (defaults, hard
+ranges, descriptions), so the UI offers exactly what the library accepts; only their labels and
+soft (slider) limits are chosen here. register() runs after native.load() has succeeded
+(__init__.register), so a missing library stops registration with its message before any class
+exists."""
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
+from . import native
 from .core import settings as core_settings
 from .core.materials import DEFAULT_STRAND_OPACITY
 
-_defaults = core_settings.RenderSettings()
-_res_min, _res_max = core_settings.SHADOW_RESOLUTION_RANGE
+# Presentation only, per library parameter: the label and slider hints.
+UI = {
+    "shadow_resolution": dict(name="Shadow Resolution", soft_max=4096),
+    "clusters": dict(name="Clusters (K)"),
+    "uniform_bins": dict(name="Bins"),
+    "osm_slices": dict(name="Slices"),
+    "dom_layers": dict(name="Layers"),
+    "kernel_width": dict(name="Softness", soft_min=0.01, soft_max=8.0),
+    "opacity_scale": dict(name="Opacity Scale", soft_max=4.0),
+    "receiver_bias": dict(name="Receiver Bias", precision=4, step=0.01),
+    "oit_clusters": dict(name="Blending Clusters"),
+    "ambient": dict(name="Ambient", soft_max=1.0),
+    "camera_filter": dict(name="Strand Filter", soft_min=0.05),
+    "threads": dict(name="Threads"),
+    "memory_limit_mb": dict(name="Memory Limit (MB)"),
+}
+
+
+def library_property(row, **overrides):
+    """An Int/FloatProperty for a native.Parameter: its default, its range as closed bounds (an
+    open end moved to the nearest value inside) and its description; `overrides` win."""
+    lo, hi = row.inclusive_bounds()
+    kwargs = dict(default=row.default, min=lo, max=hi, description=row.description)
+    kwargs.update(overrides)
+    if row.type == native.ParameterType.INT:
+        return IntProperty(**kwargs)
+    return FloatProperty(**kwargs)
 
 
 class HairShadowSceneSettings(bpy.types.PropertyGroup):
-    method: EnumProperty(name="Shadow Method", items=core_settings.METHODS, default=_defaults.method,
+    # The numeric properties are added by register() from the library's table.
+    method: EnumProperty(name="Shadow Method", items=core_settings.METHODS, default="dc",
                          description="How each light's visibility function through the hair is stored")
-    backend: EnumProperty(name="Backend", items=core_settings.BACKENDS, default=_defaults.backend,
+    backend: EnumProperty(name="Backend", items=core_settings.BACKENDS, default="auto",
                           description="Where the library computes")
-    shadow_resolution: IntProperty(name="Shadow Resolution", default=_defaults.shadow_resolution, min=_res_min,
-                                   max=_res_max, soft_max=4096,
-                                   description="Texels per side of each light's shadow map (a light may override it)")
-    clusters: IntProperty(name="Clusters (K)", default=_defaults.clusters, min=core_settings.CLUSTERS_RANGE[0],
-                          max=core_settings.CLUSTERS_RANGE[1],
-                          description="Depth clusters per shadow texel for density clustering")
-    uniform_bins: IntProperty(name="Bins", default=_defaults.uniform_bins, min=1, max=256,
-                              description="Depth bins per texel for the uniform method")
-    osm_slices: IntProperty(name="Slices", default=_defaults.osm_slices, min=1, max=256,
-                            description="Opacity shadow map slices")
-    dom_layers: IntProperty(name="Layers", default=_defaults.dom_layers, min=1, max=8,
-                            description="Deep opacity map layers")
-    kernel_width: FloatProperty(name="Softness", default=_defaults.kernel_width, min=0.01, max=64.0, soft_max=8.0,
-                                description="Shadow softness: the strand prefilter width in shadow texels "
-                                            "(the library's kernel_width)")
-    opacity_scale: FloatProperty(name="Opacity Scale", default=_defaults.opacity_scale, min=0.0, max=1000.0,
-                                 soft_max=4.0, description="Multiplies every strand's opacity")
-    receiver_bias: FloatProperty(name="Receiver Bias", default=_defaults.receiver_bias, min=0.0, max=0.999,
-                                 precision=4, step=0.01,
-                                 description="Pulls receivers toward the light (normalised depth) against acne")
-    oit: EnumProperty(name="Blending", items=core_settings.OIT_MODES, default=_defaults.oit,
+    oit: EnumProperty(name="Blending", items=core_settings.OIT_MODES, default="clustered",
                       description="How overlapping hair is blended in the camera view")
-    oit_clusters: IntProperty(name="Blending Clusters", default=_defaults.oit_clusters, min=1, max=8,
-                              description="Eye-space clusters per pixel for clustered blending")
-    ambient: FloatProperty(name="Ambient", default=_defaults.ambient, min=0.0, max=10.0, soft_max=1.0,
-                           description="Fraction of the unshadowed colour added everywhere")
-    camera_filter: FloatProperty(name="Strand Filter", default=_defaults.camera_filter, min=0.05, max=8.0,
-                                 description="Strand prefilter width in image pixels (antialiasing)")
-    threads: IntProperty(name="Threads", default=_defaults.threads, min=0, max=1024,
-                         description="Worker threads (0 = all cores); results do not depend on it")
-    memory_limit_mb: IntProperty(name="Memory Limit (MB)", default=_defaults.memory_limit_mb, min=16,
-                                 max=2 ** 24, description="A frame that would need more is refused with an error")
 
     def to_core(self):
         """core.settings.RenderSettings with these values."""
@@ -56,10 +58,7 @@ class HairShadowSceneSettings(bpy.types.PropertyGroup):
 
 
 class HairShadowLightSettings(bpy.types.PropertyGroup):
-    shadow_resolution: IntProperty(name="Shadow Resolution", default=0, min=0, max=_res_max, soft_max=4096,
-                                   description="This light's shadow map size (0 = the scene's setting)")
-    softness: FloatProperty(name="Softness", default=0.0, min=0.0, max=64.0, soft_max=8.0,
-                            description="This light's shadow filter width in texels (0 = the scene's kernel width)")
+    pass  # shadow_resolution and softness: register(), from the library's ranges
 
 
 class HairShadowMaterialSettings(bpy.types.PropertyGroup):
@@ -73,7 +72,32 @@ class HairShadowMaterialSettings(bpy.types.PropertyGroup):
 classes = (HairShadowSceneSettings, HairShadowLightSettings, HairShadowMaterialSettings)
 
 
+# The annotations written in the class bodies; register() adds the table-made ones to a copy and
+# assigns the whole dict (robust to how each Python version stores class annotations).
+_BODY_ANNOTATIONS = {cls: dict(cls.__annotations__) for cls in classes}  # Python >= 3.10: own only
+
+
+def add_library_properties(lib):
+    """Sets each class's annotations, the table-made ones included (before registration)."""
+    scene = dict(_BODY_ANNOTATIONS[HairShadowSceneSettings])
+    for name in core_settings.CONTEXT_PARAMS + core_settings.RENDER_PARAMS:
+        scene[name] = library_property(core_settings.parameter(name, lib), **UI[name])
+    HairShadowSceneSettings.__annotations__ = scene
+    resolution = core_settings.parameter("shadow_resolution", lib)
+    kernel = core_settings.parameter("kernel_width", lib)
+    # Per light, 0 means "the scene's setting"; otherwise the library's range applies.
+    light = dict(_BODY_ANNOTATIONS[HairShadowLightSettings])
+    light["shadow_resolution"] = IntProperty(
+        name="Shadow Resolution", default=0, min=0, max=resolution.inclusive_bounds()[1], soft_max=4096,
+        description="This light's shadow map size (0 = the scene's setting)")
+    light["softness"] = FloatProperty(
+        name="Softness", default=0.0, min=0.0, max=kernel.inclusive_bounds()[1], soft_max=8.0,
+        description="This light's shadow filter width in texels (0 = the scene's kernel width)")
+    HairShadowLightSettings.__annotations__ = light
+
+
 def register():
+    add_library_properties(native.load())
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Scene.hair_shadow = PointerProperty(type=HairShadowSceneSettings, name="Hair Shadow")

@@ -38,6 +38,22 @@ struct Inputs {
   std::string backend = "cpu";
 };
 
+// --set's help: every parameter of the table with its type, range and default.
+std::string set_help() {
+  std::string help = "Any parameter as NAME=VALUE:";
+  for (const hs::ParamInfo& p : hs::settings_params())
+    help += std::string("\n  ") + p.name + " (" + (p.type == hs::ParamType::Int ? "int" : "float") + " in " +
+            p.range_text() + (*p.units ? std::string(" ") + p.units : "") + ", default " +
+            hs::number_text(p.default_value) + "): " + p.description;
+  return help;
+}
+
+// A CLI11 check of a render parameter's (closed, integer) range from the table.
+CLI::Range render_range(const char* name) {
+  const hs::ParamInfo& p = hs::render_param(name);
+  return CLI::Range(int(p.min), int(p.max));
+}
+
 void add_inputs(CLI::App& cmd, Inputs& in) {
   cmd.add_option("--hair", in.hair_files, "Hair file (.tfx or .hair); repeat for several")->required();
   cmd.add_option("--up", in.up, "Up axis of the hair files")->check(CLI::IsMember({"y", "z"}));
@@ -46,7 +62,7 @@ void add_inputs(CLI::App& cmd, Inputs& in) {
   dir->excludes(pos);
   cmd.add_option("--shadow-res", in.shadow_res, "Light-view resolution in texels per side");
   cmd.add_option("--methods", in.methods, "Comma-separated methods, or all: dc,dc-fused,exact,uniform,osm,dom,depth");
-  cmd.add_option("--set", in.sets, "Any parameter as NAME=VALUE (clusters, kernel_width, osm_slices, ...)");
+  cmd.add_option("--set", in.sets, set_help());
   cmd.add_option("--radius", in.radius, "Strand radius (world units) where the file has none");
   cmd.add_option("--opacity", in.opacity, "Strand opacity where the file has none");
   cmd.add_flag("--json", in.json, "Print one JSON object instead of a table");
@@ -406,7 +422,7 @@ void add_scene_inputs(CLI::App& cmd, SceneInputs& in) {
   cmd.add_option("-o,--output", in.out, "Output OpenEXR file")->required();
   cmd.add_option("--method", in.method, "Shadow method (overrides the scene's render.method)");
   cmd.add_option("--shadow-res", in.shadow_res, "Shadow resolution (overrides settings.shadow_resolution)");
-  cmd.add_option("--set", in.sets, "Any parameter as NAME=VALUE");
+  cmd.add_option("--set", in.sets, set_help());
   cmd.add_option("--backend", in.backend, "Build the shadow maps on: cpu, vulkan or auto")
       ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
 }
@@ -429,8 +445,8 @@ int main(int argc, char** argv) {
   add_scene_inputs(*render, render_in);
   render->add_option("--png", render_in.png, "Also write an 8-bit sRGB preview");
   render->add_option("--visibility-png", render_in.visibility_png, "Also write the HairVisibility AOV as a grey PNG");
-  render->add_option("--width", render_in.width, "Image width (overrides render.width)")->check(CLI::Range(1, 16384));
-  render->add_option("--height", render_in.height, "Image height (overrides render.height)")->check(CLI::Range(1, 16384));
+  render->add_option("--width", render_in.width, "Image width (overrides render.width)")->check(render_range("width"));
+  render->add_option("--height", render_in.height, "Image height (overrides render.height)")->check(render_range("height"));
   render->add_option("--oit", render_in.oit, "Camera-view blending: clustered, sorted, or a method name");
   render->add_flag("--oit-error", render_in.oit_error, "Also render the sorted reference and print the OIT error");
   render->add_flag("--cpu-error", render_in.cpu_error,

@@ -79,7 +79,8 @@ typedef HS_ENUM(HSStructType) {
   HS_STRUCT_STATS = 4,
   HS_STRUCT_CAMERA_DESC = 5,
   HS_STRUCT_RENDER_DESC = 6,
-  HS_STRUCT_RENDER_STATS = 7
+  HS_STRUCT_RENDER_STATS = 7,
+  HS_STRUCT_PARAMETER_INFO = 8
 } HSStructType;
 
 /* Size in bytes of the library's struct of that type, or 0 for an unknown type. */
@@ -111,7 +112,8 @@ typedef struct HSBuffer {
 typedef struct HSContextImpl* HSContext;
 typedef struct HSVisibilityImpl* HSVisibility;
 
-/* backend: "cpu", "vulkan" or "auto" (the best available; today the CPU). */
+/* backend: "cpu", "vulkan" or "auto" (a discrete, else an integrated GPU through Vulkan where the
+ * library has the Vulkan backend and the machine a device; else the CPU, saying so once on stderr). */
 HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context);
 /* Releases the context and everything it owns except visibility maps, which stay valid. NULL is a
  * no-op returning HS_OK. */
@@ -119,26 +121,62 @@ HS_API HSStatus hsContextRelease(HSContext context);
 /* The backend in use: "cpu" or "vulkan". The string is static. */
 HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name);
 
-/* Parameters by name (see README "Parameters"): shadow_resolution, clusters, uniform_bins,
- * osm_slices, dom_layers, threads, memory_limit_mb (integers); kernel_width, receiver_bias,
- * init_scale, opacity_scale, dom_exponent, mesh_bias (floats). Out-of-range values are refused with
- * HS_ERROR_INVALID_ARGUMENT and leave the parameter unchanged. */
+/* Parameters by name: the HS_PARAMETERS_CONTEXT table below lists every name with its type,
+ * default and range (README "Parameters" is generated from it). An INT parameter is set with
+ * hsContextSetInt (hsContextSetFloat takes whole numbers only); a FLOAT one with hsContextSetFloat.
+ * Out-of-range values are refused with HS_ERROR_INVALID_ARGUMENT, a message naming the parameter and
+ * its range, and leave the parameter unchanged. */
 HS_API HSStatus hsContextSetInt(HSContext context, const char* name, int64_t value);
 HS_API HSStatus hsContextSetFloat(HSContext context, const char* name, float value);
 HS_API HSStatus hsContextGetInt(HSContext context, const char* name, int64_t* out_value);
 HS_API HSStatus hsContextGetFloat(HSContext context, const char* name, float* out_value);
 
+/* ---- Parameter table: names, types, defaults and ranges, for bindings and UIs --------------- */
+
+typedef HS_ENUM(HSParameterTable) {
+  HS_PARAMETERS_CONTEXT = 0, /* the hsContextSet{Int,Float} parameters */
+  HS_PARAMETERS_RENDER = 1   /* HSRenderDesc's numeric fields (there 0 in camera_filter and
+                                oit_clusters means the default) */
+} HSParameterTable;
+
+typedef HS_ENUM(HSParameterType) { HS_PARAMETER_INT = 0, HS_PARAMETER_FLOAT = 1 } HSParameterType;
+
+#define HS_PARAMETER_MIN_INCLUSIVE 1u /* min_value itself is accepted */
+#define HS_PARAMETER_MAX_INCLUSIVE 2u /* max_value itself is accepted */
+
+typedef struct HSParameterInfo {
+  const char* name;        /* the strings are static: valid while the library is loaded */
+  const char* units;       /* "" when unitless, e.g. "texels", "pixels", "MB" */
+  const char* description; /* one line */
+  HSParameterType type;
+  uint32_t flags;          /* HS_PARAMETER_MIN_INCLUSIVE | HS_PARAMETER_MAX_INCLUSIVE */
+  double default_value;    /* what a new context (or a zeroed HSRenderDesc field) uses */
+  double min_value;        /* accepted values lie between min_value and max_value, the ends as */
+  double max_value;        /* flags say; a FLOAT parameter compares as float, as it is stored */
+} HSParameterInfo;
+
+/* Entries in `table`; hsGetParameterInfo takes indices 0 .. count - 1 (the order is stable within
+ * one library version). */
+HS_API HSStatus hsGetParameterCount(HSParameterTable table, uint32_t* out_count);
+HS_API HSStatus hsGetParameterInfo(HSParameterTable table, uint32_t index, HSParameterInfo* out_info);
+
 /* Removes all hair, meshes and lights. */
 HS_API HSStatus hsContextClearScene(HSContext context);
+
+/* Object -> world transforms (HSHairDesc, HSMeshDesc, and the scene file's "transform" keys alike):
+ * points by the affine transform M (column-major, bottom row 0, 0, 0, 1); radii are in the hair
+ * object's space and scale with the object, by cbrt(|det|) of M's 3x3 part (its uniform scale, so
+ * a Blender object scaled 2x has strands twice as thick); normals by the inverse transpose; a
+ * mirroring M (det < 0) reverses triangle winding, keeping it in agreement with the normals. */
 
 /* One hair object. Strand s owns points [offsets[s], offsets[s+1]). */
 typedef struct HSHairDesc {
   HSBuffer points;         /* FLOAT3 or FLOAT4, object space */
   HSBuffer strand_offsets; /* UINT32 or INT32, strand count + 1 entries, first 0, last = points */
-  HSBuffer radius;         /* FLOAT per point, or absent (default_radius) */
+  HSBuffer radius;         /* FLOAT per point, object space, or absent (default_radius) */
   HSBuffer opacity;        /* FLOAT per point or per strand, or absent (default_opacity) */
   HSBuffer color;          /* FLOAT3 per point or per strand, or absent */
-  float default_radius;    /* world units; used when radius is absent */
+  float default_radius;    /* object space, as radius; used when radius is absent */
   float default_opacity;   /* [0, 1]; used when opacity is absent */
   float transform[16];     /* object -> world, column-major; all zeros means identity */
   /* Material, as Cycles' Principled Hair BSDF: use_melanin 0 takes `base_color`, 1 takes the melanin
@@ -266,6 +304,7 @@ typedef struct HSCameraDesc {
 
 HS_API HSStatus hsContextSetCamera(HSContext context, const HSCameraDesc* desc);
 
+/* Ranges of the numeric fields: the HS_PARAMETERS_RENDER table. */
 typedef struct HSRenderDesc {
   int32_t width, height;
   const char* shadow_method; /* NULL = "dc" */

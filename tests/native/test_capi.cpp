@@ -2,6 +2,7 @@
 // (and never crashes), plus one complete happy path and cancellation from another thread.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -162,8 +163,9 @@ TEST(CApi, VersionAndStructSizes) {
   EXPECT_EQ(hsGetStructSize(HS_STRUCT_CAMERA_DESC), sizeof(HSCameraDesc));
   EXPECT_EQ(hsGetStructSize(HS_STRUCT_RENDER_DESC), sizeof(HSRenderDesc));
   EXPECT_EQ(hsGetStructSize(HS_STRUCT_RENDER_STATS), sizeof(HSRenderStats));
+  EXPECT_EQ(hsGetStructSize(HS_STRUCT_PARAMETER_INFO), sizeof(HSParameterInfo));
   // (An unknown type cannot be passed from C++ without undefined behaviour: the enumerators fill
-  // HSStructType's whole value range 0..7. C callers can; the library answers 0.)
+  // HSStructType's whole value range 0..15. C callers can; the library answers 0.)
 }
 
 TEST(CApi, LastErrorIsPerThreadAndResetsOnRead) {
@@ -793,4 +795,183 @@ TEST(CApi, ObjectVisibilityAndLightOverrides) {
   ASSERT_HS_OK(hsContextSetObjectVisibility(ctx, HS_OBJECT_HAIR, hair_id, HS_VISIBLE_CAMERA));
   HSVisibility none = nullptr;
   EXPECT_HS_ERROR(hsBuildVisibility(ctx, light_id, "dc", &none), HS_ERROR_INVALID_ARGUMENT, "no shadow casters");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The parameter table: every entry is a settable name whose default is what a new context holds,
+// and whose range is enforced at exactly its ends (inclusive or not, as the flags say).
+std::vector<HSParameterInfo> parameter_table(HSParameterTable table) {
+  uint32_t count = 0;
+  EXPECT_EQ(hsGetParameterCount(table, &count), HS_OK);
+  std::vector<HSParameterInfo> out(count);
+  for (uint32_t i = 0; i < count; ++i) EXPECT_EQ(hsGetParameterInfo(table, i, &out[i]), HS_OK);
+  return out;
+}
+
+TEST(CApi, ParameterTableDescribesEveryContextParameter) {
+  const std::vector<HSParameterInfo> table = parameter_table(HS_PARAMETERS_CONTEXT);
+  ASSERT_EQ(table.size(), 13u);  // the names hairshadow.h's hsContextSet{Int,Float} take
+  HSContext ctx = nullptr;
+  ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
+  std::vector<std::string> names;
+  for (const HSParameterInfo& p : table) {
+    SCOPED_TRACE(p.name ? p.name : "(null)");
+    ASSERT_NE(p.name, nullptr);
+    ASSERT_NE(p.units, nullptr);
+    ASSERT_NE(p.description, nullptr);
+    EXPECT_GT(std::strlen(p.description), 10u);
+    EXPECT_EQ(std::strchr(p.description, '\n'), nullptr) << "one line";
+    names.push_back(p.name);
+    EXPECT_TRUE(p.type == HS_PARAMETER_INT || p.type == HS_PARAMETER_FLOAT);
+    EXPECT_EQ(p.flags & ~(HS_PARAMETER_MIN_INCLUSIVE | HS_PARAMETER_MAX_INCLUSIVE), 0u);
+    EXPECT_LT(p.min_value, p.max_value);
+    // The default is a new context's value, and it lies in the range.
+    if (p.type == HS_PARAMETER_INT) {
+      int64_t v = -1;
+      ASSERT_HS_OK(hsContextGetInt(ctx, p.name, &v));
+      EXPECT_EQ(double(v), p.default_value);
+      EXPECT_EQ(p.default_value, std::floor(p.default_value));
+      ASSERT_HS_OK(hsContextSetInt(ctx, p.name, v));  // settable under its name
+    } else {
+      float v = -1.0f;
+      ASSERT_HS_OK(hsContextGetFloat(ctx, p.name, &v));
+      EXPECT_EQ(v, float(p.default_value));
+      ASSERT_HS_OK(hsContextSetFloat(ctx, p.name, v));
+    }
+    EXPECT_TRUE((p.flags & HS_PARAMETER_MIN_INCLUSIVE) ? p.default_value >= p.min_value : p.default_value > p.min_value);
+    EXPECT_TRUE((p.flags & HS_PARAMETER_MAX_INCLUSIVE) ? p.default_value <= p.max_value : p.default_value < p.max_value);
+  }
+  for (const char* name : {"shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "dom_exponent",
+                           "kernel_width", "receiver_bias", "mesh_bias", "init_scale", "opacity_scale", "threads",
+                           "memory_limit_mb"})
+    EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+  hsContextRelease(ctx);
+
+  HSParameterInfo info;
+  EXPECT_HS_ERROR(hsGetParameterInfo(HS_PARAMETERS_CONTEXT, uint32_t(table.size()), &info), HS_ERROR_INVALID_ARGUMENT,
+                  "parameter index");
+  EXPECT_HS_ERROR(hsGetParameterInfo(HS_PARAMETERS_CONTEXT, 0, nullptr), HS_ERROR_INVALID_ARGUMENT, "out_info");
+  EXPECT_HS_ERROR(hsGetParameterCount(HS_PARAMETERS_CONTEXT, nullptr), HS_ERROR_INVALID_ARGUMENT, "out_count");
+  HSParameterTable bad;
+  set_raw(bad, 5);
+  uint32_t count = 0;
+  EXPECT_HS_ERROR(hsGetParameterCount(bad, &count), HS_ERROR_INVALID_ARGUMENT, "parameter table 5");
+
+  const std::vector<HSParameterInfo> render = parameter_table(HS_PARAMETERS_RENDER);
+  std::vector<std::string> render_names;
+  for (const HSParameterInfo& p : render) render_names.push_back(p.name);
+  EXPECT_EQ(render_names, (std::vector<std::string>{"width", "height", "camera_filter", "oit_clusters", "ambient"}));
+}
+
+TEST(CApi, ParameterRangesAreEnforcedAtExactlyTheirEnds) {
+  for (const HSParameterInfo& p : parameter_table(HS_PARAMETERS_CONTEXT)) {
+    SCOPED_TRACE(p.name);
+    HSContext ctx = nullptr;
+    ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
+    const bool is_int = p.type == HS_PARAMETER_INT;
+    // Sets `value`; on success the getter returns it, on refusal the previous value stays.
+    double current = p.default_value;
+    const auto attempt = [&](double value, bool accepted) {
+      const HSStatus status = is_int ? hsContextSetInt(ctx, p.name, int64_t(value))
+                                     : hsContextSetFloat(ctx, p.name, float(value));
+      if (accepted) {
+        EXPECT_EQ(status, HS_OK) << value;
+        if (status == HS_OK) current = value;
+        else hsGetLastError(nullptr);
+      } else {
+        EXPECT_HS_ERROR(status, HS_ERROR_INVALID_ARGUMENT, std::string(p.name) + " must be in");
+      }
+      double got = 0.0;
+      if (is_int) {
+        int64_t v = 0;
+        EXPECT_EQ(hsContextGetInt(ctx, p.name, &v), HS_OK);
+        got = double(v);
+      } else {
+        float v = 0.0f;
+        EXPECT_EQ(hsContextGetFloat(ctx, p.name, &v), HS_OK);
+        got = v;
+      }
+      EXPECT_EQ(got, is_int ? current : double(float(current))) << "after setting " << value;
+    };
+    // The neighbour of a range end inside / outside the range: +-1 for integers, the adjacent
+    // float for floats (the library stores and compares floats).
+    const auto step = [&](double end, double direction) {
+      return is_int ? end + direction : double(std::nextafter(float(end), float(direction) * kInf));
+    };
+    const bool lo_in = (p.flags & HS_PARAMETER_MIN_INCLUSIVE) != 0, hi_in = (p.flags & HS_PARAMETER_MAX_INCLUSIVE) != 0;
+    attempt(p.min_value, lo_in);
+    attempt(step(p.min_value, -1.0), false);
+    attempt(step(p.min_value, +1.0), true);
+    attempt(p.max_value, hi_in);
+    attempt(step(p.max_value, +1.0), false);
+    attempt(step(p.max_value, -1.0), true);
+    hsContextRelease(ctx);
+  }
+}
+
+// One radius convention: a radius is in the hair object's space and scales with the object by
+// cbrt|det| (hairshadow.h). Hair handed over in object space with a transform casts the same
+// shadow as the same hair in world space with the radius scaled by hand.
+TEST(CApi, HairRadiusScalesWithTheObjectTransform) {
+  const Hair object = sheet(24, 5);
+  // M = translate(0.1, 0, 0.2) * scale(2, 2, 2), column-major.
+  float m[16] = {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 0.1f, 0.0f, 0.2f, 1};
+  Hair world = object;
+  for (size_t i = 0; i < world.points(); ++i) {
+    float* p = &world.xyz[3 * i];
+    p[0] = 2.0f * p[0] + 0.1f, p[1] = 2.0f * p[1], p[2] = 2.0f * p[2] + 0.2f;
+  }
+  const auto visibility = [&](const Hair& h, const float* transform, float radius, std::vector<float>& out) {
+    Context ctx;
+    HSHairDesc d = h.desc();
+    d.default_radius = radius;
+    if (transform) std::memcpy(d.transform, transform, sizeof d.transform);
+    ASSERT_HS_OK(hsContextAddHair(ctx, &d, nullptr));
+    const HSLightDesc light = sun_desc();
+    ASSERT_HS_OK(hsContextAddLight(ctx, &light, nullptr));
+    HSVisibility vis = nullptr;
+    ASSERT_HS_OK(hsBuildVisibility(ctx, 0, "exact", &vis));
+    std::vector<float> rx;  // a grid of receivers below the sheet
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 9; ++j) rx.insert(rx.end(), {-0.8f + 0.2f * float(i), -0.8f + 0.2f * float(j), -0.3f});
+    out.assign(rx.size() / 3, -1.0f);
+    const HSBuffer where = buffer(rx.data(), out.size(), HS_FORMAT_FLOAT3);
+    ASSERT_HS_OK(hsVisibilityEvaluate(vis, &where, out.data(), 1));
+    hsVisibilityRelease(vis);
+  };
+  std::vector<float> transformed, by_hand, unscaled;
+  visibility(object, m, 0.004f, transformed);
+  visibility(world, nullptr, 0.008f, by_hand);
+  visibility(world, nullptr, 0.004f, unscaled);
+  ASSERT_FALSE(HasFatalFailure());
+  double max_diff = 0.0, max_unscaled = 0.0;
+  for (size_t i = 0; i < transformed.size(); ++i) {
+    max_diff = std::max(max_diff, double(std::fabs(transformed[i] - by_hand[i])));
+    max_unscaled = std::max(max_unscaled, double(std::fabs(transformed[i] - unscaled[i])));
+  }
+  // The two differ only by float rounding of the transformed points (an ulp or so): 1e-5.
+  EXPECT_LT(max_diff, 1e-5);
+  // The test can tell: keeping the radius unscaled changes V by far more.
+  EXPECT_GT(max_unscaled, 0.05);
+}
+
+TEST(CApi, TransformsMustBeAffine) {
+  Context ctx;
+  const Hair h = sheet(4, 3);
+  HSHairDesc d = h.desc();
+  const float row_major_translation[16] = {1, 0, 0, 5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  std::memcpy(d.transform, row_major_translation, sizeof d.transform);
+  EXPECT_HS_ERROR(hsContextAddHair(ctx, &d, nullptr), HS_ERROR_INVALID_ARGUMENT, "hair: transform: the bottom row");
+  const float tri[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint32_t idx[3] = {0, 1, 2};
+  HSMeshDesc mesh;
+  std::memset(&mesh, 0, sizeof mesh);
+  mesh.positions = buffer(tri, 3, HS_FORMAT_FLOAT3);
+  mesh.indices = buffer(idx, 3, HS_FORMAT_UINT32);
+  std::memcpy(mesh.transform, row_major_translation, sizeof mesh.transform);
+  EXPECT_HS_ERROR(hsContextAddMesh(ctx, &mesh, nullptr), HS_ERROR_INVALID_ARGUMENT, "mesh: transform: the bottom row");
+  // A singular transform (an object scaled to 0) is accepted: its strands get radius 0.
+  const float zero_scale[16] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 1};
+  std::memcpy(d.transform, zero_scale, sizeof d.transform);
+  ASSERT_HS_OK(hsContextAddHair(ctx, &d, nullptr));
 }

@@ -18,8 +18,8 @@ class HairData:
     name: str
     points: np.ndarray                   # (n, 3) float32, object space (world space when transform is None)
     offsets: np.ndarray                  # (strands + 1,) uint32
-    radius: np.ndarray = None            # (n,) float32 per point, world units; None = default_radius
-    default_radius: float = DEFAULT_CURVES_RADIUS
+    radius: np.ndarray = None            # (n,) float32 per point, in the points' space; None = default_radius
+    default_radius: float = DEFAULT_CURVES_RADIUS  # radii scale with `transform` (hairshadow.h)
     opacity: float = 1.0                 # per strand opacity of the material
     transform: np.ndarray = None         # (4, 4) row-major object -> world; None = identity
     material: dict = field(default_factory=dict)  # HSHairDesc material fields (materials.HairMaterial.fields())

@@ -1,9 +1,13 @@
 """The engine's settings as plain values, and the names the library accepts. No bpy.
 
-properties.py builds its Blender enums and ranges from these tables, so the UI, the exporter and
-the library never disagree about a name.
+Numeric settings take their defaults and ranges from the library's own parameter table
+(hsGetParameterInfo, via native.Library.parameters), read when first needed; properties.py builds
+its Blender properties from the same rows, so the UI, the exporter and the library never disagree.
+Only the enums below (names the library takes as strings) are listed here.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+from .. import native
 
 # (identifier the library takes, UI name, description)
 METHODS = (
@@ -16,7 +20,7 @@ METHODS = (
     ("depth", "Depth Map", "A plain depth shadow map with 2x2 PCF: no partial shadowing by hair"),
 )
 BACKENDS = (
-    ("auto", "Auto", "The best backend this library has (today the CPU)"),
+    ("auto", "Auto", "A discrete, else an integrated GPU through Vulkan where available; else the CPU"),
     ("cpu", "CPU", "The CPU reference backend"),
     ("vulkan", "Vulkan", "Vulkan compute, where the library has it (a render reports it unsupported otherwise)"),
 )
@@ -29,35 +33,44 @@ METHOD_NAMES = tuple(m[0] for m in METHODS)
 BACKEND_NAMES = tuple(b[0] for b in BACKENDS)
 OIT_NAMES = tuple(o[0] for o in OIT_MODES)
 
-# Library parameter ranges (README "Parameters"); the UI uses the same bounds.
-SHADOW_RESOLUTION_RANGE = (8, 16384)
-CLUSTERS_RANGE = (1, 8)
+# The library parameters the add-on exposes, under the library's names: the context's
+# (hsContextSet{Int,Float}) and the render's (HSRenderDesc fields).
+CONTEXT_PARAMS = ("shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "kernel_width",
+                  "opacity_scale", "receiver_bias", "threads", "memory_limit_mb")
+RENDER_PARAMS = ("oit_clusters", "ambient", "camera_filter")
+
+
+def parameter(name, lib=None):
+    """The library's table row (native.Parameter) for `name`, a context or render parameter.
+    Loads the library if needed (NativeLibraryError with a clear message where it cannot)."""
+    lib = lib or native.load()
+    table = native.ParameterTable.RENDER if name in RENDER_PARAMS else native.ParameterTable.CONTEXT
+    return lib.parameters(table)[name]
+
+
+def _library_default(name):
+    return field(default_factory=lambda: parameter(name).default)
 
 
 @dataclass
 class RenderSettings:
-    """Everything a render needs besides the scene. Defaults suit a freshly groomed particle system."""
+    """Everything a render needs besides the scene. Numeric defaults are the library's."""
     method: str = "dc"
     backend: str = "auto"
-    shadow_resolution: int = 1024
-    clusters: int = 4              # K for dc / dc-fused
-    uniform_bins: int = 8          # N for uniform
-    osm_slices: int = 64           # N for osm
-    dom_layers: int = 4            # K for dom
-    kernel_width: float = 0.75     # shadow softness: strand prefilter sigma in shadow texels
-    opacity_scale: float = 1.0     # multiplies every strand's opacity
-    receiver_bias: float = 0.002
+    shadow_resolution: int = _library_default("shadow_resolution")
+    clusters: int = _library_default("clusters")            # K for dc / dc-fused
+    uniform_bins: int = _library_default("uniform_bins")    # N for uniform
+    osm_slices: int = _library_default("osm_slices")        # N for osm
+    dom_layers: int = _library_default("dom_layers")        # K for dom
+    kernel_width: float = _library_default("kernel_width")  # shadow softness in shadow texels
+    opacity_scale: float = _library_default("opacity_scale")
+    receiver_bias: float = _library_default("receiver_bias")
     oit: str = "clustered"
-    oit_clusters: int = 4
-    ambient: float = 0.05          # fraction of the unshadowed colour added everywhere
-    camera_filter: float = 0.5     # strand prefilter sigma in image pixels
-    threads: int = 0               # 0 = all cores
-    memory_limit_mb: int = 4096
-
-    # Which fields go to hsContextSet{Int,Float}, under the library's own names.
-    INT_PARAMS = ("shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "threads",
-                  "memory_limit_mb")
-    FLOAT_PARAMS = ("kernel_width", "opacity_scale", "receiver_bias")
+    oit_clusters: int = _library_default("oit_clusters")
+    ambient: float = _library_default("ambient")
+    camera_filter: float = _library_default("camera_filter")
+    threads: int = _library_default("threads")
+    memory_limit_mb: int = _library_default("memory_limit_mb")
 
     def validate(self):
         """Raises ValueError for names the library does not know (before any native call)."""
@@ -68,7 +81,8 @@ class RenderSettings:
 
     def apply(self, context):
         """Sets the context parameters (the library range-checks them and raises HSError)."""
-        for name in self.INT_PARAMS:
-            context.set_int(name, getattr(self, name))
-        for name in self.FLOAT_PARAMS:
-            context.set_float(name, getattr(self, name))
+        for name in CONTEXT_PARAMS:
+            if parameter(name, context.lib).type == native.ParameterType.INT:
+                context.set_int(name, getattr(self, name))
+            else:
+                context.set_float(name, getattr(self, name))

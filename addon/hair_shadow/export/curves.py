@@ -32,16 +32,13 @@ def export_curves(obj, matrix_world):
     compat.curves_offsets(curves, offsets)
     points = points.reshape(-1, 3)
     core_hair.check_csr(points, offsets)
-    # Radius is in object space, the library's in world units; the transform scales only points.
-    scale = core_hair.uniform_scale(matrix_world)
+    # Radius stays in object space: the library scales it with the transform (hairshadow.h).
     radius = radius_attribute(curves, n_points)
-    if radius is not None:
-        radius *= scale
     points, offsets, radius = core_hair.drop_zero_length(points, offsets, radius)
     if len(offsets) < 2:
         return None
     material = materials.slot_material(obj, 0)
     hair_material, opacity, _ = materials.hair_material(material)
     return core_hair.HairData(name=obj.name, points=points, offsets=offsets, radius=radius,
-                              default_radius=core_hair.DEFAULT_CURVES_RADIUS * scale, opacity=opacity,
+                              default_radius=core_hair.DEFAULT_CURVES_RADIUS, opacity=opacity,
                               transform=np.asarray(matrix_world, dtype=np.float64), material=hair_material.fields())

@@ -73,9 +73,11 @@ def export_particle_system(obj, psys, matrix_world, emitter_matrix, render):
     transform = None
     if not np.allclose(matrix_world, emitter_matrix, atol=1e-6):
         transform = matrix_world @ np.linalg.inv(emitter_matrix)
+    # co_hair is in the emitter's world space, so the radius is too (the emitter's scale); the
+    # library scales it further by `transform` for an instance.
     radius = core_hair.particle_radius(points, offsets, settings.root_radius, settings.tip_radius, settings.shape,
                                        settings.radius_scale, settings.use_close_tip,
-                                       scale=core_hair.uniform_scale(matrix_world))
+                                       scale=core_hair.uniform_scale(emitter_matrix))
     material = materials.slot_material(obj, settings.material - 1)
     hair_material, opacity, _ = materials.hair_material(material)
     return core_hair.HairData(name=f"{obj.name}/{psys.name}", points=points, offsets=offsets, radius=radius,

@@ -18,6 +18,7 @@
 
 #include "core/params.h"
 #include "core/error.h"
+#include "core/ingest.h"
 #include "core/scene.h"
 #include "render/camera.h"
 #include "render/renderer.h"
@@ -97,6 +98,16 @@ void check_pointer(const void* p, const char* what) {
   if (!p) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is NULL");
 }
 
+// Re-raises an hs::Error with `what: ` in front, keeping its status.
+template <class Fn>
+void prefixed(const char* what, const Fn& fn) {
+  try {
+    fn();
+  } catch (const hs::Error& e) {
+    hs::fail(e.status(), std::string(what) + ": " + e.what());
+  }
+}
+
 // ---- strided buffers --------------------------------------------------------------------------
 size_t element_size(HSFormat f) {
   switch (f) {
@@ -163,11 +174,6 @@ glm::mat4 read_transform(const float m[16]) {
   return zero ? glm::mat4(1.0f) : glm::make_mat4(m);
 }
 
-void apply_transform(const glm::mat4& m, std::vector<glm::vec3>& points) {
-  if (m == glm::mat4(1.0f)) return;
-  for (glm::vec3& p : points) p = glm::vec3(m * glm::vec4(p, 1.0f));
-}
-
 hs::Strands strands_from_desc(const HSHairDesc& d) {
   hs::Strands s;
   s.points = read_vec3(d.points, "hair points");
@@ -205,8 +211,8 @@ hs::Strands strands_from_desc(const HSHairDesc& d) {
     for (size_t k = 0; k < n_strands; ++k)
       for (uint32_t i = s.offsets[k]; i < s.offsets[k + 1]; ++i) s.color[i] = color[k];
   }
-  apply_transform(read_transform(d.transform), s.points);
   hs::validate(s, "hair");
+  prefixed("hair", [&] { hs::transform_hair(s, glm::dmat4(read_transform(d.transform))); });
   return s;
 }
 
@@ -251,6 +257,13 @@ hs::HairMaterial material_from_desc(const HSHairDesc& d) {
 
 HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
 
+const std::vector<hs::ParamInfo>& parameter_table(HSParameterTable table) {
+  if (table == HS_PARAMETERS_CONTEXT) return hs::settings_params();
+  if (table == HS_PARAMETERS_RENDER) return hs::render_params();
+  hs::fail(hs::Status::InvalidArgument, "parameter table " + std::to_string(int(table)) +
+                                            " is unknown (HS_PARAMETERS_CONTEXT or HS_PARAMETERS_RENDER)");
+}
+
 }  // namespace
 
 // Every exported body: exceptions become a status and the thread's last error.
@@ -285,8 +298,38 @@ HS_API size_t hsGetStructSize(HSStructType type) {
     case HS_STRUCT_CAMERA_DESC: return sizeof(HSCameraDesc);
     case HS_STRUCT_RENDER_DESC: return sizeof(HSRenderDesc);
     case HS_STRUCT_RENDER_STATS: return sizeof(HSRenderStats);
+    case HS_STRUCT_PARAMETER_INFO: return sizeof(HSParameterInfo);
   }
   return 0;
+}
+
+HS_API HSStatus hsGetParameterCount(HSParameterTable table, uint32_t* out_count) {
+  HS_TRY
+  check_pointer(out_count, "out_count");
+  *out_count = uint32_t(parameter_table(table).size());
+  HS_CATCH
+}
+
+HS_API HSStatus hsGetParameterInfo(HSParameterTable table, uint32_t index, HSParameterInfo* out_info) {
+  HS_TRY
+  check_pointer(out_info, "out_info");
+  const std::vector<hs::ParamInfo>& params = parameter_table(table);
+  if (index >= params.size())
+    hs::fail(hs::Status::InvalidArgument, "parameter index " + std::to_string(index) + " is past the table's " +
+                                              std::to_string(params.size()) + " entries");
+  const hs::ParamInfo& p = params[index];
+  HSParameterInfo o;
+  std::memset(&o, 0, sizeof o);
+  o.name = p.name;  // string literals: static, as the header promises
+  o.units = p.units;
+  o.description = p.description;
+  o.type = p.type == hs::ParamType::Int ? HS_PARAMETER_INT : HS_PARAMETER_FLOAT;
+  o.flags = (p.min_inclusive ? HS_PARAMETER_MIN_INCLUSIVE : 0u) | (p.max_inclusive ? HS_PARAMETER_MAX_INCLUSIVE : 0u);
+  o.default_value = p.default_value;
+  o.min_value = p.min;
+  o.max_value = p.max;
+  *out_info = o;
+  HS_CATCH
 }
 
 HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
@@ -393,19 +436,13 @@ HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint
   for (size_t i = 0; i < mesh.positions.size(); ++i)
     if (!std::isfinite(mesh.positions[i].x) || !std::isfinite(mesh.positions[i].y) || !std::isfinite(mesh.positions[i].z))
       hs::fail(hs::Status::InvalidArgument, "mesh vertex " + std::to_string(i) + " has a non-finite coordinate");
-  const glm::mat4 xf = read_transform(desc->transform);
-  apply_transform(xf, mesh.positions);
   mesh.normals = read_vec3(desc->normals, "mesh normals");
   if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size())
     hs::fail(hs::Status::InvalidArgument, "mesh normals must have one value per vertex");
-  const glm::mat3 normal_xf = glm::transpose(glm::inverse(glm::mat3(xf)));
-  for (glm::vec3& n : mesh.normals) {
+  for (const glm::vec3& n : mesh.normals)
     if (!std::isfinite(n.x) || !std::isfinite(n.y) || !std::isfinite(n.z))
       hs::fail(hs::Status::InvalidArgument, "mesh normals must be finite");
-    n = normal_xf * n;
-    const float len = glm::length(n);
-    n = len > 0.0f ? n / len : n;
-  }
+  prefixed("mesh", [&] { hs::transform_mesh(mesh, glm::dmat4(read_transform(desc->transform))); });
   if (!all_zero(desc->color, 3)) {
     for (int i = 0; i < 3; ++i)
       if (!(desc->color[i] >= 0.0f && std::isfinite(desc->color[i])))
@@ -433,11 +470,10 @@ HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, ui
     if (!std::isfinite(v)) hs::fail(hs::Status::InvalidArgument, "light has a non-finite field");
   if (light.type == hs::LightType::Sun && glm::length(light.direction) == 0.0f)
     hs::fail(hs::Status::InvalidArgument, "sun light direction is zero");
-  if (desc->shadow_resolution != 0 &&
-      (desc->shadow_resolution < hs::kMinShadowResolution || desc->shadow_resolution > hs::kMaxShadowResolution))
+  const hs::ParamInfo& resolution = hs::settings_param("shadow_resolution");
+  if (desc->shadow_resolution != 0 && !resolution.contains(desc->shadow_resolution))
     hs::fail(hs::Status::InvalidArgument, "light shadow_resolution " + std::to_string(desc->shadow_resolution) +
-                                              " is out of range [" + std::to_string(hs::kMinShadowResolution) + ", " +
-                                              std::to_string(hs::kMaxShadowResolution) + "] (0 = context default)");
+                                              " is out of range " + resolution.range_text() + " (0 = context default)");
   light.shadow_resolution = desc->shadow_resolution;
   std::lock_guard<std::mutex> lock(context->mutex);
   hs::SceneLight scene_light;
@@ -481,8 +517,10 @@ HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, 
     hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added");
   if (std::string(name) != "kernel_width")
     hs::fail(hs::Status::InvalidArgument, std::string("unknown light parameter '") + name + "' (valid: kernel_width)");
-  if (!(value >= 0.0f && value <= 64.0f))
-    hs::fail(hs::Status::InvalidArgument, "light kernel_width must be in [0, 64] texels (0 = the context's)");
+  const hs::ParamInfo& kernel = hs::settings_param("kernel_width");  // here 0 means the context's
+  if (!(value == 0.0f || kernel.contains(value)))
+    hs::fail(hs::Status::InvalidArgument, "light kernel_width must be in [0, " + hs::number_text(kernel.max) + "] " +
+                                              kernel.units + " (0 = the context's)");
   context->scene.lights[light_index].view.kernel_width = value;
   HS_CATCH
 }

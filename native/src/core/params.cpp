@@ -1,89 +1,181 @@
 #include "core/params.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "core/error.h"
 
 namespace hs {
 namespace {
 
-struct Param {
-  const char* name;
-  bool is_int;
-  int Settings::*i;
-  float Settings::*f;
-  int64_t Settings::*i64;
+// An accepted interval, written as in the messages: closed(1, 8) is [1, 8].
+struct Bounds {
+  double lo, hi;
+  bool lo_inclusive, hi_inclusive;
+};
+constexpr Bounds closed(double lo, double hi) { return {lo, hi, true, true}; }
+constexpr Bounds open_closed(double lo, double hi) { return {lo, hi, false, true}; }
+constexpr Bounds closed_open(double lo, double hi) { return {lo, hi, true, false}; }
+
+// A table row: the public description plus where the value lives. Defaults are read from a
+// default-constructed struct, so the member initialisers stay their only statement.
+template <class S>
+struct Entry {
+  ParamInfo info;
+  int S::*i = nullptr;
+  float S::*f = nullptr;
+  int64_t S::*i64 = nullptr;
+
+  double get(const S& s) const { return i ? double(s.*i) : i64 ? double(s.*i64) : double(s.*f); }
 };
 
-const std::vector<Param>& table() {
-  static const std::vector<Param> params = {
-      {"shadow_resolution", true, &Settings::shadow_resolution, nullptr, nullptr},
-      {"clusters", true, &Settings::clusters, nullptr, nullptr},
-      {"uniform_bins", true, &Settings::uniform_bins, nullptr, nullptr},
-      {"osm_slices", true, &Settings::osm_slices, nullptr, nullptr},
-      {"dom_layers", true, &Settings::dom_layers, nullptr, nullptr},
-      {"threads", true, &Settings::threads, nullptr, nullptr},
-      {"memory_limit_mb", true, nullptr, nullptr, &Settings::memory_limit_mb},
-      {"dom_exponent", false, nullptr, &Settings::dom_exponent, nullptr},
-      {"kernel_width", false, nullptr, &Settings::kernel_width, nullptr},
-      {"receiver_bias", false, nullptr, &Settings::receiver_bias, nullptr},
-      {"mesh_bias", false, nullptr, &Settings::mesh_bias, nullptr},
-      {"init_scale", false, nullptr, &Settings::init_scale, nullptr},
-      {"opacity_scale", false, nullptr, &Settings::opacity_scale, nullptr},
-  };
-  return params;
+template <class S>
+Entry<S> make(const char* name, int S::*member, Bounds b, const char* units, const char* description) {
+  Entry<S> e{{name, ParamType::Int, double(S{}.*member), b.lo, b.hi, b.lo_inclusive, b.hi_inclusive, units,
+              description}};
+  e.i = member;
+  return e;
+}
+template <class S>
+Entry<S> make(const char* name, int64_t S::*member, Bounds b, const char* units, const char* description) {
+  Entry<S> e{{name, ParamType::Int, double(S{}.*member), b.lo, b.hi, b.lo_inclusive, b.hi_inclusive, units,
+              description}};
+  e.i64 = member;
+  return e;
+}
+template <class S>
+Entry<S> make(const char* name, float S::*member, Bounds b, const char* units, const char* description) {
+  Entry<S> e{{name, ParamType::Float, double(S{}.*member), b.lo, b.hi, b.lo_inclusive, b.hi_inclusive, units,
+              description}};
+  e.f = member;
+  return e;
 }
 
-const Param& find(const std::string& name) {
-  for (const Param& p : table())
-    if (name == p.name) return p;
+const std::vector<Entry<Settings>>& settings_table() {
+  using S = Settings;
+  static const std::vector<Entry<S>> table = {
+      make("shadow_resolution", &S::shadow_resolution, closed(kMinShadowResolution, kMaxShadowResolution), "texels",
+           "Texels per side of each light's shadow map (a light may override it)"),
+      make("clusters", &S::clusters, closed(1, kMaxClusters), "", "Depth clusters per texel for dc and dc-fused (K)"),
+      make("uniform_bins", &S::uniform_bins, closed(1, kMaxSlices), "", "Equal depth bins per texel for uniform (N)"),
+      make("osm_slices", &S::osm_slices, closed(1, kMaxSlices), "", "Slices over the casters' depth range for osm (N)"),
+      make("dom_layers", &S::dom_layers, closed(1, kMaxClusters), "", "Layers behind the front depth for dom (K)"),
+      make("dom_exponent", &S::dom_exponent, closed(0.1, 10.0), "",
+           "Layer spacing exponent for dom (Unreal's LayerDistribution 0.5 is 3.1)"),
+      make("kernel_width", &S::kernel_width, open_closed(0.0, 64.0), "texels",
+           "Shadow softness: Gaussian sigma of the strand prefilter in the light view"),
+      make("receiver_bias", &S::receiver_bias, closed_open(0.0, 1.0), "",
+           "Pulls receivers toward the light against shadow acne (normalised light depth)"),
+      make("mesh_bias", &S::mesh_bias, closed_open(0.0, 1.0), "",
+           "Meshes occlude from this far behind their surface, so none shadows itself (normalised light depth)"),
+      make("init_scale", &S::init_scale, open_closed(0.0, 1.0), "",
+           "dc's initial cluster centres scaled toward the nearest depth (the paper's variant: 0.25)"),
+      make("opacity_scale", &S::opacity_scale, closed(0.0, 1000.0), "", "Multiplies every strand's opacity"),
+      make("threads", &S::threads, closed(0, 1024), "", "Worker threads, 0 = all cores; results never depend on it"),
+      make("memory_limit_mb", &S::memory_limit_mb, closed(16, double(int64_t(1) << 24)), "MB",
+           "A build or frame whose buffers would exceed this is refused"),
+  };
+  return table;
+}
+
+const std::vector<Entry<RenderSettings>>& render_table() {
+  using R = RenderSettings;
+  static const std::vector<Entry<R>> table = {
+      make("width", &R::width, closed(1, 16384), "pixels", "Image width"),
+      make("height", &R::height, closed(1, 16384), "pixels", "Image height"),
+      make("camera_filter", &R::camera_filter, open_closed(0.0, 8.0), "pixels",
+           "Strand prefilter sigma in the camera view (antialiasing)"),
+      make("oit_clusters", &R::oit_clusters, closed(1, kMaxClusters), "",
+           "Eye-space clusters per pixel for clustered blending"),
+      make("ambient", &R::ambient, closed(0.0, 10.0), "", "Fraction of the unshadowed colour added everywhere"),
+  };
+  return table;
+}
+
+template <class S>
+std::vector<ParamInfo> infos(const std::vector<Entry<S>>& table) {
+  std::vector<ParamInfo> out;
+  for (const Entry<S>& e : table) out.push_back(e.info);
+  return out;
+}
+
+template <class S>
+const Entry<S>& find(const std::vector<Entry<S>>& table, const std::string& name) {
+  for (const Entry<S>& e : table)
+    if (name == e.info.name) return e;
   std::string valid;
-  for (const Param& p : table()) valid += std::string(valid.empty() ? "" : ", ") + p.name;
+  for (const Entry<S>& e : table) valid += std::string(valid.empty() ? "" : ", ") + e.info.name;
   fail(Status::InvalidArgument, "unknown parameter '" + name + "' (valid: " + valid + ")");
 }
 
 }  // namespace
 
+bool ParamInfo::contains(double value) const {
+  if (type == ParamType::Float) {
+    const float v = float(value), lo = float(min), hi = float(max);
+    return std::isfinite(v) && (min_inclusive ? v >= lo : v > lo) && (max_inclusive ? v <= hi : v < hi);
+  }
+  return std::isfinite(value) && (min_inclusive ? value >= min : value > min) &&
+         (max_inclusive ? value <= max : value < max);
+}
+
+std::string number_text(double value) {
+  char buf[32];
+  if (std::isfinite(value) && value == std::floor(value) && std::fabs(value) < 1e15)
+    std::snprintf(buf, sizeof buf, "%.0f", value);
+  else
+    std::snprintf(buf, sizeof buf, "%g", value);
+  return buf;
+}
+
+std::string ParamInfo::range_text() const {
+  return std::string(min_inclusive ? "[" : "(") + number_text(min) + ", " + number_text(max) +
+         (max_inclusive ? "]" : ")");
+}
+
+std::string ParamInfo::range_error(double value) const {
+  return std::string(name) + " must be in " + range_text() + (*units ? std::string(" ") + units : "") + " (got " +
+         number_text(value) + ")";
+}
+
+const std::vector<ParamInfo>& settings_params() {
+  static const std::vector<ParamInfo> params = infos(settings_table());
+  return params;
+}
+
+const std::vector<ParamInfo>& render_params() {
+  static const std::vector<ParamInfo> params = infos(render_table());
+  return params;
+}
+
+const ParamInfo& settings_param(const std::string& name) { return find(settings_table(), name).info; }
+const ParamInfo& render_param(const std::string& name) { return find(render_table(), name).info; }
+
 void validate_settings(const Settings& s) {
-  const auto need = [](bool ok, const std::string& msg) {
-    if (!ok) fail(Status::InvalidArgument, msg);
-  };
-  need(s.shadow_resolution >= kMinShadowResolution && s.shadow_resolution <= kMaxShadowResolution,
-       "shadow_resolution " + std::to_string(s.shadow_resolution) + " is out of range [" +
-           std::to_string(kMinShadowResolution) + ", " + std::to_string(kMaxShadowResolution) + "]");
-  need(s.clusters >= 1 && s.clusters <= kMaxClusters, "clusters must be in [1, 8]");
-  need(s.uniform_bins >= 1 && s.uniform_bins <= kMaxSlices, "uniform_bins must be in [1, 256]");
-  need(s.osm_slices >= 1 && s.osm_slices <= kMaxSlices, "osm_slices must be in [1, 256]");
-  need(s.dom_layers >= 1 && s.dom_layers <= kMaxClusters, "dom_layers must be in [1, 8]");
-  need(std::isfinite(s.dom_exponent) && s.dom_exponent >= 0.1f && s.dom_exponent <= 10.0f,
-       "dom_exponent must be in [0.1, 10]");
-  need(std::isfinite(s.kernel_width) && s.kernel_width > 0.0f && s.kernel_width <= 64.0f,
-       "kernel_width must be in (0, 64] texels");
-  need(std::isfinite(s.receiver_bias) && s.receiver_bias >= 0.0f && s.receiver_bias < 1.0f,
-       "receiver_bias must be in [0, 1)");
-  need(std::isfinite(s.mesh_bias) && s.mesh_bias >= 0.0f && s.mesh_bias < 1.0f, "mesh_bias must be in [0, 1)");
-  need(std::isfinite(s.init_scale) && s.init_scale > 0.0f && s.init_scale <= 1.0f, "init_scale must be in (0, 1]");
-  need(std::isfinite(s.opacity_scale) && s.opacity_scale >= 0.0f && s.opacity_scale <= 1000.0f,
-       "opacity_scale must be in [0, 1000]");
-  need(s.threads >= 0 && s.threads <= 1024, "threads must be in [0, 1024]");
-  need(s.memory_limit_mb >= 16 && s.memory_limit_mb <= (int64_t(1) << 24), "memory_limit_mb must be in [16, 2^24]");
+  for (const Entry<Settings>& e : settings_table()) {
+    const double v = e.get(s);
+    if (!e.info.contains(v)) fail(Status::InvalidArgument, e.info.range_error(v));
+  }
+}
+
+void validate_render_ranges(const RenderSettings& r, const std::string& prefix) {
+  for (const Entry<RenderSettings>& e : render_table()) {
+    const double v = e.get(r);
+    if (!e.info.contains(v)) fail(Status::InvalidArgument, prefix + e.info.range_error(v));
+  }
 }
 
 void set_param(Settings& settings, const std::string& name, double value, bool as_int) {
-  const Param& p = find(name);
+  const Entry<Settings>& p = find(settings_table(), name);
   if (!std::isfinite(value)) fail(Status::InvalidArgument, "parameter '" + name + "' must be finite");
   Settings next = settings;
-  if (p.is_int) {
+  if (p.info.type == ParamType::Int) {
     if (!as_int && value != std::floor(value))
       fail(Status::InvalidArgument, "parameter '" + name + "' is an integer; got " + std::to_string(value));
-    if (std::fabs(value) > 9.0e15) fail(Status::InvalidArgument, "parameter '" + name + "' is out of range");
-    if (p.i) {
-      if (value < -2147483648.0 || value > 2147483647.0)
-        fail(Status::InvalidArgument, "parameter '" + name + "' is out of range");
-      next.*p.i = int(value);
-    } else {
-      next.*p.i64 = int64_t(value);
-    }
+    // Checked before the conversion, which is undefined for values the member cannot hold.
+    if (!p.info.contains(value)) fail(Status::InvalidArgument, p.info.range_error(value));
+    if (p.i) next.*p.i = int(value);
+    else next.*p.i64 = int64_t(value);
   } else {
     next.*p.f = float(value);
   }
@@ -92,16 +184,15 @@ void set_param(Settings& settings, const std::string& name, double value, bool a
 }
 
 double get_param(const Settings& settings, const std::string& name, bool as_int) {
-  const Param& p = find(name);
-  if (as_int && !p.is_int) fail(Status::InvalidArgument, "parameter '" + name + "' is a float; use the float getter");
-  if (p.i) return settings.*p.i;
-  if (p.i64) return double(settings.*p.i64);
-  return settings.*p.f;
+  const Entry<Settings>& p = find(settings_table(), name);
+  if (as_int && p.info.type != ParamType::Int)
+    fail(Status::InvalidArgument, "parameter '" + name + "' is a float; use the float getter");
+  return p.get(settings);
 }
 
 std::vector<std::string> param_names() {
   std::vector<std::string> names;
-  for (const Param& p : table()) names.push_back(p.name);
+  for (const ParamInfo& p : settings_params()) names.push_back(p.name);
   return names;
 }
 

@@ -86,7 +86,7 @@ struct RenderSettings {
   glm::vec3 background{0.0f};          // linear RGB behind everything (alpha 0 there)
   std::string oit = "clustered";       // camera-view blending: "clustered" (eye-space density
                                        // clustering, the paper's suggestion) or "sorted" (reference)
-  int oit_clusters = 4;                // K of the eye-space clustering, 1..8
+  int oit_clusters = 4;                // K of the eye-space clustering (ranges: core/params.cpp)
   float camera_filter = 0.5f;          // Gaussian sigma of the strand prefilter in pixels
 };
 

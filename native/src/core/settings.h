@@ -1,5 +1,6 @@
 // Settings shared by every shadow method and both backends. Names match the C API's
-// hsContextSet{Int,Float} parameter names (see core/params.cpp).
+// hsContextSet{Int,Float} parameter names; ranges, units and descriptions are in the one table
+// of core/params.cpp, which reads its defaults from these initialisers.
 #pragma once
 
 #include <cstdint>
@@ -8,9 +9,9 @@ namespace hs {
 
 struct Settings {
   int shadow_resolution = 1024;     // texels per side of a light view ("shadow_resolution")
-  int clusters = 4;                 // K for dc / dc-fused ("clusters"), 1..8
+  int clusters = 4;                 // K for dc / dc-fused ("clusters")
   int uniform_bins = 8;             // N for uniform ("uniform_bins"), the paper's 2K
-  int osm_slices = 64;              // N for osm ("osm_slices"), 1..256
+  int osm_slices = 64;              // N for osm ("osm_slices")
   int dom_layers = 4;               // K for dom ("dom_layers"), Unreal uses 4
   float dom_exponent = 3.1f;        // Unreal's LayerDistribution 0.5 -> exponent 3.1 ("dom_exponent")
   float kernel_width = 0.75f;       // Gaussian sigma of the strand prefilter, in texels ("kernel_width")
@@ -23,7 +24,7 @@ struct Settings {
   int64_t memory_limit_mb = 4096;   // refuse a build whose buffers exceed this ("memory_limit_mb")
 };
 
-// Accepted ranges, checked by the API and the CLI with the same messages.
+// Range ends the parameter table (core/params.cpp) shares with code that sizes by them.
 constexpr int kMinShadowResolution = 8;
 constexpr int kMaxShadowResolution = 16384;
 constexpr int kMaxClusters = 8;

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/ingest.h"
 #include "core/params.h"
 #include "io/hair_files.h"
 #include "io/obj_loader.h"
@@ -192,6 +193,13 @@ class SceneParser {
     return int(d);
   }
 
+  static Range table_range(const ParamInfo& p) { return Range{p.min, p.max, !p.min_inclusive, !p.max_inclusive}; }
+
+  // An integer parameter of the table (whose integer ranges are closed).
+  int table_integer(const json& v, const std::string& path, const ParamInfo& p) const {
+    return integer(v, path, int(p.min), int(p.max));
+  }
+
   std::string string(const json& v, const std::string& path) const {
     if (!v.is_string()) error(path, "expected a string, got " + shown(v));
     return v.get<std::string>();
@@ -347,13 +355,7 @@ class SceneParser {
     hair.name = name ? string(*name, key_path(path, "name")) : std::filesystem::path(file).stem().string();
 
     hair.strands = prefixed(key_path(path, "file"), [&] { return load_hair_file(resolve(file), options); });
-    if (t) {
-      const glm::mat4 mf(m);
-      for (glm::vec3& p : hair.strands.points) p = glm::vec3(mf * glm::vec4(p, 1.0f));
-      const float radius_scale = float(std::cbrt(std::fabs(glm::determinant(glm::dmat3(m)))));
-      for (float& r : hair.strands.radius) r *= radius_scale;
-      prefixed(key_path(path, "transform"), [&] { validate(hair.strands, "after the transform"); });
-    }
+    if (t) prefixed(key_path(path, "transform"), [&] { transform_hair(hair.strands, m); });  // core/ingest.h
     return hair;
   }
 
@@ -371,19 +373,7 @@ class SceneParser {
     Mesh mesh = prefixed(key_path(path, "file"), [&] { return load_obj(resolve(file), up); });
     mesh.color = color;
     if (name) mesh.name = mesh_name;
-    if (t) {
-      const glm::mat4 mf(m);
-      for (glm::vec3& p : mesh.positions) {
-        p = glm::vec3(mf * glm::vec4(p, 1.0f));
-        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-          error(key_path(path, "transform"), "a vertex overflows float after the transform");
-      }
-      const glm::mat3 normal_matrix(glm::transpose(glm::inverse(glm::dmat3(m))));
-      for (glm::vec3& n : mesh.normals) n = glm::normalize(normal_matrix * n);
-      if (glm::determinant(glm::dmat3(m)) < 0.0)  // a mirror: keep winding consistent with normals
-        for (size_t i = 0; i + 2 < mesh.indices.size(); i += 3)
-          std::swap(mesh.indices[i + 1], mesh.indices[i + 2]);
-    }
+    if (t) prefixed(key_path(path, "transform"), [&] { transform_mesh(mesh, m); });  // core/ingest.h
     return mesh;
   }
 
@@ -433,11 +423,10 @@ class SceneParser {
     }
     if (const json* res = find(v, "shadow_resolution")) {
       const std::string rpath = key_path(path, "shadow_resolution");
-      const std::string expected = "0 (the default) or an integer in [" +
-                                   std::to_string(kMinShadowResolution) + ", " +
-                                   std::to_string(kMaxShadowResolution) + "]";
-      light.view.shadow_resolution = integer(*res, rpath, 0, kMaxShadowResolution, expected);
-      if (light.view.shadow_resolution != 0 && light.view.shadow_resolution < kMinShadowResolution)
+      const ParamInfo& p = settings_param("shadow_resolution");
+      const std::string expected = "0 (the default) or an integer in " + p.range_text();
+      light.view.shadow_resolution = integer(*res, rpath, 0, int(p.max), expected);
+      if (light.view.shadow_resolution != 0 && !p.contains(light.view.shadow_resolution))
         error(rpath, "expected " + expected + ", got " + shown(*res));
     }
 
@@ -521,20 +510,22 @@ class SceneParser {
         v, path,
         {"width", "height", "method", "ambient", "background", "oit", "oit_clusters", "camera_filter"});
     RenderSettings r;
-    if (const json* w = find(v, "width")) r.width = integer(*w, key_path(path, "width"), 1, 16384);
-    if (const json* h = find(v, "height")) r.height = integer(*h, key_path(path, "height"), 1, 16384);
+    // Ranges from core/params.cpp's render table, as the renderer checks them.
+    if (const json* w = find(v, "width")) r.width = table_integer(*w, key_path(path, "width"), render_param("width"));
+    if (const json* h = find(v, "height"))
+      r.height = table_integer(*h, key_path(path, "height"), render_param("height"));
     if (const json* method = find(v, "method")) {
       const std::string mpath = key_path(path, "method");
       r.method = string(*method, mpath);
       prefixed(mpath, [&] { parse_method(r.method); });
     }
-    r.ambient = real_or(v, path, "ambient", kNonNegative, r.ambient);
+    r.ambient = real_or(v, path, "ambient", table_range(render_param("ambient")), r.ambient);
     r.background = color_or(v, path, "background", r.background);
     if (const json* oit = find(v, "oit"))
       r.oit = choice(*oit, key_path(path, "oit"), {"clustered", "sorted"}) == 0 ? "clustered" : "sorted";
     if (const json* k = find(v, "oit_clusters"))
-      r.oit_clusters = integer(*k, key_path(path, "oit_clusters"), 1, 8);
-    r.camera_filter = real_or(v, path, "camera_filter", Range{0.0, 8.0, true, false}, r.camera_filter);
+      r.oit_clusters = table_integer(*k, key_path(path, "oit_clusters"), render_param("oit_clusters"));
+    r.camera_filter = real_or(v, path, "camera_filter", table_range(render_param("camera_filter")), r.camera_filter);
     return r;
   }
 

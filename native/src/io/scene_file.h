@@ -20,7 +20,8 @@
 //                 "shift": [0,0], "clip_start": 0.1, "clip_end": 100 },
 //     "render": { "width": 1280, "height": 720, "method": "dc", "ambient": 0.05, "background": [r,g,b],
 //                 "oit": "clustered"|"sorted", "oit_clusters": 4, "camera_filter": 0.5 },
-//     "settings": { "shadow_resolution": 1024, ... any hs::param_names() entry }
+//                 (numeric ranges: hs::render_params(), README "Parameters")
+//     "settings": { "shadow_resolution": 1024, ... any hs::settings_params() entry }
 //   }
 //
 // Every section and key is optional unless stated; absent values keep the defaults in
@@ -37,9 +38,11 @@
 //     (XYZ Euler, Blender's default: about X first, then Y, then Z, world axes, i.e.
 //     R = Rz * Ry * Rx), then translate: M = T * R * S.
 // Transforms must be finite and non-singular. Hair and mesh transforms apply after the up-axis
-// conversion (the file's "up" is turned to +Z first). Hair radius is scaled by cbrt(|det|) of
-// the 3x3 part; mesh normals use the inverse transpose, and a mirroring transform (det < 0) also
-// reverses triangle winding so that winding and normals keep agreeing.
+// conversion (the file's "up" is turned to +Z first), with the convention of the C API
+// (core/ingest.h): "radius" and the file's radii are in the hair object's space, scaled by
+// cbrt(|det|) of the 3x3 part (the object's uniform scale); mesh normals use the inverse
+// transpose, and a mirroring transform (det < 0) also reverses triangle winding so that winding
+// and normals keep agreeing.
 //
 // Lights (Blender's conventions): "direction" is the way light travels (sun, spot axis, area
 // normal); "look_at" with "position" gives it instead. Neither = straight down, (0, 0, -1).

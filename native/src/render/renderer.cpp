@@ -56,15 +56,10 @@ HairScene prepare_hair(const Scene& scene) {
 
 }  // namespace
 
-void validate_render_settings(const RenderSettings& rs) {
-  if (rs.width < 1 || rs.height < 1 || rs.width > 16384 || rs.height > 16384)
-    fail(Status::InvalidArgument, "render: image size must be in [1, 16384]");
-  if (!(rs.camera_filter > 0.0f && rs.camera_filter <= 8.0f))
-    fail(Status::InvalidArgument, "render: camera_filter must be in (0, 8] pixels");
-  if (rs.oit_clusters < 1 || rs.oit_clusters > texel::kMaxK)
-    fail(Status::InvalidArgument, "render: oit_clusters must be in [1, 8]");
-  if (!(rs.ambient >= 0.0f && rs.ambient <= 10.0f)) fail(Status::InvalidArgument, "render: ambient must be in [0, 10]");
-}
+// The eye-space clustering sizes its arrays by the shadow layer's K; the table's range must fit.
+static_assert(kMaxClusters == texel::kMaxK, "core/settings.h and shadow/texel_math.h agree on K");
+
+void validate_render_settings(const RenderSettings& rs) { validate_render_ranges(rs, "render: "); }
 
 RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings, Backend& backend,
                     const std::atomic<bool>* cancel) {

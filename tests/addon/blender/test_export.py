@@ -8,6 +8,7 @@ import numpy as np
 
 import helpers
 from hair_shadow import native
+from hair_shadow.core import hair as core_hair
 from hair_shadow.export import particles, scene as scene_export
 from hair_shadow.export.materials import hair_material
 
@@ -182,8 +183,10 @@ class CurvesTest(unittest.TestCase):
         np.testing.assert_array_equal(hair.points, ref_points.reshape(-1, 3))
         np.testing.assert_array_equal(hair.offsets, ref_offsets)
         np.testing.assert_allclose(hair.transform, np.array(self.curves.matrix_world), atol=1e-6)
-        self.assertIsNone(hair.radius)  # no radius attribute: Cycles' default, scaled
-        self.assertAlmostEqual(hair.default_radius, 0.005 * 2.0, places=6)
+        self.assertIsNone(hair.radius)  # no radius attribute: Cycles' default, in object space
+        self.assertAlmostEqual(hair.default_radius, 0.005, places=6)
+        # The library scales it with the transform (hairshadow.h): twice as thick, as Cycles draws it.
+        self.assertAlmostEqual(hair.default_radius * core_hair.uniform_scale(hair.transform), 0.005 * 2.0, places=6)
 
     def test_geometry_nodes_output_and_radius(self):
         self.add_radius_nodes(0.02)

@@ -2,6 +2,8 @@
 import math
 import unittest
 
+import numpy as np
+
 from hair_shadow import native
 from hair_shadow.core import materials, settings
 
@@ -61,3 +63,51 @@ class SettingsTest(unittest.TestCase):
         for bad in (dict(method="magic"), dict(backend="metal"), dict(oit="random")):
             with self.assertRaises(ValueError):
                 settings.RenderSettings(**bad).validate()
+
+
+class ParameterTableTest(unittest.TestCase):
+    """The add-on's defaults and UI bounds are the library's table, and the library agrees."""
+
+    def test_defaults_are_the_librarys(self):
+        lib = native.load()
+        defaults = settings.RenderSettings()
+        with native.Context("cpu") as ctx:
+            for name in settings.CONTEXT_PARAMS:
+                row = settings.parameter(name)
+                got = getattr(defaults, name)
+                if row.type == native.ParameterType.INT:
+                    self.assertEqual(got, ctx.get_int(name), name)
+                else:  # the table's float32 written shortest: equal once stored as float32
+                    self.assertEqual(float(np.float32(got)), ctx.get_float(name), name)
+        for name in settings.RENDER_PARAMS:
+            self.assertEqual(getattr(defaults, name), lib.parameters(native.ParameterTable.RENDER)[name].default)
+        self.assertEqual((defaults.ambient, defaults.camera_filter, defaults.oit_clusters), (0.05, 0.5, 4))
+
+    def test_inclusive_bounds_are_accepted_and_their_outside_refused(self):
+        with native.Context("cpu") as ctx:
+            for name in settings.CONTEXT_PARAMS:
+                row = settings.parameter(name)
+                lo, hi = row.inclusive_bounds()
+                setter = ctx.set_int if row.type == native.ParameterType.INT else ctx.set_float
+                for value in (lo, hi):
+                    self.assertTrue(row.contains(value), (name, value))
+                    setter(name, value)  # raises HSError if the library disagrees
+                if row.type == native.ParameterType.INT:
+                    outside = (lo - 1, hi + 1)
+                else:
+                    outside = tuple(float(np.nextafter(np.float32(v), np.float32(d)))
+                                    for v, d in ((lo, -np.inf), (hi, np.inf)))
+                for value in outside:
+                    self.assertFalse(row.contains(value), (name, value))
+                    with self.assertRaises(native.HSError):
+                        setter(name, value)
+
+    def test_apply_sets_every_exposed_parameter(self):
+        values = dict(shadow_resolution=300, clusters=5, uniform_bins=12, osm_slices=20, dom_layers=3,
+                      kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024)
+        self.assertEqual(set(values), set(settings.CONTEXT_PARAMS))
+        with native.Context("cpu") as ctx:
+            settings.RenderSettings(**values).apply(ctx)
+            for name, value in values.items():
+                getter = ctx.get_int if isinstance(value, int) else ctx.get_float
+                self.assertAlmostEqual(getter(name), value, places=6, msg=name)
