@@ -25,7 +25,7 @@ enum class UpAxis { Y, Z };
 
 struct HairLoadOptions {
   UpAxis up = UpAxis::Y;              // Y-up files are rotated to Z-up: (x, y, z) -> (x, -z, y)
-  float default_radius = 5e-5f;       // world units, used when the file carries no thickness
+  float default_radius = 5e-5f;       // file units, where the file has no thickness (transforms scale it)
   float default_opacity = 1.0f;       // used when the file carries no transparency
   uint64_t max_points = 64ull << 20;  // larger files are refused with Status::OutOfMemory
 };
