@@ -1,5 +1,5 @@
-// The camera view's "resolve" pass: renderer.cpp's resolve and composite (cpu_camera_passes) in
-// one geometry pass over the camera raster. Each invocation owns one pixel: it walks the tile's
+// The camera view's "resolve" pass: the resolve and composite of camera_resolve_shared.h (the CPU's
+// too, cpu/camera_view.cpp) in one geometry pass over the camera raster. Each invocation owns one pixel: it walks the tile's
 // hair fragments, weights each by its transmittance from the camera, w = a exp(-T(d)), read from
 // the eye-space map the dc-fused (or exact) passes left in HS_BINDING_TEXELS (or the exact
 // lists), shades it (Kajiya-Kay times each light's V), then shades the pixel's mesh surface and
@@ -9,6 +9,7 @@
 #extension GL_EXT_control_flow_attributes : require
 #include "tile_raster.glsl"
 #include "camera_shading.glsl"
+#include "camera_resolve_shared.h"
 
 layout(std430, set = 0, binding = HS_BINDING_TEXELS) readonly buffer EyeTexelsBuffer { float eye_texels[]; };
 layout(std430, set = 0, binding = HS_BINDING_EXACT_OFFSETS) readonly buffer EyeExactOffsetsBuffer {
@@ -36,15 +37,12 @@ layout(std430, set = 0, binding = HS_BINDING_MESH_INDICES) readonly buffer MeshI
 };
 layout(std430, set = 0, binding = HS_BINDING_IMAGE) writeonly buffer ImageBuffer { float image[]; };
 
-const float kLn2 = 0.69314718;
-
 // The owned pixel's eye-space map: K bins (clustered) or a CSR list (sorted).
 int g_K;
 float g_L[HS_MAX_K], g_R[HS_MAX_K], g_B[HS_MAX_K];
 uint g_begin, g_end;
-// Sums over its fragments: colour, weight, weight x V, and the 50%-opacity depth + 1 (0: none).
-vec3 g_rgb;
-float g_w, g_wv, g_half;
+// Sums over its fragments.
+ResolveSums g_sums;
 
 // T in front of depth d from the camera.
 float front_optical_depth(float d) {
@@ -64,9 +62,8 @@ vec3 world_point(uint i) { return vec3(strand_points[i].x, strand_points[i].y, s
 
 void visit(Fragment f) {
   const float T_front = front_optical_depth(f.depth);
-  if (T_front + f.b >= kLn2) g_half = g_half == 0.0 ? f.depth + 1.0 : min(g_half, f.depth + 1.0);
-  if (T_front > kMaxShadedOpticalDepth) return;
-  const float w = f.a * exp(-T_front);
+  if (!resolve_reaches(g_sums, T_front, f.b, f.depth)) return;
+  const float w = resolve_weight(f.a, T_front);
   const vec3 A = world_point(f.first_point), B = world_point(f.first_point + 1u);
   const vec3 P = A + f.t * (B - A);
   const vec3 T = normalize(B - A);
@@ -75,9 +72,7 @@ void visit(Fragment f) {
   float visibility;
   const vec3 radiance =
       shade(P, true, T, to_eye(P), color, hair_objects[o].exponent1, hair_objects[o].exponent2, visibility);
-  g_rgb += w * (radiance + frame.ambient * color);
-  g_w += w;
-  g_wv += w * visibility;
+  resolve_add(g_sums, w, radiance, frame.ambient, color, visibility);
 }
 
 vec3 mesh_vertex_position(uint v) { return vec3(mesh_vertices[v].px, mesh_vertices[v].py, mesh_vertices[v].pz); }
@@ -99,23 +94,14 @@ void main() {
     g_R[k] = used ? eye_texels[t + uint(K + k)] : 0.0;
     g_B[k] = used ? eye_texels[t + uint(2 * K + k)] : 0.0;
   }
-  g_rgb = vec3(0.0), g_w = 0.0, g_wv = 0.0, g_half = 0.0;
+  g_sums = resolve_sums();
   if (frame.has_hair != 0u) rasterize_tile();  // uniform: the frame is the same for every invocation
   if (!owner) return;
 
-  // Hair: total opacity is exact in every mode (sum b is order-independent); the weights only
-  // distribute it, so they are normalised to it.
-  float hair_alpha = 0.0, hair_vis = 1.0, hair_depth = 3.0e38;
-  vec3 hair_rgb = vec3(0.0);
-  if (g_w > 0.0) {
-    float T_total;
-    if (exact) T_total = g_end > g_begin ? eye_exact_t[g_end - 1u] : 0.0;
-    else T_total = optical_depth_bins(g_L, g_R, g_B, g_K, 2.0);
-    hair_alpha = 1.0 - exp(-T_total);
-    hair_rgb = g_rgb * (hair_alpha / g_w);
-    hair_vis = g_wv / g_w;
-    if (g_half > 0.0) hair_depth = g_half - 1.0;
-  }
+  float T_total;
+  if (exact) T_total = g_end > g_begin ? eye_exact_t[g_end - 1u] : 0.0;
+  else T_total = optical_depth_bins(g_L, g_R, g_B, g_K, 2.0);
+  const ResolvedHair resolved = resolve_hair(g_sums, T_total);
 
   // Mesh: the visible surface from the host's visibility buffer, shaded here.
   const GpuSurface s = surface[pixel];
@@ -125,27 +111,23 @@ void main() {
   if (mesh) {
     const uint i0 = mesh_indices[3u * s.triangle], i1 = mesh_indices[3u * s.triangle + 1u],
                i2 = mesh_indices[3u * s.triangle + 2u];
-    const float b0 = 1.0 - s.b1 - s.b2;
     const vec3 P0 = mesh_vertex_position(i0), P1 = mesh_vertex_position(i1), P2 = mesh_vertex_position(i2);
-    const vec3 p = b0 * P0 + s.b1 * P1 + s.b2 * P2;
-    vec3 n = b0 * mesh_vertex_normal(i0) + s.b1 * mesh_vertex_normal(i1) + s.b2 * mesh_vertex_normal(i2);
-    if (dot(n, n) < 1e-12) n = cross(P1 - P0, P2 - P0);
-    n = normalize(n);
-    if (dot(n, to_eye(p)) < 0.0) n = -n;  // shade the side the camera sees
+    const vec3 p = surface_point(P0, P1, P2, s.b1, s.b2);
+    const vec3 n = surface_normal(P0, P1, P2, mesh_vertex_normal(i0), mesh_vertex_normal(i1), mesh_vertex_normal(i2),
+                                  s.b1, s.b2, to_eye(p));
     const vec3 albedo = vec3(mesh_vertices[i0].r, mesh_vertices[i0].g, mesh_vertices[i0].b);
     mesh_rgb = shade(p, false, n, vec3(0.0), albedo, 0.0, 0.0, mesh_vis) + frame.ambient * albedo;
   }
 
   // Composite: hair over the meshes over a transparent background.
-  const vec3 c = hair_rgb + (mesh ? (1.0 - hair_alpha) * mesh_rgb : vec3(0.0));
-  const float d = hair_depth <= 1.0 ? hair_depth : (mesh ? s.depth : -1.0);
+  const CompositedPixel c = composite(resolved, mesh, mesh_rgb, mesh_vis, s.depth, frame.clip_start, frame.clip_range);
   const uint o = pixel * uint(HS_IMAGE_STRIDE);
-  image[o + 0u] = c.r;
-  image[o + 1u] = c.g;
-  image[o + 2u] = c.b;
-  image[o + HS_IMAGE_A] = mesh ? 1.0 : hair_alpha;
-  image[o + HS_IMAGE_DEPTH] = d >= 0.0 ? frame.clip_start + d * frame.clip_range : kEmptyZ;
-  image[o + HS_IMAGE_HAIR_ALPHA] = hair_alpha;
-  image[o + HS_IMAGE_VISIBILITY] = hair_alpha * hair_vis + (1.0 - hair_alpha) * (mesh ? mesh_vis : 1.0);
+  image[o + 0u] = c.rgb.r;
+  image[o + 1u] = c.rgb.g;
+  image[o + 2u] = c.rgb.b;
+  image[o + HS_IMAGE_A] = c.a;
+  image[o + HS_IMAGE_DEPTH] = c.z;
+  image[o + HS_IMAGE_HAIR_ALPHA] = resolved.alpha;
+  image[o + HS_IMAGE_VISIBILITY] = c.visibility;
   image[o + 7u] = 0.0;
 }

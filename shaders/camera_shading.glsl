@@ -5,6 +5,7 @@
 #ifndef HS_CAMERA_SHADING_GLSL
 #define HS_CAMERA_SHADING_GLSL
 
+#include "camera_resolve_shared.h"
 #include "camera_shading_shared.h"
 #include "camera_shared.h"
 #include "texel_math.glsl"
@@ -163,8 +164,8 @@ float light_irradiance(uint l, vec3 p, out vec3 to_light) {
 vec3 light_color(uint l) { return vec3(lights[l].color_r, lights[l].color_g, lights[l].color_b); }
 
 vec3 to_eye(vec3 p) {
-  return frame.perspective != 0u ? normalize(vec3(frame.eye_x, frame.eye_y, frame.eye_z) - p)
-                                 : -vec3(frame.view_x, frame.view_y, frame.view_z);
+  return to_eye(frame.perspective != 0u, vec3(frame.eye_x, frame.eye_y, frame.eye_z),
+                vec3(frame.view_x, frame.view_y, frame.view_z), p);
 }
 
 // renderer.cpp's shade(): each light's irradiance x V x BRDF at p. A hair fragment (tangent T,

@@ -9,6 +9,7 @@
 //                          x86-64's baseline has no FMA and CMake adds -ffp-contract=off)
 //   HS_IN(T) name          const T& name (C++) / T name (GLSL), a struct argument
 //   HS_OUT(T) name         T& name (C++) / out T name (GLSL), a scalar or struct result
+//   HS_INOUT(T) name       T& name (C++) / inout T name (GLSL), one updated in place
 //   HS_INOUT_ARRAY         nothing (C++: the array parameter is a pointer) / inout (GLSL): an array
 //                          result whose entries the function does not write keep the caller's
 //                          values in both languages (a GLSL `out` array would come back undefined)
@@ -35,6 +36,7 @@
 #define HS_PRECISE
 #define HS_IN(T) const T&
 #define HS_OUT(T) T&
+#define HS_INOUT(T) T&
 #define HS_INOUT_ARRAY
 #define HS_FOR_K(k, begin, n) for (int k = (begin); k < (n); ++k)
 
@@ -74,6 +76,7 @@ inline float uintBitsToFloat(uint u) {
 #define HS_PRECISE precise
 #define HS_IN(T) T
 #define HS_OUT(T) out T
+#define HS_INOUT(T) inout T
 #define HS_INOUT_ARRAY inout
 #define HS_FOR_K(k, begin, n) [[unroll]] for (int k = (begin); k < HS_MAX_K; ++k) if (k < (n))
 

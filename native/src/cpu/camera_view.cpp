@@ -10,6 +10,7 @@
 
 #include "backend/camera_frame.h"
 #include "backend/shading.h"
+#include "camera_resolve_shared.h"
 #include "core/error.h"
 #include "core/timing.h"
 #include "cpu/cpu_backend.h"
@@ -79,146 +80,142 @@ Lit shade(const CameraFrame& f, const glm::vec3& p, bool hair_receiver, const Su
 }
 
 glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
-  return f.camera.perspective ? glm::normalize(f.eye_position - p) : -f.view_direction;
+  return shading::to_eye(f.camera.perspective, f.eye_position, f.view_direction, p);
+}
+
+// The meshes the camera sees: per pixel the nearest surface ("meshes"), its normalised depth
+// (kNoOccluder where none: hair is kept there), then its shading ("mesh shading").
+struct MeshPixels {
+  std::vector<float> depth;
+  std::vector<glm::vec3> rgb;
+  std::vector<float> visibility;
+  bool at(size_t i) const { return depth[i] <= 1.0f; }
+};
+
+MeshPixels mesh_pixels(const CameraFrame& f, CameraImages& out) {
+  const size_t n_pixels = f.pixel_count();
+  auto t0 = Clock::now();
+  const std::vector<SurfaceSample> surface =
+      rasterize_triangles(f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
+  MeshPixels m;
+  m.depth.resize(n_pixels);
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+    const SurfaceSample& s = surface[i];
+    m.depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
+  });
+  out.timings.push_back({"meshes", ms_since(t0)});
+  t0 = Clock::now();
+  m.rgb.assign(n_pixels, glm::vec3(0.0f));
+  m.visibility.assign(n_pixels, 1.0f);
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+    if (!m.at(i)) return;
+    const SurfaceSample& s = surface[i];
+    const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
+    const std::vector<glm::vec3>& P = f.mesh_positions;
+    const std::vector<glm::vec3>& N = f.mesh_normals;
+    const glm::vec3 p = shading::surface_point(P[tri[0]], P[tri[1]], P[tri[2]], s.b1, s.b2);
+    const glm::vec3 n = shading::surface_normal(P[tri[0]], P[tri[1]], P[tri[2]], N[tri[0]], N[tri[1]], N[tri[2]],
+                                                s.b1, s.b2, to_eye(f, p));
+    const glm::vec3 albedo = f.mesh_colors[tri[0]];
+    const Lit lit = shade(f, p, false, [&](const glm::vec3& L) { return lambert(albedo, n, L); });
+    m.rgb[i] = lit.radiance + f.render->ambient * albedo;
+    m.visibility[i] = lit.visibility;
+  });
+  out.timings.push_back({"mesh shading", ms_since(t0)});
+  return m;
+}
+
+// The hair: the eye-space passes of the blending method over the camera raster (the same passes
+// as a light view), then "resolve", one more geometry pass that shades each fragment once and
+// weighs it by its transmittance from the camera.
+std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshPixels& mesh,
+                                               const std::atomic<bool>* cancel, CameraImages& out) {
+  const size_t n_pixels = f.pixel_count();
+  const int width = f.camera.width;
+  std::vector<shading::ResolvedHair> hair(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
+  if (f.hair.empty()) return hair;
+  auto t0 = Clock::now();
+  std::vector<glm::vec3> world;  // the raster's points in world space, in its order
+  for (const Strands* s : f.hair) world.insert(world.end(), s->points.begin(), s->points.end());
+  const std::unique_ptr<SegmentRaster> hair_raster = camera_hair_raster(f, world.size(), mesh.depth);
+  const SegmentRaster& raster = *hair_raster;
+  out.timings.push_back({"hair setup", ms_since(t0)});
+  VisibilityMap eye;  // the eye-space visibility function per pixel
+  eye.method = f.oit;
+  eye.resolution = width;
+  PassRunner run(raster, cancel, eye.stats);
+  Settings eye_settings = *f.settings;
+  eye_settings.clusters = f.render->oit_clusters;
+  run_method_passes(run, f.oit, eye_settings, f.memory_limit, eye);
+
+  // T in front of `depth` at pixel i; for exact strictly in front, so the sorted reference
+  // composites over the fragments before this one.
+  const auto front_optical_depth = [&](uint32_t i, float depth) {
+    if (f.oit != Method::Exact)
+      return eye.texel_optical_depth(int(i % uint32_t(width)), int(i / uint32_t(width)), depth);
+    const uint32_t begin = eye.exact_offsets[i], end = eye.exact_offsets[i + 1];
+    const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, depth);
+    const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
+    return n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
+  };
+  std::vector<shading::ResolveSums> sums(n_pixels, shading::resolve_sums());
+  run.geometry("resolve", [&](const Fragment& frag) {
+    const float T_front = front_optical_depth(frag.texel, frag.depth);
+    shading::ResolveSums& s = sums[frag.texel];
+    if (!shading::resolve_reaches(s, T_front, frag.b, frag.depth)) return;
+    const float w = shading::resolve_weight(frag.a, T_front);
+    const uint32_t p0 = raster.segment_first_point(frag.segment);
+    const glm::vec3& A = world[p0];
+    const glm::vec3& B = world[p0 + 1];
+    const glm::vec3 P = A + frag.t * (B - A);
+    const glm::vec3 T = glm::normalize(B - A);
+    const HairShading& hs = f.hair_shading[f.point_object[p0]];
+    const glm::vec3 E = to_eye(f, P);
+    const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+    shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
+  });
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+    if (!(sums[i].w > 0.0f)) return;
+    float T_total;
+    if (f.oit == Method::Exact) {
+      const uint32_t end = eye.exact_offsets[i + 1];
+      T_total = end > eye.exact_offsets[i] ? eye.exact_optical_depth[end - 1] : 0.0f;
+    } else {
+      T_total = eye.texel_optical_depth(int(i % size_t(width)), int(i / size_t(width)), 2.0f);
+    }
+    hair[i] = shading::resolve_hair(sums[i], T_total);
+  });
+  out.camera_stats = eye.stats;
+  for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
+  return hair;
 }
 
 }  // namespace
 
 void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out) {
-  const RenderSettings& rs = *f.render;
   const size_t n_pixels = f.pixel_count();
-  const auto check_cancel = [&] {
-    if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
-  };
-
-  // ---- meshes: the nearest surface per pixel, shaded ---------------------------------------------
-  auto t0 = Clock::now();
-  const std::vector<SurfaceSample> surface = rasterize_triangles(
-      f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
-  std::vector<float> mesh_depth(n_pixels);  // 3e38 where no mesh: hair is kept there
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const SurfaceSample& s = surface[i];
-    mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
-  });
-  out.timings.push_back({"meshes", ms_since(t0)});
-  t0 = Clock::now();
-  std::vector<glm::vec3> mesh_rgb(n_pixels, glm::vec3(0.0f));
-  std::vector<float> mesh_vis(n_pixels, 1.0f);
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const SurfaceSample& s = surface[i];
-    if (!(mesh_depth[i] <= 1.0f)) return;
-    const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
-    const std::vector<glm::vec3>& P = f.mesh_positions;
-    const std::vector<glm::vec3>& N = f.mesh_normals;
-    const float b0 = 1.0f - s.b1 - s.b2;
-    const glm::vec3 p = b0 * P[tri[0]] + s.b1 * P[tri[1]] + s.b2 * P[tri[2]];
-    glm::vec3 n = b0 * N[tri[0]] + s.b1 * N[tri[1]] + s.b2 * N[tri[2]];
-    if (glm::dot(n, n) < 1e-12f) n = glm::cross(P[tri[1]] - P[tri[0]], P[tri[2]] - P[tri[0]]);
-    n = glm::normalize(n);
-    if (glm::dot(n, to_eye(f, p)) < 0.0f) n = -n;  // shade the side the camera sees
-    const glm::vec3 albedo = f.mesh_colors[tri[0]];
-    const Lit lit = shade(f, p, false, [&](const glm::vec3& L) { return lambert(albedo, n, L); });
-    mesh_rgb[i] = lit.radiance + rs.ambient * albedo;
-    mesh_vis[i] = lit.visibility;
-  });
-  out.timings.push_back({"mesh shading", ms_since(t0)});
-  check_cancel();
-
-  // ---- hair: eye-space passes, then resolve ---------------------------------------------------------
-  std::vector<glm::vec3> hair_rgb(n_pixels, glm::vec3(0.0f));
-  std::vector<float> hair_alpha(n_pixels, 0.0f), hair_vis(n_pixels, 1.0f), hair_depth(n_pixels, 3.0e38f);
-  if (!f.hair.empty()) {
-    t0 = Clock::now();
-    std::vector<glm::vec3> world;  // the raster's points in world space, in its order
-    for (const Strands* s : f.hair) world.insert(world.end(), s->points.begin(), s->points.end());
-    const std::unique_ptr<SegmentRaster> hair_raster = camera_hair_raster(f, world.size(), mesh_depth);
-    const SegmentRaster& raster = *hair_raster;
-    out.timings.push_back({"hair setup", ms_since(t0)});
-    // Eye-space visibility function per pixel, from the same passes as a light view.
-    VisibilityMap eye;
-    eye.method = f.oit;
-    eye.resolution = rs.width;
-    PassRunner run(raster, cancel, eye.stats);
-    Settings eye_settings = *f.settings;
-    eye_settings.clusters = rs.oit_clusters;
-    run_method_passes(run, f.oit, eye_settings, f.memory_limit, eye);
-
-    // Resolve: shade each fragment once and weight it by its transmittance from the camera,
-    // w = a exp(-T(d)). Sums per pixel: colour, weight, visibility, and the 50%-opacity depth.
-    std::vector<float> acc(n_pixels * 6, 0.0f);
-    run.geometry("resolve", [&](const Fragment& frag) {
-      float T_front;
-      if (f.oit == Method::Exact) {
-        // Strictly in front: the sorted reference composites over the fragments before this one.
-        const uint32_t begin = eye.exact_offsets[frag.texel], end = eye.exact_offsets[frag.texel + 1];
-        const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, frag.depth);
-        const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
-        T_front = n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
-      } else {
-        T_front = eye.texel_optical_depth(int(frag.texel % uint32_t(rs.width)), int(frag.texel / uint32_t(rs.width)),
-                                          frag.depth);
-      }
-      float* a = &acc[size_t(frag.texel) * 6];
-      if (T_front + frag.b >= 0.69314718f) a[5] = a[5] == 0.0f ? frag.depth + 1.0f : std::min(a[5], frag.depth + 1.0f);
-      // In dense hair most fragments lie behind kMaxShadedOpticalDepth: not shaded, not weighed.
-      if (T_front > kMaxShadedOpticalDepth) return;
-      const float w = frag.a * std::exp(-T_front);
-      const uint32_t p0 = raster.segment_first_point(frag.segment);
-      const glm::vec3& A = world[p0];
-      const glm::vec3& B = world[p0 + 1];
-      const glm::vec3 P = A + frag.t * (B - A);
-      const glm::vec3 T = glm::normalize(B - A);
-      const HairShading& hs = f.hair_shading[f.point_object[p0]];
-      const glm::vec3 E = to_eye(f, P);
-      const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
-      a[0] += w * (lit.radiance.x + rs.ambient * hs.color.x);
-      a[1] += w * (lit.radiance.y + rs.ambient * hs.color.y);
-      a[2] += w * (lit.radiance.z + rs.ambient * hs.color.z);
-      a[3] += w;
-      a[4] += w * lit.visibility;
-    });
-    // Total hair opacity is exact in every mode (sum b is order-independent); the weights only
-    // distribute it, so they are normalised to it.
-    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      const float* a = &acc[i * 6];
-      if (a[3] <= 0.0f) return;
-      float T_total;
-      const int x = int(i % size_t(rs.width)), y = int(i / size_t(rs.width));
-      if (f.oit == Method::Exact) {
-        const uint32_t end = eye.exact_offsets[i + 1];
-        T_total = end > eye.exact_offsets[i] ? eye.exact_optical_depth[end - 1] : 0.0f;
-      } else {
-        T_total = eye.texel_optical_depth(x, y, 2.0f);
-      }
-      const float alpha = 1.0f - std::exp(-T_total);
-      hair_alpha[i] = alpha;
-      hair_rgb[i] = glm::vec3(a[0], a[1], a[2]) * (alpha / a[3]);
-      hair_vis[i] = a[4] / a[3];
-      if (a[5] > 0.0f) hair_depth[i] = a[5] - 1.0f;
-    });
-    out.camera_stats = eye.stats;
-    for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
-  }
+  const MeshPixels mesh = mesh_pixels(f, out);
+  if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
+  const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, cancel, out);
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
-  t0 = Clock::now();
+  const auto t0 = Clock::now();
   out.rgba.assign(n_pixels * 4, 0.0f);
   out.depth.assign(n_pixels, kEmptyZ);
-  out.hair_alpha = hair_alpha;
+  out.hair_alpha.assign(n_pixels, 0.0f);
   out.visibility.assign(n_pixels, 1.0f);
   const Camera& camera = f.scene->camera;
   const float range = camera.clip_end - camera.clip_start;
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const bool mesh = mesh_depth[i] <= 1.0f;
-    const float ha = hair_alpha[i];
-    const glm::vec3 c = hair_rgb[i] + (mesh ? (1.0f - ha) * mesh_rgb[i] : glm::vec3(0.0f));
-    out.rgba[4 * i + 0] = c.x;
-    out.rgba[4 * i + 1] = c.y;
-    out.rgba[4 * i + 2] = c.z;
-    out.rgba[4 * i + 3] = mesh ? 1.0f : ha;
-    const float d = hair_depth[i] <= 1.0f ? hair_depth[i] : (mesh ? mesh_depth[i] : -1.0f);
-    if (d >= 0.0f) out.depth[i] = camera.clip_start + d * range;
-    out.visibility[i] = ha * hair_vis[i] + (1.0f - ha) * (mesh ? mesh_vis[i] : 1.0f);
+    const shading::CompositedPixel c = shading::composite(hair[i], mesh.at(i), mesh.rgb[i], mesh.visibility[i],
+                                                          mesh.depth[i], camera.clip_start, range);
+    out.rgba[4 * i + 0] = c.rgb.x;
+    out.rgba[4 * i + 1] = c.rgb.y;
+    out.rgba[4 * i + 2] = c.rgb.z;
+    out.rgba[4 * i + 3] = c.a;
+    out.depth[i] = c.z;
+    out.hair_alpha[i] = hair[i].alpha;
+    out.visibility[i] = c.visibility;
   });
   out.timings.push_back({"composite", ms_since(t0)});
 }
