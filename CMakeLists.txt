@@ -46,7 +46,7 @@ hs_layer(hs_backend backend SEES core shadow backend)
 target_link_libraries(hs_backend PUBLIC hs_shadow)
 hs_layer(hs_cpu cpu SEES core shadow backend cpu SHADERS)
 target_link_libraries(hs_cpu PUBLIC hs_backend)
-hs_layer(hs_render render SEES core shadow io backend render)
+hs_layer(hs_render render SEES core shadow io backend render SHADERS)
 target_link_libraries(hs_render PUBLIC hs_backend hs_io)
 
 # ---------------------------------------------------------------------------------------------

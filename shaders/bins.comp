@@ -62,12 +62,12 @@ void main() {
   }
   if (n > 0) cluster_bins(mu, sigma, n, z_min, z_max, L, R);
 #endif
-  const uint t = texel * uint(3 * K);
+  const uint t = texel * uint(HS_BINS_STRIDE(K));
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
     if (k < K) {
-      texels[t + uint(k)] = L[k];
-      texels[t + uint(K + k)] = R[k];
-      texels[t + uint(2 * K + k)] = 0.0;
+      texels[t + uint(HS_BINS_LEFT_AT(K) + k)] = L[k];
+      texels[t + uint(HS_BINS_RIGHT_AT(K) + k)] = R[k];
+      texels[t + uint(HS_BINS_WEIGHT_AT(K) + k)] = 0.0;
     }
   }
 }

@@ -95,10 +95,10 @@ void main() {
   if (hair && exact) g_begin = eye_exact_offsets[pixel], g_end = eye_exact_offsets[pixel + 1u];
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
     const bool used = hair && !exact && k < K;
-    const uint t = pixel * uint(3 * K);
-    g_L[k] = used ? eye_texels[t + uint(k)] : 0.0;
-    g_R[k] = used ? eye_texels[t + uint(K + k)] : 0.0;
-    g_B[k] = used ? eye_texels[t + uint(2 * K + k)] : 0.0;
+    const uint t = pixel * uint(HS_BINS_STRIDE(K));
+    g_L[k] = used ? eye_texels[t + uint(HS_BINS_LEFT_AT(K) + k)] : 0.0;
+    g_R[k] = used ? eye_texels[t + uint(HS_BINS_RIGHT_AT(K) + k)] : 0.0;
+    g_B[k] = used ? eye_texels[t + uint(HS_BINS_WEIGHT_AT(K) + k)] : 0.0;
   }
   g_rgb = vec3(0.0), g_w = 0.0, g_wv = 0.0, g_half = 0.0;
   if (frame.has_hair != 0u) rasterize_tile();  // uniform: the frame is the same for every invocation

@@ -49,7 +49,7 @@ float optical_depth_uniform_at(uint at, float lo, float hi, int N, float s) {
 #ifdef HS_LOOKUP_DOM
 // texel::optical_depth_dom with span 1 and the host's layer ends.
 float optical_depth_dom_at(uint l, uint at, int K, float s) {
-  const float z0 = light_texels[at];
+  const float z0 = light_texels[at + uint(HS_DOM_FRONT_AT)];
   precise float T = 0.0;
   precise float start = z0;
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
@@ -58,7 +58,7 @@ float optical_depth_dom_at(uint l, uint at, int K, float s) {
     precise float f = w > 0.0 ? (s - start) / w : (s > start ? 1.0 : 0.0);
     f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
     if (k < K) {
-      T += light_texels[at + 1u + uint(k)] * f;
+      T += light_texels[at + uint(HS_DOM_WEIGHT_AT + k)] * f;
       start = end;
     }
   }
@@ -89,19 +89,19 @@ float light_texel_optical_depth(uint l, int x, int y, float s) {
 #if defined(HS_LOOKUP_BINS)  // dc, dc-fused
   float L[HS_MAX_K], R[HS_MAX_K], B[HS_MAX_K];
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
-    L[k] = k < K ? light_texels[t + uint(k)] : 0.0;
-    R[k] = k < K ? light_texels[t + uint(K + k)] : 0.0;
-    B[k] = k < K ? light_texels[t + uint(2 * K + k)] : 0.0;
+    L[k] = k < K ? light_texels[t + uint(HS_BINS_LEFT_AT(K) + k)] : 0.0;
+    R[k] = k < K ? light_texels[t + uint(HS_BINS_RIGHT_AT(K) + k)] : 0.0;
+    B[k] = k < K ? light_texels[t + uint(HS_BINS_WEIGHT_AT(K) + k)] : 0.0;
   }
   T = optical_depth_bins(L, R, B, K, s);
 #elif defined(HS_LOOKUP_UNIFORM)  // uniform (z_min, z_max, B[N]), osm (B[N] over [0, 1])
   const bool osm = lights[l].method == HS_METHOD_OSM;
-  const float lo = osm ? 0.0 : light_texels[t], hi = osm ? 1.0 : light_texels[t + 1u];
-  T = osm || hi >= lo ? optical_depth_uniform_at(osm ? t : t + 2u, lo, hi, K, s) : 0.0;
+  const float lo = osm ? 0.0 : light_texels[t + uint(HS_UNIFORM_Z_MIN_AT)], hi = osm ? 1.0 : light_texels[t + uint(HS_UNIFORM_Z_MAX_AT)];
+  T = osm || hi >= lo ? optical_depth_uniform_at(t + uint(osm ? HS_OSM_WEIGHT_AT : HS_UNIFORM_WEIGHT_AT), lo, hi, K, s) : 0.0;
 #elif defined(HS_LOOKUP_DOM)
   T = optical_depth_dom_at(l, t, K, s);
 #else  // depth
-  T = s > light_texels[t] ? kOpaque : 0.0;
+  T = s > light_texels[t + uint(HS_DEPTH_Z_AT)] ? kOpaque : 0.0;
 #endif
 #endif
   return T;

@@ -13,7 +13,7 @@ void visit(Fragment f) {
 }
 
 void main() {
-  g_z = 2.0;
+  g_z = HS_NO_FRAGMENT_DEPTH;
   rasterize_tile();
-  if (owns_texel()) texels[owned_texel_index()] = g_z;
+  if (owns_texel()) texels[owned_texel_index() * uint(HS_DEPTH_STRIDE) + uint(HS_DEPTH_Z_AT)] = g_z;
 }

@@ -16,7 +16,7 @@ void visit(Fragment f) {
 }
 
 void main() {
-  g_z_min = 2.0;  // kNoDepth: outside [0, 1]
+  g_z_min = HS_NO_FRAGMENT_DEPTH;
   g_z_max = -1.0;
   rasterize_tile();
   if (!owns_texel()) return;

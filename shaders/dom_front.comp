@@ -11,11 +11,11 @@ float g_z0;
 void visit(Fragment f) { g_z0 = min(g_z0, f.depth); }
 
 void main() {
-  g_z0 = 2.0;
+  g_z0 = HS_NO_FRAGMENT_DEPTH;
   rasterize_tile();
   if (!owns_texel()) return;
-  const uint t = owned_texel_index() * uint(1 + params.layers);
-  texels[t] = g_z0;
+  const uint t = owned_texel_index() * uint(HS_DOM_STRIDE(params.layers));
+  texels[t + uint(HS_DOM_FRONT_AT)] = g_z0;
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
-    if (k < params.layers) texels[t + 1u + uint(k)] = 0.0;
+    if (k < params.layers) texels[t + uint(HS_DOM_WEIGHT_AT + k)] = 0.0;
 }

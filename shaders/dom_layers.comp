@@ -17,11 +17,11 @@ void visit(Fragment f) {
 
 void main() {
   const bool owner = owns_texel();
-  const uint t = owner ? owned_texel_index() * uint(1 + params.layers) : 0u;
-  g_z0 = owner ? texels[t] : 2.0;
+  const uint t = owner ? owned_texel_index() * uint(HS_DOM_STRIDE(params.layers)) : 0u;
+  g_z0 = owner ? texels[t + uint(HS_DOM_FRONT_AT)] : HS_NO_FRAGMENT_DEPTH;
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) g_B[k] = 0.0, g_layer_end[k] = params.dom_layer_end[k];
   rasterize_tile();
   if (!owner) return;
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
-    if (k < params.layers) texels[t + 1u + uint(k)] = g_B[k];
+    if (k < params.layers) texels[t + uint(HS_DOM_WEIGHT_AT + k)] = g_B[k];
 }

@@ -23,17 +23,17 @@ void main() {
   const int K = params.layers;
   const bool owner = owns_texel();
   const uint texel = owner ? owned_texel_index() : 0u;
-  const uint t = texel * uint(3 * K);
+  const uint t = texel * uint(HS_BINS_STRIDE(K));
   g_n = owner ? int(cluster_count[texel]) : 0;
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
     const bool used = owner && k < K;
-    g_L[k] = used ? texels[t + uint(k)] : 0.0;
-    g_R[k] = used ? texels[t + uint(K + k)] : 0.0;
+    g_L[k] = used ? texels[t + uint(HS_BINS_LEFT_AT(K) + k)] : 0.0;
+    g_R[k] = used ? texels[t + uint(HS_BINS_RIGHT_AT(K) + k)] : 0.0;
     g_mu[k] = used ? means[texel * uint(K) + uint(k)] : 0.0;
     g_B[k] = 0.0;
   }
   rasterize_tile();
   if (!owner) return;
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
-    if (k < K) texels[t + uint(2 * K + k)] = g_B[k];
+    if (k < K) texels[t + uint(HS_BINS_WEIGHT_AT(K) + k)] = g_B[k];
 }

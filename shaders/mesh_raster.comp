@@ -69,9 +69,9 @@ void main() {
   if (visited != end - begin) atomicAdd(pass_status[0], 1u);  // the host refuses the result
   const uint pixel = owned_texel_index();
   if ((params.flags & HS_FLAG_MESH_LIGHT) != 0u) {
-    opaque_depth[pixel] = best_tri == HS_NO_TRIANGLE ? 3.0e38 : best + projection.mesh_bias;
+    opaque_depth[pixel] = best_tri == HS_NO_TRIANGLE ? HS_NO_OCCLUDER_DEPTH : best + projection.mesh_bias;
   } else {
     surface[pixel] = GpuSurface(best_tri, best, best_b1, best_b2);
-    opaque_depth[pixel] = best_tri == HS_NO_TRIANGLE || best > 1.0 ? 3.0e38 : best;
+    opaque_depth[pixel] = best_tri == HS_NO_TRIANGLE || best > 1.0 ? HS_NO_OCCLUDER_DEPTH : best;
   }
 }

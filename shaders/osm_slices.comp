@@ -11,13 +11,13 @@ uint g_base;
 
 void visit(Fragment f) {
   const uint j = uint(uniform_bin(0.0, 1.0, params.layers, f.depth));
-  texels[g_base + j] += f.b;
+  texels[g_base + uint(HS_OSM_WEIGHT_AT) + j] += f.b;
 }
 
 void main() {
   const bool owner = owns_texel();
-  g_base = owner ? owned_texel_index() * uint(params.layers) : 0u;
+  g_base = owner ? owned_texel_index() * uint(HS_OSM_STRIDE(params.layers)) : 0u;
   if (owner)
-    for (int j = 0; j < params.layers; ++j) texels[g_base + uint(j)] = 0.0;
+    for (int j = 0; j < params.layers; ++j) texels[g_base + uint(HS_OSM_WEIGHT_AT + j)] = 0.0;
   rasterize_tile();
 }

@@ -5,6 +5,7 @@
 #define HS_PASS_COMMON_GLSL
 
 #include "raster_shared.h"
+#include "texel_layout_shared.h"
 
 layout(local_size_x = HS_TILE_SIZE, local_size_y = HS_TILE_SIZE, local_size_z = 1) in;
 

@@ -16,20 +16,20 @@ uint g_base;
 
 void visit(Fragment f) {
   const uint j = uint(uniform_bin(g_z_min, g_z_max, params.layers, f.depth));
-  texels[g_base + 2u + j] += f.b;
+  texels[g_base + uint(HS_UNIFORM_WEIGHT_AT) + j] += f.b;
 }
 
 void main() {
   const int N = params.layers;
   const bool owner = owns_texel();
   const uint texel = owner ? owned_texel_index() : 0u;
-  g_base = texel * uint(2 + N);
+  g_base = texel * uint(HS_UNIFORM_STRIDE(N));
   g_z_min = owner ? depth_range[2u * texel] : 0.0;
   g_z_max = owner ? depth_range[2u * texel + 1u] : 0.0;
   if (owner)
-    for (int j = 0; j < N; ++j) texels[g_base + 2u + uint(j)] = 0.0;
+    for (int j = 0; j < N; ++j) texels[g_base + uint(HS_UNIFORM_WEIGHT_AT + j)] = 0.0;
   rasterize_tile();
   if (!owner) return;
-  texels[g_base] = g_z_min;
-  texels[g_base + 1u] = g_z_max;
+  texels[g_base + uint(HS_UNIFORM_Z_MIN_AT)] = g_z_min;
+  texels[g_base + uint(HS_UNIFORM_Z_MAX_AT)] = g_z_max;
 }

@@ -16,6 +16,7 @@
 #include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
 #include "cpu/triangle_raster.h"
+#include "shadow/method_plan.h"
 
 namespace hs::cpu {
 namespace {
@@ -98,7 +99,7 @@ void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraIm
   std::vector<float> mesh_depth(n_pixels);  // 3e38 where no mesh: hair is kept there
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
     const SurfaceSample& s = surface[i];
-    mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
+    mesh_depth[i] = s.triangle == ~0u || s.depth > 1.0f ? kNoOccluderDepth : s.depth;
   });
   out.timings.push_back({"meshes", ms_since(t0)});
   t0 = Clock::now();

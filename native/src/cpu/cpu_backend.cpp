@@ -13,19 +13,40 @@
 #include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
 #include "cpu/triangle_raster.h"
+#include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 
 namespace hs::cpu {
 namespace {
 
-constexpr float kNoDepth = 2.0f;  // z_min of a texel no fragment reached (outside [0, 1])
+// The plan's pass at a lambda of the kind it says it is.
+template <class Visit>
+void geometry(PassRunner& run, const PassPlan& p, Visit visit) {
+  if (p.kind != PassKind::Geometry) fail(Status::Internal, std::string("'") + p.name + "' is not a geometry pass");
+  run.geometry(p.name, visit);
+}
+template <class F>
+void per_texel(PassRunner& run, const PassPlan& p, F f) {
+  if (p.kind != PassKind::PerTexel) fail(Status::Internal, std::string("'") + p.name + "' is not a per-texel pass");
+  run.per_texel(p.name, f);
+}
+[[noreturn]] void unplanned(const MethodPlan& plan, const PassPlan& p) {
+  fail(Status::Internal, std::string("the CPU has no '") + p.name + "' pass for " + method_name(plan.method));
+}
 
+// Starts a map in the plan's layout, after its budget check.
+void begin_map(const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  map.layers = plan.layout.layers;
+  map.stride = plan.layout.stride;
+  check_memory(plan.working_bytes(n_texels), budget, plan.budget_name);
+  map.stats.bytes_per_texel = plan.bytes_per_texel;
+}
 
 // Pass 1 of dc, dc-fused and uniform: nearest and farthest fragment per texel.
-void depth_range_pass(PassRunner& run, const char* name, std::vector<float>& z_min, std::vector<float>& z_max) {
-  std::fill(z_min.begin(), z_min.end(), kNoDepth);
+void depth_range_pass(PassRunner& run, const PassPlan& p, std::vector<float>& z_min, std::vector<float>& z_max) {
+  std::fill(z_min.begin(), z_min.end(), kNoFragmentDepth);
   std::fill(z_max.begin(), z_max.end(), -1.0f);
-  run.geometry(name, [&](const Fragment& f) {
+  geometry(run, p, [&](const Fragment& f) {
     z_min[f.texel] = std::min(z_min[f.texel], f.depth);
     z_max[f.texel] = std::max(z_max[f.texel], f.depth);
   });
@@ -33,189 +54,231 @@ void depth_range_pass(PassRunner& run, const char* name, std::vector<float>& z_m
 
 // ---------------------------------------------------------------------------------------------
 // dc and dc-fused: density clustering (ALGORITHM.md passes 1-6)
-void build_dc(PassRunner& run, const Settings& st, bool fused, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_t n_texels, uint64_t budget,
+              VisibilityMap& map) {
   const int K = st.clusters;
-  map.layers = K;
-  map.stride = 3 * K;
-  check_memory(n_texels * sizeof(float) * uint64_t(2 + (fused ? 3 : 2) * K + K + 3 * K) + n_texels, budget,
-               "density clustering");
+  const bool fused = plan.method == Method::DcFused;
+  const TexelLayout& lay = plan.layout;
+  begin_map(plan, n_texels, budget, map);
   std::vector<float> z_min(n_texels), z_max(n_texels);
-  depth_range_pass(run, "depth range", z_min, z_max);
-
-  // Pass 2: one k-means step from uniform centres; W_k = sum b, M_k = sum b d (and, fused,
-  // Q_k = sum b (d - c_k)^2 with M'_k = sum b (d - c_k): moments about the initial centre keep the
-  // variance free of the cancellation that sum b d^2 - W mu^2 suffers in float).
+  // Pass 2's sums: W_k = sum b, M_k = sum b d (and, fused, Q_k = sum b (d - c_k)^2 with
+  // M'_k = sum b (d - c_k): moments about the initial centre keep the variance free of the
+  // cancellation that sum b d^2 - W mu^2 suffers in float).
+  // Each array allocated where the pass that first writes it runs, so that a cancelled or
+  // refused build stops before the rest is allocated.
   const int acc = fused ? 3 : 2;
-  std::vector<float> sums(n_texels * size_t(acc * K), 0.0f);
-  run.geometry(fused ? "cluster means+spread" : "cluster means", [&](const Fragment& f) {
-    float c[texel::kMaxK];
-    for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[f.texel], z_max[f.texel], st.init_scale);
-    const int k = texel::nearest_centre(c, K, f.depth);
-    float* s = sums.data() + size_t(f.texel) * size_t(acc * K);
-    s[k] += f.b;
-    if (fused) {
-      const float r = f.depth - c[k];
-      s[K + k] += f.b * r;
-      s[2 * K + k] += f.b * r * r;
-    } else {
-      s[K + k] += f.b * f.depth;
+  std::vector<float> sums, mu;
+  std::vector<uint8_t> n_clusters;
+  for (const PassPlan& p : plan.passes) switch (p.id) {
+      case PassId::DepthRange: depth_range_pass(run, p, z_min, z_max); break;
+      case PassId::ClusterMeans:
+      case PassId::ClusterMeansSpread:
+        // One k-means step from uniform centres.
+        sums.assign(n_texels * size_t(acc * K), 0.0f);
+        geometry(run, p, [&](const Fragment& f) {
+          float c[texel::kMaxK];
+          for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[f.texel], z_max[f.texel], st.init_scale);
+          const int k = texel::nearest_centre(c, K, f.depth);
+          float* s = sums.data() + size_t(f.texel) * size_t(acc * K);
+          s[k] += f.b;
+          if (fused) {
+            const float r = f.depth - c[k];
+            s[K + k] += f.b * r;
+            s[2 * K + k] += f.b * r * r;
+          } else {
+            s[K + k] += f.b * f.depth;
+          }
+        });
+        mu.assign(n_texels * size_t(K), 0.0f);
+        n_clusters.assign(n_texels, 0);
+        map.texels.assign(n_texels * size_t(map.stride), 0.0f);
+        break;
+      case PassId::BinsFused:
+        per_texel(run, p, [&](size_t i) {
+          const float* s = sums.data() + i * size_t(3 * K);
+          float m[texel::kMaxK], sigma[texel::kMaxK];
+          int n = 0;
+          for (int k = 0; k < K; ++k) {
+            if (!(s[k] > 0.0f)) continue;
+            const float c = texel::initial_centre(k, K, z_min[i], z_max[i], st.init_scale);
+            const float mean_offset = s[K + k] / s[k];
+            m[n] = c + mean_offset;
+            sigma[n] = std::sqrt(std::max(0.0f, s[2 * K + k] / s[k] - mean_offset * mean_offset));
+            ++n;
+          }
+          float* t = map.texels.data() + i * size_t(lay.stride);
+          if (n) texel::cluster_bins(m, sigma, n, z_min[i], z_max[i], t + lay.left, t + lay.right);
+          std::copy(m, m + n, mu.data() + i * size_t(K));
+          n_clusters[i] = uint8_t(n);
+        });
+        break;
+      case PassId::Means:
+        per_texel(run, p, [&](size_t i) {
+          const float* s = sums.data() + i * size_t(2 * K);
+          n_clusters[i] = uint8_t(texel::cluster_means(s, s + K, K, mu.data() + i * size_t(K)));
+        });
+        break;
+      case PassId::ClusterSpread:
+        // Pass 3: spread about the nearest mean. The cluster is re-formed around the means, so its
+        // weight is re-summed too (W'_k): sigma^2 = S_k / W'_k is then eq. 3 over one consistent set.
+        std::fill(sums.begin(), sums.end(), 0.0f);
+        geometry(run, p, [&](const Fragment& f) {
+          const int n = n_clusters[f.texel];
+          const float* m = mu.data() + size_t(f.texel) * size_t(K);
+          const int k = texel::nearest_centre(m, n, f.depth);
+          float* s = sums.data() + size_t(f.texel) * size_t(2 * K);
+          const float r = f.depth - m[k];
+          s[k] += f.b;
+          s[K + k] += f.b * r * r;
+        });
+        break;
+      case PassId::Bins:
+        per_texel(run, p, [&](size_t i) {
+          const int n = n_clusters[i];
+          if (!n) return;
+          const float* s = sums.data() + i * size_t(2 * K);
+          float sigma[texel::kMaxK];
+          for (int k = 0; k < n; ++k) sigma[k] = s[k] > 0.0f ? std::sqrt(s[K + k] / s[k]) : 0.0f;
+          float* t = map.texels.data() + i * size_t(lay.stride);
+          texel::cluster_bins(mu.data() + i * size_t(K), sigma, n, z_min[i], z_max[i], t + lay.left, t + lay.right);
+        });
+        break;
+      case PassId::Histogram:
+        // Pass 5: histogram into the bins.
+        geometry(run, p, [&](const Fragment& f) {
+          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
+          const int k = texel::histogram_bin(t + lay.left, t + lay.right, mu.data() + size_t(f.texel) * size_t(K),
+                                             n_clusters[f.texel], f.depth);
+          t[lay.weights + k] += f.b;
+        });
+        break;
+      default: unplanned(plan, p);
     }
-  });
-
-  std::vector<float> mu(n_texels * size_t(K), 0.0f);
-  std::vector<uint8_t> n_clusters(n_texels, 0);
-  map.texels.assign(n_texels * size_t(map.stride), 0.0f);
-  if (fused) {
-    run.per_texel("bins", [&](size_t i) {
-      const float* s = sums.data() + i * size_t(3 * K);
-      float m[texel::kMaxK], sigma[texel::kMaxK];
-      int n = 0;
-      for (int k = 0; k < K; ++k) {
-        if (!(s[k] > 0.0f)) continue;
-        const float c = texel::initial_centre(k, K, z_min[i], z_max[i], st.init_scale);
-        const float mean_offset = s[K + k] / s[k];
-        m[n] = c + mean_offset;
-        sigma[n] = std::sqrt(std::max(0.0f, s[2 * K + k] / s[k] - mean_offset * mean_offset));
-        ++n;
-      }
-      float* t = map.texels.data() + i * size_t(3 * K);
-      if (n) texel::cluster_bins(m, sigma, n, z_min[i], z_max[i], t, t + K);
-      std::copy(m, m + n, mu.data() + i * size_t(K));
-      n_clusters[i] = uint8_t(n);
-    });
-  } else {
-    run.per_texel("means", [&](size_t i) {
-      const float* s = sums.data() + i * size_t(2 * K);
-      n_clusters[i] = uint8_t(texel::cluster_means(s, s + K, K, mu.data() + i * size_t(K)));
-    });
-    // Pass 3: spread about the nearest mean. The cluster is re-formed around the means, so its
-    // weight is re-summed too (W'_k): sigma^2 = S_k / W'_k is then eq. 3 over one consistent set.
-    std::fill(sums.begin(), sums.end(), 0.0f);
-    run.geometry("cluster spread", [&](const Fragment& f) {
-      const int n = n_clusters[f.texel];
-      const float* m = mu.data() + size_t(f.texel) * size_t(K);
-      const int k = texel::nearest_centre(m, n, f.depth);
-      float* s = sums.data() + size_t(f.texel) * size_t(2 * K);
-      const float r = f.depth - m[k];
-      s[k] += f.b;
-      s[K + k] += f.b * r * r;
-    });
-    run.per_texel("bins", [&](size_t i) {
-      const int n = n_clusters[i];
-      if (!n) return;
-      const float* s = sums.data() + i * size_t(2 * K);
-      float sigma[texel::kMaxK];
-      for (int k = 0; k < n; ++k) sigma[k] = s[k] > 0.0f ? std::sqrt(s[K + k] / s[k]) : 0.0f;
-      float* t = map.texels.data() + i * size_t(3 * K);
-      texel::cluster_bins(mu.data() + i * size_t(K), sigma, n, z_min[i], z_max[i], t, t + K);
-    });
-  }
-
-  // Pass 5: histogram into the bins (B_k at t + 2K).
-  run.geometry("histogram", [&](const Fragment& f) {
-    float* t = map.texels.data() + size_t(f.texel) * size_t(3 * K);
-    const int k = texel::histogram_bin(t, t + K, mu.data() + size_t(f.texel) * size_t(K), n_clusters[f.texel], f.depth);
-    t[2 * K + k] += f.b;
-  });
-  map.stats.bytes_per_texel = 12.0 * K;  // K x (L, R, B) in fp32
 }
 
 // ---------------------------------------------------------------------------------------------
-void build_uniform(PassRunner& run, const Settings& st, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  const int N = st.uniform_bins;
-  map.layers = N;
-  map.stride = 2 + N;
-  check_memory(n_texels * sizeof(float) * uint64_t(2 + N), budget, "uniform histogram");
-  map.texels.assign(n_texels * size_t(map.stride), 0.0f);
+void build_uniform(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const TexelLayout& lay = plan.layout;
+  const int N = lay.layers;
+  begin_map(plan, n_texels, budget, map);
+  map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
   std::vector<float> z_min(n_texels), z_max(n_texels);
-  depth_range_pass(run, "depth range", z_min, z_max);
-  run.geometry("histogram", [&](const Fragment& f) {
-    float* t = map.texels.data() + size_t(f.texel) * size_t(2 + N);
-    t[2 + texel::uniform_bin(z_min[f.texel], z_max[f.texel], N, f.depth)] += f.b;
-  });
-  for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(2 + N)] = z_min[i], map.texels[i * size_t(2 + N) + 1] = z_max[i];
-  map.stats.bytes_per_texel = 4.0 * (N + 2);
-}
-
-void build_osm(PassRunner& run, const Settings& st, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  const int N = st.osm_slices;
-  map.layers = N;
-  map.stride = N;
-  check_memory(n_texels * sizeof(float) * uint64_t(N), budget, "opacity shadow map");
-  map.texels.assign(n_texels * size_t(N), 0.0f);
-  // One pass that bins each fragment into its slice (Sintorn & Assarsson's single-pass form); the
-  // original renders the hair once per slice.
-  run.geometry("slices", [&](const Fragment& f) {
-    map.texels[size_t(f.texel) * size_t(N) + size_t(texel::uniform_bin(0.0f, 1.0f, N, f.depth))] += f.b;
-  });
-  map.stats.bytes_per_texel = 4.0 * N;
-}
-
-void build_dom(PassRunner& run, const Settings& st, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  const int K = st.dom_layers;
-  map.layers = K;
-  map.stride = 1 + K;
-  map.dom_exponent = st.dom_exponent;
-  check_memory(n_texels * sizeof(float) * uint64_t(1 + K), budget, "deep opacity map");
-  map.texels.assign(n_texels * size_t(1 + K), 0.0f);
-  for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(1 + K)] = kNoDepth;
-  run.geometry("front depth", [&](const Fragment& f) {
-    float& z0 = map.texels[size_t(f.texel) * size_t(1 + K)];
-    z0 = std::min(z0, f.depth);
-  });
-  run.geometry("layers", [&](const Fragment& f) {
-    float* t = map.texels.data() + size_t(f.texel) * size_t(1 + K);
-    t[1 + texel::dom_layer(t[0], f.depth, K, st.dom_exponent, 1.0f)] += f.b;
-  });
-  map.stats.bytes_per_texel = 4.0 * (1 + K);
-}
-
-void build_depth(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  map.layers = 1;
-  map.stride = 1;
-  check_memory(n_texels * sizeof(float), budget, "depth map");
-  map.texels.assign(n_texels, kNoDepth);
-  run.geometry("depth", [&](const Fragment& f) {
-    if (f.core) map.texels[f.texel] = std::min(map.texels[f.texel], f.depth);
-  });
-  map.stats.bytes_per_texel = 4.0;
-}
-
-void build_exact(PassRunner& run, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  map.layers = 0;
-  map.stride = 0;
-  check_memory(n_texels * sizeof(uint32_t) * 2, budget, "exact reference (offsets)");
-  std::vector<uint32_t> count(n_texels, 0);
-  run.geometry("count", [&](const Fragment& f) { ++count[f.texel]; });
-  const uint64_t total = std::accumulate(count.begin(), count.end(), uint64_t(0));
-  check_memory(total * 8 + n_texels * 8, budget, "exact reference (every fragment)");
-  if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
-  map.exact_offsets.assign(n_texels + 1, 0);
-  for (size_t i = 0; i < n_texels; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
-  map.exact_depth.resize(total);
-  map.exact_optical_depth.resize(total);
-  std::fill(count.begin(), count.end(), 0);  // reused as the per-texel cursor
-  run.geometry("fill", [&](const Fragment& f) {
-    const uint32_t at = map.exact_offsets[f.texel] + count[f.texel]++;
-    map.exact_depth[at] = f.depth;
-    map.exact_optical_depth[at] = f.b;
-  });
-  run.per_texel("sort", [&](size_t i) {
-    const uint32_t begin = map.exact_offsets[i], end = map.exact_offsets[i + 1];
-    if (end - begin < 1) return;
-    std::vector<std::pair<float, float>> frags(end - begin);
-    for (uint32_t j = begin; j < end; ++j) frags[j - begin] = {map.exact_depth[j], map.exact_optical_depth[j]};
-    std::sort(frags.begin(), frags.end());
-    double T = 0.0;  // prefix sum in double: this is the reference
-    for (uint32_t j = begin; j < end; ++j) {
-      T += frags[j - begin].second;
-      map.exact_depth[j] = frags[j - begin].first;
-      map.exact_optical_depth[j] = float(T);
+  for (const PassPlan& p : plan.passes) switch (p.id) {
+      case PassId::DepthRange: depth_range_pass(run, p, z_min, z_max); break;
+      case PassId::UniformHistogram:
+        geometry(run, p, [&](const Fragment& f) {
+          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
+          t[lay.weights + texel::uniform_bin(z_min[f.texel], z_max[f.texel], N, f.depth)] += f.b;
+        });
+        break;
+      default: unplanned(plan, p);
     }
-  });
-  map.stats.bytes_per_texel = (4.0 * double(n_texels + 1) + 8.0 * double(total)) / double(n_texels);
+  for (size_t i = 0; i < n_texels; ++i) {
+    float* t = map.texels.data() + i * size_t(lay.stride);
+    t[lay.z_min] = z_min[i], t[lay.z_max] = z_max[i];
+  }
 }
 
+void build_osm(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const TexelLayout& lay = plan.layout;
+  const int N = lay.layers;
+  begin_map(plan, n_texels, budget, map);
+  map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
+  for (const PassPlan& p : plan.passes) switch (p.id) {
+      case PassId::Slices:
+        // One pass that bins each fragment into its slice (Sintorn & Assarsson's single-pass
+        // form); the original renders the hair once per slice.
+        geometry(run, p, [&](const Fragment& f) {
+          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
+          t[lay.weights + texel::uniform_bin(0.0f, 1.0f, N, f.depth)] += f.b;
+        });
+        break;
+      default: unplanned(plan, p);
+    }
+}
+
+void build_dom(PassRunner& run, const MethodPlan& plan, const Settings& st, size_t n_texels, uint64_t budget,
+               VisibilityMap& map) {
+  const TexelLayout& lay = plan.layout;
+  const int K = lay.layers;
+  begin_map(plan, n_texels, budget, map);
+  map.dom_exponent = st.dom_exponent;
+  map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
+  for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(lay.stride) + size_t(lay.z_front)] = kNoFragmentDepth;
+  for (const PassPlan& p : plan.passes) switch (p.id) {
+      case PassId::FrontDepth:
+        geometry(run, p, [&](const Fragment& f) {
+          float& z0 = map.texels[size_t(f.texel) * size_t(lay.stride) + size_t(lay.z_front)];
+          z0 = std::min(z0, f.depth);
+        });
+        break;
+      case PassId::Layers:
+        geometry(run, p, [&](const Fragment& f) {
+          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
+          t[lay.weights + texel::dom_layer(t[lay.z_front], f.depth, K, st.dom_exponent, 1.0f)] += f.b;
+        });
+        break;
+      default: unplanned(plan, p);
+    }
+}
+
+void build_depth(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  const TexelLayout& lay = plan.layout;
+  begin_map(plan, n_texels, budget, map);
+  map.texels.assign(n_texels * size_t(lay.stride), kNoFragmentDepth);
+  for (const PassPlan& p : plan.passes) switch (p.id) {
+      case PassId::Depth:
+        geometry(run, p, [&](const Fragment& f) {
+          float& z = map.texels[size_t(f.texel) * size_t(lay.stride) + size_t(lay.z_min)];
+          if (f.core) z = std::min(z, f.depth);
+        });
+        break;
+      default: unplanned(plan, p);
+    }
+}
+
+void build_exact(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
+  begin_map(plan, n_texels, budget, map);
+  std::vector<uint32_t> count(n_texels, 0);
+  for (const PassPlan& p : plan.passes) switch (p.id) {
+      case PassId::ExactCount: {
+        geometry(run, p, [&](const Fragment& f) { ++count[f.texel]; });
+        const uint64_t total = std::accumulate(count.begin(), count.end(), uint64_t(0));
+        check_memory(exact_fragment_bytes(n_texels, total), budget, kExactFragmentsBudgetName);
+        if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
+        map.exact_offsets.assign(n_texels + 1, 0);
+        for (size_t i = 0; i < n_texels; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
+        map.exact_depth.resize(total);
+        map.exact_optical_depth.resize(total);
+        std::fill(count.begin(), count.end(), 0);  // reused as the per-texel cursor
+        map.stats.bytes_per_texel = exact_bytes_per_texel(n_texels, total);
+        break;
+      }
+      case PassId::ExactFill:
+        geometry(run, p, [&](const Fragment& f) {
+          const uint32_t at = map.exact_offsets[f.texel] + count[f.texel]++;
+          map.exact_depth[at] = f.depth;
+          map.exact_optical_depth[at] = f.b;
+        });
+        break;
+      case PassId::ExactSort:
+        per_texel(run, p, [&](size_t i) {
+          const uint32_t begin = map.exact_offsets[i], end = map.exact_offsets[i + 1];
+          if (end - begin < 1) return;
+          std::vector<std::pair<float, float>> frags(end - begin);
+          for (uint32_t j = begin; j < end; ++j) frags[j - begin] = {map.exact_depth[j], map.exact_optical_depth[j]};
+          std::sort(frags.begin(), frags.end());
+          double T = 0.0;  // prefix sum in double: this is the reference
+          for (uint32_t j = begin; j < end; ++j) {
+            T += frags[j - begin].second;
+            map.exact_depth[j] = frags[j - begin].first;
+            map.exact_optical_depth[j] = float(T);
+          }
+        });
+        break;
+      default: unplanned(plan, p);
+    }
+}
 
 }  // namespace
 
@@ -231,20 +294,21 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
   const float clip_z = light_mesh_clip_z(proj.far_z);
   const std::vector<SurfaceSample> s = rasterize_triangles(positions, indices, proj, clip_z, false);
   std::vector<float> depth(s.size());
-  for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? 3.0e38f : s[i].depth + bias;
+  for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? kNoOccluderDepth : s[i].depth + bias;
   return depth;
 }
 
 void run_method_passes(PassRunner& run, Method method, const Settings& st, uint64_t budget, VisibilityMap& map) {
   const size_t n_texels = size_t(run.raster().width()) * size_t(run.raster().height());
+  const MethodPlan plan = method_plan(method, st);
   switch (method) {
-    case Method::Dc: build_dc(run, st, false, n_texels, budget, map); break;
-    case Method::DcFused: build_dc(run, st, true, n_texels, budget, map); break;
-    case Method::Uniform: build_uniform(run, st, n_texels, budget, map); break;
-    case Method::Osm: build_osm(run, st, n_texels, budget, map); break;
-    case Method::Dom: build_dom(run, st, n_texels, budget, map); break;
-    case Method::Depth: build_depth(run, n_texels, budget, map); break;
-    case Method::Exact: build_exact(run, n_texels, budget, map); break;
+    case Method::Dc:
+    case Method::DcFused: build_dc(run, plan, st, n_texels, budget, map); break;
+    case Method::Uniform: build_uniform(run, plan, n_texels, budget, map); break;
+    case Method::Osm: build_osm(run, plan, n_texels, budget, map); break;
+    case Method::Dom: build_dom(run, plan, st, n_texels, budget, map); break;
+    case Method::Depth: build_depth(run, plan, n_texels, budget, map); break;
+    case Method::Exact: build_exact(run, plan, n_texels, budget, map); break;
   }
 }
 

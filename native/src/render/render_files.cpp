@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 
 namespace hs::render {
@@ -52,31 +53,36 @@ io::DeepImage deep_visibility_image(const VisibilityMap& map) {
         img.alpha.push_back(std::isinf(optical_depth) ? 1.0f : 1.0f - std::exp(-optical_depth / float(parts)));
       }
     };
-    const int K = map.layers;
+    const TexelLayout lay = texel_layout(map.method, map.layers);
+    const int K = lay.layers;
     switch (map.method) {
       case Method::Dc:
       case Method::DcFused:
-        for (int k = 0; k < K; ++k) add(t[k], t[K + k], t[2 * K + k]);
+        for (int k = 0; k < K; ++k) add(lay.L(t, k), lay.R(t, k), lay.B(t, k));
         break;
-      case Method::Uniform:
-        if (t[1] >= t[0])
+      case Method::Uniform: {
+        const float z_min = t[lay.z_min], z_max = t[lay.z_max];
+        if (z_max >= z_min)
           for (int j = 0; j < K; ++j)
-            add(t[0] + (t[1] - t[0]) * float(j) / float(K), t[0] + (t[1] - t[0]) * float(j + 1) / float(K), t[2 + j]);
+            add(z_min + (z_max - z_min) * float(j) / float(K), z_min + (z_max - z_min) * float(j + 1) / float(K),
+                lay.B(t, j));
         break;
+      }
       case Method::Osm:
-        for (int j = 0; j < K; ++j) add(float(j) / float(K), float(j + 1) / float(K), t[j]);
+        for (int j = 0; j < K; ++j) add(float(j) / float(K), float(j + 1) / float(K), lay.B(t, j));
         break;
       case Method::Dom: {
-        float start = t[0];
+        const float z0 = t[lay.z_front];
+        float start = z0;
         for (int k = 0; k < K; ++k) {
-          const float end = t[0] + texel::dom_layer_end(k, K, map.dom_exponent, 1.0f);
-          add(start, end, t[1 + k]);
+          const float end = z0 + texel::dom_layer_end(k, K, map.dom_exponent, 1.0f);
+          add(start, end, lay.B(t, k));
           start = end;
         }
         break;
       }
       case Method::Depth:
-        if (t[0] <= 1.5f) add(t[0], t[0], INFINITY);
+        if (t[lay.z_min] != kNoFragmentDepth) add(t[lay.z_min], t[lay.z_min], INFINITY);
         break;
       case Method::Exact: {
         float prev = 0.0f;
@@ -87,7 +93,7 @@ io::DeepImage deep_visibility_image(const VisibilityMap& map) {
         break;
       }
     }
-    if (!map.opaque_depth.empty() && map.opaque_depth[i] < 1e30f) add(map.opaque_depth[i], map.opaque_depth[i], INFINITY);
+    if (!map.opaque_depth.empty() && map.opaque_depth[i] != kNoOccluderDepth) add(map.opaque_depth[i], map.opaque_depth[i], INFINITY);
     img.sample_offsets[i + 1] = uint32_t(img.z.size());
   }
   // Deep pixels are stored sorted by Z (the compositing tools' expectation).

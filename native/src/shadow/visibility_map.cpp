@@ -6,6 +6,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 
 namespace hs {
@@ -20,14 +21,18 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
     return n_front == 0 ? 0.0f : exact_optical_depth[begin + n_front - 1];
   }
   const float* t = texels.data() + texel * size_t(stride);
+  const TexelLayout lay = texel_layout(method, layers);
   const int K = layers;
   switch (method) {
     case Method::Dc:
-    case Method::DcFused: return texel::optical_depth_bins(t, t + K, t + 2 * K, K, s);
-    case Method::Uniform: return t[1] >= t[0] ? texel::optical_depth_uniform(t[0], t[1], t + 2, K, s) : 0.0f;
-    case Method::Osm: return texel::optical_depth_uniform(0.0f, 1.0f, t, K, s);
-    case Method::Dom: return texel::optical_depth_dom(t[0], t + 1, K, dom_exponent, 1.0f, s);
-    case Method::Depth: return s > t[0] ? std::numeric_limits<float>::infinity() : 0.0f;
+    case Method::DcFused: return texel::optical_depth_bins(t + lay.left, t + lay.right, lay.bins(t), K, s);
+    case Method::Uniform: {
+      const float z_min = t[lay.z_min], z_max = t[lay.z_max];
+      return z_max >= z_min ? texel::optical_depth_uniform(z_min, z_max, lay.bins(t), K, s) : 0.0f;
+    }
+    case Method::Osm: return texel::optical_depth_uniform(0.0f, 1.0f, lay.bins(t), K, s);
+    case Method::Dom: return texel::optical_depth_dom(t[lay.z_front], lay.bins(t), K, dom_exponent, 1.0f, s);
+    case Method::Depth: return s > t[lay.z_min] ? std::numeric_limits<float>::infinity() : 0.0f;
     case Method::Exact: break;
   }
   return 0.0f;

@@ -33,7 +33,8 @@ struct BuildStats {
   uint64_t peak_bytes = 0;          // largest working set of the build
 };
 
-// Per-texel layouts (floats, `stride` per texel):
+// Per-texel layouts (floats, `stride` per texel; offsets and sentinels in
+// shaders/texel_layout_shared.h, read through shadow/method_plan.h):
 //   dc, dc-fused: L[K], R[K], B[K]       (dropped clusters have B = 0)
 //   uniform:      z_min, z_max, B[N]
 //   osm:          B[N] over slices j/N .. (j+1)/N of [0, 1]

@@ -1,0 +1,120 @@
+#include "shadow/method_plan.h"
+
+#include <string>
+
+#include "core/error.h"
+
+namespace hs {
+
+static_assert(kNoFragmentDepth == 2.0f && kNoOccluderDepth == 3.0e38f, "the sentinels the maps were built with");
+
+int method_layers(Method method, const Settings& st) {
+  switch (method) {
+    case Method::Dc:
+    case Method::DcFused: return st.clusters;
+    case Method::Uniform: return st.uniform_bins;
+    case Method::Osm: return st.osm_slices;
+    case Method::Dom: return st.dom_layers;
+    case Method::Depth: return 1;
+    case Method::Exact: return 0;
+  }
+  return 0;
+}
+
+namespace {
+
+constexpr PassKind G = PassKind::Geometry, T = PassKind::PerTexel;
+
+std::vector<PassPlan> passes(Method method) {
+  switch (method) {
+    case Method::Dc:
+      return {{PassId::DepthRange, G, "depth range", "depth_range", nullptr},
+              {PassId::ClusterMeans, G, "cluster means", "cluster_means", nullptr},
+              {PassId::Means, T, "means", "means", nullptr},
+              {PassId::ClusterSpread, G, "cluster spread", "cluster_spread", nullptr},
+              {PassId::Bins, T, "bins", "bins", nullptr},
+              {PassId::Histogram, G, "histogram", "histogram", nullptr}};
+    case Method::DcFused:
+      return {{PassId::DepthRange, G, "depth range", "depth_range", nullptr},
+              {PassId::ClusterMeansSpread, G, "cluster means+spread", "cluster_means_fused", nullptr},
+              {PassId::BinsFused, T, "bins", "bins_fused", nullptr},
+              {PassId::Histogram, G, "histogram", "histogram", nullptr}};
+    case Method::Uniform:
+      return {{PassId::DepthRange, G, "depth range", "depth_range", nullptr},
+              {PassId::UniformHistogram, G, "histogram", "uniform_histogram", nullptr}};
+    case Method::Osm: return {{PassId::Slices, G, "slices", "osm_slices", nullptr}};
+    case Method::Dom:
+      return {{PassId::FrontDepth, G, "front depth", "dom_front", nullptr},
+              {PassId::Layers, G, "layers", "dom_layers", nullptr}};
+    case Method::Depth: return {{PassId::Depth, G, "depth", "depth_map", nullptr}};
+    case Method::Exact:
+      return {{PassId::ExactCount, G, "count", "exact_count", nullptr},
+              {PassId::ExactFill, G, "fill", "exact_fill", nullptr},
+              {PassId::ExactSort, T, "sort", "exact_sort", "exact_sort_f64"}};
+  }
+  return {};
+}
+
+}  // namespace
+
+MethodPlan method_plan(Method method, const Settings& st) {
+  MethodPlan p;
+  p.method = method;
+  p.layout = texel_layout(method, method_layers(method, st));
+  p.passes = passes(method);
+  const uint64_t f = sizeof(float), stride = uint64_t(p.layout.stride);
+  const uint64_t texels = f * stride;
+  switch (method) {
+    case Method::Dc:
+    case Method::DcFused: {
+      const uint64_t K = uint64_t(st.clusters), acc = method == Method::DcFused ? 3 : 2;
+      p.bytes_per_texel = 12.0 * double(K);  // K x (L, R, B) in fp32
+      // The CPU's z_min, z_max, sums (acc K), means (K), the map (3K) in floats, cluster counts in bytes.
+      p.working_bytes_per_texel = f * (2 + acc * K + K + 3 * K) + 1;
+      p.budget_name = "density clustering";
+      p.buffers = {{WorkBuffer::DepthRange, "depth range per texel", 2 * f},
+                   {WorkBuffer::ClusterSums, "cluster sums per texel", f * acc * K},
+                   {WorkBuffer::ClusterMeans, "cluster means per texel", f * K},
+                   {WorkBuffer::ClusterCounts, "cluster counts per texel", 4},
+                   {WorkBuffer::Texels, "visibility map texels", texels}};
+      break;
+    }
+    case Method::Uniform:
+      p.bytes_per_texel = 4.0 * double(stride);
+      p.working_bytes_per_texel = texels;
+      p.budget_name = "uniform histogram";
+      p.buffers = {{WorkBuffer::DepthRange, "depth range per texel", 2 * f},
+                   {WorkBuffer::Texels, "visibility map texels", texels}};
+      break;
+    case Method::Osm:
+    case Method::Dom:
+    case Method::Depth:
+      p.bytes_per_texel = 4.0 * double(stride);
+      p.working_bytes_per_texel = texels;
+      p.budget_name = method == Method::Osm   ? "opacity shadow map"
+                      : method == Method::Dom ? "deep opacity map"
+                                              : "depth map";
+      p.buffers = {{WorkBuffer::Texels, "visibility map texels", texels}};
+      break;
+    case Method::Exact:
+      p.working_bytes_per_texel = 2 * sizeof(uint32_t);  // counts and offsets
+      p.budget_name = "exact reference (offsets)";
+      p.buffers = {{WorkBuffer::ExactOffsets, "exact fragment offsets", sizeof(uint32_t)}};
+      break;
+  }
+  return p;
+}
+
+const PassPlan& MethodPlan::pass(PassId id) const {
+  for (const PassPlan& p : passes)
+    if (p.id == id) return p;
+  fail(Status::Internal, std::string("the ") + method_name(method) + " plan has no such pass");
+}
+
+uint64_t exact_fragment_bytes(uint64_t n_texels, uint64_t fragments) { return fragments * 8 + n_texels * 8; }
+
+double exact_bytes_per_texel(uint64_t n_texels, uint64_t fragments) {
+  return (4.0 * double(n_texels + 1) + 8.0 * double(fragments)) / double(n_texels);
+}
+
+}  // namespace hs

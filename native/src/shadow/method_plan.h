@@ -1,0 +1,130 @@
+// What a shadow method is, once, for both backends: the per-texel layout of its map, the bytes it
+// stores and works in (the budget check_memory applies), and its passes in order, each with the
+// name its timing is recorded under and the compute shader the device runs for it. The CPU
+// (cpu/cpu_backend.cpp) runs a lambda per pass id; the Vulkan backend loops over the passes.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/settings.h"
+#include "shadow/method.h"
+#include "texel_layout_shared.h"
+
+namespace hs {
+
+// Sentinels of the layouts (shaders/texel_layout_shared.h: the shaders use the same values).
+inline constexpr float kNoFragmentDepth = float(HS_NO_FRAGMENT_DEPTH);  // z_min / z0 nothing reached
+inline constexpr float kNoOccluderDepth = float(HS_NO_OCCLUDER_DEPTH);  // opaque depth where no mesh
+
+// Where a method's fields sit in a texel's `stride` floats; -1 where the method has no such field.
+struct TexelLayout {
+  int layers = 0;  // K clusters, N bins or slices, K layers; 1 for depth; 0 for exact (no texels)
+  int stride = 0;  // floats per texel
+  int left = -1, right = -1;  // dc, dc-fused: bin k spans [L[k], R[k]]
+  int weights = -1;           // B[k]: dc, dc-fused, uniform, osm, dom (optical depth per bin / layer)
+  int z_min = -1, z_max = -1;  // uniform: the texel's depth range; depth: its z_min
+  int z_front = -1;            // dom: z0, the front depth the layers start at
+
+  float L(const float* t, int k) const { return t[left + k]; }
+  float R(const float* t, int k) const { return t[right + k]; }
+  float B(const float* t, int k) const { return t[weights + k]; }
+  const float* bins(const float* t) const { return t + weights; }
+};
+
+// The layout of `method` with `layers` clusters, bins, slices or layers (VisibilityMap::layers).
+inline TexelLayout texel_layout(Method method, int layers) {
+  TexelLayout l;
+  l.layers = layers;
+  switch (method) {
+    case Method::Dc:
+    case Method::DcFused:
+      l.stride = HS_BINS_STRIDE(layers);
+      l.left = HS_BINS_LEFT_AT(layers), l.right = HS_BINS_RIGHT_AT(layers), l.weights = HS_BINS_WEIGHT_AT(layers);
+      break;
+    case Method::Uniform:
+      l.stride = HS_UNIFORM_STRIDE(layers);
+      l.z_min = HS_UNIFORM_Z_MIN_AT, l.z_max = HS_UNIFORM_Z_MAX_AT, l.weights = HS_UNIFORM_WEIGHT_AT;
+      break;
+    case Method::Osm:
+      l.stride = HS_OSM_STRIDE(layers);
+      l.weights = HS_OSM_WEIGHT_AT;
+      break;
+    case Method::Dom:
+      l.stride = HS_DOM_STRIDE(layers);
+      l.z_front = HS_DOM_FRONT_AT, l.weights = HS_DOM_WEIGHT_AT;
+      break;
+    case Method::Depth:
+      l.layers = 1, l.stride = HS_DEPTH_STRIDE;
+      l.z_min = HS_DEPTH_Z_AT;
+      break;
+    case Method::Exact: l.layers = 0; break;
+  }
+  return l;
+}
+// The layers `settings` give `method`.
+int method_layers(Method method, const Settings& settings);
+
+enum class PassId {
+  DepthRange,          // dc, dc-fused, uniform: nearest and farthest fragment
+  ClusterMeans,        // dc: k-means step from uniform centres (W, M)
+  Means,               // dc: mu = M / W
+  ClusterSpread,       // dc: spread about the means (W', S)
+  Bins,                // dc: bin bounds from means and spreads
+  ClusterMeansSpread,  // dc-fused: W, M', Q about the initial centres in one pass
+  BinsFused,           // dc-fused: means, spreads and bin bounds from those sums
+  Histogram,           // dc, dc-fused: optical depth into the bins
+  UniformHistogram,    // uniform: N equal bins over the depth range
+  Slices,              // osm: N slices over [0, 1]
+  FrontDepth,          // dom: z0
+  Layers,              // dom: K layers from z0
+  Depth,               // depth: nearest core fragment
+  ExactCount,          // exact: fragments per texel
+  ExactFill,           // exact: every fragment into its texel's list
+  ExactSort,           // exact: sort each list, prefix-sum T
+};
+
+enum class PassKind {
+  Geometry,  // a rasterization of every segment (BuildStats::geometry_passes counts these)
+  PerTexel,  // a step per texel over the map
+};
+
+struct PassPlan {
+  PassId id;
+  PassKind kind;
+  const char* name;          // in BuildStats::passes, on both backends
+  const char* pipeline;      // the device's compute shader (shaders/<pipeline>.comp)
+  const char* pipeline_f64;  // the one to use instead with shaderFloat64; nullptr = the same
+};
+
+// Device working buffers a method needs besides the tile lists, per texel.
+enum class WorkBuffer { DepthRange, ClusterSums, ClusterMeans, ClusterCounts, Texels, ExactOffsets };
+struct WorkBufferPlan {
+  WorkBuffer id;
+  const char* name;          // names the buffer in device errors
+  uint64_t bytes_per_texel;  // ExactOffsets: per texel, plus one entry
+};
+
+struct MethodPlan {
+  Method method;
+  TexelLayout layout;
+  double bytes_per_texel = 0.0;  // of the stored map (exact: see exact_bytes_per_texel)
+  // check_memory(working_bytes(n_texels), budget, budget_name) before a build allocates: the
+  // CPU's working set (its per-texel arrays and the map), applied by both backends.
+  uint64_t working_bytes_per_texel = 0;
+  const char* budget_name = "";
+  std::vector<PassPlan> passes;
+  std::vector<WorkBufferPlan> buffers;
+
+  uint64_t working_bytes(uint64_t n_texels) const { return n_texels * working_bytes_per_texel; }
+  const PassPlan& pass(PassId id) const;  // Internal error if the method has no such pass
+};
+
+MethodPlan method_plan(Method method, const Settings& settings);
+
+// exact: the second budget, once the fragments are counted, and the stored bytes per texel.
+inline constexpr const char* kExactFragmentsBudgetName = "exact reference (every fragment)";
+uint64_t exact_fragment_bytes(uint64_t n_texels, uint64_t fragments);
+double exact_bytes_per_texel(uint64_t n_texels, uint64_t fragments);
+
+}  // namespace hs

@@ -1,0 +1,34 @@
+// The per-texel layouts of the visibility maps (hs::VisibilityMap::texels) and their sentinels,
+// shared by the C++ core (shadow/method_plan.h) and the shaders that write or decode them. This
+// file compiles as GLSL (included by shaders/*.comp) and as C++. Offsets are in floats from a
+// texel's first float; K is the method's layer count (clusters, bins, slices or layers).
+#ifndef HS_TEXEL_LAYOUT_SHARED_H
+#define HS_TEXEL_LAYOUT_SHARED_H
+
+// z_min / z0 of a texel no fragment reached: outside the normalised depth range [0, 1].
+#define HS_NO_FRAGMENT_DEPTH 2.0
+// Opaque depth of a texel or pixel no mesh covers: behind every receiver.
+#define HS_NO_OCCLUDER_DEPTH 3.0e38
+
+// dc, dc-fused: L[k] at k, R[k] at K + k, B[k] at 2K + k (dropped clusters have B = 0).
+#define HS_BINS_LEFT_AT(K) 0
+#define HS_BINS_RIGHT_AT(K) (K)
+#define HS_BINS_WEIGHT_AT(K) (2 * (K))
+#define HS_BINS_STRIDE(K) (3 * (K))
+// uniform: z_min, z_max, then B[j] for N bins between them.
+#define HS_UNIFORM_Z_MIN_AT 0
+#define HS_UNIFORM_Z_MAX_AT 1
+#define HS_UNIFORM_WEIGHT_AT 2
+#define HS_UNIFORM_STRIDE(N) ((N) + 2)
+// osm: B[j] for N slices over [0, 1].
+#define HS_OSM_WEIGHT_AT 0
+#define HS_OSM_STRIDE(N) (N)
+// dom: z0 (the front depth), then B[k] for K layers measured from it.
+#define HS_DOM_FRONT_AT 0
+#define HS_DOM_WEIGHT_AT 1
+#define HS_DOM_STRIDE(K) ((K) + 1)
+// depth: z_min of the fragments that cover the texel's centre.
+#define HS_DEPTH_Z_AT 0
+#define HS_DEPTH_STRIDE 1
+
+#endif  // HS_TEXEL_LAYOUT_SHARED_H
