@@ -23,6 +23,7 @@
 #include "backend/shading.h"
 #include "core/timing.h"
 #include "shadow/texel_math.h"
+#include "vulkan/gpu_build.h"
 #include "vulkan/gpu_passes.h"
 #include "vulkan/vulkan_backend.h"
 
@@ -171,51 +172,48 @@ std::string resolve_pipeline(const CameraFrame& f) {
 
 }  // namespace
 
-void VulkanBackend::camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out) {
-  const RenderSettings& rs = *f.render;
-  const Device& dev = *device_;
-  const size_t n = f.pixel_count();
-  const int width = f.camera.width, height = f.camera.height;
-  const TileGrid grid{(width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
-  const uint64_t limit = f.memory_limit;
+// The camera view's inputs on the device, as the passes bind them.
+struct CameraInputs {
+  const Buffer* mesh_depth = nullptr;
+  const Buffer* surface = nullptr;
+  const Buffer* image = nullptr;
+  const Buffer* vertices = nullptr;
+  const Buffer* indices = nullptr;
+};
 
-  // ---- setup: pipelines, then every input uploaded; the hair binned on the device ------------
-  auto t0 = Clock::now();
-  camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
-  // The resolve reads the eye-space map as dc-fused's clusters or exact's lists; the C API also
-  // lets any method blend, which the CPU handles.
-  if (f.oit != Method::DcFused && f.oit != Method::Dc && f.oit != Method::Exact)
-    fail(Status::Unsupported, std::string("Vulkan camera view: order-independent blending by '") +
-                                  method_name(f.oit) + "' is done on the CPU (the device blends by dc, dc-fused or exact)");
-  const bool has_hair = !f.hair.empty();
+void VulkanBackend::build_camera_pipelines(const CameraFrame& f) {
   for (const char* name : {"bin_project", "bin_count", "bin_offsets", "bin_fill", "bin_sort"}) pipeline(name);
   for (const char* name : {"mesh_setup", "mesh_raster"}) pipeline(name);
-  for (const std::string& name : method_pipelines(f.oit, dev.info().float64)) pipeline(name);
-  const ComputePipeline& resolve = pipeline(resolve_pipeline(f));
+  build_method_pipelines(f.oit);
+  pipeline(resolve_pipeline(f));
+}
 
-  BuildBuffers buf;
-  const Buffer& placeholder = buf.owned.emplace_back(dev.create_buffer("placeholder", 16, MemoryKind::DeviceLocal));
-  const Buffer& tile_fragments = buf.add(dev, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
-                                         uint64_t(grid.tile_count()) * sizeof(uint32_t));
-  const Buffer& mesh_depth = buf.add(dev, HS_BINDING_OPAQUE_DEPTH, "camera mesh depth", uint64_t(n) * sizeof(float));
-  buf.add_filled(dev, HS_BINDING_POINT_OBJECT, "hair point objects", f.point_object.data(),
-                 f.point_object.size() * sizeof(uint32_t));
+// Every input render() prepared, packed and uploaded (or, for maps still on the device, copied).
+static CameraInputs upload_camera_inputs(GpuBuild& build, const CameraFrame& f, const VulkanBackend& backend,
+                                         CameraImages& out) {
+  const Device& dev = build.device();
+  const size_t n = f.pixel_count();
+  const uint64_t limit = f.memory_limit;
+  CameraInputs in;
+  in.mesh_depth = &build.add(HS_BINDING_OPAQUE_DEPTH, "camera mesh depth", uint64_t(n) * sizeof(float));
+  build.add_filled(HS_BINDING_POINT_OBJECT, "hair point objects", f.point_object.data(),
+                   f.point_object.size() * sizeof(uint32_t));
   std::vector<gpu::GpuHairObject> objects;
   for (const HairShading& h : f.hair_shading)
     objects.push_back({h.color.x, h.color.y, h.color.z, h.exponent1, h.exponent2, 0.0f, 0.0f, 0.0f});
-  buf.add_filled(dev, HS_BINDING_HAIR_OBJECTS, "hair materials", objects.data(),
-                 objects.size() * sizeof(gpu::GpuHairObject));
+  build.add_filled(HS_BINDING_HAIR_OBJECTS, "hair materials", objects.data(),
+                   objects.size() * sizeof(gpu::GpuHairObject));
 
   // Lights and their maps.
-  const PackedLights lights = pack_lights(f, *this);
+  const PackedLights lights = pack_lights(f, backend);
   check_memory((lights.texel_count + lights.exact_count) * 4, limit, "the lights' maps on the device");
-  buf.add_filled(dev, HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
+  build.add_filled(HS_BINDING_LIGHTS, "lights", lights.lights.data(), lights.lights.size() * sizeof(gpu::GpuLight));
   if (lights.on_device) {  // every map is still on the device: copy there, no upload
     const auto t_copy = Clock::now();
-    const Buffer& texels = buf.add(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps",
-                                   std::max<uint64_t>(lights.texel_count * 4, 16));
-    const Buffer& exact = buf.add(dev, HS_BINDING_LIGHT_EXACT, "light exact lists",
-                                  std::max<uint64_t>(lights.exact_count * 4, 16));
+    const Buffer& texels = build.add(HS_BINDING_LIGHT_TEXELS, "light visibility maps",
+                                     std::max<uint64_t>(lights.texel_count * 4, 16));
+    const Buffer& exact = build.add(HS_BINDING_LIGHT_EXACT, "light exact lists",
+                                    std::max<uint64_t>(lights.exact_count * 4, 16));
     CommandBuffer copy = dev.create_command_buffer();
     copy.begin();
     for (const DeviceCopy& c : lights.texel_copies)
@@ -227,10 +225,10 @@ void VulkanBackend::camera_view(const CameraFrame& f, const std::atomic<bool>* c
     copy.submit_and_wait("the copy of the lights' maps");
     out.timings.push_back({"light maps (device copy)", ms_since(t_copy)});
   } else {
-    buf.add_filled(dev, HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
-                   lights.texels.size() * sizeof(float));
-    buf.add_filled(dev, HS_BINDING_LIGHT_EXACT, "light exact lists", lights.exact.data(),
-                   lights.exact.size() * sizeof(uint32_t));
+    build.add_filled(HS_BINDING_LIGHT_TEXELS, "light visibility maps", lights.texels.data(),
+                     lights.texels.size() * sizeof(float));
+    build.add_filled(HS_BINDING_LIGHT_EXACT, "light exact lists", lights.exact.data(),
+                     lights.exact.size() * sizeof(uint32_t));
   }
 
   // Meshes: their vertices, and the visibility buffer the mesh passes fill.
@@ -239,74 +237,31 @@ void VulkanBackend::camera_view(const CameraFrame& f, const std::atomic<bool>* c
     const glm::vec3 &p = f.mesh_positions[v], &nm = f.mesh_normals[v], &c = f.mesh_colors[v];
     vertices[v] = {p.x, p.y, p.z, nm.x, nm.y, nm.z, c.x, c.y, c.z};
   }
-  const Buffer& vertex_buffer = buf.add_filled(dev, HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
-                                               vertices.size() * sizeof(gpu::GpuMeshVertex));
-  const Buffer& index_buffer = buf.add_filled(dev, HS_BINDING_MESH_INDICES, "mesh triangles", f.mesh_indices.data(),
-                                              f.mesh_indices.size() * sizeof(uint32_t));
-  const Buffer& surface = buf.add(dev, HS_BINDING_SURFACE, "camera mesh surfaces", uint64_t(n) * sizeof(gpu::GpuSurface));
+  in.vertices = &build.add_filled(HS_BINDING_MESH_VERTICES, "mesh vertices", vertices.data(),
+                                  vertices.size() * sizeof(gpu::GpuMeshVertex));
+  in.indices = &build.add_filled(HS_BINDING_MESH_INDICES, "mesh triangles", f.mesh_indices.data(),
+                                 f.mesh_indices.size() * sizeof(uint32_t));
+  in.surface = &build.add(HS_BINDING_SURFACE, "camera mesh surfaces", uint64_t(n) * sizeof(gpu::GpuSurface));
 
   gpu::GpuFrame frame{};
   frame.eye_x = f.eye_position.x, frame.eye_y = f.eye_position.y, frame.eye_z = f.eye_position.z;
   frame.view_x = f.view_direction.x, frame.view_y = f.view_direction.y, frame.view_z = f.view_direction.z;
   frame.perspective = f.camera.perspective ? 1u : 0u;
   frame.light_count = uint32_t(f.scene->lights.size());
-  frame.ambient = rs.ambient;
+  frame.ambient = f.render->ambient;
   frame.clip_start = f.scene->camera.clip_start;
   frame.clip_range = f.scene->camera.clip_end - f.scene->camera.clip_start;
-  frame.has_hair = has_hair ? 1u : 0u;
-  buf.add_filled(dev, HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
+  frame.has_hair = f.hair.empty() ? 0u : 1u;
+  build.add_filled(HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
   check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
-  const Buffer& image = buf.add(dev, HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
-  out.timings.push_back({"camera setup", ms_since(t0)});
+  in.image = &build.add(HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
+  return in;
+}
 
-  // ---- hair setup, eye-space passes, then resolve -------------------------------------------------
-  gpu::PassParams params{};
-  params.width = width;
-  params.height = height;
-  params.tiles_x = grid.tiles_x;
-  params.sigma = rs.camera_filter;
-  params.support = 3.0f * rs.camera_filter;
-  params.init_scale = f.settings->init_scale;
-  params.flags = HS_FLAG_OPAQUE_DEPTH;
-  VisibilityMap eye;
-  eye.method = f.oit;
-  eye.resolution = width;
-  eye.stats.method = f.oit;
-  eye.stats.backend = "vulkan";
-  GpuPassRunner run(dev, grid, tile_fragments, cancel, eye.stats, loop_limit() != 0);
-  buf.at[HS_BINDING_STATUS] = &run.status();
-  std::deque<DescriptorSet> sets;
-  // Meshes first: their depth hides the hair behind them in every pass.
-  raster_meshes_on_device(vertex_buffer, index_buffer, f.mesh_indices.size() / 3, f.camera,
-                          f.scene->camera.clip_start, true, 0.0f, false, limit, mesh_depth, &surface, run);
-  DeviceTiles tiles;
-  if (has_hair) {
-    gpu::GpuProjection projection = raster_projection_params(f.camera);
-    projection.clip_start = f.scene->camera.clip_start;
-    projection.clip_end = f.scene->camera.clip_end;
-    projection.opacity_scale = f.settings->opacity_scale;
-    tiles = bin_on_device(f.hair, projection, width, height, rs.camera_filter, limit, buf, placeholder, run, sets);
-    check_densest_tile(tiles, 0, back_edges_per_fragment(f));
-  } else {  // meshes only: an empty tile grid, so the resolve pass still visits every pixel
-    const std::vector<uint32_t> empty(grid.tile_count() + 1, 0);
-    buf.add_filled(dev, HS_BINDING_TILE_OFFSETS, "tile offsets", empty.data(), empty.size() * sizeof(uint32_t));
-  }
-  if (has_hair) {  // the eye-space map of the OIT method
-    Settings eye_settings = *f.settings;
-    eye_settings.clusters = rs.oit_clusters;
-    run_method(f.oit, eye_settings, params, limit, buf, placeholder, run, sets, eye);  // the CPU's budget
-  }
-  params.layers = rs.oit_clusters;
-  if (f.oit == Method::Exact) params.flags |= HS_FLAG_EXACT;
-  sets.push_back(dev.create_descriptor_set(camera_layout(), buf.bindings(placeholder, HS_CAMERA_BINDING_COUNT)));
-  run.use(sets.back());
-  if (has_hair) run.geometry("resolve", resolve, params);
-  else run.per_texel("resolve", resolve, params);
-
-  // ---- readback ------------------------------------------------------------------------------------
-  t0 = Clock::now();
+// The image the resolve pass wrote, into the host images.
+static void read_camera_image(GpuBuild& build, const Buffer& image, size_t n, CameraImages& out) {
   std::vector<float> pixels(n * HS_IMAGE_STRIDE);
-  dev.download(image, pixels.data(), pixels.size() * sizeof(float));
+  build.download(image, pixels.data(), pixels.size() * sizeof(float));
   out.rgba.resize(n * 4);
   out.depth.resize(n);
   out.hair_alpha.resize(n);
@@ -318,6 +273,71 @@ void VulkanBackend::camera_view(const CameraFrame& f, const std::atomic<bool>* c
     out.hair_alpha[i] = p[HS_IMAGE_HAIR_ALPHA];
     out.visibility[i] = p[HS_IMAGE_VISIBILITY];
   }
+}
+
+void VulkanBackend::camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out) {
+  const RenderSettings& rs = *f.render;
+  const size_t n = f.pixel_count();
+  const int width = f.camera.width, height = f.camera.height;
+  const TileGrid grid{(width + HS_TILE_SIZE - 1) / HS_TILE_SIZE, (height + HS_TILE_SIZE - 1) / HS_TILE_SIZE};
+  const uint64_t limit = f.memory_limit;
+
+  // ---- setup: pipelines, then every input uploaded -------------------------------------------
+  auto t0 = Clock::now();
+  camera_layout();  // Unsupported here, before any work, on a device that cannot bind it
+  // The resolve reads the eye-space map as dc-fused's clusters or exact's lists; the C API also
+  // lets any method blend, which the CPU handles.
+  if (f.oit != Method::DcFused && f.oit != Method::Dc && f.oit != Method::Exact)
+    fail(Status::Unsupported, std::string("Vulkan camera view: order-independent blending by '") +
+                                  method_name(f.oit) + "' is done on the CPU (the device blends by dc, dc-fused or exact)");
+  const bool has_hair = !f.hair.empty();
+  build_camera_pipelines(f);
+  const ComputePipeline& resolve = pipeline(resolve_pipeline(f));
+  VisibilityMap eye;
+  eye.method = f.oit;
+  eye.resolution = width;
+  eye.stats.method = f.oit;
+  eye.stats.backend = "vulkan";
+  GpuBuild build(*this, grid, limit, cancel, eye.stats);
+  const CameraInputs in = upload_camera_inputs(build, f, *this, out);
+  out.timings.push_back({"camera setup", ms_since(t0)});
+
+  // ---- meshes, hair setup, eye-space passes, then resolve -----------------------------------------
+  gpu::PassParams params{};
+  params.width = width;
+  params.height = height;
+  params.tiles_x = grid.tiles_x;
+  params.sigma = rs.camera_filter;
+  params.support = 3.0f * rs.camera_filter;
+  params.init_scale = f.settings->init_scale;
+  params.flags = HS_FLAG_OPAQUE_DEPTH;
+  // Meshes first: their depth hides the hair behind them in every pass.
+  build.raster_meshes({*in.vertices, *in.indices, f.mesh_indices.size() / 3}, f.camera, f.scene->camera.clip_start,
+                      0.0f, MeshTarget::CameraSurface, *in.mesh_depth, in.surface);
+  if (has_hair) {
+    gpu::GpuProjection projection = raster_projection_params(f.camera);
+    projection.clip_start = f.scene->camera.clip_start;
+    projection.clip_end = f.scene->camera.clip_end;
+    projection.opacity_scale = f.settings->opacity_scale;
+    const DeviceTiles tiles = build.bin_on_device(f.hair, projection, width, height, rs.camera_filter);
+    build.check_densest_tile(tiles, 0, back_edges_per_fragment(f));
+    Settings eye_settings = *f.settings;  // the eye-space map of the OIT method
+    eye_settings.clusters = rs.oit_clusters;
+    build.run_method(f.oit, eye_settings, params, limit, eye);  // the CPU's budget
+  } else {  // meshes only: an empty tile grid, so the resolve pass still visits every pixel
+    const std::vector<uint32_t> empty(grid.tile_count() + 1, 0);
+    build.add_filled(HS_BINDING_TILE_OFFSETS, "tile offsets", empty.data(), empty.size() * sizeof(uint32_t));
+  }
+  params.layers = rs.oit_clusters;
+  if (f.oit == Method::Exact) params.flags |= HS_FLAG_EXACT;
+  build.bind_buffers(true);
+  if (has_hair) build.run().geometry("resolve", resolve, params);
+  else build.run().per_texel("resolve", resolve, params);
+  build.finish();
+
+  // ---- readback ------------------------------------------------------------------------------------
+  t0 = Clock::now();
+  read_camera_image(build, *in.image, n, out);
   eye.stats.passes.push_back({"readback", ms_since(t0), false});
   for (const PassTiming& p : eye.stats.passes) eye.stats.build_ms += p.ms;
   out.camera_stats = eye.stats;

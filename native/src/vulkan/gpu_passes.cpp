@@ -45,9 +45,10 @@ GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& 
       cancel_(cancel),
       stats_(stats),
       cmd_(device.create_command_buffer()),
-      queries_(device.create_timestamp_queries(2)),
+      queries_(device.create_timestamp_queries(2 * kMaxPending)),
       status_(device.create_buffer("pass status", 16, MemoryKind::DeviceLocal)),
-      check_loops_(check_loops || fault_injected("loops-cut")) {
+      check_loops_(check_loops || fault_injected("loops-cut")),
+      timestamps_(device.info().timestamps) {
   // "loops-cut" (tests): every pass reads as if the driver had ended its loops early.
   const uint32_t initial[4] = {fault_injected("loops-cut") ? 1u : 0u, 0, 0, 0};
   device_.upload(status_, initial, sizeof(initial));
@@ -55,18 +56,13 @@ GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& 
 
 void GpuPassRunner::geometry(const char* name, const ComputePipeline& p, gpu::PassParams params) {
   const bool count = stats_.geometry_passes == 0;
-  if (count) params.flags |= HS_FLAG_COUNT_FRAGMENTS;
-  run(name, p, params, true, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
-  if (count) {
-    std::vector<uint32_t> per_tile(grid_.tile_count());
-    device_.download(tile_fragments_, per_tile.data(), per_tile.size() * sizeof(uint32_t));
-    stats_.fragments = std::accumulate(per_tile.begin(), per_tile.end(), uint64_t(0));
-  }
+  if (count) params.flags |= HS_FLAG_COUNT_FRAGMENTS, count_pending_ = true;
   ++stats_.geometry_passes;
+  record(name, p, params, true, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
 }
 
 void GpuPassRunner::per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params) {
-  run(name, p, params, false, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
+  record(name, p, params, false, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
 }
 
 void GpuPassRunner::dispatch(const char* name, const ComputePipeline& p, const gpu::PassParams& params,
@@ -75,36 +71,55 @@ void GpuPassRunner::dispatch(const char* name, const ComputePipeline& p, const g
   if (groups == 0) return;
   const uint64_t y = (groups + kMaxX - 1) / kMaxX;
   if (y > kMaxX) fail(Status::OutOfMemory, std::string("the '") + name + "' pass: too many workgroups");
-  run(name, p, params, false, uint32_t(std::min(groups, kMaxX)), uint32_t(y));
+  record(name, p, params, false, uint32_t(std::min(groups, kMaxX)), uint32_t(y));
 }
 
-void GpuPassRunner::run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
-                        uint32_t groups_x, uint32_t groups_y) {
-  throw_if_cancelled();
-  const bool timestamps = device_.info().timestamps;
-  cmd_.begin();
-  if (timestamps) {
-    cmd_.reset_queries(queries_);
-    cmd_.timestamp(queries_, 0);
+void GpuPassRunner::record(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
+                           uint32_t groups_x, uint32_t groups_y) {
+  if (pending_.size() == kMaxPending) finish();
+  if (pending_.empty()) {
+    cmd_.begin();
+    if (timestamps_) cmd_.reset_queries(queries_);
   }
+  const uint32_t q = 2 * uint32_t(pending_.size());
+  if (timestamps_) cmd_.timestamp(queries_, q);
   cmd_.bind(p, *set_);
   cmd_.push_constants(p.layout(), &params, sizeof(params));
   cmd_.dispatch(groups_x, groups_y, 1);
   cmd_.compute_barrier();
-  if (timestamps) cmd_.timestamp(queries_, 1);
+  if (timestamps_) cmd_.timestamp(queries_, q + 1);
+  pending_.push_back({name, geometry});
+  if (!timestamps_) finish();  // host timing needs a submission per pass
+}
+
+void GpuPassRunner::finish() {
+  throw_if_cancelled();
+  if (pending_.empty()) return;
+  std::vector<Pending> done;
+  done.swap(pending_);  // an exception below leaves nothing recorded behind
   cmd_.end();
   const auto t0 = Clock::now();
-  cmd_.submit_and_wait(std::string("the '") + name + "' pass");
-  const double ms = timestamps ? queries_.elapsed_ms(0, 1) : ms_since(t0);
-  stats_.passes.push_back({name, ms, geometry});
+  std::string what = "the '" + done.front().name + "'" +
+                     (done.size() > 1 ? " to '" + done.back().name + "' passes" : std::string(" pass"));
+  cmd_.submit_and_wait(what);
+  for (size_t i = 0; i < done.size(); ++i)
+    stats_.passes.push_back({done[i].name, timestamps_ ? queries_.elapsed_ms(2 * uint32_t(i), 2 * uint32_t(i) + 1)
+                                                       : ms_since(t0),
+                             done[i].geometry});
+  if (count_pending_) {
+    count_pending_ = false;
+    std::vector<uint32_t> per_tile(grid_.tile_count());
+    device_.download(tile_fragments_, per_tile.data(), per_tile.size() * sizeof(uint32_t));
+    stats_.fragments = std::accumulate(per_tile.begin(), per_tile.end(), uint64_t(0));
+  }
   throw_if_cancelled();
   if (check_loops_) {
     uint32_t cut = 0;
     device_.download(status_, &cut, sizeof(cut));
     if (cut != 0)
       fail(Status::Unsupported, "Vulkan: " + device_.info().describe() + " ended the loops of " +
-                                    std::to_string(cut) + " invocations of the '" + name +
-                                    "' pass early (llvmpipe in Mesa 22 stops every shader loop after 65535 "
+                                    std::to_string(cut) + " invocations of " + what +
+                                    " early (llvmpipe in Mesa 22 stops every shader loop after 65535 "
                                     "iterations); the result was refused. Use the cpu backend, or a finer raster");
   }
 }
@@ -151,19 +166,6 @@ void check_loop_limit(uint64_t need, uint64_t limit, const Device& dev, const st
                                 std::to_string(need) +
                                 "; raise shadow_resolution, or use the cpu backend or a driver "
                                 "without this limit (it is llvmpipe's, in Mesa 22)");
-}
-
-std::vector<std::string> method_pipelines(Method method, bool float64) {
-  switch (method) {
-    case Method::Dc: return {"depth_range", "cluster_means", "means", "cluster_spread", "bins", "histogram"};
-    case Method::DcFused: return {"depth_range", "cluster_means_fused", "bins_fused", "histogram"};
-    case Method::Uniform: return {"depth_range", "uniform_histogram"};
-    case Method::Osm: return {"osm_slices"};
-    case Method::Dom: return {"dom_front", "dom_layers"};
-    case Method::Depth: return {"depth_map"};
-    case Method::Exact: return {"exact_count", "exact_fill", float64 ? "exact_sort_f64" : "exact_sort"};
-  }
-  return {};
 }
 
 }  // namespace hs::vk

@@ -1,6 +1,6 @@
-// What the light-view builds (vulkan_backend.cpp) and the camera view (camera_view.cpp) share:
-// the buffers of one build by binding, the pass runner (one submission per pass, GPU timestamps),
-// the loop-limit guard, and each method's passes over a tiled segment raster.
+// What the light-view builds (vulkan_backend.cpp) and the camera view (camera_view.cpp) share,
+// under GpuBuild (gpu_build.h): the buffers of one build by binding, the pass runner (a build's
+// passes recorded into one command buffer, GPU timestamps per pass), and the loop-limit guard.
 #pragma once
 
 #include <atomic>
@@ -40,12 +40,15 @@ struct TileGrid {
   uint32_t tile_count() const { return uint32_t(tiles_x) * uint32_t(tiles_y); }
 };
 
-// Runs passes one submission each (cancellation and device loss are noticed between passes),
-// timed by GPU timestamps around the dispatch when the queue has them, else on the host.
+// Records a build's passes into one command buffer, a GPU timestamp pair around each, and submits
+// them at finish(): the only waits of a build are where the host must read a result (tile list
+// sizes, exact's fragment counts, the map). finish() then times the passes into the stats, reads
+// the fragment count of the first geometry pass and the loop status, and checks cancellation.
+// Without timestamps every pass is its own submission, timed on the host.
 class GpuPassRunner {
  public:
-  // `check_loops`: after each geometry pass, read HS_BINDING_STATUS and refuse (Unsupported) a
-  // pass whose loops the driver ended early (llvmpipe's limit); bind status() there.
+  // `check_loops`: at each finish(), read HS_BINDING_STATUS and refuse (Unsupported) passes
+  // whose loops the driver ended early (llvmpipe's limit); bind status() there.
   GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments, const std::atomic<bool>* cancel,
                 BuildStats& stats, bool check_loops);
   const Buffer& status() const { return status_; }
@@ -58,10 +61,17 @@ class GpuPassRunner {
   // Any other dispatch (the setup passes): `groups` workgroups of a 1D shader, spread over x and
   // y when there are more than a dispatch's x may hold.
   void dispatch(const char* name, const ComputePipeline& p, const gpu::PassParams& params, uint64_t groups);
+  // Submits the passes recorded since the last finish() and waits for them (nothing if none).
+  void finish();
 
  private:
-  void run(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
-           uint32_t groups_x, uint32_t groups_y);
+  static constexpr uint32_t kMaxPending = 64;  // passes per submission: the query pool's pairs
+  struct Pending {
+    std::string name;
+    bool geometry;
+  };
+  void record(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
+              uint32_t groups_x, uint32_t groups_y);
   void throw_if_cancelled() const;
 
   const Device& device_;
@@ -74,6 +84,9 @@ class GpuPassRunner {
   const DescriptorSet* set_ = nullptr;
   Buffer status_;
   bool check_loops_;
+  bool timestamps_;
+  std::vector<Pending> pending_;  // recorded, not yet submitted
+  bool count_pending_ = false;    // the fragment-counting pass is among them
 };
 
 // A raster's tile lists as the setup passes left them on the device (bindings 0..3), with what
@@ -106,8 +119,5 @@ uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
 uint64_t sort_back_edges(uint64_t n);
 // Throws Unsupported when `need` back-edges exceed the driver's limit (0 = none).
 void check_loop_limit(uint64_t need, uint64_t limit, const Device& dev, const std::string& what);
-
-// The shader names each method's passes use (to build the pipelines before timing anything).
-std::vector<std::string> method_pipelines(Method method, bool float64);
 
 }  // namespace hs::vk

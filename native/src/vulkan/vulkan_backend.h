@@ -8,7 +8,9 @@
 //          "bin offsets", "bin fill", "bin sort": passes the CPU has as part of its "setup"), then
 //          every geometry pass (one workgroup per tile, one invocation per texel, segments in the
 //          tile's order: no atomics, the CPU's summation order) and every per-texel step
-//          ("means", "bins", exact's "sort"), each timed with GPU timestamps
+//          ("means", "bins", exact's "sort"), each timed with GPU timestamps; a build is
+//          recorded into one command buffer and waited on only where the host must read a
+//          result (tile list sizes, exact's fragment counts, the map: gpu_build.h)
 //   then:  "readback" of the map (host-timed), a pass the CPU does not have
 // The camera view (camera_view.cpp) runs the CPU's camera view (cpu/camera_view.cpp) the same way: the eye-space
 // passes of the OIT method over the camera raster, then one resolve pass that shades, blends and
@@ -33,9 +35,7 @@ class Buffer;
 class PipelineLayout;
 class ComputePipeline;
 class DescriptorSet;
-class GpuPassRunner;
-struct BuildBuffers;
-struct DeviceTiles;
+class GpuBuild;
 enum class DeviceChoice;
 
 class VulkanBackend final : public Backend {
@@ -88,37 +88,19 @@ class VulkanBackend final : public Backend {
   VulkanBackend() = default;
   const ComputePipeline& pipeline(const std::string& name);  // built on first use, then kept
   const PipelineLayout& camera_layout();                     // created on first use
-  // The setup passes: `hair` packed and uploaded, then projected by `projection` into a width x
-  // height raster and binned into tiles on the device ("project", "bin count", "bin offsets",
-  // "bin fill", "bin sort"), leaving bindings 0..4 as the passes read them. The same checks and
-  // errors as the SegmentRaster constructor, and its memory limit on the lists.
-  DeviceTiles bin_on_device(const std::vector<const Strands*>& hair, const gpu::GpuProjection& projection, int width,
-                            int height, float kernel_width, uint64_t memory_limit, BuildBuffers& buf,
-                            const Buffer& placeholder, GpuPassRunner& run, std::deque<DescriptorSet>& sets);
-  // "bin count", "bin offsets", "bin fill", "bin sort" (names after `prefix`) over `items`
-  // segments (flags 0) or screen triangles (HS_FLAG_BIN_TRIANGLES) already on the device: the
-  // tile lists into buf's bindings, their size into `tiles`.
-  void bin_items(DeviceTiles& tiles, uint64_t items, uint32_t flags, const std::string& prefix, uint64_t memory_limit,
-                 BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run, std::deque<DescriptorSet>& sets);
-  // The CPU's rasterize_triangles on the device ("mesh setup", "mesh bin ...", "mesh raster"): a
-  // light's opaque depth (depth + mesh_bias; `light`) or the camera's visibility buffer into
-  // `surface` and its normalised depth into `opaque_depth`.
-  void raster_meshes_on_device(const Buffer& vertices, const Buffer& indices, uint64_t triangles,
-                               const RasterProjection& projection, float clip_z, bool clip_ortho, float mesh_bias,
-                               bool light, uint64_t memory_limit, const Buffer& opaque_depth, const Buffer* surface,
-                               GpuPassRunner& run);
-  // Refuses (Unsupported) lists whose densest tile would run past the driver's loop limit;
-  // `per_entry`: loop back-edges a pass adds per segment of a tile.
-  void check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry);
-  // Allocates `method`'s buffers (after the CPU's budget checks) and runs its passes over the
-  // raster bound in `buf`, leaving the results on the device. Fills map's layout fields,
-  // bytes_per_texel and, for exact, exact_offsets; the descriptor sets it makes go to `sets`.
-  void run_method(Method method, const Settings& settings, const gpu::PassParams& params, uint64_t budget,
-                  BuildBuffers& buf, const Buffer& placeholder, GpuPassRunner& run,
-                  std::deque<DescriptorSet>& sets, VisibilityMap& map);
+  friend class GpuBuild;  // binds the backend's pipelines, layouts and resident strands
+  // build_visibility's stages.
+  void build_setup_pipelines(Method method, bool meshes);
+  void light_mesh_depth(GpuBuild& build, const BuildRequest& req, const Settings& st, uint64_t limit,
+                        VisibilityMap& map);
+  void read_back(GpuBuild& build, bool meshes, VisibilityMap& map);
+  void keep_resident(GpuBuild& build, bool meshes, VisibilityMap& map);
+  void build_camera_pipelines(const CameraFrame& frame);
   // Loop back-edges one shader invocation may run before the driver ends its loops (llvmpipe in
   // Mesa 22: 65535, silently), measured once by shaders/loop_probe.comp; 0 = no limit found.
   uint64_t loop_limit();
+  // Every pipeline `method`'s passes use (before anything is timed: a build is a shader compile).
+  void build_method_pipelines(Method method);
 
   std::unique_ptr<Device> device_;  // first: destroyed last
   std::unique_ptr<PipelineLayout> layout_;         // the light views' bindings

@@ -201,6 +201,8 @@ std::unique_ptr<Device> Device::create(DeviceChoice choice) {
 }
 
 Device::~Device() {
+  transfer_.reset();
+  staging_.reset();
   if (device_) {
     fn_.vkDeviceWaitIdle(device_);  // a lost device returns an error here; teardown goes on regardless
     fn_.vkDestroyDevice(device_, nullptr);
@@ -333,8 +335,6 @@ ComputePipeline Device::create_pipeline(const PipelineLayout& layout, const std:
 
 DescriptorSet Device::create_descriptor_set(const PipelineLayout& layout,
                                             const std::vector<const Buffer*>& buffers) const {
-  if (buffers.size() != layout.binding_count())
-    fail(Status::Internal, "Vulkan: a descriptor set needs one buffer per binding");
   DescriptorSet s;
   s.device_ = this;
   VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, layout.binding_count()};
@@ -351,20 +351,27 @@ DescriptorSet Device::create_descriptor_set(const PipelineLayout& layout,
   alloc.descriptorSetCount = 1;
   alloc.pSetLayouts = &set_layout;
   HS_VK_CHECK(fn_.vkAllocateDescriptorSets(device_, &alloc, &s.set_));
+  write_descriptor_set(s.set_, layout, buffers);
+  return s;
+}
+
+void Device::write_descriptor_set(VkDescriptorSet set, const PipelineLayout& layout,
+                                  const std::vector<const Buffer*>& buffers) const {
+  if (buffers.size() != layout.binding_count())
+    fail(Status::Internal, "Vulkan: a descriptor set needs one buffer per binding");
   std::vector<VkDescriptorBufferInfo> infos(buffers.size());
   std::vector<VkWriteDescriptorSet> writes(buffers.size());
   for (size_t i = 0; i < buffers.size(); ++i) {
     infos[i] = {buffers[i]->handle(), 0, VK_WHOLE_SIZE};
     writes[i] = {};
     writes[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
-    writes[i].dstSet = s.set_;
+    writes[i].dstSet = set;
     writes[i].dstBinding = uint32_t(i);
     writes[i].descriptorCount = 1;
     writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
     writes[i].pBufferInfo = &infos[i];
   }
   fn_.vkUpdateDescriptorSets(device_, uint32_t(writes.size()), writes.data(), 0, nullptr);
-  return s;
 }
 
 CommandBuffer Device::create_command_buffer() const {
@@ -399,20 +406,32 @@ TimestampQueries Device::create_timestamp_queries(uint32_t count) const {
   return q;
 }
 
-void Device::upload(const Buffer& dst, const void* data, uint64_t bytes) const {
+const Buffer& Device::staging(uint64_t bytes) const {
+  const uint64_t want = std::min(bytes, kStagingBytes);
+  if (!staging_ || staging_->size() < want) {
+    staging_.reset();  // freed before the larger one is allocated
+    staging_ = std::make_unique<Buffer>(create_buffer("staging buffer", want, MemoryKind::Staging));
+  }
+  if (!transfer_) transfer_ = std::make_unique<CommandBuffer>(create_command_buffer());
+  return *staging_;
+}
+
+void Device::upload(const Buffer& dst, const void* data, uint64_t bytes, uint64_t dst_offset) const {
   if (bytes == 0) return;
-  if (bytes > dst.size()) fail(Status::Internal, "Vulkan: upload larger than " + dst.name());
+  if (dst_offset + bytes > dst.size()) fail(Status::Internal, "Vulkan: upload larger than " + dst.name());
   if (dst.mapped()) {
-    std::memcpy(dst.mapped(), data, bytes);
+    std::memcpy(static_cast<char*>(dst.mapped()) + dst_offset, data, bytes);
     return;
   }
-  Buffer staging = create_buffer(dst.name() + " (staging)", bytes, MemoryKind::Staging);
-  std::memcpy(staging.mapped(), data, bytes);
-  CommandBuffer cmd = create_command_buffer();
-  cmd.begin();
-  cmd.copy(staging, dst, bytes);
-  cmd.end();
-  cmd.submit_and_wait("upload of " + dst.name());
+  const Buffer& stage = staging(bytes);
+  for (uint64_t done = 0; done < bytes; done += stage.size()) {
+    const uint64_t n = std::min<uint64_t>(stage.size(), bytes - done);
+    std::memcpy(stage.mapped(), static_cast<const char*>(data) + done, n);
+    transfer_->begin();
+    transfer_->copy(stage, dst, n, 0, dst_offset + done);
+    transfer_->end();
+    transfer_->submit_and_wait("upload of " + dst.name());
+  }
 }
 
 void Device::download(const Buffer& src, void* data, uint64_t bytes) const {
@@ -422,13 +441,15 @@ void Device::download(const Buffer& src, void* data, uint64_t bytes) const {
     std::memcpy(data, src.mapped(), bytes);
     return;
   }
-  Buffer staging = create_buffer(src.name() + " (readback)", bytes, MemoryKind::Staging);
-  CommandBuffer cmd = create_command_buffer();
-  cmd.begin();
-  cmd.copy(src, staging, bytes);
-  cmd.end();
-  cmd.submit_and_wait("readback of " + src.name());
-  std::memcpy(data, staging.mapped(), bytes);
+  const Buffer& stage = staging(bytes);
+  for (uint64_t done = 0; done < bytes; done += stage.size()) {
+    const uint64_t n = std::min<uint64_t>(stage.size(), bytes - done);
+    transfer_->begin();
+    transfer_->copy(src, stage, n, done, 0);
+    transfer_->end();
+    transfer_->submit_and_wait("readback of " + src.name());
+    std::memcpy(static_cast<char*>(data) + done, stage.mapped(), n);
+  }
 }
 
 }  // namespace hs::vk

@@ -74,8 +74,15 @@ class Device {
   CommandBuffer create_command_buffer() const;
   TimestampQueries create_timestamp_queries(uint32_t count) const;
 
+  // Writes `buffers` into `set` (one per binding of `layout`).
+  void write_descriptor_set(VkDescriptorSet set, const PipelineLayout& layout,
+                            const std::vector<const Buffer*>& buffers) const;
+
   // ---- transfers (blocking) ---------------------------------------------------------------
-  void upload(const Buffer& dst, const void* data, uint64_t bytes) const;
+  // Mapped buffers are copied on the host; others through one staging buffer and command buffer
+  // the device keeps and reuses, in slices of at most kStagingBytes.
+  static constexpr uint64_t kStagingBytes = uint64_t(64) << 20;
+  void upload(const Buffer& dst, const void* data, uint64_t bytes, uint64_t dst_offset = 0) const;
   void download(const Buffer& src, void* data, uint64_t bytes) const;
 
   // Device memory currently allocated through this device, and its high-water mark.
@@ -87,6 +94,8 @@ class Device {
   friend class Buffer;
   Device() = default;
   uint32_t memory_type(uint32_t type_bits, MemoryKind kind, bool& host_visible) const;
+  // The staging buffer, at least `bytes` (up to kStagingBytes) large, and the transfer commands.
+  const Buffer& staging(uint64_t bytes) const;
   void release_memory(uint64_t bytes) const { allocated_ -= bytes; }
 
   // Declared in destruction order (reverse): the loader outlives the instance, the instance
@@ -101,6 +110,8 @@ class Device {
   VkQueue queue_ = VK_NULL_HANDLE;
   mutable uint64_t allocated_ = 0;
   mutable uint64_t peak_ = 0;
+  mutable std::unique_ptr<Buffer> staging_;  // grown on demand, kept; destroyed before the device
+  mutable std::unique_ptr<CommandBuffer> transfer_;
   LiveObject live_;
 };
 

@@ -1,5 +1,6 @@
 #include "vulkan/vulkan_resources.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 
@@ -103,6 +104,41 @@ DescriptorSet::DescriptorSet(DescriptorSet&& o) noexcept
 DescriptorSet::~DescriptorSet() {
   if (device_ && pool_)
     device_->fn().vkDestroyDescriptorPool(device_->handle(), pool_, nullptr);  // frees the set
+}
+
+// ---- DescriptorPool -----------------------------------------------------------------------------
+DescriptorPool::~DescriptorPool() {
+  for (VkDescriptorPool p : pools_) device_->fn().vkDestroyDescriptorPool(device_->handle(), p, nullptr);
+}
+
+DescriptorSet DescriptorPool::allocate(const PipelineLayout& layout, const std::vector<const Buffer*>& buffers) {
+  if (used_ == kSetsPerPool || bindings_.back() < layout.binding_count()) {
+    // Sized for the widest layout (the camera view's) so one pool serves both.
+    const uint32_t bindings = std::max<uint32_t>(layout.binding_count(), bindings_.empty() ? 0 : bindings_.back());
+    VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, bindings * kSetsPerPool};
+    VkDescriptorPoolCreateInfo info{};
+    info.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
+    info.maxSets = kSetsPerPool;
+    info.poolSizeCount = 1;
+    info.pPoolSizes = &size;
+    VkDescriptorPool pool = VK_NULL_HANDLE;
+    HS_VK_CHECK(device_->fn().vkCreateDescriptorPool(device_->handle(), &info, nullptr, &pool));
+    pools_.push_back(pool);
+    bindings_.push_back(bindings);
+    used_ = 0;
+  }
+  DescriptorSet s;
+  s.device_ = device_;
+  VkDescriptorSetLayout set_layout = layout.set_layout();
+  VkDescriptorSetAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO;
+  alloc.descriptorPool = pools_.back();
+  alloc.descriptorSetCount = 1;
+  alloc.pSetLayouts = &set_layout;
+  HS_VK_CHECK(device_->fn().vkAllocateDescriptorSets(device_->handle(), &alloc, &s.set_));
+  ++used_;
+  device_->write_descriptor_set(s.set_, layout, buffers);
+  return s;
 }
 
 // ---- TimestampQueries ---------------------------------------------------------------------------

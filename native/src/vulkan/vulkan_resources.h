@@ -117,7 +117,8 @@ class ComputePipeline {
   LiveObject live_;
 };
 
-// One descriptor set in its own pool, with every binding of its layout written.
+// One descriptor set with every binding of its layout written: in its own pool
+// (Device::create_descriptor_set), or allocated from a DescriptorPool that frees it.
 class DescriptorSet {
  public:
   DescriptorSet(DescriptorSet&& other) noexcept;
@@ -130,10 +131,33 @@ class DescriptorSet {
 
  private:
   friend class Device;
+  friend class DescriptorPool;
   DescriptorSet() = default;
   const Device* device_ = nullptr;
-  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+  VkDescriptorPool pool_ = VK_NULL_HANDLE;  // owned; VK_NULL_HANDLE when a DescriptorPool's
   VkDescriptorSet set_ = VK_NULL_HANDLE;
+  LiveObject live_;
+};
+
+// The descriptor sets of one build: allocated from pools of kSetsPerPool sets (another pool
+// when one is full), all freed with it. Its sets must not outlive it.
+class DescriptorPool {
+ public:
+  static constexpr uint32_t kSetsPerPool = 16;  // a light build makes up to 8, the camera view 9
+  explicit DescriptorPool(const Device& device) : device_(&device) {}
+  DescriptorPool(DescriptorPool&&) = delete;
+  DescriptorPool(const DescriptorPool&) = delete;
+  DescriptorPool& operator=(const DescriptorPool&) = delete;
+  ~DescriptorPool();
+
+  // `buffers[i]` is bound at binding i (one per binding of `layout`).
+  DescriptorSet allocate(const class PipelineLayout& layout, const std::vector<const Buffer*>& buffers);
+
+ private:
+  const Device* device_;
+  std::vector<VkDescriptorPool> pools_;
+  std::vector<uint32_t> bindings_;  // storage-buffer descriptors each pool was sized for
+  uint32_t used_ = kSetsPerPool;    // sets taken from pools_.back()
   LiveObject live_;
 };
 
