@@ -17,6 +17,7 @@
 #include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
 #include "cpu/triangle_raster.h"
+#include "shadow/method_plan.h"
 
 namespace hs::cpu {
 namespace {
@@ -84,7 +85,7 @@ glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
 }
 
 // The meshes the camera sees: per pixel the nearest surface ("meshes"), its normalised depth
-// (kNoOccluder where none: hair is kept there), then its shading ("mesh shading").
+// (kNoOccluderDepth where none: hair is kept there), then its shading ("mesh shading").
 struct MeshPixels {
   std::vector<float> depth;
   std::vector<glm::vec3> rgb;
@@ -101,7 +102,7 @@ MeshPixels mesh_pixels(const CameraFrame& f, CameraImages& out) {
   m.depth.resize(n_pixels);
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
     const SurfaceSample& s = surface[i];
-    m.depth[i] = s.triangle == ~0u || s.depth > 1.0f ? 3.0e38f : s.depth;
+    m.depth[i] = s.triangle == ~0u || s.depth > 1.0f ? kNoOccluderDepth : s.depth;
   });
   out.timings.push_back({"meshes", ms_since(t0)});
   t0 = Clock::now();
