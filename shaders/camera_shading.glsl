@@ -27,44 +27,7 @@ const float kOpaque = 1e30;  // the optical depth behind a depth map's caster (t
 #error "define one HS_LOOKUP_* (cmake/HsVulkanBackend.cmake)"
 #endif
 
-#ifdef HS_LOOKUP_UNIFORM
-// texel::optical_depth_uniform over N bins stored at light_texels[at ...], in one loop unrolled by
-// 8 (both of its cases at once: a loop llvmpipe enters counts even where its mask is empty).
-float optical_depth_uniform_at(uint at, float lo, float hi, int N, float s) {
-  const bool single_step = !(hi > lo);  // every fragment at one depth
-  precise float x = single_step ? 0.0 : (s - lo) / (hi - lo) * float(N);  // in bin units
-  precise float T = 0.0, total = 0.0;
-  for (int j = 0; j < N; j += 8)
-    [[unroll]] for (int u = 0; u < 8; ++u) {
-      precise float f = x - float(j + u);
-      f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
-      const float B = j + u < N ? light_texels[at + uint(j + u)] : 0.0;
-      T += B * f;
-      total += B;
-    }
-  return single_step ? (s > lo ? total : 0.0) : T;
-}
-#endif
-
-#ifdef HS_LOOKUP_DOM
-// texel::optical_depth_dom with span 1 and the host's layer ends.
-float optical_depth_dom_at(uint l, uint at, int K, float s) {
-  const float z0 = light_texels[at + uint(HS_DOM_FRONT_AT)];
-  precise float T = 0.0;
-  precise float start = z0;
-  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
-    precise float end = z0 + lights[l].dom_layer_end[k];
-    precise float w = end - start;
-    precise float f = w > 0.0 ? (s - start) / w : (s > start ? 1.0 : 0.0);
-    f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
-    if (k < K) {
-      T += light_texels[at + uint(HS_DOM_WEIGHT_AT + k)] * f;
-      start = end;
-    }
-  }
-  return T;
-}
-#endif
+#include "visibility_lookup_shared.h"  // reads light_texels
 
 // VisibilityMap::texel_optical_depth, for this pipeline's method family.
 float light_texel_optical_depth(uint l, int x, int y, float s) {
@@ -97,9 +60,11 @@ float light_texel_optical_depth(uint l, int x, int y, float s) {
 #elif defined(HS_LOOKUP_UNIFORM)  // uniform (z_min, z_max, B[N]), osm (B[N] over [0, 1])
   const bool osm = lights[l].method == HS_METHOD_OSM;
   const float lo = osm ? 0.0 : light_texels[t + uint(HS_UNIFORM_Z_MIN_AT)], hi = osm ? 1.0 : light_texels[t + uint(HS_UNIFORM_Z_MAX_AT)];
-  T = osm || hi >= lo ? optical_depth_uniform_at(t + uint(osm ? HS_OSM_WEIGHT_AT : HS_UNIFORM_WEIGHT_AT), lo, hi, K, s) : 0.0;
+  T = osm || hi >= lo ? optical_depth_uniform(lo, hi, t + uint(osm ? HS_OSM_WEIGHT_AT : HS_UNIFORM_WEIGHT_AT), K, s) : 0.0;
 #elif defined(HS_LOOKUP_DOM)
-  T = optical_depth_dom_at(l, t, K, s);
+  float B[HS_MAX_K];
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) B[k] = k < K ? light_texels[t + uint(HS_DOM_WEIGHT_AT + k)] : 0.0;
+  T = optical_depth_dom(light_texels[t + uint(HS_DOM_FRONT_AT)], B, K, lights[l].dom_layer_end, s);
 #else  // depth
   T = s > light_texels[t + uint(HS_DEPTH_Z_AT)] ? kOpaque : 0.0;
 #endif
@@ -131,16 +96,14 @@ float light_transmittance(uint l, vec3 p, bool with_opaque) {
   precise float depth = (z - lights[l].near_z) / (lights[l].far_z - lights[l].near_z);
   precise float s = depth - lights[l].receiver_bias;
   if (!(s > 0.0)) return 1.0;
-  precise float fx = sx - 0.5, fy = sy - 0.5;
-  if (!(fx > -1.0 && fy > -1.0 && fx < float(res) && fy < float(res))) return 1.0;
-  const int x0 = int(floor(fx)), y0 = int(floor(fy));
-  precise float wx = fx - float(x0), wy = fy - float(y0);
+  TexelFootprint fp;
+  if (!texel_footprint(sx, sy, res, fp)) return 1.0;
   const bool opaque = with_opaque && lights[l].opaque_offset != HS_NO_OFFSET;
   precise float v = 0.0;
   [[unroll]] for (int j = 0; j < 2; ++j)
     [[unroll]] for (int i = 0; i < 2; ++i) {
-      const int tx = x0 + i, ty = y0 + j;
-      precise float w = (i == 1 ? wx : 1.0 - wx) * (j == 1 ? wy : 1.0 - wy);
+      const int tx = fp.x0 + i, ty = fp.y0 + j;
+      const float w = footprint_weight(fp, i, j);
       if (w != 0.0) {
         const bool inside = tx >= 0 && ty >= 0 && tx < res && ty < res;
         if (!inside) {

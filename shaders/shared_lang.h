@@ -17,6 +17,7 @@
 //                          in GLSL a loop over all HS_MAX_K entries, unrolled, guarded by k < n (no
 //                          loop back-edges: llvmpipe in Mesa 22 ends an invocation's loops after
 //                          65535 of them, see vulkan/vulkan_check.h)
+//   HS_UNROLL              nothing (C++) / [[unroll]] (GLSL), before a loop of constant trip count
 // Array parameters are written `float name[HS_MAX_K]`: a pointer in C++ (callers pass pointers into
 // larger arrays, which the loops above never read past n) and a by-value copy in GLSL.
 #ifndef HS_SHARED_LANG_H
@@ -39,6 +40,7 @@
 #define HS_INOUT(T) T&
 #define HS_INOUT_ARRAY
 #define HS_FOR_K(k, begin, n) for (int k = (begin); k < (n); ++k)
+#define HS_UNROLL
 
 namespace hs::glsl {
 
@@ -79,6 +81,7 @@ inline float uintBitsToFloat(uint u) {
 #define HS_INOUT(T) inout T
 #define HS_INOUT_ARRAY inout
 #define HS_FOR_K(k, begin, n) [[unroll]] for (int k = (begin); k < HS_MAX_K; ++k) if (k < (n))
+#define HS_UNROLL [[unroll]]
 
 #endif
 

@@ -1,31 +1,19 @@
 // Per-texel math of every shadow method. The kernels both backends run are written once, in
 // shaders/texel_math_shared.h (C++ and GLSL); this header adds what only the host computes: the
-// deep opacity map's layer ends, the error function behind the Gaussian CDF table, the table itself
-// and the CPU's lookup of uniform bins (up to 256 per texel, more than the shaders' registers).
+// deep opacity map's layer ends, the error function behind the Gaussian CDF table and the table
+// itself.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 
 #include "texel_math_shared.h"
+#include "visibility_lookup_shared.h"
 
 namespace hs::texel {
 
-inline float optical_depth_uniform(float lo, float hi, const float* B, int N, float s) {
-  if (!(hi > lo)) {  // every fragment at one depth: a single step
-    float total = 0.0f;
-    for (int j = 0; j < N; ++j) total += B[j];
-    return s > lo ? total : 0.0f;
-  }
-  const float x = (s - lo) / (hi - lo) * float(N);  // in bin units
-  float T = 0.0f;
-  for (int j = 0; j < N; ++j) {
-    float f = x - float(j);
-    f = f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);
-    T += B[j] * f;
-  }
-  return T;
-}
+// The CPU's lookups read uniform bins through the shared decode (visibility_lookup_shared.h).
+using lookup::optical_depth_uniform;
 
 // Deep opacity map layer ends, measured from the texel's front depth z0:
 // D_k = ((k + 1) / (K + 1))^e * span for k = 0..K-1: Unreal's layer distribution (0.2, 0.4, 0.6,

@@ -42,16 +42,13 @@ float VisibilityMap::transmittance(const glm::vec3& p, bool with_opaque) const {
   const LightSample ls = view.project(p);
   const float s = ls.depth - receiver_bias;
   if (!(s > 0.0f)) return 1.0f;  // in front of every caster (or behind a perspective light)
-  // Bilinear weights of the four texel centres around (x, y); centres sit at i + 0.5.
-  const float fx = ls.x - 0.5f, fy = ls.y - 0.5f;
-  if (!(fx > -1.0f && fy > -1.0f && fx < float(resolution) && fy < float(resolution))) return 1.0f;
-  const int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
-  const float wx = fx - float(x0), wy = fy - float(y0);
+  lookup::TexelFootprint fp;
+  if (!lookup::texel_footprint(ls.x, ls.y, resolution, fp)) return 1.0f;
   float v = 0.0f;
   for (int j = 0; j < 2; ++j)
     for (int i = 0; i < 2; ++i) {
-      const int x = x0 + i, y = y0 + j;
-      const float w = (i ? wx : 1.0f - wx) * (j ? wy : 1.0f - wy);
+      const int x = fp.x0 + i, y = fp.y0 + j;
+      const float w = lookup::footprint_weight(fp, i, j);
       if (w == 0.0f) continue;
       const bool inside = x >= 0 && y >= 0 && x < resolution && y < resolution;
       if (!inside) {
