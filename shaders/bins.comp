@@ -32,20 +32,16 @@ void main() {
   float mu[HS_MAX_K], sigma[HS_MAX_K], L[HS_MAX_K], R[HS_MAX_K];
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) mu[k] = 0.0, sigma[k] = 0.0, L[k] = 0.0, R[k] = 0.0;
   int n = 0;
+  float W[HS_MAX_K], S[HS_MAX_K];  // fused: M' in S
 #ifdef HS_FUSED
   const uint base = texel * uint(3 * K);
+  float Q[HS_MAX_K];
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
-    const float W = k < K ? sums[base + uint(k)] : 0.0;
-    if (W > 0.0) {
-      const float c = initial_centre(k, K, z_min, z_max, params.init_scale);
-      precise float mean_offset = sums[base + uint(K + k)] / W;
-      precise float m = c + mean_offset;
-      precise float variance = sums[base + uint(2 * K + k)] / W - mean_offset * mean_offset;
-      mu[n] = m;
-      sigma[n] = sqrt(max(0.0, variance));
-      ++n;
-    }
+    W[k] = k < K ? sums[base + uint(k)] : 0.0;
+    S[k] = k < K ? sums[base + uint(K + k)] : 0.0;
+    Q[k] = k < K ? sums[base + uint(2 * K + k)] : 0.0;
   }
+  n = clusters_from_moments(W, S, Q, K, z_min, z_max, params.init_scale, mu, sigma);
   if (n > 0) cluster_bins(mu, sigma, n, z_min, z_max, L, R);
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
     if (k < K) means[texel * uint(K) + uint(k)] = mu[k];
@@ -54,12 +50,11 @@ void main() {
   const uint base = texel * uint(2 * K);
   n = int(cluster_count[texel]);
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) {
-    if (k < K) {
-      mu[k] = means[texel * uint(K) + uint(k)];
-      const float W = sums[base + uint(k)];
-      if (k < n) sigma[k] = W > 0.0 ? sqrt(sums[base + uint(K + k)] / W) : 0.0;
-    }
+    mu[k] = k < K ? means[texel * uint(K) + uint(k)] : 0.0;
+    W[k] = k < K ? sums[base + uint(k)] : 0.0;
+    S[k] = k < K ? sums[base + uint(K + k)] : 0.0;
   }
+  cluster_spreads(W, S, n, sigma);
   if (n > 0) cluster_bins(mu, sigma, n, z_min, z_max, L, R);
 #endif
   const uint t = texel * uint(HS_BINS_STRIDE(K));

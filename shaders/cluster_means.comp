@@ -19,17 +19,10 @@ float g_Q[HS_MAX_K];
 #endif
 
 void visit(Fragment f) {
-  const int k = nearest_centre(g_c, g_K, f.depth);
-  g_W[k] += f.b;
 #ifdef HS_FUSED
-  precise float r = f.depth - g_c[k];
-  precise float m = g_M[k] + f.b * r;
-  precise float q = g_Q[k] + f.b * r * r;
-  g_M[k] = m;
-  g_Q[k] = q;
+  add_to_cluster_moments(g_c, g_K, f.depth, f.b, g_W, g_M, g_Q);
 #else
-  precise float m = g_M[k] + f.b * f.depth;
-  g_M[k] = m;
+  add_to_cluster_means(g_c, g_K, f.depth, f.b, g_W, g_M);
 #endif
 }
 

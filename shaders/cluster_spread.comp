@@ -15,13 +15,7 @@ int g_n;
 float g_mu[HS_MAX_K];
 float g_W[HS_MAX_K], g_S[HS_MAX_K];
 
-void visit(Fragment f) {
-  const int k = nearest_centre(g_mu, g_n, f.depth);
-  precise float r = f.depth - g_mu[k];
-  g_W[k] += f.b;
-  precise float s = g_S[k] + f.b * r * r;
-  g_S[k] = s;
-}
+void visit(Fragment f) { add_to_cluster_spread(g_mu, g_n, f.depth, f.b, g_W, g_S); }
 
 void main() {
   const int K = params.layers;

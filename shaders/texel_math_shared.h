@@ -66,6 +66,71 @@ HS_INLINE int nearest_centre(const float c[HS_MAX_K], int n, float d) {
   return best;
 }
 
+// Pass 2 of dc for a fragment at depth d with optical weight b: one k-means step from the initial
+// centres c, W_k += b and M_k += b d for the nearest centre's cluster.
+HS_INLINE void add_to_cluster_means(const float c[HS_MAX_K], int K, float d, float b, HS_INOUT_ARRAY float W[HS_MAX_K],
+                                    HS_INOUT_ARRAY float M[HS_MAX_K]) {
+  const int k = nearest_centre(c, K, d);
+  W[k] += b;
+  HS_PRECISE float m = M[k] + b * d;
+  M[k] = m;
+}
+
+// Pass 2 of dc-fused: W_k, and the moments about the initial centre, M'_k += b r and Q_k += b r^2
+// with r = d - c_k. Moments about c_k keep the variance free of the cancellation that
+// sum b d^2 - W mu^2 suffers in float.
+HS_INLINE void add_to_cluster_moments(const float c[HS_MAX_K], int K, float d, float b,
+                                      HS_INOUT_ARRAY float W[HS_MAX_K], HS_INOUT_ARRAY float M[HS_MAX_K],
+                                      HS_INOUT_ARRAY float Q[HS_MAX_K]) {
+  const int k = nearest_centre(c, K, d);
+  W[k] += b;
+  HS_PRECISE float r = d - c[k];
+  HS_PRECISE float m = M[k] + b * r;
+  HS_PRECISE float q = Q[k] + b * r * r;
+  M[k] = m;
+  Q[k] = q;
+}
+
+// Pass 3 of dc: the spread about the nearest of the n means. The cluster is re-formed around the
+// means, so its weight is re-summed too (W'_k += b, S_k += b r^2): sigma^2 = S_k / W'_k is then
+// eq. 3 over one consistent set.
+HS_INLINE void add_to_cluster_spread(const float mu[HS_MAX_K], int n, float d, float b, HS_INOUT_ARRAY float W[HS_MAX_K],
+                                     HS_INOUT_ARRAY float S[HS_MAX_K]) {
+  const int k = nearest_centre(mu, n, d);
+  HS_PRECISE float r = d - mu[k];
+  W[k] += b;
+  HS_PRECISE float s = S[k] + b * r * r;
+  S[k] = s;
+}
+
+// dc's spreads for the bins step: sigma_k = sqrt(S_k / W'_k), 0 for a cluster the spread pass left
+// empty.
+HS_INLINE void cluster_spreads(const float W[HS_MAX_K], const float S[HS_MAX_K], int n, HS_INOUT_ARRAY float sigma[HS_MAX_K]) {
+  HS_FOR_K(k, 0, n) {
+    sigma[k] = W[k] > 0.0f ? sqrt(S[k] / W[k]) : 0.0f;
+  }
+}
+
+// dc-fused's bins step: the non-empty clusters' means and spreads from pass 2's moments about the
+// initial centres, compacted into mu[0..n) and sigma[0..n); returns n.
+HS_INLINE int clusters_from_moments(const float W[HS_MAX_K], const float M[HS_MAX_K], const float Q[HS_MAX_K], int K,
+                                    float z_min, float z_max, float init_scale, HS_INOUT_ARRAY float mu[HS_MAX_K],
+                                    HS_INOUT_ARRAY float sigma[HS_MAX_K]) {
+  int n = 0;
+  HS_FOR_K(k, 0, K) {
+    if (W[k] > 0.0f) {
+      const float c = initial_centre(k, K, z_min, z_max, init_scale);
+      HS_PRECISE float mean_offset = M[k] / W[k];
+      HS_PRECISE float m = c + mean_offset;
+      HS_PRECISE float variance = Q[k] / W[k] - mean_offset * mean_offset;
+      mu[n] = m;
+      sigma[n] = sqrt(max(0.0f, variance));
+      ++n;
+    }
+  }
+  return n;
+}
+
 // Compacts the non-empty clusters (W_k > 0) of pass 2 into means mu[0..n), returns n. Empty
 // clusters are dropped (ALGORITHM.md pass 2). Means come out sorted because nearest-centre
 // cells of sorted centres are ordered intervals.

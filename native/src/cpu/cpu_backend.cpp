@@ -61,9 +61,8 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
   const TexelLayout& lay = plan.layout;
   begin_map(plan, n_texels, budget, map);
   std::vector<float> z_min(n_texels), z_max(n_texels);
-  // Pass 2's sums: W_k = sum b, M_k = sum b d (and, fused, Q_k = sum b (d - c_k)^2 with
-  // M'_k = sum b (d - c_k): moments about the initial centre keep the variance free of the
-  // cancellation that sum b d^2 - W mu^2 suffers in float).
+  // Pass 2's sums per texel: W[K], M[K] (and, fused, Q[K]); see texel::add_to_cluster_means and
+  // add_to_cluster_moments.
   // Each array allocated where the pass that first writes it runs, so that a cancelled or
   // refused build stops before the rest is allocated.
   const int acc = fused ? 3 : 2;
@@ -78,16 +77,9 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
         geometry(run, p, [&](const Fragment& f) {
           float c[texel::kMaxK];
           for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[f.texel], z_max[f.texel], st.init_scale);
-          const int k = texel::nearest_centre(c, K, f.depth);
           float* s = sums.data() + size_t(f.texel) * size_t(acc * K);
-          s[k] += f.b;
-          if (fused) {
-            const float r = f.depth - c[k];
-            s[K + k] += f.b * r;
-            s[2 * K + k] += f.b * r * r;
-          } else {
-            s[K + k] += f.b * f.depth;
-          }
+          if (fused) texel::add_to_cluster_moments(c, K, f.depth, f.b, s, s + K, s + 2 * K);
+          else texel::add_to_cluster_means(c, K, f.depth, f.b, s, s + K);
         });
         mu.assign(n_texels * size_t(K), 0.0f);
         n_clusters.assign(n_texels, 0);
@@ -97,15 +89,7 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
         per_texel(run, p, [&](size_t i) {
           const float* s = sums.data() + i * size_t(3 * K);
           float m[texel::kMaxK], sigma[texel::kMaxK];
-          int n = 0;
-          for (int k = 0; k < K; ++k) {
-            if (!(s[k] > 0.0f)) continue;
-            const float c = texel::initial_centre(k, K, z_min[i], z_max[i], st.init_scale);
-            const float mean_offset = s[K + k] / s[k];
-            m[n] = c + mean_offset;
-            sigma[n] = std::sqrt(std::max(0.0f, s[2 * K + k] / s[k] - mean_offset * mean_offset));
-            ++n;
-          }
+          const int n = texel::clusters_from_moments(s, s + K, s + 2 * K, K, z_min[i], z_max[i], st.init_scale, m, sigma);
           float* t = map.texels.data() + i * size_t(lay.stride);
           if (n) texel::cluster_bins(m, sigma, n, z_min[i], z_max[i], t + lay.left, t + lay.right);
           std::copy(m, m + n, mu.data() + i * size_t(K));
@@ -119,17 +103,12 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
         });
         break;
       case PassId::ClusterSpread:
-        // Pass 3: spread about the nearest mean. The cluster is re-formed around the means, so its
-        // weight is re-summed too (W'_k): sigma^2 = S_k / W'_k is then eq. 3 over one consistent set.
+        // Pass 3: spread about the nearest mean (texel::add_to_cluster_spread): W'[K], S[K].
         std::fill(sums.begin(), sums.end(), 0.0f);
         geometry(run, p, [&](const Fragment& f) {
-          const int n = n_clusters[f.texel];
-          const float* m = mu.data() + size_t(f.texel) * size_t(K);
-          const int k = texel::nearest_centre(m, n, f.depth);
           float* s = sums.data() + size_t(f.texel) * size_t(2 * K);
-          const float r = f.depth - m[k];
-          s[k] += f.b;
-          s[K + k] += f.b * r * r;
+          texel::add_to_cluster_spread(mu.data() + size_t(f.texel) * size_t(K), n_clusters[f.texel], f.depth, f.b, s,
+                                       s + K);
         });
         break;
       case PassId::Bins:
@@ -138,7 +117,7 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
           if (!n) return;
           const float* s = sums.data() + i * size_t(2 * K);
           float sigma[texel::kMaxK];
-          for (int k = 0; k < n; ++k) sigma[k] = s[k] > 0.0f ? std::sqrt(s[K + k] / s[k]) : 0.0f;
+          texel::cluster_spreads(s, s + K, n, sigma);
           float* t = map.texels.data() + i * size_t(lay.stride);
           texel::cluster_bins(mu.data() + i * size_t(K), sigma, n, z_min[i], z_max[i], t + lay.left, t + lay.right);
         });
