@@ -19,8 +19,8 @@
 namespace hs {
 
 // Where a backend's notices go: things the caller should know that are not errors (a fallback to
-// the CPU, a device lost and replaced). The C API hands them to the context's message callback;
-// the CLI prints them on stderr.
+// the CPU, a device lost and replaced). The C API and the CLI take select/'s default,
+// stderr_notices(): each distinct message once per process on stderr.
 using NoticeSink = std::function<void(const std::string& message)>;
 
 // What a device backend throws when its device is lost (driver reset, hang, removal): that backend
