@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "io/input_file.h"
 
 namespace hs::io {
 namespace {
@@ -334,10 +335,6 @@ Strands parse_cyhair_unguarded(const uint8_t* data, size_t size, const std::stri
 // --------------------------------------------------------------------------------------------
 // Files
 
-struct FileCloser {
-  void operator()(std::FILE* file) const { std::fclose(file); }
-};
-
 void read_exact(std::FILE* file, uint8_t* out, size_t count, const std::string& path) {
   if (count == 0) return;
   errno = 0;
@@ -352,14 +349,8 @@ void read_exact(std::FILE* file, uint8_t* out, size_t count, const std::string& 
 template <class CheckHeader>
 std::vector<uint8_t> read_hair_file(const std::string& path, uint64_t header_bytes,
                                     const CheckHeader& check_header) {
-  errno = 0;
-  const std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
-  if (!file) fail(Status::Io, "cannot open '" + path + "': " + std::strerror(errno));
-  std::error_code error;
-  if (!std::filesystem::is_regular_file(path, error))  // fopen also opens directories
-    fail(Status::Io, "cannot read '" + path + "': not a regular file");
-  const uint64_t file_size = std::filesystem::file_size(path, error);
-  if (error) fail(Status::Io, "cannot read '" + path + "': " + error.message());
+  const InputFile file = open_input_file(path);
+  const uint64_t file_size = input_file_size(path);
 
   std::vector<uint8_t> bytes(size_t(std::min(file_size, header_bytes)));
   read_exact(file.get(), bytes.data(), bytes.size(), path);

@@ -17,6 +17,7 @@
 #include <glm/geometric.hpp>
 
 #include "core/error.h"
+#include "io/input_file.h"
 
 namespace hs::io {
 namespace {
@@ -240,10 +241,6 @@ class ObjParser {
   bool with_normals_ = false;
 };
 
-struct FileCloser {
-  void operator()(std::FILE* file) const { std::fclose(file); }
-};
-
 }  // namespace
 
 Mesh parse_obj(const std::string& text, const std::string& name, UpAxis up) {
@@ -260,12 +257,7 @@ Mesh parse_obj(const std::string& text, const std::string& name, UpAxis up) {
 }
 
 Mesh load_obj(const std::string& path, UpAxis up) {
-  errno = 0;
-  const std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
-  if (!file) fail(Status::Io, "cannot open '" + path + "': " + std::strerror(errno));
-  std::error_code error;
-  if (!std::filesystem::is_regular_file(path, error))  // fopen also opens directories
-    fail(Status::Io, "cannot read '" + path + "': not a regular file");
+  const InputFile file = open_input_file(path);
 
   Mesh mesh = guard_allocation(path + ": out of memory while loading the mesh", [&] {
     // Streamed in blocks, so a large file is never held in memory as text.

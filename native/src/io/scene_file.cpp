@@ -23,6 +23,7 @@
 #include "core/ingest.h"
 #include "core/params.h"
 #include "io/hair_files.h"
+#include "io/input_file.h"
 #include "io/obj_loader.h"
 #include "shadow/method.h"
 
@@ -613,17 +614,8 @@ SceneFile parse_scene_json(const std::string& text, const std::string& base_dir,
 }
 
 SceneFile load_scene_file(const std::string& path) {
-  struct FileCloser {
-    void operator()(std::FILE* file) const { std::fclose(file); }
-  };
-  errno = 0;
-  const std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
-  if (!file) fail(Status::Io, "cannot open '" + path + "': " + std::strerror(errno));
-  std::error_code error;
-  if (!std::filesystem::is_regular_file(path, error))
-    fail(Status::Io, "cannot read '" + path + "': not a regular file");
-  const uint64_t size = std::filesystem::file_size(path, error);
-  if (error) fail(Status::Io, "cannot read '" + path + "': " + error.message());
+  const InputFile file = open_input_file(path);
+  const uint64_t size = input_file_size(path);
   if (size > kMaxSceneFileBytes)
     fail(Status::OutOfMemory,
          "'" + path + "': " + std::to_string(size) + " bytes is too large for a scene file");
