@@ -78,6 +78,19 @@ glm::vec3 parse_vec3(const std::string& s, const char* what) {
   return {v[0], v[1], v[2]};
 }
 
+// --set NAME=VALUE, each through the parameter table (an integral value sets an int parameter).
+void apply_sets(hs::Settings& settings, const std::vector<std::string>& sets) {
+  for (const std::string& kv : sets) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos) hs::fail(hs::Status::InvalidArgument, "--set expects NAME=VALUE, got '" + kv + "'");
+    char* end = nullptr;
+    const std::string value = kv.substr(eq + 1);
+    const double v = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end) hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number");
+    hs::set_param(settings, kv.substr(0, eq), v, v == std::floor(v));
+  }
+}
+
 struct Loaded {
   std::vector<hs::Strands> hair;
   hs::Light light;
@@ -96,15 +109,7 @@ Loaded load(const Inputs& in) {
   opt.default_opacity = in.opacity;
   for (const std::string& f : in.hair_files) L.hair.push_back(hs::io::load_hair_file(f, opt));
   hs::set_param(L.settings, "shadow_resolution", in.shadow_res, true);
-  for (const std::string& kv : in.sets) {
-    const size_t eq = kv.find('=');
-    if (eq == std::string::npos) hs::fail(hs::Status::InvalidArgument, "--set expects NAME=VALUE, got '" + kv + "'");
-    char* end = nullptr;
-    const std::string value = kv.substr(eq + 1);
-    const double v = std::strtod(value.c_str(), &end);
-    if (value.empty() || *end) hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number");
-    hs::set_param(L.settings, kv.substr(0, eq), v, v == std::floor(v));
-  }
+  apply_sets(L.settings, in.sets);
   if (!in.light_pos.empty()) {
     L.light.type = hs::LightType::Point;
     L.light.position = parse_vec3(in.light_pos, "--light-pos");
@@ -260,18 +265,6 @@ struct SceneInputs {
   int light = 0;
   std::string backend = "cpu";
 };
-
-void apply_sets(hs::Settings& settings, const std::vector<std::string>& sets) {
-  for (const std::string& kv : sets) {
-    const size_t eq = kv.find('=');
-    if (eq == std::string::npos) hs::fail(hs::Status::InvalidArgument, "--set expects NAME=VALUE, got '" + kv + "'");
-    char* end = nullptr;
-    const std::string value = kv.substr(eq + 1);
-    const double v = std::strtod(value.c_str(), &end);
-    if (value.empty() || *end) hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number");
-    hs::set_param(settings, kv.substr(0, eq), v, v == std::floor(v));
-  }
-}
 
 hs::io::SceneFile load_scene(const SceneInputs& in) {
   hs::io::SceneFile f = hs::io::load_scene_file(in.scene);
