@@ -55,10 +55,10 @@ const float* texel_data(const VisibilityMap& map, int x, int y) {
 // Bounds for a sheet's per-texel optical depth against sheet_optical_depth():
 //  - the 3-sigma cut makes the strand sum differ from the integral by at most one cut-edge
 //    fragment per side (2 J);
-//  - the rasterizer's Gaussian CDF table interpolates within 3e-6 (texel_math.h), two lookups
+//  - the rasterizer's Gaussian CDF table interpolates within 3e-6 (texel_math_shared.h), two lookups
 //    per fragment, about (2 cut / p) fragments per texel, each b = a / (1 - a) sensitive;
 //  - float accumulation of those fragments: n * 2^-24 relative;
-//  - texel::optical_weight's polynomial -ln(1 - a): 5e-7 relative (texel_math.h).
+//  - texel::optical_weight's polynomial -ln(1 - a): 5e-7 relative (texel_math_shared.h).
 double sheet_tolerance(double alpha, double w, double p, double sigma, double T) {
   const double cut = 0.5 * w + 3.0 * sigma;
   const double n_frag = 2.0 * cut / p + 2.0;
@@ -423,7 +423,7 @@ struct Frag {
 };
 
 // The dc passes of cpu_backend.cpp on one texel's fragments, in arrival order, with the pure
-// functions of shadow/texel_math.h. Fills L, R, B (K each, zeros for dropped clusters).
+// functions of shaders/texel_math_shared.h. Fills L, R, B (K each, zeros for dropped clusters).
 void dc_texel(const std::vector<Frag>& f, int K, float init_scale, float* L, float* R, float* B) {
   float z_min = 2.0f, z_max = -1.0f;
   for (const Frag& g : f) z_min = std::min(z_min, g.d), z_max = std::max(z_max, g.d);
