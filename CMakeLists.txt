@@ -27,7 +27,9 @@ message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json, Op
 
 # Warnings live in one interface target so every target gets the same set.
 add_library(hs_warnings INTERFACE)
-target_compile_options(hs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers)
+target_compile_options(hs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers
+  # No fused multiply-adds: the kernels in shaders/*_shared.h round as their GLSL builds (precise) do.
+  -ffp-contract=off)
 
 # ---------------------------------------------------------------------------------------------
 # The library in layers (docs/DESIGN.md), one static target each, dependencies pointing down:

@@ -131,7 +131,7 @@ vec3 to_eye(vec3 p) {
                 vec3(frame.view_x, frame.view_y, frame.view_z), p);
 }
 
-// renderer.cpp's shade(): each light's irradiance x V x BRDF at p. A hair fragment (tangent T,
+// cpu/camera_view.cpp's shade(): each light's irradiance x V x BRDF at p. A hair fragment (tangent T,
 // Kajiya-Kay) sees meshes' shadows too; a mesh pixel (normal n, Lambert) does not: the maps cover
 // the hair, not the meshes. Returns the radiance; the irradiance-weighted V goes to `visibility`
 // (1 without lit lights).

@@ -10,10 +10,6 @@
 
 #ifdef __cplusplus
 namespace hs::gpu {
-#define HS_SHARED_SIZE(T, bytes) \
-  static_assert(sizeof(T) == (bytes), #T " must match its std430 layout in GLSL");
-#else
-#define HS_SHARED_SIZE(T, bytes)
 #endif
 
 #define HS_NO_OFFSET 0xffffffffu  // == HS_NO_TRIANGLE
@@ -71,14 +67,13 @@ HS_SHARED_SIZE(GpuFrame, 48)
 // HS_BINDING_IMAGE: 8 floats per pixel.
 #define HS_IMAGE_R 0       // premultiplied linear RGBA
 #define HS_IMAGE_A 3
-#define HS_IMAGE_DEPTH 4   // Blender's Z; render::kNoDepth where nothing
+#define HS_IMAGE_DEPTH 4   // Blender's Z; kEmptyZ (camera_shading_shared.h) where nothing
 #define HS_IMAGE_HAIR_ALPHA 5
 #define HS_IMAGE_VISIBILITY 6
 #define HS_IMAGE_STRIDE 8
 
 #ifdef __cplusplus
 }  // namespace hs::gpu
-#undef HS_SHARED_SIZE
 #endif
 
 #endif  // HS_CAMERA_SHARED_H

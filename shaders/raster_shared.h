@@ -11,16 +11,12 @@
 #include <cstdint>
 namespace hs::gpu {
 using uint = uint32_t;
-#define HS_SHARED_SIZE(T, bytes) \
-  static_assert(sizeof(T) == (bytes), #T " must match its std430 layout in GLSL");
-#else
-#define HS_SHARED_SIZE(T, bytes)
 #endif
 
-// Texels per tile side: one 16x16 workgroup owns one tile (mirrors hs::cpu::kTileSize).
+// Texels per tile side: one 16x16 workgroup owns one tile (hs::cpu::kTileSize is this value).
 #define HS_TILE_SIZE 16
-// Segments staged in shared memory per batch (84 bytes each: 10.5 KiB, under the 16 KiB that
-// Vulkan guarantees).
+// Segments staged in shared memory per batch (a StagedSegment is 88 bytes: 11 KiB, under the 16 KiB
+// that Vulkan guarantees).
 #define HS_SEGMENT_BATCH 128
 // Segments per iteration of a tile's inner loop (unrolled): the loop's back-edges per tile are
 // entries / HS_SEGMENT_UNROLL + 2 entries / HS_SEGMENT_BATCH.
@@ -169,7 +165,6 @@ HS_SHARED_SIZE(GpuScreenTriangle, 88)
 
 #ifdef __cplusplus
 }  // namespace hs::gpu
-#undef HS_SHARED_SIZE
 #endif
 
 #endif  // HS_RASTER_SHARED_H

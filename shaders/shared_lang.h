@@ -6,7 +6,7 @@
 //   HS_INLINE              inline (C++) / nothing (GLSL), for functions
 //   HS_PRECISE             nothing (C++) / precise (GLSL): no contraction into fused multiply-adds,
 //                          so both sides round the same operations (the C++ build never fuses:
-//                          x86-64's baseline has no FMA and CMake adds -ffp-contract=off)
+//                          CMake compiles every target with -ffp-contract=off)
 //   HS_IN(T) name          const T& name (C++) / T name (GLSL), a struct argument
 //   HS_OUT(T) name         T& name (C++) / out T name (GLSL), a scalar or struct result
 //   HS_INOUT(T) name       T& name (C++) / inout T name (GLSL), one updated in place
@@ -18,6 +18,7 @@
 //                          loop back-edges: llvmpipe in Mesa 22 ends an invocation's loops after
 //                          65535 of them, see vulkan/vulkan_check.h)
 //   HS_UNROLL              nothing (C++) / [[unroll]] (GLSL), before a loop of constant trip count
+//   HS_SHARED_SIZE(T, n)   a static_assert that struct T has its std430 size (C++) / nothing (GLSL)
 // Array parameters are written `float name[HS_MAX_K]`: a pointer in C++ (callers pass pointers into
 // larger arrays, which the loops above never read past n) and a by-value copy in GLSL.
 #ifndef HS_SHARED_LANG_H
@@ -41,6 +42,8 @@
 #define HS_INOUT_ARRAY
 #define HS_FOR_K(k, begin, n) for (int k = (begin); k < (n); ++k)
 #define HS_UNROLL
+// A struct shared with GLSL buffers: its C++ size must be its std430 size.
+#define HS_SHARED_SIZE(T, bytes) static_assert(sizeof(T) == (bytes), #T " must match its std430 layout in GLSL");
 
 namespace hs::glsl {
 
@@ -82,6 +85,7 @@ inline float uintBitsToFloat(uint u) {
 #define HS_INOUT_ARRAY inout
 #define HS_FOR_K(k, begin, n) [[unroll]] for (int k = (begin); k < HS_MAX_K; ++k) if (k < (n))
 #define HS_UNROLL [[unroll]]
+#define HS_SHARED_SIZE(T, bytes)
 
 #endif
 

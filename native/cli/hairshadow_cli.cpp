@@ -280,20 +280,30 @@ hs::io::SceneFile load_scene(const SceneInputs& in) {
   return f;
 }
 
-int run_render(const SceneInputs& in) {
-  const hs::io::SceneFile f = load_scene(in);
-  const std::unique_ptr<hs::Backend> backend = hs::create_backend(in.backend);
-  // With --repeats the frame is rendered that many times on one backend (pipelines and device
-  // built once, as in an interactive session); the last frame is written and reported.
-  hs::render::RenderOutput out;
-  double frame_ms = 0.0;
-  std::vector<double> frames_ms;
-  for (int r = 0; r < in.repeats; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
-    out = hs::render::render(f.scene, f.render, f.settings, *backend);
-    frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    frames_ms.push_back(frame_ms);
+// ---- render --------------------------------------------------------------------------------------
+// Mean, RMS and max |difference| of two renders' linear premultiplied RGBA over the channel values
+// covered in either.
+struct ImageError {
+  double mae = 0.0, rms = 0.0, max = 0.0;
+  size_t values = 0;
+};
+
+ImageError image_error(const hs::render::RenderOutput& a, const hs::render::RenderOutput& b) {
+  ImageError e;
+  double sum = 0.0, sum2 = 0.0;
+  for (size_t i = 0; i < a.rgba.size(); ++i) {
+    if (b.rgba[i - i % 4 + 3] <= 0.0f && a.rgba[i - i % 4 + 3] <= 0.0f) continue;  // background
+    const double d = std::fabs(double(a.rgba[i]) - double(b.rgba[i]));
+    sum += d, sum2 += d * d, e.max = std::max(e.max, d), ++e.values;
   }
+  e.mae = e.values ? sum / double(e.values) : 0.0;
+  e.rms = e.values ? std::sqrt(sum2 / double(e.values)) : 0.0;
+  return e;
+}
+
+// The EXR, and the PNG previews asked for.
+void write_render_files(const SceneInputs& in, const hs::io::SceneFile& f, const hs::render::RenderOutput& out,
+                        double frame_ms) {
   std::vector<hs::io::ExrAttribute> attrs = {
       {"hairshadow/version", std::string(HS_VERSION_STRING)},
       {"hairshadow/scene", in.scene},
@@ -314,11 +324,16 @@ int run_render(const SceneInputs& in) {
     }
     hs::io::write_png_preview(in.visibility_png, out.width, out.height, grey.data());
   }
-  nlohmann::ordered_json j;
+}
+
+// The frame's report: into `j` with --json, else printed.
+void report_render(const SceneInputs& in, const hs::io::SceneFile& f, const hs::Backend& backend,
+                   const hs::render::RenderOutput& out, const std::vector<double>& frames_ms, nlohmann::ordered_json& j) {
+  const double frame_ms = frames_ms.back();
   if (in.json) {
     j["width"] = out.width, j["height"] = out.height, j["lights"] = f.scene.lights.size();
     j["method"] = f.render.method, j["oit"] = f.render.oit, j["shadow_resolution"] = f.settings.shadow_resolution;
-    j["backend"] = backend->name();
+    j["backend"] = backend.name();
     j["camera_backend"] = out.camera_backend;
     j["frame_ms"] = frame_ms, j["shadow_ms"] = out.shadow_ms, j["camera_ms"] = out.camera_ms;
     if (in.repeats > 1) j["frames_ms"] = frames_ms;
@@ -329,64 +344,70 @@ int run_render(const SceneInputs& in) {
       for (const hs::PassTiming& p : s.passes) passes[p.name] = p.ms;
       j["shadow_passes_ms"].push_back(passes);
     }
-  } else {
-    std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend (camera view: %s), OIT %s\n",
-                in.scene.c_str(), out.width, out.height, f.scene.lights.size(), f.render.method.c_str(),
-                f.settings.shadow_resolution, backend->name(), out.camera_backend.c_str(), f.render.oit.c_str());
-    for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
-    std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
-                "= camera view", out.camera_ms, "= frame", frame_ms);
-    std::printf("wrote %s%s%s\n", in.out.c_str(), in.png.empty() ? "" : " and ", in.png.c_str());
+    return;
   }
-  // Mean, RMS and max |difference| of two renders' linear premultiplied RGBA over the channel
-  // values covered in either.
-  struct ImageError {
-    double mae = 0.0, rms = 0.0, max = 0.0;
-    size_t values = 0;
-  };
-  const auto image_error = [](const hs::render::RenderOutput& a, const hs::render::RenderOutput& b) {
-    ImageError e;
-    double sum = 0.0, sum2 = 0.0;
-    for (size_t i = 0; i < a.rgba.size(); ++i) {
-      if (b.rgba[i - i % 4 + 3] <= 0.0f && a.rgba[i - i % 4 + 3] <= 0.0f) continue;  // background
-      const double d = std::fabs(double(a.rgba[i]) - double(b.rgba[i]));
-      sum += d, sum2 += d * d, e.max = std::max(e.max, d), ++e.values;
-    }
-    e.mae = e.values ? sum / double(e.values) : 0.0;
-    e.rms = e.values ? std::sqrt(sum2 / double(e.values)) : 0.0;
-    return e;
-  };
-  if (in.oit_error) {
-    hs::RenderSettings sorted = f.render;
-    sorted.oit = "sorted";
-    const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings, *backend);
-    const ImageError e = image_error(out, ref);
-    if (in.json) {
-      j["oit_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
-                        {"sorted_camera_ms", ref.camera_ms}};
-    } else {
-      std::printf("OIT error of '%s' against the sorted reference over %zu covered channel values: mean %.5f, rms "
-                  "%.5f, max %.5f (linear premultiplied RGBA); sorted camera view %.1f ms\n",
-                  f.render.oit.c_str(), e.values, e.mae, e.rms, e.max, ref.camera_ms);
-    }
-  }
-  if (in.cpu_error) {
-    const std::unique_ptr<hs::Backend> cpu = hs::create_backend("cpu");
-    const auto t1 = std::chrono::steady_clock::now();
-    const hs::render::RenderOutput ref = hs::render::render(f.scene, f.render, f.settings, *cpu);
-    const double cpu_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
-    const ImageError e = image_error(out, ref);
-    if (in.json) {
-      j["cpu_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
-                        {"cpu_frame_ms", cpu_ms}, {"cpu_shadow_ms", ref.shadow_ms}, {"cpu_camera_ms", ref.camera_ms}};
-      for (const hs::render::RenderTiming& t : ref.timings) j["cpu_error"]["cpu_timings_ms"][t.name] = t.ms;
-    } else {
-      std::printf("difference to the CPU backend over %zu covered channel values: mean %.3g, rms %.3g, max %.3g "
-                  "(linear premultiplied RGBA); CPU frame %.1f ms\n",
-                  e.values, e.mae, e.rms, e.max, cpu_ms);
-    }
-  }
+  std::printf("%s: %dx%d, %zu light(s), method %s, shadow %d^2 on the %s backend (camera view: %s), OIT %s\n",
+              in.scene.c_str(), out.width, out.height, f.scene.lights.size(), f.render.method.c_str(),
+              f.settings.shadow_resolution, backend.name(), out.camera_backend.c_str(), f.render.oit.c_str());
+  for (const hs::render::RenderTiming& t : out.timings) std::printf("  %-28s %9.2f ms\n", t.name.c_str(), t.ms);
+  std::printf("  %-28s %9.2f ms\n  %-28s %9.2f ms\n  %-28s %9.2f ms\n", "= shadow maps", out.shadow_ms,
+              "= camera view", out.camera_ms, "= frame", frame_ms);
+  std::printf("wrote %s%s%s\n", in.out.c_str(), in.png.empty() ? "" : " and ", in.png.c_str());
+}
 
+// --oit-error: the frame against the sorted reference on the same backend.
+void report_oit_error(const SceneInputs& in, const hs::io::SceneFile& f, hs::Backend& backend,
+                      const hs::render::RenderOutput& out, nlohmann::ordered_json& j) {
+  hs::RenderSettings sorted = f.render;
+  sorted.oit = "sorted";
+  const hs::render::RenderOutput ref = hs::render::render(f.scene, sorted, f.settings, backend);
+  const ImageError e = image_error(out, ref);
+  if (in.json) {
+    j["oit_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
+                      {"sorted_camera_ms", ref.camera_ms}};
+    return;
+  }
+  std::printf("OIT error of '%s' against the sorted reference over %zu covered channel values: mean %.5f, rms "
+              "%.5f, max %.5f (linear premultiplied RGBA); sorted camera view %.1f ms\n",
+              f.render.oit.c_str(), e.values, e.mae, e.rms, e.max, ref.camera_ms);
+}
+
+// --cpu-error: the frame against the CPU backend's.
+void report_cpu_error(const SceneInputs& in, const hs::io::SceneFile& f, const hs::render::RenderOutput& out,
+                      nlohmann::ordered_json& j) {
+  const std::unique_ptr<hs::Backend> cpu = hs::create_backend("cpu");
+  const auto t1 = std::chrono::steady_clock::now();
+  const hs::render::RenderOutput ref = hs::render::render(f.scene, f.render, f.settings, *cpu);
+  const double cpu_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+  const ImageError e = image_error(out, ref);
+  if (in.json) {
+    j["cpu_error"] = {{"mae", e.mae}, {"rmse", e.rms}, {"max", e.max}, {"values", e.values},
+                      {"cpu_frame_ms", cpu_ms}, {"cpu_shadow_ms", ref.shadow_ms}, {"cpu_camera_ms", ref.camera_ms}};
+    for (const hs::render::RenderTiming& t : ref.timings) j["cpu_error"]["cpu_timings_ms"][t.name] = t.ms;
+    return;
+  }
+  std::printf("difference to the CPU backend over %zu covered channel values: mean %.3g, rms %.3g, max %.3g "
+              "(linear premultiplied RGBA); CPU frame %.1f ms\n",
+              e.values, e.mae, e.rms, e.max, cpu_ms);
+}
+
+int run_render(const SceneInputs& in) {
+  const hs::io::SceneFile f = load_scene(in);
+  const std::unique_ptr<hs::Backend> backend = hs::create_backend(in.backend);
+  // With --repeats the frame is rendered that many times on one backend (pipelines and device
+  // built once, as in an interactive session); the last frame is written and reported.
+  hs::render::RenderOutput out;
+  std::vector<double> frames_ms;
+  for (int r = 0; r < in.repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    out = hs::render::render(f.scene, f.render, f.settings, *backend);
+    frames_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  write_render_files(in, f, out, frames_ms.back());
+  nlohmann::ordered_json j;
+  report_render(in, f, *backend, out, frames_ms, j);
+  if (in.oit_error) report_oit_error(in, f, *backend, out, j);
+  if (in.cpu_error) report_cpu_error(in, f, out, j);
   if (in.json) std::cout << j.dump(2) << std::endl;
   return 0;
 }

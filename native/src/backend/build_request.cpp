@@ -37,6 +37,16 @@ PreparedRequest prepare_request(const BuildRequest& req) {
   return p;
 }
 
+VisibilityMap start_map(const BuildRequest& req, const PreparedRequest& prepared, const char* backend) {
+  VisibilityMap map;
+  map.method = req.method;
+  map.resolution = prepared.resolution;
+  map.receiver_bias = prepared.settings.receiver_bias;
+  map.stats.method = req.method;
+  map.stats.backend = backend;
+  return map;
+}
+
 LightView fit_light_view(const BuildRequest& req, int resolution) {
   std::vector<glm::vec3> casters;
   size_t n = 0;

@@ -14,6 +14,7 @@
 #include "core/settings.h"
 #include "core/strands.h"
 #include "shadow/method.h"
+#include "shadow/visibility_map.h"
 
 namespace hs {
 
@@ -35,6 +36,9 @@ struct PreparedRequest {
   uint64_t memory_limit = 0;  // bytes
 };
 PreparedRequest prepare_request(const BuildRequest& request);
+// A map of the request's method and resolution before any pass, built by `backend` ("cpu",
+// "vulkan"); the backend fills its view, layout, data and stats.
+VisibilityMap start_map(const BuildRequest& request, const PreparedRequest& prepared, const char* backend);
 // The light view fitted to the request's hair casters.
 LightView fit_light_view(const BuildRequest& request, int resolution);
 

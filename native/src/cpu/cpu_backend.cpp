@@ -297,11 +297,7 @@ VisibilityMap build_visibility(const BuildRequest& req) {
   const int res = prepared.resolution;
   const uint64_t limit = prepared.memory_limit;
 
-  VisibilityMap map;
-  map.method = req.method;
-  map.resolution = res;
-  map.receiver_bias = st.receiver_bias;
-  map.stats.method = req.method;
+  VisibilityMap map = start_map(req, prepared, "cpu");
 
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {

@@ -247,12 +247,7 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
   const uint64_t device_base = dev.allocated_bytes();
   const bool meshes = !req.meshes.empty();
 
-  VisibilityMap map;
-  map.method = req.method;
-  map.resolution = res;
-  map.receiver_bias = st.receiver_bias;
-  map.stats.method = req.method;
-  map.stats.backend = "vulkan";
+  VisibilityMap map = start_map(req, prepared, "vulkan");
 
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {

@@ -1,6 +1,6 @@
 // The Vulkan backend: the CPU backend's passes (cpu/cpu_backend.cpp) as compute dispatches, one to
-// one, with the same names, the same per-texel math (shaders/texel_math.glsl mirrors
-// shadow/texel_math.h) and the same VisibilityMap layout, read back to the host so that lookup
+// one, with the same names (shadow/method_plan.h), the same kernels (shaders/*_shared.h, the text
+// the CPU runs too) and the same VisibilityMap layout, read back to the host so that lookup
 // and evaluation stay shared. What runs where:
 //   host:  light-view fit, packing the strands and meshes, exact's prefix of offsets; timed into
 //          "setup" / "mesh depth", uploads included
