@@ -191,12 +191,15 @@ void build_dom(PassRunner& run, const MethodPlan& plan, const Settings& st, size
           z0 = std::min(z0, f.depth);
         });
         break;
-      case PassId::Layers:
+      case PassId::Layers: {
+        // The layer ends once per build, as the device gets them (PassParams::dom_layer_end).
+        const texel::DomLayerEnds ends(K, st.dom_exponent, 1.0f);
         geometry(run, p, [&](const Fragment& f) {
           float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
-          t[lay.weights + texel::dom_layer(t[lay.z_front], f.depth, K, st.dom_exponent, 1.0f)] += f.b;
+          t[lay.weights + texel::dom_layer(t[lay.z_front], f.depth, K, ends.end)] += f.b;
         });
         break;
+      }
       default: unplanned(plan, p);
     }
 }

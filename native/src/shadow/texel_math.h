@@ -27,9 +27,6 @@ struct DomLayerEnds {
     for (int k = 0; k < K && k < kMaxK; ++k) end[k] = dom_layer_end(k, K, exponent, span);
   }
 };
-inline int dom_layer(float z0, float d, int K, float exponent, float span) {
-  return dom_layer(z0, d, K, DomLayerEnds(K, exponent, span).end);
-}
 inline float optical_depth_dom(float z0, const float* B, int K, float exponent, float span, float s) {
   return optical_depth_dom(z0, B, K, DomLayerEnds(K, exponent, span).end, s);
 }
