@@ -16,6 +16,12 @@ layout(std430, set = 0, binding = HS_BINDING_PROJECTION) readonly buffer Project
   GpuProjection projection;
 };
 
+// The build's world -> view matrix (GpuProjection::view, column-major as glm's).
+mat4 projection_view() {
+  const float m[16] = projection.view;
+  return mat4(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8], m[9], m[10], m[11], m[12], m[13], m[14], m[15]);
+}
+
 // The invocation's item in a 1D dispatch spread over x and y (GpuPassRunner::dispatch).
 uint dispatch_index() { return (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * 256u + gl_LocalInvocationID.x; }
 

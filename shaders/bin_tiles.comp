@@ -7,6 +7,7 @@
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 #include "bin_common.glsl"
+#include "triangle_raster_shared.h"
 
 layout(local_size_x = 256) in;
 
@@ -26,16 +27,13 @@ layout(std430, set = 0, binding = HS_BINDING_SCREEN_TRIANGLES) readonly buffer S
   GpuScreenTriangle screen_triangles[];
 };
 
-// The tiles of the pixels triangle_raster.cpp visits for a screen triangle (its pixel-centre
-// bounds, clamped to the raster), or false if none.
+// The tiles of the pixels a screen triangle can cover (triangle_raster_shared.h), or false if none.
 bool triangle_tile_range(GpuScreenTriangle st, int width, int height, out ivec4 range) {
   range = ivec4(0);
   if (st.valid == 0u) return false;
-  precise float fx0 = max(0.0, min(st.x0, min(st.x1, st.x2)) - 0.5);
-  precise float fx1 = min(float(width - 1), max(st.x0, max(st.x1, st.x2)) - 0.5);
-  const float fy0 = max(0.0, ceil(st.min_y - 0.5)), fy1 = min(float(height - 1), floor(st.max_y - 0.5));
-  if (fx0 > fx1 || fy0 > fy1) return false;
-  range = ivec4(int(ceil(fx0)), int(fy0), int(floor(fx1)), int(fy1)) / HS_TILE_SIZE;
+  int x0, y0, x1, y1;
+  if (!triangle_pixels(st, width, height, x0, y0, x1, y1)) return false;
+  range = ivec4(x0, y0, x1, y1) / HS_TILE_SIZE;
   return true;
 }
 

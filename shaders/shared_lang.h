@@ -13,6 +13,7 @@
 //   HS_INOUT_ARRAY         nothing (C++: the array parameter is a pointer) / inout (GLSL): an array
 //                          result whose entries the function does not write keep the caller's
 //                          values in both languages (a GLSL `out` array would come back undefined)
+//   HS_UNROLL              nothing (C++) / [[unroll]] (GLSL), before a loop with constant bounds
 //   HS_FOR_K(k, begin, n)  a loop over k in [begin, n) with n <= HS_MAX_K: a plain loop to n in C++;
 //                          in GLSL a loop over all HS_MAX_K entries, unrolled, guarded by k < n (no
 //                          loop back-edges: llvmpipe in Mesa 22 ends an invocation's loops after
@@ -38,6 +39,7 @@
 #define HS_OUT(T) T&
 #define HS_INOUT(T) T&
 #define HS_INOUT_ARRAY
+#define HS_UNROLL
 #define HS_FOR_K(k, begin, n) for (int k = (begin); k < (n); ++k)
 
 namespace hs::glsl {
@@ -56,6 +58,8 @@ inline float min(float x, float y) { return y < x ? y : x; }
 inline float max(float x, float y) { return x < y ? y : x; }
 inline int min(int x, int y) { return y < x ? y : x; }
 inline int max(int x, int y) { return x < y ? y : x; }
+inline bool isnan(float x) { return std::isnan(x); }
+inline bool isinf(float x) { return std::isinf(x); }
 inline uint floatBitsToUint(float x) {
   uint u;
   std::memcpy(&u, &x, sizeof u);
@@ -78,6 +82,7 @@ inline float uintBitsToFloat(uint u) {
 #define HS_OUT(T) out T
 #define HS_INOUT(T) inout T
 #define HS_INOUT_ARRAY inout
+#define HS_UNROLL [[unroll]]
 #define HS_FOR_K(k, begin, n) [[unroll]] for (int k = (begin); k < HS_MAX_K; ++k) if (k < (n))
 
 #endif

@@ -9,6 +9,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "core/error.h"
+#include "projection_shared.h"
 
 namespace hs {
 namespace {
@@ -96,23 +97,9 @@ LightView LightView::fit(const Light& light, const std::vector<glm::vec3>& point
 }
 
 LightSample LightView::project(const glm::vec3& p) const {
-  const glm::vec4 q = view_ * glm::vec4(p, 1.0f);
-  const float z = -q.z;
-  LightSample s;
-  float x = q.x, y = q.y;
-  if (perspective_) {
-    // Points behind the light map outside the window (x = y = -inf) and never count as lit casters.
-    if (z <= 0.0f) return {-1e30f, -1e30f, 0.0f, 0.0f};
-    s.inv_view_z = 1.0f / z;
-    x *= s.inv_view_z;
-    y *= s.inv_view_z;
-  } else {
-    s.inv_view_z = 1.0f;
-  }
-  s.x = (x - center_x_) * scale_ + 0.5f * float(resolution_);
-  s.y = (y - center_y_) * scale_ + 0.5f * float(resolution_);
-  s.depth = (z - near_) / (far_ - near_);
-  return s;
+  const glm::vec4 s = raster::light_sample(raster::world_to_view(view_, p), perspective_, scale_, center_x_, center_y_,
+                                           resolution_, near_, far_);
+  return {s.x, s.y, s.z, s.w};
 }
 
 RasterProjection LightView::raster_projection() const {

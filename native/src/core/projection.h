@@ -6,6 +6,8 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
+#include "projection_shared.h"
+
 namespace hs {
 
 struct RasterProjection {
@@ -19,11 +21,11 @@ struct RasterProjection {
 
   // Pixel x, y of a view-space point at distance z (> 0 for perspective).
   void to_pixel(const glm::vec3& v, float z, float& x, float& y) const {
-    const float px = perspective ? v.x / z : v.x, py = perspective ? v.y / z : v.y;
-    x = px * scale_x + offset_x;
-    y = flip_y ? float(height) - (py * scale_y + offset_y) : py * scale_y + offset_y;
+    const glm::vec2 p = raster::raster_to_pixel(v, z, perspective, scale_x, scale_y, offset_x, offset_y, height, flip_y);
+    x = p.x;
+    y = p.y;
   }
-  float depth(float z) const { return (z - near_z) / (far_z - near_z); }
+  float depth(float z) const { return raster::raster_depth(z, near_z, far_z); }
 };
 
 }  // namespace hs

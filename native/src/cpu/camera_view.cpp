@@ -17,6 +17,7 @@
 #include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
 #include "cpu/triangle_raster.h"
+#include "projection_shared.h"
 #include "shadow/method_plan.h"
 
 namespace hs::cpu {
@@ -33,19 +34,10 @@ std::unique_ptr<SegmentRaster> camera_hair_raster(const CameraFrame& f, size_t p
   for (const Strands* sp : f.hair) {
     const Strands& s = *sp;
     tbb::parallel_for(size_t(0), s.point_count(), [&](size_t i) {
-      const glm::vec4 v = cam.world_to_view * glm::vec4(s.points[i], 1.0f);
-      const glm::vec3 vv(v.x, v.y, -v.z);
-      ProjectedPoint& p = pts[base + i];
-      if (vv.z < camera.clip_start || vv.z > camera.clip_end) {
-        // Outside the clip range: off-raster, so its segments are not drawn (not clipped).
-        p = {-1e30f, -1e30f, 0.0f, 1.0f, 0.0f, 0.0f};
-        return;
-      }
-      cam.to_pixel(vv, vv.z, p.x, p.y);
-      p.depth = cam.depth(vv.z);
-      p.inv_z = cam.perspective ? 1.0f / vv.z : 1.0f;
-      p.width = 2.0f * s.radius[i] * cam.scale_x * p.inv_z;
-      p.opacity = std::min(1.0f, s.opacity[i] * opacity_scale);
+      pts[base + i] = raster::camera_point(cam.world_to_view, cam.perspective, cam.scale_x, cam.scale_y, cam.offset_x,
+                                           cam.offset_y, cam.height, cam.flip_y, cam.near_z, cam.far_z,
+                                           camera.clip_start, camera.clip_end, opacity_scale, s.points[i],
+                                           s.radius[i], s.opacity[i]);
     });
     base += s.point_count();
   }

@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "projection_shared.h"
 
 namespace hs::cpu {
 namespace {
@@ -18,11 +19,9 @@ std::vector<ProjectedPoint> project_for_light(const std::vector<const Strands*>&
   size_t base = 0;
   for (const Strands* s : hair) {
     tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
-      const LightSample ls = view.project(s->points[i]);
-      ProjectedPoint& p = points[base + i];
-      p.x = ls.x, p.y = ls.y, p.depth = ls.depth, p.inv_z = ls.inv_view_z;
-      p.width = 2.0f * s->radius[i] * view.texels_per_unit(ls.inv_view_z);
-      p.opacity = std::min(1.0f, s->opacity[i] * settings.opacity_scale);
+      points[base + i] = raster::light_point(view.view_matrix(), view.perspective(), view.scale(), view.center_x(),
+                                             view.center_y(), view.resolution(), view.near_z(), view.far_z(),
+                                             settings.opacity_scale, s->points[i], s->radius[i], s->opacity[i]);
     });
     base += s->point_count();
   }

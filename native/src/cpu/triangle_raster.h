@@ -1,5 +1,6 @@
 // Opaque triangles into a raster: near-plane clipping in view space, edge functions at pixel
-// centres, perspective-correct barycentrics. Used for meshes in light views (their depth makes
+// centres, perspective-correct barycentrics (the kernel is shaders/triangle_raster_shared.h, which
+// the device's mesh passes run too). Used for meshes in light views (their depth makes
 // every method's V drop to 0 behind them) and in the camera view (depth-tested surfaces).
 //
 // Parallel over bands of rows; within a band triangles are visited in index order and a depth
@@ -19,7 +20,6 @@ struct SurfaceSample {
   float depth = 2.0f;         // normalised depth of the nearest surface; > 1 where none
   uint32_t triangle = ~0u;    // index into the triangle list, ~0u where none
   float b1 = 0.0f, b2 = 0.0f; // perspective-correct barycentrics of vertices 1 and 2
-  float view_z = 0.0f;        // distance along the view axis
 };
 
 // Rasterizes triangles (positions world space, 3 indices each) and keeps the nearest surface per
