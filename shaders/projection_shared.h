@@ -1,9 +1,9 @@
 // The projections of points into a raster, written once for both backends: world to view space,
 // RasterProjection's view-to-pixel mapping and depth (the camera and the triangle rasterizer), a
 // light view's window (LightView::project), and a strand point in raster terms for a light
-// (cpu/segment_raster.cpp) and for the camera (cpu/camera_view.cpp). Included by
-// core/projection.h, core/light_view.cpp and the cpu files above in C++, and by
-// triangle_raster_shared.h and bin_project.comp in GLSL. The dialect is shaders/shared_lang.h.
+// (cpu/segment_raster.cpp) and for the camera (cpu/camera_view.cpp). Included by those files,
+// core/projection.h and core/light_view.cpp in C++, by bin_project.comp in GLSL, and by
+// triangle_raster_shared.h in both. The dialect is shaders/shared_lang.h.
 #ifndef HS_PROJECTION_SHARED_H
 #define HS_PROJECTION_SHARED_H
 

@@ -110,9 +110,8 @@ struct GpuStrandPoint {
 };
 HS_SHARED_SIZE(GpuStrandPoint, 20)
 
-// How bin_project.comp maps world points into the raster: a light view (LightView::project and
-// SegmentRaster's projection, mode HS_PROJECT_LIGHT) or the camera (renderer.cpp's
-// camera_hair_raster, mode HS_PROJECT_CAMERA), each with its own arithmetic.
+// How bin_project.comp maps world points into the raster: a light view (light_point of
+// projection_shared.h, mode HS_PROJECT_LIGHT) or the camera (camera_point, mode HS_PROJECT_CAMERA).
 #define HS_PROJECT_LIGHT 0u
 #define HS_PROJECT_CAMERA 1u
 struct GpuProjection {
@@ -155,7 +154,7 @@ struct GpuSurface {
 HS_SHARED_SIZE(GpuSurface, 16)
 #define HS_NO_TRIANGLE 0xffffffffu
 
-// triangle_raster.cpp's ScreenTriangle: one triangle after near-plane clipping, projected.
+// One triangle after near-plane clipping, projected (screen_triangle of triangle_raster_shared.h).
 struct GpuScreenTriangle {
   float x0, x1, x2, y0, y1, y2;
   float q0, q1, q2;      // 1 / z (perspective) or 1

@@ -38,6 +38,7 @@ class LightView {
   // degenerate light, or a perspective light inside (or too close to) the casters' hull.
   static LightView fit(const Light& light, const std::vector<glm::vec3>& points, int resolution);
 
+  // shaders/projection_shared.h's light_sample, which the device runs too.
   LightSample project(const glm::vec3& p) const;
   bool perspective() const { return perspective_; }
   int resolution() const { return resolution_; }
