@@ -8,6 +8,7 @@
 #include "camera_resolve_shared.h"
 #include "camera_shading_shared.h"
 #include "camera_shared.h"
+#include "projection_shared.h"
 #include "texel_math.glsl"
 
 layout(std430, set = 0, binding = HS_BINDING_LIGHTS) readonly buffer LightsBuffer { GpuLight lights[]; };
@@ -76,25 +77,15 @@ float light_texel_optical_depth(uint l, int x, int y, float s) {
 // evaluated V; off the map or in front of the near plane V = 1.
 float light_transmittance(uint l, vec3 p, bool with_opaque) {
   if (lights[l].has_map == 0u) return 1.0;
-  // glm's order, (c0 x + c1 y) + (c2 z + c3), unfused: LightView::project.
-  const vec4 c0 = vec4(lights[l].view[0], lights[l].view[1], lights[l].view[2], lights[l].view[3]);
-  const vec4 c1 = vec4(lights[l].view[4], lights[l].view[5], lights[l].view[6], lights[l].view[7]);
-  const vec4 c2 = vec4(lights[l].view[8], lights[l].view[9], lights[l].view[10], lights[l].view[11]);
-  const vec4 c3 = vec4(lights[l].view[12], lights[l].view[13], lights[l].view[14], lights[l].view[15]);
-  precise vec4 q = (c0 * p.x + c1 * p.y) + (c2 * p.z + c3);
-  precise float z = -q.z;
-  precise float x = q.x, y = q.y;
-  if (lights[l].perspective != 0u) {
-    if (z <= 0.0) return 1.0;  // behind the light
-    precise float inv_z = 1.0 / z;
-    x *= inv_z;
-    y *= inv_z;
-  }
   const int res = lights[l].resolution;
-  precise float sx = (x - lights[l].center_x) * lights[l].scale + 0.5 * float(res);
-  precise float sy = (y - lights[l].center_y) * lights[l].scale + 0.5 * float(res);
-  precise float depth = (z - lights[l].near_z) / (lights[l].far_z - lights[l].near_z);
-  precise float s = depth - lights[l].receiver_bias;
+  const float m[16] = lights[l].view;
+  const mat4 view = mat4(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8], m[9], m[10], m[11], m[12], m[13],
+                         m[14], m[15]);
+  // LightView::project (projection_shared.h); a point behind a perspective light gets depth 0.
+  const vec4 ls = light_sample(world_to_view(view, p), lights[l].perspective != 0u, lights[l].scale, lights[l].center_x,
+                               lights[l].center_y, res, lights[l].near_z, lights[l].far_z);
+  const float sx = ls.x, sy = ls.y;
+  precise float s = ls.z - lights[l].receiver_bias;
   if (!(s > 0.0)) return 1.0;
   TexelFootprint fp;
   if (!texel_footprint(sx, sy, res, fp)) return 1.0;
