@@ -20,9 +20,9 @@ float g_Q[HS_MAX_K];
 
 void visit(Fragment f) {
 #ifdef HS_FUSED
-  add_to_cluster_moments(g_c, g_K, f.depth, f.b, g_W, g_M, g_Q);
+  HS_ADD_TO_CLUSTER_MOMENTS(g_c, g_K, f.depth, f.b, g_W, g_M, g_Q);
 #else
-  add_to_cluster_means(g_c, g_K, f.depth, f.b, g_W, g_M);
+  HS_ADD_TO_CLUSTER_MEANS(g_c, g_K, f.depth, f.b, g_W, g_M);
 #endif
 }
 

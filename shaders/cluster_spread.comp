@@ -15,7 +15,7 @@ int g_n;
 float g_mu[HS_MAX_K];
 float g_W[HS_MAX_K], g_S[HS_MAX_K];
 
-void visit(Fragment f) { add_to_cluster_spread(g_mu, g_n, f.depth, f.b, g_W, g_S); }
+void visit(Fragment f) { HS_ADD_TO_CLUSTER_SPREAD(g_mu, g_n, f.depth, f.b, g_W, g_S); }
 
 void main() {
   const int K = params.layers;

@@ -66,42 +66,45 @@ HS_INLINE int nearest_centre(const float c[HS_MAX_K], int n, float d) {
   return best;
 }
 
+// The per-fragment cluster sums are macros, not functions: GLSL passes arrays by value, and copying
+// a texel's two or three sum arrays in and out for every fragment doubled the pass on llvmpipe.
+// Arguments are evaluated more than once: pass names, not expressions with side effects.
+
 // Pass 2 of dc for a fragment at depth d with optical weight b: one k-means step from the initial
-// centres c, W_k += b and M_k += b d for the nearest centre's cluster.
-HS_INLINE void add_to_cluster_means(const float c[HS_MAX_K], int K, float d, float b, HS_INOUT_ARRAY float W[HS_MAX_K],
-                                    HS_INOUT_ARRAY float M[HS_MAX_K]) {
-  const int k = nearest_centre(c, K, d);
-  W[k] += b;
-  HS_PRECISE float m = M[k] + b * d;
-  M[k] = m;
-}
+// centres c[0..K), W_k += b and M_k += b d for the nearest centre's cluster.
+#define HS_ADD_TO_CLUSTER_MEANS(c, K, d, b, W, M) \
+  {                                               \
+    const int k_ = nearest_centre(c, K, d);       \
+    W[k_] += b;                                   \
+    HS_PRECISE float m_ = M[k_] + (b) * (d);      \
+    M[k_] = m_;                                   \
+  }
 
 // Pass 2 of dc-fused: W_k, and the moments about the initial centre, M'_k += b r and Q_k += b r^2
 // with r = d - c_k. Moments about c_k keep the variance free of the cancellation that
 // sum b d^2 - W mu^2 suffers in float.
-HS_INLINE void add_to_cluster_moments(const float c[HS_MAX_K], int K, float d, float b,
-                                      HS_INOUT_ARRAY float W[HS_MAX_K], HS_INOUT_ARRAY float M[HS_MAX_K],
-                                      HS_INOUT_ARRAY float Q[HS_MAX_K]) {
-  const int k = nearest_centre(c, K, d);
-  W[k] += b;
-  HS_PRECISE float r = d - c[k];
-  HS_PRECISE float m = M[k] + b * r;
-  HS_PRECISE float q = Q[k] + b * r * r;
-  M[k] = m;
-  Q[k] = q;
-}
+#define HS_ADD_TO_CLUSTER_MOMENTS(c, K, d, b, W, M, Q) \
+  {                                                    \
+    const int k_ = nearest_centre(c, K, d);            \
+    W[k_] += b;                                        \
+    HS_PRECISE float r_ = (d) - c[k_];                 \
+    HS_PRECISE float m_ = M[k_] + (b) * r_;            \
+    HS_PRECISE float q_ = Q[k_] + (b) * r_ * r_;       \
+    M[k_] = m_;                                        \
+    Q[k_] = q_;                                        \
+  }
 
 // Pass 3 of dc: the spread about the nearest of the n means. The cluster is re-formed around the
 // means, so its weight is re-summed too (W'_k += b, S_k += b r^2): sigma^2 = S_k / W'_k is then
 // eq. 3 over one consistent set.
-HS_INLINE void add_to_cluster_spread(const float mu[HS_MAX_K], int n, float d, float b, HS_INOUT_ARRAY float W[HS_MAX_K],
-                                     HS_INOUT_ARRAY float S[HS_MAX_K]) {
-  const int k = nearest_centre(mu, n, d);
-  HS_PRECISE float r = d - mu[k];
-  W[k] += b;
-  HS_PRECISE float s = S[k] + b * r * r;
-  S[k] = s;
-}
+#define HS_ADD_TO_CLUSTER_SPREAD(mu, n, d, b, W, S) \
+  {                                                 \
+    const int k_ = nearest_centre(mu, n, d);        \
+    HS_PRECISE float r_ = (d) - mu[k_];             \
+    W[k_] += b;                                     \
+    HS_PRECISE float s_ = S[k_] + (b) * r_ * r_;    \
+    S[k_] = s_;                                     \
+  }
 
 // dc's spreads for the bins step: sigma_k = sqrt(S_k / W'_k), 0 for a cluster the spread pass left
 // empty.

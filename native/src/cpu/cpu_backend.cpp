@@ -19,6 +19,8 @@
 namespace hs::cpu {
 namespace {
 
+using texel::nearest_centre;  // named by the shared cluster-sum macros
+
 // The plan's pass at a lambda of the kind it says it is.
 template <class Visit>
 void geometry(PassRunner& run, const PassPlan& p, Visit visit) {
@@ -61,8 +63,8 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
   const TexelLayout& lay = plan.layout;
   begin_map(plan, n_texels, budget, map);
   std::vector<float> z_min(n_texels), z_max(n_texels);
-  // Pass 2's sums per texel: W[K], M[K] (and, fused, Q[K]); see texel::add_to_cluster_means and
-  // add_to_cluster_moments.
+  // Pass 2's sums per texel: W[K], M[K] (and, fused, Q[K]); see HS_ADD_TO_CLUSTER_MEANS and
+  // HS_ADD_TO_CLUSTER_MOMENTS (texel_math_shared.h).
   // Each array allocated where the pass that first writes it runs, so that a cancelled or
   // refused build stops before the rest is allocated.
   const int acc = fused ? 3 : 2;
@@ -78,8 +80,13 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
           float c[texel::kMaxK];
           for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[f.texel], z_max[f.texel], st.init_scale);
           float* s = sums.data() + size_t(f.texel) * size_t(acc * K);
-          if (fused) texel::add_to_cluster_moments(c, K, f.depth, f.b, s, s + K, s + 2 * K);
-          else texel::add_to_cluster_means(c, K, f.depth, f.b, s, s + K);
+          float* const M = s + K;
+          if (fused) {
+            float* const Q = s + 2 * K;
+            HS_ADD_TO_CLUSTER_MOMENTS(c, K, f.depth, f.b, s, M, Q);
+          } else {
+            HS_ADD_TO_CLUSTER_MEANS(c, K, f.depth, f.b, s, M);
+          }
         });
         mu.assign(n_texels * size_t(K), 0.0f);
         n_clusters.assign(n_texels, 0);
@@ -103,12 +110,14 @@ void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_
         });
         break;
       case PassId::ClusterSpread:
-        // Pass 3: spread about the nearest mean (texel::add_to_cluster_spread): W'[K], S[K].
+        // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
         std::fill(sums.begin(), sums.end(), 0.0f);
         geometry(run, p, [&](const Fragment& f) {
           float* s = sums.data() + size_t(f.texel) * size_t(2 * K);
-          texel::add_to_cluster_spread(mu.data() + size_t(f.texel) * size_t(K), n_clusters[f.texel], f.depth, f.b, s,
-                                       s + K);
+          const float* const m = mu.data() + size_t(f.texel) * size_t(K);
+          const int n = n_clusters[f.texel];
+          float* const S = s + K;
+          HS_ADD_TO_CLUSTER_SPREAD(m, n, f.depth, f.b, s, S);
         });
         break;
       case PassId::Bins:
