@@ -190,7 +190,7 @@ void build_dom(PassRunner& run, const MethodPlan& plan, const Settings& st, size
   const TexelLayout& lay = plan.layout;
   const int K = lay.layers;
   begin_map(plan, n_texels, budget, map);
-  map.dom_exponent = st.dom_exponent;
+  map.set_dom_exponent(st.dom_exponent);
   map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
   for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(lay.stride) + size_t(lay.z_front)] = kNoFragmentDepth;
   for (const PassPlan& p : plan.passes) switch (p.id) {
@@ -201,11 +201,10 @@ void build_dom(PassRunner& run, const MethodPlan& plan, const Settings& st, size
         });
         break;
       case PassId::Layers: {
-        // The layer ends once per build, as the device gets them (PassParams::dom_layer_end).
-        const texel::DomLayerEnds ends(K, st.dom_exponent, 1.0f);
+        // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
         geometry(run, p, [&](const Fragment& f) {
           float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
-          t[lay.weights + texel::dom_layer(t[lay.z_front], f.depth, K, ends.end)] += f.b;
+          t[lay.weights + texel::dom_layer(t[lay.z_front], f.depth, K, map.dom_layer_end)] += f.b;
         });
         break;
       }

@@ -75,7 +75,7 @@ io::DeepImage deep_visibility_image(const VisibilityMap& map) {
         const float z0 = t[lay.z_front];
         float start = z0;
         for (int k = 0; k < K; ++k) {
-          const float end = z0 + texel::dom_layer_end(k, K, map.dom_exponent, 1.0f);
+          const float end = z0 + map.dom_layer_end[k];
           add(start, end, lay.B(t, k));
           start = end;
         }

@@ -27,9 +27,6 @@ struct DomLayerEnds {
     for (int k = 0; k < K && k < kMaxK; ++k) end[k] = dom_layer_end(k, K, exponent, span);
   }
 };
-inline float optical_depth_dom(float z0, const float* B, int K, float exponent, float span, float s) {
-  return optical_depth_dom(z0, B, K, DomLayerEnds(K, exponent, span).end, s);
-}
 
 // Error function, Abramowitz & Stegun 7.1.26 (|error| < 1.5e-7), behind the Gaussian CDF table
 // both backends read (GLSL has no erf).

@@ -11,6 +11,13 @@
 
 namespace hs {
 
+void VisibilityMap::set_dom_exponent(float exponent) {
+  static_assert(sizeof(dom_layer_end) / sizeof(float) == texel::kMaxK, "a layer end per layer");
+  dom_exponent = exponent;
+  const texel::DomLayerEnds ends(layers, exponent, 1.0f);
+  std::copy(ends.end, ends.end + texel::kMaxK, dom_layer_end);
+}
+
 float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
   const size_t texel = size_t(y) * size_t(resolution) + size_t(x);
   if (method == Method::Exact) {
@@ -31,7 +38,7 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
       return z_max >= z_min ? texel::optical_depth_uniform(z_min, z_max, lay.bins(t), K, s) : 0.0f;
     }
     case Method::Osm: return texel::optical_depth_uniform(0.0f, 1.0f, lay.bins(t), K, s);
-    case Method::Dom: return texel::optical_depth_dom(t[lay.z_front], lay.bins(t), K, dom_exponent, 1.0f, s);
+    case Method::Dom: return texel::optical_depth_dom(t[lay.z_front], lay.bins(t), K, dom_layer_end, s);
     case Method::Depth: return s > t[lay.z_min] ? std::numeric_limits<float>::infinity() : 0.0f;
     case Method::Exact: break;
   }

@@ -49,6 +49,7 @@ struct VisibilityMap {
   int stride = 0;
   float receiver_bias = 0.0f;
   float dom_exponent = 0.0f;
+  float dom_layer_end[8] = {};  // dom: the layer ends D_k for span 1 (set_dom_exponent), once per map
   std::vector<float> texels;
   std::vector<uint32_t> exact_offsets;  // resolution^2 + 1
   std::vector<float> exact_depth;       // sorted per texel
@@ -62,6 +63,9 @@ struct VisibilityMap {
     const void* owner = nullptr;
     uint64_t id = 0;
   } residency;
+
+  // dom: the exponent of the layer distribution, and the layer ends from it (`layers` set first).
+  void set_dom_exponent(float exponent);
 
   // Optical depth T(s) of texel (x, y) at normalised depth s (no bias applied here).
   float texel_optical_depth(int x, int y, float s) const;

@@ -108,7 +108,7 @@ PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
       g.receiver_bias = m->receiver_bias;
       if (m->method == Method::Dom)
         for (int k = 0; k < m->layers && k < HS_MAX_K; ++k)
-          g.dom_layer_end[k] = texel::dom_layer_end(k, m->layers, m->dom_exponent, 1.0f);
+          g.dom_layer_end[k] = m->dom_layer_end[k];
       g.texel_offset = add_texels(m->texels, r ? r->texels.get() : nullptr);
       if (!m->opaque_depth.empty()) g.opaque_offset = add_texels(m->opaque_depth, r ? r->opaque.get() : nullptr);
       if (m->method == Method::Exact) {

@@ -219,7 +219,7 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   const size_t n = size_t(params.width) * size_t(params.height);
   // The CPU's budget check, then the plan's device buffers.
   map.layers = plan.layout.layers, map.stride = plan.layout.stride;
-  if (method == Method::Dom) map.dom_exponent = st.dom_exponent;
+  if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
   check_memory(plan.working_bytes(n), budget, plan.budget_name);
   for (const WorkBufferPlan& b : plan.buffers)
     add(work_buffer_binding(b.id), b.name, uint64_t(n + (b.id == WorkBuffer::ExactOffsets ? 1 : 0)) * b.bytes_per_texel);
@@ -227,7 +227,7 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   params.layers = plan.layout.layers;
   if (method == Method::Dom)
     for (int k = 0; k < st.dom_layers; ++k)
-      params.dom_layer_end[k] = texel::dom_layer_end(k, st.dom_layers, st.dom_exponent, 1.0f);
+      params.dom_layer_end[k] = map.dom_layer_end[k];
   bind_buffers();
 
   for (const PassPlan& p : plan.passes) {
