@@ -9,6 +9,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libvulkan-dev glslc mesa-vulkan-drivers   # Vulkan backend: headers, shader compiler, lavapipe for the tests
   python3 python3-numpy blender
+  libhwy-dev                                # Highway: the portable SIMD layer of the CPU rasterizer
+  xvfb xauth x11-utils                      # the viewport tests drive Blender's real UI on a virtual display
+  clang libfuzzer-14-dev llvm               # fuzz targets (libFuzzer) and the sanitizer builds' symbolizer
 )
 
 missing=()
