@@ -23,7 +23,9 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenEXR 3.1 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
-message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json, OpenEXR ${OpenEXR_VERSION}, libpng found")
+find_package(HWY 1.0 REQUIRED)  # Highway: the CPU rasterizer's SIMD, its target chosen at run time
+message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json, OpenEXR ${OpenEXR_VERSION}, libpng, "
+               "Highway ${HWY_VERSION} found")
 
 # Warnings live in one interface target so every target gets the same set.
 add_library(hs_warnings INTERFACE)
@@ -47,7 +49,7 @@ target_link_libraries(hs_io PUBLIC hs_shadow nlohmann_json::nlohmann_json PRIVAT
 hs_layer(hs_backend backend SEES core shadow backend)
 target_link_libraries(hs_backend PUBLIC hs_shadow)
 hs_layer(hs_cpu cpu SEES core shadow backend cpu)
-target_link_libraries(hs_cpu PUBLIC hs_backend)
+target_link_libraries(hs_cpu PUBLIC hs_backend PRIVATE hwy::hwy)
 hs_layer(hs_render render SEES core shadow io backend render SHADERS)
 target_link_libraries(hs_render PUBLIC hs_backend hs_io)
 
@@ -114,6 +116,7 @@ find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(hs_microbench bench/microbench.cpp)
   target_link_libraries(hs_microbench PRIVATE hs_all benchmark::benchmark hs_warnings)
+  target_compile_definitions(hs_microbench PRIVATE HS_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 else()
   message(STATUS "hairshadow: Google Benchmark not found; hs_microbench is not built")
 endif()

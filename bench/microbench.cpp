@@ -6,10 +6,20 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
 #include <vector>
+
+#include <glm/geometric.hpp>
 
 #include "cpu/cpu_backend.h"
 #include "cpu/segment_raster.h"
+#include "cpu/tile_fragments.h"
+#include "cpu/tile_raster_simd.h"
+#include "io/hair_files.h"
 #include "shadow/texel_math.h"
 
 namespace {
@@ -103,6 +113,67 @@ void OpticalWeight(benchmark::State& state) {
   state.SetLabel(state.range(0) ? "texel::optical_weight" : "std::log1p");
 }
 BENCHMARK(OpticalWeight)->Arg(0)->Arg(1);
+
+// Rasterizing every tile of Sintel at 1024^2 once into a tile buffer (issue 12's form): the scalar
+// reference against the SIMD rasterizer on each Highway target this CPU runs. One thread, so
+// "s/fragment" is core time per fragment. Compare in one run, interleaved:
+//   build/hs_microbench --benchmark_filter=SintelTileRaster --benchmark_repetitions=5 \
+//     --benchmark_enable_random_interleaving=true
+const hs::cpu::SegmentRaster* sintel_raster() {
+  static const std::unique_ptr<hs::cpu::SegmentRaster> raster = []() -> std::unique_ptr<hs::cpu::SegmentRaster> {
+    const char* dir = std::getenv("HS_SHARED_DATA");
+    const std::filesystem::path path =
+        std::filesystem::path(dir && *dir ? dir : HS_SHARED_DATA_DIR) / "sintel" / "sintel_hair.tfx";
+    if (!std::filesystem::exists(path)) return nullptr;
+    hs::io::HairLoadOptions options;
+    options.up = hs::io::UpAxis::Y;
+    static const hs::Strands hair = hs::io::load_tfx(path.string(), options);
+    hs::Settings st;
+    st.shadow_resolution = 1024;
+    hs::Light sun;
+    sun.direction = glm::normalize(glm::vec3(0.4f, 0.3f, -1.0f));
+    const hs::LightView view = hs::LightView::fit(sun, hair.points, st.shadow_resolution);
+    return std::make_unique<hs::cpu::SegmentRaster>(std::vector<const hs::Strands*>{&hair}, view, st,
+                                                    uint64_t(1) << 32);
+  }();
+  return raster.get();
+}
+
+// target: 0 for the scalar reference, else the Highway target to force.
+void SintelTileRaster(benchmark::State& state, int64_t target) {
+  const hs::cpu::SegmentRaster* raster = sintel_raster();
+  if (!raster) {
+    state.SkipWithError("Sintel data not found (set HS_SHARED_DATA)");
+    return;
+  }
+  if (target) hs::cpu::force_simd_raster_target(target);
+  hs::cpu::TileFragments buffer;
+  buffer.reserve(1 << 20, false);
+  uint64_t fragments = 0;
+  for (auto _ : state) {
+    fragments = 0;
+    for (uint32_t t = 0; t < raster->tile_count(); ++t) {
+      const bool fits = target ? hs::cpu::rasterize_tile_into_simd(*raster, t, buffer)
+                               : hs::cpu::rasterize_tile_into_scalar(*raster, t, buffer);
+      if (!fits) state.SkipWithError("a tile overflowed the buffer");
+      fragments += buffer.count;
+    }
+    benchmark::DoNotOptimize(buffer.depth[0]);
+  }
+  if (target) hs::cpu::force_simd_raster_target(0);
+  state.counters["fragments"] = double(fragments);
+  state.counters["s/fragment"] =
+      benchmark::Counter(double(fragments), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+const bool sintel_tile_raster_registered = [] {
+  benchmark::RegisterBenchmark("SintelTileRaster/scalar", SintelTileRaster, int64_t(0))->Unit(benchmark::kMillisecond);
+  for (int64_t target : hs::cpu::simd_raster_targets())
+    benchmark::RegisterBenchmark((std::string("SintelTileRaster/") + hs::cpu::simd_target_name(target)).c_str(),
+                                 SintelTileRaster, target)
+        ->Unit(benchmark::kMillisecond);
+  return true;
+}();
 
 }  // namespace
 

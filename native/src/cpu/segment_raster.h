@@ -67,6 +67,12 @@ class SegmentRaster {
   size_t segment_count() const { return segment_first_point_.size(); }
   uint64_t tile_entries() const { return tile_segments_.size(); }
   uint64_t memory_bytes() const;
+  // What rasterize_segment reads besides the flat arrays, for the SIMD rasterizer
+  // (cpu/tile_raster_simd.cpp), which reproduces it to the bit.
+  float sigma() const { return sigma_; }
+  float support() const { return support_; }
+  const float* cdf_table() const { return cdf_; }
+  const std::vector<float>* opaque_depth() const { return opaque_depth_; }
 
   // Calls visit(const Fragment&) for every fragment of `tile`, segments in index order, texels
   // in row order within each segment.

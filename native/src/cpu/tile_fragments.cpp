@@ -1,5 +1,7 @@
 #include "cpu/tile_fragments.h"
 
+#include "cpu/tile_raster_simd.h"
+
 namespace hs::cpu {
 
 void TileFragments::reserve(size_t capacity, bool wide) {
@@ -52,7 +54,7 @@ bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, Tile
 }
 
 bool rasterize_tile_into(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
-  return rasterize_tile_into_scalar(raster, tile, out);
+  return scalar_raster() ? rasterize_tile_into_scalar(raster, tile, out) : rasterize_tile_into_simd(raster, tile, out);
 }
 
 }  // namespace hs::cpu

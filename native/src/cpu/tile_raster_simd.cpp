@@ -1,0 +1,323 @@
+// rasterize_tile_into with Highway: the operations of SegmentRaster::rasterize_segment and
+// shaders/segment_raster_shared.h, lane by lane, in the same order and with the same roundings, so
+// every fragment is the scalar one to the bit (the build never contracts into FMAs; min and max
+// keep GLSL's operand order, which decides the sign of a zero result).
+//
+// Per (segment, tile) entry: the segment is staged by the shared scalar stage_segment; the row
+// spans of its rows are computed a vector of rows at a time; the texels of all its spans are packed
+// into one candidate list (a row holds 4.4 texels on average, so packing fills 90 % of 8 lanes
+// against 53 % per row); then each vector of candidates gets its fragment, CDF lookups as gathers
+// and both branches of optical_weight blended, and the kept lanes are compressed into the output.
+#include "cpu/tile_raster_simd.h"
+
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "cpu/tile_raster_simd.cpp"
+// SSSE3 adds nothing here over EMU128 that SSE4 (rounding, blends, packs) does not do better.
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS HWY_SSSE3
+#endif
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/cache_control.h>
+#include <hwy/highway.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace hs::cpu {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// GLSL's min(x, y) = y < x ? y : x and max(x, y) = x < y ? y : x (shared_lang.h), written out: the
+// instructions' own operand order differs, which changes max(-0, 0) and so a fragment's t.
+template <class V>
+HWY_INLINE V GlslMin(V x, V y) {
+  return hn::IfThenElse(hn::Lt(y, x), y, x);
+}
+template <class V>
+HWY_INLINE V GlslMax(V x, V y) {
+  return hn::IfThenElse(hn::Lt(x, y), y, x);
+}
+
+// raster::clip_to: int(min(max(v, lo), hi)), v integral here.
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE hn::Vec<hn::RebindToSigned<DF>> ClipTo(DF df, VF v, int lo, int hi) {
+  return hn::ConvertTo(hn::RebindToSigned<DF>(), GlslMin(GlslMax(v, hn::Set(df, float(lo))), hn::Set(df, float(hi))));
+}
+
+// texel::gaussian_cdf: table lookup with linear interpolation, the two entries gathered.
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT table, VF x) {
+  const hn::RebindToSigned<DF> di;
+  constexpr int kLast = texel::kCdfTableSize - 1;
+  const VF u = hn::Mul(hn::Add(x, hn::Set(df, texel::kCdfRange)), hn::Set(df, float(kLast) / (2.0f * texel::kCdfRange)));
+  // int(u) for u in (0, kLast); other lanes are replaced by 0 or 1 below and only need an index
+  // inside the table.
+  const auto i = hn::Min(hn::Max(hn::ConvertTo(di, u), hn::Zero(di)), hn::Set(di, kLast - 1));
+  const VF f = hn::Sub(u, hn::ConvertTo(df, i));
+  const VF t0 = hn::GatherIndex(df, table, i);
+  const VF t1 = hn::GatherIndex(df, table + 1, i);
+  const VF v = hn::Add(t0, hn::Mul(f, hn::Sub(t1, t0)));
+  return hn::IfThenZeroElse(hn::Le(u, hn::Zero(df)),
+                            hn::IfThenElse(hn::Ge(u, hn::Set(df, float(kLast))), hn::Set(df, 1.0f), v));
+}
+
+// texel::optical_weight, both branches computed and blended.
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE VF OpticalWeight(DF df, VF a) {
+  const hn::RebindToSigned<DF> di;
+  const hn::RebindToUnsigned<DF> du;
+  const VF max_a = hn::Set(df, texel::kMaxFragmentOpacity);
+  a = hn::IfThenElse(hn::Lt(a, max_a), a, max_a);
+  // Taylor series, innermost term first.
+  VF s = hn::Mul(a, hn::Set(df, 1.0f / 9.0f));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 8.0f), s));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 7.0f), s));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 6.0f), s));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 5.0f), s));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 4.0f), s));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 3.0f), s));
+  s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 2.0f), s));
+  const VF taylor = hn::Mul(a, hn::Add(hn::Set(df, 1.0f), s));
+  // ln(1 - a) from the exponent and the mantissa's atanh series.
+  const VF x = hn::Sub(hn::Set(df, 1.0f), a);
+  auto bits = hn::BitCast(du, x);
+  auto e = hn::Sub(hn::BitCast(di, hn::And(hn::ShiftRight<23>(bits), hn::Set(du, 0xffu))), hn::Set(di, 126));
+  bits = hn::Or(hn::And(bits, hn::Set(du, 0x807fffffu)), hn::Set(du, 126u << 23));
+  VF m = hn::BitCast(df, bits);
+  const auto low = hn::Lt(m, hn::Set(df, 0.70710678f));
+  m = hn::IfThenElse(low, hn::Mul(m, hn::Set(df, 2.0f)), m);
+  e = hn::IfThenElse(hn::RebindMask(di, low), hn::Sub(e, hn::Set(di, 1)), e);
+  const VF u = hn::Div(hn::Sub(m, hn::Set(df, 1.0f)), hn::Add(m, hn::Set(df, 1.0f)));
+  const VF u2 = hn::Mul(u, u);
+  VF q = hn::Mul(u2, hn::Set(df, 1.0f / 9.0f));
+  q = hn::Mul(u2, hn::Add(hn::Set(df, 1.0f / 7.0f), q));
+  q = hn::Mul(u2, hn::Add(hn::Set(df, 0.2f), q));
+  q = hn::Mul(u2, hn::Add(hn::Set(df, 1.0f / 3.0f), q));
+  const VF ln_m = hn::Mul(hn::Mul(hn::Set(df, 2.0f), u), hn::Add(hn::Set(df, 1.0f), q));
+  const VF logarithm = hn::Neg(hn::Add(hn::Mul(hn::ConvertTo(df, e), hn::Set(df, 0.69314718056f)), ln_m));
+  return hn::IfThenElse(hn::Lt(a, hn::Set(df, 0.1f)), taylor, logarithm);
+}
+
+// Candidates of one segment in one tile: at most 16 rows of 16 texels, plus a vector of slack for
+// the last (partial) vector's stores and loads.
+constexpr int kMaxCandidates = kTileSize * kTileSize;
+constexpr int kSlack = 64;
+constexpr size_t kMaxLanes = HWY_MAX_BYTES / sizeof(float);
+
+bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
+  const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
+  const hn::RebindToUnsigned<decltype(df)> du;
+  const hn::Rebind<uint16_t, decltype(di)> du16;
+  using VF = hn::Vec<decltype(df)>;
+  using VI = hn::Vec<decltype(di)>;
+  const int N = int(hn::Lanes(df));
+
+  const int width = raster.width();
+  const int tx0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+  const int ty0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
+  const int tx1 = std::min(tx0 + kTileSize, width);
+  const int ty1 = std::min(ty0 + kTileSize, raster.height());
+  const float support = raster.support();
+  const float inv_sigma = 1.0f / raster.sigma();
+  const float* HWY_RESTRICT cdf = raster.cdf_table();
+  const float* HWY_RESTRICT opaque = raster.opaque_depth() ? raster.opaque_depth()->data() : nullptr;
+  const ProjectedPoint* HWY_RESTRICT points = raster.points().data();
+  const uint32_t* HWY_RESTRICT first_point = raster.segments().data();
+  const uint32_t* HWY_RESTRICT entries = raster.tile_segments().data();
+  const uint32_t begin = raster.tile_offsets()[tile], end = raster.tile_offsets()[tile + 1];
+
+  const size_t capacity = out.capacity();
+  const bool wide = out.wide();
+  size_t count = 0;
+
+  HWY_ALIGN int32_t row_lo[kTileSize + kSlack], row_hi[kTileSize + kSlack];
+  HWY_ALIGN int32_t cand_x[kMaxCandidates + kSlack], cand_y[kMaxCandidates + kSlack];
+
+  const VF half = hn::Set(df, 0.5f), zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const VI tile_x0 = hn::Set(di, tx0), tile_y0 = hn::Set(di, ty0);
+  const VI core_bit = hn::Set(di, int32_t(TileFragments::kCoreBit));
+  // Row spans, relative to p0 (row_span's lo and hi before the slabs cut them).
+  const float lo_x = float(tx0) + 0.5f, hi_x = float(tx1) - 0.5f;
+  constexpr uint32_t kPrefetchAhead = 4;
+
+  for (uint32_t entry = begin; entry < end; ++entry) {
+    if (entry + kPrefetchAhead < end) hwy::Prefetch(points + first_point[entries[entry + kPrefetchAhead]]);
+    const uint32_t seg = entries[entry];
+    const uint32_t first = first_point[seg];
+    const raster::StagedSegment s =
+        raster::stage_segment(points[first], points[first + 1], first, support, tx0, ty0, tx1, ty1);
+    const int rows = s.y_hi - s.y_lo;
+    if (rows <= 0) continue;  // seen end-on, or outside the tile's rows
+
+    // Row spans (raster::row_span), a vector of rows at a time.
+    const VF p0x = hn::Set(df, s.p0.x), p0y = hn::Set(df, s.p0.y);
+    const VF ux = hn::Set(df, s.ux), uy = hn::Set(df, s.uy), reach = hn::Set(df, s.reach);
+    const VF neg_support = hn::Set(df, -support), len_plus_support = hn::Set(df, s.len + support);
+    const bool across_slab = std::fabs(s.uy) > 1e-6f, along_slab = std::fabs(s.ux) > 1e-6f;
+    for (int r = 0; r < rows; r += N) {
+      const VF cy = hn::Sub(hn::Add(hn::ConvertTo(df, hn::Iota(di, s.y_lo + r)), half), p0y);
+      VF lo = hn::Set(df, lo_x - s.p0.x), hi = hn::Set(df, hi_x - s.p0.x);
+      auto empty = hn::Lt(zero, zero);
+      if (across_slab) {
+        const VF cy_ux = hn::Mul(cy, ux);
+        const VF a = hn::Div(hn::Sub(cy_ux, reach), uy), b = hn::Div(hn::Add(cy_ux, reach), uy);
+        lo = GlslMax(lo, GlslMin(a, b));
+        hi = GlslMin(hi, GlslMax(a, b));
+      } else {
+        empty = hn::Gt(hn::Abs(cy), reach);
+      }
+      if (along_slab) {
+        const VF cy_uy = hn::Mul(cy, uy);
+        const VF a = hn::Div(hn::Sub(neg_support, cy_uy), ux), b = hn::Div(hn::Sub(len_plus_support, cy_uy), ux);
+        lo = GlslMax(lo, GlslMin(a, b));
+        hi = GlslMin(hi, GlslMax(a, b));
+      }
+      empty = hn::Or(empty, hn::Gt(lo, hi));
+      const VI x_lo = ClipTo(df, hn::Ceil(hn::Sub(hn::Add(lo, p0x), half)), tx0, tx1);
+      const VI x_hi = ClipTo(df, hn::Add(hn::Floor(hn::Sub(hn::Add(hi, p0x), half)), one), tx0, tx1);
+      hn::StoreU(x_lo, di, row_lo + r);
+      hn::StoreU(hn::IfThenElse(hn::RebindMask(di, empty), x_lo, x_hi), di, row_hi + r);
+    }
+
+    // Every row's texels, in row order, packed into one list.
+    int n = 0;
+    for (int r = 0; r < rows; ++r) {
+      const int span = row_hi[r] - row_lo[r];
+      if (span <= 0) continue;
+      const VI x = hn::Iota(di, row_lo[r]), y = hn::Set(di, s.y_lo + r);
+      for (int k = 0; k < span; k += N) {
+        hn::StoreU(hn::Add(x, hn::Set(di, k)), di, cand_x + n + k);
+        hn::StoreU(y, di, cand_y + n + k);
+      }
+      n += span;
+    }
+    if (n == 0) continue;
+    // The last vector's lanes past n evaluate a real texel (the first), so no lane sees garbage.
+    hn::StoreU(hn::Set(di, cand_x[0]), di, cand_x + n);
+    hn::StoreU(hn::Set(di, cand_y[0]), di, cand_y + n);
+
+    // Each candidate's fragment (raster::fragment_at), then rasterize_segment's mesh test.
+    const VF len = hn::Set(df, s.len), inv_len = hn::Set(df, s.inv_len);
+    const VF support_v = hn::Set(df, support), len_minus_support = hn::Set(df, s.len - support);
+    const VF inv_sigma_v = hn::Set(df, inv_sigma);
+    const VF w0 = hn::Set(df, s.p0.width), dw = hn::Set(df, s.p1.width - s.p0.width);
+    const VF o0 = hn::Set(df, s.p0.opacity), dop = hn::Set(df, s.p1.opacity - s.p0.opacity);
+    const bool perspective = s.p0.inv_z != 1.0f || s.p1.inv_z != 1.0f;
+    const VF q0 = hn::Set(df, s.p0.inv_z), dq = hn::Set(df, s.p1.inv_z - s.p0.inv_z);
+    const VF z0 = hn::Set(df, perspective ? s.p0.depth * s.p0.inv_z : s.p0.depth);
+    const VF dz = hn::Set(df, perspective ? s.p1.depth * s.p1.inv_z - s.p0.depth * s.p0.inv_z : s.p1.depth - s.p0.depth);
+    for (int c = 0; c < n; c += N) {
+      const VI xi = hn::LoadU(di, cand_x + c), yi = hn::LoadU(di, cand_y + c);
+      const VF cx = hn::Sub(hn::Add(hn::ConvertTo(df, xi), half), p0x);
+      const VF cy = hn::Sub(hn::Add(hn::ConvertTo(df, yi), half), p0y);
+      const VF along = hn::Add(hn::Mul(cx, ux), hn::Mul(cy, uy));
+      const VF across = hn::Abs(hn::Sub(hn::Mul(cx, uy), hn::Mul(cy, ux)));
+      const auto outside =
+          hn::Or(hn::Or(hn::Lt(along, neg_support), hn::Gt(along, len_plus_support)), hn::Gt(across, reach));
+      auto keep = hn::AndNot(outside, hn::FirstN(df, size_t(n - c)));
+      if (hn::AllFalse(df, keep)) continue;
+      const VF t = GlslMin(GlslMax(hn::Mul(along, inv_len), zero), one);
+      const VF half_width = hn::Mul(half, hn::Add(w0, hn::Mul(t, dw)));
+      const VF opacity = hn::Add(o0, hn::Mul(t, dop));
+      const VF cover_across = hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(half_width, across), inv_sigma_v)),
+                                      GaussianCdf(df, cdf, hn::Mul(hn::Sub(hn::Neg(half_width), across), inv_sigma_v)));
+      // Near the ends the box along the segment is convolved too; elsewhere its factor is 1.
+      const auto near_end = hn::Not(hn::And(hn::Gt(along, support_v), hn::Lt(along, len_minus_support)));
+      VF cover_along = one;
+      if (!hn::AllFalse(df, hn::And(near_end, keep)))
+        cover_along = hn::IfThenElse(near_end,
+                                     hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(len, along), inv_sigma_v)),
+                                             GaussianCdf(df, cdf, hn::Mul(hn::Neg(along), inv_sigma_v))),
+                                     one);
+      const VF a = hn::Mul(hn::Mul(opacity, cover_across), cover_along);
+      keep = hn::AndNot(hn::Lt(a, hn::Set(df, raster::kMinFragmentOpacity)), keep);
+      const VF depth = perspective ? hn::Div(hn::Add(z0, hn::Mul(t, dz)), hn::Add(q0, hn::Mul(t, dq)))
+                                   : hn::Add(z0, hn::Mul(t, dz));
+      if (opaque) {  // hidden behind a mesh
+        const VF mesh = hn::GatherIndex(df, opaque, hn::Add(hn::Mul(yi, hn::Set(di, width)), xi));
+        keep = hn::AndNot(hn::Gt(depth, mesh), keep);
+      }
+      if (hn::AllFalse(df, keep)) continue;
+      const VF b = OpticalWeight(df, a);
+      const auto core = hn::And(hn::Le(across, GlslMax(half_width, half)),
+                                hn::And(hn::Ge(along, zero), hn::Lt(along, len)));
+      const VI texel = hn::Or(hn::Add(hn::ShiftLeft<4>(hn::Sub(yi, tile_y0)), hn::Sub(xi, tile_x0)),
+                              hn::IfThenElseZero(hn::RebindMask(di, core), core_bit));
+
+      const auto keep_i = hn::RebindMask(di, keep);
+      const size_t kept = hn::CountTrue(df, keep);
+      if (count + size_t(N) <= capacity) {  // room for whole vectors: compress straight into out
+        hn::CompressStore(depth, keep, df, out.depth + count);
+        hn::CompressStore(b, keep, df, out.b + count);
+        hn::StoreU(hn::DemoteTo(du16, hn::Compress(texel, keep_i)), du16, out.texel + count);
+        if (wide) {
+          hn::CompressStore(a, keep, df, out.a + count);
+          hn::CompressStore(t, keep, df, out.t + count);
+          hn::CompressStore(hn::Set(du, seg), hn::RebindMask(du, keep), du, out.segment + count);
+        }
+      } else {  // the buffer's last lanes: through a scratch vector, or overflow
+        if (count + kept > capacity) return false;
+        HWY_ALIGN float lane_f[2][kMaxLanes];
+        HWY_ALIGN uint16_t lane_texel[kMaxLanes];
+        hn::Store(hn::Compress(depth, keep), df, lane_f[0]);
+        hn::Store(hn::Compress(b, keep), df, lane_f[1]);
+        hn::StoreU(hn::DemoteTo(du16, hn::Compress(texel, keep_i)), du16, lane_texel);
+        std::memcpy(out.depth + count, lane_f[0], kept * sizeof(float));
+        std::memcpy(out.b + count, lane_f[1], kept * sizeof(float));
+        std::memcpy(out.texel + count, lane_texel, kept * sizeof(uint16_t));
+        if (wide) {
+          hn::Store(hn::Compress(a, keep), df, lane_f[0]);
+          hn::Store(hn::Compress(t, keep), df, lane_f[1]);
+          std::memcpy(out.a + count, lane_f[0], kept * sizeof(float));
+          std::memcpy(out.t + count, lane_f[1], kept * sizeof(float));
+          for (size_t k = 0; k < kept; ++k) out.segment[count + k] = seg;
+        }
+      }
+      count += kept;
+    }
+  }
+  out.count = count;
+  return true;
+}
+
+const char* CurrentTargetName() { return hwy::TargetName(HWY_TARGET); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace hs::cpu
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace hs::cpu {
+
+HWY_EXPORT(RasterizeTileInto);
+HWY_EXPORT(CurrentTargetName);
+
+bool rasterize_tile_into_simd(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
+  return HWY_DYNAMIC_DISPATCH(RasterizeTileInto)(raster, tile, out);
+}
+
+namespace {
+std::atomic<bool>& scalar_flag() {
+  static std::atomic<bool> flag{[] {
+    const char* v = std::getenv("HS_RASTER");
+    return v && std::strcmp(v, "scalar") == 0;
+  }()};
+  return flag;
+}
+}  // namespace
+
+void set_scalar_raster(bool scalar) { scalar_flag().store(scalar, std::memory_order_relaxed); }
+bool scalar_raster() { return scalar_flag().load(std::memory_order_relaxed); }
+
+std::vector<int64_t> simd_raster_targets() { return hwy::SupportedAndGeneratedTargets(); }
+
+void force_simd_raster_target(int64_t target) { hwy::SetSupportedTargetsForTest(target); }
+
+const char* simd_raster_target_name() { return HWY_DYNAMIC_DISPATCH(CurrentTargetName)(); }
+const char* simd_target_name(int64_t target) { return hwy::TargetName(target); }
+
+}  // namespace hs::cpu
+#endif  // HWY_ONCE

@@ -1,0 +1,301 @@
+// The SIMD tile rasterizer (cpu/tile_raster_simd.cpp) against the scalar reference
+// (rasterize_tile_into_scalar): the same fragments, bit for bit and in the same order, for every
+// Highway target compiled in that this CPU runs, narrow and wide, on random segments of every
+// shape and on the Sintel groom; and the same overflow answer when a tile does not fit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <glm/geometric.hpp>
+
+#include "cpu/segment_raster.h"
+#include "cpu/tile_fragments.h"
+#include "cpu/tile_raster_simd.h"
+#include "io/hair_files.h"
+#include "test_scenes.h"
+
+namespace {
+
+using hs::cpu::ProjectedPoint;
+using hs::cpu::SegmentRaster;
+using hs::cpu::TileFragments;
+
+constexpr uint64_t kMemory = uint64_t(1) << 30;
+
+// Runs the body once per Highway target, then leaves Highway's own choice in place again.
+template <class Body>
+void for_each_target(Body&& body) {
+  const std::vector<int64_t> targets = hs::cpu::simd_raster_targets();
+  ASSERT_FALSE(targets.empty());
+  for (int64_t target : targets) {
+    hs::cpu::force_simd_raster_target(target);
+    SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
+    ASSERT_STREQ(hs::cpu::simd_raster_target_name(), hs::cpu::simd_target_name(target));
+    body();
+  }
+  hs::cpu::force_simd_raster_target(0);
+}
+
+// Both producers on one tile: the same answer, and when it fits the same arrays, to the byte.
+// Returns the tile's fragment count (0 when it did not fit).
+size_t expect_same_tile(const SegmentRaster& raster, uint32_t tile, TileFragments& scalar, TileFragments& simd) {
+  const bool fits_scalar = hs::cpu::rasterize_tile_into_scalar(raster, tile, scalar);
+  const bool fits_simd = hs::cpu::rasterize_tile_into_simd(raster, tile, simd);
+  EXPECT_EQ(fits_scalar, fits_simd) << "tile " << tile;
+  if (!fits_scalar || !fits_simd) return 0;
+  EXPECT_EQ(scalar.count, simd.count) << "tile " << tile;
+  if (scalar.count != simd.count) return 0;
+  const size_t n = scalar.count;
+  const auto same = [&](const void* a, const void* b, size_t bytes, const char* what) {
+    if (n && std::memcmp(a, b, bytes) != 0) {
+      ADD_FAILURE() << "tile " << tile << ": " << what << " differs";
+      return false;
+    }
+    return true;
+  };
+  bool ok = same(scalar.texel, simd.texel, n * sizeof(uint16_t), "texel") &&
+            same(scalar.depth, simd.depth, n * sizeof(float), "depth") && same(scalar.b, simd.b, n * sizeof(float), "b");
+  if (scalar.wide())
+    ok = ok && same(scalar.a, simd.a, n * sizeof(float), "a") && same(scalar.t, simd.t, n * sizeof(float), "t") &&
+         same(scalar.segment, simd.segment, n * sizeof(uint32_t), "segment");
+  return ok ? n : 0;
+}
+
+// Every tile of the raster, both storage forms; returns the fragments of one pass.
+uint64_t expect_same_raster(const SegmentRaster& raster, size_t capacity) {
+  uint64_t fragments = 0;
+  for (bool wide : {false, true}) {
+    SCOPED_TRACE(wide ? "wide" : "narrow");
+    TileFragments scalar, simd;
+    scalar.reserve(capacity, wide);
+    simd.reserve(capacity, wide);
+    uint64_t total = 0;
+    for (uint32_t tile = 0; tile < raster.tile_count(); ++tile) {
+      total += expect_same_tile(raster, tile, scalar, simd);
+      if (::testing::Test::HasFailure()) return 0;
+    }
+    fragments = total;
+  }
+  return fragments;
+}
+
+// Random segments of every shape on a raster that is not a whole number of tiles.
+struct RandomScene {
+  std::vector<ProjectedPoint> points;
+  std::vector<uint32_t> first;
+  int width = 100, height = 70;
+};
+
+RandomScene random_scene(uint64_t seed, bool perspective) {
+  hs_test::Rng rng(seed);
+  RandomScene sc;
+  const auto add = [&](float x0, float y0, float x1, float y1, float w0, float w1) {
+    ProjectedPoint p0{}, p1{};
+    p0.x = x0, p0.y = y0, p1.x = x1, p1.y = y1;
+    p0.width = w0, p1.width = w1;
+    p0.depth = float(rng.uniform()), p1.depth = float(rng.uniform());
+    // Opacities from the faint (fragments under kMinFragmentOpacity) to nearly opaque (the
+    // logarithm's branch and its clamp).
+    const double o = rng.uniform();
+    p0.opacity = o < 0.1 ? 1e-5f : (o < 0.3 ? 1.0f : float(rng.uniform()));
+    p1.opacity = o < 0.1 ? 2e-5f : float(rng.uniform(0.5 * p0.opacity, 1.0));
+    p0.inv_z = p1.inv_z = 1.0f;
+    if (perspective && rng.uniform() < 0.8) p0.inv_z = float(rng.uniform(0.2, 3.0)), p1.inv_z = float(rng.uniform(0.2, 3.0));
+    sc.first.push_back(uint32_t(sc.points.size()));
+    sc.points.push_back(p0);
+    sc.points.push_back(p1);
+  };
+  const auto coord = [&](double range) { return float(rng.uniform(-8.0, range + 8.0)); };
+  for (int i = 0; i < 600; ++i) {
+    const float x = coord(sc.width), y = coord(sc.height);
+    const float w = float(rng.uniform(0.05, 1.5)), w1 = float(rng.uniform(0.05, 1.5));
+    switch (i % 10) {
+      case 0:  // tiny
+        add(x, y, x + float(rng.uniform(-1e-3, 1e-3)), y + float(rng.uniform(-1e-3, 1e-3)), w, w1);
+        break;
+      case 1:  // seen end-on: no length, or just above the 1e-12 threshold on len^2
+        add(x, y, x, y, w, w1);
+        add(x, y, x + 2e-6f, y, w, w1);
+        break;
+      case 2: {  // long diagonal across many tiles
+        const float a = float(rng.uniform(0.0, 6.283185307179586)), len = float(rng.uniform(20.0, 120.0));
+        add(x, y, x + len * std::cos(a), y + len * std::sin(a), w, w1);
+        break;
+      }
+      case 3:  // wide
+        add(x, y, x + float(rng.uniform(-6.0, 6.0)), y + float(rng.uniform(-6.0, 6.0)), float(rng.uniform(2.0, 20.0)),
+            float(rng.uniform(0.0, 20.0)));
+        break;
+      case 4: {  // ends on tile edges and texel centres
+        const float ex = 16.0f * float(int(rng.uniform(0.0, 7.0))) + float(int(rng.uniform(-1.0, 2.0))) * 0.5f;
+        const float ey = 16.0f * float(int(rng.uniform(0.0, 5.0))) + float(int(rng.uniform(-1.0, 2.0))) * 0.5f;
+        add(ex, ey, ex + float(rng.uniform(-10.0, 10.0)), ey + float(rng.uniform(-10.0, 10.0)), w, w1);
+        break;
+      }
+      case 5:  // exactly horizontal or vertical: row_span's slab branches
+        if (rng.uniform() < 0.5)
+          add(x, y, x + float(rng.uniform(-15.0, 15.0)), y, w, w1);
+        else
+          add(x, y, x, y + float(rng.uniform(-15.0, 15.0)), w, w1);
+        break;
+      case 6:  // nearly axis-aligned: directions around the 1e-6 threshold
+        add(x, y, x + 10.0f, y + float(rng.uniform(-1e-4, 1e-4)), w, w1);
+        break;
+      default:  // short, any direction
+        add(x, y, x + float(rng.uniform(-5.0, 5.0)), y + float(rng.uniform(-5.0, 5.0)), w, w1);
+        break;
+    }
+  }
+  // A strand: consecutive segments sharing points.
+  const uint32_t base = uint32_t(sc.points.size());
+  for (int k = 0; k < 40; ++k) {
+    ProjectedPoint p{};
+    p.x = 10.0f + 2.0f * float(k), p.y = 35.0f + 10.0f * std::sin(0.3f * float(k));
+    p.width = 0.4f, p.opacity = 0.7f, p.depth = 0.5f + 0.01f * float(k), p.inv_z = perspective ? 1.0f + 0.02f * float(k) : 1.0f;
+    sc.points.push_back(p);
+    if (k) sc.first.push_back(base + uint32_t(k) - 1);
+  }
+  return sc;
+}
+
+TEST(TileRasterSimd, RandomSegmentsMatchScalar) {
+  for (bool perspective : {false, true})
+    for (float kernel_width : {0.4f, 1.0f, 2.5f}) {
+      SCOPED_TRACE(std::string(perspective ? "perspective" : "orthographic") + ", kernel width " +
+                   std::to_string(kernel_width));
+      RandomScene sc = random_scene(perspective ? 7 : 3, perspective);
+      const SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, kernel_width, kMemory);
+      for_each_target([&] {
+        const uint64_t fragments = expect_same_raster(raster, 1 << 17);
+        EXPECT_GT(fragments, 10000u);
+      });
+      if (HasFailure()) return;
+    }
+}
+
+// Meshes hide hair: fragments behind the opaque depth are dropped the same way.
+TEST(TileRasterSimd, OpaqueDepthMatchesScalar) {
+  for (bool perspective : {false, true}) {
+    RandomScene sc = random_scene(11, perspective);
+    SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, 1.0f, kMemory);
+    hs_test::Rng rng(5);
+    std::vector<float> opaque(size_t(sc.width) * size_t(sc.height));
+    for (float& d : opaque) d = rng.uniform() < 0.2 ? 2.0f : float(rng.uniform());
+    raster.set_opaque_depth(&opaque);
+    TileFragments all;
+    all.reserve(1 << 17, false);
+    uint64_t kept = 0, total = 0;
+    for (uint32_t t = 0; t < raster.tile_count(); ++t) {
+      ASSERT_TRUE(hs::cpu::rasterize_tile_into_scalar(raster, t, all));
+      kept += all.count;
+    }
+    raster.set_opaque_depth(nullptr);
+    for (uint32_t t = 0; t < raster.tile_count(); ++t) {
+      ASSERT_TRUE(hs::cpu::rasterize_tile_into_scalar(raster, t, all));
+      total += all.count;
+    }
+    ASSERT_LT(kept, total * 9 / 10) << "the mesh hides too little to test anything";
+    ASSERT_GT(kept, total / 10);
+    raster.set_opaque_depth(&opaque);
+    for_each_target([&] { expect_same_raster(raster, 1 << 17); });
+  }
+}
+
+// A tile with more fragments than the buffer holds: both say so; with exactly enough, both fit.
+// Capacities near the count exercise the SIMD form's last-lanes path.
+TEST(TileRasterSimd, OverflowMatchesScalar) {
+  RandomScene sc = random_scene(3, false);
+  const SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, 1.0f, kMemory);
+  for_each_target([&] {
+    for (bool wide : {false, true}) {
+      TileFragments big;
+      big.reserve(1 << 17, wide);
+      int tested = 0;
+      for (uint32_t tile = 0; tile < raster.tile_count(); ++tile) {
+        ASSERT_TRUE(hs::cpu::rasterize_tile_into_scalar(raster, tile, big));
+        const size_t n = big.count;
+        if (n < 40) continue;
+        ++tested;
+        for (size_t capacity : {size_t(1), n / 2, n - 17, n - 1, n, n + 1, n + 5, n + 16}) {
+          SCOPED_TRACE("tile " + std::to_string(tile) + " of " + std::to_string(n) + " fragments, capacity " +
+                       std::to_string(capacity));
+          TileFragments scalar, simd;
+          scalar.reserve(capacity, wide);
+          simd.reserve(capacity, wide);
+          const bool fits = capacity >= n;
+          EXPECT_EQ(hs::cpu::rasterize_tile_into_scalar(raster, tile, scalar), fits);
+          EXPECT_EQ(hs::cpu::rasterize_tile_into_simd(raster, tile, simd), fits);
+          if (fits) expect_same_tile(raster, tile, scalar, simd);
+        }
+        if (HasFailure()) return;
+      }
+      EXPECT_GT(tested, 5);
+    }
+  });
+}
+
+// rasterize_tile_into runs the SIMD form unless told otherwise; both give the reference result.
+TEST(TileRasterSimd, DispatchAndScalarSwitch) {
+  RandomScene sc = random_scene(3, false);
+  const SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, 1.0f, kMemory);
+  TileFragments ref, got;
+  ref.reserve(1 << 17, true);
+  got.reserve(1 << 17, true);
+  const bool was_scalar = hs::cpu::scalar_raster();
+  for (bool scalar : {false, true}) {
+    hs::cpu::set_scalar_raster(scalar);
+    EXPECT_EQ(hs::cpu::scalar_raster(), scalar);
+    for (uint32_t tile = 0; tile < raster.tile_count(); ++tile) {
+      ASSERT_TRUE(hs::cpu::rasterize_tile_into_scalar(raster, tile, ref));
+      ASSERT_TRUE(hs::cpu::rasterize_tile_into(raster, tile, got));
+      ASSERT_EQ(ref.count, got.count);
+      ASSERT_EQ(std::memcmp(ref.depth, got.depth, ref.count * sizeof(float)), 0);
+    }
+  }
+  hs::cpu::set_scalar_raster(was_scalar);
+  std::printf("[ simd     ] rasterize_tile_into runs %s\n", hs::cpu::simd_raster_target_name());
+}
+
+std::filesystem::path sintel_path() {
+  const char* override_dir = std::getenv("HS_SHARED_DATA");
+  const std::filesystem::path dir = override_dir && *override_dir ? override_dir : HS_SHARED_DATA_DIR;
+  return dir / "sintel" / "sintel_hair.tfx";
+}
+
+// The real groom at 1024^2, every tile, under a sun and under a point light (perspective depth).
+TEST(TileRasterSimd, SintelMatchesScalar) {
+  const std::filesystem::path path = sintel_path();
+  if (!std::filesystem::exists(path))
+    GTEST_SKIP() << "Sintel data not found at " << path << " (set HS_SHARED_DATA to the shared data folder)";
+  hs::io::HairLoadOptions options;
+  options.up = hs::io::UpAxis::Y;
+  const hs::Strands hair = hs::io::load_tfx(path.string(), options);
+  hs::Settings st;
+  st.shadow_resolution = 1024;
+  glm::vec3 lo = hair.points[0], hi = hair.points[0];
+  for (const glm::vec3& p : hair.points) lo = glm::min(lo, p), hi = glm::max(hi, p);
+  const glm::vec3 centre = 0.5f * (lo + hi);
+  const hs::Light lights[] = {hs_test::sun(glm::normalize(glm::vec3(0.4f, 0.3f, -1.0f))),
+                              hs_test::point_light(centre + 1.5f * (hi - lo) * glm::vec3(-0.6f, -0.7f, 1.0f))};
+  for (const hs::Light& light : lights) {
+    SCOPED_TRACE(light.type == hs::LightType::Sun ? "sun" : "point light");
+    const hs::LightView view = hs::LightView::fit(light, hair.points, st.shadow_resolution);
+    const SegmentRaster raster({&hair}, view, st, kMemory);
+    for_each_target([&] {
+      const uint64_t fragments = expect_same_raster(raster, 1 << 20);
+      std::printf("[ simd     ] %s, %s: %llu fragments identical\n",
+                  light.type == hs::LightType::Sun ? "sun" : "point light", hs::cpu::simd_raster_target_name(),
+                  (unsigned long long)fragments);
+      EXPECT_GT(fragments, 5000000u);
+    });
+    if (HasFailure()) return;
+  }
+}
+
+}  // namespace
