@@ -100,6 +100,53 @@ HWY_INLINE VF OpticalWeight(DF df, VF a) {
   return hn::IfThenElse(hn::Lt(a, hn::Set(df, 0.1f)), taylor, logarithm);
 }
 
+// Highway 1.0.3's AVX2 Compress copies its 1 KiB table of lane indices onto the stack at every call
+// (a constexpr array that is not static), which took a fifth of the time with 3 to 6 compressions
+// per vector. Here the table is static and each vector's permutation is computed once and applied
+// to every array. Entry m: the indices of the set bits of m, 4 bits each, lowest lane first.
+struct PackedCompressIndices {
+  uint32_t packed[256];
+  constexpr PackedCompressIndices() : packed() {
+    for (int m = 0; m < 256; ++m)
+      for (int lane = 0, k = 0; lane < 8; ++lane)
+        if ((m >> lane) & 1) packed[m] |= uint32_t(lane) << (4 * k++);
+  }
+};
+static constexpr PackedCompressIndices kPackedCompress{};
+
+// Moves the kept lanes of float vectors (and, bit-cast, int32 ones) to the front, in order.
+template <class DF>
+class LaneCompressor {
+ public:
+  // Targets where Highway's own Compress is a native instruction or needs no table: AVX-512,
+  // 4 lanes and 1 lane; the packed table covers 8.
+  static constexpr bool kTable = HWY_TARGET == HWY_AVX2;
+  LaneCompressor(DF df, hn::Mask<DF> keep) : keep_(keep) {
+    if constexpr (kTable) {
+      const hn::RebindToUnsigned<DF> du;
+      uint8_t bits[8] = {};
+      hn::StoreMaskBits(df, keep, bits);
+      const auto packed = hn::Set(du, kPackedCompress.packed[bits[0]]);
+      const auto lane = hn::And(hn::Shr(packed, hn::ShiftLeft<2>(hn::Iota(du, 0))), hn::Set(du, 7u));
+      indices_ = hn::IndicesFromVec(df, lane);
+    }
+  }
+  hn::Vec<DF> operator()(hn::Vec<DF> v) const {
+    if constexpr (kTable) return hn::TableLookupLanes(v, indices_);
+    else return hn::Compress(v, keep_);
+  }
+  template <class V>
+  V bits(V v) const {
+    const DF df;
+    return hn::BitCast(hn::DFromV<V>(), (*this)(hn::BitCast(df, v)));
+  }
+
+ private:
+  using Indices = decltype(hn::IndicesFromVec(DF(), hn::Zero(hn::RebindToUnsigned<DF>())));
+  hn::Mask<DF> keep_;
+  Indices indices_{};
+};
+
 // Candidates of one segment in one tile: at most 16 rows of 16 texels, plus a vector of slack for
 // the last (partial) vector's stores and loads.
 constexpr int kMaxCandidates = kTileSize * kTileSize;
@@ -247,30 +294,32 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
       const VI texel = hn::Or(hn::Add(hn::ShiftLeft<4>(hn::Sub(yi, tile_y0)), hn::Sub(xi, tile_x0)),
                               hn::IfThenElseZero(hn::RebindMask(di, core), core_bit));
 
-      const auto keep_i = hn::RebindMask(di, keep);
       const size_t kept = hn::CountTrue(df, keep);
-      if (count + size_t(N) <= capacity) {  // room for whole vectors: compress straight into out
-        hn::CompressStore(depth, keep, df, out.depth + count);
-        hn::CompressStore(b, keep, df, out.b + count);
-        hn::StoreU(hn::DemoteTo(du16, hn::Compress(texel, keep_i)), du16, out.texel + count);
+      const LaneCompressor<decltype(df)> compress(df, keep);
+      const VF depth_kept = compress(depth), b_kept = compress(b);
+      const auto texel_kept = hn::DemoteTo(du16, compress.bits(texel));
+      if (count + size_t(N) <= capacity) {  // room for whole vectors: straight into out
+        hn::StoreU(depth_kept, df, out.depth + count);
+        hn::StoreU(b_kept, df, out.b + count);
+        hn::StoreU(texel_kept, du16, out.texel + count);
         if (wide) {
-          hn::CompressStore(a, keep, df, out.a + count);
-          hn::CompressStore(t, keep, df, out.t + count);
-          hn::CompressStore(hn::Set(du, seg), hn::RebindMask(du, keep), du, out.segment + count);
+          hn::StoreU(compress(a), df, out.a + count);
+          hn::StoreU(compress(t), df, out.t + count);
+          hn::StoreU(hn::Set(du, seg), du, out.segment + count);
         }
       } else {  // the buffer's last lanes: through a scratch vector, or overflow
         if (count + kept > capacity) return false;
         HWY_ALIGN float lane_f[2][kMaxLanes];
         HWY_ALIGN uint16_t lane_texel[kMaxLanes];
-        hn::Store(hn::Compress(depth, keep), df, lane_f[0]);
-        hn::Store(hn::Compress(b, keep), df, lane_f[1]);
-        hn::StoreU(hn::DemoteTo(du16, hn::Compress(texel, keep_i)), du16, lane_texel);
+        hn::Store(depth_kept, df, lane_f[0]);
+        hn::Store(b_kept, df, lane_f[1]);
+        hn::StoreU(texel_kept, du16, lane_texel);
         std::memcpy(out.depth + count, lane_f[0], kept * sizeof(float));
         std::memcpy(out.b + count, lane_f[1], kept * sizeof(float));
         std::memcpy(out.texel + count, lane_texel, kept * sizeof(uint16_t));
         if (wide) {
-          hn::Store(hn::Compress(a, keep), df, lane_f[0]);
-          hn::Store(hn::Compress(t, keep), df, lane_f[1]);
+          hn::Store(compress(a), df, lane_f[0]);
+          hn::Store(compress(t), df, lane_f[1]);
           std::memcpy(out.a + count, lane_f[0], kept * sizeof(float));
           std::memcpy(out.t + count, lane_f[1], kept * sizeof(float));
           for (size_t k = 0; k < kept; ++k) out.segment[count + k] = seg;
