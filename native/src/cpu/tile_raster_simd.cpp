@@ -186,6 +186,8 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
   const VF half = hn::Set(df, 0.5f), zero = hn::Zero(df), one = hn::Set(df, 1.0f);
   const VI tile_x0 = hn::Set(di, tx0), tile_y0 = hn::Set(di, ty0);
   const VI core_bit = hn::Set(di, int32_t(TileFragments::kCoreBit));
+  // Iota of a constant is a constant; Iota(di, variable) goes through memory (a stall on AVX-512).
+  const VI lane_index = hn::Iota(di, 0);
   // Row spans, relative to p0 (row_span's lo and hi before the slabs cut them).
   const float lo_x = float(tx0) + 0.5f, hi_x = float(tx1) - 0.5f;
   constexpr uint32_t kPrefetchAhead = 4;
@@ -205,7 +207,7 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
     const VF neg_support = hn::Set(df, -support), len_plus_support = hn::Set(df, s.len + support);
     const bool across_slab = std::fabs(s.uy) > 1e-6f, along_slab = std::fabs(s.ux) > 1e-6f;
     for (int r = 0; r < rows; r += N) {
-      const VF cy = hn::Sub(hn::Add(hn::ConvertTo(df, hn::Iota(di, s.y_lo + r)), half), p0y);
+      const VF cy = hn::Sub(hn::Add(hn::ConvertTo(df, hn::Add(lane_index, hn::Set(di, s.y_lo + r))), half), p0y);
       VF lo = hn::Set(df, lo_x - s.p0.x), hi = hn::Set(df, hi_x - s.p0.x);
       auto empty = hn::Lt(zero, zero);
       if (across_slab) {
@@ -234,7 +236,7 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
     for (int r = 0; r < rows; ++r) {
       const int span = row_hi[r] - row_lo[r];
       if (span <= 0) continue;
-      const VI x = hn::Iota(di, row_lo[r]), y = hn::Set(di, s.y_lo + r);
+      const VI x = hn::Add(lane_index, hn::Set(di, row_lo[r])), y = hn::Set(di, s.y_lo + r);
       for (int k = 0; k < span; k += N) {
         hn::StoreU(hn::Add(x, hn::Set(di, k)), di, cand_x + n + k);
         hn::StoreU(y, di, cand_y + n + k);
