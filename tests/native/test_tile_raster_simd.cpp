@@ -28,24 +28,11 @@ using hs::cpu::TileFragments;
 
 constexpr uint64_t kMemory = uint64_t(1) << 30;
 
-// Runs the body once per Highway target, then leaves Highway's own choice in place again.
-template <class Body>
-void for_each_target(Body&& body) {
-  const std::vector<int64_t> targets = hs::cpu::simd_raster_targets();
-  ASSERT_FALSE(targets.empty());
-  for (int64_t target : targets) {
-    hs::cpu::force_simd_raster_target(target);
-    SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
-    ASSERT_STREQ(hs::cpu::simd_raster_target_name(), hs::cpu::simd_target_name(target));
-    body();
-  }
-  hs::cpu::force_simd_raster_target(0);
-}
-
-// Both producers on one tile: the same answer, and when it fits the same arrays, to the byte.
-// Returns the tile's fragment count (0 when it did not fit).
-size_t expect_same_tile(const SegmentRaster& raster, uint32_t tile, TileFragments& scalar, TileFragments& simd) {
-  const bool fits_scalar = hs::cpu::rasterize_tile_into_scalar(raster, tile, scalar);
+// The SIMD form on one tile against the reference's result for it (`scalar`, which returned
+// `fits_scalar`): the same answer, and when it fits the same arrays, to the byte. Returns the
+// tile's fragment count (0 when it did not fit or differed).
+size_t expect_same_tile(const SegmentRaster& raster, uint32_t tile, const TileFragments& scalar, bool fits_scalar,
+                        TileFragments& simd) {
   const bool fits_simd = hs::cpu::rasterize_tile_into_simd(raster, tile, simd);
   EXPECT_EQ(fits_scalar, fits_simd) << "tile " << tile;
   if (!fits_scalar || !fits_simd) return 0;
@@ -67,20 +54,37 @@ size_t expect_same_tile(const SegmentRaster& raster, uint32_t tile, TileFragment
   return ok ? n : 0;
 }
 
-// Every tile of the raster, both storage forms; returns the fragments of one pass.
-uint64_t expect_same_raster(const SegmentRaster& raster, size_t capacity) {
+// Every tile of the raster, both storage forms: the reference once per tile against every Highway
+// target this CPU runs. Returns the fragments of one pass.
+uint64_t expect_same_raster(const SegmentRaster& raster, size_t capacity, const std::string& what) {
+  const std::vector<int64_t> targets = hs::cpu::simd_raster_targets();
+  EXPECT_FALSE(targets.empty());
   uint64_t fragments = 0;
   for (bool wide : {false, true}) {
     SCOPED_TRACE(wide ? "wide" : "narrow");
     TileFragments scalar, simd;
     scalar.reserve(capacity, wide);
     simd.reserve(capacity, wide);
-    uint64_t total = 0;
-    for (uint32_t tile = 0; tile < raster.tile_count(); ++tile) {
-      total += expect_same_tile(raster, tile, scalar, simd);
-      if (::testing::Test::HasFailure()) return 0;
+    std::vector<uint64_t> total(targets.size());
+    for (uint32_t tile = 0; tile < raster.tile_count() && !::testing::Test::HasFailure(); ++tile) {
+      const bool fits = hs::cpu::rasterize_tile_into_scalar(raster, tile, scalar);
+      for (size_t k = 0; k < targets.size(); ++k) {
+        hs::cpu::force_simd_raster_target(targets[k]);
+        SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(targets[k]));
+        EXPECT_STREQ(hs::cpu::simd_raster_target_name(), hs::cpu::simd_target_name(targets[k]));
+        total[k] += expect_same_tile(raster, tile, scalar, fits, simd);
+      }
     }
-    fragments = total;
+    hs::cpu::force_simd_raster_target(0);
+    if (::testing::Test::HasFailure()) return 0;
+    std::string names;
+    for (size_t k = 0; k < targets.size(); ++k) {
+      names += std::string(" ") + hs::cpu::simd_target_name(targets[k]);
+      EXPECT_EQ(total[k], total[0]);
+    }
+    std::printf("[ simd     ] %s, %s: %llu fragments identical on%s\n", what.c_str(), wide ? "wide" : "narrow",
+                (unsigned long long)total[0], names.c_str());
+    fragments = total[0];
   }
   return fragments;
 }
@@ -112,7 +116,7 @@ RandomScene random_scene(uint64_t seed, bool perspective) {
     sc.points.push_back(p1);
   };
   const auto coord = [&](double range) { return float(rng.uniform(-8.0, range + 8.0)); };
-  for (int i = 0; i < 600; ++i) {
+  for (int i = 0; i < 2000; ++i) {
     const float x = coord(sc.width), y = coord(sc.height);
     const float w = float(rng.uniform(0.05, 1.5)), w1 = float(rng.uniform(0.05, 1.5));
     switch (i % 10) {
@@ -171,10 +175,7 @@ TEST(TileRasterSimd, RandomSegmentsMatchScalar) {
                    std::to_string(kernel_width));
       RandomScene sc = random_scene(perspective ? 7 : 3, perspective);
       const SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, kernel_width, kMemory);
-      for_each_target([&] {
-        const uint64_t fragments = expect_same_raster(raster, 1 << 17);
-        EXPECT_GT(fragments, 10000u);
-      });
+      EXPECT_GT(expect_same_raster(raster, 1 << 17, "random"), 10000u);
       if (HasFailure()) return;
     }
 }
@@ -203,7 +204,7 @@ TEST(TileRasterSimd, OpaqueDepthMatchesScalar) {
     ASSERT_LT(kept, total * 9 / 10) << "the mesh hides too little to test anything";
     ASSERT_GT(kept, total / 10);
     raster.set_opaque_depth(&opaque);
-    for_each_target([&] { expect_same_raster(raster, 1 << 17); });
+    expect_same_raster(raster, 1 << 17, perspective ? "opaque depth, perspective" : "opaque depth");
   }
 }
 
@@ -212,12 +213,14 @@ TEST(TileRasterSimd, OpaqueDepthMatchesScalar) {
 TEST(TileRasterSimd, OverflowMatchesScalar) {
   RandomScene sc = random_scene(3, false);
   const SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, 1.0f, kMemory);
-  for_each_target([&] {
+  for (int64_t target : hs::cpu::simd_raster_targets()) {
+    hs::cpu::force_simd_raster_target(target);
+    SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
     for (bool wide : {false, true}) {
       TileFragments big;
       big.reserve(1 << 17, wide);
       int tested = 0;
-      for (uint32_t tile = 0; tile < raster.tile_count(); ++tile) {
+      for (uint32_t tile = 0; tile < raster.tile_count() && !HasFailure(); ++tile) {
         ASSERT_TRUE(hs::cpu::rasterize_tile_into_scalar(raster, tile, big));
         const size_t n = big.count;
         if (n < 40) continue;
@@ -228,16 +231,15 @@ TEST(TileRasterSimd, OverflowMatchesScalar) {
           TileFragments scalar, simd;
           scalar.reserve(capacity, wide);
           simd.reserve(capacity, wide);
-          const bool fits = capacity >= n;
-          EXPECT_EQ(hs::cpu::rasterize_tile_into_scalar(raster, tile, scalar), fits);
-          EXPECT_EQ(hs::cpu::rasterize_tile_into_simd(raster, tile, simd), fits);
-          if (fits) expect_same_tile(raster, tile, scalar, simd);
+          const bool fits = hs::cpu::rasterize_tile_into_scalar(raster, tile, scalar);
+          EXPECT_EQ(fits, capacity >= n);
+          expect_same_tile(raster, tile, scalar, fits, simd);
         }
-        if (HasFailure()) return;
       }
       EXPECT_GT(tested, 5);
     }
-  });
+  }
+  hs::cpu::force_simd_raster_target(0);
 }
 
 // rasterize_tile_into runs the SIMD form unless told otherwise; both give the reference result.
@@ -287,13 +289,9 @@ TEST(TileRasterSimd, SintelMatchesScalar) {
     SCOPED_TRACE(light.type == hs::LightType::Sun ? "sun" : "point light");
     const hs::LightView view = hs::LightView::fit(light, hair.points, st.shadow_resolution);
     const SegmentRaster raster({&hair}, view, st, kMemory);
-    for_each_target([&] {
-      const uint64_t fragments = expect_same_raster(raster, 1 << 20);
-      std::printf("[ simd     ] %s, %s: %llu fragments identical\n",
-                  light.type == hs::LightType::Sun ? "sun" : "point light", hs::cpu::simd_raster_target_name(),
-                  (unsigned long long)fragments);
-      EXPECT_GT(fragments, 5000000u);
-    });
+    EXPECT_GT(expect_same_raster(raster, 1 << 20, light.type == hs::LightType::Sun ? "Sintel 1024^2, sun"
+                                                                                  : "Sintel 1024^2, point light"),
+              5000000u);
     if (HasFailure()) return;
   }
 }
