@@ -13,6 +13,31 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
+
+#ifndef HS_TILE_RASTER_SIMD_ONCE
+#define HS_TILE_RASTER_SIMD_ONCE
+namespace hs::cpu {
+namespace {
+// texel::gaussian_cdf's table as (value, slope) pairs, slope = t[i + 1] - t[i] rounded as
+// gaussian_cdf rounds it: one 8-byte gather per lane and lookup instead of two 4-byte ones.
+struct CdfPairs {
+  alignas(64) float pair[2 * (texel::kCdfTableSize - 1)];
+  explicit CdfPairs(const float* table) {
+    for (int i = 0; i + 1 < texel::kCdfTableSize; ++i) pair[2 * i] = table[i], pair[2 * i + 1] = table[i + 1] - table[i];
+  }
+};
+// The pairs of `table`: the library's own table is paired once per process; another (none today)
+// is paired into `local`.
+const float* cdf_pairs(const float* table, std::unique_ptr<CdfPairs>& local) {
+  static const CdfPairs library(texel::gaussian_cdf_table().value);
+  if (table == texel::gaussian_cdf_table().value) return library.pair;
+  local = std::make_unique<CdfPairs>(table);
+  return local->pair;
+}
+}  // namespace
+}  // namespace hs::cpu
+#endif
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "cpu/tile_raster_simd.cpp"
@@ -46,9 +71,10 @@ HWY_INLINE hn::Vec<hn::RebindToSigned<DF>> ClipTo(DF df, VF v, int lo, int hi) {
   return hn::ConvertTo(hn::RebindToSigned<DF>(), GlslMin(GlslMax(v, hn::Set(df, float(lo))), hn::Set(df, float(hi))));
 }
 
-// texel::gaussian_cdf: table lookup with linear interpolation, the two entries gathered.
+// texel::gaussian_cdf: table lookup with linear interpolation, each lane's (value, slope) pair
+// gathered as one 8-byte entry.
 template <class DF, class VF = hn::Vec<DF>>
-HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT table, VF x) {
+HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x) {
   const hn::RebindToSigned<DF> di;
   constexpr int kLast = texel::kCdfTableSize - 1;
   const VF u = hn::Mul(hn::Add(x, hn::Set(df, texel::kCdfRange)), hn::Set(df, float(kLast) / (2.0f * texel::kCdfRange)));
@@ -56,9 +82,19 @@ HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT table, VF x) {
   // inside the table.
   const auto i = hn::Min(hn::Max(hn::ConvertTo(di, u), hn::Zero(di)), hn::Set(di, kLast - 1));
   const VF f = hn::Sub(u, hn::ConvertTo(df, i));
-  const VF t0 = hn::GatherIndex(df, table, i);
-  const VF t1 = hn::GatherIndex(df, table + 1, i);
-  const VF v = hn::Add(t0, hn::Mul(f, hn::Sub(t1, t0)));
+#if HWY_TARGET == HWY_SCALAR
+  const int32_t k = hn::GetLane(i);
+  const VF value = hn::Set(df, pairs[2 * k]), slope = hn::Set(df, pairs[2 * k + 1]);
+#else
+  const hn::Repartition<uint64_t, DF> d64;
+  const hn::Repartition<int64_t, DF> di64;
+  const hn::Half<decltype(di)> di_half;
+  const uint64_t* HWY_RESTRICT entries = reinterpret_cast<const uint64_t*>(pairs);
+  const VF lo = hn::BitCast(df, hn::GatherIndex(d64, entries, hn::PromoteTo(di64, hn::LowerHalf(di_half, i))));
+  const VF hi = hn::BitCast(df, hn::GatherIndex(d64, entries, hn::PromoteTo(di64, hn::UpperHalf(di_half, i))));
+  const VF value = hn::ConcatEven(df, hi, lo), slope = hn::ConcatOdd(df, hi, lo);
+#endif
+  const VF v = hn::Add(value, hn::Mul(f, slope));
   return hn::IfThenZeroElse(hn::Le(u, hn::Zero(df)),
                             hn::IfThenElse(hn::Ge(u, hn::Set(df, float(kLast))), hn::Set(df, 1.0f), v));
 }
@@ -169,7 +205,8 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
   const int ty1 = std::min(ty0 + kTileSize, raster.height());
   const float support = raster.support();
   const float inv_sigma = 1.0f / raster.sigma();
-  const float* HWY_RESTRICT cdf = raster.cdf_table();
+  std::unique_ptr<CdfPairs> local_pairs;
+  const float* HWY_RESTRICT cdf = cdf_pairs(raster.cdf_table(), local_pairs);
   const float* HWY_RESTRICT opaque = raster.opaque_depth() ? raster.opaque_depth()->data() : nullptr;
   const ProjectedPoint* HWY_RESTRICT points = raster.points().data();
   const uint32_t* HWY_RESTRICT first_point = raster.segments().data();
