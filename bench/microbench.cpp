@@ -117,7 +117,7 @@ BENCHMARK(OpticalWeight)->Arg(0)->Arg(1);
 // Rasterizing every tile of Sintel at 1024^2 once into a tile buffer (issue 12's form): the scalar
 // reference against the SIMD rasterizer on each Highway target this CPU runs. One thread, so
 // "s/fragment" is core time per fragment. Compare in one run, interleaved:
-//   build/hs_microbench --benchmark_filter=SintelTileRaster --benchmark_repetitions=5 \
+//   build/hs_microbench --benchmark_filter=SintelTileRaster --benchmark_repetitions=5
 //     --benchmark_enable_random_interleaving=true
 const hs::cpu::SegmentRaster* sintel_raster() {
   static const std::unique_ptr<hs::cpu::SegmentRaster> raster = []() -> std::unique_ptr<hs::cpu::SegmentRaster> {

@@ -41,7 +41,7 @@ const float* cdf_pairs(const float* table, std::unique_ptr<CdfPairs>& local) {
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "cpu/tile_raster_simd.cpp"
-// SSSE3 adds nothing here over EMU128 that SSE4 (rounding, blends, packs) does not do better.
+// One target fewer to compile: CPUs with SSSE3 but not SSE4.1 (before 2008) run the portable one.
 #ifndef HWY_DISABLED_TARGETS
 #define HWY_DISABLED_TARGETS HWY_SSSE3
 #endif
