@@ -127,6 +127,8 @@ const hs::cpu::SegmentRaster* sintel_raster() {
     if (!std::filesystem::exists(path)) return nullptr;
     hs::io::HairLoadOptions options;
     options.up = hs::io::UpAxis::Y;
+    options.default_radius = 1e-4f;  // as `hairshadow bench` loads it (its --radius, --opacity)
+    options.default_opacity = 0.5f;
     static const hs::Strands hair = hs::io::load_tfx(path.string(), options);
     hs::Settings st;
     st.shadow_resolution = 1024;

@@ -277,6 +277,8 @@ TEST(TileRasterSimd, SintelMatchesScalar) {
     GTEST_SKIP() << "Sintel data not found at " << path << " (set HS_SHARED_DATA to the shared data folder)";
   hs::io::HairLoadOptions options;
   options.up = hs::io::UpAxis::Y;
+  options.default_radius = 1e-4f;  // as `hairshadow bench` loads it (its --radius, --opacity)
+  options.default_opacity = 0.5f;
   const hs::Strands hair = hs::io::load_tfx(path.string(), options);
   hs::Settings st;
   st.shadow_resolution = 1024;
