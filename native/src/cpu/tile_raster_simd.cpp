@@ -391,7 +391,11 @@ namespace {
 std::atomic<bool>& scalar_flag() {
   static std::atomic<bool> flag{[] {
     const char* v = std::getenv("HS_RASTER");
-    return v && std::strcmp(v, "scalar") == 0;
+    if (v && std::strcmp(v, "scalar") == 0) return true;
+    // Highway's portable target, one lane computing both branches of everything, is slower than
+    // the reference (46 against 28 core-ns per fragment on Sintel): CPUs without SSE4 run that.
+    const int64_t best = hwy::SupportedTargets() & HWY_TARGETS & -(hwy::SupportedTargets() & HWY_TARGETS);
+    return best == HWY_SCALAR || best == HWY_EMU128;
   }()};
   return flag;
 }

@@ -15,7 +15,8 @@ namespace hs::cpu {
 bool rasterize_tile_into_simd(const SegmentRaster& raster, uint32_t tile, TileFragments& out);
 
 // rasterize_tile_into runs the SIMD form unless told to run the scalar reference, here or by
-// HS_RASTER=scalar in the environment (read once, at the first call). For tests and benchmarks.
+// HS_RASTER=scalar in the environment (read once, at the first call), or unless the CPU has only
+// Highway's portable target, which is slower than the reference. For tests and benchmarks.
 void set_scalar_raster(bool scalar);
 bool scalar_raster();
 
