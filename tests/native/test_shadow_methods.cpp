@@ -18,6 +18,7 @@
 #include "core/strands.h"
 #include "cpu/cpu_backend.h"
 #include "cpu/segment_raster.h"
+#include "cpu/tile_program.h"
 #include "shadow/method.h"
 #include "shadow/texel_math.h"
 #include "shadow/visibility_map.h"
@@ -746,6 +747,40 @@ TEST(ShadowMethods, ThreadCountIndependence) {
     }
     if (m == Method::Exact) {
       EXPECT_GT(maps[0].exact_depth.size(), 10000u);
+    }
+  }
+}
+
+// Every pass sweeps each tile's fragments, rasterized once into a per-thread buffer; a tile too
+// dense for the buffer re-rasterizes for each pass instead. Both must give the same maps to the
+// bit, and a buffer reused from build to build must carry nothing over.
+TEST(ShadowMethods, KeptFragmentsMatchReRasterizing) {
+  const hs::Strands cloud = hs_test::make_cloud(500, 16, 37, 0.005f, 0.5f);
+  const std::vector<hs::Light> lights = {hs_test::sun(glm::normalize(glm::vec3(0.4f, 0.1f, -1.0f))),
+                                         hs_test::point_light(glm::vec3(-1.0f, -1.2f, 1.7f))};
+  hs::cpu::TileScratch reused;                                  // every build of the loop
+  hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));      // dense tiles cannot be kept
+  for (const hs::Light& light : lights) {
+    for (Method m : hs::all_methods()) {
+      SCOPED_TRACE(hs::method_name(m));
+      hs::BuildRequest req;
+      req.hair = {&cloud};
+      req.light = light;
+      req.settings = hs_test::settings(128, kSigma);
+      req.method = m;
+      const VisibilityMap kept = hs::cpu::build_visibility(req, &reused);
+      const VisibilityMap again = hs::cpu::build_visibility(req, &reused);
+      const VisibilityMap fallback = hs::cpu::build_visibility(req, &tiny);
+      EXPECT_EQ(kept.stats.fallback_tiles, 0u);
+      EXPECT_GT(fallback.stats.fallback_tiles, 0u) << "the small buffer should overflow on dense tiles";
+      EXPECT_EQ(kept.stats.rasterizations, m == Method::Exact ? 2 : 1);
+      for (const VisibilityMap* b : {&again, &fallback}) {
+        EXPECT_TRUE(same_bits(kept.texels, b->texels));
+        EXPECT_TRUE(same_bits(kept.exact_offsets, b->exact_offsets));
+        EXPECT_TRUE(same_bits(kept.exact_depth, b->exact_depth));
+        EXPECT_TRUE(same_bits(kept.exact_optical_depth, b->exact_optical_depth));
+        EXPECT_EQ(kept.stats.fragments, b->stats.fragments);
+      }
     }
   }
 }

@@ -245,7 +245,9 @@ void expect_parity(const char* what, const VisibilityMap& gpu, const VisibilityM
   // The same passes under the same names, plus the GPU's readback; the same fragment count. The
   // CPU's "setup" includes projection and binning, which the device runs as passes of their own.
   std::vector<std::string> names_cpu, names_gpu, setup_gpu;
-  for (const hs::PassTiming& t : cpu.stats.passes) names_cpu.push_back(t.name);
+  // The CPU's own stages: its map allocation and the one rasterization per tile the passes sweep.
+  for (const hs::PassTiming& t : cpu.stats.passes)
+    if (t.name != "allocate" && t.name != "rasterize") names_cpu.push_back(t.name);
   for (const hs::PassTiming& t : gpu.stats.passes)
     (is_device_setup_pass(t.name) ? setup_gpu : names_gpu).push_back(t.name);
   names_cpu.push_back("readback");
@@ -720,7 +722,8 @@ void expect_camera_parity(const char* what, const hs::Scene& scene, const hs::Re
   // Without hair in view the CPU runs no eye-space pass; the device still runs "resolve" (it
   // shades and composites the meshes).
   std::vector<std::string> names_cpu, names_gpu;
-  for (const hs::PassTiming& t : cpu.camera_stats.passes) names_cpu.push_back(t.name);
+  for (const hs::PassTiming& t : cpu.camera_stats.passes)
+    if (t.name != "allocate" && t.name != "rasterize") names_cpu.push_back(t.name);
   for (const hs::PassTiming& t : gpu.camera_stats.passes)
     if (!is_device_setup_pass(t.name)) names_gpu.push_back(t.name);
   if (names_cpu.empty()) names_cpu.push_back("resolve");

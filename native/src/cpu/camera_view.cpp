@@ -3,6 +3,7 @@
 // paper's own suggestion), then one resolve over the same fragments and the composite.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <memory>
 
 #include <glm/geometric.hpp>
@@ -14,8 +15,8 @@
 #include "core/error.h"
 #include "core/timing.h"
 #include "cpu/cpu_backend.h"
-#include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
+#include "cpu/tile_program.h"
 #include "cpu/triangle_raster.h"
 #include "projection_shared.h"
 #include "shadow/method_plan.h"
@@ -122,7 +123,8 @@ MeshPixels mesh_pixels(const CameraFrame& f, CameraImages& out) {
 // as a light view), then "resolve", one more geometry pass that shades each fragment once and
 // weighs it by its transmittance from the camera.
 std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshPixels& mesh,
-                                               const std::atomic<bool>* cancel, CameraImages& out) {
+                                               const std::atomic<bool>* cancel, TileScratch* scratch,
+                                               CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   const int width = f.camera.width;
   std::vector<shading::ResolvedHair> hair(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
@@ -136,37 +138,48 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
   VisibilityMap eye;  // the eye-space visibility function per pixel
   eye.method = f.oit;
   eye.resolution = width;
-  PassRunner run(raster, cancel, eye.stats);
   Settings eye_settings = *f.settings;
   eye_settings.clusters = f.render->oit_clusters;
-  run_method_passes(run, f.oit, eye_settings, f.memory_limit, eye);
 
   // T in front of `depth` at pixel i; for exact strictly in front, so the sorted reference
   // composites over the fragments before this one.
-  const auto front_optical_depth = [&](uint32_t i, float depth) {
+  const auto front_optical_depth = [&](size_t i, float depth) {
     if (f.oit != Method::Exact)
-      return eye.texel_optical_depth(int(i % uint32_t(width)), int(i / uint32_t(width)), depth);
+      return eye.texel_optical_depth(int(i % size_t(width)), int(i / size_t(width)), depth);
     const uint32_t begin = eye.exact_offsets[i], end = eye.exact_offsets[i + 1];
     const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, depth);
     const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
     return n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
   };
+  // "resolve": in each tile, once the eye-space passes have finished its pixels, a sweep over the
+  // same fragments that shades each once (every light in one go) and weighs it by its
+  // transmittance from the camera.
   std::vector<shading::ResolveSums> sums(n_pixels, shading::resolve_sums());
-  run.geometry("resolve", [&](const Fragment& frag) {
-    const float T_front = front_optical_depth(frag.texel, frag.depth);
-    shading::ResolveSums& s = sums[frag.texel];
-    if (!shading::resolve_reaches(s, T_front, frag.b, frag.depth)) return;
-    const float w = shading::resolve_weight(frag.a, T_front);
-    const uint32_t p0 = raster.segment_first_point(frag.segment);
-    const glm::vec3& A = world[p0];
-    const glm::vec3& B = world[p0 + 1];
-    const glm::vec3 P = A + frag.t * (B - A);
-    const glm::vec3 T = glm::normalize(B - A);
-    const HairShading& hs = f.hair_shading[f.point_object[p0]];
-    const glm::vec3 E = to_eye(f, P);
-    const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
-    shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
-  });
+  struct Resolve final : TileWork {
+    std::function<void(TileContext&)> body;
+    void run(TileContext& t) override { body(t); }
+  } resolve;
+  resolve.body = [&](TileContext& t) {
+    t.sweep([&](const TileFragment& frag) {
+      const size_t i = t.global(frag.local);
+      const float T_front = front_optical_depth(i, frag.depth);
+      shading::ResolveSums& s = sums[i];
+      if (!shading::resolve_reaches(s, T_front, frag.b, frag.depth)) return;
+      const float w = shading::resolve_weight(frag.a, T_front);
+      const uint32_t p0 = raster.segment_first_point(frag.segment);
+      const glm::vec3& A = world[p0];
+      const glm::vec3& B = world[p0 + 1];
+      const glm::vec3 P = A + frag.t * (B - A);
+      const glm::vec3 T = glm::normalize(B - A);
+      const HairShading& hs = f.hair_shading[f.point_object[p0]];
+      const glm::vec3 E = to_eye(f, P);
+      const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+      shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
+    });
+  };
+  TileScratch own_scratch;
+  run_method_tiles(raster, f.oit, eye_settings, f.memory_limit, cancel, scratch ? *scratch : own_scratch, eye,
+                   TileAfter{&resolve, "resolve", true});
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
     if (!(sums[i].w > 0.0f)) return;
     float T_total;
@@ -185,11 +198,11 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
 
 }  // namespace
 
-void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out) {
+void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out, TileScratch* scratch) {
   const size_t n_pixels = f.pixel_count();
   const MeshPixels mesh = mesh_pixels(f, out);
   if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
-  const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, cancel, out);
+  const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, cancel, scratch, out);
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
   const auto t0 = Clock::now();

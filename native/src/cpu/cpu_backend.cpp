@@ -10,8 +10,8 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
-#include "cpu/pass_runner.h"
 #include "cpu/segment_raster.h"
+#include "cpu/tile_program.h"
 #include "cpu/triangle_raster.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
@@ -21,17 +21,6 @@ namespace {
 
 using texel::nearest_centre;  // named by the shared cluster-sum macros
 
-// The plan's pass at a lambda of the kind it says it is.
-template <class Visit>
-void geometry(PassRunner& run, const PassPlan& p, Visit visit) {
-  if (p.kind != PassKind::Geometry) fail(Status::Internal, std::string("'") + p.name + "' is not a geometry pass");
-  run.geometry(p.name, visit);
-}
-template <class F>
-void per_texel(PassRunner& run, const PassPlan& p, F f) {
-  if (p.kind != PassKind::PerTexel) fail(Status::Internal, std::string("'") + p.name + "' is not a per-texel pass");
-  run.per_texel(p.name, f);
-}
 [[noreturn]] void unplanned(const MethodPlan& plan, const PassPlan& p) {
   fail(Status::Internal, std::string("the CPU has no '") + p.name + "' pass for " + method_name(plan.method));
 }
@@ -44,230 +33,318 @@ void begin_map(const MethodPlan& plan, size_t n_texels, uint64_t budget, Visibil
   map.stats.bytes_per_texel = plan.bytes_per_texel;
 }
 
+// The stages of a build's tile phase, in the stats' order: "rasterize", then the plan's passes,
+// then the caller's extra stage (the camera view's resolve) if any.
+constexpr int kRasterStage = 0;
+int stage_of(size_t pass) { return int(pass) + 1; }
+
+// A method's passes over one tile: the base of each method's tile program. `after` runs once the
+// map's texels of the tile are final (the camera view's resolve).
+class MethodTiles : public TileWork {
+ public:
+  MethodTiles(const MethodPlan& method_plan, const Settings& settings, VisibilityMap& out, TileWork* after)
+      : plan(method_plan), st(settings), lay(method_plan.layout), map(out), after_(after) {}
+
+ protected:
+  // Each fragment's texel in the map, per tile-local texel: the sweeps index by `local`.
+  float* texel_row(TileContext& t, uint32_t local) const {
+    return map.texels.data() + t.global(local) * size_t(lay.stride);
+  }
+  void finish(TileContext& t) {
+    if (!after_) return;
+    after_->run(t);
+    t.lap(stage_of(plan.passes.size()));
+  }
+  const MethodPlan& plan;
+  const Settings& st;
+  const TexelLayout& lay;
+  VisibilityMap& map;
+
+ private:
+  TileWork* after_;
+};
+
 // Pass 1 of dc, dc-fused and uniform: nearest and farthest fragment per texel.
-void depth_range_pass(PassRunner& run, const PassPlan& p, std::vector<float>& z_min, std::vector<float>& z_max) {
-  std::fill(z_min.begin(), z_min.end(), kNoFragmentDepth);
-  std::fill(z_max.begin(), z_max.end(), -1.0f);
-  geometry(run, p, [&](const Fragment& f) {
-    z_min[f.texel] = std::min(z_min[f.texel], f.depth);
-    z_max[f.texel] = std::max(z_max[f.texel], f.depth);
+void depth_range_sweep(TileContext& t, float* z_min, float* z_max) {
+  std::fill(z_min, z_min + kTileTexels, kNoFragmentDepth);
+  std::fill(z_max, z_max + kTileTexels, -1.0f);
+  t.sweep([&](const TileFragment& f) {
+    z_min[f.local] = std::min(z_min[f.local], f.depth);
+    z_max[f.local] = std::max(z_max[f.local], f.depth);
   });
 }
 
 // ---------------------------------------------------------------------------------------------
 // dc and dc-fused: density clustering (ALGORITHM.md passes 1-6)
-void build_dc(PassRunner& run, const MethodPlan& plan, const Settings& st, size_t n_texels, uint64_t budget,
-              VisibilityMap& map) {
-  const int K = st.clusters;
-  const bool fused = plan.method == Method::DcFused;
-  const TexelLayout& lay = plan.layout;
-  begin_map(plan, n_texels, budget, map);
-  std::vector<float> z_min(n_texels), z_max(n_texels);
-  // Pass 2's sums per texel: W[K], M[K] (and, fused, Q[K]); see HS_ADD_TO_CLUSTER_MEANS and
-  // HS_ADD_TO_CLUSTER_MOMENTS (texel_math_shared.h).
-  // Each array allocated where the pass that first writes it runs, so that a cancelled or
-  // refused build stops before the rest is allocated.
-  const int acc = fused ? 3 : 2;
-  std::vector<float> sums, mu;
-  std::vector<uint8_t> n_clusters;
-  for (const PassPlan& p : plan.passes) switch (p.id) {
-      case PassId::DepthRange: depth_range_pass(run, p, z_min, z_max); break;
-      case PassId::ClusterMeans:
-      case PassId::ClusterMeansSpread:
-        // One k-means step from uniform centres.
-        sums.assign(n_texels * size_t(acc * K), 0.0f);
-        geometry(run, p, [&](const Fragment& f) {
-          float c[texel::kMaxK];
-          for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[f.texel], z_max[f.texel], st.init_scale);
-          float* s = sums.data() + size_t(f.texel) * size_t(acc * K);
-          float* const M = s + K;
-          if (fused) {
-            float* const Q = s + 2 * K;
-            HS_ADD_TO_CLUSTER_MOMENTS(c, K, f.depth, f.b, s, M, Q);
-          } else {
-            HS_ADD_TO_CLUSTER_MEANS(c, K, f.depth, f.b, s, M);
-          }
-        });
-        mu.assign(n_texels * size_t(K), 0.0f);
-        n_clusters.assign(n_texels, 0);
-        map.texels.assign(n_texels * size_t(map.stride), 0.0f);
-        break;
-      case PassId::BinsFused:
-        per_texel(run, p, [&](size_t i) {
-          const float* s = sums.data() + i * size_t(3 * K);
-          float m[texel::kMaxK], sigma[texel::kMaxK];
-          const int n = texel::clusters_from_moments(s, s + K, s + 2 * K, K, z_min[i], z_max[i], st.init_scale, m, sigma);
-          float* t = map.texels.data() + i * size_t(lay.stride);
-          if (n) texel::cluster_bins(m, sigma, n, z_min[i], z_max[i], t + lay.left, t + lay.right);
-          std::copy(m, m + n, mu.data() + i * size_t(K));
-          n_clusters[i] = uint8_t(n);
-        });
-        break;
-      case PassId::Means:
-        per_texel(run, p, [&](size_t i) {
-          const float* s = sums.data() + i * size_t(2 * K);
-          n_clusters[i] = uint8_t(texel::cluster_means(s, s + K, K, mu.data() + i * size_t(K)));
-        });
-        break;
-      case PassId::ClusterSpread:
-        // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
-        std::fill(sums.begin(), sums.end(), 0.0f);
-        geometry(run, p, [&](const Fragment& f) {
-          float* s = sums.data() + size_t(f.texel) * size_t(2 * K);
-          const float* const m = mu.data() + size_t(f.texel) * size_t(K);
-          const int n = n_clusters[f.texel];
-          float* const S = s + K;
-          HS_ADD_TO_CLUSTER_SPREAD(m, n, f.depth, f.b, s, S);
-        });
-        break;
-      case PassId::Bins:
-        per_texel(run, p, [&](size_t i) {
-          const int n = n_clusters[i];
-          if (!n) return;
-          const float* s = sums.data() + i * size_t(2 * K);
-          float sigma[texel::kMaxK];
-          texel::cluster_spreads(s, s + K, n, sigma);
-          float* t = map.texels.data() + i * size_t(lay.stride);
-          texel::cluster_bins(mu.data() + i * size_t(K), sigma, n, z_min[i], z_max[i], t + lay.left, t + lay.right);
-        });
-        break;
-      case PassId::Histogram:
-        // Pass 5: histogram into the bins.
-        geometry(run, p, [&](const Fragment& f) {
-          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
-          const int k = texel::histogram_bin(t + lay.left, t + lay.right, mu.data() + size_t(f.texel) * size_t(K),
-                                             n_clusters[f.texel], f.depth);
-          t[lay.weights + k] += f.b;
-        });
-        break;
-      default: unplanned(plan, p);
+class DcTiles final : public MethodTiles {
+ public:
+  using MethodTiles::MethodTiles;
+  void run(TileContext& t) override {
+    const int K = st.clusters;
+    const bool fused = plan.method == Method::DcFused;
+    // Tile-local per-texel state: z_min, z_max, pass 2's sums W[K], M[K] (fused: Q[K]) and
+    // reused for pass 3's W'[K], S[K]; the initial centres c[K] and the means mu[K]. See
+    // HS_ADD_TO_CLUSTER_MEANS / _MOMENTS / _SPREAD (texel_math_shared.h).
+    const int acc = fused ? 3 : 2;
+    const size_t T = kTileTexels;
+    float* const z_min = t.texel_state(T * size_t(2 + acc * K + 2 * K));
+    float* const z_max = z_min + T;
+    float* const sums = z_max + T;
+    float* const centres = sums + T * size_t(acc * K);
+    float* const mu = centres + T * size_t(K);
+    uint8_t n_clusters[kTileTexels] = {};
+    for (size_t i = 0; i < plan.passes.size(); ++i) {
+      const PassPlan& p = plan.passes[i];
+      switch (p.id) {
+        case PassId::DepthRange: depth_range_sweep(t, z_min, z_max); break;
+        case PassId::ClusterMeans:
+        case PassId::ClusterMeansSpread:
+          // One k-means step from uniform centres, computed once per texel.
+          t.texels([&](uint32_t l, size_t) {
+            for (int k = 0; k < K; ++k)
+              centres[l * K + k] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
+          });
+          std::fill(sums, sums + T * size_t(acc * K), 0.0f);
+          t.sweep([&](const TileFragment& f) {
+            const float* const c = centres + f.local * K;
+            float* const s = sums + size_t(f.local) * size_t(acc * K);
+            float* const M = s + K;
+            if (fused) {
+              float* const Q = s + 2 * K;
+              HS_ADD_TO_CLUSTER_MOMENTS(c, K, f.depth, f.b, s, M, Q);
+            } else {
+              HS_ADD_TO_CLUSTER_MEANS(c, K, f.depth, f.b, s, M);
+            }
+          });
+          break;
+        case PassId::BinsFused:
+          t.texels([&](uint32_t l, size_t g) {
+            const float* s = sums + size_t(l) * size_t(3 * K);
+            float m[texel::kMaxK], sigma[texel::kMaxK];
+            const int n = texel::clusters_from_moments(s, s + K, s + 2 * K, K, z_min[l], z_max[l], st.init_scale, m,
+                                                       sigma);
+            float* tx = map.texels.data() + g * size_t(lay.stride);
+            if (n) texel::cluster_bins(m, sigma, n, z_min[l], z_max[l], tx + lay.left, tx + lay.right);
+            std::copy(m, m + n, mu + size_t(l) * size_t(K));
+            n_clusters[l] = uint8_t(n);
+          });
+          break;
+        case PassId::Means:
+          t.texels([&](uint32_t l, size_t) {
+            const float* s = sums + size_t(l) * size_t(2 * K);
+            n_clusters[l] = uint8_t(texel::cluster_means(s, s + K, K, mu + size_t(l) * size_t(K)));
+          });
+          break;
+        case PassId::ClusterSpread:
+          // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
+          std::fill(sums, sums + T * size_t(2 * K), 0.0f);
+          t.sweep([&](const TileFragment& f) {
+            float* const s = sums + size_t(f.local) * size_t(2 * K);
+            const float* const m = mu + size_t(f.local) * size_t(K);
+            const int n = n_clusters[f.local];
+            float* const S = s + K;
+            HS_ADD_TO_CLUSTER_SPREAD(m, n, f.depth, f.b, s, S);
+          });
+          break;
+        case PassId::Bins:
+          t.texels([&](uint32_t l, size_t g) {
+            const int n = n_clusters[l];
+            if (!n) return;
+            const float* s = sums + size_t(l) * size_t(2 * K);
+            float sigma[texel::kMaxK];
+            texel::cluster_spreads(s, s + K, n, sigma);
+            float* tx = map.texels.data() + g * size_t(lay.stride);
+            texel::cluster_bins(mu + size_t(l) * size_t(K), sigma, n, z_min[l], z_max[l], tx + lay.left,
+                                tx + lay.right);
+          });
+          break;
+        case PassId::Histogram:
+          // Pass 5: histogram into the bins.
+          t.sweep([&](const TileFragment& f) {
+            float* tx = texel_row(t, f.local);
+            const int k = texel::histogram_bin(tx + lay.left, tx + lay.right, mu + size_t(f.local) * size_t(K),
+                                               n_clusters[f.local], f.depth);
+            tx[lay.weights + k] += f.b;
+          });
+          break;
+        default: unplanned(plan, p);
+      }
+      t.lap(stage_of(i));
     }
-}
+    finish(t);
+  }
+};
 
 // ---------------------------------------------------------------------------------------------
-void build_uniform(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  const TexelLayout& lay = plan.layout;
-  const int N = lay.layers;
-  begin_map(plan, n_texels, budget, map);
-  map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
-  std::vector<float> z_min(n_texels), z_max(n_texels);
-  for (const PassPlan& p : plan.passes) switch (p.id) {
-      case PassId::DepthRange: depth_range_pass(run, p, z_min, z_max); break;
-      case PassId::UniformHistogram:
-        geometry(run, p, [&](const Fragment& f) {
-          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
-          t[lay.weights + texel::uniform_bin(z_min[f.texel], z_max[f.texel], N, f.depth)] += f.b;
-        });
-        break;
-      default: unplanned(plan, p);
+class UniformTiles final : public MethodTiles {
+ public:
+  using MethodTiles::MethodTiles;
+  void run(TileContext& t) override {
+    const int N = lay.layers;
+    float* const z_min = t.texel_state(2 * kTileTexels);
+    float* const z_max = z_min + kTileTexels;
+    for (size_t i = 0; i < plan.passes.size(); ++i) {
+      const PassPlan& p = plan.passes[i];
+      switch (p.id) {
+        case PassId::DepthRange:
+          depth_range_sweep(t, z_min, z_max);
+          t.texels([&](uint32_t l, size_t g) {
+            float* tx = map.texels.data() + g * size_t(lay.stride);
+            tx[lay.z_min] = z_min[l], tx[lay.z_max] = z_max[l];
+          });
+          break;
+        case PassId::UniformHistogram:
+          t.sweep([&](const TileFragment& f) {
+            texel_row(t, f.local)[lay.weights + texel::uniform_bin(z_min[f.local], z_max[f.local], N, f.depth)] += f.b;
+          });
+          break;
+        default: unplanned(plan, p);
+      }
+      t.lap(stage_of(i));
     }
-  for (size_t i = 0; i < n_texels; ++i) {
-    float* t = map.texels.data() + i * size_t(lay.stride);
-    t[lay.z_min] = z_min[i], t[lay.z_max] = z_max[i];
+    finish(t);
   }
-}
+};
 
-void build_osm(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  const TexelLayout& lay = plan.layout;
-  const int N = lay.layers;
-  begin_map(plan, n_texels, budget, map);
-  map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
-  for (const PassPlan& p : plan.passes) switch (p.id) {
-      case PassId::Slices:
-        // One pass that bins each fragment into its slice (Sintorn & Assarsson's single-pass
-        // form); the original renders the hair once per slice.
-        geometry(run, p, [&](const Fragment& f) {
-          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
-          t[lay.weights + texel::uniform_bin(0.0f, 1.0f, N, f.depth)] += f.b;
-        });
-        break;
-      default: unplanned(plan, p);
-    }
-}
-
-void build_dom(PassRunner& run, const MethodPlan& plan, const Settings& st, size_t n_texels, uint64_t budget,
-               VisibilityMap& map) {
-  const TexelLayout& lay = plan.layout;
-  const int K = lay.layers;
-  begin_map(plan, n_texels, budget, map);
-  map.set_dom_exponent(st.dom_exponent);
-  map.texels.assign(n_texels * size_t(lay.stride), 0.0f);
-  for (size_t i = 0; i < n_texels; ++i) map.texels[i * size_t(lay.stride) + size_t(lay.z_front)] = kNoFragmentDepth;
-  for (const PassPlan& p : plan.passes) switch (p.id) {
-      case PassId::FrontDepth:
-        geometry(run, p, [&](const Fragment& f) {
-          float& z0 = map.texels[size_t(f.texel) * size_t(lay.stride) + size_t(lay.z_front)];
-          z0 = std::min(z0, f.depth);
-        });
-        break;
-      case PassId::Layers: {
-        // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
-        geometry(run, p, [&](const Fragment& f) {
-          float* t = map.texels.data() + size_t(f.texel) * size_t(lay.stride);
-          t[lay.weights + texel::dom_layer(t[lay.z_front], f.depth, K, map.dom_layer_end)] += f.b;
-        });
-        break;
+class OsmTiles final : public MethodTiles {
+ public:
+  using MethodTiles::MethodTiles;
+  void run(TileContext& t) override {
+    const int N = lay.layers;
+    for (size_t i = 0; i < plan.passes.size(); ++i) {
+      const PassPlan& p = plan.passes[i];
+      switch (p.id) {
+        case PassId::Slices:
+          // One pass that bins each fragment into its slice (Sintorn & Assarsson's single-pass
+          // form); the original renders the hair once per slice.
+          t.sweep([&](const TileFragment& f) {
+            texel_row(t, f.local)[lay.weights + texel::uniform_bin(0.0f, 1.0f, N, f.depth)] += f.b;
+          });
+          break;
+        default: unplanned(plan, p);
       }
-      default: unplanned(plan, p);
+      t.lap(stage_of(i));
     }
-}
+    finish(t);
+  }
+};
 
-void build_depth(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  const TexelLayout& lay = plan.layout;
-  begin_map(plan, n_texels, budget, map);
-  map.texels.assign(n_texels * size_t(lay.stride), kNoFragmentDepth);
-  for (const PassPlan& p : plan.passes) switch (p.id) {
-      case PassId::Depth:
-        geometry(run, p, [&](const Fragment& f) {
-          float& z = map.texels[size_t(f.texel) * size_t(lay.stride) + size_t(lay.z_min)];
-          if (f.core) z = std::min(z, f.depth);
-        });
-        break;
-      default: unplanned(plan, p);
-    }
-}
-
-void build_exact(PassRunner& run, const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
-  begin_map(plan, n_texels, budget, map);
-  std::vector<uint32_t> count(n_texels, 0);
-  for (const PassPlan& p : plan.passes) switch (p.id) {
-      case PassId::ExactCount: {
-        geometry(run, p, [&](const Fragment& f) { ++count[f.texel]; });
-        const uint64_t total = std::accumulate(count.begin(), count.end(), uint64_t(0));
-        check_memory(exact_fragment_bytes(n_texels, total), budget, kExactFragmentsBudgetName);
-        if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
-        map.exact_offsets.assign(n_texels + 1, 0);
-        for (size_t i = 0; i < n_texels; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
-        map.exact_depth.resize(total);
-        map.exact_optical_depth.resize(total);
-        std::fill(count.begin(), count.end(), 0);  // reused as the per-texel cursor
-        map.stats.bytes_per_texel = exact_bytes_per_texel(n_texels, total);
-        break;
+class DomTiles final : public MethodTiles {
+ public:
+  using MethodTiles::MethodTiles;
+  void run(TileContext& t) override {
+    const int K = lay.layers;
+    for (size_t i = 0; i < plan.passes.size(); ++i) {
+      const PassPlan& p = plan.passes[i];
+      switch (p.id) {
+        case PassId::FrontDepth:
+          t.texels([&](uint32_t, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = kNoFragmentDepth; });
+          t.sweep([&](const TileFragment& f) {
+            float& z0 = texel_row(t, f.local)[lay.z_front];
+            z0 = std::min(z0, f.depth);
+          });
+          break;
+        case PassId::Layers:
+          // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
+          t.sweep([&](const TileFragment& f) {
+            float* tx = texel_row(t, f.local);
+            tx[lay.weights + texel::dom_layer(tx[lay.z_front], f.depth, K, map.dom_layer_end)] += f.b;
+          });
+          break;
+        default: unplanned(plan, p);
       }
-      case PassId::ExactFill:
-        geometry(run, p, [&](const Fragment& f) {
-          const uint32_t at = map.exact_offsets[f.texel] + count[f.texel]++;
-          map.exact_depth[at] = f.depth;
-          map.exact_optical_depth[at] = f.b;
-        });
-        break;
-      case PassId::ExactSort:
-        per_texel(run, p, [&](size_t i) {
-          const uint32_t begin = map.exact_offsets[i], end = map.exact_offsets[i + 1];
-          if (end - begin < 1) return;
-          std::vector<std::pair<float, float>> frags(end - begin);
-          for (uint32_t j = begin; j < end; ++j) frags[j - begin] = {map.exact_depth[j], map.exact_optical_depth[j]};
-          std::sort(frags.begin(), frags.end());
-          double T = 0.0;  // prefix sum in double: this is the reference
-          for (uint32_t j = begin; j < end; ++j) {
-            T += frags[j - begin].second;
-            map.exact_depth[j] = frags[j - begin].first;
-            map.exact_optical_depth[j] = float(T);
-          }
-        });
-        break;
-      default: unplanned(plan, p);
+      t.lap(stage_of(i));
     }
+    finish(t);
+  }
+};
+
+class DepthTiles final : public MethodTiles {
+ public:
+  using MethodTiles::MethodTiles;
+  void run(TileContext& t) override {
+    for (size_t i = 0; i < plan.passes.size(); ++i) {
+      const PassPlan& p = plan.passes[i];
+      switch (p.id) {
+        case PassId::Depth:
+          t.sweep([&](const TileFragment& f) {
+            float& z = texel_row(t, f.local)[lay.z_min];
+            if (f.core) z = std::min(z, f.depth);
+          });
+          break;
+        default: unplanned(plan, p);
+      }
+      t.lap(stage_of(i));
+    }
+    finish(t);
+  }
+};
+
+// exact needs every texel's count before any texel's list can be placed: two tile phases, the
+// first counting, the second filling and sorting (two rasterizations in all).
+class ExactCountTiles final : public MethodTiles {
+ public:
+  ExactCountTiles(const MethodPlan& method_plan, const Settings& settings, VisibilityMap& out,
+                  std::vector<uint32_t>& count)
+      : MethodTiles(method_plan, settings, out, nullptr), count_(count) {}
+  void run(TileContext& t) override {
+    const size_t i = index_of(plan, PassId::ExactCount);
+    uint32_t n[kTileTexels] = {};
+    t.sweep([&](const TileFragment& f) { ++n[f.local]; });
+    t.texels([&](uint32_t l, size_t g) { count_[g] = n[l]; });
+    t.lap(stage_of(i));
+  }
+  static size_t index_of(const MethodPlan& plan, PassId id) {
+    for (size_t i = 0; i < plan.passes.size(); ++i)
+      if (plan.passes[i].id == id) return i;
+    unplanned(plan, plan.pass(id));
+  }
+
+ private:
+  std::vector<uint32_t>& count_;
+};
+
+class ExactFillTiles final : public MethodTiles {
+ public:
+  using MethodTiles::MethodTiles;
+  void run(TileContext& t) override {
+    uint32_t cursor[kTileTexels] = {};
+    t.texels([&](uint32_t l, size_t g) { cursor[l] = map.exact_offsets[g]; });
+    t.sweep([&](const TileFragment& f) {
+      const uint32_t at = cursor[f.local]++;
+      map.exact_depth[at] = f.depth;
+      map.exact_optical_depth[at] = f.b;
+    });
+    t.lap(stage_of(ExactCountTiles::index_of(plan, PassId::ExactFill)));
+    std::vector<std::pair<float, float>> frags;
+    t.texels([&](uint32_t, size_t g) {
+      const uint32_t begin = map.exact_offsets[g], end = map.exact_offsets[g + 1];
+      if (end - begin < 1) return;
+      frags.resize(end - begin);
+      for (uint32_t j = begin; j < end; ++j) frags[j - begin] = {map.exact_depth[j], map.exact_optical_depth[j]};
+      std::sort(frags.begin(), frags.end());
+      double T = 0.0;  // prefix sum in double: this is the reference
+      for (uint32_t j = begin; j < end; ++j) {
+        T += frags[j - begin].second;
+        map.exact_depth[j] = frags[j - begin].first;
+        map.exact_optical_depth[j] = float(T);
+      }
+    });
+    t.lap(stage_of(ExactCountTiles::index_of(plan, PassId::ExactSort)));
+    finish(t);
+  }
+};
+
+std::vector<std::string> stage_names(const MethodPlan& plan, const char* after_name) {
+  std::vector<std::string> names = {"rasterize"};
+  for (const PassPlan& p : plan.passes) names.push_back(p.name);
+  if (after_name) names.push_back(after_name);
+  return names;
+}
+std::vector<bool> geometry_stages(const MethodPlan& plan) {
+  std::vector<bool> g = {false};
+  for (const PassPlan& p : plan.passes) g.push_back(p.kind == PassKind::Geometry);
+  return g;
 }
 
 }  // namespace
@@ -288,27 +365,97 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
   return depth;
 }
 
-void run_method_passes(PassRunner& run, Method method, const Settings& st, uint64_t budget, VisibilityMap& map) {
-  const size_t n_texels = size_t(run.raster().width()) * size_t(run.raster().height());
+void run_method_tiles(const SegmentRaster& raster, Method method, const Settings& st, uint64_t budget,
+                      const std::atomic<bool>* cancel, TileScratch& scratch, VisibilityMap& map, const TileAfter& after) {
+  const size_t n_texels = size_t(raster.width()) * size_t(raster.height());
   const MethodPlan plan = method_plan(method, st);
+  begin_map(plan, n_texels, budget, map);
+  StageTimes times(stage_names(plan, after.work ? after.name : nullptr));
+  std::vector<bool> geometry = geometry_stages(plan);
+  for (const PassPlan& p : plan.passes) map.stats.geometry_passes += p.kind == PassKind::Geometry;
+
+  // The map, allocated before the tiles: each tile task writes its own texels of it.
+  auto t0 = Clock::now();
+  const TexelLayout& lay = plan.layout;
+  if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
+  if (method != Method::Exact)
+    assign_huge(map.texels, n_texels * size_t(lay.stride), method == Method::Depth ? kNoFragmentDepth : 0.0f);
+  double allocate_ms = ms_since(t0);
+  const uint64_t working = plan.working_bytes(n_texels);
+  const uint64_t buffer_budget = budget > working ? budget - working : 0;
+
+  double tiles_ms = 0.0;
+  bool first = true;
+  const auto phase = [&](TileWork& work) {
+    const auto t1 = Clock::now();
+    const TilePhaseResult r = run_tiles(raster, scratch, after.wide, buffer_budget, cancel, times, kRasterStage, work);
+    tiles_ms += ms_since(t1);
+    if (first) map.stats.fragments = r.fragments, map.stats.fallback_tiles = r.fallback_tiles;
+    first = false;
+    ++map.stats.rasterizations;
+  };
   switch (method) {
     case Method::Dc:
-    case Method::DcFused: build_dc(run, plan, st, n_texels, budget, map); break;
-    case Method::Uniform: build_uniform(run, plan, n_texels, budget, map); break;
-    case Method::Osm: build_osm(run, plan, n_texels, budget, map); break;
-    case Method::Dom: build_dom(run, plan, st, n_texels, budget, map); break;
-    case Method::Depth: build_depth(run, plan, n_texels, budget, map); break;
-    case Method::Exact: build_exact(run, plan, n_texels, budget, map); break;
+    case Method::DcFused: {
+      DcTiles w(plan, st, map, after.work);
+      phase(w);
+      break;
+    }
+    case Method::Uniform: {
+      UniformTiles w(plan, st, map, after.work);
+      phase(w);
+      break;
+    }
+    case Method::Osm: {
+      OsmTiles w(plan, st, map, after.work);
+      phase(w);
+      break;
+    }
+    case Method::Dom: {
+      DomTiles w(plan, st, map, after.work);
+      phase(w);
+      break;
+    }
+    case Method::Depth: {
+      DepthTiles w(plan, st, map, after.work);
+      phase(w);
+      break;
+    }
+    case Method::Exact: {
+      std::vector<uint32_t> count(n_texels, 0);
+      ExactCountTiles counting(plan, st, map, count);
+      phase(counting);
+      t0 = Clock::now();
+      const uint64_t total = std::accumulate(count.begin(), count.end(), uint64_t(0));
+      check_memory(exact_fragment_bytes(n_texels, total), budget, kExactFragmentsBudgetName);
+      if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
+      map.exact_offsets.assign(n_texels + 1, 0);
+      for (size_t i = 0; i < n_texels; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
+      assign_huge(map.exact_depth, size_t(total), 0.0f);
+      assign_huge(map.exact_optical_depth, size_t(total), 0.0f);
+      map.stats.bytes_per_texel = exact_bytes_per_texel(n_texels, total);
+      allocate_ms += ms_since(t0);
+      ExactFillTiles filling(plan, st, map, after.work);
+      phase(filling);
+      break;
+    }
   }
+  if (after.work) geometry.push_back(false);
+  map.stats.passes.push_back({"allocate", allocate_ms, false});
+  times.report(tiles_ms, geometry, map.stats);
+  map.stats.scratch_bytes = scratch.memory_bytes();
 }
 
-VisibilityMap build_visibility(const BuildRequest& req) {
+VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch) {
+  const auto t_build = Clock::now();
   const PreparedRequest prepared = prepare_request(req);
   const Settings& st = prepared.settings;
   const int res = prepared.resolution;
   const uint64_t limit = prepared.memory_limit;
 
   VisibilityMap map = start_map(req, prepared, "cpu");
+  std::unique_ptr<TileScratch> own_scratch;
+  if (!scratch) own_scratch = std::make_unique<TileScratch>(), scratch = own_scratch.get();
 
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {
@@ -326,14 +473,26 @@ VisibilityMap build_visibility(const BuildRequest& req) {
       map.stats.passes.push_back({"mesh depth", ms_since(t1), false});
     }
     const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
-
-    PassRunner run(raster, req.cancel, map.stats);
-    run_method_passes(run, req.method, st, budget, map);
+    run_method_tiles(raster, req.method, st, budget, req.cancel, *scratch, map);
     map.stats.peak_bytes = raster.memory_bytes() + map.texels.size() * 4 + map.exact_depth.size() * 8 +
-                           map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4;
+                           map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4 + map.stats.scratch_bytes;
   });
   for (const PassTiming& p : map.stats.passes) map.stats.build_ms += p.ms;
+  map.stats.wall_ms = ms_since(t_build);
   return map;
+}
+
+}  // namespace hs::cpu
+
+namespace hs::cpu {
+
+CpuBackend::CpuBackend() : scratch_(std::make_unique<TileScratch>()) {}
+CpuBackend::~CpuBackend() = default;
+VisibilityMap CpuBackend::build_visibility(const BuildRequest& request) {
+  return cpu::build_visibility(request, scratch_.get());
+}
+void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) {
+  cpu::camera_view(frame, cancel, out, scratch_.get());
 }
 
 }  // namespace hs::cpu

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <memory>
 #include <vector>
 
 #include "backend/backend.h"
@@ -15,29 +16,47 @@
 
 namespace hs::cpu {
 
+class TileScratch;
+class TileWork;
+class SegmentRaster;
+
 // Builds one light's visibility map. Throws hs::Error on bad settings, an empty scene, a light
 // inside the hair, a memory limit, or cancellation. Deterministic for any thread count.
-VisibilityMap build_visibility(const BuildRequest& request);
+// `scratch` keeps the per-thread tile buffers between builds (a temporary one if null).
+VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch = nullptr);
 
 // The camera view on the CPU (cpu/camera_view.cpp): see Backend::camera_view.
-void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out);
+void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out,
+                 TileScratch* scratch = nullptr);
 
-class PassRunner;
-// The passes of `method` over the runner's raster, filling `map`'s per-texel data and stats
-// (the camera view reuses them for eye-space clustering and the sorted reference).
-void run_method_passes(PassRunner& run, Method method, const Settings& settings, uint64_t budget_bytes,
-                       VisibilityMap& map);
+// What a build runs in each tile once the method's passes have finished its texels: the camera
+// view's resolve, which needs the wide fragments (opacity, segment, position along it).
+struct TileAfter {
+  TileWork* work = nullptr;
+  const char* name = nullptr;  // its stage in the stats
+  bool wide = false;
+};
+
+// The passes of `method` over `raster`, one task per tile with the tile rasterized once, filling
+// `map`'s per-texel data and stats (the camera view reuses them for eye-space clustering and the
+// sorted reference).
+void run_method_tiles(const SegmentRaster& raster, Method method, const Settings& settings, uint64_t budget_bytes,
+                      const std::atomic<bool>* cancel, TileScratch& scratch, VisibilityMap& map,
+                      const TileAfter& after = {});
 
 // Meshes' opaque depth per light-view texel (nearest surface + `bias`; 3e38 where none).
 std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias);
 
 class CpuBackend final : public Backend {
  public:
+  CpuBackend();
+  ~CpuBackend() override;
   const char* name() const override { return "cpu"; }
-  VisibilityMap build_visibility(const BuildRequest& request) override { return cpu::build_visibility(request); }
-  void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) override {
-    cpu::camera_view(frame, cancel, out);
-  }
+  VisibilityMap build_visibility(const BuildRequest& request) override;
+  void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) override;
+
+ private:
+  std::unique_ptr<TileScratch> scratch_;  // tile buffers reused by every build and frame
 };
 
 }  // namespace hs::cpu

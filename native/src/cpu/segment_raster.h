@@ -72,6 +72,10 @@ class SegmentRaster {
   // in row order within each segment.
   template <class Visit>
   void rasterize_tile(uint32_t tile, Visit&& visit) const;
+  // The fragments of segment `seg` in the texels [tx0, tx1) x [ty0, ty1), rows in order: calls
+  // visit(x, y, const raster::FragmentSample&, float b) with b its optical weight.
+  template <class Visit>
+  void for_each_segment_fragment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit&& visit) const;
 
  private:
   template <class Visit>
@@ -106,27 +110,36 @@ void SegmentRaster::rasterize_tile(uint32_t tile, Visit&& visit) const {
 
 template <class Visit>
 void SegmentRaster::rasterize_segment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit& visit) const {
+  for_each_segment_fragment(seg, tx0, ty0, tx1, ty1, [&](int x, int y, const raster::FragmentSample& hit, float b) {
+    Fragment f;
+    f.texel = uint32_t(y) * uint32_t(width_) + uint32_t(x);
+    f.depth = hit.depth;
+    f.a = hit.a;
+    f.b = b;
+    f.segment = seg;
+    f.t = hit.t;
+    f.core = hit.core;
+    visit(f);
+  });
+}
+
+template <class Visit>
+void SegmentRaster::for_each_segment_fragment(uint32_t seg, int tx0, int ty0, int tx1, int ty1, Visit&& visit) const {
   const uint32_t first = segment_first_point_[seg];
   const raster::StagedSegment s =
       raster::stage_segment(points_[first], points_[first + 1], first, support_, tx0, ty0, tx1, ty1);
   const float inv_sigma = 1.0f / sigma_;
   const float* cdf_table = cdf_;
+  const float* opaque = opaque_depth_ ? opaque_depth_->data() : nullptr;
   for (int y = s.y_lo; y < s.y_hi; ++y) {
     int x_lo, x_hi;
     if (!raster::row_span(s, y, support_, tx0, tx1, x_lo, x_hi)) continue;
+    const float* opaque_row = opaque ? opaque + size_t(y) * size_t(width_) : nullptr;
     for (int x = x_lo; x < x_hi; ++x) {
       raster::FragmentSample hit;
       if (!raster::fragment_at(s, x, y, support_, inv_sigma, cdf_table, hit)) continue;
-      Fragment f;
-      f.texel = uint32_t(y) * uint32_t(width_) + uint32_t(x);
-      if (opaque_depth_ && hit.depth > (*opaque_depth_)[f.texel]) continue;  // hidden behind a mesh
-      f.depth = hit.depth;
-      f.a = hit.a;
-      f.b = texel::optical_weight(hit.a);
-      f.segment = seg;
-      f.t = hit.t;
-      f.core = hit.core;
-      visit(f);
+      if (opaque_row && hit.depth > opaque_row[x]) continue;  // hidden behind a mesh
+      visit(x, y, hit, texel::optical_weight(hit.a));
     }
   }
 }

@@ -1,5 +1,7 @@
 #include "cpu/tile_fragments.h"
 
+#include <algorithm>
+
 namespace hs::cpu {
 
 void TileFragments::reserve(size_t capacity, bool wide) {
@@ -28,27 +30,36 @@ void TileFragments::reserve(size_t capacity, bool wide) {
 }
 
 bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
-  const uint32_t width = uint32_t(raster.width());
-  const uint32_t tx0 = (tile % uint32_t(raster.tiles_x())) * kTileSize;
-  const uint32_t ty0 = (tile / uint32_t(raster.tiles_x())) * kTileSize;
+  const int tx0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+  const int ty0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
+  const int tx1 = std::min(tx0 + kTileSize, raster.width());
+  const int ty1 = std::min(ty0 + kTileSize, raster.height());
   const size_t capacity = out.capacity();
   const bool wide = out.wide();
+  const std::vector<uint32_t>& offsets = raster.tile_offsets();
+  const std::vector<uint32_t>& segments = raster.tile_segments();
   size_t n = 0;
-  bool fits = true;
-  raster.rasterize_tile(tile, [&](const Fragment& f) {
-    if (n == capacity) {
-      fits = false;
-      return;
+  for (uint32_t i = offsets[tile]; i < offsets[tile + 1]; ++i) {
+    const uint32_t seg = segments[i];
+    // A segment leaves at most one fragment per texel of the tile: check room once per segment.
+    if (n + size_t(kTileSize * kTileSize) > capacity) {
+      size_t m = 0;
+      raster.for_each_segment_fragment(seg, tx0, ty0, tx1, ty1, [&](int, int, const raster::FragmentSample&, float) { ++m; });
+      if (n + m > capacity) {
+        out.count = n;
+        return false;
+      }
     }
-    const uint32_t x = f.texel % width - tx0, y = f.texel / width - ty0;
-    out.texel[n] = uint16_t(y * kTileSize + x) | (f.core ? TileFragments::kCoreBit : 0);
-    out.depth[n] = f.depth;
-    out.b[n] = f.b;
-    if (wide) out.a[n] = f.a, out.t[n] = f.t, out.segment[n] = f.segment;
-    ++n;
-  });
+    raster.for_each_segment_fragment(seg, tx0, ty0, tx1, ty1, [&](int x, int y, const raster::FragmentSample& hit, float b) {
+      out.texel[n] = uint16_t((y - ty0) * kTileSize + (x - tx0)) | (hit.core ? TileFragments::kCoreBit : 0);
+      out.depth[n] = hit.depth;
+      out.b[n] = b;
+      if (wide) out.a[n] = hit.a, out.t[n] = hit.t, out.segment[n] = seg;
+      ++n;
+    });
+  }
   out.count = n;
-  return fits;
+  return true;
 }
 
 bool rasterize_tile_into(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {

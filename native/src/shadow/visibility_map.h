@@ -18,7 +18,10 @@ namespace hs {
 struct PassTiming {
   std::string name;
   double ms = 0.0;
-  bool geometry = false;  // a rasterization of every segment (what "passes" counts)
+  bool geometry = false;  // one of the method's geometry passes (what "passes" counts): on the
+                          // device a rasterization of every segment, on the CPU a sweep over
+                          // each tile's fragments, rasterized once
+  double core_ms = 0.0;   // CPU tile stages: core time summed over threads (ms is its wall share)
 };
 
 struct BuildStats {
@@ -27,6 +30,10 @@ struct BuildStats {
   int geometry_passes = 0;
   std::vector<PassTiming> passes;   // in order; "setup" (projection and tile binning) first
   double build_ms = 0.0;            // sum of all stages, setup included
+  double wall_ms = 0.0;             // the whole build as the caller waits for it, allocation included
+  int rasterizations = 0;           // walks over every segment (CPU: 1, exact 2; device: per pass)
+  uint64_t scratch_bytes = 0;       // CPU: per-thread tile buffers held (reused by the next build)
+  uint64_t fallback_tiles = 0;      // CPU: tiles too dense for the buffer, re-rasterized per pass
   double bytes_per_texel = 0.0;     // of the stored lookup data (exact: its average)
   uint64_t fragments = 0;           // fragments per geometry pass
   uint64_t covered_texels = 0;      // texels reached by at least one fragment

@@ -1,0 +1,188 @@
+// Runs a build as one task per tile: the task rasterizes the tile's segments once into its thread's
+// TileFragments, then runs every pass of the method as a sweep over them, with the per-texel state
+// in tile-local arrays, and writes its own texels of the map. A tile whose fragments do not fit
+// the buffer re-rasterizes for each sweep instead; the fragments and their order are the same, so
+// is every map. One task owns a tile, so per-texel sums keep one order for any thread count.
+//
+// Stage times are core time summed over the tasks; the tile phase's wall time is then divided
+// among the stages in proportion (PassTiming::ms), so the stages still add up to the build.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <tbb/enumerable_thread_specific.h>
+
+#include "core/timing.h"
+#include "cpu/segment_raster.h"
+#include "cpu/tile_fragments.h"
+#include "shadow/visibility_map.h"
+
+namespace hs::cpu {
+
+constexpr int kTileTexels = kTileSize * kTileSize;
+
+// One thread's reusable storage: the fragment buffer and the tile-local per-texel arrays.
+struct TileThreadScratch {
+  TileFragments narrow, wide;      // the light views' and the camera view's forms
+  std::vector<float> texel_state;  // per-texel sums of the tile's passes
+};
+
+// Owned by a backend so buffers live from build to build (no fresh pages on the hot path).
+class TileScratch {
+ public:
+  // Fragments per tile one thread keeps before it falls back to re-rasterizing (10 MiB narrow).
+  static constexpr size_t kMaxFragments = size_t(1) << 20;
+  static constexpr size_t kFirstFragments = size_t(1) << 16;
+  // A smaller `max_fragments` forces dense tiles onto the re-rasterizing path (the tests use it).
+  explicit TileScratch(size_t max_fragments = kMaxFragments) : max_fragments_(max_fragments) {}
+  size_t max_fragments() const { return max_fragments_; }
+  TileThreadScratch& local() { return per_thread_.local(); }
+  // Bytes held by every thread's buffers now.
+  uint64_t memory_bytes() const;
+
+ private:
+  size_t max_fragments_;
+  tbb::enumerable_thread_specific<TileThreadScratch> per_thread_;
+};
+
+// A fragment as a sweep sees it. `local` is the texel within the tile (y * 16 + x).
+struct TileFragment {
+  uint32_t local;
+  float depth, b;
+  bool core;
+  // Wide (camera view) only.
+  float a, t;
+  uint32_t segment;
+};
+
+// Core nanoseconds per stage, added by every tile task.
+class StageTimes {
+ public:
+  static constexpr int kMaxStages = 16;
+  explicit StageTimes(std::vector<std::string> names);
+  int count() const { return int(names_.size()); }
+  void add(int stage, int64_t ns) { ns_[size_t(stage)].fetch_add(ns, std::memory_order_relaxed); }
+  // Appends the stages as passes, dividing wall_ms among them by their share of core time.
+  // `geometry[i]` marks the stages that are the method's geometry passes.
+  void report(double wall_ms, const std::vector<bool>& geometry, BuildStats& stats) const;
+
+ private:
+  std::vector<std::string> names_;
+  std::array<std::atomic<int64_t>, kMaxStages> ns_{};
+};
+
+class TileContext {
+ public:
+  TileContext(const SegmentRaster& raster, uint32_t tile, TileThreadScratch& scratch, const TileFragments& fragments,
+              bool kept, StageTimes& times)
+      : raster_(raster), scratch_(scratch), fragments_(fragments), kept_(kept), times_(times), tile_(tile),
+        lap_(Clock::now()) {
+    x0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+    y0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
+    x1 = std::min(x0 + kTileSize, raster.width());
+    y1 = std::min(y0 + kTileSize, raster.height());
+  }
+  int x0, y0, x1, y1;  // the tile's texels [x0, x1) x [y0, y1)
+
+  uint32_t tile() const { return tile_; }
+  // Whether the sweeps read the kept fragments (else they re-rasterize the tile).
+  void keep(bool kept) { kept_ = kept; }
+  const SegmentRaster& raster() const { return raster_; }
+  size_t global(uint32_t local) const {
+    return size_t(y0 + int(local / kTileSize)) * size_t(raster_.width()) + size_t(x0 + int(local % kTileSize));
+  }
+  // Calls f(local, global) for the tile's texels in row order.
+  template <class F>
+  void texels(F f) const {
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x)
+        f(uint32_t((y - y0) * kTileSize + (x - x0)), size_t(y) * size_t(raster_.width()) + size_t(x));
+  }
+  // The thread's per-texel scratch, at least `floats` long (contents undefined).
+  float* texel_state(size_t floats) {
+    if (scratch_.texel_state.size() < floats) scratch_.texel_state.resize(floats);
+    return scratch_.texel_state.data();
+  }
+
+  // Calls visit(const TileFragment&) for every fragment of the tile, in rasterize_tile's order.
+  template <class Visit>
+  void sweep(Visit&& visit) const {
+    if (kept_) {
+      const TileFragments& F = fragments_;
+      TileFragment f{};
+      const bool wide = F.wide();
+      for (size_t i = 0; i < F.count; ++i) {
+        const uint16_t tx = F.texel[i];
+        f.local = tx & TileFragments::kTexelMask;
+        f.core = (tx & TileFragments::kCoreBit) != 0;
+        f.depth = F.depth[i];
+        f.b = F.b[i];
+        if (wide) f.a = F.a[i], f.t = F.t[i], f.segment = F.segment[i];
+        visit(f);
+      }
+      return;
+    }
+    const uint32_t width = uint32_t(raster_.width());
+    raster_.rasterize_tile(tile_, [&](const Fragment& g) {
+      const uint32_t x = g.texel % width - uint32_t(x0), y = g.texel / width - uint32_t(y0);
+      const TileFragment f{y * kTileSize + x, g.depth, g.b, g.core, g.a, g.t, g.segment};
+      visit(f);
+    });
+  }
+  // Ends the current stage: its time since the last lap goes to `stage`.
+  void lap(int stage) {
+    const auto now = Clock::now();
+    times_.add(stage, std::chrono::duration_cast<std::chrono::nanoseconds>(now - lap_).count());
+    lap_ = now;
+  }
+
+ private:
+  const SegmentRaster& raster_;
+  TileThreadScratch& scratch_;
+  const TileFragments& fragments_;
+  bool kept_;
+  StageTimes& times_;
+  uint32_t tile_;
+  Clock::time_point lap_;
+};
+
+// A tile's work after rasterizing: run by each tile task, with the tile's fragments.
+class TileWork {
+ public:
+  virtual ~TileWork() = default;
+  virtual void run(TileContext& tile) = 0;
+};
+
+struct TilePhaseResult {
+  uint64_t fragments = 0;        // fragments of all tiles (one rasterization)
+  uint64_t kept_tiles = 0;       // tiles whose fragments fit the buffer
+  uint64_t fallback_tiles = 0;   // tiles re-rasterized per sweep
+  size_t largest_tile = 0;       // most fragments in one kept tile
+};
+
+// Runs `work` on every tile of `raster` (empty tiles included: they still write their texels),
+// rasterizing each once first. Stage `raster_stage` of `times` gets the rasterizer's time.
+// Throws Status::Cancelled when `cancel` is set.
+TilePhaseResult run_tiles(const SegmentRaster& raster, TileScratch& scratch, bool wide, uint64_t buffer_budget,
+                          const std::atomic<bool>* cancel, StageTimes& times, int raster_stage, TileWork& work);
+
+// Reserves `n` elements with transparent huge pages advised over the block before its first touch,
+// so that a large map costs no page fault per 4 KiB (3.8 ms per MiB on the measured VM).
+void reserve_huge_pages(void* data, size_t bytes);
+template <class T>
+void assign_huge(std::vector<T>& v, size_t n, const T& value) {
+  if (v.capacity() < n) {
+    std::vector<T>().swap(v);
+    v.reserve(n);
+    reserve_huge_pages(v.data(), n * sizeof(T));
+  }
+  v.assign(n, value);
+}
+
+}  // namespace hs::cpu
