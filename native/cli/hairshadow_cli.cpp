@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/params.h"
+#include "core/timing.h"
 #include "io/exr_io.h"
 #include "io/hair_files.h"
 #include "io/png_io.h"
@@ -204,46 +205,78 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
   Loaded L = load(in);
   if (std::find(L.methods.begin(), L.methods.end(), hs::Method::Depth) == L.methods.end())
     L.methods.push_back(hs::Method::Depth);  // the denominator of every ratio
-  // Per method: total build ms per repeat, and per pass name the ms per repeat.
-  std::map<hs::Method, std::vector<double>> totals;
-  std::map<hs::Method, std::vector<std::pair<std::string, std::vector<double>>>> passes;
+  // Per method and repeat: the wall time of the build as a caller waits for it (allocation
+  // included), the sum of its pass timers, and per pass name its ms and core ms.
+  struct PassSeries {
+    std::string name;
+    std::vector<double> ms, core_ms;
+  };
+  std::map<hs::Method, std::vector<double>> walls, sums;
+  std::map<hs::Method, std::vector<PassSeries>> passes;
+  std::map<hs::Method, uint64_t> fragments;
+  std::map<hs::Method, int> rasterizations;
   std::string header;
   for (int r = -warmup; r < repeats; ++r) {
     // Round-robin over methods so that drift in machine load hits every method alike.
     for (hs::Method m : L.methods) {
+      const auto t0 = hs::Clock::now();
       const hs::VisibilityMap map = build(L, m);
+      const double wall = hs::ms_since(t0);
       if (header.empty()) header = describe(L, map);
       if (r < 0) continue;
-      totals[m].push_back(map.stats.build_ms);
+      walls[m].push_back(wall);
+      sums[m].push_back(map.stats.build_ms);
+      fragments[m] = map.stats.fragments;
+      rasterizations[m] = map.stats.rasterizations;
       auto& p = passes[m];
       if (p.empty())
-        for (const hs::PassTiming& t : map.stats.passes) p.push_back({t.name, {}});
-      for (size_t i = 0; i < map.stats.passes.size() && i < p.size(); ++i) p[i].second.push_back(map.stats.passes[i].ms);
+        for (const hs::PassTiming& t : map.stats.passes) p.push_back({t.name, {}, {}});
+      for (size_t i = 0; i < map.stats.passes.size() && i < p.size(); ++i) {
+        p[i].ms.push_back(map.stats.passes[i].ms);
+        p[i].core_ms.push_back(map.stats.passes[i].core_ms);
+      }
     }
   }
-  const double depth_median = spread(totals[hs::Method::Depth]).median;
+  const double depth_median = spread(walls[hs::Method::Depth]).median;
   nlohmann::ordered_json out;
   if (!in.json) {
-    std::printf("%s\n%d repeats (+%d warm-up), round-robin; median [min, max] ms\n\n", header.c_str(), repeats, warmup);
-    std::printf("%-10s %-22s %10s %10s %10s %10s\n", "method", "pass", "median", "min", "max", "x depth");
+    std::printf("%s\n%d repeats (+%d warm-up), round-robin; median [min, max] ms; \"= wall\" is the build as the "
+                "caller waits for it, allocation included; core ns/frag = core ms x 1e6 / fragments\n\n",
+                header.c_str(), repeats, warmup);
+    std::printf("%-10s %-22s %10s %10s %10s %10s %12s\n", "method", "pass", "median", "min", "max", "x depth",
+                "core ns/frag");
   }
   for (hs::Method m : L.methods) {
-    const Spread total = spread(totals[m]);
+    const Spread total = spread(walls[m]);
+    const Spread pass_sum = spread(sums[m]);
     const double ratio = total.median / depth_median;
+    const double frags = double(std::max<uint64_t>(1, fragments[m]));
     if (in.json) {
       nlohmann::ordered_json jp = nlohmann::ordered_json::array();
-      for (const auto& [name, ms] : passes[m]) {
-        const Spread s = spread(ms);
-        jp.push_back({{"name", name}, {"median_ms", s.median}, {"min_ms", s.min}, {"max_ms", s.max}});
+      for (const PassSeries& ps : passes[m]) {
+        const Spread s = spread(ps.ms);
+        const double core = spread(ps.core_ms).median;
+        jp.push_back({{"name", ps.name}, {"median_ms", s.median}, {"min_ms", s.min}, {"max_ms", s.max},
+                      {"core_ms", core}, {"core_ns_per_fragment", core * 1e6 / frags}});
       }
-      out[hs::method_name(m)] = {{"median_ms", total.median}, {"min_ms", total.min}, {"max_ms", total.max},
-                                 {"ratio_to_depth", ratio},   {"repeats", repeats},   {"passes", jp}};
+      out[hs::method_name(m)] = {{"median_ms", total.median},     {"min_ms", total.min},
+                                 {"max_ms", total.max},           {"passes_median_ms", pass_sum.median},
+                                 {"ratio_to_depth", ratio},       {"repeats", repeats},
+                                 {"fragments", fragments[m]},     {"rasterizations", rasterizations[m]},
+                                 {"passes", jp}};
     } else {
-      for (const auto& [name, ms] : passes[m]) {
-        const Spread s = spread(ms);
-        std::printf("%-10s %-22s %10.2f %10.2f %10.2f\n", hs::method_name(m), name.c_str(), s.median, s.min, s.max);
+      for (const PassSeries& ps : passes[m]) {
+        const Spread s = spread(ps.ms);
+        const double core = spread(ps.core_ms).median;
+        if (core > 0.0)
+          std::printf("%-10s %-22s %10.2f %10.2f %10.2f %10s %12.2f\n", hs::method_name(m), ps.name.c_str(), s.median,
+                      s.min, s.max, "", core * 1e6 / frags);
+        else
+          std::printf("%-10s %-22s %10.2f %10.2f %10.2f\n", hs::method_name(m), ps.name.c_str(), s.median, s.min, s.max);
       }
-      std::printf("%-10s %-22s %10.2f %10.2f %10.2f %10.2f\n\n", hs::method_name(m), "= build", total.median,
+      std::printf("%-10s %-22s %10.2f %10.2f %10.2f\n", hs::method_name(m), "= passes", pass_sum.median, pass_sum.min,
+                  pass_sum.max);
+      std::printf("%-10s %-22s %10.2f %10.2f %10.2f %10.2f\n\n", hs::method_name(m), "= wall", total.median,
                   total.min, total.max, ratio);
     }
   }
