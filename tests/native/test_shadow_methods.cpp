@@ -44,8 +44,8 @@ void texel_of(const VisibilityMap& map, const glm::vec3& p, int& x, int& y) {
 }
 
 // Bit-identical arrays (memcmp; empty arrays compare equal without touching their data).
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+template <class T, class A>
+bool same_bits(const std::vector<T, A>& a, const std::vector<T, A>& b) {
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 

@@ -379,7 +379,7 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
   const TexelLayout& lay = plan.layout;
   if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
   if (method != Method::Exact)
-    assign_huge(map.texels, n_texels * size_t(lay.stride), method == Method::Depth ? kNoFragmentDepth : 0.0f);
+    map.texels.assign(n_texels * size_t(lay.stride), method == Method::Depth ? kNoFragmentDepth : 0.0f);
   double allocate_ms = ms_since(t0);
   const uint64_t working = plan.working_bytes(n_texels);
   const uint64_t buffer_budget = budget > working ? budget - working : 0;
@@ -431,8 +431,8 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
       if (total >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "exact reference: more than 2^32 fragments");
       map.exact_offsets.assign(n_texels + 1, 0);
       for (size_t i = 0; i < n_texels; ++i) map.exact_offsets[i + 1] = map.exact_offsets[i] + count[i];
-      assign_huge(map.exact_depth, size_t(total), 0.0f);
-      assign_huge(map.exact_optical_depth, size_t(total), 0.0f);
+      map.exact_depth.assign(size_t(total), 0.0f);
+      map.exact_optical_depth.assign(size_t(total), 0.0f);
       map.stats.bytes_per_texel = exact_bytes_per_texel(n_texels, total);
       allocate_ms += ms_since(t0);
       ExactFillTiles filling(plan, st, map, after.work);

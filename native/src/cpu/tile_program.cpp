@@ -1,7 +1,5 @@
 #include "cpu/tile_program.h"
 
-#include <sys/mman.h>
-
 #include <numeric>
 
 #include <tbb/parallel_for.h>
@@ -79,18 +77,6 @@ TilePhaseResult run_tiles(const SegmentRaster& raster, TileScratch& scratch, boo
     res.largest_tile = std::max<size_t>(res.largest_tile, largest[t]);
   }
   return res;
-}
-
-void reserve_huge_pages(void* data, size_t bytes) {
-#ifdef MADV_HUGEPAGE
-  constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-  const uintptr_t begin = (reinterpret_cast<uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
-  const uintptr_t end = (reinterpret_cast<uintptr_t>(data) + bytes) & ~(kHuge - 1);
-  // Advice only: where the kernel has no transparent huge pages the pages stay 4 KiB.
-  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-#else
-  (void)data, (void)bytes;
-#endif
 }
 
 }  // namespace hs::cpu

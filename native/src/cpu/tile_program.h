@@ -172,17 +172,4 @@ struct TilePhaseResult {
 TilePhaseResult run_tiles(const SegmentRaster& raster, TileScratch& scratch, bool wide, uint64_t buffer_budget,
                           const std::atomic<bool>* cancel, StageTimes& times, int raster_stage, TileWork& work);
 
-// Reserves `n` elements with transparent huge pages advised over the block before its first touch,
-// so that a large map costs no page fault per 4 KiB (3.8 ms per MiB on the measured VM).
-void reserve_huge_pages(void* data, size_t bytes);
-template <class T>
-void assign_huge(std::vector<T>& v, size_t n, const T& value) {
-  if (v.capacity() < n) {
-    std::vector<T>().swap(v);
-    v.reserve(n);
-    reserve_huge_pages(v.data(), n * sizeof(T));
-  }
-  v.assign(n, value);
-}
-
 }  // namespace hs::cpu

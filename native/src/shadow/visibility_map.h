@@ -9,6 +9,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "core/large_blocks.h"
 #include "core/light_view.h"
 #include "core/settings.h"
 #include "shadow/method.h"
@@ -57,10 +58,10 @@ struct VisibilityMap {
   float receiver_bias = 0.0f;
   float dom_exponent = 0.0f;
   float dom_layer_end[8] = {};  // dom: the layer ends D_k for span 1 (set_dom_exponent), once per map
-  std::vector<float> texels;
+  LargeVector<float> texels;  // reused storage (core/large_blocks.h): no fresh pages per build
   std::vector<uint32_t> exact_offsets;  // resolution^2 + 1
-  std::vector<float> exact_depth;       // sorted per texel
-  std::vector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
+  LargeVector<float> exact_depth;       // sorted per texel
+  LargeVector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
   std::vector<float> opaque_depth;         // per texel, where meshes block all light; empty = no meshes
   BuildStats stats;
   // Set while the backend that built the map still holds its own copy of it (during one frame, see

@@ -58,7 +58,7 @@ PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
     if (n >= HS_NO_OFFSET) fail(Status::OutOfMemory, "Vulkan camera view: the lights' maps exceed 2^32 entries");
     return uint32_t(n);
   };
-  const auto add_texels = [&](const std::vector<float>& host, const Buffer* device) {
+  const auto add_texels = [&](const auto& host, const Buffer* device) {  // texels or opaque depth
     const uint32_t at = offset(p.texel_count);
     if (p.on_device) p.texel_copies.push_back({device, host.size() * 4, uint64_t(at) * 4});
     else p.texels.insert(p.texels.end(), host.begin(), host.end());
