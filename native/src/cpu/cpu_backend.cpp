@@ -80,19 +80,36 @@ class DcTiles final : public MethodTiles {
  public:
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
-    const int K = st.clusters;
+    // K as a constant where it is the default or 8, so that the loops over clusters unroll.
     const bool fused = plan.method == Method::DcFused;
+    if (st.clusters == 4) fused ? run_k<4, true>(t) : run_k<4, false>(t);
+    else if (st.clusters == 8) fused ? run_k<8, true>(t) : run_k<8, false>(t);
+    else fused ? run_k<0, true>(t) : run_k<0, false>(t);
+  }
+
+ private:
+  template <int KC, bool fused>
+  void run_k(TileContext& t) {
+    const int K = KC ? KC : st.clusters;
     // Tile-local per-texel state: z_min, z_max, pass 2's sums W[K], M[K] (fused: Q[K]) and
-    // reused for pass 3's W'[K], S[K]; the initial centres c[K] and the means mu[K]. See
-    // HS_ADD_TO_CLUSTER_MEANS / _MOMENTS / _SPREAD (texel_math_shared.h).
+    // reused for pass 3's W'[K], S[K]; the initial centres c[K], the means mu[K], the bins
+    // L[K], R[K] and their optical depths B[K]. See HS_ADD_TO_CLUSTER_MEANS / _MOMENTS / _SPREAD
+    // (texel_math_shared.h).
     const int acc = fused ? 3 : 2;
     const size_t T = kTileTexels;
-    float* const z_min = t.texel_state(T * size_t(2 + acc * K + 2 * K));
+    float* const z_min = t.texel_state(T * size_t(2 + acc * K + 5 * K));
     float* const z_max = z_min + T;
     float* const sums = z_max + T;
     float* const centres = sums + T * size_t(acc * K);
     float* const mu = centres + T * size_t(K);
+    float* const bounds = mu + T * size_t(K);  // L[K], R[K] per texel
+    float* const weights = bounds + T * size_t(2 * K);
     uint8_t n_clusters[kTileTexels] = {};
+    const auto bins_out = [&](uint32_t l, size_t g, int n) {  // the texel's L and R, in the map too
+      float* tx = map.texels.data() + g * size_t(lay.stride);
+      float* b = bounds + size_t(l) * size_t(2 * K);
+      for (int k = 0; k < n; ++k) tx[lay.left + k] = b[k], tx[lay.right + k] = b[K + k];
+    };
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
@@ -123,8 +140,9 @@ class DcTiles final : public MethodTiles {
             float m[texel::kMaxK], sigma[texel::kMaxK];
             const int n = texel::clusters_from_moments(s, s + K, s + 2 * K, K, z_min[l], z_max[l], st.init_scale, m,
                                                        sigma);
-            float* tx = map.texels.data() + g * size_t(lay.stride);
-            if (n) texel::cluster_bins(m, sigma, n, z_min[l], z_max[l], tx + lay.left, tx + lay.right);
+            float* b = bounds + size_t(l) * size_t(2 * K);
+            if (n) texel::cluster_bins(m, sigma, n, z_min[l], z_max[l], b, b + K);
+            bins_out(l, g, n);
             std::copy(m, m + n, mu + size_t(l) * size_t(K));
             n_clusters[l] = uint8_t(n);
           });
@@ -153,18 +171,22 @@ class DcTiles final : public MethodTiles {
             const float* s = sums + size_t(l) * size_t(2 * K);
             float sigma[texel::kMaxK];
             texel::cluster_spreads(s, s + K, n, sigma);
-            float* tx = map.texels.data() + g * size_t(lay.stride);
-            texel::cluster_bins(mu + size_t(l) * size_t(K), sigma, n, z_min[l], z_max[l], tx + lay.left,
-                                tx + lay.right);
+            float* b = bounds + size_t(l) * size_t(2 * K);
+            texel::cluster_bins(mu + size_t(l) * size_t(K), sigma, n, z_min[l], z_max[l], b, b + K);
+            bins_out(l, g, n);
           });
           break;
         case PassId::Histogram:
-          // Pass 5: histogram into the bins.
+          // Pass 5: histogram into the bins, in tile-local sums written to the map once.
+          std::fill(weights, weights + T * size_t(K), 0.0f);
           t.sweep([&](const TileFragment& f) {
-            float* tx = texel_row(t, f.local);
-            const int k = texel::histogram_bin(tx + lay.left, tx + lay.right, mu + size_t(f.local) * size_t(K),
-                                               n_clusters[f.local], f.depth);
-            tx[lay.weights + k] += f.b;
+            const float* b = bounds + size_t(f.local) * size_t(2 * K);
+            const int k = texel::histogram_bin(b, b + K, mu + size_t(f.local) * size_t(K), n_clusters[f.local], f.depth);
+            weights[size_t(f.local) * size_t(K) + size_t(k)] += f.b;
+          });
+          t.texels([&](uint32_t l, size_t g) {
+            float* tx = map.texels.data() + g * size_t(lay.stride);
+            std::copy(weights + size_t(l) * size_t(K), weights + size_t(l + 1) * size_t(K), tx + lay.weights);
           });
           break;
         default: unplanned(plan, p);
