@@ -160,21 +160,23 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
     void run(TileContext& t) override { body(t); }
   } resolve;
   resolve.body = [&](TileContext& t) {
-    t.sweep([&](const TileFragment& frag) {
-      const size_t i = t.global(frag.local);
-      const float T_front = front_optical_depth(i, frag.depth);
+    t.by_texel([&](uint32_t, size_t i, const TexelFragments& frag) {
       shading::ResolveSums& s = sums[i];
-      if (!shading::resolve_reaches(s, T_front, frag.b, frag.depth)) return;
-      const float w = shading::resolve_weight(frag.a, T_front);
-      const uint32_t p0 = raster.segment_first_point(frag.segment);
-      const glm::vec3& A = world[p0];
-      const glm::vec3& B = world[p0 + 1];
-      const glm::vec3 P = A + frag.t * (B - A);
-      const glm::vec3 T = glm::normalize(B - A);
-      const HairShading& hs = f.hair_shading[f.point_object[p0]];
-      const glm::vec3 E = to_eye(f, P);
-      const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
-      shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
+      for (uint32_t j = 0; j < frag.n; ++j) {
+        const float depth = frag.depth[j], b = frag.b[j];
+        const float T_front = front_optical_depth(i, depth);
+        if (!shading::resolve_reaches(s, T_front, b, depth)) continue;
+        const float w = shading::resolve_weight(frag.a[j], T_front);
+        const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
+        const glm::vec3& A = world[p0];
+        const glm::vec3& B = world[p0 + 1];
+        const glm::vec3 P = A + frag.t[j] * (B - A);
+        const glm::vec3 T = glm::normalize(B - A);
+        const HairShading& hs = f.hair_shading[f.point_object[p0]];
+        const glm::vec3 E = to_eye(f, P);
+        const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+        shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
+      }
     });
   };
   TileScratch own_scratch;

@@ -7,6 +7,7 @@
 #include <string>
 
 #include <tbb/parallel_for.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
@@ -64,18 +65,16 @@ class MethodTiles : public TileWork {
   TileWork* after_;
 };
 
-// Pass 1 of dc, dc-fused and uniform: nearest and farthest fragment per texel.
-void depth_range_sweep(TileContext& t, float* z_min, float* z_max) {
-  std::fill(z_min, z_min + kTileTexels, kNoFragmentDepth);
-  std::fill(z_max, z_max + kTileTexels, -1.0f);
-  t.sweep([&](const TileFragment& f) {
-    z_min[f.local] = std::min(z_min[f.local], f.depth);
-    z_max[f.local] = std::max(z_max[f.local], f.depth);
-  });
+// Pass 1 of dc, dc-fused and uniform: nearest and farthest fragment of a texel.
+void depth_range(const TexelFragments& s, float& z_min, float& z_max) {
+  float lo = kNoFragmentDepth, hi = -1.0f;
+  for (uint32_t j = 0; j < s.n; ++j) lo = std::min(lo, s.depth[j]), hi = std::max(hi, s.depth[j]);
+  z_min = lo, z_max = hi;
 }
 
 // ---------------------------------------------------------------------------------------------
-// dc and dc-fused: density clustering (ALGORITHM.md passes 1-6)
+// dc and dc-fused: density clustering (ALGORITHM.md passes 1-6). Each pass runs texel by texel
+// over the texel's own fragments, with its sums in registers and local arrays.
 class DcTiles final : public MethodTiles {
  public:
   using MethodTiles::MethodTiles;
@@ -92,46 +91,45 @@ class DcTiles final : public MethodTiles {
   void run_k(TileContext& t) {
     const int K = KC ? KC : st.clusters;
     // Tile-local per-texel state: z_min, z_max, pass 2's sums W[K], M[K] (fused: Q[K]) and
-    // reused for pass 3's W'[K], S[K]; the initial centres c[K], the means mu[K], the bins
-    // L[K], R[K] and their optical depths B[K]. See HS_ADD_TO_CLUSTER_MEANS / _MOMENTS / _SPREAD
-    // (texel_math_shared.h).
+    // pass 3's W'[K], S[K]; the means mu[K] and the bins L[K], R[K]. See
+    // HS_ADD_TO_CLUSTER_MEANS / _MOMENTS / _SPREAD (texel_math_shared.h).
     const int acc = fused ? 3 : 2;
     const size_t T = kTileTexels;
-    float* const z_min = t.texel_state(T * size_t(2 + acc * K + 5 * K));
+    float* const z_min = t.texel_state(T * size_t(2 + acc * K + 3 * K));
     float* const z_max = z_min + T;
     float* const sums = z_max + T;
-    float* const centres = sums + T * size_t(acc * K);
-    float* const mu = centres + T * size_t(K);
+    float* const mu = sums + T * size_t(acc * K);
     float* const bounds = mu + T * size_t(K);  // L[K], R[K] per texel
-    float* const weights = bounds + T * size_t(2 * K);
     uint8_t n_clusters[kTileTexels] = {};
     const auto bins_out = [&](uint32_t l, size_t g, int n) {  // the texel's L and R, in the map too
       float* tx = map.texels.data() + g * size_t(lay.stride);
-      float* b = bounds + size_t(l) * size_t(2 * K);
+      const float* b = bounds + size_t(l) * size_t(2 * K);
       for (int k = 0; k < n; ++k) tx[lay.left + k] = b[k], tx[lay.right + k] = b[K + k];
     };
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
-        case PassId::DepthRange: depth_range_sweep(t, z_min, z_max); break;
+        case PassId::DepthRange:
+          t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) { depth_range(s, z_min[l], z_max[l]); });
+          break;
         case PassId::ClusterMeans:
         case PassId::ClusterMeansSpread:
-          // One k-means step from uniform centres, computed once per texel.
-          t.texels([&](uint32_t l, size_t) {
-            for (int k = 0; k < K; ++k)
-              centres[l * K + k] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
-          });
-          std::fill(sums, sums + T * size_t(acc * K), 0.0f);
-          t.sweep([&](const TileFragment& f) {
-            const float* const c = centres + f.local * K;
-            float* const s = sums + size_t(f.local) * size_t(acc * K);
-            float* const M = s + K;
-            if (fused) {
-              float* const Q = s + 2 * K;
-              HS_ADD_TO_CLUSTER_MOMENTS(c, K, f.depth, f.b, s, M, Q);
-            } else {
-              HS_ADD_TO_CLUSTER_MEANS(c, K, f.depth, f.b, s, M);
+          // One k-means step from uniform centres.
+          t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
+            float c[texel::kMaxK], W[texel::kMaxK] = {}, M[texel::kMaxK] = {}, Q[texel::kMaxK] = {};
+            for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
+            for (uint32_t j = 0; j < s.n; ++j) {
+              const float d = s.depth[j], b = s.b[j];
+              if (fused) {
+                HS_ADD_TO_CLUSTER_MOMENTS(c, K, d, b, W, M, Q);
+              } else {
+                HS_ADD_TO_CLUSTER_MEANS(c, K, d, b, W, M);
+              }
             }
+            float* out = sums + size_t(l) * size_t(acc * K);
+            std::copy(W, W + K, out);
+            std::copy(M, M + K, out + K);
+            if (fused) std::copy(Q, Q + K, out + 2 * K);
           });
           break;
         case PassId::BinsFused:
@@ -155,13 +153,17 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::ClusterSpread:
           // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
-          std::fill(sums, sums + T * size_t(2 * K), 0.0f);
-          t.sweep([&](const TileFragment& f) {
-            float* const s = sums + size_t(f.local) * size_t(2 * K);
-            const float* const m = mu + size_t(f.local) * size_t(K);
-            const int n = n_clusters[f.local];
-            float* const S = s + K;
-            HS_ADD_TO_CLUSTER_SPREAD(m, n, f.depth, f.b, s, S);
+          t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
+            float W[texel::kMaxK] = {}, S[texel::kMaxK] = {};
+            const float* const m = mu + size_t(l) * size_t(K);
+            const int n = n_clusters[l];
+            for (uint32_t j = 0; j < s.n; ++j) {
+              const float d = s.depth[j], b = s.b[j];
+              HS_ADD_TO_CLUSTER_SPREAD(m, n, d, b, W, S);
+            }
+            float* out = sums + size_t(l) * size_t(2 * K);
+            std::copy(W, W + K, out);
+            std::copy(S, S + K, out + K);
           });
           break;
         case PassId::Bins:
@@ -177,16 +179,14 @@ class DcTiles final : public MethodTiles {
           });
           break;
         case PassId::Histogram:
-          // Pass 5: histogram into the bins, in tile-local sums written to the map once.
-          std::fill(weights, weights + T * size_t(K), 0.0f);
-          t.sweep([&](const TileFragment& f) {
-            const float* b = bounds + size_t(f.local) * size_t(2 * K);
-            const int k = texel::histogram_bin(b, b + K, mu + size_t(f.local) * size_t(K), n_clusters[f.local], f.depth);
-            weights[size_t(f.local) * size_t(K) + size_t(k)] += f.b;
-          });
-          t.texels([&](uint32_t l, size_t g) {
-            float* tx = map.texels.data() + g * size_t(lay.stride);
-            std::copy(weights + size_t(l) * size_t(K), weights + size_t(l + 1) * size_t(K), tx + lay.weights);
+          // Pass 5: histogram into the bins.
+          t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
+            float B[texel::kMaxK] = {};
+            const float* bl = bounds + size_t(l) * size_t(2 * K);
+            const float* m = mu + size_t(l) * size_t(K);
+            const int n = n_clusters[l];
+            for (uint32_t j = 0; j < s.n; ++j) B[texel::histogram_bin(bl, bl + K, m, n, s.depth[j])] += s.b[j];
+            std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
           });
           break;
         default: unplanned(plan, p);
@@ -209,15 +209,16 @@ class UniformTiles final : public MethodTiles {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::DepthRange:
-          depth_range_sweep(t, z_min, z_max);
-          t.texels([&](uint32_t l, size_t g) {
+          t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
+            depth_range(s, z_min[l], z_max[l]);
             float* tx = map.texels.data() + g * size_t(lay.stride);
             tx[lay.z_min] = z_min[l], tx[lay.z_max] = z_max[l];
           });
           break;
         case PassId::UniformHistogram:
-          t.sweep([&](const TileFragment& f) {
-            texel_row(t, f.local)[lay.weights + texel::uniform_bin(z_min[f.local], z_max[f.local], N, f.depth)] += f.b;
+          t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
+            float* B = map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights);
+            for (uint32_t j = 0; j < s.n; ++j) B[texel::uniform_bin(z_min[l], z_max[l], N, s.depth[j])] += s.b[j];
           });
           break;
         default: unplanned(plan, p);
@@ -238,7 +239,7 @@ class OsmTiles final : public MethodTiles {
       switch (p.id) {
         case PassId::Slices:
           // One pass that bins each fragment into its slice (Sintorn & Assarsson's single-pass
-          // form); the original renders the hair once per slice.
+          // form); the original renders the hair once per slice. One pass: no grouping by texel.
           t.sweep([&](const TileFragment& f) {
             texel_row(t, f.local)[lay.weights + texel::uniform_bin(0.0f, 1.0f, N, f.depth)] += f.b;
           });
@@ -256,21 +257,23 @@ class DomTiles final : public MethodTiles {
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
     const int K = lay.layers;
+    float* const z0 = t.texel_state(kTileTexels);
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::FrontDepth:
-          t.texels([&](uint32_t, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = kNoFragmentDepth; });
-          t.sweep([&](const TileFragment& f) {
-            float& z0 = texel_row(t, f.local)[lay.z_front];
-            z0 = std::min(z0, f.depth);
+          t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
+            float z = kNoFragmentDepth;
+            for (uint32_t j = 0; j < s.n; ++j) z = std::min(z, s.depth[j]);
+            z0[l] = z;
+            map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z;
           });
           break;
         case PassId::Layers:
           // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
-          t.sweep([&](const TileFragment& f) {
-            float* tx = texel_row(t, f.local);
-            tx[lay.weights + texel::dom_layer(tx[lay.z_front], f.depth, K, map.dom_layer_end)] += f.b;
+          t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
+            float* B = map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights);
+            for (uint32_t j = 0; j < s.n; ++j) B[texel::dom_layer(z0[l], s.depth[j], K, map.dom_layer_end)] += s.b[j];
           });
           break;
         default: unplanned(plan, p);
@@ -289,6 +292,7 @@ class DepthTiles final : public MethodTiles {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::Depth:
+          // One pass: a sweep in raster order, no grouping by texel.
           t.sweep([&](const TileFragment& f) {
             float& z = texel_row(t, f.local)[lay.z_min];
             if (f.core) z = std::min(z, f.depth);
@@ -330,22 +334,22 @@ class ExactFillTiles final : public MethodTiles {
  public:
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
-    uint32_t cursor[kTileTexels] = {};
-    t.texels([&](uint32_t l, size_t g) { cursor[l] = map.exact_offsets[g]; });
-    t.sweep([&](const TileFragment& f) {
-      const uint32_t at = cursor[f.local]++;
-      map.exact_depth[at] = f.depth;
-      map.exact_optical_depth[at] = f.b;
+    // Fill: each texel's fragments, grouped in their order, into its list.
+    t.by_texel([&](uint32_t, size_t g, const TexelFragments& s) {
+      const uint32_t begin = map.exact_offsets[g];
+      std::copy(s.depth, s.depth + s.n, map.exact_depth.data() + begin);
+      std::copy(s.b, s.b + s.n, map.exact_optical_depth.data() + begin);
     });
     t.lap(stage_of(ExactCountTiles::index_of(plan, PassId::ExactFill)));
-    std::vector<std::pair<float, float>> frags;
+    // Sort: by depth, then T after each fragment as a prefix sum in double (the reference).
+    std::vector<std::pair<float, float>>& frags = sort_buffer_.local();
     t.texels([&](uint32_t, size_t g) {
       const uint32_t begin = map.exact_offsets[g], end = map.exact_offsets[g + 1];
       if (end - begin < 1) return;
       frags.resize(end - begin);
       for (uint32_t j = begin; j < end; ++j) frags[j - begin] = {map.exact_depth[j], map.exact_optical_depth[j]};
       std::sort(frags.begin(), frags.end());
-      double T = 0.0;  // prefix sum in double: this is the reference
+      double T = 0.0;
       for (uint32_t j = begin; j < end; ++j) {
         T += frags[j - begin].second;
         map.exact_depth[j] = frags[j - begin].first;
@@ -355,6 +359,9 @@ class ExactFillTiles final : public MethodTiles {
     t.lap(stage_of(ExactCountTiles::index_of(plan, PassId::ExactSort)));
     finish(t);
   }
+
+ private:
+  tbb::enumerable_thread_specific<std::vector<std::pair<float, float>>> sort_buffer_;
 };
 
 std::vector<std::string> stage_names(const MethodPlan& plan, const char* after_name) {

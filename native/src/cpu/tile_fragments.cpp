@@ -29,28 +29,28 @@ void TileFragments::reserve(size_t capacity, bool wide) {
   count = 0;
 }
 
-bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
+bool rasterize_band_into_scalar(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                                TileFragments& out) {
   const int tx0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
   const int ty0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
-  const int tx1 = std::min(tx0 + kTileSize, raster.width());
-  const int ty1 = std::min(ty0 + kTileSize, raster.height());
   const size_t capacity = out.capacity();
   const bool wide = out.wide();
+  const size_t band_texels = size_t(bx1 - bx0) * size_t(by1 - by0);
   const std::vector<uint32_t>& offsets = raster.tile_offsets();
   const std::vector<uint32_t>& segments = raster.tile_segments();
   size_t n = 0;
   for (uint32_t i = offsets[tile]; i < offsets[tile + 1]; ++i) {
     const uint32_t seg = segments[i];
-    // A segment leaves at most one fragment per texel of the tile: check room once per segment.
-    if (n + size_t(kTileSize * kTileSize) > capacity) {
+    // A segment leaves at most one fragment per texel: check room once per segment.
+    if (n + band_texels > capacity) {
       size_t m = 0;
-      raster.for_each_segment_fragment(seg, tx0, ty0, tx1, ty1, [&](int, int, const raster::FragmentSample&, float) { ++m; });
+      raster.for_each_segment_fragment(seg, bx0, by0, bx1, by1, [&](int, int, const raster::FragmentSample&, float) { ++m; });
       if (n + m > capacity) {
         out.count = n;
         return false;
       }
     }
-    raster.for_each_segment_fragment(seg, tx0, ty0, tx1, ty1, [&](int x, int y, const raster::FragmentSample& hit, float b) {
+    raster.for_each_segment_fragment(seg, bx0, by0, bx1, by1, [&](int x, int y, const raster::FragmentSample& hit, float b) {
       out.texel[n] = uint16_t((y - ty0) * kTileSize + (x - tx0)) | (hit.core ? TileFragments::kCoreBit : 0);
       out.depth[n] = hit.depth;
       out.b[n] = b;
@@ -60,6 +60,13 @@ bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, Tile
   }
   out.count = n;
   return true;
+}
+
+bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
+  const int tx0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+  const int ty0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
+  return rasterize_band_into_scalar(raster, tile, tx0, ty0, std::min(tx0 + kTileSize, raster.width()),
+                                    std::min(ty0 + kTileSize, raster.height()), out);
 }
 
 bool rasterize_tile_into(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {

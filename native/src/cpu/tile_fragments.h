@@ -57,5 +57,9 @@ bool rasterize_tile_into(const SegmentRaster& raster, uint32_t tile, TileFragmen
 // The portable scalar form, which every other implementation must reproduce exactly (the tests
 // compare them).
 bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, TileFragments& out);
+// The fragments of the texels [bx0, bx1) x [by0, by1) of `tile` only (a band of a tile too dense
+// for the buffer), in the same order; texels are still numbered within the tile.
+bool rasterize_band_into_scalar(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                                TileFragments& out);
 
 }  // namespace hs::cpu

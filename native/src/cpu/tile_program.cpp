@@ -31,16 +31,73 @@ void StageTimes::report(double wall_ms, const std::vector<bool>& geometry, Build
   }
 }
 
+void TileContext::group() {
+  // Stable counting sort by texel: a texel's fragments keep their order, so its sums do too.
+  const TileFragments& F = fragments_;
+  TileFragments& G = scratch_.by_texel;
+  if (G.capacity() < F.count || G.wide() != F.wide()) G.reserve(std::max(F.count, F.capacity()), F.wide());
+  uint32_t* begin = scratch_.texel_begin;
+  std::fill(begin, begin + kTileTexels + 1, 0u);
+  for (size_t i = 0; i < F.count; ++i) ++begin[(F.texel[i] & TileFragments::kTexelMask) + 1];
+  for (int l = 0; l < kTileTexels; ++l) begin[l + 1] += begin[l];
+  uint32_t cursor[kTileTexels];
+  std::copy(begin, begin + kTileTexels, cursor);
+  const bool wide = F.wide();
+  for (size_t i = 0; i < F.count; ++i) {
+    const uint32_t at = cursor[F.texel[i] & TileFragments::kTexelMask]++;
+    G.texel[at] = F.texel[i];
+    G.depth[at] = F.depth[i];
+    G.b[at] = F.b[i];
+    if (wide) G.a[at] = F.a[i], G.t[at] = F.t[i], G.segment[at] = F.segment[i];
+  }
+  G.count = F.count;
+  grouped_ = true;
+}
+
+namespace {
+
+// Hands `work` the band [bx0, bx1) x [by0, by1) of a tile too dense for the buffer, rasterized on
+// its own; halves it (rows first, then columns) until each part fits. One texel always fits: the
+// buffer holds at least the tile's segment count.
+void run_band(const SegmentRaster& raster, uint32_t tile, TileThreadScratch& s, TileFragments& buf, int bx0, int by0,
+              int bx1, int by1, StageTimes& times, int raster_stage, TileWork& work, uint64_t& fragments) {
+  const Clock::time_point t0 = Clock::now();
+  if (rasterize_band_into_scalar(raster, tile, bx0, by0, bx1, by1, buf)) {
+    fragments += buf.count;
+    TileContext ctx(raster, tile, s, buf, bx0, by0, bx1, by1, times, t0);
+    ctx.lap(raster_stage);
+    work.run(ctx);
+    return;
+  }
+  if (by1 - by0 > 1) {
+    const int ym = by0 + (by1 - by0) / 2;
+    run_band(raster, tile, s, buf, bx0, by0, bx1, ym, times, raster_stage, work, fragments);
+    run_band(raster, tile, s, buf, bx0, ym, bx1, by1, times, raster_stage, work, fragments);
+  } else if (bx1 - bx0 > 1) {
+    const int xm = bx0 + (bx1 - bx0) / 2;
+    run_band(raster, tile, s, buf, bx0, by0, xm, by1, times, raster_stage, work, fragments);
+    run_band(raster, tile, s, buf, xm, by0, bx1, by1, times, raster_stage, work, fragments);
+  } else {
+    fail(Status::Internal, "a texel's fragments exceed the tile buffer");
+  }
+}
+
+}  // namespace
+
 TilePhaseResult run_tiles(const SegmentRaster& raster, TileScratch& scratch, bool wide, uint64_t buffer_budget,
                           const std::atomic<bool>* cancel, StageTimes& times, int raster_stage, TileWork& work) {
   const uint32_t n_tiles = raster.tile_count();
   const size_t threads = size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
   const size_t per_fragment = wide ? TileFragments::kWideBytes : TileFragments::kNarrowBytes;
-  // The buffers of every thread stay within the budget; under it, at least one tile's worth.
-  const size_t cap = std::max<size_t>(kTileTexels, std::min<size_t>(scratch.max_fragments(),
-                                                                    buffer_budget / threads / per_fragment));
+  // The buffers of every thread stay within the budget, but always hold one texel's fragments
+  // (at most one per segment of the tile), so that a band of one texel fits.
+  size_t most_entries = kTileTexels;
+  const std::vector<uint32_t>& offsets = raster.tile_offsets();
+  for (uint32_t t = 0; t < n_tiles; ++t) most_entries = std::max<size_t>(most_entries, offsets[t + 1] - offsets[t]);
+  const size_t cap = std::max(most_entries, std::min<size_t>(scratch.max_fragments(),
+                                                             buffer_budget / threads / per_fragment));
   std::vector<uint64_t> fragments(n_tiles, 0);
-  std::vector<uint8_t> kept(n_tiles, 0);
+  std::vector<uint8_t> whole(n_tiles, 0);
   std::vector<uint32_t> largest(n_tiles, 0);
   const auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n_tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
@@ -49,31 +106,33 @@ TilePhaseResult run_tiles(const SegmentRaster& raster, TileScratch& scratch, boo
       TileThreadScratch& s = scratch.local();
       TileFragments& buf = wide ? s.wide : s.narrow;
       if (buf.capacity() == 0 || buf.capacity() > cap) buf.reserve(std::min(TileScratch::kFirstFragments, cap), wide);
-      TileContext ctx(raster, t, s, buf, false, times);
+      const Clock::time_point t0 = Clock::now();
       bool fits = rasterize_tile_into(raster, t, buf);
       while (!fits && buf.capacity() < cap) {  // a denser tile than any before: grow, up to the cap
         buf.reserve(std::min(cap, buf.capacity() * 4), wide);
         fits = rasterize_tile_into(raster, t, buf);
       }
+      const int tx0 = int(t % uint32_t(raster.tiles_x())) * kTileSize;
+      const int ty0 = int(t / uint32_t(raster.tiles_x())) * kTileSize;
+      const int tx1 = std::min(tx0 + kTileSize, raster.width()), ty1 = std::min(ty0 + kTileSize, raster.height());
       if (fits) {
         fragments[t] = buf.count;
         largest[t] = uint32_t(buf.count);
+        whole[t] = 1;
+        TileContext ctx(raster, t, s, buf, tx0, ty0, tx1, ty1, times, t0);
+        ctx.lap(raster_stage);
+        work.run(ctx);
       } else {
-        uint64_t n = 0;
-        raster.rasterize_tile(t, [&](const Fragment&) { ++n; });
-        fragments[t] = n;
+        times.add(raster_stage, std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count());
+        run_band(raster, t, s, buf, tx0, ty0, tx1, ty1, times, raster_stage, work, fragments[t]);
       }
-      kept[t] = fits;
-      ctx.keep(fits);
-      ctx.lap(raster_stage);
-      work.run(ctx);
     }
   });
   if (cancelled()) fail(Status::Cancelled, "visibility build cancelled");
   TilePhaseResult res;
   res.fragments = std::accumulate(fragments.begin(), fragments.end(), uint64_t(0));
   for (uint32_t t = 0; t < n_tiles; ++t) {
-    (kept[t] ? res.kept_tiles : res.fallback_tiles) += 1;
+    (whole[t] ? res.kept_tiles : res.fallback_tiles) += 1;
     res.largest_tile = std::max<size_t>(res.largest_tile, largest[t]);
   }
   return res;

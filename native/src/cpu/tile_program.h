@@ -30,6 +30,8 @@ constexpr int kTileTexels = kTileSize * kTileSize;
 // One thread's reusable storage: the fragment buffer and the tile-local per-texel arrays.
 struct TileThreadScratch {
   TileFragments narrow, wide;      // the light views' and the camera view's forms
+  TileFragments by_texel;          // the same fragments grouped by texel (stable: order kept)
+  uint32_t texel_begin[kTileSize * kTileSize + 1] = {};
   std::vector<float> texel_state;  // per-texel sums of the tile's passes
 };
 
@@ -61,6 +63,17 @@ struct TileFragment {
   uint32_t segment;
 };
 
+// One texel's fragments, in rasterize_tile's order: the arrays of TileFragments from `begin`.
+struct TexelFragments {
+  uint32_t n = 0;
+  const float* depth = nullptr;
+  const float* b = nullptr;
+  const uint16_t* texel = nullptr;  // TileFragments::kCoreBit marks the core
+  const float* a = nullptr;         // wide only
+  const float* t = nullptr;
+  const uint32_t* segment = nullptr;
+};
+
 // Core nanoseconds per stage, added by every tile task.
 class StageTimes {
  public:
@@ -77,62 +90,71 @@ class StageTimes {
   std::array<std::atomic<int64_t>, kMaxStages> ns_{};
 };
 
+// One task's view of a tile, or of a band of it: the texels [x0, x1) x [y0, y1) and their
+// fragments, rasterized once. A tile too dense for the buffer is handed to the work in bands
+// (rows, then single texels), each rasterized on its own; a texel's fragments are the same
+// either way.
 class TileContext {
  public:
   TileContext(const SegmentRaster& raster, uint32_t tile, TileThreadScratch& scratch, const TileFragments& fragments,
-              bool kept, StageTimes& times)
-      : raster_(raster), scratch_(scratch), fragments_(fragments), kept_(kept), times_(times), tile_(tile),
-        lap_(Clock::now()) {
-    x0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
-    y0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
-    x1 = std::min(x0 + kTileSize, raster.width());
-    y1 = std::min(y0 + kTileSize, raster.height());
+              int bx0, int by0, int bx1, int by1, StageTimes& times, Clock::time_point lap)
+      : x0(bx0), y0(by0), x1(bx1), y1(by1), raster_(raster), scratch_(scratch), fragments_(fragments),
+        times_(times), tile_(tile), lap_(lap) {
+    tx0_ = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+    ty0_ = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
   }
-  int x0, y0, x1, y1;  // the tile's texels [x0, x1) x [y0, y1)
+  int x0, y0, x1, y1;  // the texels of this tile (or band) [x0, x1) x [y0, y1)
 
   uint32_t tile() const { return tile_; }
-  // Whether the sweeps read the kept fragments (else they re-rasterize the tile).
-  void keep(bool kept) { kept_ = kept; }
   const SegmentRaster& raster() const { return raster_; }
   size_t global(uint32_t local) const {
-    return size_t(y0 + int(local / kTileSize)) * size_t(raster_.width()) + size_t(x0 + int(local % kTileSize));
+    return size_t(ty0_ + int(local / kTileSize)) * size_t(raster_.width()) + size_t(tx0_ + int(local % kTileSize));
   }
-  // Calls f(local, global) for the tile's texels in row order.
+  // Calls f(local, global) for the texels in row order; `local` is the texel within the tile.
   template <class F>
   void texels(F f) const {
     for (int y = y0; y < y1; ++y)
       for (int x = x0; x < x1; ++x)
-        f(uint32_t((y - y0) * kTileSize + (x - x0)), size_t(y) * size_t(raster_.width()) + size_t(x));
+        f(uint32_t((y - ty0_) * kTileSize + (x - tx0_)), size_t(y) * size_t(raster_.width()) + size_t(x));
   }
   // The thread's per-texel scratch, at least `floats` long (contents undefined).
   float* texel_state(size_t floats) {
     if (scratch_.texel_state.size() < floats) scratch_.texel_state.resize(floats);
     return scratch_.texel_state.data();
   }
+  size_t fragment_count() const { return fragments_.count; }
 
-  // Calls visit(const TileFragment&) for every fragment of the tile, in rasterize_tile's order.
+  // Calls visit(const TileFragment&) for every fragment, in rasterize_tile's order.
   template <class Visit>
   void sweep(Visit&& visit) const {
-    if (kept_) {
-      const TileFragments& F = fragments_;
-      TileFragment f{};
-      const bool wide = F.wide();
-      for (size_t i = 0; i < F.count; ++i) {
-        const uint16_t tx = F.texel[i];
-        f.local = tx & TileFragments::kTexelMask;
-        f.core = (tx & TileFragments::kCoreBit) != 0;
-        f.depth = F.depth[i];
-        f.b = F.b[i];
-        if (wide) f.a = F.a[i], f.t = F.t[i], f.segment = F.segment[i];
-        visit(f);
-      }
-      return;
-    }
-    const uint32_t width = uint32_t(raster_.width());
-    raster_.rasterize_tile(tile_, [&](const Fragment& g) {
-      const uint32_t x = g.texel % width - uint32_t(x0), y = g.texel / width - uint32_t(y0);
-      const TileFragment f{y * kTileSize + x, g.depth, g.b, g.core, g.a, g.t, g.segment};
+    const TileFragments& F = fragments_;
+    TileFragment f{};
+    const bool wide = F.wide();
+    for (size_t i = 0; i < F.count; ++i) {
+      const uint16_t tx = F.texel[i];
+      f.local = tx & TileFragments::kTexelMask;
+      f.core = (tx & TileFragments::kCoreBit) != 0;
+      f.depth = F.depth[i];
+      f.b = F.b[i];
+      if (wide) f.a = F.a[i], f.t = F.t[i], f.segment = F.segment[i];
       visit(f);
+    }
+  }
+  // Calls f(local, global, const TexelFragments&) for the texels in row order, each with its own
+  // fragments in their order (grouped once per tile by a stable counting sort).
+  template <class F>
+  void by_texel(F f) {
+    if (!grouped_) group();
+    const TileFragments& G = scratch_.by_texel;
+    texels([&](uint32_t l, size_t g) {
+      const uint32_t begin = scratch_.texel_begin[l];
+      TexelFragments s;
+      s.n = scratch_.texel_begin[l + 1] - begin;
+      s.depth = G.depth + begin;
+      s.b = G.b + begin;
+      s.texel = G.texel + begin;
+      if (G.wide()) s.a = G.a + begin, s.t = G.t + begin, s.segment = G.segment + begin;
+      f(l, g, s);
     });
   }
   // Ends the current stage: its time since the last lap goes to `stage`.
@@ -143,12 +165,14 @@ class TileContext {
   }
 
  private:
+  void group();
   const SegmentRaster& raster_;
   TileThreadScratch& scratch_;
   const TileFragments& fragments_;
-  bool kept_;
   StageTimes& times_;
   uint32_t tile_;
+  int tx0_, ty0_;
+  bool grouped_ = false;
   Clock::time_point lap_;
 };
 
@@ -161,13 +185,13 @@ class TileWork {
 
 struct TilePhaseResult {
   uint64_t fragments = 0;        // fragments of all tiles (one rasterization)
-  uint64_t kept_tiles = 0;       // tiles whose fragments fit the buffer
-  uint64_t fallback_tiles = 0;   // tiles re-rasterized per sweep
-  size_t largest_tile = 0;       // most fragments in one kept tile
+  uint64_t kept_tiles = 0;       // tiles whose fragments fit the buffer whole
+  uint64_t fallback_tiles = 0;   // tiles handed over in bands, each rasterized on its own
+  size_t largest_tile = 0;       // most fragments in one tile kept whole
 };
 
 // Runs `work` on every tile of `raster` (empty tiles included: they still write their texels),
-// rasterizing each once first. Stage `raster_stage` of `times` gets the rasterizer's time.
+// rasterizing each once first (a too dense tile: each band once). Stage `raster_stage` of `times` gets the rasterizer's time.
 // Throws Status::Cancelled when `cancel` is set.
 TilePhaseResult run_tiles(const SegmentRaster& raster, TileScratch& scratch, bool wide, uint64_t buffer_budget,
                           const std::atomic<bool>* cancel, StageTimes& times, int raster_stage, TileWork& work);
