@@ -4,6 +4,7 @@
 // shape and on the Sintel groom; and the same overflow answer when a tile does not fit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -178,6 +179,59 @@ TEST(TileRasterSimd, RandomSegmentsMatchScalar) {
       EXPECT_GT(expect_same_raster(raster, 1 << 17, "random"), 10000u);
       if (HasFailure()) return;
     }
+}
+
+// Bands of a tile (how a tile too dense for the buffer is handed over): the same fragments as the
+// scalar band, for horizontal and vertical bands and odd rectangles, with and without a mesh.
+TEST(TileRasterSimd, BandsMatchScalar) {
+  for (bool perspective : {false, true}) {
+    RandomScene sc = random_scene(perspective ? 13 : 17, perspective);
+    SegmentRaster raster(sc.points, sc.first, sc.width, sc.height, 1.0f, kMemory);
+    hs_test::Rng rng(9);
+    std::vector<float> opaque(size_t(sc.width) * size_t(sc.height));
+    for (float& d : opaque) d = rng.uniform() < 0.3 ? 2.0f : float(rng.uniform());
+    for (bool mesh : {false, true}) {
+      raster.set_opaque_depth(mesh ? &opaque : nullptr);
+      for (bool wide : {false, true}) {
+        TileFragments scalar, simd;
+        scalar.reserve(1 << 17, wide);
+        simd.reserve(1 << 17, wide);
+        uint64_t total = 0;
+        for (int64_t target : hs::cpu::simd_raster_targets()) {
+          hs::cpu::force_simd_raster_target(target);
+          SCOPED_TRACE(std::string(perspective ? "perspective" : "orthographic") + (mesh ? ", mesh" : "") +
+                       (wide ? ", wide" : ", narrow") + ", target " + hs::cpu::simd_target_name(target));
+          for (uint32_t tile = 0; tile < raster.tile_count() && !HasFailure(); ++tile) {
+            const int tx0 = int(tile % uint32_t(raster.tiles_x())) * 16, ty0 = int(tile / uint32_t(raster.tiles_x())) * 16;
+            const int tx1 = std::min(tx0 + 16, sc.width), ty1 = std::min(ty0 + 16, sc.height);
+            const int bands[][4] = {{tx0, ty0, tx1, std::min(ty0 + 4, ty1)},     {tx0, ty0 + 4, tx1, ty1},
+                                    {tx0, ty0, std::min(tx0 + 7, tx1), ty1},     {tx0 + 7, ty0, tx1, ty1},
+                                    {tx0 + 3, ty0 + 5, std::min(tx0 + 6, tx1), std::min(ty0 + 10, ty1)}};
+            for (const auto& b : bands) {
+              if (b[0] >= b[2] || b[1] >= b[3]) continue;
+              SCOPED_TRACE("tile " + std::to_string(tile) + " band " + std::to_string(b[0]) + "," + std::to_string(b[1]) +
+                           " to " + std::to_string(b[2]) + "," + std::to_string(b[3]));
+              ASSERT_TRUE(hs::cpu::rasterize_band_into_scalar(raster, tile, b[0], b[1], b[2], b[3], scalar));
+              ASSERT_TRUE(hs::cpu::rasterize_band_into_simd(raster, tile, b[0], b[1], b[2], b[3], simd));
+              ASSERT_EQ(scalar.count, simd.count);
+              const size_t n = scalar.count;
+              total += n;
+              ASSERT_EQ(std::memcmp(scalar.texel, simd.texel, n * sizeof(uint16_t)), 0);
+              ASSERT_EQ(std::memcmp(scalar.depth, simd.depth, n * sizeof(float)), 0);
+              ASSERT_EQ(std::memcmp(scalar.b, simd.b, n * sizeof(float)), 0);
+              if (wide) {
+                ASSERT_EQ(std::memcmp(scalar.a, simd.a, n * sizeof(float)), 0);
+                ASSERT_EQ(std::memcmp(scalar.t, simd.t, n * sizeof(float)), 0);
+                ASSERT_EQ(std::memcmp(scalar.segment, simd.segment, n * sizeof(uint32_t)), 0);
+              }
+            }
+          }
+        }
+        hs::cpu::force_simd_raster_target(0);
+        EXPECT_GT(total, 10000u);
+      }
+    }
+  }
 }
 
 // Meshes hide hair: fragments behind the opaque depth are dropped the same way.

@@ -75,4 +75,10 @@ bool rasterize_tile_into(const SegmentRaster& raster, uint32_t tile, TileFragmen
   return scalar_raster() ? rasterize_tile_into_scalar(raster, tile, out) : rasterize_tile_into_simd(raster, tile, out);
 }
 
+bool rasterize_band_into(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                         TileFragments& out) {
+  return scalar_raster() ? rasterize_band_into_scalar(raster, tile, bx0, by0, bx1, by1, out)
+                         : rasterize_band_into_simd(raster, tile, bx0, by0, bx1, by1, out);
+}
+
 }  // namespace hs::cpu

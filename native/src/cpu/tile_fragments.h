@@ -61,5 +61,8 @@ bool rasterize_tile_into_scalar(const SegmentRaster& raster, uint32_t tile, Tile
 // for the buffer), in the same order; texels are still numbered within the tile.
 bool rasterize_band_into_scalar(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
                                 TileFragments& out);
+// The same, by the fastest implementation this CPU supports (as rasterize_tile_into).
+bool rasterize_band_into(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                         TileFragments& out);
 
 }  // namespace hs::cpu

@@ -189,7 +189,10 @@ constexpr int kMaxCandidates = kTileSize * kTileSize;
 constexpr int kSlack = 64;
 constexpr size_t kMaxLanes = HWY_MAX_BYTES / sizeof(float);
 
-bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
+// The texels [bx0, bx1) x [by0, by1) of `tile` (the whole tile, or a band of a dense one);
+// texels are numbered within the tile.
+bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                       TileFragments& out) {
   const hn::ScalableTag<float> df;
   const hn::RebindToSigned<decltype(df)> di;
   const hn::RebindToUnsigned<decltype(df)> du;
@@ -199,10 +202,8 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
   const int N = int(hn::Lanes(df));
 
   const int width = raster.width();
-  const int tx0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
-  const int ty0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
-  const int tx1 = std::min(tx0 + kTileSize, width);
-  const int ty1 = std::min(ty0 + kTileSize, raster.height());
+  const int tile_x = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+  const int tile_y = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
   const float support = raster.support();
   const float inv_sigma = 1.0f / raster.sigma();
   std::unique_ptr<CdfPairs> local_pairs;
@@ -221,12 +222,12 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
   HWY_ALIGN int32_t cand_x[kMaxCandidates + kSlack], cand_y[kMaxCandidates + kSlack];
 
   const VF half = hn::Set(df, 0.5f), zero = hn::Zero(df), one = hn::Set(df, 1.0f);
-  const VI tile_x0 = hn::Set(di, tx0), tile_y0 = hn::Set(di, ty0);
+  const VI tile_x0 = hn::Set(di, tile_x), tile_y0 = hn::Set(di, tile_y);
   const VI core_bit = hn::Set(di, int32_t(TileFragments::kCoreBit));
   // Iota of a constant is a constant; Iota(di, variable) goes through memory (a stall on AVX-512).
   const VI lane_index = hn::Iota(di, 0);
   // Row spans, relative to p0 (row_span's lo and hi before the slabs cut them).
-  const float lo_x = float(tx0) + 0.5f, hi_x = float(tx1) - 0.5f;
+  const float lo_x = float(bx0) + 0.5f, hi_x = float(bx1) - 0.5f;
   constexpr uint32_t kPrefetchAhead = 4;
 
   for (uint32_t entry = begin; entry < end; ++entry) {
@@ -234,7 +235,7 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
     const uint32_t seg = entries[entry];
     const uint32_t first = first_point[seg];
     const raster::StagedSegment s =
-        raster::stage_segment(points[first], points[first + 1], first, support, tx0, ty0, tx1, ty1);
+        raster::stage_segment(points[first], points[first + 1], first, support, bx0, by0, bx1, by1);
     const int rows = s.y_hi - s.y_lo;
     if (rows <= 0) continue;  // seen end-on, or outside the tile's rows
 
@@ -262,8 +263,8 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
         hi = GlslMin(hi, GlslMax(a, b));
       }
       empty = hn::Or(empty, hn::Gt(lo, hi));
-      const VI x_lo = ClipTo(df, hn::Ceil(hn::Sub(hn::Add(lo, p0x), half)), tx0, tx1);
-      const VI x_hi = ClipTo(df, hn::Add(hn::Floor(hn::Sub(hn::Add(hi, p0x), half)), one), tx0, tx1);
+      const VI x_lo = ClipTo(df, hn::Ceil(hn::Sub(hn::Add(lo, p0x), half)), bx0, bx1);
+      const VI x_hi = ClipTo(df, hn::Add(hn::Floor(hn::Sub(hn::Add(hi, p0x), half)), one), bx0, bx1);
       hn::StoreU(x_lo, di, row_lo + r);
       hn::StoreU(hn::IfThenElse(hn::RebindMask(di, empty), x_lo, x_hi), di, row_hi + r);
     }
@@ -371,6 +372,13 @@ bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments
   return true;
 }
 
+bool RasterizeTileInto(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
+  const int tx0 = int(tile % uint32_t(raster.tiles_x())) * kTileSize;
+  const int ty0 = int(tile / uint32_t(raster.tiles_x())) * kTileSize;
+  return RasterizeBandInto(raster, tile, tx0, ty0, std::min(tx0 + kTileSize, raster.width()),
+                           std::min(ty0 + kTileSize, raster.height()), out);
+}
+
 const char* CurrentTargetName() { return hwy::TargetName(HWY_TARGET); }
 
 }  // namespace HWY_NAMESPACE
@@ -381,10 +389,16 @@ HWY_AFTER_NAMESPACE();
 namespace hs::cpu {
 
 HWY_EXPORT(RasterizeTileInto);
+HWY_EXPORT(RasterizeBandInto);
 HWY_EXPORT(CurrentTargetName);
 
 bool rasterize_tile_into_simd(const SegmentRaster& raster, uint32_t tile, TileFragments& out) {
   return HWY_DYNAMIC_DISPATCH(RasterizeTileInto)(raster, tile, out);
+}
+
+bool rasterize_band_into_simd(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                              TileFragments& out) {
+  return HWY_DYNAMIC_DISPATCH(RasterizeBandInto)(raster, tile, bx0, by0, bx1, by1, out);
 }
 
 namespace {

@@ -13,8 +13,11 @@
 namespace hs::cpu {
 
 bool rasterize_tile_into_simd(const SegmentRaster& raster, uint32_t tile, TileFragments& out);
+// rasterize_band_into_scalar's SIMD form (cpu/tile_fragments.h).
+bool rasterize_band_into_simd(const SegmentRaster& raster, uint32_t tile, int bx0, int by0, int bx1, int by1,
+                              TileFragments& out);
 
-// rasterize_tile_into runs the SIMD form unless told to run the scalar reference, here or by
+// rasterize_tile_into and rasterize_band_into run the SIMD form unless told to run the scalar reference, here or by
 // HS_RASTER=scalar in the environment (read once, at the first call), or unless the CPU has only
 // Highway's portable target, which is slower than the reference. For tests and benchmarks.
 void set_scalar_raster(bool scalar);
