@@ -3,6 +3,10 @@
 `hairshadow bench` on the Sintel groom. Standard library only.
 
     python3 scripts/make_results.py [--build build] [--sintel ../shared/data/sintel] [--quick]
+        [--base-cli PATH]
+
+--base-cli names a `hairshadow` built from an earlier commit (scripts/build_base.sh builds the one
+before the tile restructuring): the "Speed" section then times both in one run, alternating.
 """
 import argparse
 import datetime
@@ -69,11 +73,84 @@ def svg_lines(series, xs, title, ylabel, path):
         f.write("\n".join(parts) + "\n")
 
 
+def bench_json(cli, args):
+    return run(cli, ["bench"] + args + ["--json"])
+
+
+def speed_section(cli, base_cli, hair_light, sintel, quick):
+    """Wall times (allocation included) of every method and of whole frames, this build against
+    `base_cli` in the same run, alternating; where the time goes per stage, in core ns per fragment."""
+    lines = ["## Speed: rasterize once per tile (CPU backend, sun above front)", "",
+             "Each tile task rasterizes its segments once into a per-thread buffer and runs every pass as a sweep "
+             "over the tile's fragments, grouped by texel (docs/DESIGN.md, \"Tile programs\"). Times are the wall "
+             "time of a build as the caller waits for it, allocation included (`bench`'s \"= wall\"), median over "
+             "the repeats; the two binaries alternate, method by method, so that drift in machine load hits both "
+             "alike. Maps are bit-identical between the two (tests: `ShadowMethods.KeptFragmentsMatchReRasterizing`, "
+             "and evals and renders compared float for float).", ""]
+    methods = ["dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth"]
+    reps = "3" if quick else "5"
+    for res in ((1024,) if quick else (1024, 2048)):
+        args = hair_light + ["--shadow-res", str(res), "--methods", ",".join(methods), "--repeats", reps, "--warmup", "1"]
+        rounds = 1 if quick else 2
+        new_runs, base_runs = [], []
+        for _ in range(rounds):
+            if base_cli:
+                base_runs.append(bench_json(base_cli, args))
+            new_runs.append(bench_json(cli, args))
+        med = lambda rs, m, key="median_ms": sorted(r[m][key] for r in rs)[len(rs) // 2]
+        new_depth = med(new_runs, "depth")
+        head = "| method | before ms | after ms | speedup | after × depth | after × dom |" if base_cli else \
+            "| method | ms | × depth | × dom |"
+        lines += [f"### {res}²", "", head, "|" + "---|" * (head.count("|") - 1)]
+        for m in methods:
+            n = med(new_runs, m)
+            if base_cli:
+                b = med(base_runs, m)
+                lines.append(f"| `{m}` | {b:.1f} | {n:.1f} | {b / n:.2f}× | {n / new_depth:.2f} | "
+                             f"{n / med(new_runs, 'dom'):.2f} |")
+            else:
+                lines.append(f"| `{m}` | {n:.1f} | {n / new_depth:.2f} | {n / med(new_runs, 'dom'):.2f} |")
+        lines.append("")
+        last = new_runs[-1]
+        lines += [f"Where the time goes at {res}² (this build; core ns per fragment = core time summed over threads "
+                  f"/ fragments; {last['dc']['fragments']:,} fragments per rasterization):", "",
+                  "| method | stage | ms (wall share) | core ns/fragment |", "|---|---|---|---|"]
+        for m in ("dc", "dc-fused", "dom", "depth", "exact"):
+            for p in last[m]["passes"]:
+                ns = f"{p['core_ns_per_fragment']:.2f}" if p.get("core_ms", 0) > 0 else "–"
+                lines.append(f"| `{m}` | {p['name']} | {p['median_ms']:.1f} | {ns} |")
+            lines.append(f"| `{m}` | **wall** | **{last[m]['median_ms']:.1f}** | |")
+        lines += ["", f"Scratch held per build (every thread's tile buffers, reused by the next build): "
+                  + ", ".join(f"`{m}` {last[m]['scratch_bytes'] / 2**20:.1f} MiB" for m in ("dc", "depth", "exact"))
+                  + f"; the largest working set (`peak_bytes`: map, tile lists, scratch) of `dc` "
+                  f"{last['dc']['peak_bytes'] / 2**20:.0f} MiB.", ""]
+    # Whole frames: the Sintel example (2 lights, dc at 1024², eye-space clustering) at 720p and 1080p.
+    if os.path.exists(os.path.join(sintel, "sintel_head.obj")):
+        lines += ["### Frames (Sintel example: 2 lights, `dc` maps at 1024², eye-space clustering)", "",
+                  "| size | before ms | after ms | after: shadow maps | after: camera view |" if base_cli else
+                  "| size | frame ms | shadow maps | camera view |",
+                  "|---|---|---|---|---|" if base_cli else "|---|---|---|---|"]
+        for w, h in ((1280, 720), (1920, 1080)):
+            args = ["render", "examples/sintel.json", "-o", f"out/speed_{w}.exr", "--width", str(w), "--height", str(h),
+                    "--set", "shadow_resolution=1024", "--repeats", "3", "--json"]
+            n = run(cli, args)
+            if base_cli:
+                b = run(base_cli, args)
+                lines.append(f"| {w}×{h} | {b['frame_ms']:.0f} | {n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | "
+                             f"{n['camera_ms']:.0f} |")
+            else:
+                lines.append(f"| {w}×{h} | {n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | {n['camera_ms']:.0f} |")
+        lines += ["", "A frame is the last of three rendered by one process (the first pays for fresh pages, "
+                  "which the reused map storage then avoids).", ""]
+    return lines
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build")
     ap.add_argument("--sintel", default="../shared/data/sintel")
     ap.add_argument("--quick", action="store_true", help="fewer resolutions and repeats")
+    ap.add_argument("--base-cli", help="a hairshadow binary of an earlier commit, timed beside this one")
     a = ap.parse_args()
     os.makedirs("out", exist_ok=True)
     cli = os.path.join(a.build, "hairshadow")
@@ -152,6 +229,8 @@ def main():
             lines.append(f"| `{m}` | {e['median_ms']:.1f} | {e['min_ms']:.1f} | {e['max_ms']:.1f} | "
                          f"{e['ratio_to_depth']:.2f} | {passes} |")
         lines.append("")
+    # ---- speed: before and after the tile restructuring --------------------------------------------
+    lines += speed_section(cli, a.base_cli, hair + LIGHTS[0][1], a.sintel, a.quick)
     # ---- backends ------------------------------------------------------------------------------------
     probe = subprocess.run([cli, "bench"] + hair + ["--shadow-res", "64", "--methods", "depth", "--repeats", "1",
                                                      "--warmup", "0", "--backend", "vulkan"], capture_output=True, text=True)

@@ -215,6 +215,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
   std::map<hs::Method, std::vector<PassSeries>> passes;
   std::map<hs::Method, uint64_t> fragments;
   std::map<hs::Method, int> rasterizations;
+  std::map<hs::Method, uint64_t> scratch_bytes, peak_bytes;
   std::string header;
   for (int r = -warmup; r < repeats; ++r) {
     // Round-robin over methods so that drift in machine load hits every method alike.
@@ -228,6 +229,8 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
       sums[m].push_back(map.stats.build_ms);
       fragments[m] = map.stats.fragments;
       rasterizations[m] = map.stats.rasterizations;
+      scratch_bytes[m] = map.stats.scratch_bytes;
+      peak_bytes[m] = map.stats.peak_bytes;
       auto& p = passes[m];
       if (p.empty())
         for (const hs::PassTiming& t : map.stats.passes) p.push_back({t.name, {}, {}});
@@ -263,6 +266,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
                                  {"max_ms", total.max},           {"passes_median_ms", pass_sum.median},
                                  {"ratio_to_depth", ratio},       {"repeats", repeats},
                                  {"fragments", fragments[m]},     {"rasterizations", rasterizations[m]},
+                                 {"scratch_bytes", scratch_bytes[m]}, {"peak_bytes", peak_bytes[m]},
                                  {"passes", jp}};
     } else {
       for (const PassSeries& ps : passes[m]) {
