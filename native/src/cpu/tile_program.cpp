@@ -62,7 +62,7 @@ namespace {
 void run_band(const SegmentRaster& raster, uint32_t tile, TileThreadScratch& s, TileFragments& buf, int bx0, int by0,
               int bx1, int by1, StageTimes& times, int raster_stage, TileWork& work, uint64_t& fragments) {
   const Clock::time_point t0 = Clock::now();
-  if (rasterize_band_into_scalar(raster, tile, bx0, by0, bx1, by1, buf)) {
+  if (rasterize_band_into(raster, tile, bx0, by0, bx1, by1, buf)) {
     fragments += buf.count;
     TileContext ctx(raster, tile, s, buf, bx0, by0, bx1, by1, times, t0);
     ctx.lap(raster_stage);
