@@ -215,20 +215,6 @@ def main():
         lines.append(f"| `{m}` | " + " | ".join(f"{v:.4f}" for v in series[m]) + " |")
     lines.append("")
 
-    # ---- cost ----------------------------------------------------------------------------------------
-    lines += ["## Build cost (CPU backend, sun above front)", "",
-              f"Median [min, max] over {repeats} repeats, methods round-robin in one run; the ratio is to `depth` "
-              "measured in the same run.", ""]
-    for res in (1024, 2048) if not a.quick else (1024,):
-        b = run(cli, ["bench"] + hair + LIGHTS[0][1] + ["--shadow-res", str(res), "--methods", ",".join(METHODS + ["exact"]),
-                                                     "--repeats", repeats, "--json"])
-        lines += [f"### {res}²", "", "| method | build ms | min | max | × depth | passes (median ms) |", "|---|---|---|---|---|---|"]
-        for m in METHODS + ["exact"]:
-            e = b[m]
-            passes = ", ".join(f"{p['name']} {p['median_ms']:.1f}" for p in e["passes"])
-            lines.append(f"| `{m}` | {e['median_ms']:.1f} | {e['min_ms']:.1f} | {e['max_ms']:.1f} | "
-                         f"{e['ratio_to_depth']:.2f} | {passes} |")
-        lines.append("")
     # ---- speed: before and after the tile restructuring --------------------------------------------
     lines += speed_section(cli, a.base_cli, hair + LIGHTS[0][1], a.sintel, a.quick)
     # ---- backends ------------------------------------------------------------------------------------
