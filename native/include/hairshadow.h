@@ -241,6 +241,35 @@ HS_API HSStatus hsContextSetObjectVisibility(HSContext context, HSObjectKind kin
 /* Per-light overrides by name: "kernel_width" (shadow softness in texels; 0 = the context's). */
 HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, const char* name, float value);
 
+/* ---- Incremental frames: changing a scene in place ---------------------------------------------
+ *
+ * A context keeps each light's visibility map from one hsRender to the next and reuses it while
+ * everything it depends on is unchanged: the light's view fields (type, position, direction,
+ * shadow_resolution, kernel_width), the parameters (all but "threads"), the shadow method, and the
+ * shadow casters (every casting hair object's points, radii and opacities with its material's
+ * radius and opacity scale applied, and every casting mesh). So a camera-only change re-runs only
+ * the camera view; a light change rebuilds that light's map; a change to a caster rebuilds every
+ * light's map (each light's view is fitted to all casters), while a change that casts nothing (a
+ * hair colour, roughness, a mesh colour, an object with HS_CAST_SHADOW off) rebuilds none.
+ * HSRenderStats says which maps were reused. Images are the same as a fresh context's: builds are
+ * deterministic. The maps kept are those of the last frames (up to 2 per light plus 2), freed with
+ * the context or by hsContextDropMaps. */
+
+/* Replaces hair object `id`'s strands and material (as hsContextAddHair reads them); its
+ * visibility flags stay. The same checks as hsContextAddHair; on failure the object is unchanged. */
+HS_API HSStatus hsContextUpdateHair(HSContext context, uint32_t id, const HSHairDesc* desc);
+/* Replaces mesh `id`'s geometry and colour (as hsContextAddMesh reads them); its flags stay. */
+HS_API HSStatus hsContextUpdateMesh(HSContext context, uint32_t id, const HSMeshDesc* desc);
+/* Removes an object: it draws and casts nothing from then on. Ids are never reused; other objects
+ * keep theirs. Updating, or removing again, a removed id is HS_ERROR_INVALID_OPERATION. */
+HS_API HSStatus hsContextRemoveObject(HSContext context, HSObjectKind kind, uint32_t id);
+/* Replaces light `light_index` (its kernel_width override stays). */
+HS_API HSStatus hsContextUpdateLight(HSContext context, uint32_t light_index, const HSLightDesc* desc);
+/* Removes light `light_index`; the lights after it move down one index. */
+HS_API HSStatus hsContextRemoveLight(HSContext context, uint32_t light_index);
+/* Frees the kept maps (the next hsRender builds every map). */
+HS_API HSStatus hsContextDropMaps(HSContext context);
+
 /* Asks a build running on another thread to stop; that build returns HS_ERROR_CANCELLED.
  * Safe from any thread. */
 HS_API HSStatus hsContextCancel(HSContext context);
@@ -327,11 +356,15 @@ HS_API HSStatus hsImageGetSize(HSImage image, int32_t* out_width, int32_t* out_h
 HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, size_t count);
 
 typedef struct HSRenderStats {
-  double shadow_ms;   /* all lights' visibility maps */
+  double shadow_ms;   /* all lights' visibility maps (built this frame; reused ones cost 0) */
   double camera_ms;   /* meshes, hair in the camera view, compositing */
   uint64_t camera_fragments;
   int32_t lights;
   uint32_t camera_on_device; /* 1: the camera view ran on the Vulkan device, 0: on the CPU */
+  /* Incremental frames (appended in 0.1; older bindings see a prefix of the struct): */
+  int32_t maps_reused;       /* lights whose map the context kept from an earlier hsRender */
+  int32_t maps_built;        /* lights whose map this hsRender built */
+  uint64_t reused_lights;    /* bit l set: light l's map was reused (lights 0..63) */
 } HSRenderStats;
 
 HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats);

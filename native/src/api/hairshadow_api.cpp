@@ -34,6 +34,10 @@ struct HSContextImpl {
   std::unique_ptr<hs::Backend> backend;  // cpu or vulkan; a lost device moves it to the CPU
   hs::Settings settings;
   hs::Scene scene;
+  // Incremental frames (hsContextUpdate*, hsContextRemove*): maps kept between hsRender calls,
+  // and the object ids removed so far.
+  hs::render::MapCache map_cache;
+  std::unordered_set<uint32_t> removed_hair, removed_meshes;
 };
 
 struct HSImageImpl {
@@ -257,6 +261,78 @@ hs::HairMaterial material_from_desc(const HSHairDesc& d) {
 
 HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
 
+// ---- incremental frames: what hsContextUpdate{Mesh,Light} read, as hsContextAdd{Mesh,Light} do
+// (the same checks and messages; kept apart from those so the add paths stay untouched) ---------
+hs::Mesh mesh_from_desc(const HSMeshDesc& d) {
+  hs::Mesh mesh;
+  mesh.positions = read_vec3(d.positions, "mesh positions");
+  mesh.indices = read_index(d.indices, "mesh indices");
+  if (mesh.indices.size() % 3 != 0) hs::fail(hs::Status::InvalidArgument, "mesh indices must be a multiple of 3 (triangles)");
+  for (size_t i = 0; i < mesh.indices.size(); ++i)
+    if (mesh.indices[i] >= mesh.positions.size())
+      hs::fail(hs::Status::InvalidArgument, "mesh index " + std::to_string(i) + " (" + std::to_string(mesh.indices[i]) +
+                                                ") is past the vertex count " + std::to_string(mesh.positions.size()));
+  for (size_t i = 0; i < mesh.positions.size(); ++i)
+    if (!std::isfinite(mesh.positions[i].x) || !std::isfinite(mesh.positions[i].y) || !std::isfinite(mesh.positions[i].z))
+      hs::fail(hs::Status::InvalidArgument, "mesh vertex " + std::to_string(i) + " has a non-finite coordinate");
+  mesh.normals = read_vec3(d.normals, "mesh normals");
+  if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size())
+    hs::fail(hs::Status::InvalidArgument, "mesh normals must have one value per vertex");
+  for (const glm::vec3& n : mesh.normals)
+    if (!std::isfinite(n.x) || !std::isfinite(n.y) || !std::isfinite(n.z))
+      hs::fail(hs::Status::InvalidArgument, "mesh normals must be finite");
+  prefixed("mesh", [&] { hs::transform_mesh(mesh, glm::dmat4(read_transform(d.transform))); });
+  if (!all_zero(d.color, 3)) {
+    for (int i = 0; i < 3; ++i)
+      if (!(d.color[i] >= 0.0f && std::isfinite(d.color[i])))
+        hs::fail(hs::Status::InvalidArgument, "mesh color must be finite and >= 0");
+    mesh.color = glm::vec3(d.color[0], d.color[1], d.color[2]);
+  }
+  return mesh;
+}
+
+hs::SceneLight light_from_desc(const HSLightDesc& d) {
+  hs::Light light;
+  if (d.type < HS_LIGHT_SUN || d.type > HS_LIGHT_AREA)
+    hs::fail(hs::Status::InvalidArgument, "light type " + std::to_string(int(d.type)) + " is unknown");
+  light.type = hs::LightType(d.type);
+  light.position = glm::vec3(d.position[0], d.position[1], d.position[2]);
+  light.direction = glm::vec3(d.direction[0], d.direction[1], d.direction[2]);
+  for (float v : {light.position.x, light.position.y, light.position.z, light.direction.x, light.direction.y,
+                  light.direction.z, d.power, d.spot_size, d.spot_blend, d.angle, d.size})
+    if (!std::isfinite(v)) hs::fail(hs::Status::InvalidArgument, "light has a non-finite field");
+  if (light.type == hs::LightType::Sun && glm::length(light.direction) == 0.0f)
+    hs::fail(hs::Status::InvalidArgument, "sun light direction is zero");
+  const hs::ParamInfo& resolution = hs::settings_param("shadow_resolution");
+  if (d.shadow_resolution != 0 && !resolution.contains(d.shadow_resolution))
+    hs::fail(hs::Status::InvalidArgument, "light shadow_resolution " + std::to_string(d.shadow_resolution) +
+                                              " is out of range " + resolution.range_text() + " (0 = context default)");
+  light.shadow_resolution = d.shadow_resolution;
+  hs::SceneLight scene_light;
+  scene_light.view = light;
+  scene_light.shading.color = glm::vec3(d.color[0], d.color[1], d.color[2]);
+  scene_light.shading.power = d.power;
+  scene_light.shading.spot_size = d.spot_size;
+  scene_light.shading.spot_blend = d.spot_blend;
+  scene_light.shading.angle = d.angle;
+  scene_light.shading.size = d.size;
+  return scene_light;
+}
+
+// A live (added, not removed) object id, else InvalidArgument (never added) or InvalidOperation.
+void check_object(const HSContextImpl& c, HSObjectKind kind, uint32_t id) {
+  const bool hair = kind == HS_OBJECT_HAIR;
+  if (!hair && kind != HS_OBJECT_MESH)
+    hs::fail(hs::Status::InvalidArgument, "object kind " + std::to_string(int(kind)) + " is unknown");
+  const size_t n = hair ? c.scene.hair.size() : c.scene.meshes.size();
+  const char* what = hair ? "hair" : "mesh";
+  if (id >= n)
+    hs::fail(hs::Status::InvalidArgument, std::string(what) + " id " + std::to_string(id) + " was not added (" +
+                                              std::to_string(n) + " added)");
+  if ((hair ? c.removed_hair : c.removed_meshes).count(id))
+    hs::fail(hs::Status::InvalidOperation, std::string(what) + " id " + std::to_string(id) + " was removed");
+}
+
 const std::vector<hs::ParamInfo>& parameter_table(HSParameterTable table) {
   if (table == HS_PARAMETERS_CONTEXT) return hs::settings_params();
   if (table == HS_PARAMETERS_RENDER) return hs::render_params();
@@ -403,6 +479,8 @@ HS_API HSStatus hsContextClearScene(HSContext context) {
   check_handle(context, "context");
   std::lock_guard<std::mutex> lock(context->mutex);
   context->scene = hs::Scene{};
+  context->removed_hair.clear();  // ids start again from 0
+  context->removed_meshes.clear();
   HS_CATCH
 }
 
@@ -522,6 +600,90 @@ HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, 
     hs::fail(hs::Status::InvalidArgument, "light kernel_width must be in [0, " + hs::number_text(kernel.max) + "] " +
                                               kernel.units + " (0 = the context's)");
   context->scene.lights[light_index].view.kernel_width = value;
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextUpdateHair(HSContext context, uint32_t id, const HSHairDesc* desc) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::Strands strands = strands_from_desc(*desc);
+  hs::HairMaterial material = material_from_desc(*desc);
+  std::lock_guard<std::mutex> lock(context->mutex);
+  check_object(*context, HS_OBJECT_HAIR, id);
+  context->scene.hair[id].strands = std::move(strands);
+  context->scene.hair[id].material = material;
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextUpdateMesh(HSContext context, uint32_t id, const HSMeshDesc* desc) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::Mesh mesh = mesh_from_desc(*desc);
+  std::lock_guard<std::mutex> lock(context->mutex);
+  check_object(*context, HS_OBJECT_MESH, id);
+  hs::Mesh& old = context->scene.meshes[id];
+  mesh.visible_camera = old.visible_camera;
+  mesh.casts_shadow = old.casts_shadow;
+  mesh.name = old.name;
+  old = std::move(mesh);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextRemoveObject(HSContext context, HSObjectKind kind, uint32_t id) {
+  HS_TRY
+  check_handle(context, "context");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  check_object(*context, kind, id);
+  // A removed object stays in place, empty and with no ray visibility, so other ids keep meaning.
+  if (kind == HS_OBJECT_HAIR) {
+    hs::HairObject& h = context->scene.hair[id];
+    h.strands = hs::Strands{};
+    h.strands.offsets = {0};
+    h.visible_camera = h.casts_shadow = false;
+    context->removed_hair.insert(id);
+  } else {
+    hs::Mesh& m = context->scene.meshes[id];
+    m = hs::Mesh{};
+    m.visible_camera = m.casts_shadow = false;
+    context->removed_meshes.insert(id);
+  }
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextUpdateLight(HSContext context, uint32_t light_index, const HSLightDesc* desc) {
+  HS_TRY
+  check_handle(context, "context");
+  check_pointer(desc, "desc");
+  hs::SceneLight light = light_from_desc(*desc);
+  std::lock_guard<std::mutex> lock(context->mutex);
+  if (light_index >= context->scene.lights.size())
+    hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added (" +
+                                              std::to_string(context->scene.lights.size()) + " lights)");
+  hs::SceneLight& old = context->scene.lights[light_index];
+  light.view.kernel_width = old.view.kernel_width;
+  light.name = old.name;
+  old = light;
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextRemoveLight(HSContext context, uint32_t light_index) {
+  HS_TRY
+  check_handle(context, "context");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  if (light_index >= context->scene.lights.size())
+    hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added (" +
+                                              std::to_string(context->scene.lights.size()) + " lights)");
+  context->scene.lights.erase(context->scene.lights.begin() + light_index);
+  HS_CATCH
+}
+
+HS_API HSStatus hsContextDropMaps(HSContext context) {
+  HS_TRY
+  check_handle(context, "context");
+  std::lock_guard<std::mutex> lock(context->mutex);
+  context->map_cache.clear();
   HS_CATCH
 }
 
@@ -656,7 +818,8 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
   std::lock_guard<std::mutex> lock(context->mutex);
   context->cancel.store(false);
   auto image = std::make_unique<HSImageImpl>();
-  image->output = hs::render::render(context->scene, rs, context->settings, *context->backend, &context->cancel);
+  image->output = hs::render::render(context->scene, rs, context->settings, *context->backend, &context->cancel,
+                                     &context->map_cache);
   register_handle(image.get());
   *out_image = image.release();
   HS_CATCH
@@ -710,6 +873,14 @@ HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats) {
   s.camera_fragments = image->output.camera_stats.fragments;
   s.lights = int32_t(image->output.shadow_stats.size());
   s.camera_on_device = image->output.camera_backend == "vulkan" ? 1u : 0u;
+  for (size_t l = 0; l < image->output.map_reused.size(); ++l) {
+    if (image->output.map_reused[l]) {
+      ++s.maps_reused;
+      if (l < 64) s.reused_lights |= uint64_t(1) << l;
+    } else if (l < image->output.shadow_stats.size() && image->output.shadow_stats[l].build_ms > 0.0) {
+      ++s.maps_built;
+    }
+  }
   *out_stats = s;
   HS_CATCH
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <glm/geometric.hpp>
 #include <tbb/parallel_for.h>
@@ -54,7 +55,69 @@ HairScene prepare_hair(const Scene& scene) {
   return h;
 }
 
+// FNV-style 64-bit mixing over raw bytes, 8 at a time (a few ms for the Sintel groom).
+struct Hasher {
+  uint64_t h = 0x9E3779B97F4A7C15ull;
+  void bytes(const void* data, size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+      uint64_t v;
+      std::memcpy(&v, p + i, 8);
+      mix(v);
+    }
+    uint64_t tail = 0;
+    std::memcpy(&tail, p + i, n - i);
+    mix(tail ^ (uint64_t(n) << 56));
+  }
+  void mix(uint64_t v) {
+    h ^= v + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
+    h *= 0xFF51AFD7ED558CCDull;
+    h ^= h >> 33;
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    mix(v.size());
+    if (!v.empty()) bytes(v.data(), v.size() * sizeof(T));
+  }
+};
+
+uint64_t hash_casters(const std::vector<const Strands*>& hair, const std::vector<const Mesh*>& meshes) {
+  Hasher h;
+  h.mix(hair.size());
+  for (const Strands* s : hair) {
+    h.vec(s->points);
+    h.vec(s->offsets);
+    h.vec(s->radius);
+    h.vec(s->opacity);
+  }
+  h.mix(meshes.size());
+  for (const Mesh* m : meshes) {
+    h.vec(m->positions);
+    h.vec(m->indices);
+  }
+  return h.h;
+}
+
+bool same_light(const Light& a, const Light& b) {
+  return a.type == b.type && a.position == b.position && a.direction == b.direction &&
+         a.shadow_resolution == b.shadow_resolution && a.kernel_width == b.kernel_width;
+}
+
+// Every field but `threads` (results never depend on it).
+bool same_build_settings(const Settings& a, const Settings& b) {
+  return a.shadow_resolution == b.shadow_resolution && a.clusters == b.clusters && a.uniform_bins == b.uniform_bins &&
+         a.osm_slices == b.osm_slices && a.dom_layers == b.dom_layers && a.dom_exponent == b.dom_exponent &&
+         a.kernel_width == b.kernel_width && a.receiver_bias == b.receiver_bias && a.mesh_bias == b.mesh_bias &&
+         a.init_scale == b.init_scale && a.opacity_scale == b.opacity_scale && a.memory_limit_mb == b.memory_limit_mb;
+}
+
 }  // namespace
+
+uint64_t caster_hash(const Scene& scene) {
+  const HairScene hair = prepare_hair(scene);
+  return hash_casters(hair.casters, scene.mesh_pointers());
+}
 
 // The eye-space clustering sizes its arrays by the shadow layer's K; the table's range must fit.
 static_assert(kMaxClusters == texel::kMaxK, "core/settings.h and shadow/texel_math.h agree on K");
@@ -63,6 +126,11 @@ void validate_render_settings(const RenderSettings& rs) { validate_render_ranges
 
 RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings, Backend& backend,
                     const std::atomic<bool>* cancel) {
+  return render(scene, rs, settings, backend, cancel, nullptr);
+}
+
+RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings, Backend& backend,
+                    const std::atomic<bool>* cancel, MapCache* cache) {
   validate_settings(settings);
   if (scene.hair.empty() && scene.meshes.empty())
     fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
@@ -91,6 +159,22 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
 
     // ---- one visibility map per light -----------------------------------------------------------
     std::vector<VisibilityMap> maps;
+    // With a cache: reused maps are moved out of it for this frame and back when the frame ends
+    // (also on an error or a cancel), so a reuse copies nothing.
+    std::vector<MapCache::Entry*> borrowed(scene.lights.size(), nullptr);
+    uint64_t casters_key = 0;
+    if (cache) {
+      ++cache->frame;
+      if (hair_segments > 0) casters_key = hash_casters(casters, scene.mesh_pointers());
+    }
+    struct GiveBack {
+      std::vector<MapCache::Entry*>& borrowed;
+      std::vector<VisibilityMap>& maps;
+      ~GiveBack() {
+        for (size_t l = 0; l < borrowed.size() && l < maps.size(); ++l)
+          if (borrowed[l]) borrowed[l]->map = std::move(maps[l]);
+      }
+    } give_back{borrowed, maps};
     for (size_t l = 0; l < scene.lights.size(); ++l) {
       check_cancel();
       if (hair_segments == 0 && scene.meshes.empty()) break;
@@ -103,9 +187,52 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       req.cancel = cancel;
       if (hair_segments == 0) {
         maps.emplace_back();  // meshes only: no hair shadows (mesh self-shadowing is not modelled)
+        out.map_reused.push_back(false);
         continue;
       }
+      if (cache) {
+        MapCache::Entry* hit = nullptr;
+        for (MapCache::Entry& e : cache->entries)
+          if (e.casters == casters_key && e.method == shadow_method && same_light(e.light, req.light) &&
+              same_build_settings(e.settings, settings) && e.map.resolution > 0 &&
+              std::find(borrowed.begin(), borrowed.end(), &e) == borrowed.end()) {
+            hit = &e;
+            break;
+          }
+        if (hit) {
+          hit->last_used = cache->frame;
+          hit->map.residency = {};  // the backend's copy of it went with the frame it was built in
+          maps.push_back(std::move(hit->map));
+          borrowed[l] = hit;
+          out.map_reused.push_back(true);
+          out.shadow_stats.push_back(maps.back().stats);
+          out.timings.push_back({"shadow " + std::to_string(l) + " (reused)", 0.0});
+          continue;
+        }
+      }
       maps.push_back(backend.build_visibility(req));
+      if (cache) {
+        // Room first (least recently used out; never one this frame borrowed), then the new map
+        // goes into the cache and is borrowed back for this frame at once: no copy.
+        const size_t capacity = std::max(cache->min_capacity, 2 * scene.lights.size() + 2);
+        while (cache->entries.size() >= capacity) {
+          auto victim = cache->entries.end();
+          for (auto it = cache->entries.begin(); it != cache->entries.end(); ++it)
+            if (std::find(borrowed.begin(), borrowed.end(), &*it) == borrowed.end() &&
+                (victim == cache->entries.end() || it->last_used < victim->last_used))
+              victim = it;
+          if (victim == cache->entries.end()) break;
+          cache->entries.erase(victim);
+        }
+        MapCache::Entry& e = cache->entries.emplace_back();
+        e.light = req.light;
+        e.settings = settings;
+        e.method = shadow_method;
+        e.casters = casters_key;
+        e.last_used = cache->frame;
+        borrowed[l] = &e;  // maps[l] goes back into e when the frame ends
+      }
+      out.map_reused.push_back(false);
       out.shadow_stats.push_back(maps.back().stats);
       out.timings.push_back({"shadow " + std::to_string(l) + " (" + std::string(method_name(shadow_method)) + ")",
                              maps.back().stats.build_ms});

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <atomic>
+#include <list>
 #include <vector>
 
 #include "backend/backend.h"
@@ -26,7 +27,35 @@ struct RenderOutput : CameraImages {
   double shadow_ms = 0.0;         // all lights' visibility maps
   double camera_ms = 0.0;         // everything after them
   std::vector<BuildStats> shadow_stats;
+  std::vector<bool> map_reused;   // per light: its map came from a MapCache, not a new build
 };
+
+// Visibility maps kept between frames (incremental frames, the viewport's preview): a map is
+// reused while everything it was built from is unchanged: the light's view fields, the settings
+// (all but `threads`, which never changes results), the method, and the shadow casters (the
+// effective hair of every casting object, radius and opacity with the material applied, and the
+// casting meshes, compared by a 64-bit content hash). Entries are matched by content, not light
+// index, so removing a light keeps the others' maps. A coarse and a full pass keep separate
+// entries (the shadow resolution is part of the key). At most `capacity()` entries stay, the
+// least recently used dropped first. Not thread-safe: one caller at a time (the context's lock).
+struct MapCache {
+  struct Entry {
+    Light light;
+    Settings settings;
+    Method method = Method::Dc;
+    uint64_t casters = 0;
+    uint64_t last_used = 0;
+    VisibilityMap map;
+  };
+  std::list<Entry> entries;      // a list: the frame holds pointers to entries while others are added
+  uint64_t frame = 0;            // frames rendered through this cache
+  size_t min_capacity = 4;
+  void clear() { entries.clear(); }
+};
+
+// The content hash of a scene's shadow casters as render() builds them (hair with its material's
+// radius and opacity scale applied, meshes with casts_shadow); equal scenes hash equal.
+uint64_t caster_hash(const Scene& scene);
 
 // Checks a RenderSettings' ranges (InvalidArgument naming the field).
 void validate_render_settings(const RenderSettings& render);
@@ -36,5 +65,10 @@ void validate_render_settings(const RenderSettings& render);
 // scene, a missing camera, bad settings, a memory limit or cancellation.
 RenderOutput render(const Scene& scene, const RenderSettings& render, const Settings& settings, Backend& backend,
                     const std::atomic<bool>* cancel = nullptr);
+// The same frame, taking each light's map from `cache` where its inputs are unchanged and storing
+// the maps it builds there. The images are those of render() without a cache: a map's build is
+// deterministic, so a reused map is the one a new build would make.
+RenderOutput render(const Scene& scene, const RenderSettings& render, const Settings& settings, Backend& backend,
+                    const std::atomic<bool>* cancel, MapCache* cache);
 
 }  // namespace hs::render

@@ -1,0 +1,446 @@
+// Incremental frames through the C API: a context keeps each light's visibility map between
+// hsRender calls while its inputs are unchanged (camera moves, colour-only changes), rebuilds only
+// the maps a change reaches, and every image equals the one a fresh context renders for the same
+// scene. Pixels are compared exactly (bit for bit): map builds and the camera view are
+// deterministic, so a reused map and a rebuilt one give identical floats; any tolerance here would
+// hide a stale map.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "hairshadow.h"
+
+namespace {
+
+#define ASSERT_HS_OK(call)                                                             \
+  do {                                                                                 \
+    const HSStatus hs_status_ = (call);                                                \
+    const char* hs_message_ = nullptr;                                                 \
+    if (hs_status_ != HS_OK) hsGetLastError(&hs_message_);                             \
+    ASSERT_EQ(hs_status_, HS_OK) << #call << ": " << (hs_message_ ? hs_message_ : ""); \
+  } while (0)
+
+HSBuffer buffer(const void* data, size_t count, HSFormat format) {
+  HSBuffer b;
+  std::memset(&b, 0, sizeof b);
+  b.data = data;
+  b.count = count;
+  b.format = format;
+  return b;
+}
+
+// A ball of curly-free radial strands (a head of hair in miniature), offset by `shift` in x.
+struct Hair {
+  std::vector<float> xyz;
+  std::vector<uint32_t> offsets{0};
+  float color[3] = {0.6f, 0.4f, 0.25f};
+  float radius_scale = 1.0f;
+  HSHairDesc desc() const {
+    HSHairDesc d;
+    std::memset(&d, 0, sizeof d);
+    d.points = buffer(xyz.data(), xyz.size() / 3, HS_FORMAT_FLOAT3);
+    d.strand_offsets = buffer(offsets.data(), offsets.size(), HS_FORMAT_UINT32);
+    d.default_radius = 0.01f;
+    d.default_opacity = 0.6f;
+    d.use_melanin = 0;
+    for (int i = 0; i < 3; ++i) d.base_color[i] = color[i], d.tint[i] = 1.0f;
+    d.roughness = 0.3f;
+    d.radial_roughness = 0.3f;
+    d.opacity_scale = 1.0f;
+    d.radius_scale = radius_scale;
+    return d;
+  }
+};
+
+Hair ball(int n, float shift = 0.0f, float length = 0.4f) {
+  Hair h;
+  for (int s = 0; s < n; ++s) {
+    const float u = (float(s) + 0.5f) / float(n), z = 1.0f - 2.0f * u, r = std::sqrt(1.0f - z * z);
+    const float a = 2.399963f * float(s);
+    const float d[3] = {r * std::cos(a), r * std::sin(a), z};
+    for (int i = 0; i < 5; ++i) {
+      const float t = 0.6f + length * float(i) / 4.0f;
+      h.xyz.insert(h.xyz.end(), {t * d[0] + shift, t * d[1], t * d[2]});
+    }
+    h.offsets.push_back(uint32_t(h.xyz.size() / 3));
+  }
+  return h;
+}
+
+// A quad floor under the hair (a mesh caster and receiver).
+struct Floor {
+  std::vector<float> xyz{-3, -3, -1.2f, 3, -3, -1.2f, 3, 3, -1.2f, -3, 3, -1.2f};
+  std::vector<uint32_t> tri{0, 1, 2, 0, 2, 3};
+  HSMeshDesc desc() const {
+    HSMeshDesc d;
+    std::memset(&d, 0, sizeof d);
+    d.positions = buffer(xyz.data(), 4, HS_FORMAT_FLOAT3);
+    d.indices = buffer(tri.data(), tri.size(), HS_FORMAT_UINT32);
+    return d;
+  }
+};
+
+HSLightDesc point_light(float x, float y, float z) {
+  HSLightDesc l;
+  std::memset(&l, 0, sizeof l);
+  l.type = HS_LIGHT_POINT;
+  l.position[0] = x, l.position[1] = y, l.position[2] = z;
+  l.direction[2] = -1.0f;
+  l.color[0] = l.color[1] = l.color[2] = 1.0f;
+  l.power = 800.0f;
+  return l;
+}
+
+HSLightDesc sun_light(float dx, float dy, float dz) {
+  HSLightDesc l = point_light(0, 0, 0);
+  l.type = HS_LIGHT_SUN;
+  l.direction[0] = dx, l.direction[1] = dy, l.direction[2] = dz;
+  l.power = 3.0f;
+  return l;
+}
+
+// A camera at `eye` looking at the origin, +Z up (column-major camera_to_world).
+HSCameraDesc camera_at(float ex, float ey, float ez) {
+  HSCameraDesc c;
+  std::memset(&c, 0, sizeof c);
+  c.type = HS_CAMERA_PERSPECTIVE;
+  c.sensor_fit = HS_SENSOR_FIT_AUTO;
+  const float e[3] = {ex, ey, ez};
+  float f[3] = {-ex, -ey, -ez};  // forward
+  const float fl = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+  for (float& v : f) v /= fl;
+  float r[3] = {f[1] * 1.0f - f[2] * 0.0f, f[2] * 0.0f - f[0] * 1.0f, 0.0f};  // f x up(0,0,1)
+  const float rl = std::sqrt(r[0] * r[0] + r[1] * r[1]);
+  for (float& v : r) v /= rl;
+  const float u[3] = {r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]};
+  float* m = c.camera_to_world;
+  for (int i = 0; i < 3; ++i) {
+    m[0 + i] = r[i];   // column 0: camera +X
+    m[4 + i] = u[i];   // column 1: camera +Y
+    m[8 + i] = -f[i];  // column 2: camera +Z (it looks down -Z)
+    m[12 + i] = e[i];
+  }
+  m[15] = 1.0f;
+  c.lens_mm = 50.0f;
+  c.sensor_width_mm = 36.0f;
+  c.sensor_height_mm = 24.0f;
+  c.ortho_scale = 6.0f;
+  c.clip_start = 0.1f;
+  c.clip_end = 100.0f;
+  return c;
+}
+
+struct Frame {
+  std::vector<float> rgba;
+  HSRenderStats stats{};
+};
+
+// The scene a test changes, replayed into a fresh context for the reference image.
+struct SceneSpec {
+  std::vector<Hair> hair;
+  bool floor = true;
+  std::vector<HSLightDesc> lights;
+  HSCameraDesc camera = camera_at(4.0f, -5.0f, 2.5f);
+};
+
+constexpr int kW = 96, kH = 72;
+
+void setup_context(HSContext ctx) {
+  ASSERT_HS_OK(hsContextSetInt(ctx, "shadow_resolution", 128));
+  ASSERT_HS_OK(hsContextSetInt(ctx, "threads", 2));
+}
+
+void submit(HSContext ctx, const SceneSpec& s) {
+  for (const Hair& h : s.hair) {
+    const HSHairDesc d = h.desc();
+    ASSERT_HS_OK(hsContextAddHair(ctx, &d, nullptr));
+  }
+  if (s.floor) {
+    const Floor f;
+    const HSMeshDesc d = f.desc();
+    ASSERT_HS_OK(hsContextAddMesh(ctx, &d, nullptr));
+  }
+  for (const HSLightDesc& l : s.lights) ASSERT_HS_OK(hsContextAddLight(ctx, &l, nullptr));
+  ASSERT_HS_OK(hsContextSetCamera(ctx, &s.camera));
+}
+
+void render(HSContext ctx, Frame& out) {
+  HSRenderDesc rd;
+  std::memset(&rd, 0, sizeof rd);
+  rd.width = kW;
+  rd.height = kH;
+  rd.ambient = 0.05f;
+  HSImage image = nullptr;
+  ASSERT_HS_OK(hsRender(ctx, &rd, &image));
+  out.rgba.assign(size_t(kW) * kH * 4, -1.0f);
+  ASSERT_HS_OK(hsImageGetChannel(image, "rgba", out.rgba.data(), out.rgba.size()));
+  ASSERT_HS_OK(hsImageGetStats(image, &out.stats));
+  ASSERT_HS_OK(hsImageRelease(image));
+}
+
+// What a new context renders for `s`: every map built.
+void fresh(const SceneSpec& s, Frame& out) {
+  HSContext ctx = nullptr;
+  ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
+  setup_context(ctx);
+  submit(ctx, s);
+  render(ctx, out);
+  EXPECT_EQ(out.stats.maps_reused, 0);
+  hsContextRelease(ctx);
+}
+
+// Identical floats, with the first difference named.
+void expect_same_pixels(const Frame& a, const Frame& b, const char* what) {
+  ASSERT_EQ(a.rgba.size(), b.rgba.size()) << what;
+  size_t differing = 0, first = 0;
+  for (size_t i = 0; i < a.rgba.size(); ++i)
+    if (a.rgba[i] != b.rgba[i] && differing++ == 0) first = i;
+  EXPECT_EQ(differing, 0u) << what << ": first at float " << first << " (" << a.rgba[first] << " vs "
+                           << b.rgba[first] << ")";
+}
+
+// How many floats differ (so a test can assert that a change is visible at all).
+size_t differing(const Frame& a, const Frame& b) {
+  size_t n = 0;
+  for (size_t i = 0; i < a.rgba.size() && i < b.rgba.size(); ++i) n += a.rgba[i] != b.rgba[i];
+  return n;
+}
+
+struct Live {
+  HSContext ctx = nullptr;
+  SceneSpec spec;
+  explicit Live(SceneSpec s) : spec(std::move(s)) {
+    EXPECT_EQ(hsContextCreate("cpu", &ctx), HS_OK);
+    setup_context(ctx);
+    submit(ctx, spec);
+  }
+  ~Live() { hsContextRelease(ctx); }
+};
+
+SceneSpec two_light_scene() {
+  SceneSpec s;
+  s.hair.push_back(ball(300));
+  s.lights.push_back(point_light(3.0f, -2.0f, 4.0f));
+  s.lights.push_back(sun_light(-0.5f, 0.3f, -1.0f));
+  return s;
+}
+
+}  // namespace
+
+TEST(Incremental, StructSizeMatchesTheHeader) {
+  EXPECT_EQ(hsGetStructSize(HS_STRUCT_RENDER_STATS), sizeof(HSRenderStats));
+  EXPECT_EQ(sizeof(HSRenderStats), 48u) << "the 0.1 fields, then maps_reused, maps_built, reused_lights";
+}
+
+TEST(Incremental, CameraOnlyChangeReusesEveryMapAndMatchesAFreshRender) {
+  Live live(two_light_scene());
+  Frame first, second;
+  render(live.ctx, first);
+  EXPECT_EQ(first.stats.maps_built, 2);
+  EXPECT_EQ(first.stats.maps_reused, 0);
+  EXPECT_GT(first.stats.shadow_ms, 0.0);
+
+  live.spec.camera = camera_at(-3.0f, -5.5f, 1.5f);  // an orbit
+  ASSERT_HS_OK(hsContextSetCamera(live.ctx, &live.spec.camera));
+  render(live.ctx, second);
+  EXPECT_EQ(second.stats.maps_reused, 2);
+  EXPECT_EQ(second.stats.maps_built, 0);
+  EXPECT_EQ(second.stats.reused_lights, 3u);
+  EXPECT_EQ(second.stats.shadow_ms, 0.0) << "no map was built";
+  EXPECT_GT(differing(first, second), size_t(kW * kH / 10)) << "the orbit changes the image";
+
+  Frame reference;
+  fresh(live.spec, reference);
+  EXPECT_EQ(reference.stats.maps_built, 2);
+  expect_same_pixels(second, reference, "orbit with reused maps vs fresh context");
+}
+
+TEST(Incremental, LightChangeRebuildsOnlyThatLight) {
+  Live live(two_light_scene());
+  Frame before, after;
+  render(live.ctx, before);
+  live.spec.lights[1] = sun_light(0.6f, 0.2f, -1.0f);  // the sun turns
+  ASSERT_HS_OK(hsContextUpdateLight(live.ctx, 1, &live.spec.lights[1]));
+  render(live.ctx, after);
+  EXPECT_EQ(after.stats.maps_reused, 1);
+  EXPECT_EQ(after.stats.maps_built, 1);
+  EXPECT_EQ(after.stats.reused_lights, 1u) << "light 0 kept, light 1 rebuilt";
+  EXPECT_GT(differing(before, after), 0u) << "the moved light changes the shadows";
+  Frame reference;
+  fresh(live.spec, reference);
+  expect_same_pixels(after, reference, "light update vs fresh context");
+
+  // A light's colour and power shade but do not shadow: the map stays.
+  Frame brighter;
+  live.spec.lights[0].power *= 2.0f;
+  ASSERT_HS_OK(hsContextUpdateLight(live.ctx, 0, &live.spec.lights[0]));
+  render(live.ctx, brighter);
+  EXPECT_EQ(brighter.stats.maps_reused, 2);
+  EXPECT_GT(differing(after, brighter), 0u);
+  fresh(live.spec, reference);
+  expect_same_pixels(brighter, reference, "light power change vs fresh context");
+}
+
+TEST(Incremental, RemovedLightKeepsTheOthersMaps) {
+  Live live(two_light_scene());
+  Frame before, after, reference;
+  render(live.ctx, before);
+  ASSERT_HS_OK(hsContextRemoveLight(live.ctx, 0));
+  live.spec.lights.erase(live.spec.lights.begin());
+  render(live.ctx, after);
+  EXPECT_EQ(after.stats.lights, 1);
+  EXPECT_EQ(after.stats.maps_reused, 1) << "the sun (now index 0) kept its map";
+  fresh(live.spec, reference);
+  expect_same_pixels(after, reference, "light removed vs fresh context");
+  EXPECT_EQ(hsContextRemoveLight(live.ctx, 1), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsGetLastError(nullptr), HS_ERROR_INVALID_ARGUMENT);
+}
+
+TEST(Incremental, UpdatedHairMatchesAFreshContextWithTheNewHair) {
+  Live live(two_light_scene());
+  Frame before, after, reference;
+  render(live.ctx, before);
+  live.spec.hair[0] = ball(300, 0.0f, 0.7f);  // longer hair: casts differently
+  const HSHairDesc d = live.spec.hair[0].desc();
+  ASSERT_HS_OK(hsContextUpdateHair(live.ctx, 0, &d));
+  render(live.ctx, after);
+  EXPECT_EQ(after.stats.maps_reused, 0) << "a caster changed: every light's view is fitted to the casters";
+  EXPECT_EQ(after.stats.maps_built, 2);
+  EXPECT_GT(differing(before, after), 0u);
+  fresh(live.spec, reference);
+  expect_same_pixels(after, reference, "hair update vs fresh context");
+}
+
+TEST(Incremental, MaterialColourChangeReusesMapsButRadiusScaleRebuilds) {
+  Live live(two_light_scene());
+  Frame before, recoloured, thicker, reference;
+  render(live.ctx, before);
+  live.spec.hair[0].color[0] = 0.1f, live.spec.hair[0].color[2] = 0.7f;
+  HSHairDesc d = live.spec.hair[0].desc();
+  ASSERT_HS_OK(hsContextUpdateHair(live.ctx, 0, &d));
+  render(live.ctx, recoloured);
+  EXPECT_EQ(recoloured.stats.maps_reused, 2) << "a colour casts nothing new";
+  EXPECT_GT(differing(before, recoloured), 0u);
+  fresh(live.spec, reference);
+  expect_same_pixels(recoloured, reference, "recoloured hair vs fresh context");
+
+  live.spec.hair[0].radius_scale = 2.0f;
+  d = live.spec.hair[0].desc();
+  ASSERT_HS_OK(hsContextUpdateHair(live.ctx, 0, &d));
+  render(live.ctx, thicker);
+  EXPECT_EQ(thicker.stats.maps_built, 2) << "thicker strands cast more shadow";
+  fresh(live.spec, reference);
+  expect_same_pixels(thicker, reference, "radius-scaled hair vs fresh context");
+}
+
+TEST(Incremental, RemovedHairAndMeshMatchAFreshContextWithout) {
+  SceneSpec spec = two_light_scene();
+  spec.hair.push_back(ball(120, 1.8f));  // a second groom, id 1
+  Live live(spec);
+  Frame before, after, reference;
+  render(live.ctx, before);
+  ASSERT_HS_OK(hsContextRemoveObject(live.ctx, HS_OBJECT_HAIR, 0));
+  render(live.ctx, after);
+  EXPECT_EQ(after.stats.maps_built, 2);
+  SceneSpec without = live.spec;
+  without.hair.erase(without.hair.begin());
+  fresh(without, reference);
+  expect_same_pixels(after, reference, "hair 0 removed vs fresh context without it");
+
+  // Ids stay: hair 1 is still hair 1; hair 0 is gone for good.
+  const HSHairDesc d = without.hair[0].desc();
+  ASSERT_HS_OK(hsContextUpdateHair(live.ctx, 1, &d));
+  EXPECT_EQ(hsContextUpdateHair(live.ctx, 0, &d), HS_ERROR_INVALID_OPERATION);
+  const char* message = nullptr;
+  EXPECT_EQ(hsGetLastError(&message), HS_ERROR_INVALID_OPERATION);
+  EXPECT_NE(std::string(message).find("removed"), std::string::npos) << message;
+  EXPECT_EQ(hsContextRemoveObject(live.ctx, HS_OBJECT_HAIR, 0), HS_ERROR_INVALID_OPERATION);
+  EXPECT_EQ(hsContextUpdateHair(live.ctx, 7, &d), HS_ERROR_INVALID_ARGUMENT);
+  hsGetLastError(nullptr);
+
+  // The floor goes too: the same as a scene that never had it.
+  Frame no_floor;
+  ASSERT_HS_OK(hsContextRemoveObject(live.ctx, HS_OBJECT_MESH, 0));
+  render(live.ctx, no_floor);
+  without.floor = false;
+  fresh(without, reference);
+  expect_same_pixels(no_floor, reference, "floor removed vs fresh context without it");
+}
+
+TEST(Incremental, UpdatedMeshRebuildsAndMatches) {
+  Live live(two_light_scene());
+  Frame before, after;
+  render(live.ctx, before);
+  Floor raised;
+  for (size_t i = 2; i < raised.xyz.size(); i += 3) raised.xyz[i] = -0.9f;
+  const HSMeshDesc d = raised.desc();
+  ASSERT_HS_OK(hsContextUpdateMesh(live.ctx, 0, &d));
+  render(live.ctx, after);
+  EXPECT_EQ(after.stats.maps_built, 2) << "meshes are casters";
+  EXPECT_GT(differing(before, after), 0u);
+  // The reference: a fresh context with the raised floor.
+  HSContext ctx = nullptr;
+  ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
+  setup_context(ctx);
+  SceneSpec s = live.spec;
+  s.floor = false;
+  submit(ctx, s);
+  ASSERT_HS_OK(hsContextAddMesh(ctx, &d, nullptr));
+  Frame reference;
+  render(ctx, reference);
+  hsContextRelease(ctx);
+  expect_same_pixels(after, reference, "mesh update vs fresh context");
+}
+
+TEST(Incremental, CoarseAndFullPassesKeepTheirOwnMaps) {
+  Live live(two_light_scene());
+  Frame full, coarse, full_again, coarse_again;
+  render(live.ctx, full);
+  ASSERT_HS_OK(hsContextSetInt(live.ctx, "shadow_resolution", 32));
+  render(live.ctx, coarse);
+  EXPECT_EQ(coarse.stats.maps_built, 2) << "another resolution is another map";
+  ASSERT_HS_OK(hsContextSetInt(live.ctx, "shadow_resolution", 128));
+  render(live.ctx, full_again);
+  EXPECT_EQ(full_again.stats.maps_reused, 2);
+  expect_same_pixels(full, full_again, "full pass after a coarse one");
+  ASSERT_HS_OK(hsContextSetInt(live.ctx, "shadow_resolution", 32));
+  render(live.ctx, coarse_again);
+  EXPECT_EQ(coarse_again.stats.maps_reused, 2);
+  expect_same_pixels(coarse, coarse_again, "coarse pass again");
+  // threads never changes results, so it does not drop maps either.
+  ASSERT_HS_OK(hsContextSetInt(live.ctx, "threads", 1));
+  render(live.ctx, coarse_again);
+  EXPECT_EQ(coarse_again.stats.maps_reused, 2);
+  ASSERT_HS_OK(hsContextDropMaps(live.ctx));
+  render(live.ctx, coarse_again);
+  EXPECT_EQ(coarse_again.stats.maps_built, 2) << "hsContextDropMaps frees them";
+  expect_same_pixels(coarse, coarse_again, "coarse pass after dropping the maps");
+}
+
+TEST(Incremental, BadUpdatesAreRefusedAndChangeNothing) {
+  Live live(two_light_scene());
+  Frame before, after;
+  render(live.ctx, before);
+  Hair broken = ball(10);
+  broken.xyz[4] = NAN;
+  const HSHairDesc bad = broken.desc();
+  EXPECT_EQ(hsContextUpdateHair(live.ctx, 0, &bad), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsGetLastError(nullptr), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsContextUpdateHair(live.ctx, 0, nullptr), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsContextUpdateMesh(live.ctx, 3, nullptr), HS_ERROR_INVALID_ARGUMENT);
+  HSLightDesc light = live.spec.lights[0];
+  light.position[0] = INFINITY;
+  EXPECT_EQ(hsContextUpdateLight(live.ctx, 0, &light), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsContextUpdateLight(live.ctx, 9, &live.spec.lights[0]), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsContextRemoveObject(live.ctx, HSObjectKind(5), 0), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsContextUpdateHair(nullptr, 0, &bad), HS_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(hsContextDropMaps(nullptr), HS_ERROR_INVALID_ARGUMENT);
+  hsGetLastError(nullptr);
+  render(live.ctx, after);
+  EXPECT_EQ(after.stats.maps_reused, 2) << "refused updates changed nothing";
+  expect_same_pixels(before, after, "after refused updates");
+}
