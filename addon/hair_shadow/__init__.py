@@ -29,17 +29,18 @@ except ImportError:  # plain Python: only the bpy-free core is importable
 if bpy is not None:
     from .core import settings as _c_settings, hair as _c_hair, materials as _c_materials
     from .core import scene as _c_scene, render_job as _c_render_job, passes as _c_passes
+    from .core import viewport as _c_viewport
     from . import compat
     from .export import particles as _e_particles, curves as _e_curves, meshes as _e_meshes
     from .export import lights as _e_lights, camera as _e_camera, materials as _e_materials
     from .export import scene as _e_scene
-    from . import properties, final_render, engine, ui
+    from . import properties, final_render, viewport, engine, ui
 
     if _reloading:
         import importlib
-        for _module in (_c_settings, _c_hair, _c_materials, _c_scene, _c_render_job, _c_passes, compat,
+        for _module in (_c_settings, _c_hair, _c_materials, _c_scene, _c_render_job, _c_passes, _c_viewport, compat,
                         _e_materials, _e_particles, _e_curves, _e_meshes, _e_lights, _e_camera, _e_scene,
-                        properties, final_render, engine, ui):
+                        properties, final_render, viewport, engine, ui):
             importlib.reload(_module)
 
 
@@ -51,9 +52,11 @@ def register():
     properties.register()
     engine.register()
     ui.register()
+    viewport.register()
 
 
 def unregister():
+    viewport.unregister()
     ui.unregister()
     engine.unregister()
     properties.unregister()

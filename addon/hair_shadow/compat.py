@@ -144,3 +144,24 @@ def compatible_panels():
         if "BLENDER_RENDER" in getattr(panel, "COMPAT_ENGINES", ()) and panel.__name__ not in exclude:
             panels.append(panel)
     return panels
+
+
+# ---- viewport drawing ----------------------------------------------------------------------------
+
+def image_shader():
+    """The builtin image shader: 'IMAGE' from 3.4 on (4.0 removed the '2D_IMAGE' alias)."""
+    import gpu
+    try:
+        return gpu.shader.from_builtin('IMAGE')
+    except ValueError:
+        return gpu.shader.from_builtin('2D_IMAGE')
+
+
+def shader_depth_write(info):
+    """Declares that a create-info shader writes gl_FragDepth where the API asks for it (newer
+    versions: GPUShaderCreateInfo.depth_write; 3.4 has none and OpenGL needs none)."""
+    if hasattr(info, "depth_write"):
+        try:
+            info.depth_write('ANY')
+        except Exception:
+            pass

@@ -175,7 +175,8 @@ class RenderDesc(C.Structure):
 
 class RenderStats(C.Structure):
     _fields_ = [("shadow_ms", C.c_double), ("camera_ms", C.c_double), ("camera_fragments", C.c_uint64),
-                ("lights", C.c_int32), ("camera_on_device", C.c_uint32)]
+                ("lights", C.c_int32), ("camera_on_device", C.c_uint32), ("maps_reused", C.c_int32),
+                ("maps_built", C.c_int32), ("reused_lights", C.c_uint64)]
 
 
 class ParameterInfo(C.Structure):
@@ -246,6 +247,12 @@ SIGNATURES = {
     "hsContextAddMesh": (_status, [_handle, C.POINTER(MeshDesc), C.POINTER(C.c_uint32)]),
     "hsContextAddLight": (_status, [_handle, C.POINTER(LightDesc), C.POINTER(C.c_uint32)]),
     "hsContextCancel": (_status, [_handle]),
+    "hsContextUpdateHair": (_status, [_handle, C.c_uint32, C.POINTER(HairDesc)]),
+    "hsContextUpdateMesh": (_status, [_handle, C.c_uint32, C.POINTER(MeshDesc)]),
+    "hsContextRemoveObject": (_status, [_handle, C.c_int32, C.c_uint32]),
+    "hsContextUpdateLight": (_status, [_handle, C.c_uint32, C.POINTER(LightDesc)]),
+    "hsContextRemoveLight": (_status, [_handle, C.c_uint32]),
+    "hsContextDropMaps": (_status, [_handle]),
     "hsContextSetObjectVisibility": (_status, [_handle, C.c_int32, C.c_uint32, C.c_uint32]),
     "hsContextSetLightFloat": (_status, [_handle, C.c_uint32, C.c_char_p, C.c_float]),
     "hsBuildVisibility": (_status, [_handle, C.c_uint32, C.c_char_p, C.POINTER(_handle)]),
@@ -488,7 +495,9 @@ class Image(_Handle):
         s = RenderStats()
         self.lib.check(self.lib.hsImageGetStats(self._live(), C.byref(s)))
         return {"shadow_ms": s.shadow_ms, "camera_ms": s.camera_ms, "camera_fragments": s.camera_fragments,
-                "lights": s.lights, "camera_backend": "vulkan" if s.camera_on_device else "cpu"}
+                "lights": s.lights, "camera_backend": "vulkan" if s.camera_on_device else "cpu",
+                "maps_reused": s.maps_reused, "maps_built": s.maps_built,
+                "reused_lights": [l for l in range(min(s.lights, 64)) if s.reused_lights >> l & 1]}
 
 
 class Context(_Handle):
@@ -531,6 +540,41 @@ class Context(_Handle):
         """Adds one hair object. points (n, 3|4) float32 object space; offsets (strands + 1) uint32;
         radius per point; opacity and color per point or per strand; transform 4x4 row-major
         object -> world; material a dict of HSHairDesc material fields (None: the library's defaults)."""
+        desc = self._hair_desc(points, offsets, radius, opacity, color, default_radius, default_opacity, transform,
+                               material)
+        out = C.c_uint32()
+        self.lib.check(self.lib.hsContextAddHair(self._live(), C.byref(desc), C.byref(out)))
+        return out.value
+
+    def update_hair(self, hair_id, points, offsets, radius=None, opacity=None, color=None, default_radius=0.005,
+                    default_opacity=1.0, transform=None, material=None):
+        """Replaces hair object `hair_id` (as add_hair reads it); its visibility flags stay."""
+        desc = self._hair_desc(points, offsets, radius, opacity, color, default_radius, default_opacity, transform,
+                               material)
+        self.lib.check(self.lib.hsContextUpdateHair(self._live(), int(hair_id), C.byref(desc)))
+
+    def update_mesh(self, mesh_id, positions, indices, normals=None, transform=None, color=None):
+        desc = self._mesh_desc(positions, indices, normals, transform, color)
+        self.lib.check(self.lib.hsContextUpdateMesh(self._live(), int(mesh_id), C.byref(desc)))
+
+    def remove_object(self, kind, object_id):
+        """Removes hair or mesh `object_id` (ObjectKind); other ids keep their meaning."""
+        self.lib.check(self.lib.hsContextRemoveObject(self._live(), int(kind), int(object_id)))
+
+    def update_light(self, light_index, type, **fields):
+        desc = self._light_desc(type, **fields)
+        self.lib.check(self.lib.hsContextUpdateLight(self._live(), int(light_index), C.byref(desc)))
+
+    def remove_light(self, light_index):
+        """Removes a light; later lights move down one index."""
+        self.lib.check(self.lib.hsContextRemoveLight(self._live(), int(light_index)))
+
+    def drop_maps(self):
+        """Frees the visibility maps the context keeps between renders."""
+        self.lib.check(self.lib.hsContextDropMaps(self._live()))
+
+    @staticmethod
+    def _hair_desc(points, offsets, radius, opacity, color, default_radius, default_opacity, transform, material):
         fmt_points = Format.FLOAT4 if points.shape[1] == 4 else Format.FLOAT3
         desc = HairDesc(points=as_buffer(points, fmt_points),
                         strand_offsets=as_buffer(offsets, Format.INT32 if offsets.dtype == np.int32 else Format.UINT32),
@@ -539,28 +583,36 @@ class Context(_Handle):
                         default_opacity=default_opacity, transform=matrix16(transform))
         for key, value in (material or {}).items():
             setattr(desc, key, Float3(*value) if key in ("base_color", "tint") else value)
-        out = C.c_uint32()
-        self.lib.check(self.lib.hsContextAddHair(self._live(), C.byref(desc), C.byref(out)))
-        return out.value
+        return desc
 
     def add_mesh(self, positions, indices, normals=None, transform=None, color=None):
         """Adds an opaque triangle mesh: positions (n, 3) float32, indices (3 t,) uint32/int32."""
-        desc = MeshDesc(positions=as_buffer(positions, Format.FLOAT3),
-                        indices=as_buffer(indices, Format.INT32 if indices.dtype == np.int32 else Format.UINT32),
-                        transform=matrix16(transform), normals=as_buffer(normals, Format.FLOAT3),
-                        color=Float3(*(color if color is not None else (0.0, 0.0, 0.0))))
+        desc = self._mesh_desc(positions, indices, normals, transform, color)
         out = C.c_uint32()
         self.lib.check(self.lib.hsContextAddMesh(self._live(), C.byref(desc), C.byref(out)))
         return out.value
 
+    @staticmethod
+    def _mesh_desc(positions, indices, normals, transform, color):
+        return MeshDesc(positions=as_buffer(positions, Format.FLOAT3),
+                        indices=as_buffer(indices, Format.INT32 if indices.dtype == np.int32 else Format.UINT32),
+                        transform=matrix16(transform), normals=as_buffer(normals, Format.FLOAT3),
+                        color=Float3(*(color if color is not None else (0.0, 0.0, 0.0))))
+
     def add_light(self, type, position=(0, 0, 0), direction=(0, 0, -1), color=(1, 1, 1), power=1.0,
                   shadow_resolution=0, spot_size=0.785398, spot_blend=0.15, angle=0.0, size=0.0):
-        desc = LightDesc(type=int(type), shadow_resolution=int(shadow_resolution), position=Float3(*position),
-                         direction=Float3(*direction), color=Float3(*color), power=power, spot_size=spot_size,
-                         spot_blend=spot_blend, angle=angle, size=size)
+        desc = self._light_desc(type, position, direction, color, power, shadow_resolution, spot_size, spot_blend,
+                                angle, size)
         out = C.c_uint32()
         self.lib.check(self.lib.hsContextAddLight(self._live(), C.byref(desc), C.byref(out)))
         return out.value
+
+    @staticmethod
+    def _light_desc(type, position=(0, 0, 0), direction=(0, 0, -1), color=(1, 1, 1), power=1.0,
+                    shadow_resolution=0, spot_size=0.785398, spot_blend=0.15, angle=0.0, size=0.0):
+        return LightDesc(type=int(type), shadow_resolution=int(shadow_resolution), position=Float3(*position),
+                         direction=Float3(*direction), color=Float3(*color), power=power, spot_size=spot_size,
+                         spot_blend=spot_blend, angle=angle, size=size)
 
     def set_object_visibility(self, kind, object_id, visible_camera, casts_shadow):
         """Cycles' ray visibility for an added object: kind ObjectKind.HAIR or .MESH."""

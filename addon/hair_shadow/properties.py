@@ -51,10 +51,34 @@ class HairShadowSceneSettings(bpy.types.PropertyGroup):
     oit: EnumProperty(name="Blending", items=core_settings.OIT_MODES, default="clustered",
                       description="How overlapping hair is blended in the camera view")
 
+    # The viewport preview (viewport.py): Rendered shading and the overlay over Solid / Material Preview.
+    viewport_shadow_resolution: IntProperty(
+        name="Viewport Shadow Resolution", default=512, min=0, max=16384, soft_max=4096,
+        description="Shadow map size of the viewport's full-quality frames (0 = the render's Shadow Resolution)")
+    viewport_scale: FloatProperty(
+        name="Viewport Resolution", default=1.0, min=0.1, max=1.0, subtype='FACTOR',
+        description="The viewport renders at this fraction of the view's size (then magnified)")
+    viewport_overlay: BoolProperty(
+        name="Hair Shadow Overlay", default=False,
+        description="Draw Hair Shadow's self-shadowed hair over Solid and Material Preview shading, "
+                    "depth-tested against the scene")
+    overlay_hide_blender_hair: BoolProperty(
+        name="Hide Blender's Hair", default=True,
+        description="While the overlay is on, hide Blender's own display of Curves hair objects in that view "
+                    "(particle hair cannot be hidden without losing it from the viewport: ours is drawn "
+                    "slightly in front of it instead)")
+
     def to_core(self):
         """core.settings.RenderSettings with these values."""
         return core_settings.RenderSettings(**{name: getattr(self, name)
                                                for name in core_settings.RenderSettings.__dataclass_fields__})
+
+    def to_core_viewport(self):
+        """RenderSettings for the viewport: the viewport's shadow resolution where set."""
+        settings = self.to_core()
+        if self.viewport_shadow_resolution > 0:
+            settings.shadow_resolution = self.viewport_shadow_resolution
+        return settings
 
 
 class HairShadowLightSettings(bpy.types.PropertyGroup):

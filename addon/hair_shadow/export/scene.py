@@ -67,3 +67,73 @@ def export_scene(depsgraph, camera_object=None, size=None):
         for item in data.hair[first_hair:] + data.meshes[first_mesh:]:
             item.visible_camera, item.casts_shadow = visible_camera, visible_shadow
     return data
+
+
+def instance_key(instance, obj):
+    """A key that stays the same for an object (or one instance of it) from one update to the next."""
+    if instance.is_instance:
+        return (obj.name, tuple(instance.persistent_id), instance.random_id)
+    return (obj.name,)
+
+
+def export_snapshot(depsgraph, previous=None, dirty=None):
+    """The viewport's SceneSnapshot (core.viewport): hair, meshes and lights by stable key.
+
+    previous: the last snapshot; dirty: the names of objects whose data changed (from
+    depsgraph.updates), or None to export everything. An object not in `dirty` whose world matrix
+    is unchanged keeps its previous HairData / MeshData objects (the same Python objects, which the
+    viewport worker takes for "unchanged"). Objects gone from the depsgraph drop out; new ones are
+    exported. Lights are cheap and always exported."""
+    from ..core.viewport import SceneSnapshot
+    render = depsgraph.mode == 'RENDER'
+    snap = SceneSnapshot()
+    snap.matrices = {}
+    old_objects = previous.objects if previous is not None else {}
+    old_matrices = getattr(previous, "matrices", {}) if previous is not None else {}
+    old_by_base = {}
+    for key, item in old_objects.items():
+        old_by_base.setdefault(key[0], []).append((key, item))
+    geometry_cache = {}
+    for instance in depsgraph.object_instances:
+        obj = instance.object
+        kind = obj.type
+        if kind == 'LIGHT':
+            light = lights.export_light(obj, np.array(instance.matrix_world), snap.warnings)
+            if light is not None:
+                snap.lights.append(light)
+            continue
+        if kind not in meshes.MESH_TYPES and kind != 'CURVES':
+            continue
+        visible_camera, visible_shadow = compat.ray_visibility(obj)
+        if not visible_camera and not visible_shadow:
+            continue
+        base = instance_key(instance, obj)
+        matrix_world = np.array(instance.matrix_world, dtype=np.float64)
+        flags = (visible_camera, visible_shadow, bool(instance.show_particles), bool(instance.show_self))
+        state = (matrix_world.tobytes(), flags)
+        if (previous is not None and dirty is not None and obj.name not in dirty
+                and old_matrices.get(base) == state):
+            for key, item in old_by_base.get(base, ()):
+                snap.objects[key] = item
+            snap.matrices[base] = state
+            continue
+        snap.matrices[base] = state
+        items = []
+        if instance.show_particles and kind == 'MESH' and len(obj.particle_systems):
+            emitter_matrix = np.array(obj.matrix_world, dtype=np.float64)
+            for index, psys in enumerate(obj.particle_systems):
+                hair = particles.export_particle_system(obj, psys, matrix_world, emitter_matrix, render)
+                if hair is not None and hair.strand_count:
+                    items.append((("psys", index), hair))
+        if instance.show_self:
+            if kind == 'CURVES':
+                hair = curves.export_curves(obj, matrix_world)
+                if hair is not None:
+                    items.append((("curves",), hair))
+            else:
+                for index, mesh in enumerate(meshes.export_mesh(obj, matrix_world, geometry_cache)):
+                    items.append((("mesh", index), mesh))
+        for suffix, item in items:
+            item.visible_camera, item.casts_shadow = visible_camera, visible_shadow
+            snap.objects[base + suffix] = item
+    return snap

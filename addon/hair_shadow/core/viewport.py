@@ -1,0 +1,434 @@
+"""The viewport preview's engine room: one worker thread per 3D view owning one persistent library
+context, fed by the UI thread with scene snapshots and view changes. No bpy.
+
+Threads:
+- The UI thread (Blender's) calls `update_scene`, `update_view`, `latest`, `status` and `close`.
+  None of them waits on the library: they store the newest request under a short lock, bump a
+  generation number and call hsContextCancel on the frame in flight (safe from any thread).
+- The worker owns the context (created, used and released on the worker only). For each new
+  generation it applies what changed since the frame it last rendered (objects added, updated or
+  removed by key, lights updated by index, the camera), then renders progressively: a coarse frame
+  (a fraction of the image resolution and, while maps must be rebuilt, of the shadow resolution),
+  then the full frame. The context keeps every light's visibility map between frames
+  (hsContextUpdate*, HSRenderStats.maps_reused), so an orbit re-runs only the camera view.
+  A frame whose generation is stale when it finishes is dropped. After publishing a frame the
+  worker calls `notify()` (the add-on passes a weakref-guarded engine.tag_redraw).
+
+Snapshots: `SceneSnapshot.objects` maps a stable key (object name, instance id, system) to a
+core HairData or MeshData; the exporter reuses the same Python object for an unchanged key, and the
+worker compares by identity, so only re-exported objects reach the library again.
+"""
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import native
+from .hair import HairData
+from .scene import BLACK, CameraData
+
+
+# ---- the viewport camera ------------------------------------------------------------------------
+
+SENSOR_MM = 36.0
+
+
+def view_camera(window_matrix, view_matrix, is_perspective, width, height, clip_start, clip_end):
+    """CameraData reproducing a RegionView3D's projection (user perspective, user ortho, camera view
+    with zoom, pan and shift): matrices are 4x4 row-major (mathutils order). Measured on 3.4.1 to
+    match window_matrix to 2.4e-7 (../shared/research/viewport-blender.md, section 5)."""
+    P = np.asarray(window_matrix, dtype=np.float64).reshape(4, 4)
+    camera_to_world = np.linalg.inv(np.asarray(view_matrix, dtype=np.float64).reshape(4, 4))
+    aspect = float(height) / float(width)
+    if is_perspective:
+        return CameraData(camera_to_world=camera_to_world, type=native.CameraType.PERSPECTIVE,
+                          sensor_fit=native.SensorFit.HORIZONTAL, lens_mm=float(P[0, 0] * SENSOR_MM / 2.0),
+                          sensor_width_mm=SENSOR_MM, sensor_height_mm=SENSOR_MM * aspect,
+                          shift_x=float(P[0, 2] / 2.0), shift_y=float(P[1, 2] / 2.0 * aspect),
+                          clip_start=float(clip_start), clip_end=float(clip_end))
+    # User ortho views clip from a negative near plane (-far/2, as Cycles): move the origin back
+    # along the view's +Z by that much and clip from just in front of it.
+    near = (P[2, 3] + 1.0) / P[2, 2]
+    far = (P[2, 3] - 1.0) / P[2, 2]
+    near, far = min(near, far), max(near, far)
+    moved = camera_to_world.copy()
+    if near < 0.0:
+        moved[:3, 3] += moved[:3, 2] * (-near)
+        clip = (1e-3, far - near)
+    else:
+        clip = (max(near, 1e-3), far)
+    return CameraData(camera_to_world=moved, type=native.CameraType.ORTHOGRAPHIC,
+                      sensor_fit=native.SensorFit.HORIZONTAL, ortho_scale=float(2.0 / P[0, 0]),
+                      sensor_width_mm=SENSOR_MM, sensor_height_mm=SENSOR_MM * aspect,
+                      shift_x=float(-P[0, 3] / 2.0), shift_y=float(-P[1, 3] / 2.0 * aspect),
+                      clip_start=float(clip[0]), clip_end=float(clip[1]))
+
+
+# ---- requests and frames ------------------------------------------------------------------------
+
+@dataclass
+class SceneSnapshot:
+    objects: dict = field(default_factory=dict)   # key -> HairData | MeshData (identity = unchanged)
+    lights: list = field(default_factory=list)    # [LightData]
+    warnings: list = field(default_factory=list)
+
+    @property
+    def hair_count(self):
+        return sum(1 for o in self.objects.values() if isinstance(o, HairData) and o.strand_count)
+
+
+@dataclass
+class ViewRequest:
+    camera: CameraData
+    width: int
+    height: int
+    key: object = None        # what the UI thread made it from (compared to find a misregistered frame)
+
+
+@dataclass
+class ViewportFrame:
+    serial: int               # increases with every published frame
+    generation: int           # the request generation it shows
+    full: bool                # False: the coarse pass
+    rgba: np.ndarray          # (h, w, 4) float32 premultiplied, rows top to bottom
+    depth: np.ndarray         # (h, w) float32 camera z distance, 1e10 where nothing
+    stats: dict
+    view: ViewRequest
+    finished: float           # time.perf_counter() when published
+
+
+@dataclass
+class ViewportOptions:
+    coarse_divider: int = 4           # the coarse pass renders width / 4 x height / 4 ...
+    coarse_shadow_divider: int = 4    # ... and, while maps are rebuilt, shadow_resolution / 4
+    min_coarse_shadow: int = 64
+
+
+def _key_light(light):
+    return (light.type, tuple(light.position), tuple(light.direction), tuple(light.color), light.power,
+            light.shadow_resolution, light.softness, light.spot_size, light.spot_blend, light.angle, light.size)
+
+
+class ViewportSession:
+    """One viewport's worker and library context. `notify` is called on the worker after each new
+    frame and status change (it must be cheap and thread-safe: tag_redraw)."""
+
+    def __init__(self, settings, notify=None, options=None, lib=None, name="hairshadow-viewport"):
+        settings.validate()
+        self._lock = threading.Condition()
+        self._settings = settings
+        self._scene = None
+        self._view = None
+        self._generation = 0
+        self._closed = False
+        self._notify = notify
+        self._options = options or ViewportOptions()
+        self._lib = lib
+        self._frame = None
+        self._serial = 0
+        self._status = "Starting"
+        self._error = None
+        self._ctx = None                 # the worker's; read by cancel() under _ctx_lock
+        self._ctx_lock = threading.Lock()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    # ---- the UI thread's side (never waits on the library) ---------------------------------
+
+    def update_scene(self, snapshot, settings=None):
+        with self._lock:
+            self._scene = snapshot
+            if settings is not None:
+                self._settings = settings
+            self._bump()
+
+    def update_view(self, view):
+        with self._lock:
+            self._view = view
+            self._bump()
+
+    def _bump(self):
+        self._generation += 1
+        self._status, self._error = "Updating", None  # an error stays until the next request
+        self._lock.notify_all()
+        self._cancel_in_flight()
+
+    def _cancel_in_flight(self):
+        # Never blocks: while the worker creates or releases its context, it is not rendering.
+        if self._ctx_lock.acquire(blocking=False):
+            try:
+                if self._ctx is not None:
+                    self._ctx.cancel()
+            except Exception:
+                pass
+            finally:
+                self._ctx_lock.release()
+
+    def latest(self):
+        """The newest published ViewportFrame, or None."""
+        with self._lock:
+            return self._frame
+
+    def status(self):
+        """(text, error or None) for the header."""
+        with self._lock:
+            return self._status, self._error
+
+    @property
+    def generation(self):
+        with self._lock:
+            return self._generation
+
+    def close(self):
+        """Stops the worker: it cancels the frame in flight, releases the context and ends. Does not
+        join (the UI thread never waits); `join()` is for tests and shutdown."""
+        with self._lock:
+            self._closed = True
+            self._notify = None
+            self._lock.notify_all()
+        self._cancel_in_flight()
+
+    def join(self, timeout=None):
+        self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    @property
+    def alive(self):
+        return self._thread.is_alive()
+
+    # ---- the worker ---------------------------------------------------------------------------
+
+    def _set_status(self, text, error=None):
+        with self._lock:
+            self._status, self._error = text, error
+            notify = self._notify
+        if notify is not None:
+            try:
+                notify()
+            except Exception:
+                pass
+
+    def _run(self):
+        state = _WorkerState()
+        done = 0
+        try:
+            while True:
+                with self._lock:
+                    while not self._closed and (self._generation == done or self._scene is None or self._view is None):
+                        self._lock.wait()
+                    if self._closed:
+                        return
+                    generation, scene, view, settings = self._generation, self._scene, self._view, self._settings
+                try:
+                    self._render_generation(state, generation, scene, view, settings)
+                except native.HSError as e:
+                    if e.status != native.Status.CANCELLED:
+                        self._set_status("Error", str(e))
+                        state.reset_after_error(self)
+                except Exception as e:  # a bug of ours or bad input: shown in the header, never fatal
+                    traceback.print_exc()
+                    self._set_status("Error", f"{type(e).__name__}: {e}")
+                    state.reset_after_error(self)
+                done = generation
+        finally:
+            self._release(state)
+
+    def _stale(self, generation):
+        with self._lock:
+            return self._closed or self._generation != generation
+
+    def _release(self, state):
+        with self._ctx_lock:
+            ctx, self._ctx = self._ctx, None
+        if ctx is not None:
+            try:
+                ctx.release()
+            except Exception:
+                traceback.print_exc()
+        state.__init__()
+
+    def _ensure_context(self, state, settings):
+        if self._ctx is not None and state.backend == settings.backend:
+            return self._ctx
+        self._release(state)
+        # Created here, on the worker that uses it: one thread per context, as hairshadow.h asks.
+        ctx = native.Context(settings.backend, self._lib)
+        with self._ctx_lock:
+            self._ctx = ctx
+        state.backend = settings.backend
+        return ctx
+
+    def _render_generation(self, state, generation, scene, view, settings):
+        ctx = self._ensure_context(state, settings)
+        started = time.perf_counter()
+        maps_dirty = state.sync(ctx, scene, settings)
+        if not state.drawable:
+            self._publish(generation, True, None, view, {"empty": True}, started)
+            self._set_status("Nothing to draw: no hair and no meshes visible"
+                             + ("" if not scene.warnings else " (" + "; ".join(scene.warnings) + ")"))
+            return
+        state.set_camera(ctx, view.camera)
+        opts = self._options
+        passes = []
+        div = max(1, int(opts.coarse_divider))
+        if div > 1 and min(view.width, view.height) // div >= 8:
+            coarse_shadow = settings.shadow_resolution
+            if maps_dirty or not state.full_maps_ready:
+                coarse_shadow = max(opts.min_coarse_shadow, settings.shadow_resolution // max(1, opts.coarse_shadow_divider))
+                coarse_shadow = min(coarse_shadow, settings.shadow_resolution)
+            passes.append((False, max(8, view.width // div), max(8, view.height // div), coarse_shadow))
+        passes.append((True, view.width, view.height, settings.shadow_resolution))
+        for full, w, h, shadow_resolution in passes:
+            if self._stale(generation):
+                return
+            self._set_status("Rendering" if full else "Preview")
+            state.set_shadow_resolution(ctx, shadow_resolution)
+            t0 = time.perf_counter()
+            with ctx.render(w, h, shadow_method=settings.method, oit=settings.oit, ambient=settings.ambient,
+                            camera_filter=settings.camera_filter, oit_clusters=settings.oit_clusters) as image:
+                rgba, depth, stats = image.channel("rgba"), image.channel("depth"), image.stats()
+            stats["render_ms"] = (time.perf_counter() - t0) * 1000.0
+            stats["shadow_resolution"] = shadow_resolution
+            if self._stale(generation):
+                return
+            if full:
+                state.full_maps_ready = True
+            self._publish(generation, full, (rgba, depth), view, stats, started)
+            self._set_status("Done" if full else "Preview", None)
+
+    def _publish(self, generation, full, images, view, stats, started):
+        if images is None:
+            rgba = np.zeros((1, 1, 4), np.float32)
+            depth = np.full((1, 1), 1e10, np.float32)
+        else:
+            rgba, depth = images
+        stats["since_request_ms"] = (time.perf_counter() - started) * 1000.0
+        with self._lock:
+            self._serial += 1
+            self._frame = ViewportFrame(serial=self._serial, generation=generation, full=full, rgba=rgba,
+                                        depth=depth, stats=stats, view=view, finished=time.perf_counter())
+
+
+class _WorkerState:
+    """What the worker's context holds: library ids per snapshot key, the lights it was given, the
+    camera and settings last set."""
+
+    def __init__(self):
+        self.backend = None
+        self.objects = {}        # key -> (data object, kind, id)
+        self.lights = []         # light keys, by index
+        self.settings = None
+        self.camera = None
+        self.shadow_resolution = None
+        self.full_maps_ready = False
+        self.drawable = False
+
+    def reset_after_error(self, session):
+        # The context may hold half a change: start over with a new one on the next request.
+        session._release(self)
+
+    def sync(self, ctx, scene, settings):
+        """Brings the context to `scene`; True when some visibility map has to be rebuilt."""
+        dirty = False
+        if self.settings != settings:
+            settings.apply(ctx)
+            dirty = dirty or self.settings is None or _shadow_settings(self.settings) != _shadow_settings(settings)
+            self.settings = settings
+            self.shadow_resolution = settings.shadow_resolution
+        # objects
+        for key in list(self.objects):
+            if key not in scene.objects:
+                data, kind, object_id = self.objects.pop(key)
+                if object_id is not None:
+                    ctx.remove_object(kind, object_id)
+                    dirty = dirty or data.casts_shadow
+        for key, data in scene.objects.items():
+            known = self.objects.get(key)
+            if known is not None and known[0] is data:
+                continue
+            dirty = dirty or data.casts_shadow or (known is not None and known[0].casts_shadow)
+            kind = native.ObjectKind.HAIR if isinstance(data, HairData) else native.ObjectKind.MESH
+            if known is not None and known[1] != kind:
+                if known[2] is not None:
+                    ctx.remove_object(known[1], known[2])
+                known = None
+            self.objects[key] = (data, kind, _put_object(ctx, kind, data, known[2] if known else None))
+        # lights, by index
+        keys = [_key_light(light) for light in scene.lights]
+        while len(self.lights) > len(keys):
+            ctx.remove_light(len(self.lights) - 1)
+            self.lights.pop()
+            dirty = True
+        for index, (light, key) in enumerate(zip(scene.lights, keys)):
+            fields = dict(position=light.position, direction=light.direction, color=light.color, power=light.power,
+                          shadow_resolution=light.shadow_resolution, spot_size=light.spot_size,
+                          spot_blend=light.spot_blend, angle=light.angle, size=light.size)
+            if index >= len(self.lights):
+                ctx.add_light(light.type, **fields)
+                self.lights.append(key)
+                dirty = True
+            elif self.lights[index] != key:
+                ctx.update_light(index, light.type, **fields)
+                dirty = dirty or self.lights[index][:3] != key[:3] or self.lights[index][5:7] != key[5:7]
+                self.lights[index] = key
+            if light.softness > 0.0:
+                ctx.set_light_float(index, "kernel_width", light.softness)
+            else:
+                ctx.set_light_float(index, "kernel_width", 0.0)
+        self.drawable = any(d.strand_count if isinstance(d, HairData) else d.triangle_count
+                            for d, _, _ in self.objects.values())
+        if dirty:
+            self.full_maps_ready = False
+        return dirty
+
+    def set_camera(self, ctx, camera):
+        if camera is self.camera:
+            return
+        c = camera
+        ctx.set_camera(c.camera_to_world, type=c.type, sensor_fit=c.sensor_fit, lens_mm=c.lens_mm,
+                       sensor_width_mm=c.sensor_width_mm, sensor_height_mm=c.sensor_height_mm,
+                       ortho_scale=c.ortho_scale, shift_x=c.shift_x, shift_y=c.shift_y,
+                       clip_start=c.clip_start, clip_end=c.clip_end)
+        self.camera = camera
+
+    def set_shadow_resolution(self, ctx, value):
+        if self.shadow_resolution != value:
+            ctx.set_int("shadow_resolution", int(value))
+            self.shadow_resolution = value
+
+
+def _shadow_settings(s):
+    return (s.method, s.shadow_resolution, s.clusters, s.uniform_bins, s.osm_slices, s.dom_layers, s.kernel_width,
+            s.opacity_scale, s.receiver_bias)
+
+
+def _put_object(ctx, kind, data, object_id):
+    """Adds (object_id None) or updates one object; returns its id, or None for an empty one (the
+    library refuses nothing for emptiness, but nothing would draw: keep it out)."""
+    if kind == native.ObjectKind.HAIR:
+        if data.strand_count == 0:
+            if object_id is not None:
+                ctx.remove_object(kind, object_id)
+            return None
+        args = dict(radius=data.radius, default_radius=data.default_radius, default_opacity=data.opacity,
+                    transform=data.transform, material=data.material)
+        if object_id is None:
+            object_id = ctx.add_hair(data.points, data.offsets, **args)
+        else:
+            ctx.update_hair(object_id, data.points, data.offsets, **args)
+    else:
+        if data.triangle_count == 0:
+            if object_id is not None:
+                ctx.remove_object(kind, object_id)
+            return None
+        color = data.color if any(c > 0.0 for c in data.color) else BLACK
+        if object_id is None:
+            object_id = ctx.add_mesh(data.positions, data.indices, normals=data.normals, transform=data.transform,
+                                     color=color)
+        else:
+            ctx.update_mesh(object_id, data.positions, data.indices, normals=data.normals, transform=data.transform,
+                            color=color)
+    ctx.set_object_visibility(kind, object_id, data.visible_camera, data.casts_shadow)
+    return object_id

@@ -1,0 +1,493 @@
+"""The viewport preview, Blender side: Rendered shading (RenderEngine.view_update / view_draw) and
+the overlay over Solid / Material Preview shading (a POST_VIEW draw handler). Thin glue over
+core/viewport.py, which owns the worker threads and the library contexts.
+
+The UI thread only exports (objects that depsgraph.updates names), computes the view's camera,
+hands both to the session and uploads finished frames; it never waits on the library. Every
+callback catches its exceptions and shows them in the header / console: nothing here may end the
+Blender session. Version differences live in compat.py.
+
+Lifetime: a session per engine instance (Rendered) or per 3D view area (overlay), in the registries
+below. Leaving Rendered shading or switching engines frees the engine instance (__del__ ->
+release_engine); closing or loading a file (load_pre), disabling or reloading the add-on
+(unregister) close every session. Closing stops the worker and frees its context without the UI
+thread waiting for it.
+"""
+import time
+import traceback
+import weakref
+
+import bpy
+import gpu
+import numpy as np
+from gpu_extras.batch import batch_for_shader
+
+from . import compat
+from .core import viewport as core_viewport
+from .export.scene import export_snapshot
+
+STATS_PREFIX = "Hair Shadow"
+
+# id(engine) -> EngineView, and area pointer -> OverlayView: every live session, for teardown and tests.
+engine_views = {}
+overlay_views = {}
+# Published for tests and the benchmark (no other way to ask an engine instance what it drew).
+draw_log = {"engine_draws": 0, "engine_uploads": 0, "overlay_draws": 0, "overlay_uploads": 0, "errors": []}
+
+
+def _log_error(where, exc):
+    message = f"{STATS_PREFIX}: {where}: {type(exc).__name__}: {exc}"
+    draw_log["errors"].append(message)
+    del draw_log["errors"][:-20]
+    print(message)
+    traceback.print_exc()
+
+
+# ---- what both modes share ----------------------------------------------------------------------
+
+def dirty_objects(depsgraph):
+    """(names of objects to re-export, whether everything must be re-exported) from the updates."""
+    names, everything = set(), False
+    for update in depsgraph.updates:
+        data = update.id
+        if isinstance(data, bpy.types.Object):
+            if update.is_updated_geometry or update.is_updated_transform or update.is_updated_shading:
+                names.add(data.name)
+        elif isinstance(data, (bpy.types.Material, bpy.types.ParticleSettings, bpy.types.NodeTree,
+                               bpy.types.Mesh, bpy.types.Curves)):
+            everything = True  # used by objects we cannot name cheaply: re-export all (rare)
+    return names, everything
+
+
+def view_request(context, scale=1.0):
+    """core.viewport.ViewRequest for the region being drawn, and the key it was made from."""
+    region, rv3d, space = context.region, context.region_data, context.space_data
+    width, height = max(1, int(region.width * scale)), max(1, int(region.height * scale))
+    window, view = rv3d.window_matrix, rv3d.view_matrix
+    key = (region.width, region.height, scale, tuple(tuple(r) for r in window), tuple(tuple(r) for r in view))
+    clip_start, clip_end = space.clip_start, space.clip_end
+    scene_camera = context.scene.camera
+    if rv3d.view_perspective == 'CAMERA' and scene_camera is not None and scene_camera.type == 'CAMERA':
+        clip_start, clip_end = scene_camera.data.clip_start, scene_camera.data.clip_end
+    camera = core_viewport.view_camera(np.array(window), np.array(view), rv3d.is_perspective, width, height,
+                                       clip_start, clip_end)
+    return key, core_viewport.ViewRequest(camera=camera, width=width, height=height, key=key)
+
+
+class FrameTextures:
+    """The GPU copies of the newest frame (made on the UI thread, where a GPU context exists)."""
+
+    def __init__(self):
+        self.serial = None
+        self.rgba = None
+        self.depth = None
+        self.frame = None
+
+    def upload(self, frame, with_depth=False):
+        if frame is None or frame.serial == self.serial:
+            return False
+        h, w = frame.rgba.shape[:2]
+        rgba = np.ascontiguousarray(frame.rgba, dtype=np.float32)  # float32 C order: zero-copy Buffer
+        self.rgba = gpu.types.GPUTexture((w, h), format='RGBA32F', data=gpu.types.Buffer('FLOAT', rgba.size, rgba))
+        if with_depth:
+            depth = np.ascontiguousarray(frame.depth, dtype=np.float32)
+            self.depth = gpu.types.GPUTexture((w, h), format='R32F', data=gpu.types.Buffer('FLOAT', depth.size, depth))
+        self.serial, self.frame = frame.serial, frame
+        return True
+
+
+def _notifier(engine=None, area_pointer=None):
+    """What the worker calls after a frame: the engine's tag_redraw through a weakref (it stops when
+    Blender frees the engine), or for the overlay a flag the main-thread timer picks up."""
+    if engine is not None:
+        ref = weakref.ref(engine)
+
+        def notify():
+            target = ref()
+            if target is None:
+                return
+            try:
+                target.tag_redraw()
+            except ReferenceError:
+                pass
+        return notify
+
+    def notify_overlay():
+        view = overlay_views.get(area_pointer)
+        if view is not None:
+            view.needs_redraw = True
+    return notify_overlay
+
+
+# ---- Rendered shading ---------------------------------------------------------------------------
+
+class EngineView:
+    def __init__(self, engine, settings):
+        self.session = core_viewport.ViewportSession(settings, notify=_notifier(engine=engine))
+        self.snapshot = None
+        self.settings = settings
+        self.view_key = None
+        self.textures = FrameTextures()
+        self.batch = None
+        self.batch_key = None
+        self.stats_text = None
+        self.error = None
+        self.last_export_ms = 0.0
+
+    def close(self):
+        self.session.close()
+
+
+def _scene_settings(scene):
+    return scene.hair_shadow.to_core_viewport()
+
+
+def view_update(engine, context, depsgraph):
+    try:
+        view = engine_views.get(id(engine))
+        scene = depsgraph.scene_eval
+        settings = _scene_settings(scene)
+        if view is None:
+            view = engine_views[id(engine)] = EngineView(engine, settings)
+            names, everything = set(), True
+        else:
+            names, everything = dirty_objects(depsgraph)
+        started = time.perf_counter()
+        snapshot = export_snapshot(depsgraph, view.snapshot, None if everything else names)
+        view.last_export_ms = (time.perf_counter() - started) * 1000.0
+        changed = (view.snapshot is None or snapshot.objects.keys() != view.snapshot.objects.keys()
+                   or any(view.snapshot.objects[k] is not v for k, v in snapshot.objects.items())
+                   or [core_viewport._key_light(l) for l in snapshot.lights]
+                   != [core_viewport._key_light(l) for l in view.snapshot.lights]
+                   or settings != view.settings)
+        view.snapshot, view.settings = snapshot, settings
+        if changed:
+            view.session.update_scene(snapshot, settings)
+        view.error = None
+    except Exception as e:
+        _log_error("view_update", e)
+        if id(engine) in engine_views:
+            engine_views[id(engine)].error = f"{type(e).__name__}: {e}"
+        engine.tag_redraw()
+
+
+def view_draw(engine, context, depsgraph):
+    try:
+        view = engine_views.get(id(engine))
+        if view is None:  # view_update failed before making one
+            view_update(engine, context, depsgraph)
+            view = engine_views.get(id(engine))
+            if view is None:
+                return
+        draw_log["engine_draws"] += 1
+        scene = depsgraph.scene_eval
+        key, request = view_request(context, scene.hair_shadow.viewport_scale)
+        if key != view.view_key:
+            view.view_key = key
+            view.session.update_view(request)
+        frame = view.session.latest()
+        if view.textures.upload(frame):
+            draw_log["engine_uploads"] += 1
+        _draw_frame(engine, context, view, depsgraph.scene)
+        _show_status(engine, view)
+    except Exception as e:
+        _log_error("view_draw", e)
+        try:
+            engine.update_stats("", f"{STATS_PREFIX} | Error: {type(e).__name__}: {e}")
+        except Exception:
+            pass
+
+
+def _draw_frame(engine, context, view, scene):
+    if view.textures.rgba is None or view.textures.frame.stats.get("empty"):
+        return
+    region = context.region
+    shader = compat.image_shader()
+    if view.batch_key != (region.width, region.height):
+        view.batch = batch_for_shader(shader, 'TRIS', {
+            "pos": ((0, 0), (region.width, 0), (region.width, region.height), (0, region.height)),
+            "texCoord": ((0, 1), (1, 1), (1, 0), (0, 0))},  # v flipped: the library's row 0 is the top
+            indices=((0, 1, 2), (0, 2, 3)))
+        view.batch_key = (region.width, region.height)
+    gpu.state.blend_set('ALPHA_PREMULT')  # the library's rgba is premultiplied
+    engine.bind_display_space_shader(scene)
+    shader.bind()
+    shader.uniform_sampler("image", view.textures.rgba)
+    view.batch.draw(shader)
+    engine.unbind_display_space_shader()
+    gpu.state.blend_set('NONE')
+
+
+def _status_text(session, frame, extra_error=None):
+    text, error = session.status()
+    error = extra_error or error
+    if error:
+        return f"{STATS_PREFIX} | Error: {error}"
+    parts = [f"{STATS_PREFIX} | {text}"]
+    if frame is not None and not frame.stats.get("empty"):
+        s = frame.stats
+        parts.append(f"{frame.rgba.shape[1]}x{frame.rgba.shape[0]}, shadows {s.get('shadow_ms', 0):.0f} ms "
+                     f"({s.get('maps_reused', 0)} reused), camera {s.get('camera_ms', 0):.0f} ms")
+    return " | ".join(parts)
+
+
+def _show_status(engine, view):
+    text = _status_text(view.session, view.textures.frame, view.error)
+    if text != view.stats_text:
+        view.stats_text = text
+        engine.update_stats("", text)  # only from view_draw (Cycles: thread safety)
+
+
+def release_engine(engine_id):
+    view = engine_views.pop(engine_id, None)
+    if view is not None:
+        view.close()
+
+
+# ---- the overlay over Solid / Material Preview ---------------------------------------------------
+
+class OverlayView:
+    def __init__(self, area_pointer, settings):
+        self.session = core_viewport.ViewportSession(settings, notify=_notifier(area_pointer=area_pointer),
+                                                     name="hairshadow-overlay")
+        self.area_pointer = area_pointer
+        self.snapshot = None
+        self.settings = settings
+        self.view_key = None
+        self.textures = FrameTextures()
+        self.needs_redraw = False
+        self.needs_export = True
+        self.dirty = set()
+        self.everything = True
+        self.hidden_curves = None  # the view's show_object_viewport_curves before we hid it
+
+    def close(self):
+        self.session.close()
+
+
+_overlay_shader = None
+
+
+def overlay_shader():
+    """A full-region quad writing our colour and depth (gl_FragDepth from the library's camera
+    distance), depth-tested against Blender's scene depth."""
+    global _overlay_shader
+    if _overlay_shader is not None:
+        return _overlay_shader
+    info = gpu.types.GPUShaderCreateInfo()
+    info.push_constant('FLOAT', 'p22')
+    info.push_constant('FLOAT', 'p23')
+    info.push_constant('FLOAT', 'depth_offset')
+    info.push_constant('FLOAT', 'bias')
+    info.push_constant('INT', 'perspective')
+    info.sampler(0, 'FLOAT_2D', 'image')
+    info.sampler(1, 'FLOAT_2D', 'depth_image')
+    iface = gpu.types.GPUStageInterfaceInfo("hair_shadow_overlay")
+    iface.smooth('VEC2', 'uv')
+    info.vertex_in(0, 'VEC2', 'pos')
+    info.vertex_out(iface)
+    info.fragment_out(0, 'VEC4', 'color')
+    compat.shader_depth_write(info)
+    info.vertex_source(
+        "void main() { uv = vec2(pos.x * 0.5 + 0.5, 0.5 - pos.y * 0.5); gl_Position = vec4(pos, 0.0, 1.0); }")
+    info.fragment_source(
+        "void main() {\n"
+        "  float d = texture(depth_image, uv).r;\n"
+        "  vec4 c = texture(image, uv);\n"
+        "  if (d > 1.0e9 || c.a <= 0.0) discard;\n"
+        "  float z = -max(d - depth_offset, 1.0e-4) * (1.0 - bias);\n"
+        "  float ndc = perspective != 0 ? (p22 * z + p23) / -z : p22 * z + p23;\n"
+        "  gl_FragDepth = clamp(ndc * 0.5 + 0.5, 0.0, 1.0);\n"
+        "  color = c;\n"
+        "}\n")
+    _overlay_shader = gpu.shader.create_from_info(info)
+    return _overlay_shader
+
+
+_overlay_batch = None
+
+
+def _overlay_draw():
+    """POST_VIEW handler of every 3D view; draws only where the overlay is on and shading is not
+    Rendered."""
+    try:
+        context = bpy.context
+        area, space = context.area, context.space_data
+        scene = context.scene
+        if area is None or space is None or scene is None or not hasattr(scene, "hair_shadow"):
+            return
+        settings_group = scene.hair_shadow
+        pointer = area.as_pointer()
+        if not settings_group.viewport_overlay or space.shading.type == 'RENDERED':
+            view = overlay_views.pop(pointer, None)
+            if view is not None:
+                _restore_blender_hair(space, view)
+                view.close()
+            return
+        view = overlay_views.get(pointer)
+        if view is None:
+            view = overlay_views[pointer] = OverlayView(pointer, _scene_settings(scene))
+        draw_log["overlay_draws"] += 1
+        _hide_blender_hair(space, view, settings_group.overlay_hide_blender_hair)
+        if view.needs_export:
+            depsgraph = context.evaluated_depsgraph_get()
+            settings = _scene_settings(scene)
+            view.snapshot = export_snapshot(depsgraph, view.snapshot, None if view.everything else view.dirty)
+            view.settings = settings
+            view.needs_export, view.dirty, view.everything = False, set(), False
+            view.session.update_scene(view.snapshot, settings)
+        key, request = view_request(context, settings_group.viewport_scale)
+        if key != view.view_key:
+            view.view_key = key
+            view.session.update_view(request)
+        frame = view.session.latest()
+        if view.textures.upload(frame, with_depth=True):
+            draw_log["overlay_uploads"] += 1
+        frame = view.textures.frame
+        if frame is None or frame.stats.get("empty"):
+            return
+        # A frame for another view would sit misregistered over the scene: draw only a frame made
+        # for this exact view (the image lags an orbit by one render).
+        if frame.view.key != view.view_key:
+            return
+        _draw_overlay(context, view, frame)
+    except Exception as e:
+        _log_error("overlay", e)
+
+
+def _draw_overlay(context, view, frame):
+    global _overlay_batch
+    shader = overlay_shader()
+    if _overlay_batch is None:
+        _overlay_batch = batch_for_shader(shader, 'TRIS', {"pos": ((-1, -1), (1, -1), (1, 1), (-1, 1))},
+                                          indices=((0, 1, 2), (0, 2, 3)))
+    P = context.region_data.window_matrix
+    camera = frame.view.camera
+    perspective = bool(context.region_data.is_perspective)
+    depth_offset = 0.0
+    if not perspective:  # the library's ortho camera sits behind the view by -near (view_camera)
+        offset = np.asarray(camera.camera_to_world)[:3, 3] - np.linalg.inv(np.array(context.region_data.view_matrix))[:3, 3]
+        depth_offset = float(np.linalg.norm(offset))
+    gpu.state.depth_test_set('LESS_EQUAL')
+    gpu.state.depth_mask_set(False)
+    gpu.state.blend_set('ALPHA_PREMULT')
+    shader.bind()
+    shader.uniform_float("p22", P[2][2])
+    shader.uniform_float("p23", P[2][3])
+    shader.uniform_float("depth_offset", depth_offset)
+    shader.uniform_float("bias", 0.01)  # 1% toward the camera: in front of Blender's own strands
+    shader.uniform_int("perspective", 1 if perspective else 0)
+    shader.uniform_sampler("image", view.textures.rgba)
+    shader.uniform_sampler("depth_image", view.textures.depth)
+    _overlay_batch.draw(shader)
+    gpu.state.blend_set('NONE')
+    gpu.state.depth_test_set('NONE')
+
+
+def _hide_blender_hair(space, view, hide):
+    if hide and view.hidden_curves is None and hasattr(space, "show_object_viewport_curves"):
+        view.hidden_curves = space.show_object_viewport_curves
+        space.show_object_viewport_curves = False
+    elif not hide:
+        _restore_blender_hair(space, view)
+
+
+def _restore_blender_hair(space, view):
+    if view.hidden_curves is not None and hasattr(space, "show_object_viewport_curves"):
+        space.show_object_viewport_curves = view.hidden_curves
+    view.hidden_curves = None
+
+
+def _on_depsgraph_update(scene, depsgraph):
+    if not overlay_views:
+        return
+    try:
+        names, everything = dirty_objects(depsgraph)
+        for view in overlay_views.values():
+            view.dirty |= names
+            view.everything = view.everything or everything
+            view.needs_export = True
+    except Exception as e:
+        _log_error("depsgraph update", e)
+
+
+def _poll_overlays():
+    """Main-thread timer: redraws the 3D views whose overlay got a new frame (the worker may not
+    touch bpy), and closes overlays whose area is gone."""
+    try:
+        if overlay_views:
+            live = {}
+            for window in bpy.context.window_manager.windows:
+                for area in window.screen.areas:
+                    if area.type == 'VIEW_3D':
+                        live[area.as_pointer()] = area
+            for pointer in list(overlay_views):
+                area = live.get(pointer)
+                view = overlay_views[pointer]
+                if area is None:
+                    overlay_views.pop(pointer).close()
+                elif view.needs_redraw:
+                    view.needs_redraw = False
+                    area.tag_redraw()
+    except Exception as e:
+        _log_error("overlay timer", e)
+    return 0.05
+
+
+def close_all():
+    for view in list(engine_views.values()):
+        view.close()
+    engine_views.clear()
+    for view in list(overlay_views.values()):
+        view.close()
+    overlay_views.clear()
+
+
+def live_sessions():
+    return [v.session for v in list(engine_views.values()) + list(overlay_views.values())]
+
+
+@bpy.app.handlers.persistent
+def _on_load_pre(*args):
+    close_all()
+
+
+# ---- the header toggle ---------------------------------------------------------------------------
+
+def draw_header_toggle(self, context):
+    scene = context.scene
+    if scene is None or scene.render.engine != "HAIR_SHADOW" or not hasattr(scene, "hair_shadow"):
+        return
+    shading = context.space_data.shading.type if context.space_data else None
+    if shading == 'RENDERED':
+        return
+    self.layout.prop(scene.hair_shadow, "viewport_overlay", text="", icon='OUTLINER_DATA_CURVES'
+                     if hasattr(bpy.types, "Curves") else 'PARTICLES', toggle=True)
+
+
+_handle = None
+
+
+def register():
+    global _handle
+    _handle = bpy.types.SpaceView3D.draw_handler_add(_overlay_draw, (), 'WINDOW', 'POST_VIEW')
+    bpy.types.VIEW3D_HT_header.append(draw_header_toggle)
+    bpy.app.handlers.depsgraph_update_post.append(_on_depsgraph_update)
+    bpy.app.handlers.load_pre.append(_on_load_pre)
+    bpy.app.timers.register(_poll_overlays, first_interval=0.05, persistent=True)
+
+
+def unregister():
+    global _handle, _overlay_shader, _overlay_batch
+    close_all()
+    if bpy.app.timers.is_registered(_poll_overlays):
+        bpy.app.timers.unregister(_poll_overlays)
+    for handlers, fn in ((bpy.app.handlers.depsgraph_update_post, _on_depsgraph_update),
+                         (bpy.app.handlers.load_pre, _on_load_pre)):
+        for h in [h for h in handlers if getattr(h, "__name__", "") == fn.__name__]:
+            handlers.remove(h)
+    bpy.types.VIEW3D_HT_header.remove(draw_header_toggle)
+    if _handle is not None:
+        bpy.types.SpaceView3D.draw_handler_remove(_handle, 'WINDOW')
+        _handle = None
+    _overlay_shader = _overlay_batch = None

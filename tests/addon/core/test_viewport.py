@@ -1,0 +1,238 @@
+"""core.viewport: the viewport session's worker under plain Python: coarse then full frames, maps
+kept across a camera change, object and light updates by key, cancellation by a newer request,
+bad states reported in the status (never raised), and the worker ending on close()."""
+import threading
+import time
+import unittest
+
+import numpy as np
+
+from hair_shadow import native
+from hair_shadow.core import scene as core_scene, viewport
+from hair_shadow.core.settings import RenderSettings
+
+from test_render_job import CAMERA, curtain, wall
+
+WAIT_S = 60.0  # generous: the machine is shared by several builds; a hang still fails
+
+
+def snapshot(hair=None, lights=None, mesh=True):
+    snap = viewport.SceneSnapshot()
+    if hair is not False:
+        snap.objects[("curtain", "psys", 0)] = hair or curtain()
+    if mesh:
+        snap.objects[("wall", "mesh", 0)] = wall()
+    snap.lights = lights if lights is not None else [
+        core_scene.LightData("sun", native.LightType.SUN, direction=(0.0, 1.0, 0.0), power=3.0)]
+    return snap
+
+
+def request(camera=CAMERA, width=64, height=48):
+    return viewport.ViewRequest(camera=core_scene.CameraData(camera_to_world=camera), width=width, height=height)
+
+
+def orbit(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    return rot @ CAMERA
+
+
+class Recorder:
+    def __init__(self):
+        self.calls = 0
+        self.lock = threading.Lock()
+
+    def __call__(self):
+        with self.lock:
+            self.calls += 1
+
+
+def wait_full(session, after_serial=0, generation=None):
+    deadline = time.perf_counter() + WAIT_S
+    while time.perf_counter() < deadline:
+        frame = session.latest()
+        if frame is not None and frame.serial > after_serial and frame.full and \
+                (generation is None or frame.generation == generation):
+            return frame
+        text, error = session.status()
+        if error:
+            raise AssertionError(f"session error: {error}")
+        time.sleep(0.01)
+    raise AssertionError("no full frame in time")
+
+
+def wait_status(session, predicate):
+    deadline = time.perf_counter() + WAIT_S
+    while time.perf_counter() < deadline:
+        text, error = session.status()
+        if predicate(text, error):
+            return text, error
+        time.sleep(0.01)
+    raise AssertionError(f"status never matched; last {session.status()}")
+
+
+class ViewportCameraTest(unittest.TestCase):
+    def test_perspective_matrix_round_trip(self):
+        # A Blender-style window matrix for lens 50 on a 36 mm horizontal sensor, 200x100 px, with
+        # shift: P[0][0] = 2 lens / sensor, P[1][1] = P[0][0] * w / h, P[0][2] = 2 shift_x.
+        w, h = 200, 100
+        P = np.zeros((4, 4))
+        P[0, 0] = 2 * 50 / 36
+        P[1, 1] = P[0, 0] * w / h
+        P[0, 2], P[1, 2] = 0.2, 0.1
+        P[2, 2], P[2, 3], P[3, 2] = -1.0002, -0.20002, -1.0
+        cam = viewport.view_camera(P, np.linalg.inv(CAMERA), True, w, h, 0.1, 1000)
+        self.assertAlmostEqual(cam.lens_mm, 50.0, places=4)
+        self.assertAlmostEqual(cam.shift_x, 0.1, places=6)
+        self.assertAlmostEqual(cam.shift_y, 0.05 * h / w, places=6)
+        np.testing.assert_allclose(cam.camera_to_world, CAMERA, atol=1e-12)
+
+    def test_ortho_moves_back_by_the_negative_near_plane(self):
+        w, h = 100, 100
+        P = np.eye(4)
+        P[0, 0] = P[1, 1] = 2 / 8.0            # ortho_scale 8
+        near, far = -50.0, 50.0
+        P[2, 2], P[2, 3] = -2 / (far - near), -(far + near) / (far - near)
+        cam = viewport.view_camera(P, np.linalg.inv(CAMERA), False, w, h, 0.1, 100)
+        self.assertAlmostEqual(cam.ortho_scale, 8.0, places=5)
+        self.assertAlmostEqual(cam.clip_end - cam.clip_start, 100.0, delta=0.01)
+        # The camera's +Z column is (0, -1, 0): the origin moved 50 m back along it.
+        np.testing.assert_allclose(cam.camera_to_world[:3, 3], CAMERA[:3, 3] + CAMERA[:3, 2] * 50.0, atol=1e-9)
+
+
+class ViewportSessionTest(unittest.TestCase):
+    def setUp(self):
+        self.notify = Recorder()
+        self.session = viewport.ViewportSession(RenderSettings(backend="cpu", shadow_resolution=128, threads=2),
+                                                notify=self.notify)
+
+    def tearDown(self):
+        self.session.close()
+        self.assertTrue(self.session.join(WAIT_S), "the worker ends after close()")
+
+    def test_coarse_then_full_then_orbit_reuses_maps(self):
+        s = self.session
+        s.update_scene(snapshot())
+        s.update_view(request())
+        full = wait_full(s)
+        self.assertEqual(full.rgba.shape, (48, 64, 4))
+        self.assertEqual(full.rgba.dtype, np.float32)
+        self.assertTrue(full.rgba.flags.c_contiguous)
+        self.assertGreater(full.stats["maps_built"], 0)
+        self.assertGreater(self.notify.calls, 0, "the worker notifies (tag_redraw) after frames")
+        self.assertGreater(float(full.rgba[..., 3].max()), 0.9, "the wall and curtain drew")
+
+        s.update_view(request(orbit(0.3)))
+        coarse_seen = []
+        deadline = time.perf_counter() + WAIT_S
+        while time.perf_counter() < deadline:
+            f = s.latest()
+            if f.serial > full.serial and not f.full:
+                coarse_seen.append(f)
+            if f.serial > full.serial and f.full:
+                break
+            time.sleep(0.002)
+        after = s.latest()
+        self.assertTrue(after.full)
+        self.assertEqual(after.stats["maps_reused"], after.stats["lights"], "an orbit rebuilds no map")
+        self.assertEqual(after.stats["maps_built"], 0)
+        self.assertFalse(np.array_equal(after.rgba, full.rgba), "the orbit changed the image")
+        for c in coarse_seen:
+            self.assertEqual(c.rgba.shape, (12, 16, 4), "the coarse pass is a quarter of each side")
+            self.assertEqual(c.stats["maps_reused"], c.stats["lights"],
+                             "after an orbit even the coarse pass uses the full maps")
+
+    def test_light_and_object_updates_rebuild_what_they_reach(self):
+        s = self.session
+        base = snapshot()
+        s.update_scene(base)
+        s.update_view(request())
+        first = wait_full(s)
+        # The same objects (identity) with a new light: only the light's map is rebuilt.
+        moved = viewport.SceneSnapshot(objects=dict(base.objects), lights=[core_scene.LightData(
+            "sun", native.LightType.SUN, direction=(0.3, 1.0, 0.0), power=3.0)])
+        s.update_scene(moved)
+        second = wait_full(s, first.serial, s.generation)
+        self.assertEqual(second.stats["maps_built"], 1)
+        self.assertFalse(np.array_equal(second.rgba, first.rgba), "the moved light changed the shadows")
+        # A new HairData object under the same key: updated in place (a caster: the map rebuilds).
+        changed = viewport.SceneSnapshot(objects=dict(moved.objects), lights=moved.lights)
+        changed.objects[("curtain", "psys", 0)] = curtain(strands=60)
+        s.update_scene(changed)
+        third = wait_full(s, second.serial, s.generation)
+        self.assertEqual(third.stats["maps_built"], 1)
+        # The same snapshot again: nothing to rebuild.
+        s.update_scene(viewport.SceneSnapshot(objects=dict(changed.objects), lights=list(changed.lights)))
+        fourth = wait_full(s, third.serial, s.generation)
+        self.assertEqual(fourth.stats["maps_reused"], 1)
+        np.testing.assert_array_equal(fourth.rgba, third.rgba)
+        # The curtain removed: the wall alone, unshadowed.
+        s.update_scene(viewport.SceneSnapshot(objects={("wall", "mesh", 0): changed.objects[("wall", "mesh", 0)]},
+                                              lights=list(changed.lights)))
+        fifth = wait_full(s, fourth.serial, s.generation)
+        self.assertGreater(float(fifth.rgba[24, 32, :3].mean()), float(fourth.rgba[24, 32, :3].mean()),
+                           "without the curtain the wall's middle is lit")
+
+    def test_newer_request_cancels_and_only_the_newest_is_published_full(self):
+        s = self.session
+        s.update_scene(snapshot())
+        s.update_view(request(width=320, height=240))
+        for k in range(6):  # a burst of orbits, each cancelling the one before
+            s.update_view(request(orbit(0.05 * (k + 1)), width=320, height=240))
+            time.sleep(0.01)
+        final = wait_full(s, 0, s.generation)
+        self.assertEqual(final.generation, s.generation)
+        self.assertEqual(final.view.camera.camera_to_world.tolist(), orbit(0.05 * 6).tolist())
+
+    def test_bad_states_show_in_the_status(self):
+        s = self.session
+        s.update_scene(snapshot(hair=False, mesh=False))
+        s.update_view(request())
+        text, error = wait_status(s, lambda t, e: t.startswith("Nothing to draw"))
+        self.assertIn("no hair", text)
+        self.assertIsNone(error, "an empty scene is a state, not an error")
+        self.assertTrue(s.latest().stats.get("empty"))
+        # No lights: hair still draws (ambient only); no error.
+        s.update_scene(snapshot(lights=[]))
+        frame = wait_full(s, 0, s.generation)
+        self.assertIsNone(s.status()[1])
+        self.assertEqual(frame.stats["lights"], 0)
+        # A library error in the worker: a perspective light inside the hair is refused.
+        inside = [core_scene.LightData("pt", native.LightType.POINT, position=(0.0, 0.0, 0.0), power=10.0)]
+        s.update_scene(snapshot(lights=inside))
+        text, error = wait_status(s, lambda t, e: e is not None)
+        self.assertEqual(text, "Error")
+        # ... and the session recovers on the next good request.
+        s.update_scene(snapshot())
+        wait_full(s, 0, s.generation)
+        self.assertIsNone(s.status()[1])
+
+    def test_unknown_backend_is_reported_not_raised(self):
+        other = viewport.ViewportSession(RenderSettings(backend="cpu", method="dc"))
+        try:
+            bad = RenderSettings(backend="cpu", shadow_resolution=5)  # below the library's minimum
+            other.update_scene(snapshot(), bad)
+            other.update_view(request())
+            text, error = wait_status(other, lambda t, e: e is not None)
+            self.assertIn("shadow_resolution", error)
+        finally:
+            other.close()
+            self.assertTrue(other.join(WAIT_S))
+
+
+class ViewportLifetimeTest(unittest.TestCase):
+    def test_fifty_sessions_leave_no_threads(self):
+        before = threading.active_count()
+        for _ in range(50):
+            s = viewport.ViewportSession(RenderSettings(backend="cpu", shadow_resolution=64, threads=1))
+            s.update_scene(snapshot())
+            s.update_view(request(width=32, height=24))
+            s.close()  # often while rendering: close cancels
+        deadline = time.perf_counter() + WAIT_S
+        while threading.active_count() > before and time.perf_counter() < deadline:
+            time.sleep(0.02)
+        self.assertEqual(threading.active_count(), before)
+
+
+if __name__ == "__main__":
+    unittest.main()
