@@ -68,6 +68,12 @@ class HairShadowSceneSettings(bpy.types.PropertyGroup):
                     "(particle hair cannot be hidden without losing it from the viewport: ours is drawn "
                     "slightly in front of it instead)")
 
+    overlay_depth_bias: FloatProperty(
+        name="Overlay Depth Bias", default=0.06, min=0.0, max=0.5, subtype='FACTOR',
+        description="The overlay's hair is drawn this fraction of its distance nearer the camera, so it wins "
+                    "over Blender's own display of the same strands; too much lets it show through meshes "
+                    "just in front of the hair")
+
     def to_core(self):
         """core.settings.RenderSettings with these values."""
         return core_settings.RenderSettings(**{name: getattr(self, name)

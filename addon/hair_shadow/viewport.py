@@ -24,6 +24,7 @@ from gpu_extras.batch import batch_for_shader
 
 from . import compat
 from .core import viewport as core_viewport
+from .core.hair import HairData
 from .export.scene import export_snapshot
 
 STATS_PREFIX = "Hair Shadow"
@@ -249,7 +250,7 @@ def release_engine(engine_id):
 class OverlayView:
     def __init__(self, area_pointer, settings):
         self.session = core_viewport.ViewportSession(settings, notify=_notifier(area_pointer=area_pointer),
-                                                     name="hairshadow-overlay")
+                                                     name="hairshadow-overlay", fill_depth=True)
         self.area_pointer = area_pointer
         self.snapshot = None
         self.settings = settings
@@ -260,12 +261,14 @@ class OverlayView:
         self.dirty = set()
         self.everything = True
         self.hidden_curves = None  # the view's show_object_viewport_curves before we hid it
+        self.wants_hidden_hair = False
 
     def close(self):
         self.session.close()
 
 
 _overlay_shader = None
+_pending_restore = []  # (area pointer, closed OverlayView) whose hidden hair the timer shows again
 
 
 def overlay_shader():
@@ -321,21 +324,16 @@ def _overlay_draw():
         if not settings_group.viewport_overlay or space.shading.type == 'RENDERED':
             view = overlay_views.pop(pointer, None)
             if view is not None:
-                _restore_blender_hair(space, view)
                 view.close()
+                _pending_restore.append((pointer, view))  # the timer restores the view's settings
             return
         view = overlay_views.get(pointer)
         if view is None:
             view = overlay_views[pointer] = OverlayView(pointer, _scene_settings(scene))
         draw_log["overlay_draws"] += 1
-        _hide_blender_hair(space, view, settings_group.overlay_hide_blender_hair)
-        if view.needs_export:
-            depsgraph = context.evaluated_depsgraph_get()
-            settings = _scene_settings(scene)
-            view.snapshot = export_snapshot(depsgraph, view.snapshot, None if view.everything else view.dirty)
-            view.settings = settings
-            view.needs_export, view.dirty, view.everything = False, set(), False
-            view.session.update_scene(view.snapshot, settings)
+        view.wants_hidden_hair = settings_group.overlay_hide_blender_hair
+        # The export runs in the timer (_poll_overlays): a draw callback must not evaluate the
+        # depsgraph (it deadlocks in 3.4) nor change properties.
         key, request = view_request(context, settings_group.viewport_scale)
         if key != view.view_key:
             view.view_key = key
@@ -375,7 +373,7 @@ def _draw_overlay(context, view, frame):
     shader.uniform_float("p22", P[2][2])
     shader.uniform_float("p23", P[2][3])
     shader.uniform_float("depth_offset", depth_offset)
-    shader.uniform_float("bias", 0.01)  # 1% toward the camera: in front of Blender's own strands
+    shader.uniform_float("bias", float(context.scene.hair_shadow.overlay_depth_bias))  # over Blender's strands
     shader.uniform_int("perspective", 1 if perspective else 0)
     shader.uniform_sampler("image", view.textures.rgba)
     shader.uniform_sampler("depth_image", view.textures.depth)
@@ -411,22 +409,45 @@ def _on_depsgraph_update(scene, depsgraph):
         _log_error("depsgraph update", e)
 
 
+def _export_overlay(view):
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    settings = _scene_settings(depsgraph.scene_eval)
+    view.snapshot = export_snapshot(depsgraph, view.snapshot, None if view.everything else view.dirty)
+    # Over Solid / Material Preview Blender draws the meshes: ours only cast shadows, so the
+    # overlay's image is the hair alone (Blender's depth hides it behind meshes).
+    for item in view.snapshot.objects.values():
+        if not isinstance(item, HairData):
+            item.visible_camera = False
+    view.settings = settings
+    view.needs_export, view.dirty, view.everything = False, set(), False
+    view.session.update_scene(view.snapshot, settings)
+
+
 def _poll_overlays():
-    """Main-thread timer: redraws the 3D views whose overlay got a new frame (the worker may not
-    touch bpy), and closes overlays whose area is gone."""
+    """Main-thread timer: exports for overlays that need it, hides Blender's hair display where
+    asked, redraws the 3D views whose overlay got a new frame (the worker may not touch bpy), and
+    closes overlays whose area is gone."""
     try:
-        if overlay_views:
+        if overlay_views or _pending_restore:
             live = {}
             for window in bpy.context.window_manager.windows:
                 for area in window.screen.areas:
                     if area.type == 'VIEW_3D':
                         live[area.as_pointer()] = area
+            for pointer, closed in _pending_restore:
+                if pointer in live:
+                    _restore_blender_hair(live[pointer].spaces.active, closed)
+            _pending_restore.clear()
             for pointer in list(overlay_views):
                 area = live.get(pointer)
                 view = overlay_views[pointer]
                 if area is None:
                     overlay_views.pop(pointer).close()
-                elif view.needs_redraw:
+                    continue
+                if view.needs_export:
+                    _export_overlay(view)
+                _hide_blender_hair(area.spaces.active, view, view.wants_hidden_hair)
+                if view.needs_redraw:
                     view.needs_redraw = False
                     area.tag_redraw()
     except Exception as e:

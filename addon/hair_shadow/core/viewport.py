@@ -115,7 +115,7 @@ class ViewportSession:
     """One viewport's worker and library context. `notify` is called on the worker after each new
     frame and status change (it must be cheap and thread-safe: tag_redraw)."""
 
-    def __init__(self, settings, notify=None, options=None, lib=None, name="hairshadow-viewport"):
+    def __init__(self, settings, notify=None, options=None, lib=None, name="hairshadow-viewport", fill_depth=False):
         settings.validate()
         self._lock = threading.Condition()
         self._settings = settings
@@ -125,6 +125,7 @@ class ViewportSession:
         self._closed = False
         self._notify = notify
         self._options = options or ViewportOptions()
+        self._fill_depth = fill_depth
         self._lib = lib
         self._frame = None
         self._serial = 0
@@ -289,6 +290,8 @@ class ViewportSession:
             with ctx.render(w, h, shadow_method=settings.method, oit=settings.oit, ambient=settings.ambient,
                             camera_filter=settings.camera_filter, oit_clusters=settings.oit_clusters) as image:
                 rgba, depth, stats = image.channel("rgba"), image.channel("depth"), image.stats()
+            if self._fill_depth:
+                fill_hair_depth(rgba, depth)
             stats["render_ms"] = (time.perf_counter() - t0) * 1000.0
             stats["shadow_resolution"] = shadow_resolution
             if self._stale(generation):
@@ -309,6 +312,32 @@ class ViewportSession:
             self._serial += 1
             self._frame = ViewportFrame(serial=self._serial, generation=generation, full=full, rgba=rgba,
                                         depth=depth, stats=stats, view=view, finished=time.perf_counter())
+
+
+def fill_hair_depth(rgba, depth, steps=(1, 2, 4, 8, 16)):
+    """Gives a depth to hair pixels that have none (the library's depth is where the hair reaches 50 %
+    opacity; thin hair never does): the nearest depth found in a neighbourhood growing to 31 px, by
+    jump-flooding minima. Pixels still without one are made transparent (they cannot be depth-tested,
+    and drawing them always in front would show hair through meshes). In place, on the worker."""
+    missing = depth >= 1e9
+    if not missing.any():
+        return
+    d = depth.copy()
+    h, w = d.shape
+    for step in steps:
+        m = d.copy()
+        for dy in (-step, 0, step):
+            for dx in (-step, 0, step):
+                if dy == 0 and dx == 0:
+                    continue
+                ys, yd = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
+                xs, xd = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
+                np.minimum(m[yd, xd], d[ys, xs], out=m[yd, xd])
+        d = np.where(d >= 1e9, m, d)
+    wants = missing & (rgba[..., 3] > 0.0)
+    depth[wants] = d[wants]
+    still = wants & (depth >= 1e9)
+    rgba[still] = 0.0
 
 
 class _WorkerState:

@@ -88,11 +88,9 @@ def export_snapshot(depsgraph, previous=None, dirty=None):
     render = depsgraph.mode == 'RENDER'
     snap = SceneSnapshot()
     snap.matrices = {}
-    old_objects = previous.objects if previous is not None else {}
     old_matrices = getattr(previous, "matrices", {}) if previous is not None else {}
-    old_by_base = {}
-    for key, item in old_objects.items():
-        old_by_base.setdefault(key[0], []).append((key, item))
+    old_by_base = getattr(previous, "items_by_base", {}) if previous is not None else {}
+    snap.items_by_base = {}
     geometry_cache = {}
     for instance in depsgraph.object_instances:
         obj = instance.object
@@ -115,6 +113,7 @@ def export_snapshot(depsgraph, previous=None, dirty=None):
                 and old_matrices.get(base) == state):
             for key, item in old_by_base.get(base, ()):
                 snap.objects[key] = item
+            snap.items_by_base[base] = old_by_base.get(base, [])
             snap.matrices[base] = state
             continue
         snap.matrices[base] = state
@@ -133,7 +132,9 @@ def export_snapshot(depsgraph, previous=None, dirty=None):
             else:
                 for index, mesh in enumerate(meshes.export_mesh(obj, matrix_world, geometry_cache)):
                     items.append((("mesh", index), mesh))
+        snap.items_by_base[base] = []
         for suffix, item in items:
             item.visible_camera, item.casts_shadow = visible_camera, visible_shadow
             snap.objects[base + suffix] = item
+            snap.items_by_base[base].append((base + suffix, item))
     return snap
