@@ -168,6 +168,17 @@ if(HS_BUILD_TESTS)
       COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run.py --blender-only --blender ${HS_BLENDER}
               --library $<TARGET_FILE:hairshadow>)
     set_tests_properties(addon.blender PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+    # The viewport preview in Blender's real UI under Xvfb: screenshots of Rendered shading and the
+    # overlay, and 50 enter/leave cycles (about a minute on 2 cores; serial: it times frames).
+    find_program(HS_XVFB_RUN xvfb-run)
+    if(HS_XVFB_RUN)
+      add_test(NAME addon.viewport_ui
+        COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/run_ui_tests.py --blender ${HS_BLENDER}
+                --library $<TARGET_FILE:hairshadow> --out ${CMAKE_CURRENT_BINARY_DIR}/viewport_ui)
+      set_tests_properties(addon.viewport_ui PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+    else()
+      message(STATUS "hairshadow: xvfb-run not found; the viewport UI tests are not registered")
+    endif()
   else()
     message(STATUS "hairshadow: blender not found; the add-on's Blender tests are not registered")
   endif()
