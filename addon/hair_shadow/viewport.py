@@ -33,7 +33,25 @@ STATS_PREFIX = "Hair Shadow"
 engine_views = {}
 overlay_views = {}
 # Published for tests and the benchmark (no other way to ask an engine instance what it drew).
-draw_log = {"engine_draws": 0, "engine_uploads": 0, "overlay_draws": 0, "overlay_uploads": 0, "errors": []}
+draw_log = {"engine_draws": 0, "engine_uploads": 0, "overlay_draws": 0, "overlay_uploads": 0, "errors": [],
+            "max_ms": {}, "uploads": []}  # max_ms: longest call per callback; uploads: (time, serial, full)
+
+
+class _timed:
+    """Records the longest run of a UI-thread callback in draw_log["max_ms"] (the benchmark's
+    'time the UI thread spends in us')."""
+
+    def __init__(self, name):
+        self.name = name
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+
+    def __exit__(self, *exc):
+        ms = (time.perf_counter() - self.t0) * 1000.0
+        if ms > draw_log["max_ms"].get(self.name, 0.0):
+            draw_log["max_ms"][self.name] = ms
+        return False
 
 
 def _log_error(where, exc):
@@ -144,6 +162,11 @@ def _scene_settings(scene):
 
 
 def view_update(engine, context, depsgraph):
+    with _timed("view_update"):
+        _view_update(engine, context, depsgraph)
+
+
+def _view_update(engine, context, depsgraph):
     try:
         view = engine_views.get(id(engine))
         scene = depsgraph.scene_eval
@@ -173,10 +196,15 @@ def view_update(engine, context, depsgraph):
 
 
 def view_draw(engine, context, depsgraph):
+    with _timed("view_draw"):
+        _view_draw(engine, context, depsgraph)
+
+
+def _view_draw(engine, context, depsgraph):
     try:
         view = engine_views.get(id(engine))
         if view is None:  # view_update failed before making one
-            view_update(engine, context, depsgraph)
+            _view_update(engine, context, depsgraph)
             view = engine_views.get(id(engine))
             if view is None:
                 return
@@ -189,6 +217,8 @@ def view_draw(engine, context, depsgraph):
         frame = view.session.latest()
         if view.textures.upload(frame):
             draw_log["engine_uploads"] += 1
+            draw_log["uploads"].append((time.perf_counter(), frame.serial, frame.generation, frame.full))
+            del draw_log["uploads"][:-200]
         _draw_frame(engine, context, view, depsgraph.scene)
         _show_status(engine, view)
     except Exception as e:
@@ -311,6 +341,11 @@ _overlay_batch = None
 
 
 def _overlay_draw():
+    with _timed("overlay_draw"):
+        _overlay_draw_body()
+
+
+def _overlay_draw_body():
     """POST_VIEW handler of every 3D view; draws only where the overlay is on and shading is not
     Rendered."""
     try:
@@ -424,6 +459,11 @@ def _export_overlay(view):
 
 
 def _poll_overlays():
+    with _timed("overlay_timer"):
+        return _poll_overlays_body()
+
+
+def _poll_overlays_body():
     """Main-thread timer: exports for overlays that need it, hides Blender's hair display where
     asked, redraws the 3D views whose overlay got a new frame (the worker may not touch bpy), and
     closes overlays whose area is gone."""
