@@ -69,6 +69,26 @@ class RENDER_PT_hair_shadow_advanced(HairShadowPanel, bpy.types.Panel):
         layout.prop(s, "memory_limit_mb")
 
 
+class RENDER_PT_hair_shadow_viewport(HairShadowPanel, bpy.types.Panel):
+    """The viewport preview: Rendered shading and the overlay over Solid / Material Preview."""
+    bl_label = "Viewport"
+    bl_context = "render"
+    bl_parent_id = "RENDER_PT_hair_shadow"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hair_shadow
+        layout.prop(s, "viewport_shadow_resolution", text="Shadow Resolution")
+        layout.prop(s, "viewport_scale", text="Resolution")
+        layout.prop(s, "viewport_overlay", text="Overlay")
+        col = layout.column()
+        col.active = s.viewport_overlay
+        col.prop(s, "overlay_hide_blender_hair")
+        col.prop(s, "overlay_depth_bias", text="Depth Bias")
+
+
 class VIEWLAYER_PT_hair_shadow_passes(HairShadowPanel, bpy.types.Panel):
     bl_label = "Passes"
     bl_context = "view_layer"
@@ -138,7 +158,8 @@ class MATERIAL_PT_hair_shadow(HairShadowPanel, bpy.types.Panel):
         layout.prop(material, "diffuse_color", text="Viewport Colour")
 
 
-classes = (RENDER_PT_hair_shadow, RENDER_PT_hair_shadow_advanced, VIEWLAYER_PT_hair_shadow_passes,
+classes = (RENDER_PT_hair_shadow, RENDER_PT_hair_shadow_advanced, RENDER_PT_hair_shadow_viewport,
+           VIEWLAYER_PT_hair_shadow_passes,
            DATA_PT_hair_shadow_light, MATERIAL_PT_hair_shadow)
 
 
