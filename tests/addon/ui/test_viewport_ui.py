@@ -16,6 +16,7 @@ the hair that casts no shadow (the overlay's occluder). Checks, all on screensho
 5. Deleting the hair while its frame renders: no error, no crash.
 6. 50 enter/leave cycles of Rendered shading: no viewport threads left, sessions all closed, memory
    bounded.
+7. Disabling the add-on and loading another file while Rendered shading runs end the thread.
 A screenshot without our frame fails 1, 2 and 3 (a uniform background has no brighter side) and
 4 (plain Solid equals plain Solid).
 """
@@ -252,6 +253,28 @@ def steps(args, results):
     # absorbs allocator and driver noise over 45 cycles.
     results.check("lifetime: memory bounded over cycles 5..50", growth_mb < 64.0, f"RSS growth {growth_mb:.1f} MB")
     results.check("no errors in callbacks", not viewport.draw_log["errors"], viewport.draw_log["errors"])
+
+    # ---- 7. disabling the add-on and loading a file stop the thread -----------------------------
+    def current_viewport():
+        return sys.modules["hair_shadow"].viewport if "hair_shadow" in sys.modules else None
+
+    space.shading.type = 'RENDERED'
+    yield from ui.wait_until(lambda: bool(ui.viewport_threads()), 10.0)
+    started_threads = len(ui.viewport_threads())
+    bpy.ops.preferences.addon_disable(module="hair_shadow")
+    waited = yield from ui.wait_until(lambda: not ui.viewport_threads(), 20.0)
+    results.check("add-on disabled in Rendered shading: its thread ends", started_threads == 1 and waited is not None,
+                  f"{started_threads} thread(s) before; left: {[t.name for t in ui.viewport_threads()]}")
+    bpy.ops.preferences.addon_enable(module="hair_shadow")
+    scene.render.engine = 'HAIR_SHADOW'
+    area.tag_redraw()
+    waited = yield from ui.wait_until(lambda: current_viewport() is not None and bool(current_viewport().engine_views)
+                                      and bool(ui.viewport_threads()), 20.0)
+    results.check("add-on enabled again: Rendered shading runs again", waited is not None)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    waited = yield from ui.wait_until(lambda: not ui.viewport_threads(), 20.0)
+    results.check("file closed (new file loaded): the thread ends", waited is not None,
+                  [t.name for t in ui.viewport_threads()])
 
 
 def main():
