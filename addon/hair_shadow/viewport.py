@@ -66,15 +66,26 @@ def _log_error(where, exc):
 
 def dirty_objects(depsgraph):
     """(names of objects to re-export, whether everything must be re-exported) from the updates."""
-    names, everything = set(), False
+    names, everything, data_blocks = set(), False, set()
     for update in depsgraph.updates:
         data = update.id
         if isinstance(data, bpy.types.Object):
             if update.is_updated_geometry or update.is_updated_transform or update.is_updated_shading:
                 names.add(data.name)
-        elif isinstance(data, (bpy.types.Material, bpy.types.ParticleSettings, bpy.types.NodeTree,
-                               bpy.types.Mesh, bpy.types.Curves)):
-            everything = True  # used by objects we cannot name cheaply: re-export all (rare)
+        elif isinstance(data, (bpy.types.Mesh, bpy.types.Curves, bpy.types.ParticleSettings)):
+            data_blocks.add(data.original.name_full if data.original is not None else data.name_full)
+        elif isinstance(data, (bpy.types.Material, bpy.types.NodeTree)):
+            everything = True  # a material reaches objects through slots and nodes: re-export all (rare)
+    if data_blocks and not everything:
+        # Edit mode, particle edit and sculpting update the data block (usually with its object):
+        # name the objects using it.
+        for obj in depsgraph.scene.objects:
+            data = obj.data
+            if data is not None and data.name_full in data_blocks:
+                names.add(obj.name)
+            elif any(ps.settings is not None and ps.settings.name_full in data_blocks
+                     for ps in getattr(obj, "particle_systems", ())):
+                names.add(obj.name)
     return names, everything
 
 

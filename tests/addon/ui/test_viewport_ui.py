@@ -215,6 +215,16 @@ def steps(args, results):
     # ---- 5. an object deleted while its frame renders -------------------------------------------
     space.shading.type = 'RENDERED'
     yield from wait_engine_frame(results, "before delete")
+    # A groom edit (hair length: a ParticleSettings and Object update) re-exports that groom.
+    shot_before = ui.region_pixels(ui.screenshot(os.path.join(args.out, "before_edit.png")), region)
+    serial = engine_view().session.latest().serial
+    bpy.data.objects["Groom"].particle_systems[0].settings.hair_length = 0.5
+    yield from wait_engine_frame(results, "hair edited", after_serial=serial)
+    shot_edit = ui.region_pixels(ui.screenshot(os.path.join(args.out, "hair_edited.png")), region)
+    stats = engine_view().session.latest().stats
+    edit_diff = float(np.abs(shot_edit - shot_before).mean())
+    results.check("hair edited: re-exported, maps rebuilt, image changed",
+                  stats.get("maps_built") == 1 and edit_diff > 0.01, f"{stats.get('maps_built')} built, {edit_diff:.4f}")
     errors_before = len(viewport.draw_log["errors"])
     ui.orbit(rv3d, 20.0)
     yield 0.05  # the orbit's frame is now rendering
