@@ -13,7 +13,7 @@ the hair that casts no shadow (the overlay's occluder). Checks, all on screensho
 3. A moved light moves the shadows: the hair under the plate comes into the light.
 4. The overlay over Solid shading draws hair (differs from plain Solid where hair is), and is hidden
    behind the cube (equals plain Solid there).
-5. Deleting the hair while its frame renders: no error, no crash.
+5. A groom edit (hair length) re-exports it; deleting the hair while its frame renders: no error.
 6. 50 enter/leave cycles of Rendered shading: no viewport threads left, sessions all closed, memory
    bounded.
 7. Disabling the add-on and loading another file while Rendered shading runs end the thread.
@@ -222,9 +222,11 @@ def steps(args, results):
     yield from wait_engine_frame(results, "hair edited", after_serial=serial)
     shot_edit = ui.region_pixels(ui.screenshot(os.path.join(args.out, "hair_edited.png")), region)
     stats = engine_view().session.latest().stats
-    edit_diff = float(np.abs(shot_edit - shot_before).mean())
-    results.check("hair edited: re-exported, maps rebuilt, image changed",
-                  stats.get("maps_built") == 1 and edit_diff > 0.01, f"{stats.get('maps_built')} built, {edit_diff:.4f}")
+    # The lit box sits at z 0.6 on the back row: hair there before, background after (measured 0.056;
+    # 0.03 = 8 levels, far above the display dither; without the re-export the box is unchanged).
+    edit_diff = abs(ui.box_mean(ui.luminance(shot_edit), lit) - ui.box_mean(ui.luminance(shot_before), lit))
+    results.check("hair edited: re-exported, maps rebuilt, hair gone above 0.5 m",
+                  stats.get("maps_built") == 1 and edit_diff > 0.03, f"{stats.get('maps_built')} built, {edit_diff:.4f}")
     errors_before = len(viewport.draw_log["errors"])
     ui.orbit(rv3d, 20.0)
     yield 0.05  # the orbit's frame is now rendering
