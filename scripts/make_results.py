@@ -316,6 +316,21 @@ def main():
                   "`examples/blender/make_example_scene.py`, rendered with `blender -b -E HAIR_SHADOW`):", ""]
         lines += [f"- {f}" for f in frames[-1:]] or ["- (the demo printed no frame line)"]
         lines.append("")
+    # ---- the viewport session (core/viewport.py without Blender) on the real groom -----------------
+    bench = os.path.join("scripts", "bench", "viewport_core_bench.py")
+    if os.path.exists(os.path.join(a.sintel, "sintel_head.obj")) and os.path.exists(library):
+        vb = subprocess.run(["/usr/bin/python3", bench, "--library", library], capture_output=True, text=True)
+        got = [l.strip() for l in vb.stdout.splitlines() if l.startswith(("enter:", "orbit:", "light move:"))]
+        lines += ["## Viewport", "",
+                  "The viewport's session (`addon/hair_shadow/core/viewport.py`: a worker thread with one "
+                  "persistent context, coarse frame then full) on the Sintel groom and head at 1280×720, one sun, "
+                  "viewport shadow resolution 512, without Blender (`scripts/bench/viewport_core_bench.py`); times "
+                  "from the request to the published frame. Targets (issue 9): first pixels after an orbit ≤ 100 ms, "
+                  "full quality ≤ 1 s, first pixels after a light move ≤ 300 ms.", ""]
+        lines += [f"- {g.split(';')[0] if 'all [' not in g else g.split('; all')[0]}" for g in got] or \
+                 ["- (the session benchmark printed nothing)"]
+        lines += ["", "The same measured in Blender's real UI under Xvfb, and the UI thread's longest blocks, are in "
+                  "[VIEWPORT.md](VIEWPORT.md) (`scripts/bench_viewport.py`).", ""]
     with open("docs/RESULTS.md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote docs/RESULTS.md and docs/error_vs_resolution.svg")
