@@ -10,8 +10,30 @@
  *  - Input buffers are (pointer, byte stride, count, format) and are read during the call only:
  *    the library copies what it keeps, so NumPy arrays can be passed without conversion and freed
  *    afterwards.
- *  - A context may be used from one thread at a time, except hsContextCancel(), which may be called
- *    from any thread while another thread builds.
+ *  - Threads (the threading contract; docs/RELIABILITY.md has the reasons and the tests):
+ *    - Different contexts, and the objects they made, are independent: calls on them may run
+ *      concurrently from any threads. Functions that take no handle may be called at any time.
+ *    - On one context, one call at a time. A call made while another thread is inside a call on
+ *      the same context (e.g. hsContextSetInt during hsRender) is refused at once with
+ *      HS_ERROR_INVALID_OPERATION and a message naming the call in progress; nothing waits and
+ *      nothing changes. The exceptions are the next two.
+ *    - hsContextCancel() may be called from any thread at any time, also while another thread is
+ *      inside any call on that context; it asks a running hsBuildVisibility or hsRender to stop
+ *      (that call returns HS_ERROR_CANCELLED). A cancel that arrives while no build or render is
+ *      running has no effect on the next one (each build and render starts uncancelled).
+ *    - hsContextRelease() may be called from any thread at any time. It returns at once: the
+ *      handle is dead from then on (every later call with it is refused), a build or render
+ *      running on it is cancelled and returns HS_ERROR_CANCELLED, and the context's memory is
+ *      freed when the last call still running on it returns. A release never frees memory that
+ *      a running call uses.
+ *    - A visibility map or image may be read (hsVisibilityEvaluate, hsVisibilityGetStats,
+ *      hsImageGet*) from several threads at once; its release follows the same rule as the
+ *      context's (the handle dies at once, the memory goes when the last reader returns).
+ *    - Handles are typed: a visibility or image handle passed where a context is expected (or any
+ *      other mix-up) is refused with HS_ERROR_INVALID_ARGUMENT.
+ *    - Rule for new functions: every entry point that reads or changes a context holds the API's
+ *      per-context guard (ContextCall in hairshadow_api.cpp) for its whole body; every one that
+ *      takes another handle holds a reference to it (acquire) for its whole body.
  *
  * Lifecycle: create a context -> add hair (and meshes) -> add lights -> set parameters ->
  * hsBuildVisibility() per light and method -> hsVisibilityEvaluate() at receiver points ->
@@ -115,8 +137,9 @@ typedef struct HSVisibilityImpl* HSVisibility;
 /* backend: "cpu", "vulkan" or "auto" (a discrete, else an integrated GPU through Vulkan where the
  * library has the Vulkan backend and the machine a device; else the CPU, saying so once on stderr). */
 HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context);
-/* Releases the context and everything it owns except visibility maps, which stay valid. NULL is a
- * no-op returning HS_OK. */
+/* Releases the context and everything it owns except visibility maps and images, which stay valid.
+ * NULL is a no-op returning HS_OK. Safe from any thread at any time: a build or render running on
+ * the context is cancelled, and the memory is freed when it returns (see the threading contract). */
 HS_API HSStatus hsContextRelease(HSContext context);
 /* The backend in use: "cpu" or "vulkan". The string is static. */
 HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name);
@@ -241,8 +264,8 @@ HS_API HSStatus hsContextSetObjectVisibility(HSContext context, HSObjectKind kin
 /* Per-light overrides by name: "kernel_width" (shadow softness in texels; 0 = the context's). */
 HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, const char* name, float value);
 
-/* Asks a build running on another thread to stop; that build returns HS_ERROR_CANCELLED.
- * Safe from any thread. */
+/* Asks a build or render running on another thread to stop; that call returns HS_ERROR_CANCELLED.
+ * Safe from any thread at any time (see the threading contract at the top). */
 HS_API HSStatus hsContextCancel(HSContext context);
 
 /* ---- Visibility maps ----------------------------------------------------------------------- */

@@ -10,7 +10,8 @@
 #include <mutex>
 #include <new>
 #include <string>
-#include <unordered_set>
+#include <unordered_map>
+#include <utility>
 
 #include <glm/mat4x4.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -29,8 +30,13 @@ static_assert(int(hs::Status::Internal) == HS_ERROR_INTERNAL, "hs::Status mirror
 static_assert(int(hs::LightType::Area) == HS_LIGHT_AREA, "hs::LightType mirrors HSLightType");
 
 struct HSContextImpl {
-  std::mutex mutex;  // one caller at a time; cancel does not take it
+  // The threading contract (hairshadow.h): one call at a time per context. `busy` is taken with
+  // try_lock by ContextCall, so a second concurrent call is refused, never queued; `running`
+  // names the call holding it (for that refusal's message). Cancel and release take neither.
+  std::mutex busy;
+  std::atomic<const char*> running{nullptr};
   std::atomic<bool> cancel{false};
+  std::atomic<bool> released{false};     // hsContextRelease ran; a call in flight is cancelled
   std::unique_ptr<hs::Backend> backend;  // cpu or vulkan; a lost device moves it to the CPU
   hs::Settings settings;
   hs::Scene scene;
@@ -60,39 +66,108 @@ HSStatus set_error(HSStatus status, const std::string& message) {
   return status;
 }
 
-// ---- handle registry: unknown and released handles are refused, never dereferenced ----------
-std::mutex g_handles_mutex;
-std::unordered_set<const void*>& handles() {
-  static auto* set = new std::unordered_set<const void*>();  // leaked on purpose: safe at exit
-  return *set;
-}
-void register_handle(const void* h) {
-  std::lock_guard<std::mutex> lock(g_handles_mutex);
-  handles().insert(h);
-}
-bool unregister_handle(const void* h) {
-  std::lock_guard<std::mutex> lock(g_handles_mutex);
-  return handles().erase(h) == 1;
-}
-bool is_live(const void* h) {
-  std::lock_guard<std::mutex> lock(g_handles_mutex);
-  return h && handles().count(h) == 1;
+// ---- handle registry ----------------------------------------------------------------------------
+// Every live handle maps to the shared_ptr that owns its object, with its kind. A call first
+// *acquires* the handle: under the registry mutex it finds it, checks its kind and copies the
+// shared_ptr, so the object outlives the call even when another thread releases the handle
+// meanwhile (release only unregisters it; the last holder frees it). Unknown, released and
+// wrong-kind handles are refused without being dereferenced.
+enum class Kind { Context, Visibility, Image };
+template <class T> struct KindOf;
+template <> struct KindOf<HSContextImpl> { static constexpr Kind value = Kind::Context; };
+template <> struct KindOf<HSVisibilityImpl> { static constexpr Kind value = Kind::Visibility; };
+template <> struct KindOf<HSImageImpl> { static constexpr Kind value = Kind::Image; };
+const char* kind_name(Kind k) {
+  return k == Kind::Context ? "context" : k == Kind::Visibility ? "visibility" : "image";
 }
 
-// Releases a live handle (NULL is a no-op); an unknown or twice-released one is refused.
-template <class T>
-void release_handle(T* h, const char* what) {
-  if (!h) return;
-  if (!unregister_handle(h)) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is not a live handle (released twice?)");
-  delete h;
+struct Registry {
+  std::mutex mutex;
+  std::unordered_map<const void*, std::pair<Kind, std::shared_ptr<void>>> live;
+};
+Registry& registry() {
+  static auto* r = new Registry();  // leaked on purpose: safe at exit and from late threads
+  return *r;
 }
 
 template <class T>
-T* check_handle(T* h, const char* what) {
+T* register_handle(std::shared_ptr<T> object) {
+  T* raw = object.get();
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.live[raw] = {KindOf<T>::value, std::move(object)};
+  return raw;
+}
+
+// The registry entry of `h`, checked: live and of kind T. Called with the registry mutex held.
+template <class T>
+std::shared_ptr<void>& entry_of(Registry& r, const T* h, const char* what) {
+  const auto it = r.live.find(h);
+  if (it == r.live.end()) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is not a live handle (released?)");
+  if (it->second.first != KindOf<T>::value)
+    hs::fail(hs::Status::InvalidArgument, std::string(what) + " is a " + kind_name(it->second.first) + " handle, not a " +
+                                              kind_name(KindOf<T>::value) + " handle");
+  return it->second.second;
+}
+
+// Keeps the object alive for the caller; see above.
+template <class T>
+std::shared_ptr<T> acquire(T* h, const char* what) {
   if (!h) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is NULL");
-  if (!is_live(h)) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is not a live handle (released?)");
-  return h;
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  return std::static_pointer_cast<T>(entry_of(r, h, what));
 }
+
+// Unregisters a live handle and hands back its owner (NULL for NULL, a no-op); an unknown or
+// twice-released one is refused. The caller drops the owner outside the registry lock, so a
+// heavy destructor (a Vulkan device) never blocks other threads' calls.
+template <class T>
+std::shared_ptr<T> unregister_handle(T* h, const char* what) {
+  if (!h) return nullptr;
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  std::shared_ptr<void>& owner = entry_of(r, h, what);
+  std::shared_ptr<T> out = std::static_pointer_cast<T>(std::move(owner));
+  r.live.erase(h);
+  return out;
+}
+
+// The guard every context entry point except hsContextCancel and hsContextRelease holds for its
+// whole body: it keeps the context alive (acquire) and takes its `busy` lock with try_lock, so a
+// second call on the same context from another thread is refused with
+// HS_ERROR_INVALID_OPERATION instead of racing. New entry points that touch a context must open
+// with `ContextCall ctx(context, __func__);` and use `ctx->` (hairshadow.h states the rule).
+class ContextCall {
+ public:
+  ContextCall(HSContext handle, const char* call) : ctx_(acquire(handle, "context")), lock_(ctx_->busy, std::try_to_lock) {
+    if (!lock_.owns_lock()) {
+      const char* other = ctx_->running.load();
+      hs::fail(hs::Status::InvalidOperation,
+               std::string(call) + ": the context is busy: " + (other ? other : "another call") +
+                   " is running on it on another thread (one call at a time per context; hsContextCancel "
+                   "may be called at any time)");
+    }
+    ctx_->running.store(call);
+  }
+  ~ContextCall() { ctx_->running.store(nullptr); }
+  ContextCall(const ContextCall&) = delete;
+  ContextCall& operator=(const ContextCall&) = delete;
+
+  HSContextImpl* operator->() const { return ctx_.get(); }
+  HSContextImpl& operator*() const { return *ctx_; }
+
+  // For builds and renders: clears an old cancel request, then refuses to start on a context
+  // released meanwhile (release sets `released` before `cancel`, so one of the two is seen).
+  void begin_cancellable() const {
+    ctx_->cancel.store(false);
+    if (ctx_->released.load()) hs::fail(hs::Status::Cancelled, "cancelled: the context was released");
+  }
+
+ private:
+  std::shared_ptr<HSContextImpl> ctx_;
+  std::unique_lock<std::mutex> lock_;
+};
 
 void check_pointer(const void* p, const char* what) {
   if (!p) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is NULL");
@@ -337,92 +412,89 @@ HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
   check_pointer(out_context, "out_context");
   *out_context = nullptr;
   const std::string name = backend ? backend : "auto";
-  auto ctx = std::make_unique<HSContextImpl>();
+  auto ctx = std::make_shared<HSContextImpl>();
   // "vulkan" throws Unsupported when the backend is not built in or there is no loader or device;
   // "auto" takes a discrete or integrated GPU, else the CPU (saying so once on stderr).
   ctx->backend = hs::create_backend(name);
-  register_handle(ctx.get());
-  *out_context = ctx.release();
+  *out_context = register_handle(std::move(ctx));
   HS_CATCH
 }
 
 HS_API HSStatus hsContextRelease(HSContext context) {
   HS_TRY
-  release_handle(context, "context");
+  std::shared_ptr<HSContextImpl> ctx = unregister_handle(context, "context");
+  if (ctx) {  // a call in flight on another thread holds it too: stop it; the last holder frees it
+    ctx->released.store(true);
+    ctx->cancel.store(true);
+  }
   HS_CATCH
 }
 
 HS_API HSStatus hsContextGetBackend(HSContext context, const char** out_name) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(out_name, "out_name");
-  *out_name = context->backend->name();
+  *out_name = ctx->backend->name();
   HS_CATCH
 }
 
 HS_API HSStatus hsContextSetInt(HSContext context, const char* name, int64_t value) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(name, "name");
-  std::lock_guard<std::mutex> lock(context->mutex);
-  hs::set_param(context->settings, name, double(value), true);
+  hs::set_param(ctx->settings, name, double(value), true);
   HS_CATCH
 }
 
 HS_API HSStatus hsContextSetFloat(HSContext context, const char* name, float value) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(name, "name");
-  std::lock_guard<std::mutex> lock(context->mutex);
-  hs::set_param(context->settings, name, double(value), false);
+  hs::set_param(ctx->settings, name, double(value), false);
   HS_CATCH
 }
 
 HS_API HSStatus hsContextGetInt(HSContext context, const char* name, int64_t* out_value) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(name, "name");
   check_pointer(out_value, "out_value");
-  std::lock_guard<std::mutex> lock(context->mutex);
-  *out_value = int64_t(hs::get_param(context->settings, name, true));
+  *out_value = int64_t(hs::get_param(ctx->settings, name, true));
   HS_CATCH
 }
 
 HS_API HSStatus hsContextGetFloat(HSContext context, const char* name, float* out_value) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(name, "name");
   check_pointer(out_value, "out_value");
-  std::lock_guard<std::mutex> lock(context->mutex);
-  *out_value = float(hs::get_param(context->settings, name, false));
+  *out_value = float(hs::get_param(ctx->settings, name, false));
   HS_CATCH
 }
 
 HS_API HSStatus hsContextClearScene(HSContext context) {
   HS_TRY
-  check_handle(context, "context");
-  std::lock_guard<std::mutex> lock(context->mutex);
-  context->scene = hs::Scene{};
+  ContextCall ctx(context, __func__);
+  ctx->scene = hs::Scene{};
   HS_CATCH
 }
 
 HS_API HSStatus hsContextAddHair(HSContext context, const HSHairDesc* desc, uint32_t* out_id) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   hs::Strands strands = strands_from_desc(*desc);
-  std::lock_guard<std::mutex> lock(context->mutex);
   hs::HairObject object;
   object.strands = std::move(strands);
   object.material = material_from_desc(*desc);
-  context->scene.hair.push_back(std::move(object));
-  if (out_id) *out_id = uint32_t(context->scene.hair.size() - 1);
+  ctx->scene.hair.push_back(std::move(object));
+  if (out_id) *out_id = uint32_t(ctx->scene.hair.size() - 1);
   HS_CATCH
 }
 
 HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint32_t* out_id) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   hs::Mesh mesh;
   mesh.positions = read_vec3(desc->positions, "mesh positions");
@@ -449,15 +521,14 @@ HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint
         hs::fail(hs::Status::InvalidArgument, "mesh color must be finite and >= 0");
     mesh.color = glm::vec3(desc->color[0], desc->color[1], desc->color[2]);
   }
-  std::lock_guard<std::mutex> lock(context->mutex);
-  context->scene.meshes.push_back(std::move(mesh));
-  if (out_id) *out_id = uint32_t(context->scene.meshes.size() - 1);
+  ctx->scene.meshes.push_back(std::move(mesh));
+  if (out_id) *out_id = uint32_t(ctx->scene.meshes.size() - 1);
   HS_CATCH
 }
 
 HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, uint32_t* out_index) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   hs::Light light;
   if (desc->type < HS_LIGHT_SUN || desc->type > HS_LIGHT_AREA)
@@ -475,7 +546,6 @@ HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, ui
     hs::fail(hs::Status::InvalidArgument, "light shadow_resolution " + std::to_string(desc->shadow_resolution) +
                                               " is out of range " + resolution.range_text() + " (0 = context default)");
   light.shadow_resolution = desc->shadow_resolution;
-  std::lock_guard<std::mutex> lock(context->mutex);
   hs::SceneLight scene_light;
   scene_light.view = light;
   scene_light.shading.color = glm::vec3(desc->color[0], desc->color[1], desc->color[2]);
@@ -484,17 +554,16 @@ HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, ui
   scene_light.shading.spot_blend = desc->spot_blend;
   scene_light.shading.angle = desc->angle;
   scene_light.shading.size = desc->size;
-  context->scene.lights.push_back(scene_light);
-  if (out_index) *out_index = uint32_t(context->scene.lights.size() - 1);
+  ctx->scene.lights.push_back(scene_light);
+  if (out_index) *out_index = uint32_t(ctx->scene.lights.size() - 1);
   HS_CATCH
 }
 
 HS_API HSStatus hsContextSetObjectVisibility(HSContext context, HSObjectKind kind, uint32_t id, uint32_t flags) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   if (flags & ~(HS_VISIBLE_CAMERA | HS_CAST_SHADOW))
     hs::fail(hs::Status::InvalidArgument, "unknown visibility flags " + std::to_string(flags));
-  std::lock_guard<std::mutex> lock(context->mutex);
   const auto apply = [&](auto& objects, const char* what) {
     if (id >= objects.size())
       hs::fail(hs::Status::InvalidArgument, std::string(what) + " id " + std::to_string(id) + " was not added (" +
@@ -502,18 +571,17 @@ HS_API HSStatus hsContextSetObjectVisibility(HSContext context, HSObjectKind kin
     objects[id].visible_camera = (flags & HS_VISIBLE_CAMERA) != 0;
     objects[id].casts_shadow = (flags & HS_CAST_SHADOW) != 0;
   };
-  if (kind == HS_OBJECT_HAIR) apply(context->scene.hair, "hair");
-  else if (kind == HS_OBJECT_MESH) apply(context->scene.meshes, "mesh");
+  if (kind == HS_OBJECT_HAIR) apply(ctx->scene.hair, "hair");
+  else if (kind == HS_OBJECT_MESH) apply(ctx->scene.meshes, "mesh");
   else hs::fail(hs::Status::InvalidArgument, "object kind " + std::to_string(int(kind)) + " is unknown");
   HS_CATCH
 }
 
 HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, const char* name, float value) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(name, "name");
-  std::lock_guard<std::mutex> lock(context->mutex);
-  if (light_index >= context->scene.lights.size())
+  if (light_index >= ctx->scene.lights.size())
     hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added");
   if (std::string(name) != "kernel_width")
     hs::fail(hs::Status::InvalidArgument, std::string("unknown light parameter '") + name + "' (valid: kernel_width)");
@@ -521,53 +589,50 @@ HS_API HSStatus hsContextSetLightFloat(HSContext context, uint32_t light_index, 
   if (!(value == 0.0f || kernel.contains(value)))
     hs::fail(hs::Status::InvalidArgument, "light kernel_width must be in [0, " + hs::number_text(kernel.max) + "] " +
                                               kernel.units + " (0 = the context's)");
-  context->scene.lights[light_index].view.kernel_width = value;
+  ctx->scene.lights[light_index].view.kernel_width = value;
   HS_CATCH
 }
 
 HS_API HSStatus hsContextCancel(HSContext context) {
   HS_TRY
-  check_handle(context, "context");
-  context->cancel.store(true);
+  acquire(context, "context")->cancel.store(true);
   HS_CATCH
 }
 
 HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const char* method,
                                   HSVisibility* out_visibility) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(method, "method");
   check_pointer(out_visibility, "out_visibility");
   *out_visibility = nullptr;
-  std::lock_guard<std::mutex> lock(context->mutex);
-  if (light_index >= context->scene.lights.size())
+  if (light_index >= ctx->scene.lights.size())
     hs::fail(hs::Status::InvalidOperation, "light index " + std::to_string(light_index) + " was not added (" +
-                                               std::to_string(context->scene.lights.size()) + " lights)");
+                                               std::to_string(ctx->scene.lights.size()) + " lights)");
   hs::BuildRequest req;
-  req.hair = context->scene.hair_pointers();
-  req.meshes = context->scene.mesh_pointers();
-  req.light = context->scene.lights[light_index].view;
-  req.settings = context->settings;
+  req.hair = ctx->scene.hair_pointers();
+  req.meshes = ctx->scene.mesh_pointers();
+  req.light = ctx->scene.lights[light_index].view;
+  req.settings = ctx->settings;
   req.method = hs::parse_method(method);
-  req.cancel = &context->cancel;
-  context->cancel.store(false);
-  auto vis = std::make_unique<HSVisibilityImpl>();
-  vis->map = context->backend->build_visibility(req);
-  vis->threads = context->settings.threads;
-  register_handle(vis.get());
-  *out_visibility = vis.release();
+  req.cancel = &ctx->cancel;
+  ctx.begin_cancellable();
+  auto vis = std::make_shared<HSVisibilityImpl>();
+  vis->map = ctx->backend->build_visibility(req);
+  vis->threads = ctx->settings.threads;
+  *out_visibility = register_handle(std::move(vis));
   HS_CATCH
 }
 
 HS_API HSStatus hsVisibilityRelease(HSVisibility visibility) {
   HS_TRY
-  release_handle(visibility, "visibility");
+  unregister_handle(visibility, "visibility");  // freed here, or by a call in flight
   HS_CATCH
 }
 
 HS_API HSStatus hsVisibilityEvaluate(HSVisibility visibility, const HSBuffer* points, float* out, size_t out_stride) {
   HS_TRY
-  check_handle(visibility, "visibility");
+  const std::shared_ptr<HSVisibilityImpl> hold = acquire(visibility, "visibility");
   check_pointer(points, "points");
   if (points->count) check_pointer(out, "out");
   const std::vector<glm::vec3> p = read_vec3(*points, "points");
@@ -584,7 +649,7 @@ HS_API HSStatus hsVisibilityEvaluate(HSVisibility visibility, const HSBuffer* po
 
 HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats) {
   HS_TRY
-  check_handle(visibility, "visibility");
+  const std::shared_ptr<HSVisibilityImpl> hold = acquire(visibility, "visibility");
   check_pointer(out_stats, "out_stats");
   const hs::BuildStats& s = visibility->map.stats;
   HSStats o;
@@ -609,7 +674,7 @@ HS_API HSStatus hsVisibilityGetStats(HSVisibility visibility, HSStats* out_stats
 
 HS_API HSStatus hsContextSetCamera(HSContext context, const HSCameraDesc* desc) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   hs::Camera c;
   if (desc->type != HS_CAMERA_PERSPECTIVE && desc->type != HS_CAMERA_ORTHOGRAPHIC)
@@ -631,15 +696,14 @@ HS_API HSStatus hsContextSetCamera(HSContext context, const HSCameraDesc* desc) 
   c.clip_start = desc->clip_start;
   c.clip_end = desc->clip_end;
   hs::render::camera_projection(c, 16, 16);  // validates lens, sensor, clip and the matrix
-  std::lock_guard<std::mutex> lock(context->mutex);
-  context->scene.camera = c;
-  context->scene.has_camera = true;
+  ctx->scene.camera = c;
+  ctx->scene.has_camera = true;
   HS_CATCH
 }
 
 HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* out_image) {
   HS_TRY
-  check_handle(context, "context");
+  ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   check_pointer(out_image, "out_image");
   *out_image = nullptr;
@@ -653,24 +717,22 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
   rs.ambient = desc->ambient;
   if (desc->camera_filter != 0.0f) rs.camera_filter = desc->camera_filter;
   if (desc->oit_clusters != 0) rs.oit_clusters = desc->oit_clusters;
-  std::lock_guard<std::mutex> lock(context->mutex);
-  context->cancel.store(false);
-  auto image = std::make_unique<HSImageImpl>();
-  image->output = hs::render::render(context->scene, rs, context->settings, *context->backend, &context->cancel);
-  register_handle(image.get());
-  *out_image = image.release();
+  ctx.begin_cancellable();
+  auto image = std::make_shared<HSImageImpl>();
+  image->output = hs::render::render(ctx->scene, rs, ctx->settings, *ctx->backend, &ctx->cancel);
+  *out_image = register_handle(std::move(image));
   HS_CATCH
 }
 
 HS_API HSStatus hsImageRelease(HSImage image) {
   HS_TRY
-  release_handle(image, "image");
+  unregister_handle(image, "image");  // freed here, or by a call in flight
   HS_CATCH
 }
 
 HS_API HSStatus hsImageGetSize(HSImage image, int32_t* out_width, int32_t* out_height) {
   HS_TRY
-  check_handle(image, "image");
+  const std::shared_ptr<HSImageImpl> hold = acquire(image, "image");
   check_pointer(out_width, "out_width");
   check_pointer(out_height, "out_height");
   *out_width = image->output.width;
@@ -680,7 +742,7 @@ HS_API HSStatus hsImageGetSize(HSImage image, int32_t* out_width, int32_t* out_h
 
 HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, size_t count) {
   HS_TRY
-  check_handle(image, "image");
+  const std::shared_ptr<HSImageImpl> hold = acquire(image, "image");
   check_pointer(name, "name");
   check_pointer(out, "out");
   const hs::render::RenderOutput& o = image->output;
@@ -701,7 +763,7 @@ HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, s
 
 HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats) {
   HS_TRY
-  check_handle(image, "image");
+  const std::shared_ptr<HSImageImpl> hold = acquire(image, "image");
   check_pointer(out_stats, "out_stats");
   HSRenderStats s;
   std::memset(&s, 0, sizeof(s));
