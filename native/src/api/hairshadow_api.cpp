@@ -105,8 +105,8 @@ std::shared_ptr<void>& entry_of(Registry& r, const T* h, const char* what) {
   const auto it = r.live.find(h);
   if (it == r.live.end()) hs::fail(hs::Status::InvalidArgument, std::string(what) + " is not a live handle (released?)");
   if (it->second.first != KindOf<T>::value)
-    hs::fail(hs::Status::InvalidArgument, std::string(what) + " is a " + kind_name(it->second.first) + " handle, not a " +
-                                              kind_name(KindOf<T>::value) + " handle");
+    hs::fail(hs::Status::InvalidArgument, std::string(what) + " is a handle of kind '" + kind_name(it->second.first) + "', not '" +
+                                              kind_name(KindOf<T>::value) + "'");
   return it->second.second;
 }
 
