@@ -15,6 +15,25 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Sanitizer and fuzzing trees (docs/RELIABILITY.md; `make sanitize`, `make tsan`, `make fuzz`):
+# HS_SANITIZE applies to every target, e.g. "address,undefined" or "thread". HS_BUILD_FUZZERS adds
+# the libFuzzer targets in fuzz/ (clang only) and instruments every layer for coverage.
+set(HS_SANITIZE "" CACHE STRING "Sanitizers for every target (address,undefined or thread); empty = none")
+option(HS_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang and libfuzzer)" OFF)
+if(HS_SANITIZE)
+  add_compile_options(-fsanitize=${HS_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${HS_SANITIZE})
+  if(HS_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=all)  # a UBSan finding fails the test, not a log line
+  endif()
+endif()
+if(HS_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HS_BUILD_FUZZERS needs clang (configure with -DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # ---------------------------------------------------------------------------------------------
 # Dependencies: Debian 12 packages (scripts/install-deps.sh installs them)
 find_package(glm REQUIRED)
@@ -172,3 +191,36 @@ if(HS_BUILD_TESTS)
     message(STATUS "hairshadow: blender not found; the add-on's Blender tests are not registered")
   endif()
 endif()
+
+# The fuzz targets' seed corpora and saved crash reproducers, replayed as tests in every build.
+if(HS_BUILD_TESTS AND NOT HS_BUILD_FUZZERS)
+  file(GLOB HS_FDP_DIRS /usr/lib/llvm-*/lib/clang/*/include)
+  find_path(HS_FUZZED_DATA_PROVIDER_DIR fuzzer/FuzzedDataProvider.h PATHS ${HS_FDP_DIRS} NO_DEFAULT_PATH)
+  foreach(target tfx hair obj scene exr capi)
+    if(target STREQUAL "capi" AND NOT HS_FUZZED_DATA_PROVIDER_DIR)
+      message(STATUS "hairshadow: FuzzedDataProvider.h not found (clang); fuzz.replay.capi is not built")
+      continue()
+    endif()
+    add_executable(fuzz_replay_${target} fuzz/fuzz_${target}.cpp fuzz/replay_main.cpp)
+    target_link_libraries(fuzz_replay_${target} PRIVATE hs_all hs_warnings)
+    add_test(NAME fuzz.replay.${target}
+      COMMAND fuzz_replay_${target} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${target}
+              ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${target})
+  endforeach()
+  if(HS_FUZZED_DATA_PROVIDER_DIR)
+    target_include_directories(fuzz_replay_capi SYSTEM PRIVATE ${HS_FUZZED_DATA_PROVIDER_DIR})
+    target_sources(fuzz_replay_capi PRIVATE ${HS_API_SOURCES})
+  endif()
+endif()
+
+# libFuzzer targets, one per reader plus the C API (fuzz/README.md). Not in the ctest run except
+# their seed corpora's regression replay (fuzz.replay.*), which also runs in the plain build.
+if(HS_BUILD_FUZZERS)
+  foreach(target tfx hair obj scene exr capi)
+    add_executable(fuzz_${target} fuzz/fuzz_${target}.cpp)
+    target_link_libraries(fuzz_${target} PRIVATE hs_all hs_warnings)
+    target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+  target_sources(fuzz_capi PRIVATE ${HS_API_SOURCES})
+endif()
+

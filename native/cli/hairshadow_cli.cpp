@@ -1,5 +1,6 @@
 // The `hairshadow` command line: `eval` measures every shadow method's transmittance error against
 // the exact reference on real hair, `bench` measures their build cost against a plain depth map.
+#include <csignal>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -444,6 +445,9 @@ void add_scene_inputs(CLI::App& cmd, SceneInputs& in) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f) fails the write with EFBIG, reported like a full disk, instead
+  // of killing the process mid-file (the default action of SIGXFSZ).
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"hairshadow: self-shadowed hair by density clustering (Mertens et al. 2004)"};
   app.require_subcommand(1);
   Inputs eval_in, bench_in;

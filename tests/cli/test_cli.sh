@@ -85,5 +85,24 @@ else
   echo "FAIL: vulkan render: status $status, output: $out"
 fi
 
+# Nothing lost: a write that fails (here a file-size limit of 8 KiB, the way a full disk fails a
+# write) is a clear error, and the good file already at the output path stays as it was: outputs
+# go to a temporary file in the same folder and are renamed into place only when complete. The
+# frame is 256x256 so the EXR is far above the limit.
+sed 's/"width": 48, "height": 32/"width": 256, "height": 256/' "$tmp/strand.json" >"$tmp/big.json"
+"$cli" render "$tmp/strand.json" -o "$tmp/good.exr" --png "$tmp/good.png" >/dev/null 2>&1
+"$cli" export-deep "$tmp/strand.json" --light 0 -o "$tmp/good_deep.exr" >/dev/null 2>&1
+cp "$tmp/good.exr" "$tmp/good.exr.before"; cp "$tmp/good.png" "$tmp/good.png.before"; cp "$tmp/good_deep.exr" "$tmp/good_deep.exr.before"
+expect_status 2 "EXR over a file-size limit" "File too large" bash -c "ulimit -f 8; exec \"$cli\" render \"$tmp/big.json\" -o \"$tmp/good.exr\""
+expect_status 2 "PNG over a file-size limit" "File too large" bash -c "ulimit -f 8; exec \"$cli\" render \"$tmp/big.json\" -o \"$tmp/new.exr\" --png \"$tmp/good.png\"" 
+sed 's/"shadow_resolution": 32}/"shadow_resolution": 256}/' "$tmp/big.json" >"$tmp/big_deep.json"
+expect_status 2 "deep EXR over a file-size limit" "File too large" bash -c "ulimit -f 8; exec \"$cli\" export-deep \"$tmp/big_deep.json\" --light 0 -o \"$tmp/good_deep.exr\""
+for f in good.exr good.png good_deep.exr; do
+  if cmp -s "$tmp/$f" "$tmp/$f.before"; then passed=$((passed + 1)); else failed=$((failed + 1)); echo "FAIL: $f was changed by a failed write"; fi
+done
+leftovers=$(find "$tmp" -name '.*.tmp-*' | wc -l)
+if [ "$leftovers" -eq 0 ]; then passed=$((passed + 1)); else failed=$((failed + 1)); echo "FAIL: $leftovers temporary files left behind"; fi
+expect_error "output folder missing" "cannot create a file in its folder" render "$tmp/strand.json" -o "$tmp/no/such/dir/o.exr"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -3,6 +3,7 @@
 #include "io/exr_io.h"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -25,6 +26,7 @@
 #include <ImfFloatAttribute.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfIO.h>
 #include <ImfInputFile.h>
 #include <ImfIntAttribute.h>
 #include <ImfName.h>
@@ -35,6 +37,7 @@
 #include <half.h>
 
 #include "core/error.h"
+#include "io/atomic_file.h"
 
 namespace hs::io {
 namespace {
@@ -60,6 +63,28 @@ std::string quoted(const std::string& path) { return "'" + path + "'"; }
                           const std::string& what) {
   fail(status, std::string(function) + ": " + quoted(path) + ": " + what);
 }
+
+// An in-memory OStream: OpenEXR encodes the whole file here, then write_file_atomically puts it
+// on disk (a temporary file renamed into place), so every byte written is checked and a failing
+// write never leaves a truncated EXR over a good one. OpenEXR's own file stream cannot promise
+// that: its destructor writes the offset table and swallows errors.
+class MemoryOStream final : public Imf::OStream {
+ public:
+  MemoryOStream() : Imf::OStream("memory") {}
+  void write(const char c[], int n) override {
+    if (n <= 0) return;
+    if (position_ + size_t(n) > bytes_.size()) bytes_.resize(position_ + size_t(n));
+    std::memcpy(bytes_.data() + position_, c, size_t(n));
+    position_ += size_t(n);
+  }
+  uint64_t tellp() override { return position_; }
+  void seekp(uint64_t pos) override { position_ = size_t(pos); }
+  const std::vector<char>& bytes() const { return bytes_; }
+
+ private:
+  std::vector<char> bytes_;
+  size_t position_ = 0;
+};
 
 // Runs `body` and converts anything OpenEXR (or the allocator) throws into hs::Error.
 // Our own hs::Error passes through untouched.
@@ -263,9 +288,13 @@ void write_exr(const std::string& path, const FlatImage& image,
         frame_buffer.insert(channel.name, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * width));
       }
     }
-    Imf::OutputFile file(path.c_str(), header);
-    file.setFrameBuffer(frame_buffer);
-    file.writePixels(image.height);
+    MemoryOStream stream;
+    {
+      Imf::OutputFile file(stream, header);
+      file.setFrameBuffer(frame_buffer);
+      file.writePixels(image.height);
+    }  // the destructor writes the line offsets
+    write_file_atomically(kFn, path, stream.bytes().data(), stream.bytes().size());
   });
 }
 
@@ -343,9 +372,13 @@ void write_deep_exr(const std::string& path, const DeepImage& image) {
     frame_buffer.insert("Z", deep_slice(z));
     frame_buffer.insert("ZBack", deep_slice(z_back));
     frame_buffer.insert("A", deep_slice(alpha));
-    Imf::DeepScanLineOutputFile file(path.c_str(), header);
-    file.setFrameBuffer(frame_buffer);
-    file.writePixels(image.height);
+    MemoryOStream stream;
+    {
+      Imf::DeepScanLineOutputFile file(stream, header);
+      file.setFrameBuffer(frame_buffer);
+      file.writePixels(image.height);
+    }
+    write_file_atomically(kFn, path, stream.bytes().data(), stream.bytes().size());
   });
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "io/atomic_file.h"
 #include "io/exr_io.h"
 
 namespace hs::io {
@@ -80,9 +81,16 @@ void write_png_preview(const std::string& path, int width, int height, const flo
   image.height = png_uint_32(height);
   image.format = PNG_FORMAT_RGBA;  // 8-bit sRGB, straight alpha; libpng adds an sRGB chunk
   PngImageGuard guard{&image};
-  if (png_image_write_to_file(&image, path.c_str(), 0, encoded.data(), 0, nullptr) == 0) {
-    fail(Status::Io, std::string(kFn) + ": cannot write " + quoted(path) + ": " + image.message);
+  // Encoded in memory, then written as a temporary file renamed into place (io/atomic_file.h).
+  png_alloc_size_t size = 0;
+  if (png_image_write_get_memory_size(image, size, 0, encoded.data(), 0, nullptr) == 0) {
+    fail(Status::Io, std::string(kFn) + ": cannot encode " + quoted(path) + ": " + image.message);
   }
+  std::vector<uint8_t> file(size);
+  if (png_image_write_to_memory(&image, file.data(), &size, 0, encoded.data(), 0, nullptr) == 0) {
+    fail(Status::Io, std::string(kFn) + ": cannot encode " + quoted(path) + ": " + image.message);
+  }
+  write_file_atomically(kFn, path, file.data(), size);
 }
 
 std::vector<uint8_t> read_png_rgba8(const std::string& path, int* width, int* height) {
