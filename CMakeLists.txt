@@ -187,6 +187,15 @@ if(HS_BUILD_TESTS)
       COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run.py --blender-only --blender ${HS_BLENDER}
               --library $<TARGET_FILE:hairshadow>)
     set_tests_properties(addon.blender PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+    # The worker-thread crash of issue 11 in Blender's UI, on a virtual display (docs/RELIABILITY.md).
+    find_program(HS_XVFB_RUN xvfb-run)
+    if(HS_XVFB_RUN)
+      add_test(NAME addon.blender_ui_worker_thread
+        COMMAND ${HS_XVFB_RUN} -a ${HS_BLENDER} --factory-startup --python
+                ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/worker_thread_ui.py -- --library $<TARGET_FILE:hairshadow>)
+      set_tests_properties(addon.blender_ui_worker_thread PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+        PASS_REGULAR_EXPRESSION "UI WORKER OK")
+    endif()
   else()
     message(STATUS "hairshadow: blender not found; the add-on's Blender tests are not registered")
   endif()
