@@ -7,7 +7,7 @@ CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
 ADDON_PYTHON ?= /usr/bin/python3
 ADDON_LIB = $(BUILD_DIR)/libhairshadow.so
 
-.PHONY: all deps configure build test demo demo-methods bench clean format addon install-addon addon-test
+.PHONY: all deps configure build test demo demo-methods bench clean format addon install-addon addon-test sanitize tsan fuzz fuzz-build
 
 all: build
 
@@ -67,3 +67,50 @@ format:
 
 clean:
 	rm -rf $(BUILD_DIR)
+
+# ---- reliability (docs/RELIABILITY.md) ------------------------------------------------------------
+FUZZ_TARGETS ?= tfx hair obj scene exr capi
+# Each sanitizer tree is its own build folder, configured once and then built incrementally.
+SAN_FLAGS = -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++
+SAN_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizers/lsan.supp
+# The native suite without the Sintel data tests (minutes under ASan; the same code runs in the
+# synthetic tests) and the CLI bad-input script, under AddressSanitizer + UBSan with leak checks,
+# then every fuzz target's seed corpus and saved reproducers.
+SANITIZE_GTEST_FILTER ?= -Sintel.*
+sanitize: deps
+	@test -f build-asan/CMakeCache.txt || cmake -S . -B build-asan $(SAN_FLAGS) -DHS_SANITIZE=address,undefined
+	cmake --build build-asan -j $(JOBS) --target hs_tests hairshadow_cli $(addprefix fuzz_replay_,$(FUZZ_TARGETS))
+	$(SAN_ENV) build-asan/hs_tests --gtest_filter='$(SANITIZE_GTEST_FILTER)' --gtest_brief=1
+	$(SAN_ENV) bash tests/cli/test_cli.sh build-asan/hairshadow
+	@for t in $(FUZZ_TARGETS); do echo "replay $$t under ASan"; \
+	  $(SAN_ENV) build-asan/fuzz_replay_$$t fuzz/corpus/$$t fuzz/regressions/$$t > /dev/null || exit 1; done
+	@echo "sanitize: ASan + UBSan + LSan clean"
+
+# The threaded tests under ThreadSanitizer (CPU backend: lavapipe is not instrumented).
+TSAN_GTEST_FILTER ?= Threading.*:CApi.CancelFromAnotherThread
+tsan: deps
+	@test -f build-tsan/CMakeCache.txt || cmake -S . -B build-tsan $(SAN_FLAGS) -DHS_SANITIZE=thread -DHS_ENABLE_VULKAN=OFF -DHS_BUILD_CLI=OFF
+	cmake --build build-tsan -j $(JOBS) --target hs_tests
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/sanitizers/tsan.supp" \
+	  build-tsan/hs_tests --gtest_filter='$(TSAN_GTEST_FILTER)'
+	@echo "tsan: ThreadSanitizer clean"
+
+# libFuzzer (clang): every target for FUZZ_SECONDS from its seed corpus (fuzz/corpus/<target>),
+# growing a working corpus in out/fuzz/<target>; a crash is saved as out/fuzz/crash-<target>-*
+# and fails the target (copy it to fuzz/regressions/<target>/ so it replays as a test).
+FUZZ_SECONDS ?= 60
+fuzz-build: deps
+	@test -f build-fuzz/CMakeCache.txt || cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DHS_SANITIZE=address,undefined -DHS_BUILD_FUZZERS=ON \
+	  -DHS_BUILD_TESTS=OFF -DHS_BUILD_CLI=OFF -DHS_ENABLE_VULKAN=OFF
+	cmake --build build-fuzz -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
+fuzz: fuzz-build
+	@mkdir -p out/fuzz
+	@for t in $(FUZZ_TARGETS); do mkdir -p out/fuzz/$$t; \
+	  echo "fuzz_$$t for $(FUZZ_SECONDS) s"; \
+	  $(SAN_ENV) build-fuzz/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -timeout=30 -rss_limit_mb=2560 -max_len=65536 \
+	    -print_final_stats=1 -artifact_prefix=out/fuzz/crash-$$t- out/fuzz/$$t fuzz/corpus/$$t > out/fuzz/$$t.log 2>&1 \
+	    || { tail -40 out/fuzz/$$t.log; echo "fuzz_$$t: FINDING (reproducer in out/fuzz/crash-$$t-*)"; exit 1; }; \
+	  grep -E '^#[0-9]+ +DONE' out/fuzz/$$t.log | tail -1; done
+

@@ -8,7 +8,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = hs::fuzz::write_scratch("input.exr", data, size);
-  hs::fuzz::expect_clean([&] { hs::io::read_deep_exr(path); });
-  hs::fuzz::expect_clean([&] { hs::io::read_exr(path); });
+  constexpr size_t kLimit = size_t(64) << 20;  // what a fuzz input may decode to
+  hs::fuzz::expect_clean([&] { hs::io::read_deep_exr(path, kLimit); });
+  hs::fuzz::expect_clean([&] { hs::io::read_exr(path, kLimit); });
   return 0;
 }

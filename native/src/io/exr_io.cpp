@@ -3,6 +3,7 @@
 #include "io/exr_io.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <cmath>
 #include <cstddef>
@@ -186,6 +187,13 @@ std::pair<int, int> data_window_size(const char* function, const std::string& pa
   return {int(width), int(height)};
 }
 
+void check_read_budget(const char* function, const std::string& path, double bytes, size_t max_bytes) {
+  if (bytes > double(max_bytes))
+    fail_at(Status::OutOfMemory, function, path,
+            "decoding needs " + std::to_string(uint64_t(bytes / 1048576.0 + 0.5)) + " MB, above the reader's limit of " +
+                std::to_string(max_bytes >> 20) + " MB");
+}
+
 void check_not_subsampled(const char* function, const std::string& path, const std::string& name,
                           const Imf::Channel& channel) {
   if (channel.xSampling != 1 || channel.ySampling != 1) {
@@ -298,8 +306,61 @@ void write_exr(const std::string& path, const FlatImage& image,
   });
 }
 
-FlatImage read_exr(const std::string& path) {
+namespace {
+
+// OpenEXR allocates each header attribute at the size the file claims before it reads the value,
+// so a 2 KB file can make it allocate gigabytes (found by fuzz_exr). The headers are walked here
+// first and every attribute whose claimed size runs past the end of the file is refused, as the
+// hair readers check counts against the file size. Only the header layout is read (magic,
+// version, then per part: name\0 type\0 int32 size, value, ..., a terminating \0).
+void check_exr_header_sizes(const char* function, const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return;  // OpenEXR reports the missing file with its reason
+  std::vector<unsigned char> head(size_t(1) << 16);
+  const size_t got = std::fread(head.data(), 1, head.size(), f);
+  std::fseek(f, 0, SEEK_END);
+  const long file_size = std::ftell(f);
+  std::fclose(f);
+  if (got < 8 || file_size < 0) return;  // too short to be an EXR: OpenEXR says so
+  head.resize(got);
+  const uint32_t magic = uint32_t(head[0]) | uint32_t(head[1]) << 8 | uint32_t(head[2]) << 16 | uint32_t(head[3]) << 24;
+  if (magic != 20000630u) return;  // not an EXR: OpenEXR's message names that
+  const bool multipart = (head[5] & 0x10) != 0;  // version bit 12
+  size_t at = 8;
+  const auto read_string = [&](std::string& out) {
+    out.clear();
+    while (at < head.size() && head[at] != 0 && out.size() <= 256) out.push_back(char(head[at++]));
+    if (at >= head.size() || out.size() > 256) return false;
+    ++at;  // the NUL
+    return true;
+  };
+  for (int part = 0; part < 1024; ++part) {
+    bool empty_header = true;
+    for (;;) {
+      std::string name, type;
+      if (!read_string(name)) return;  // past what was read: OpenEXR checks the rest
+      if (name.empty()) break;         // end of this header
+      empty_header = false;
+      if (!read_string(type) || at + 4 > head.size()) return;
+      const int32_t size = int32_t(uint32_t(head[at]) | uint32_t(head[at + 1]) << 8 | uint32_t(head[at + 2]) << 16 |
+                                   uint32_t(head[at + 3]) << 24);
+      at += 4;
+      if (size < 0 || uint64_t(at) + uint64_t(size) > uint64_t(file_size))
+        fail_at(Status::Io, function, path,
+                "header attribute '" + name + "' claims " + std::to_string(size) + " bytes; the file has " +
+                    std::to_string(file_size) + " (corrupt or truncated)");
+      at += size_t(size);
+      if (at > head.size()) return;
+    }
+    if (!multipart || empty_header) return;
+  }
+}
+
+}  // namespace
+
+FlatImage read_exr(const std::string& path, size_t max_bytes) {
   constexpr const char* kFn = "read_exr";
+  check_exr_header_sizes(kFn, path);
   return guarded(kFn, "read", path, [&] {
     Imf::InputFile file(path.c_str());
     const Imf::Header& header = file.header();
@@ -316,6 +377,10 @@ FlatImage read_exr(const std::string& path) {
     image.width = width;
     image.height = height;
     const size_t pixels = size_t(width) * size_t(height);
+    size_t channel_count = 0;
+    for (Imf::ChannelList::ConstIterator it = header.channels().begin(); it != header.channels().end(); ++it)
+      ++channel_count;
+    check_read_budget(kFn, path, double(pixels) * double(channel_count) * sizeof(float), max_bytes);
     for (Imf::ChannelList::ConstIterator it = header.channels().begin(); it != header.channels().end();
          ++it) {
       check_not_subsampled(kFn, path, it.name(), it.channel());
@@ -382,8 +447,9 @@ void write_deep_exr(const std::string& path, const DeepImage& image) {
   });
 }
 
-DeepImage read_deep_exr(const std::string& path) {
+DeepImage read_deep_exr(const std::string& path, size_t max_bytes) {
   constexpr const char* kFn = "read_deep_exr";
+  check_exr_header_sizes(kFn, path);
   return guarded(kFn, "read", path, [&] {
     // A flat file would fail in DeepScanLineInputFile as if corrupt ("no type attribute"); the
     // magic and version flags tell the two apart. Missing or damaged files fall through to its Io.
@@ -410,6 +476,8 @@ DeepImage read_deep_exr(const std::string& path) {
     if (!file.isComplete()) fail_at(Status::Io, kFn, path, "truncated (pixels missing)");
 
     const size_t pixels = size_t(width) * size_t(height);
+    check_read_budget(kFn, path, double(pixels) * (sizeof(unsigned int) + 3 * sizeof(float*) + sizeof(uint32_t)),
+                      max_bytes);
     std::vector<unsigned int> counts(pixels);
     std::vector<float*> z(pixels), z_back(pixels), alpha(pixels);
     Imf::DeepFrameBuffer frame_buffer;
@@ -439,6 +507,7 @@ DeepImage read_deep_exr(const std::string& path) {
       }
       image.sample_offsets[i + 1] = uint32_t(total);
     }
+    check_read_budget(kFn, path, double(pixels) * 32.0 + double(total) * 3.0 * sizeof(float), max_bytes);
     image.z.resize(total);
     image.z_back.resize(has_z_back ? total : 0);
     image.alpha.resize(total);

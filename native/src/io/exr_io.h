@@ -53,7 +53,11 @@ void write_exr(const std::string& path, const FlatImage& image,
 // file's order (sorted by name); width and height are the data window's. Attributes: every string,
 // double, int and float attribute (float reads back as double) except the reserved names above,
 // sorted by name.
-FlatImage read_exr(const std::string& path);
+// A reader refuses (Status::OutOfMemory, before allocating) a file whose decoded buffers would
+// exceed `max_bytes`: EXR compresses constant areas ~1000:1, so a small file may decode to
+// gigabytes. The default is the context's default memory_limit_mb.
+inline constexpr size_t kDefaultExrReadLimit = size_t(4096) << 20;
+FlatImage read_exr(const std::string& path, size_t max_bytes = kDefaultExrReadLimit);
 
 // Deep scanline image in the layout compositing tools read (OpenEXR "Interpreting Deep Pixels"):
 // each sample has Z, ZBack and A (its alpha); no colour. Samples of a pixel are sorted by Z.
@@ -71,6 +75,6 @@ void write_deep_exr(const std::string& path, const DeepImage& image);
 
 // Reads a deep scanline EXR through DeepScanLineInputFile: Z and A are required, ZBack defaults
 // to Z (point samples) when the file has none. Values are returned as stored, unchecked.
-DeepImage read_deep_exr(const std::string& path);
+DeepImage read_deep_exr(const std::string& path, size_t max_bytes = kDefaultExrReadLimit);
 
 }  // namespace hs::io
