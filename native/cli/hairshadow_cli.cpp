@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <new>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -483,6 +484,9 @@ int main(int argc, char** argv) {
     return run_bench(bench_in, repeats, warmup);
   } catch (const hs::Error& e) {
     std::fprintf(stderr, "hairshadow: error: %s\n", e.what());
+    return 2;
+  } catch (const std::bad_alloc&) {  // a failed allocation (memory or address space exhausted)
+    std::fprintf(stderr, "hairshadow: error: out of memory (raise the machine's limit or lower the resolution)\n");
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hairshadow: internal error: %s\n", e.what());

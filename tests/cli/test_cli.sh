@@ -104,5 +104,15 @@ leftovers=$(find "$tmp" -name '.*.tmp-*' | wc -l)
 if [ "$leftovers" -eq 0 ]; then passed=$((passed + 1)); else failed=$((failed + 1)); echo "FAIL: $leftovers temporary files left behind"; fi
 expect_error "output folder missing" "cannot create a file in its folder" render "$tmp/strand.json" -o "$tmp/no/such/dir/o.exr"
 
+# A real allocation failure: an address-space limit (ulimit -v, 600 MB) under a render whose
+# buffers need more, with memory_limit_mb raised so the library's own check lets it through. The
+# allocation fails inside the library; the CLI must report out of memory (exit status 2), never
+# die. Skipped under a sanitizer, whose shadow memory needs terabytes of address space.
+if [ -z "${ASAN_OPTIONS:-}${TSAN_OPTIONS:-}" ]; then
+  sed 's/"shadow_resolution": 32}/"shadow_resolution": 16384, "memory_limit_mb": 65536}/' "$tmp/strand.json" >"$tmp/huge.json"
+  expect_status 2 "allocation failure under ulimit -v" "out of memory" \
+    bash -c "ulimit -v 600000; exec \"$cli\" render \"$tmp/huge.json\" -o \"$tmp/huge.exr\" --backend cpu --method exact"
+fi
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
