@@ -7,8 +7,16 @@
 // is outside the contract): counts and strides are clamped to the arena they view.
 // Two limits keep one input fast: memory_limit_mb <= 256 and shadow_resolution, image sizes
 // <= 256 where the program would go higher (a larger value is replaced before the call).
+// clang's header; a gcc build (the replay test) names it by path, since adding clang's include
+// folder to gcc's search path would shadow gcc's own <stddef.h>.
+#ifdef HS_FDP_HEADER
+#include HS_FDP_HEADER
+#else
 #include <fuzzer/FuzzedDataProvider.h>
+#endif
 
+#include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>

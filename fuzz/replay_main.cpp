@@ -2,6 +2,7 @@
 // corpora and every saved crash reproducer (fuzz/regressions/<target>/) replay as ordinary tests
 // in every build, with or without libFuzzer (ctest fuzz.replay.*). A finding aborts, failing the
 // test; a folder that does not exist is skipped.
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
