@@ -87,8 +87,9 @@ sanitize: deps
 	  $(SAN_ENV) build-asan/fuzz_replay_$$t fuzz/corpus/$$t fuzz/regressions/$$t > /dev/null || exit 1; done
 	@echo "sanitize: ASan + UBSan + LSan clean"
 
-# The threaded tests under ThreadSanitizer (CPU backend: lavapipe is not instrumented).
-TSAN_GTEST_FILTER ?= Threading.*:CApi.CancelFromAnotherThread
+# The threaded tests under ThreadSanitizer (CPU backend, TBB serial: neither lavapipe nor Debian's
+# libtbb is instrumented; tests/sanitizers/tsan.supp says why nothing is suppressed).
+TSAN_GTEST_FILTER ?= Threading.*
 tsan: deps
 	@test -f build-tsan/CMakeCache.txt || cmake -S . -B build-tsan $(SAN_FLAGS) -DHS_SANITIZE=thread -DHS_ENABLE_VULKAN=OFF -DHS_BUILD_CLI=OFF
 	cmake --build build-tsan -j $(JOBS) --target hs_tests

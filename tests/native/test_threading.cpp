@@ -75,6 +75,18 @@ HSLightDesc sun() {
   return l;
 }
 
+// Under ThreadSanitizer, TBB runs serially (threads = 1): Debian's libtbb is not instrumented, so
+// TSan would report its scheduler's internals (tests/sanitizers/tsan.supp says why that is not
+// suppressed). The application threads of each test still race on the API as in the plain build.
+bool serial_under_tsan(HSContext ctx) {
+#if defined(__SANITIZE_THREAD__)
+  return hsContextSetInt(ctx, "threads", 1) == HS_OK;
+#else
+  (void)ctx;
+  return true;
+#endif
+}
+
 // A CPU context holding the ball and a sun, at `resolution`.
 HSContext scene_context(int strands, int resolution) {
   HSContext ctx = nullptr;
@@ -83,7 +95,7 @@ HSContext scene_context(int strands, int resolution) {
   const HSHairDesc d = h.desc();
   const HSLightDesc l = sun();
   if (hsContextAddHair(ctx, &d, nullptr) != HS_OK || hsContextAddLight(ctx, &l, nullptr) != HS_OK ||
-      hsContextSetInt(ctx, "shadow_resolution", resolution) != HS_OK) {
+      hsContextSetInt(ctx, "shadow_resolution", resolution) != HS_OK || !serial_under_tsan(ctx)) {
     hsContextRelease(ctx);
     return nullptr;
   }
