@@ -492,8 +492,10 @@ class Image(_Handle):
 
 
 class Context(_Handle):
-    """A library context: the scene, its parameters, and renders of it. One thread at a time, except
-    cancel(), which any thread may call while another renders."""
+    """A library context: the scene, its parameters, and renders of it. One call at a time: a call
+    made while another thread is inside one on this context raises HSError(INVALID_OPERATION)
+    ("busy"). cancel() and release() may come from any thread at any time; a release during a
+    render cancels it there (HSError(CANCELLED)) and the library frees the context afterwards."""
     _release_name = "hsContextRelease"
 
     def __init__(self, backend="auto", lib=None):
