@@ -98,20 +98,21 @@ tsan: deps
 	@echo "tsan: ThreadSanitizer clean"
 
 # libFuzzer (clang): every target for FUZZ_SECONDS from its seed corpus (fuzz/corpus/<target>),
-# growing a working corpus in out/fuzz/<target>; a crash is saved as out/fuzz/crash-<target>-*
+# growing a working corpus in $(FUZZ_OUT)/<target> (out/fuzz); a crash is saved as $(FUZZ_OUT)/crash-<target>-*
 # and fails the target (copy it to fuzz/regressions/<target>/ so it replays as a test).
 FUZZ_SECONDS ?= 60
+FUZZ_OUT ?= out/fuzz
 fuzz-build: deps
 	@test -f build-fuzz/CMakeCache.txt || cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DHS_SANITIZE=address,undefined -DHS_BUILD_FUZZERS=ON \
 	  -DHS_BUILD_TESTS=OFF -DHS_BUILD_CLI=OFF -DHS_ENABLE_VULKAN=OFF
 	cmake --build build-fuzz -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
 fuzz: fuzz-build
-	@mkdir -p out/fuzz
-	@for t in $(FUZZ_TARGETS); do mkdir -p out/fuzz/$$t; \
+	@mkdir -p $(FUZZ_OUT)
+	@for t in $(FUZZ_TARGETS); do mkdir -p $(FUZZ_OUT)/$$t; \
 	  echo "fuzz_$$t for $(FUZZ_SECONDS) s"; \
 	  $(SAN_ENV) build-fuzz/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -timeout=30 -rss_limit_mb=2560 -max_len=65536 \
-	    -print_final_stats=1 -artifact_prefix=out/fuzz/crash-$$t- out/fuzz/$$t fuzz/corpus/$$t > out/fuzz/$$t.log 2>&1 \
-	    || { tail -40 out/fuzz/$$t.log; echo "fuzz_$$t: FINDING (reproducer in out/fuzz/crash-$$t-*)"; exit 1; }; \
-	  grep -E '^#[0-9]+ +DONE' out/fuzz/$$t.log | tail -1; done
+	    -print_final_stats=1 -artifact_prefix=$(FUZZ_OUT)/crash-$$t- $(FUZZ_OUT)/$$t fuzz/corpus/$$t > $(FUZZ_OUT)/$$t.log 2>&1 \
+	    || { tail -40 $(FUZZ_OUT)/$$t.log; echo "fuzz_$$t: FINDING (reproducer in $(FUZZ_OUT)/crash-$$t-*)"; exit 1; }; \
+	  grep -E '^#[0-9]+[[:space:]]+DONE' $(FUZZ_OUT)/$$t.log | tail -1; done
 
