@@ -42,7 +42,9 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenEXR 3.1 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
-message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json, OpenEXR ${OpenEXR_VERSION}, libpng found")
+find_package(HWY 1.0 REQUIRED)  # Highway: the CPU rasterizer's SIMD, its target chosen at run time
+message(STATUS "hairshadow: glm, oneTBB ${TBB_VERSION}, CLI11, nlohmann_json, OpenEXR ${OpenEXR_VERSION}, libpng, "
+               "Highway ${HWY_VERSION} found")
 
 # Warnings live in one interface target so every target gets the same set.
 add_library(hs_warnings INTERFACE)
@@ -66,7 +68,7 @@ target_link_libraries(hs_io PUBLIC hs_shadow nlohmann_json::nlohmann_json PRIVAT
 hs_layer(hs_backend backend SEES core shadow backend)
 target_link_libraries(hs_backend PUBLIC hs_shadow)
 hs_layer(hs_cpu cpu SEES core shadow backend cpu)
-target_link_libraries(hs_cpu PUBLIC hs_backend)
+target_link_libraries(hs_cpu PUBLIC hs_backend PRIVATE hwy::hwy)
 hs_layer(hs_render render SEES core shadow io backend render SHADERS)
 target_link_libraries(hs_render PUBLIC hs_backend hs_io)
 
@@ -133,6 +135,7 @@ find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(hs_microbench bench/microbench.cpp)
   target_link_libraries(hs_microbench PRIVATE hs_all benchmark::benchmark hs_warnings)
+  target_compile_definitions(hs_microbench PRIVATE HS_SHARED_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 else()
   message(STATUS "hairshadow: Google Benchmark not found; hs_microbench is not built")
 endif()
@@ -187,14 +190,22 @@ if(HS_BUILD_TESTS)
       COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run.py --blender-only --blender ${HS_BLENDER}
               --library $<TARGET_FILE:hairshadow>)
     set_tests_properties(addon.blender PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
-    # The worker-thread crash of issue 11 in Blender's UI, on a virtual display (docs/RELIABILITY.md).
+    # The viewport preview in Blender's real UI under Xvfb: screenshots of Rendered shading and the
+    # overlay, and 50 enter/leave cycles (about a minute on 2 cores; serial: it times frames).
     find_program(HS_XVFB_RUN xvfb-run)
     if(HS_XVFB_RUN)
+      add_test(NAME addon.viewport_ui
+        COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/run_ui_tests.py --blender ${HS_BLENDER}
+                --library $<TARGET_FILE:hairshadow> --out ${CMAKE_CURRENT_BINARY_DIR}/viewport_ui)
+      set_tests_properties(addon.viewport_ui PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+      # The worker-thread crash of issue 11 in Blender's UI, on a virtual display (docs/RELIABILITY.md).
       add_test(NAME addon.blender_ui_worker_thread
         COMMAND ${HS_XVFB_RUN} -a ${HS_BLENDER} --factory-startup --python
                 ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/worker_thread_ui.py -- --library $<TARGET_FILE:hairshadow>)
       set_tests_properties(addon.blender_ui_worker_thread PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
         PASS_REGULAR_EXPRESSION "UI WORKER OK")
+    else()
+      message(STATUS "hairshadow: xvfb-run not found; the viewport UI tests are not registered")
     endif()
   else()
     message(STATUS "hairshadow: blender not found; the add-on's Blender tests are not registered")

@@ -9,6 +9,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "core/large_blocks.h"
 #include "core/light_view.h"
 #include "core/settings.h"
 #include "shadow/method.h"
@@ -18,7 +19,10 @@ namespace hs {
 struct PassTiming {
   std::string name;
   double ms = 0.0;
-  bool geometry = false;  // a rasterization of every segment (what "passes" counts)
+  bool geometry = false;  // one of the method's geometry passes (what "passes" counts): on the
+                          // device a rasterization of every segment, on the CPU a sweep over
+                          // each tile's fragments, rasterized once
+  double core_ms = 0.0;   // CPU tile stages: core time summed over threads (ms is its wall share)
 };
 
 struct BuildStats {
@@ -27,6 +31,10 @@ struct BuildStats {
   int geometry_passes = 0;
   std::vector<PassTiming> passes;   // in order; "setup" (projection and tile binning) first
   double build_ms = 0.0;            // sum of all stages, setup included
+  double wall_ms = 0.0;             // the whole build as the caller waits for it, allocation included
+  int rasterizations = 0;           // walks over every segment (CPU: 1, exact 2; device: per pass)
+  uint64_t scratch_bytes = 0;       // CPU: per-thread tile buffers held (reused by the next build)
+  uint64_t fallback_tiles = 0;      // CPU: tiles too dense for the buffer, re-rasterized per pass
   double bytes_per_texel = 0.0;     // of the stored lookup data (exact: its average)
   uint64_t fragments = 0;           // fragments per geometry pass
   uint64_t covered_texels = 0;      // texels reached by at least one fragment
@@ -50,10 +58,10 @@ struct VisibilityMap {
   float receiver_bias = 0.0f;
   float dom_exponent = 0.0f;
   float dom_layer_end[8] = {};  // dom: the layer ends D_k for span 1 (set_dom_exponent), once per map
-  std::vector<float> texels;
+  LargeVector<float> texels;  // reused storage (core/large_blocks.h): no fresh pages per build
   std::vector<uint32_t> exact_offsets;  // resolution^2 + 1
-  std::vector<float> exact_depth;       // sorted per texel
-  std::vector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
+  LargeVector<float> exact_depth;       // sorted per texel
+  LargeVector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
   std::vector<float> opaque_depth;         // per texel, where meshes block all light; empty = no meshes
   BuildStats stats;
   // Set while the backend that built the map still holds its own copy of it (during one frame, see
