@@ -1,11 +1,13 @@
 // The `hairshadow` command line: `eval` measures every shadow method's transmittance error against
 // the exact reference on real hair, `bench` measures their build cost against a plain depth map.
+#include <csignal>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <new>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -481,6 +483,9 @@ void add_scene_inputs(CLI::App& cmd, SceneInputs& in) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f) fails the write with EFBIG, reported like a full disk, instead
+  // of killing the process mid-file (the default action of SIGXFSZ).
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"hairshadow: self-shadowed hair by density clustering (Mertens et al. 2004)"};
   app.require_subcommand(1);
   Inputs eval_in, bench_in;
@@ -516,6 +521,9 @@ int main(int argc, char** argv) {
     return run_bench(bench_in, repeats, warmup);
   } catch (const hs::Error& e) {
     std::fprintf(stderr, "hairshadow: error: %s\n", e.what());
+    return 2;
+  } catch (const std::bad_alloc&) {  // a failed allocation (memory or address space exhausted)
+    std::fprintf(stderr, "hairshadow: error: out of memory (raise the machine's limit or lower the resolution)\n");
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hairshadow: internal error: %s\n", e.what());
