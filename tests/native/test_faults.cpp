@@ -188,6 +188,6 @@ TEST_P(Faults, CancelAtEveryMomentOfABuildAndARenderThenUsable) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, Faults, ::testing::Values("cpu", "vulkan"),
-                         [](const ::testing::TestParamInfo<const char*>& info) { return std::string(info.param); });
+                         [](const ::testing::TestParamInfo<const char*>& backend) { return std::string(backend.param); });
 
 }  // namespace
