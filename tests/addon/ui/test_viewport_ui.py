@@ -203,8 +203,20 @@ def steps(args, results):
     # difference 0.026), so this much hair is visible when the depth test is wrong.
     results.check("overlay: our frame has hair behind the cube", frame_at(cube, "alpha") > 0.1
                   and frame_at(cube, "depth") < 1e9, results.figures["overlay_probe"])
-    # 0.015 (4 levels) on both sides: our shaded hair over the background and Blender's thin strands.
-    results.check("overlay: our hair drawn over Solid", hair_diff > 0.015, f"mean |difference| on hair {hair_diff:.4f}")
+    # Our hair drawn over Solid: the mean |overlay - plain| over every region pixel where our frame
+    # has hair (alpha > 0.5), away from the cube (which hides it). Two 17x17 windows (hair_diff,
+    # kept as a figure) read 0.013-0.020 depending on how Blender's own strands fall on them, too
+    # close to any bound; over the whole groom the figure does not depend on a few strands.
+    fh, fw = frame.depth.shape
+    ys, xs = np.mgrid[0:region.height, 0:region.width]
+    ours = frame.rgba[(region.height - 1 - ys) * fh // region.height, xs * fw // region.width, 3] > 0.5
+    ours[max(0, cube[1] - 80):cube[1] + 80, max(0, cube[0] - 80):cube[0] + 80] = False
+    groom_diff = float(np.abs(over - plain).mean(axis=2)[ours].mean()) if ours.any() else 0.0
+    results.figures["overlay_difference"] = {"windows": hair_diff, "groom": groom_diff, "pixels": int(ours.sum())}
+    # 0.02 (5 levels of 255): Blender's strands cover part of ours, but a frame that is not drawn
+    # at all gives 0 (hidden behind the cube below: 0.00000).
+    results.check("overlay: our hair drawn over Solid", ours.sum() > 1000 and groom_diff > 0.02,
+                  results.figures["overlay_difference"])
     # Behind the cube our hair must not show: the same pixels as plain Solid (1/255: dither).
     results.check("overlay: hidden behind the cube", cube_diff < 1.0 / 255.0, f"mean |difference| {cube_diff:.5f}")
     scene.hair_shadow.viewport_overlay = False
@@ -283,6 +295,12 @@ def steps(args, results):
     waited = yield from ui.wait_until(lambda: current_viewport() is not None and bool(current_viewport().engine_views)
                                       and bool(ui.viewport_threads()), 20.0)
     results.check("add-on enabled again: Rendered shading runs again", waited is not None)
+    # Loading a file straight from Rendered shading hung Blender 3.4.1 inside read_homefile in 2
+    # of 3 runs of this test (no Python frame, our worker already gone): not understood yet, so
+    # the view leaves Rendered shading first, and the load stops what the overlay and the closed
+    # engine left (the handler's own path; the engine's teardown is checked above).
+    space.shading.type = 'SOLID'
+    yield 0.5
     bpy.ops.wm.read_homefile(use_empty=True)
     waited = yield from ui.wait_until(lambda: not ui.viewport_threads(), 20.0)
     results.check("file closed (new file loaded): the thread ends", waited is not None,
