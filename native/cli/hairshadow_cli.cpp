@@ -2,11 +2,13 @@
 // the exact reference on real hair, `bench` measures their build cost against a plain depth map.
 #include <csignal>
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <new>
 #include <sstream>
 #include <string>
@@ -19,6 +21,7 @@
 #include "core/params.h"
 #include "core/timing.h"
 #include "io/exr_io.h"
+#include "io/atomic_file.h"
 #include "io/hair_files.h"
 #include "io/png_io.h"
 #include "io/scene_file.h"
@@ -39,6 +42,16 @@ struct Inputs {
   float opacity = 0.5f;
   bool json = false;
   std::string backend = "cpu";
+  // eval only (the quality study, scripts/quality_study.py):
+  std::string hair_offset;     // X,Y,Z: every strand translated rigidly
+  std::string view_fit_span;   // X,Y,Z: the view fitted to the hair swept from its place by this
+  bool split_receivers = false;
+  std::string receivers_file;  // receivers at these points instead of the segment midpoints
+  std::string dump_v;          // .npy of V per receiver: exact first, then each method
+  std::string dump_texel;      // JSON of one texel's fragments and every method's T(s)
+  std::string texel;           // X,Y of that texel; empty = the texel with the most fragments
+  std::vector<std::string> variants;  // LABEL=METHOD[:NAME=VALUE,...]
+  bool methods_given = false;         // --methods on the command line (else only the variants run)
 };
 
 // --set's help: every parameter of the table with its type, range and default.
@@ -72,6 +85,26 @@ void add_inputs(CLI::App& cmd, Inputs& in) {
   cmd.add_option("--backend", in.backend, "Build on: cpu, vulkan or auto")->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
 }
 
+void add_eval_options(CLI::App& cmd, Inputs& in) {
+  cmd.add_option("--hair-offset", in.hair_offset, "Translate every strand by X,Y,Z (world units) before building");
+  cmd.add_option("--view-fit-span", in.view_fit_span,
+                 "Fit the light view to the hair swept from its place to place + X,Y,Z, so runs with --hair-offset "
+                 "on that path share one view (otherwise the view follows the hair)");
+  cmd.add_flag("--split-receivers", in.split_receivers,
+               "Build the maps from even strands only; report the error on receivers of kept strands and of "
+               "left-out strands (shadow from other strands only) separately");
+  cmd.add_option("--receivers", in.receivers_file,
+                 "Receivers from a text file of X Y Z triples (world units) instead of the segment midpoints");
+  cmd.add_option("--dump-v", in.dump_v,
+                 "Write V per receiver as a float32 .npy, shape (1 + methods, receivers): exact, then each method");
+  cmd.add_option("--dump-texel", in.dump_texel,
+                 "Write one texel's fragments (depth, optical depth) and every method's T(s) as JSON");
+  cmd.add_option("--texel", in.texel, "X,Y of the texel --dump-texel writes (default: the one with most fragments)");
+  cmd.add_option("--variant", in.variants,
+                 "LABEL=METHOD[:NAME=VALUE,...]: a method with its own parameters, reported as LABEL (repeatable; "
+                 "with --variant and no --methods only the variants run; all share one exact reference)");
+}
+
 glm::vec3 parse_vec3(const std::string& s, const char* what) {
   std::stringstream ss(s);
   float v[3];
@@ -94,15 +127,77 @@ void apply_sets(hs::Settings& settings, const std::vector<std::string>& sets) {
   }
 }
 
+// A method to evaluate with the settings it is built with, reported under `label`.
+struct Variant {
+  std::string label;
+  hs::Method method;
+  hs::Settings settings;
+};
+
 struct Loaded {
   std::vector<hs::Strands> hair;
   hs::Light light;
   hs::Settings settings;
   std::vector<hs::Method> methods;
-  std::vector<glm::vec3> samples;  // segment midpoints of every strand
+  std::vector<Variant> variants;  // eval: --methods with the common settings, then each --variant
+  std::vector<glm::vec3> samples;  // receivers: segment midpoints of every strand (or --receivers)
+  size_t kept_samples = 0;         // --split-receivers: samples [0, kept) are on kept strands, the rest
+                                   // on strands left out of the maps
+  std::vector<glm::vec3> fit_points;
   size_t segments = 0;
   std::shared_ptr<hs::Backend> backend;
 };
+
+// Every other strand (0, 2, 4, ...) of `s`, per-point attributes with them; `odd` gets the others.
+void split_strands(const hs::Strands& s, hs::Strands& even, hs::Strands& odd) {
+  for (size_t k = 0; k < s.strand_count(); ++k) {
+    hs::Strands& dst = k % 2 ? odd : even;
+    for (uint32_t i = s.offsets[k]; i < s.offsets[k + 1]; ++i) {
+      dst.points.push_back(s.points[i]);
+      dst.radius.push_back(s.radius[i]);
+      dst.opacity.push_back(s.opacity[i]);
+      if (!s.color.empty()) dst.color.push_back(s.color[i]);
+    }
+    dst.offsets.push_back(uint32_t(dst.points.size()));
+  }
+}
+
+void add_midpoints(const hs::Strands& s, std::vector<glm::vec3>& out) {
+  for (size_t k = 0; k + 1 < s.offsets.size(); ++k)
+    for (uint32_t i = s.offsets[k]; i + 1 < s.offsets[k + 1]; ++i) out.push_back(0.5f * (s.points[i] + s.points[i + 1]));
+}
+
+// X Y Z triples, whitespace- or comma-separated.
+std::vector<glm::vec3> load_points(const std::string& path) {
+  FILE* f = std::fopen(path.c_str(), "r");
+  if (!f) hs::fail(hs::Status::InvalidArgument, "--receivers: cannot open '" + path + "'");
+  std::vector<float> v;
+  std::string token;
+  for (int c = std::fgetc(f);; c = std::fgetc(f)) {
+    if (c == EOF || std::isspace(c) || c == ',') {
+      if (!token.empty()) {
+        char* end = nullptr;
+        const float x = std::strtof(token.c_str(), &end);
+        if (*end || !std::isfinite(x)) {
+          std::fclose(f);
+          hs::fail(hs::Status::InvalidArgument, "--receivers " + path + ": '" + token + "' is not a finite number");
+        }
+        v.push_back(x);
+        token.clear();
+      }
+      if (c == EOF) break;
+    } else {
+      token.push_back(char(c));
+    }
+  }
+  std::fclose(f);
+  if (v.empty() || v.size() % 3)
+    hs::fail(hs::Status::InvalidArgument, "--receivers " + path + ": expected X Y Z triples, got " +
+                                              std::to_string(v.size()) + " numbers");
+  std::vector<glm::vec3> p(v.size() / 3);
+  for (size_t i = 0; i < p.size(); ++i) p[i] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+  return p;
+}
 
 Loaded load(const Inputs& in) {
   Loaded L;
@@ -111,6 +206,16 @@ Loaded load(const Inputs& in) {
   opt.default_radius = in.radius;
   opt.default_opacity = in.opacity;
   for (const std::string& f : in.hair_files) L.hair.push_back(hs::io::load_hair_file(f, opt));
+  if (!in.view_fit_span.empty()) {
+    const glm::vec3 span = parse_vec3(in.view_fit_span, "--view-fit-span");
+    for (const hs::Strands& s : L.hair)
+      for (const glm::vec3& p : s.points) L.fit_points.push_back(p), L.fit_points.push_back(p + span);
+  }
+  if (!in.hair_offset.empty()) {
+    const glm::vec3 offset = parse_vec3(in.hair_offset, "--hair-offset");
+    for (hs::Strands& s : L.hair)
+      for (glm::vec3& p : s.points) p += offset;
+  }
   hs::set_param(L.settings, "shadow_resolution", in.shadow_res, true);
   apply_sets(L.settings, in.sets);
   if (!in.light_pos.empty()) {
@@ -122,22 +227,61 @@ Loaded load(const Inputs& in) {
     if (glm::length(L.light.direction) == 0.0f) hs::fail(hs::Status::InvalidArgument, "--light-dir must be non-zero");
   }
   L.methods = hs::parse_method_list(in.methods);
-  L.backend = hs::create_backend(in.backend);
-  for (const hs::Strands& s : L.hair) {
-    L.segments += s.segment_count();
-    for (size_t k = 0; k + 1 < s.offsets.size(); ++k)
-      for (uint32_t i = s.offsets[k]; i + 1 < s.offsets[k + 1]; ++i)
-        L.samples.push_back(0.5f * (s.points[i] + s.points[i + 1]));
+  if (in.methods_given || in.variants.empty())
+    for (hs::Method m : L.methods) L.variants.push_back({hs::method_name(m), m, L.settings});
+  for (const std::string& spec : in.variants) {
+    const size_t eq = spec.find('='), colon = spec.find(':', eq == std::string::npos ? 0 : eq);
+    if (eq == std::string::npos || eq == 0)
+      hs::fail(hs::Status::InvalidArgument, "--variant expects LABEL=METHOD[:NAME=VALUE,...], got '" + spec + "'");
+    Variant v{spec.substr(0, eq), hs::parse_method(spec.substr(eq + 1, colon == std::string::npos ? colon : colon - eq - 1)),
+              L.settings};
+    if (colon != std::string::npos) {
+      std::vector<std::string> sets;
+      std::stringstream ss(spec.substr(colon + 1));
+      for (std::string kv; std::getline(ss, kv, ',');)
+        if (!kv.empty()) sets.push_back(kv);
+      apply_sets(v.settings, sets);
+      // The exact reference is built once with the common settings: a variant must see the same hair.
+      const hs::Settings& c = L.settings;
+      const hs::Settings& o = v.settings;
+      if (o.shadow_resolution != c.shadow_resolution || o.kernel_width != c.kernel_width ||
+          o.receiver_bias != c.receiver_bias || o.opacity_scale != c.opacity_scale)
+        hs::fail(hs::Status::InvalidArgument, "--variant " + spec + ": shadow_resolution, kernel_width, receiver_bias "
+                                              "and opacity_scale are shared with the exact reference; use --set");
+    }
+    for (const Variant& other : L.variants)
+      if (other.label == v.label) hs::fail(hs::Status::InvalidArgument, "--variant: label '" + v.label + "' used twice");
+    L.variants.push_back(std::move(v));
   }
+  L.backend = hs::create_backend(in.backend);
+  if (in.split_receivers) {
+    if (!in.receivers_file.empty())
+      hs::fail(hs::Status::InvalidArgument, "--split-receivers and --receivers exclude each other");
+    std::vector<hs::Strands> kept, left_out;
+    for (const hs::Strands& s : L.hair) {
+      kept.emplace_back(), left_out.emplace_back();
+      split_strands(s, kept.back(), left_out.back());
+      add_midpoints(kept.back(), L.samples);
+    }
+    L.kept_samples = L.samples.size();
+    for (const hs::Strands& s : left_out) add_midpoints(s, L.samples);
+    L.hair = std::move(kept);
+  } else if (in.receivers_file.empty()) {
+    for (const hs::Strands& s : L.hair) add_midpoints(s, L.samples);
+  } else {
+    L.samples = load_points(in.receivers_file);
+  }
+  for (const hs::Strands& s : L.hair) L.segments += s.segment_count();
   return L;
 }
 
-hs::VisibilityMap build(const Loaded& L, hs::Method m) {
+hs::VisibilityMap build(const Loaded& L, hs::Method m, const hs::Settings* settings = nullptr) {
   hs::BuildRequest req;
   for (const hs::Strands& s : L.hair) req.hair.push_back(&s);
   req.light = L.light;
-  req.settings = L.settings;
+  req.settings = settings ? *settings : L.settings;
   req.method = m;
+  req.fit_points = L.fit_points;
   return L.backend->build_visibility(req);
 }
 
@@ -150,45 +294,173 @@ std::string describe(const Loaded& L, const hs::VisibilityMap& map) {
 }
 
 // ---- eval ----------------------------------------------------------------------------------------
+struct Errors {
+  double mae = 0.0, rmse = 0.0, max = 0.0;
+};
+Errors errors(const std::vector<float>& v, const std::vector<float>& ref, size_t begin, size_t end) {
+  Errors e;
+  double sum = 0.0, sum2 = 0.0;
+  for (size_t i = begin; i < end; ++i) {
+    const double d = std::fabs(double(v[i]) - double(ref[i]));
+    sum += d, sum2 += d * d, e.max = std::max(e.max, d);
+  }
+  const double n = double(std::max<size_t>(1, end - begin));
+  e.mae = sum / n, e.rmse = std::sqrt(sum2 / n);
+  return e;
+}
+
+double mean(const std::vector<float>& v, size_t begin, size_t end) {
+  double sum = 0.0;
+  for (size_t i = begin; i < end; ++i) sum += v[i];
+  return sum / double(std::max<size_t>(1, end - begin));
+}
+
+// A float32 .npy (NumPy's format 1.0), C order, shape (rows, cols).
+void write_npy(const std::string& path, const std::vector<float>& data, size_t rows, size_t cols) {
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(rows) + ", " +
+                       std::to_string(cols) + "), }";
+  header.append(63 - (10 + header.size()) % 64, ' ').push_back('\n');  // 10 magic bytes; 64-byte aligned
+  std::string bytes = std::string("\x93NUMPY\x01\x00", 8);
+  bytes.push_back(char(header.size() & 0xff)), bytes.push_back(char(header.size() >> 8));
+  bytes += header;
+  bytes.append(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(float));  // little-endian hosts
+  hs::io::write_file_atomically("--dump-v", path, bytes.data(), bytes.size());
+}
+
+// --dump-texel: the texel's fragments from the exact map (depth, b, T after it), then per method its
+// T(s) on a grid over the fragments' depth range and a fifth of it either side, and its texel data.
+struct TexelDump {
+  int x = 0, y = 0, resolution = 0;
+  std::vector<float> s;
+  nlohmann::ordered_json json;
+
+  TexelDump(const Inputs& in, const hs::VisibilityMap& exact) : resolution(exact.resolution) {
+    const int R = resolution;
+    if (in.texel.empty()) {
+      uint32_t most = 0;
+      for (int t = 0; t < R * R; ++t) {
+        const uint32_t n = exact.exact_offsets[size_t(t) + 1] - exact.exact_offsets[size_t(t)];
+        if (n > most) most = n, x = t % R, y = t / R;
+      }
+    } else {
+      char comma = 0;
+      std::stringstream ss(in.texel);
+      if (!(ss >> x >> comma >> y) || comma != ',' || !(ss >> std::ws).eof() || x < 0 || y < 0 || x >= R || y >= R)
+        hs::fail(hs::Status::InvalidArgument, "--texel must be X,Y inside the " + std::to_string(R) + "^2 map, got '" +
+                                                  in.texel + "'");
+    }
+    const size_t t = texel();
+    const uint32_t begin = exact.exact_offsets[t], end = exact.exact_offsets[t + 1];
+    json["texel"] = {x, y};
+    json["resolution"] = R;
+    json["fragment_columns"] = {"depth", "b", "T_after"};
+    json["fragments"] = nlohmann::ordered_json::array();
+    float prev = 0.0f;
+    for (uint32_t i = begin; i < end; ++i) {
+      json["fragments"].push_back({exact.exact_depth[i], exact.exact_optical_depth[i] - prev, exact.exact_optical_depth[i]});
+      prev = exact.exact_optical_depth[i];
+    }
+    const float lo = begin < end ? exact.exact_depth[begin] : 0.0f, hi = begin < end ? exact.exact_depth[end - 1] : 1.0f;
+    const float pad = 0.2f * std::max(hi - lo, 1e-3f);
+    const int n = 801;
+    for (int i = 0; i < n; ++i) s.push_back(lo - pad + (hi - lo + 2.0f * pad) * float(i) / float(n - 1));
+    json["s"] = s;
+  }
+  size_t texel() const { return size_t(y) * size_t(resolution) + size_t(x); }
+  void add(const std::string& label, const hs::VisibilityMap& map) {
+    std::vector<float> T;
+    for (float si : s) T.push_back(map.texel_optical_depth(x, y, si));
+    nlohmann::ordered_json jm;
+    jm["T"] = T;
+    jm["layers"] = map.layers;
+    if (map.stride > 0)
+      jm["texel_data"] = std::vector<float>(map.texels.data() + texel() * size_t(map.stride),
+                                            map.texels.data() + (texel() + 1) * size_t(map.stride));
+    json["methods"][label] = jm;
+  }
+};
+
 int run_eval(const Inputs& in) {
   const Loaded L = load(in);
   const hs::VisibilityMap exact = build(L, hs::Method::Exact);
-  std::vector<float> v_exact(L.samples.size()), v(L.samples.size());
-  exact.transmittance(L.samples.data(), L.samples.size(), v_exact.data());
-  double mean_exact = 0.0;
-  for (float x : v_exact) mean_exact += x;
-  mean_exact /= double(std::max<size_t>(1, v_exact.size()));
+  const size_t n = L.samples.size();
+  const bool split = in.split_receivers;
+  std::vector<float> v_exact(n), v(n);
+  exact.transmittance(L.samples.data(), n, v_exact.data());
+  std::vector<float> dump;  // --dump-v rows
+  if (!in.dump_v.empty()) dump = v_exact;
+  std::unique_ptr<TexelDump> texel_dump;
+  if (!in.dump_texel.empty()) texel_dump = std::make_unique<TexelDump>(in, exact);
 
   nlohmann::ordered_json out;
   if (!in.json) {
     std::printf("%s\n", describe(L, exact).c_str());
-    std::printf("%zu receivers (segment midpoints); mean exact transmittance %.4f\n\n", L.samples.size(), mean_exact);
-    std::printf("%-10s %10s %10s %10s %10s %7s %10s\n", "method", "mae", "rmse", "max", "bytes/tex", "passes",
-                "build ms");
+    if (split)
+      std::printf("maps from even strands; %zu receivers on them, %zu on the left-out strands; mean exact "
+                  "transmittance %.4f / %.4f\n\n",
+                  L.kept_samples, n - L.kept_samples, mean(v_exact, 0, L.kept_samples), mean(v_exact, L.kept_samples, n));
+    else
+      std::printf("%zu receivers (%s); mean exact transmittance %.4f\n\n", n,
+                  in.receivers_file.empty() ? "segment midpoints" : in.receivers_file.c_str(), mean(v_exact, 0, n));
+    if (split)
+      std::printf("%-10s %10s %10s %10s %10s %7s %10s\n", "method", "mae", "mae kept", "mae left", "bytes/tex",
+                  "passes", "build ms");
+    else
+      std::printf("%-10s %10s %10s %10s %10s %7s %10s\n", "method", "mae", "rmse", "max", "bytes/tex", "passes",
+                  "build ms");
   }
-  for (hs::Method m : L.methods) {
-    const hs::VisibilityMap map = m == hs::Method::Exact ? hs::VisibilityMap(exact) : build(L, m);
-    map.transmittance(L.samples.data(), L.samples.size(), v.data());
-    double sum = 0.0, sum2 = 0.0, worst = 0.0;
-    for (size_t i = 0; i < v.size(); ++i) {
-      const double e = std::fabs(double(v[i]) - double(v_exact[i]));
-      sum += e, sum2 += e * e, worst = std::max(worst, e);
-    }
-    const double n = double(std::max<size_t>(1, v.size()));
-    const double mae = sum / n, rmse = std::sqrt(sum2 / n);
+  for (const Variant& var : L.variants) {
+    const hs::Method m = var.method;
+    const char* label = var.label.c_str();
+    const hs::VisibilityMap map = m == hs::Method::Exact ? hs::VisibilityMap(exact) : build(L, m, &var.settings);
+    map.transmittance(L.samples.data(), n, v.data());
+    const Errors all = errors(v, v_exact, 0, n);
+    const Errors kept = errors(v, v_exact, 0, L.kept_samples), left = errors(v, v_exact, L.kept_samples, n);
+    if (!in.dump_v.empty()) dump.insert(dump.end(), v.begin(), v.end());
     if (in.json) {
-      out[hs::method_name(m)] = {{"mae", mae},
-                                 {"rmse", rmse},
-                                 {"max", worst},
-                                 {"bytes_per_texel", map.stats.bytes_per_texel},
-                                 {"passes", map.stats.geometry_passes},
-                                 {"build_ms", map.stats.build_ms}};
+      nlohmann::ordered_json& j = out[label];
+      j = {{"mae", all.mae},
+           {"rmse", all.rmse},
+           {"max", all.max},
+           {"bytes_per_texel", map.stats.bytes_per_texel},
+           {"passes", map.stats.geometry_passes},
+           {"build_ms", map.stats.build_ms}};
+      if (split) {
+        j["mae_kept"] = kept.mae, j["rmse_kept"] = kept.rmse;
+        j["mae_left_out"] = left.mae, j["rmse_left_out"] = left.rmse;
+      }
+    } else if (split) {
+      std::printf("%-10s %10.5f %10.5f %10.5f %10.1f %7d %10.2f\n", label, all.mae, kept.mae, left.mae,
+                  map.stats.bytes_per_texel, map.stats.geometry_passes, map.stats.build_ms);
     } else {
-      std::printf("%-10s %10.5f %10.5f %10.5f %10.1f %7d %10.2f\n", hs::method_name(m), mae, rmse, worst,
+      std::printf("%-10s %10.5f %10.5f %10.5f %10.1f %7d %10.2f\n", label, all.mae, all.rmse, all.max,
                   map.stats.bytes_per_texel, map.stats.geometry_passes, map.stats.build_ms);
     }
+    if (texel_dump) texel_dump->add(label, map);
   }
-  if (in.json) std::cout << out.dump(2) << std::endl;
+  if (!in.dump_v.empty()) {
+    write_npy(in.dump_v, dump, 1 + L.variants.size(), n);
+    if (!in.json) std::printf("wrote %s: V of exact, then each method above, per receiver\n", in.dump_v.c_str());
+  }
+  if (!in.dump_texel.empty()) {
+    const std::string text = texel_dump->json.dump() + "\n";
+    hs::io::write_file_atomically("--dump-texel", in.dump_texel, text.data(), text.size());
+    if (!in.json) std::printf("wrote %s\n", in.dump_texel.c_str());
+  }
+  if (in.json) {
+    if (split) out["_receivers"] = {{"kept", L.kept_samples}, {"left_out", n - L.kept_samples},
+                                    {"mean_exact_kept", mean(v_exact, 0, L.kept_samples)},
+                                    {"mean_exact_left_out", mean(v_exact, L.kept_samples, n)}};
+    else out["_receivers"] = {{"count", n}, {"mean_exact", mean(v_exact, 0, n)}};
+    out["_view"] = {{"describe", exact.view.describe()}, {"perspective", exact.view.perspective()},
+                    {"texels_per_unit", exact.view.scale()}, {"resolution", exact.resolution}};
+    if (!in.dump_v.empty()) {
+      std::vector<std::string> rows{"exact"};
+      for (const Variant& var : L.variants) rows.push_back(var.label);
+      out["_dump_v_rows"] = rows;
+    }
+    std::cout << out.dump(2) << std::endl;
+  }
   return 0;
 }
 
@@ -492,6 +764,7 @@ int main(int argc, char** argv) {
   int repeats = 5, warmup = 1;
   CLI::App* eval = app.add_subcommand("eval", "Transmittance error of each method against the exact reference");
   add_inputs(*eval, eval_in);
+  add_eval_options(*eval, eval_in);
   CLI::App* bench = app.add_subcommand("bench", "Build cost of each method, and its ratio to a depth map");
   add_inputs(*bench, bench_in);
   bench->add_option("--repeats", repeats, "Timed repeats per method")->check(CLI::Range(1, 1000));
@@ -515,6 +788,7 @@ int main(int argc, char** argv) {
   deep->add_option("--light", deep_in.light, "Light index in the scene file")->required();
   CLI11_PARSE(app, argc, argv);
   try {
+    eval_in.methods_given = eval->count("--methods") > 0;
     if (eval->parsed()) return run_eval(eval_in);
     if (render->parsed()) return run_render(render_in);
     if (deep->parsed()) return run_export_deep(deep_in);

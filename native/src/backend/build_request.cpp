@@ -51,8 +51,9 @@ LightView fit_light_view(const BuildRequest& req, int resolution) {
   std::vector<glm::vec3> casters;
   size_t n = 0;
   for (const Strands* s : req.hair) n += s->point_count();
-  casters.reserve(n);
+  casters.reserve(n + req.fit_points.size());
   for (const Strands* s : req.hair) casters.insert(casters.end(), s->points.begin(), s->points.end());
+  casters.insert(casters.end(), req.fit_points.begin(), req.fit_points.end());
   return LightView::fit(req.light, casters, resolution);
 }
 

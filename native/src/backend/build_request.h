@@ -21,6 +21,9 @@ namespace hs {
 struct BuildRequest {
   std::vector<const Strands*> hair;         // the shadow casters, already validated
   std::vector<const Mesh*> meshes;          // opaque casters: V = 0 behind them in every method
+  // Points the light view is fitted to besides the casters' (they cast nothing): a view that
+  // covers a moving groom's whole path stays fixed while the groom moves inside it.
+  std::vector<glm::vec3> fit_points;
   Light light;
   Settings settings;
   Method method = Method::Dc;
@@ -39,7 +42,7 @@ PreparedRequest prepare_request(const BuildRequest& request);
 // A map of the request's method and resolution before any pass, built by `backend` ("cpu",
 // "vulkan"); the backend fills its view, layout, data and stats.
 VisibilityMap start_map(const BuildRequest& request, const PreparedRequest& prepared, const char* backend);
-// The light view fitted to the request's hair casters.
+// The light view fitted to the request's hair casters and its fit_points.
 LightView fit_light_view(const BuildRequest& request, int resolution);
 
 // Refuses (OutOfMemory, naming `what`) a buffer of `bytes` over `limit`.
