@@ -174,6 +174,11 @@ if(HS_BUILD_TESTS)
   set(HS_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with NumPy for the ctypes example test")
   add_test(NAME example.python_ctypes
     COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/python_ctypes.py $<TARGET_FILE:hairshadow>)
+  # The eval options of the quality study (scripts/quality_study.py) on synthetic hair.
+  if(HS_BUILD_CLI)
+    add_test(NAME cli.eval_study
+      COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/test_eval_study.py $<TARGET_FILE:hairshadow_cli>)
+  endif()
 
   # README's "Parameters" tables are the library's parameter table, printed by the script.
   add_test(NAME docs.readme_parameters
