@@ -1,6 +1,6 @@
 """Blender (3.4+) script of the quality study's Cycles comparison: a groom from a cyHair file (every
 strand the same point count, radius and transparency in the header, as scripts/quality_study.py
-writes it) over a diffuse plane at z = 0, a sun straight down, an orthographic camera above.
+writes it) over a diffuse plane (z = plane_z + plane_slope * x), a sun straight down, an orthographic camera above.
 Renders the plane's shadow with Cycles, then the same without the hair.
 
     blender -b --factory-startup --python cycles_scene.py -- --hair groom.hair --res 256 --samples 64 \
@@ -11,6 +11,7 @@ per crossing (Transparent BSDF mixed with a black diffuse at the opacity), drawn
 crossing per strand, as our screen-aligned ribbons count it.
 """
 import argparse
+import math
 import struct
 import sys
 
@@ -38,6 +39,8 @@ def main():
     ap.add_argument("--samples", type=int, default=64)
     ap.add_argument("--out-shadowed", required=True)
     ap.add_argument("--out-unshadowed", required=True)
+    ap.add_argument("--plane-z", type=float, default=0.0, help="the plane's height at x = 0")
+    ap.add_argument("--plane-slope", type=float, default=0.0, help="dz/dx of the plane (tilted about y)")
     a = ap.parse_args(sys.argv[sys.argv.index("--") + 1:])
     pts, radius, opacity = read_hair(a.hair)
 
@@ -98,8 +101,10 @@ def main():
     curves.materials.append(mat)
     set_material.inputs["Material"].default_value = mat
 
-    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(0, 0, 0))
+    # z = plane_z + plane_slope * x, wide enough to fill the camera's 1 m square after the tilt.
+    bpy.ops.mesh.primitive_plane_add(size=1.25, location=(0, 0, a.plane_z))
     plane = bpy.context.object
+    plane.rotation_euler = (0.0, -math.atan(a.plane_slope), 0.0)
     pmat = bpy.data.materials.new("plane")
     pmat.use_nodes = True
     pmat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.8, 0.8, 0.8, 1)

@@ -107,7 +107,7 @@ class Axes:
         self.parts.append(f'{clip}<polyline points="{d}" fill="none" stroke="{c}" stroke-width="{width}"{dash_attr} '
                           f'{attr}/>')
 
-    def marker(self, x, y, c, shape="circle", size=4, label=None):
+    def marker(self, x, y, c, shape="circle", size=4, label=None, below=False):
         X, Y = self.px(x), self.py(y)
         if shape == "circle":
             self.parts.append(f'<circle cx="{X:.2f}" cy="{Y:.2f}" r="{size}" fill="{c}"/>')
@@ -119,7 +119,8 @@ class Axes:
             self.parts.append(f'<polygon points="{X:.2f},{Y - size:.2f} {X - size:.2f},{Y + size:.2f} '
                               f'{X + size:.2f},{Y + size:.2f}" fill="{c}"/>')
         if label:
-            self.parts.append(f'<text x="{X + size + 2:.2f}" y="{Y - size:.2f}" font-size="10" fill="{c}">'
+            self.parts.append(f'<text x="{X + size + 2:.2f}" y="{Y + (2.5 * size if below else -size):.2f}" '
+                              f'font-size="10" fill="{c}">'
                               f'{_esc(label)}</text>')
 
     def bars(self, xs, heights, width, c):
@@ -183,8 +184,8 @@ def scatter_panel(parts, box, points, xlabel, ylabel, title, xlog=10, ylog=10, f
     families = families or sorted({p[3] for p in points})
     ax = Axes(parts, box, span([p[1] for p in points], log=bool(xlog)), span([p[2] for p in points], log=bool(ylog)),
               xlog, ylog, title, xlabel, ylabel)
-    for label, x, y, fam in points:
-        ax.marker(x, y, colour(families.index(fam)), size=4, label=label)
+    for i, (label, x, y, fam) in enumerate(sorted(points, key=lambda p: p[1])):
+        ax.marker(x, y, colour(families.index(fam)), size=4, label=label, below=i % 2 == 1)
     return ax, families
 
 
