@@ -178,6 +178,11 @@ if(HS_BUILD_TESTS)
   if(HS_BUILD_CLI)
     add_test(NAME cli.eval_study
       COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/test_eval_study.py $<TARGET_FILE:hairshadow_cli>)
+    # The study script itself, --quick on a small synthetic groom (about 20 s): every section, and
+    # a second run entirely from the cache.
+    add_test(NAME cli.quality_study_smoke
+      COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/test_quality_study.py $<TARGET_FILE_DIR:hairshadow_cli>)
+    set_tests_properties(cli.quality_study_smoke PROPERTIES TIMEOUT 300)
   endif()
 
   # README's "Parameters" tables are the library's parameter table, printed by the script.

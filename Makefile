@@ -7,7 +7,7 @@ CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
 ADDON_PYTHON ?= /usr/bin/python3
 ADDON_LIB = $(BUILD_DIR)/libhairshadow.so
 
-.PHONY: all deps configure build test demo demo-methods bench clean format addon install-addon addon-test sanitize tsan fuzz fuzz-build
+.PHONY: all deps configure build test demo demo-methods bench quality clean format addon install-addon addon-test sanitize tsan fuzz fuzz-build
 
 all: build
 
@@ -42,6 +42,14 @@ demo-methods: build
 	@test -f $(SINTEL)/sintel_hair.tfx || { echo "demo-methods: Sintel data not found in $(SINTEL)"; exit 1; }
 	$(BUILD_DIR)/hairshadow eval --hair $(SINTEL)/sintel_hair.tfx --up y --methods all
 	$(BUILD_DIR)/hairshadow bench --hair $(SINTEL)/sintel_hair.tfx --up y --methods all --repeats 3
+
+# The quality study (docs/QUALITY.md and its figures; issue 13): every method on Sintel, the Cycles
+# comparison, temporal stability. Results are cached in out/quality/cache, so a rerun computes only
+# what is new (QUALITY_FLAGS=--fresh recomputes everything; --quick is a smoke run).
+QUALITY_FLAGS ?=
+quality: build
+	@test -f $(SINTEL)/sintel_hair.tfx || { echo "quality: Sintel data not found in $(SINTEL)"; exit 1; }
+	$(ADDON_PYTHON) scripts/quality_study.py --build $(BUILD_DIR) --sintel $(SINTEL) $(QUALITY_FLAGS)
 
 # The add-on as an installable zip (legacy bl_info) and a Blender 4.2+ extension, library inside.
 # Debian's python3 (not a PATH-first pyenv) so Blender and the scripts agree on NumPy.

@@ -73,14 +73,17 @@ class Study:
     def __init__(self, a):
         self.a = a
         self.cli = os.path.abspath(os.path.join(a.build, "hairshadow"))
-        self.out = os.path.abspath("out/quality-quick" if a.quick else "out/quality")
+        self.out = os.path.abspath(a.out or ("out/quality-quick" if a.quick else "out/quality"))
         self.cache_dir = os.path.join(self.out, "cache")
         if a.fresh and os.path.isdir(self.cache_dir):
             shutil.rmtree(self.cache_dir)
         os.makedirs(self.cache_dir, exist_ok=True)
-        self.docs = os.path.abspath("docs" if (not a.quick or a.docs) else os.path.join(self.out, "docs"))
+        self.own_groom = bool(a.hair)
+        full = not (a.quick or a.hair or a.out)
+        self.docs = os.path.abspath("docs" if (full or a.docs) else os.path.join(self.out, "docs"))
         os.makedirs(self.docs, exist_ok=True)
-        self.hair = ["--hair", os.path.join(a.sintel, "sintel_hair.tfx"), "--up", "y"]
+        self.hair = (["--hair", os.path.abspath(a.hair), "--up", a.up] if a.hair else
+                     ["--hair", os.path.join(a.sintel, "sintel_hair.tfx"), "--up", "y"])
         self.notes = []          # printed and written into the doc
         self.computed = 0        # eval calls run (not from the cache)
         self.cached = 0
@@ -566,12 +569,17 @@ def main():
     ap.add_argument("--fresh", action="store_true", help="empty the cache first")
     ap.add_argument("--no-cycles", action="store_true")
     ap.add_argument("--blender", default="blender")
+    ap.add_argument("--no-images", action="store_true", help="leave out the Sintel renders")
+    ap.add_argument("--hair", help="another groom instead of Sintel's (the smoke test's); implies --no-images")
+    ap.add_argument("--up", default="z", choices=("y", "z"), help="--hair's up axis")
+    ap.add_argument("--out", help="work folder (default out/quality, out/quality-quick with --quick); with --out, "
+                    "--quick or --hair the document goes to OUT/docs unless --docs")
     a = ap.parse_args()
     t_start = time.time()
     st = Study(a)
     if not os.path.exists(st.cli):
         sys.exit(f"quality_study: {st.cli} not found (build it: cmake --build {a.build} --target hairshadow_cli)")
-    if not os.path.exists(os.path.join(a.sintel, "sintel_hair.tfx")):
+    if not a.hair and not os.path.exists(os.path.join(a.sintel, "sintel_hair.tfx")):
         sys.exit(f"quality_study: the Sintel groom is not in {a.sintel} (--sintel DIR)")
     q = a.quick
     main_res = [128, 256] if q else [512, 1024]
@@ -587,7 +595,7 @@ def main():
     move = st.section("temporal: moving hair", temporal, st, "move", t_res, m_frames)
     fig5 = st.section("figure 5", figure5, st, table_res)
     cyc = st.section("Cycles comparison", cycles_comparison, st, q)
-    imgs = st.section("images", render_images, st, *((320, 180) if q else (1280, 720)))
+    imgs = [] if (a.no_images or a.hair) else st.section("images", render_images, st, *((320, 180) if q else (1280, 720)))
     total_s = time.time() - t_start
     write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_res, sweep_res, table_res,
               (t_frames, t_res, m_frames), total_s)
@@ -607,8 +615,9 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
          f"({st.computed} `eval` calls run, {st.cached} results read from the cache in `out/quality/cache`; a run "
          "from an empty cache is the full cost). "
          + ("**Quick mode**: low resolutions and few frames, a smoke run, not the study. " if a.quick else ""), "",
-         "Data: the Sintel groom (11,400 strands, 171,000 segments; strand radius 0.1 mm, opacity 0.5, the `eval` "
-         "defaults, as in [RESULTS.md](RESULTS.md)). " + CREDIT, "",
+         (f"Data: `{st.hair[1]}` (a smoke run on another groom, not the study). " if st.own_groom else
+          "Data: the Sintel groom (11,400 strands, 171,000 segments; strand radius 0.1 mm, opacity 0.5, the `eval` "
+          "defaults, as in [RESULTS.md](RESULTS.md)). " + CREDIT), "",
          "Errors are mean absolute errors of transmittance V against `exact` (every fragment, sorted), looked up "
          "with the same bilinear filter and receiver bias (0.002), so they measure the representation alone. "
          "Methods, as `scripts/quality_study.py` lists them (label = method with parameters):", ""]
