@@ -409,7 +409,7 @@ def render_images(st, width, height):
         r = json.loads(st.run_cli(["render", scene, "-o", path, "--png", png, "--method", m, "--width", str(width),
                                    "--height", str(height), "--json"]))
         img = exr.read(path)
-        vis[m] = (img["HairVisibility"], img["A"])
+        vis[m] = (img["HairVisibility"], img["HairAlpha"])
         rows.append((m, r["shadow_ms"], r["frame_ms"]))
     errs = {}
     for m in methods:
@@ -420,7 +420,7 @@ def render_images(st, width, height):
         cover = np.maximum(a, ae) > 0.05
         e = np.abs(v - ve) * cover
         errs[m] = (float(e[cover].mean()), float(np.percentile(e[cover], 99)))
-        heat = heat_map(e, cover, 0.25)
+        heat = heat_map(e, cover, 0.1)
         svg.write_png(os.path.join(st.docs, f"quality_sintel_{m}_error.png"), heat, e.shape[1], e.shape[0])
     return rows, errs
 
@@ -684,6 +684,7 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
     L += table(True, "mae_left_out", "### Receivers on strands left out of the map (maps from even strands; shadow "
                "from other strands only)")
     L += table(True, "mae_kept", "### The same split maps, receivers on the kept strands")
+    L += main_summary(tables, main_res, labels)
     # The done-when verdict for the default.
     if DEFAULT in labels:
         L += verdict(tables, main_res)
@@ -715,7 +716,17 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
     L += ["", "With receivers on the strands in the map, the receiver's own strand is a step in its texel's T(s) just "
           "behind the biased receiver; a representation that smears that step over a bin or a cluster puts part of it "
           "in front (self-shadowing), and as texels shrink the own strand's share of a texel's optical depth grows. "
-          "Receivers on left-out strands have no own step, which isolates the representation of the other strands.", ""]
+          "Receivers on left-out strands have no own step, which isolates the representation of the other strands."]
+    lo, hi = sweep_res[0], sweep_res[-1]
+    growth = []
+    for label in labels:
+        a0, a1 = (sweep.get((False, r), {}).get(label, {}).get("mae") for r in (lo, hi))
+        b0, b1 = (sweep.get((True, r), {}).get(label, {}).get("mae_left_out") for r in (lo, hi))
+        if None not in (a0, a1, b0, b1) and label != "depth":
+            growth.append(f"`{label}` {a1 / a0:.2f}× / {b1 / b0:.2f}×")
+    if growth:
+        L += [f"From {lo}² to {hi}² the error grows (midpoints / left-out receivers): " + ", ".join(growth) + "."]
+    L.append("")
 
     # ---- K and memory ----------------------------------------------------------------------------------------
     series = []
@@ -806,7 +817,7 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
         L += ["## Renders of the Sintel example", "",
               "`hairshadow render examples/sintel.json --method M` (key sun and rim point light, maps at 1024², "
               "the scene's strand radius 0.15 mm and opacity 0.8), and |V − V_exact| of the HairVisibility AOV as a "
-              "heat map (black 0, red, yellow, white ≥ 0.25; dark blue where there is no hair).", "",
+              "heat map (black 0, red, yellow, white ≥ 0.1; dark blue where HairAlpha ≤ 0.05: no hair, or the head).", "",
               "| method | shadow maps ms | frame ms | mean |V − V_exact| over hair pixels | 99th percentile |",
               "|---|---|---|---|---|"]
         for m, sms, fms in rows:
@@ -827,6 +838,45 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
         L += [f"| **total** | **{st.full_run['seconds']:.0f}** |", ""]
     with open(os.path.join(st.docs, "QUALITY.md"), "w") as f:
         f.write("\n".join(L) + "\n")
+
+
+def ratio_range(tables, keys, num, den, field="mae", split=False):
+    """min and max over `keys` (light, res) of num's error over den's, or None."""
+    r = []
+    for lid, res in keys:
+        t = tables.get((split, lid, res), {})
+        a, b = t.get(num, {}).get(field), t.get(den, {}).get(field)
+        if a is not None and b:
+            r.append(a / b)
+    return (min(r), max(r)) if r else None
+
+
+def main_summary(tables, main_res, labels):
+    keys = [(lid, res) for res in main_res for lid, _, _ in LIGHTS]
+    out = ["Reading the tables (ratios of errors over the six columns, midpoints unless stated):", ""]
+    def say(text, rng):
+        if rng:
+            out.append(f"- {text}: {rng[0]:.2f}–{rng[1]:.2f}×.")
+    for label in labels:
+        if label not in ("uniform-8", "depth"):
+            say(f"`{label}` against uniform-8 (the paper's comparison)", ratio_range(tables, keys, label, "uniform-8"))
+    say("`dc` against OSM-256", ratio_range(tables, keys, "dc", "osm-256"))
+    if DEFAULT in labels:
+        say(f"`{DEFAULT}` against OSM-256", ratio_range(tables, keys, DEFAULT, "osm-256"))
+        say(f"`{DEFAULT}` against OSM-256, left-out receivers",
+            ratio_range(tables, keys, DEFAULT, "osm-256", "mae_left_out", True))
+    for label in ("dc", DEFAULT, "uniform-8", "osm-256"):
+        r = []
+        for lid, res in keys:
+            t = tables.get((True, lid, res), {}).get(label, {})
+            if t.get("mae_kept"):
+                r.append(t["mae_left_out"] / t["mae_kept"])
+        if r:
+            out.append(f"- `{label}`: error on left-out receivers over kept receivers of the same split maps: "
+                       f"{min(r):.2f}–{max(r):.2f}× (below 1: part of the error on kept strands is their own strand "
+                       "smeared in front of them).")
+    out.append("")
+    return out
 
 
 def pareto(points):
