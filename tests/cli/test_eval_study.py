@@ -75,7 +75,7 @@ v = np.load(npy)
 check(v.shape == (4, 19 * 36) and v.dtype == np.float32, f"--dump-v shape {v.shape} (exact + 3 methods, 684 receivers)")
 check(d["_dump_v_rows"] == ["exact", "dc", "uniform", "exact"], "--dump-v rows named in the JSON")
 for i, m in enumerate(("dc", "uniform"), 1):
-    mae = float(np.mean(np.abs(v[i].astype(np.float64) - v[0])))
+    mae = float(np.mean(np.abs(v[i].astype(np.float64) - v[0])))  # the CLI sums in double too: 1e-7 is rounding
     check(abs(mae - d[m]["mae"]) < 1e-7, f"{m}: mean |V - V_exact| of the dump {mae:.6f} = reported {d[m]['mae']:.6f}")
 check(np.array_equal(v[3], v[0]), "exact's own row equals the reference row")
 
@@ -89,6 +89,7 @@ npy2 = os.path.join(TMP, "r.npy")
 eval_json(*base, "--methods", "dc,uniform,osm,dom,depth", "--receivers", pts, "--dump-v", npy2)
 r = np.load(npy2)
 check(np.all(r[:, :2] == 1.0), "receivers in front of the hair: V = 1 for every method")
+# rtol 1e-4: the same b summed in another order in float (equal here, measured).
 check(np.all(r[:3, 2:] < 0.9) and np.allclose(r[1, 2:], r[0, 2:], rtol=1e-4),
       f"receivers behind all the hair: dc {r[1, 2:]} = exact {r[0, 2:]} (total optical depth conserved)")
 
@@ -101,7 +102,7 @@ frags = np.array(t["fragments"])
 total = frags[:, 1].sum()
 check(len(frags) >= 3 and abs(total - frags[-1, 2]) < 1e-4 * total, f"{len(frags)} fragments, b sums to T_after {total:.4f}")
 check(np.all(np.diff(frags[:, 0]) >= 0), "fragments sorted by depth")
-for m in ("exact", "dc", "uniform"):
+for m in ("exact", "dc", "uniform"):  # 1e-4 relative: float sums of the same weights in another order
     T = np.array(t["methods"][m]["T"])
     check(T[0] == 0.0 and abs(T[-1] - total) < 1e-4 * total, f"{m}: T = 0 in front of the texel, {T[-1]:.4f} behind it")
 check(len(t["methods"]["dc"]["texel_data"]) == 12, "dc's texel data: L, R, B for K = 4")
@@ -125,6 +126,7 @@ o0 = os.path.join(TMP, "o0.npy")
 o1 = os.path.join(TMP, "o1.npy")
 eval_json(*base, "--methods", "dc", "--dump-v", o0)
 eval_json(*base, "--methods", "dc", "--dump-v", o1, "--hair-offset", "0.123,-0.05,0.02")
+# atol 2e-4: float rounding of the moved points and of the refitted view (1.3e-5 measured).
 check(np.allclose(np.load(o0), np.load(o1), atol=2e-4), "a rigid move without --view-fit-span: same V (the view follows)")
 # The light view's x axis (core/light_view.cpp): normalise(cross(f, helper)), the helper y for a
 # light this close to vertical.
