@@ -86,7 +86,8 @@ class Study:
                      ["--hair", os.path.join(a.sintel, "sintel_hair.tfx"), "--up", "y"])
         self.notes = []          # printed and written into the doc
         self.computed = 0        # eval calls run (not from the cache)
-        self.cached = 0
+        self.cached = 0          # results read from earlier runs' cache (this run's reuse not counted)
+        self.t_start = time.time()
         self.timings = []        # (section, seconds)
         self.full_run = None     # the last run from an empty cache: {"seconds", "date", "variants", "sections"}
         self.known = {}          # label -> True / reason skipped
@@ -115,8 +116,8 @@ class Study:
                 r = subprocess.run([self.cli, "eval", "--hair", tiny, "--up", "z", "--shadow-res", "16", "--json",
                                     "--variant", variant_arg(v)], capture_output=True, text=True)
                 self.known[label] = True if r.returncode == 0 else (r.stderr.strip().splitlines() or ["?"])[-1]
-                if r.returncode != 0:
-                    self.note(f"`{label}` skipped: {self.known[label].replace('hairshadow: error: ', '')}")
+                if r.returncode != 0:  # the method list in the document says so too
+                    print(f"note: `{label}` skipped: {self.known[label].replace('hairshadow: error: ', '')}", flush=True)
             if self.known[label] is True:
                 out.append(v)
         return out
@@ -135,7 +136,7 @@ class Study:
             if os.path.exists(path):
                 with open(path) as f:
                     results[v[0]] = json.load(f)["result"]
-                self.cached += 1
+                self.cached += os.path.getmtime(path) < self.t_start
             else:
                 todo.append(v)
         if todo:
@@ -279,7 +280,7 @@ def temporal(st, kind, res, frames):
         if os.path.exists(path):
             with open(path) as f:
                 stats[v[0]] = json.load(f)
-            st.cached += 1
+            st.cached += os.path.getmtime(path) < st.t_start
         else:
             todo.append(v)
     if not todo:
@@ -818,7 +819,7 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
               "`hairshadow render examples/sintel.json --method M` (key sun and rim point light, maps at 1024², "
               "the scene's strand radius 0.15 mm and opacity 0.8), and |V − V_exact| of the HairVisibility AOV as a "
               "heat map (black 0, red, yellow, white ≥ 0.1; dark blue where HairAlpha ≤ 0.05: no hair, or the head).", "",
-              "| method | shadow maps ms | frame ms | mean |V − V_exact| over hair pixels | 99th percentile |",
+              "| method | shadow maps ms | frame ms | mean \\|V − V_exact\\| over hair pixels | 99th percentile |",
               "|---|---|---|---|---|"]
         for m, sms, fms in rows:
             e = errs.get(m)
@@ -953,8 +954,8 @@ def cycles_doc(cyc):
           f"- **Blur, not a coverage deficit.** Per pixel, our `exact` has {100 * (1 - ex[maps[0]]['tau_ratio_dark']):.0f} % "
           f"less optical depth than Cycles where T < 0.8 with the coarsest map ({cyc['maps'][maps[0]]['_texel_mm']:.1f} mm "
           f"texels), {100 * (1 - ex[maps[-1]]['tau_ratio_dark']):.0f} % with the finest "
-          f"({cyc['maps'][maps[-1]]['_texel_mm']:.1f} mm). Over 4×4 blocks the shortfall is "
-          f"{100 * (1 - ex[maps[0]]['tau_ratio_dark_4x4']):.1f} % and {100 * (1 - ex[maps[-1]]['tau_ratio_dark_4x4']):.1f} %. "
+          f"({cyc['maps'][maps[-1]]['_texel_mm']:.1f} mm). Over 4×4 blocks the ratio is "
+          f"{ex[maps[0]]['tau_ratio_dark_4x4']:.3f} and {ex[maps[-1]]['tau_ratio_dark_4x4']:.3f}. "
           "The prefilter (σ = 0.75 texel) and the bilinear lookup average transmittance over about two texels, and "
           "−ln of an average is less than the average of −ln (Jensen): behind a strand, where Cycles' pixel is dark, "
           "our V mixes in the gaps beside it. The coarser the map against the strand spacing, the larger the "

@@ -91,9 +91,13 @@ class Axes:
         t = self._t(v, self.ylog)
         return self.y1 - (self.y1 - self.y0) * (t - self.yr[0]) / (self.yr[1] - self.yr[0])
 
+    _clips = 0  # clip-path ids, unique within a process (id() is reused once a panel is freed)
+
     def clip(self):
-        return (f'<clipPath id="c{id(self)}"><rect x="{self.x0}" y="{self.y0}" width="{self.x1 - self.x0}" '
-                f'height="{self.y1 - self.y0}"/></clipPath>', f'clip-path="url(#c{id(self)})"')
+        Axes._clips += 1
+        cid = f"c{Axes._clips}"
+        return (f'<clipPath id="{cid}"><rect x="{self.x0}" y="{self.y0}" width="{self.x1 - self.x0}" '
+                f'height="{self.y1 - self.y0}"/></clipPath>', f'clip-path="url(#{cid})"')
 
     def line(self, pts, c, width=2, dash=None, step=False):
         if step:  # a step function: value held until the next x
