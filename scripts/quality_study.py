@@ -521,10 +521,10 @@ def cycles_comparison(st, quick):
     rgb = np.stack([np.clip(0.5 + 2.5 * d, 0, 1), np.clip(0.5 - 2.5 * np.abs(d), 0, 1), np.clip(0.5 - 2.5 * d, 0, 1)], -1)
     svg.write_png(os.path.join(st.docs, "quality_cycles_difference.png"), (rgb * 255 + 0.5).astype(np.uint8).tobytes(),
                   res, res)
-    series = [(f"exact, {sres}² map ({out['maps'][sres]['_texel_mm']:.1f} mm texels)",
+    series = [(f"{sres}² ({out['maps'][sres]['_texel_mm']:.1f} mm)",
                [(c_, r_) for c_, r_, _ in out["maps"][sres]["exact"]["tau_bins"]], None) for sres in out["maps"]]
     svg.line_plot(os.path.join(st.docs, "quality_cycles_tau_ratio.svg"), series,
-                  "optical depth, ours over Cycles' (4×4-pixel blocks), by Cycles' T", "Cycles transmittance T",
+                  "optical depth, exact over Cycles' (4×4-pixel blocks), by Cycles' T", "Cycles transmittance T",
                   "τ ours / τ Cycles", xlog=None, width=860)
     return out
 
@@ -955,11 +955,15 @@ def cycles_doc(cyc):
           f"less optical depth than Cycles where T < 0.8 with the coarsest map ({cyc['maps'][maps[0]]['_texel_mm']:.1f} mm "
           f"texels), {100 * (1 - ex[maps[-1]]['tau_ratio_dark']):.0f} % with the finest "
           f"({cyc['maps'][maps[-1]]['_texel_mm']:.1f} mm). Over 4×4 blocks the ratio is "
-          f"{ex[maps[0]]['tau_ratio_dark_4x4']:.3f} and {ex[maps[-1]]['tau_ratio_dark_4x4']:.3f}. "
+          f"{ex[maps[0]]['tau_ratio_dark_4x4']:.3f} and {ex[maps[-1]]['tau_ratio_dark_4x4']:.3f}"
+          + (f", and in the darkest blocks (Cycles' T < 0.2) {ex[maps[0]]['tau_bins'][0][1]:.3f} and "
+             f"{ex[maps[-1]]['tau_bins'][0][1]:.3f}" if ex[maps[0]]["tau_bins"] and ex[maps[0]]["tau_bins"][0][0] < 0.2
+             and ex[maps[-1]]["tau_bins"] and ex[maps[-1]]["tau_bins"][0][0] < 0.2 else "") + ". "
           "The prefilter (σ = 0.75 texel) and the bilinear lookup average transmittance over about two texels, and "
           "−ln of an average is less than the average of −ln (Jensen): behind a strand, where Cycles' pixel is dark, "
           "our V mixes in the gaps beside it. The coarser the map against the strand spacing, the larger the "
-          "per-pixel shortfall; averaged over blocks (both sides seen at the same scale) it nearly vanishes. This "
+          "per-pixel shortfall; averaged over blocks it nearly vanishes, except where the blur (σ = 0.75 texel plus "
+          "the bilinear lookup) still reaches past a block, in the darkest blocks of the coarsest map. This "
           "is the likely source of the 5–10 % shortfall in the darkest regions noted in issue 13: it comes from "
           "comparing a filtered map with a sharp render pixel by pixel, not from missing coverage.",
           "- **Coverage model.** A fragment's opacity is strand opacity α × the ribbon's prefiltered coverage w of "
