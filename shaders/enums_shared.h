@@ -10,6 +10,11 @@
 #define HS_METHOD_OSM 4
 #define HS_METHOD_DOM 5
 #define HS_METHOD_DEPTH 6
+// The literature's baselines (CPU only: the Vulkan backend refuses them).
+#define HS_METHOD_OCC 8
+#define HS_METHOD_AVSM 9
+#define HS_METHOD_MOMENTS 10
+#define HS_METHOD_FOM 11
 
 #define HS_LIGHT_TYPE_SUN 0
 #define HS_LIGHT_TYPE_POINT 1

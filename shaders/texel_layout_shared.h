@@ -31,4 +31,31 @@
 #define HS_DEPTH_Z_AT 0
 #define HS_DEPTH_STRIDE 1
 
+// The literature's baselines (CPU only; shadow/baseline_math.h):
+// occ: z_min, z_max, B[M] per slab of [z_min, z_max], then the occupancy bits, 32 per float slot
+// (bit i of the range in slot i / 32, bit i % 32, read as uint32).
+#define HS_OCC_Z_MIN_AT 0
+#define HS_OCC_Z_MAX_AT 1
+#define HS_OCC_SLAB_AT 2
+#define HS_OCC_BITS_AT(M) (2 + (M))
+#define HS_OCC_STRIDE(M, BITS) (2 + (M) + (BITS) / 32)
+// avsm: depth[N] of the nodes (HS_NO_FRAGMENT_DEPTH where unused), then T[N], the optical depth
+// just behind each node (unused nodes hold the total).
+#define HS_AVSM_DEPTH_AT 0
+#define HS_AVSM_T_AT(N) (N)
+#define HS_AVSM_STRIDE(N) (2 * (N))
+// moments: z_min, z_max, b0 = the total optical depth, then b_j / b0 for j = 1..M, the power moments
+// of the depth mapped from [z_min, z_max] to [-1, 1], weighted by b.
+#define HS_MOMENTS_Z_MIN_AT 0
+#define HS_MOMENTS_Z_MAX_AT 1
+#define HS_MOMENTS_B0_AT 2
+#define HS_MOMENTS_STRIDE(M) ((M) + 3)
+// fom: z_min, z_max, a_0, a_k for k = 1..N, then b_k for k = 1..N: the Fourier series of the
+// optical-depth density over [z_min, z_max] mapped to one period [0, 1].
+#define HS_FOM_Z_MIN_AT 0
+#define HS_FOM_Z_MAX_AT 1
+#define HS_FOM_A_AT 2
+#define HS_FOM_B_AT(N) (3 + (N))
+#define HS_FOM_STRIDE(N) (2 * (N) + 3)
+
 #endif  // HS_TEXEL_LAYOUT_SHARED_H

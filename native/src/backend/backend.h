@@ -41,6 +41,9 @@ class Backend {
   // (prepare_request), fills the same VisibilityMap layout and names its passes after the method
   // plan (shadow/method_plan.h). Throws hs::Error; Status::Cancelled when request.cancel is set.
   virtual VisibilityMap build_visibility(const BuildRequest& request) = 0;
+  // Whether build_visibility runs `method` here; where not, it throws Status::Unsupported naming
+  // it (the Vulkan backend and the literature's baselines, which are CPU only).
+  virtual bool supports(Method method) const { return (void)method, true; }
 
   // The camera view: mesh shading, the eye-space passes of frame.oit, resolve and composite, into
   // out.rgba, depth, hair_alpha, visibility, camera_stats and camera_backend, appending to

@@ -32,6 +32,9 @@ io::FlatImage render_image(const RenderOutput& out, std::vector<io::ExrAttribute
 
 io::DeepImage deep_visibility_image(const VisibilityMap& map) {
   if (map.resolution <= 0) fail(Status::InvalidOperation, "deep export: the visibility map is empty");
+  if (is_baseline(map.method))
+    fail(Status::Unsupported, std::string("deep export: the baseline '") + method_name(map.method) +
+                                  "' has no deep-sample form (export dc, dc-fused, exact, uniform, osm, dom or depth)");
   io::DeepImage img;
   const int res = map.resolution;
   img.width = img.height = res;
@@ -84,6 +87,10 @@ io::DeepImage deep_visibility_image(const VisibilityMap& map) {
       case Method::Depth:
         if (t[lay.z_min] != kNoFragmentDepth) add(t[lay.z_min], t[lay.z_min], INFINITY);
         break;
+      case Method::Occ:
+      case Method::Avsm:
+      case Method::Moments:
+      case Method::Fom: break;  // refused above
       case Method::Exact: {
         float prev = 0.0f;
         for (uint32_t j = map.exact_offsets[i]; j < map.exact_offsets[i + 1]; ++j) {

@@ -18,13 +18,22 @@ namespace {
 // machine with no GPU) it is the CPU backend alone.
 class FallbackBackend final : public Backend {
  public:
-  FallbackBackend(std::unique_ptr<Backend> device, NoticeSink notices)
-      : device_(std::move(device)), notices_(std::move(notices)) {}
+  // `cpu_for_unsupported`: methods the device does not build run on the CPU ("auto"); otherwise
+  // the device's refusal is the caller's error ("vulkan").
+  FallbackBackend(std::unique_ptr<Backend> device, NoticeSink notices, bool cpu_for_unsupported)
+      : device_(std::move(device)), notices_(std::move(notices)), cpu_for_unsupported_(cpu_for_unsupported) {}
 
   const char* name() const override { return device_ ? device_->name() : cpu_.name(); }
 
+  bool supports(Method method) const override {
+    return !device_ || cpu_for_unsupported_ || device_->supports(method);
+  }
+
   VisibilityMap build_visibility(const BuildRequest& request) override {
-    if (device_) {
+    if (device_ && cpu_for_unsupported_ && !device_->supports(request.method)) {
+      notices_(std::string("backend \"auto\" builds '") + method_name(request.method) + "' on the CPU (the " +
+               device_->name() + " backend does not)");
+    } else if (device_) {
       try {
         return device_->build_visibility(request);
       } catch (const DeviceLostError& e) {
@@ -67,6 +76,7 @@ class FallbackBackend final : public Backend {
   std::unique_ptr<Backend> device_;
   cpu::CpuBackend cpu_;
   NoticeSink notices_;
+  bool cpu_for_unsupported_;
 };
 
 }  // namespace
@@ -98,7 +108,13 @@ std::unique_ptr<Backend> create_backend(const std::string& name, NoticeSink noti
   if (name == "vulkan")
     fail(Status::Unsupported, "the Vulkan backend is not built into this library; use \"cpu\" or \"auto\"");
 #endif
-  return std::make_unique<FallbackBackend>(std::move(device), std::move(notices));
+  return with_cpu_fallback(std::move(device), std::move(notices), name == "auto");
+}
+
+std::unique_ptr<Backend> with_cpu_fallback(std::unique_ptr<Backend> device, NoticeSink notices,
+                                           bool cpu_for_unsupported) {
+  if (!notices) notices = stderr_notices();
+  return std::make_unique<FallbackBackend>(std::move(device), std::move(notices), cpu_for_unsupported);
 }
 
 }  // namespace hs

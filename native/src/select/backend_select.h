@@ -21,6 +21,13 @@ namespace hs {
 // means stderr_notices().
 std::unique_ptr<Backend> create_backend(const std::string& name, NoticeSink notices = {});
 
+// `device` wrapped with the CPU behind it, as create_backend wraps its device backends:
+// `cpu_for_unsupported` (what "auto" does) builds the methods the device does not support on the
+// CPU (with a notice); without it (what "vulkan" does) the device's Unsupported error stands.
+// A null `device` is the CPU alone. Exposed for the tests, which wrap a lavapipe device.
+std::unique_ptr<Backend> with_cpu_fallback(std::unique_ptr<Backend> device, NoticeSink notices,
+                                           bool cpu_for_unsupported);
+
 // Notices on stderr as "hairshadow: MESSAGE", each distinct message once per process (contexts
 // are created often: every Blender render makes one).
 NoticeSink stderr_notices();

@@ -1,5 +1,6 @@
 #include "shadow/method.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "core/error.h"
@@ -12,6 +13,15 @@ const std::vector<Method>& all_methods() {
   return methods;
 }
 
+const std::vector<Method>& baseline_methods() {
+  static const std::vector<Method> methods = {Method::Occ, Method::Avsm, Method::Moments, Method::Fom};
+  return methods;
+}
+
+bool is_baseline(Method m) {
+  return std::find(baseline_methods().begin(), baseline_methods().end(), m) != baseline_methods().end();
+}
+
 const char* method_name(Method m) {
   switch (m) {
     case Method::Dc: return "dc";
@@ -21,25 +31,32 @@ const char* method_name(Method m) {
     case Method::Osm: return "osm";
     case Method::Dom: return "dom";
     case Method::Depth: return "depth";
+    case Method::Occ: return "occ";
+    case Method::Avsm: return "avsm";
+    case Method::Moments: return "moments";
+    case Method::Fom: return "fom";
   }
   return "?";
 }
 
 Method parse_method(const std::string& name) {
-  for (Method m : all_methods())
-    if (name == method_name(m)) return m;
+  for (const std::vector<Method>* list : {&all_methods(), &baseline_methods()})
+    for (Method m : *list)
+      if (name == method_name(m)) return m;
   std::string valid;
-  for (Method m : all_methods()) valid += std::string(valid.empty() ? "" : ", ") + method_name(m);
+  for (const std::vector<Method>* list : {&all_methods(), &baseline_methods()})
+    for (Method m : *list) valid += std::string(valid.empty() ? "" : ", ") + method_name(m);
   fail(Status::InvalidArgument, "unknown shadow method '" + name + "' (valid: " + valid + ")");
 }
 
 std::vector<Method> parse_method_list(const std::string& list) {
-  if (list == "all") return all_methods();
   std::vector<Method> out;
   std::stringstream ss(list);
   std::string item;
   while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(parse_method(item));
+    if (item == "all") out.insert(out.end(), all_methods().begin(), all_methods().end());
+    else if (item == "baselines") out.insert(out.end(), baseline_methods().begin(), baseline_methods().end());
+    else if (!item.empty()) out.push_back(parse_method(item));
   if (out.empty()) fail(Status::InvalidArgument, "empty method list");
   return out;
 }

@@ -17,6 +17,10 @@ int method_layers(Method method, const Settings& st) {
     case Method::Dom: return st.dom_layers;
     case Method::Depth: return 1;
     case Method::Exact: return 0;
+    case Method::Occ: return st.occ_slabs;
+    case Method::Avsm: return st.avsm_nodes;
+    case Method::Moments: return st.moments;
+    case Method::Fom: return st.fom_coefficients;
   }
   return 0;
 }
@@ -51,6 +55,16 @@ std::vector<PassPlan> passes(Method method) {
       return {{PassId::ExactCount, G, "count", "exact_count", nullptr},
               {PassId::ExactFill, G, "fill", "exact_fill", nullptr},
               {PassId::ExactSort, T, "sort", "exact_sort", "exact_sort_f64"}};
+    case Method::Occ:
+      return {{PassId::OccRange, G, "depth range", nullptr, nullptr},
+              {PassId::OccBits, G, "occupancy", nullptr, nullptr}};
+    case Method::Avsm: return {{PassId::AvsmNodes, G, "nodes", nullptr, nullptr}};
+    case Method::Moments:
+      return {{PassId::DepthRange, G, "depth range", nullptr, nullptr},
+              {PassId::MomentsSums, G, "moments", nullptr, nullptr}};
+    case Method::Fom:
+      return {{PassId::DepthRange, G, "depth range", nullptr, nullptr},
+              {PassId::FomSums, G, "fourier", nullptr, nullptr}};
   }
   return {};
 }
@@ -60,7 +74,7 @@ std::vector<PassPlan> passes(Method method) {
 MethodPlan method_plan(Method method, const Settings& st) {
   MethodPlan p;
   p.method = method;
-  p.layout = texel_layout(method, method_layers(method, st));
+  p.layout = texel_layout(method, method_layers(method, st), method == Method::Occ ? st.occ_bits : 0);
   p.passes = passes(method);
   const uint64_t f = sizeof(float), stride = uint64_t(p.layout.stride);
   const uint64_t texels = f * stride;
@@ -101,8 +115,26 @@ MethodPlan method_plan(Method method, const Settings& st) {
       p.budget_name = "exact reference (offsets)";
       p.buffers = {{WorkBuffer::ExactOffsets, "exact fragment offsets", sizeof(uint32_t)}};
       break;
+    case Method::Occ:
+    case Method::Avsm:
+    case Method::Moments:
+    case Method::Fom:
+      // Their per-texel working state is tile-local (cpu/baseline_programs.cpp): only the map.
+      p.bytes_per_texel = 4.0 * double(stride);
+      p.working_bytes_per_texel = texels;
+      p.budget_name = method == Method::Occ       ? "occupancy map"
+                      : method == Method::Avsm    ? "adaptive volumetric shadow map"
+                      : method == Method::Moments ? "moment shadow map"
+                                                  : "Fourier opacity map";
+      break;
   }
   return p;
+}
+
+bool has_device_passes(Method method) {
+  for (const PassPlan& p : passes(method))
+    if (!p.pipeline) return false;
+  return true;
 }
 
 const PassPlan& MethodPlan::pass(PassId id) const {

@@ -25,6 +25,8 @@ struct TexelLayout {
   int weights = -1;           // B[k]: dc, dc-fused, uniform, osm, dom (optical depth per bin / layer)
   int z_min = -1, z_max = -1;  // uniform: the texel's depth range; depth: its z_min
   int z_front = -1;            // dom: z0, the front depth the layers start at
+  int bits = -1, occ_bits = 0;  // occ: where its occupancy bits start, and how many
+  int node_depth = -1;          // avsm: node depths (weights: T behind each node)
 
   float L(const float* t, int k) const { return t[left + k]; }
   float R(const float* t, int k) const { return t[right + k]; }
@@ -32,8 +34,9 @@ struct TexelLayout {
   const float* bins(const float* t) const { return t + weights; }
 };
 
-// The layout of `method` with `layers` clusters, bins, slices or layers (VisibilityMap::layers).
-inline TexelLayout texel_layout(Method method, int layers) {
+// The layout of `method` with `layers` clusters, bins, slices or layers (VisibilityMap::layers);
+// occ: `layers` slabs and `occ_bits` bits; avsm: nodes; moments: moments; fom: Fourier terms.
+inline TexelLayout texel_layout(Method method, int layers, int occ_bits = 0) {
   TexelLayout l;
   l.layers = layers;
   switch (method) {
@@ -59,6 +62,23 @@ inline TexelLayout texel_layout(Method method, int layers) {
       l.z_min = HS_DEPTH_Z_AT;
       break;
     case Method::Exact: l.layers = 0; break;
+    case Method::Occ:
+      l.stride = HS_OCC_STRIDE(layers, occ_bits);
+      l.z_min = HS_OCC_Z_MIN_AT, l.z_max = HS_OCC_Z_MAX_AT, l.weights = HS_OCC_SLAB_AT;
+      l.bits = HS_OCC_BITS_AT(layers), l.occ_bits = occ_bits;
+      break;
+    case Method::Avsm:
+      l.stride = HS_AVSM_STRIDE(layers);
+      l.node_depth = HS_AVSM_DEPTH_AT, l.weights = HS_AVSM_T_AT(layers);
+      break;
+    case Method::Moments:
+      l.stride = HS_MOMENTS_STRIDE(layers);
+      l.z_min = HS_MOMENTS_Z_MIN_AT, l.z_max = HS_MOMENTS_Z_MAX_AT, l.weights = HS_MOMENTS_B0_AT;
+      break;
+    case Method::Fom:
+      l.stride = HS_FOM_STRIDE(layers);
+      l.z_min = HS_FOM_Z_MIN_AT, l.z_max = HS_FOM_Z_MAX_AT, l.weights = HS_FOM_A_AT;
+      break;
   }
   return l;
 }
@@ -82,6 +102,12 @@ enum class PassId {
   ExactCount,          // exact: fragments per texel
   ExactFill,           // exact: every fragment into its texel's list
   ExactSort,           // exact: sort each list, prefix-sum T
+  // The baselines (CPU only: no device pipeline).
+  OccRange,            // occ: z_min, z_max and the largest b
+  OccBits,             // occ: occupancy bits and slab optical depths
+  AvsmNodes,           // avsm: every fragment inserted into its texel's nodes, in raster order
+  MomentsSums,         // moments: b0 and the power moments (in double), normalised
+  FomSums,             // fom: the Fourier coefficients
 };
 
 enum class PassKind {
@@ -93,7 +119,8 @@ struct PassPlan {
   PassId id;
   PassKind kind;
   const char* name;          // in BuildStats::passes, on both backends
-  const char* pipeline;      // the device's compute shader (shaders/<pipeline>.comp)
+  const char* pipeline;      // the device's compute shader (shaders/<pipeline>.comp); nullptr: none
+                             // (a baseline the device backend refuses)
   const char* pipeline_f64;  // the one to use instead with shaderFloat64; nullptr = the same
 };
 
@@ -121,6 +148,8 @@ struct MethodPlan {
 };
 
 MethodPlan method_plan(Method method, const Settings& settings);
+// Whether every pass of `method` has a device pipeline (the baselines have none).
+bool has_device_passes(Method method);
 
 // exact: the second budget, once the fragments are counted, and the stored bytes per texel.
 inline constexpr const char* kExactFragmentsBudgetName = "exact reference (every fragment)";

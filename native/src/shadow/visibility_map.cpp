@@ -6,6 +6,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "shadow/baseline_math.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 
@@ -28,7 +29,7 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
     return n_front == 0 ? 0.0f : exact_optical_depth[begin + n_front - 1];
   }
   const float* t = texels.data() + texel * size_t(stride);
-  const TexelLayout lay = texel_layout(method, layers);
+  const TexelLayout lay = texel_layout(method, layers, occ_bits);
   const int K = layers;
   switch (method) {
     case Method::Dc:
@@ -41,6 +42,14 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
     case Method::Dom: return texel::optical_depth_dom(t[lay.z_front], lay.bins(t), K, dom_layer_end, s);
     case Method::Depth: return s > t[lay.z_min] ? std::numeric_limits<float>::infinity() : 0.0f;
     case Method::Exact: break;
+    case Method::Occ:
+      return baseline::occ_optical_depth(t[lay.z_min], t[lay.z_max], lay.bins(t), K, t + lay.bits, lay.occ_bits, s);
+    case Method::Avsm: return baseline::avsm_optical_depth(t + lay.node_depth, lay.bins(t), K, s);
+    case Method::Moments:
+      return baseline::moments_optical_depth(t[lay.z_min], t[lay.z_max], t[lay.weights], t + lay.weights + 1, K,
+                                             moment_bias, moment_overestimation, s);
+    case Method::Fom:
+      return baseline::fom_optical_depth(t[lay.z_min], t[lay.z_max], lay.bins(t), lay.bins(t) + K + 1, K, s);
   }
   return 0.0f;
 }

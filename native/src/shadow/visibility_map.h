@@ -48,6 +48,7 @@ struct BuildStats {
 //   osm:          B[N] over slices j/N .. (j+1)/N of [0, 1]
 //   dom:          z0, B[K] per layer     (z0 = 2 where no fragment: never reached)
 //   depth:        z_min                  (2 where no fragment)
+//   occ, avsm, moments, fom: see shaders/texel_layout_shared.h and shadow/baseline_math.h
 //   exact:        no texel array; CSR lists of (depth, T after this fragment), depth-sorted
 struct VisibilityMap {
   Method method = Method::Dc;
@@ -57,6 +58,9 @@ struct VisibilityMap {
   int stride = 0;
   float receiver_bias = 0.0f;
   float dom_exponent = 0.0f;
+  int occ_bits = 0;                   // occ: occupancy bits per texel (its layers are the slabs)
+  float moment_bias = 0.0f;           // moments: the lookup's bias and overestimation (settings)
+  float moment_overestimation = 0.0f;
   float dom_layer_end[8] = {};  // dom: the layer ends D_k for span 1 (set_dom_exponent), once per map
   LargeVector<float> texels;  // reused storage (core/large_blocks.h): no fresh pages per build
   std::vector<uint32_t> exact_offsets;  // resolution^2 + 1

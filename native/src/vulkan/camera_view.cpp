@@ -156,6 +156,12 @@ std::string resolve_pipeline(const CameraFrame& f) {
     case Method::Dom: return "camera_resolve_dom";
     case Method::Depth: return "camera_resolve_depth";
     case Method::Exact: return "camera_resolve_exact";
+    case Method::Occ:
+    case Method::Avsm:
+    case Method::Moments:
+    case Method::Fom:
+      fail(Status::Unsupported, std::string("Vulkan camera view: no lookup for the baseline '") +
+                                    method_name(*method) + "' (CPU only)");
   }
   return "camera_resolve_bins";
 }

@@ -237,8 +237,14 @@ void VulkanBackend::keep_resident(GpuBuild& build, bool meshes, VisibilityMap& m
   resident_.emplace(map.residency.id, std::move(r));
 }
 
+bool VulkanBackend::supports(Method method) const { return has_device_passes(method); }
+
 VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
   const PreparedRequest prepared = prepare_request(req);
+  if (!supports(req.method))
+    fail(Status::Unsupported, std::string("the Vulkan backend cannot build '") + method_name(req.method) +
+                                  "': it is one of the literature's baselines, which only the CPU builds "
+                                  "(use backend cpu or auto)");
   const Settings& st = prepared.settings;
   const int res = prepared.resolution;
   const uint64_t limit = prepared.memory_limit;

@@ -54,6 +54,7 @@ class VulkanBackend final : public Backend {
   // did not fit on the device, and DeviceLostError (backend/backend.h) when the device is lost: the
   // backend is then unusable and the caller should rebuild on the CPU.
   VisibilityMap build_visibility(const BuildRequest& request) override;
+  bool supports(Method method) const override;
 
   // A frame: between begin_frame() and end_frame(), the maps build_visibility makes keep their
   // device buffers (VisibilityMap::residency), and camera_view copies them on the device
