@@ -285,8 +285,8 @@ inline float moments_optical_depth(float z_min, float z_max, float b0, const flo
 // a_0 = 2 Σ b, a_k = 2 Σ b cos(2πk u), b_k = 2 Σ b sin(2πk u), k = 1..N. Its integral from 0 is
 //   T(u) = a_0 u / 2 + Σ_k (a_k sin(2πk u) + b_k (1 - cos(2πk u))) / (2πk),
 // which rings where the density steps; the lookup clamps it to [0, total] and makes it
-// non-decreasing (a running maximum over 4N points of [0, u] and u itself). A constant density
-// over the range has a_k = b_k = 0 and is exact.
+// non-decreasing (fom_optical_depth). A constant density over the range has a_k = b_k = 0 and is
+// exact.
 inline constexpr double kTwoPi = 6.283185307179586;
 
 inline double fom_u(float z_min, float z_max, double d) { return (d - z_min) / (double(z_max) - z_min); }
@@ -318,16 +318,24 @@ inline double fom_series(const float* a, const float* sn, int N, double u) {
   return T;
 }
 
-// T(s) of a fom texel: z_min, z_max, a_0..a_N, b_1..b_N as stored.
+// T(s) of a fom texel: z_min, z_max, a_0..a_N, b_1..b_N as stored. The series is evaluated on a
+// grid of G = 4N + 1 points over the period (a quarter of the shortest wavelength apart), clamped
+// to [0, total], made non-decreasing by a running maximum, and interpolated linearly: monotone
+// by construction, exact where the series is linear (a constant density).
 inline float fom_optical_depth(float z_min, float z_max, const float* a, const float* sn, int N, float s) {
   if (!(z_max >= z_min) || !(s > z_min)) return 0.0f;
   const double total = 0.5 * double(a[0]);
   if (!(z_max > z_min) || s > z_max) return float(total);
-  const double u = fom_u(z_min, z_max, s);
-  double T = fom_series(a, sn, N, u);
-  const int grid = 4 * N;
-  for (int g = 1; g < grid && double(g) / grid < u; ++g) T = std::max(T, fom_series(a, sn, N, double(g) / grid));
-  return float(std::min(total, std::max(0.0, T)));
+  const int G = 4 * N;
+  const double x = fom_u(z_min, z_max, s) * G;
+  const int g = std::min(G - 1, std::max(0, int(x)));
+  double running = 0.0, lo = 0.0;  // the series is 0 at u = 0
+  for (int i = 1; i <= g + 1; ++i) {
+    const double T = i == G ? total : fom_series(a, sn, N, double(i) / G);  // exactly the total at u = 1
+    if (i == g + 1) lo = running;
+    running = std::max(running, std::min(total, std::max(0.0, T)));
+  }
+  return float(lo + (running - lo) * std::min(1.0, std::max(0.0, x - g)));
 }
 
 }  // namespace hs::baseline
