@@ -49,7 +49,9 @@ class MaterialsTest(unittest.TestCase):
 
 class SettingsTest(unittest.TestCase):
     def test_names_match_the_library(self):
-        self.assertEqual(settings.METHOD_NAMES, ("dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth"))
+        self.assertEqual(settings.METHOD_NAMES, ("dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth",
+                                                 "occ", "avsm", "moments", "fom"))
+        self.assertEqual(settings.METHOD_NAMES[-4:], settings.BASELINE_METHODS)
         with native.Context("cpu") as ctx:
             s = settings.RenderSettings(shadow_resolution=512, clusters=3, kernel_width=2.0, opacity_scale=0.5)
             s.apply(ctx)
