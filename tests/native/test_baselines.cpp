@@ -47,6 +47,21 @@ struct Fragment {
   float d, b;
 };
 
+// The Gibbs overshoot of the N-term Fourier partial sum of a unit step: the largest value of
+// f(u) = u + Σ_k sin(2πk u) / (πk) (the integrated series of a unit delta at phase 0, which
+// tends to 1/2 inside the period) over (0, 1/2], less 1/2 (f(1 - u) = 1 - f(u) mirrors it). Found
+// on a fine grid; Si(π)/π - 1/2 = 0.0895 is its limit for large N.
+double gibbs_overshoot(int N) {
+  double best = 0.0;
+  for (int i = 1; i <= 100000; ++i) {
+    const double u = 0.5 * i / 100000.0;
+    double v = u;
+    for (int k = 1; k <= N; ++k) v += std::sin(6.283185307179586 * k * u) / (3.141592653589793 * k);
+    best = std::max(best, v);
+  }
+  return best - 0.5;
+}
+
 // T(s) of a fragment set: the b of every fragment strictly in front of s (what exact stores).
 double exact_T(const std::vector<Fragment>& f, double s) {
   double T = 0.0;
@@ -180,12 +195,11 @@ TEST(BaselineMath, FomExactForAConstantDensity) {
 
 // fom: ringing is bounded. One sheet at u = 1/2: the integrated truncated series is the Fourier
 // partial sum of a unit step, off by half the step at the step and by the Gibbs overshoot
-// (Si(π)/π - 1/2 = 0.0895 of the step) around it; clamping, the running maximum and the
-// interpolation between grid points keep it within those bounds outside the grid cell (1/4N)
-// holding the step, in [0, total] and non-decreasing everywhere.
+// (gibbs_overshoot) around it; clamping and the running maximum keep it within those bounds, in
+// [0, total] and non-decreasing.
 TEST(BaselineMath, FomRingingIsBounded) {
-  const double gibbs = 0.0894898722;  // Si(pi)/pi - 1/2
   for (int N : {1, 5, 16}) {
+    const double gibbs = gibbs_overshoot(N);
     double a[17] = {}, sn[16] = {};
     bl::fom_add(a, sn, N, 0.5, 1.0);
     float af[17], sf[16];
@@ -201,13 +215,11 @@ TEST(BaselineMath, FomRingingIsBounded) {
       EXPECT_GE(T, prev) << "non-decreasing";
       prev = T;
       const double truth = s > 0.5f ? 1.0 : 0.0;
-      if (std::fabs(s - 0.5f) > 1.0f / float(4 * N)) {
-        // Away from the step the Gibbs bound holds (plus float rounding of the terms, 1e-6).
-        worst = std::max(worst, std::fabs(T - truth));
-        EXPECT_LE(std::fabs(T - truth), 0.5 + gibbs + 1e-6) << "N " << N << " s " << s;
-      }
+      // The Gibbs bound (plus float rounding of the terms, 1e-6).
+      worst = std::max(worst, std::fabs(T - truth));
+      EXPECT_LE(std::fabs(T - truth), 0.5 + gibbs + 1e-6) << "N " << N << " s " << s;
     }
-    std::printf("[ fom     ] N %2d: one step, largest |T - T_exact| outside its grid cell %.4f\n", N, worst);
+    std::printf("[ fom     ] N %2d: one step, largest |T - T_exact| %.4f (Gibbs overshoot %.4f)\n", N, worst, gibbs);
   }
 }
 
@@ -322,9 +334,11 @@ TEST(Baselines, TwoSeparatedSheets) {
         case Method::Fom:
           // One period over [z_min, z_max]: the two sheets at its ends share the phase 0, so
           // between them the series sees half of each, (Ta + Tb) / 2, up to the Gibbs overshoot
-          // of their step at phase 0 (0.0895 of it), which the running maximum carries on.
+          // of their step at phase 0, which the running maximum carries on.
           EXPECT_GE(T, 0.5f * Ttotal - 1e-5f * Ttotal) << "f " << f;
-          EXPECT_LE(T, (0.5f + 0.0895f) * Ttotal + 1e-5f * Ttotal) << "f " << f;
+          EXPECT_LE(T, (0.5f + float(gibbs_overshoot(st.fom_coefficients))) * Ttotal + 1e-5f * Ttotal) << "f " << f;
+          std::printf("[ sheets  ] fom between two sheets at %.1f: T / total %.4f (Gibbs overshoot %.4f)\n", f,
+                      T / Ttotal, gibbs_overshoot(st.fom_coefficients));
           break;
         default: FAIL();
       }
@@ -394,7 +408,8 @@ TEST(Baselines, UniformSlab) {
         case Method::Fom:
           // The staircase is the ramp plus a sawtooth of half a step (frequencies >= 31 > N), and
           // the sheets at both ends share phase 0: half a step more, with its Gibbs overshoot.
-          EXPECT_LE(std::fabs(T - Te), (0.5f + 0.5f + 0.0895f) * tau_max) << "between sheets " << j;
+          EXPECT_LE(std::fabs(T - Te), (1.0f + float(gibbs_overshoot(sm.fom_coefficients))) * tau_max)
+              << "between sheets " << j;
           break;
         default: FAIL();
       }

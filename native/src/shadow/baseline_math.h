@@ -318,24 +318,48 @@ inline double fom_series(const float* a, const float* sn, int N, double u) {
   return T;
 }
 
-// T(s) of a fom texel: z_min, z_max, a_0..a_N, b_1..b_N as stored. The series is evaluated on a
-// grid of G = 4N + 1 points over the period (a quarter of the shortest wavelength apart), clamped
-// to [0, total], made non-decreasing by a running maximum, and interpolated linearly: monotone
-// by construction, exact where the series is linear (a constant density).
+// The series' derivative: the reconstructed density at u.
+inline double fom_density(const float* a, const float* sn, int N, double u) {
+  const double c1 = std::cos(kTwoPi * u), s1 = std::sin(kTwoPi * u);
+  double ck = 1.0, sk = 0.0, d = 0.5 * double(a[0]);
+  for (int k = 1; k <= N; ++k) {
+    const double c = ck * c1 - sk * s1;
+    sk = sk * c1 + ck * s1;
+    ck = c;
+    d += double(a[k]) * ck + double(sn[k - 1]) * sk;
+  }
+  return d;
+}
+
+// T(s) of a fom texel: z_min, z_max, a_0..a_N, b_1..b_N as stored. The series clamped to
+// [0, total] and made non-decreasing by its running maximum over [0, u]: its values on a grid of
+// 4N cells (a quarter of the shortest wavelength each) and its local maxima, where the density
+// changes sign from + to - between two grid points (found by bisection). A maximum is missed only
+// where the density changes sign twice within one cell. A constant density is exact.
 inline float fom_optical_depth(float z_min, float z_max, const float* a, const float* sn, int N, float s) {
   if (!(z_max >= z_min) || !(s > z_min)) return 0.0f;
   const double total = 0.5 * double(a[0]);
   if (!(z_max > z_min) || s > z_max) return float(total);
+  const double u = fom_u(z_min, z_max, s);
+  const auto clamped = [&](double v) { return std::min(total, std::max(0.0, fom_series(a, sn, N, v))); };
+  const auto peak = [&](double lo, double hi) {  // density > 0 at lo, < 0 at hi
+    for (int it = 0; it < 24; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (fom_density(a, sn, N, mid) > 0.0 ? lo : hi) = mid;
+    }
+    return clamped(0.5 * (lo + hi));
+  };
   const int G = 4 * N;
-  const double x = fom_u(z_min, z_max, s) * G;
-  const int g = std::min(G - 1, std::max(0, int(x)));
-  double running = 0.0, lo = 0.0;  // the series is 0 at u = 0
-  for (int i = 1; i <= g + 1; ++i) {
-    const double T = i == G ? total : fom_series(a, sn, N, double(i) / G);  // exactly the total at u = 1
-    if (i == g + 1) lo = running;
-    running = std::max(running, std::min(total, std::max(0.0, T)));
+  double running = 0.0, prev_u = 0.0, prev_d = fom_density(a, sn, N, 0.0);  // the series is 0 at u = 0
+  for (int i = 1;; ++i) {
+    const double ui = std::min(u, double(i) / G);
+    const double di = fom_density(a, sn, N, ui);
+    if (prev_d > 0.0 && di < 0.0) running = std::max(running, peak(prev_u, ui));
+    running = std::max(running, clamped(ui));
+    if (ui >= u) break;
+    prev_u = ui, prev_d = di;
   }
-  return float(lo + (running - lo) * std::min(1.0, std::max(0.0, x - g)));
+  return float(running);
 }
 
 }  // namespace hs::baseline
