@@ -95,8 +95,10 @@ struct PassParams {
   float dom_layer_end[HS_MAX_K];  // dom: D_k of texel::dom_layer_end for span 1, computed on the host
                                   // so both backends cut layers at the same depths (std::pow and
                                   // GLSL pow may differ in the last bit)
+  int occ_bits;       // occ: occupancy bits per texel (layers holds its slabs)
+  float occ_threshold;  // occ: a fragment sets its bit when b > this x the texel's largest b
 };
-HS_SHARED_SIZE(PassParams, 64)
+HS_SHARED_SIZE(PassParams, 72)
 
 // A strand point as the host uploads it (Strands: position, radius, opacity).
 struct GpuStrandPoint {

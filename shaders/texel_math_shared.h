@@ -208,6 +208,12 @@ HS_INLINE int uniform_bin(float lo, float hi, int N, float d) {
   return j < 0 ? 0 : (j >= N ? N - 1 : j);
 }
 
+// Occupancy maps (occ): bit i of `bits` over the texel's range belongs to slab (i * M) / bits of
+// M, and a fragment sets its bit when its b exceeds `threshold` x the texel's largest b. Both
+// backends accumulate with these; the lookup is shadow/baseline_math.h (CPU).
+HS_INLINE int occ_slab_of_bit(int bit, int bits, int M) { return (bit * M) / bits; }
+HS_INLINE bool occ_sets_bit(float b, float threshold, float b_max) { return b > threshold * b_max; }
+
 // Deep opacity map layers, measured from the texel's front depth z0 (Unreal's layout generalised
 // to K layers): layer k holds fragments with D_{k-1} < d - z0 <= D_k (D_{-1} = 0), the last layer
 // everything beyond too, so the total is kept. The ends D_k come from dom_layer_end (below in C++;

@@ -436,7 +436,7 @@ TEST(Baselines, DefaultLayoutsAndPasses) {
     int geometry = 0;
     for (const hs::PassPlan& p : plan.passes) geometry += p.kind == hs::PassKind::Geometry;
     EXPECT_EQ(geometry, e.passes);
-    EXPECT_FALSE(hs::has_device_passes(e.m));
+    EXPECT_EQ(hs::has_device_passes(e.m), e.m == Method::Occ);  // the device builds occ only
     EXPECT_TRUE(hs::is_baseline(e.m));
     EXPECT_EQ(hs::parse_method(hs::method_name(e.m)), e.m);
   }
@@ -511,8 +511,9 @@ TEST(Baselines, ThreadCountAndFallbackIndependence) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The Vulkan backend refuses the baselines by name; wrapped as "auto" wraps a device, the build
-// runs on the CPU (with a notice) and gives the CPU's map; as "vulkan" wraps it, the refusal stands.
+// The Vulkan backend refuses the baselines it lacks (all but occ) by name; wrapped as "auto"
+// wraps a device, the build runs on the CPU (with a notice) and gives the CPU's map; as "vulkan"
+// wraps it, the refusal stands. (occ's parity: VulkanParity.OccupancyMap.)
 TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
 #if HS_HAVE_VULKAN
   std::unique_ptr<hs::vk::VulkanBackend> device;
@@ -526,7 +527,8 @@ TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
   req.hair = {&cloud};
   req.light = hs_test::sun({0.0f, 0.0f, -1.0f});
   req.settings = hs_test::settings(64, kSigma);
-  for (Method m : kBaselines) {
+  const std::vector<Method> cpu_only = {Method::Avsm, Method::Moments, Method::Fom};
+  for (Method m : cpu_only) {
     SCOPED_TRACE(hs::method_name(m));
     req.method = m;
     EXPECT_FALSE(device->supports(m));
@@ -540,6 +542,7 @@ TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
     }
   }
   EXPECT_TRUE(device->supports(Method::Dc));
+  EXPECT_TRUE(device->supports(Method::Occ));
 
   std::vector<std::string> notices;
   std::unique_ptr<hs::Backend> as_auto = hs::with_cpu_fallback(
@@ -547,7 +550,7 @@ TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
       true);
   std::unique_ptr<hs::Backend> as_vulkan =
       hs::with_cpu_fallback(hs::vk::VulkanBackend::create(hs::vk::DeviceChoice::Any), [](const std::string&) {}, false);
-  for (Method m : kBaselines) {
+  for (Method m : cpu_only) {
     SCOPED_TRACE(hs::method_name(m));
     req.method = m;
     const VisibilityMap cpu = hs::cpu::build_visibility(req);
@@ -565,7 +568,7 @@ TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
   EXPECT_EQ(as_auto->build_visibility(req).stats.backend, "vulkan");  // the rest stays on the device
 
   // A whole frame through "auto" with a baseline: the maps on the CPU, and the camera view, which
-  // the device refuses for a baseline's maps, on the CPU too.
+  // the device refuses for a baseline's maps, on the CPU too; with occ the maps on the device.
   hs::Scene scene;
   hs::HairObject hair;
   hair.strands = hs_test::make_cloud(150, 8, 4, 0.004f, 0.6f);
@@ -582,11 +585,22 @@ TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
   hs::RenderSettings rs;
   rs.width = 48;
   rs.height = 32;
-  rs.method = "occ";
+  rs.method = "avsm";
   hs::Settings st;
   st.shadow_resolution = 64;
   const hs::render::RenderOutput out = hs::render::render(scene, rs, st, *as_auto);
   EXPECT_EQ(out.camera_backend, "cpu");
+  rs.method = "occ";
+  const hs::render::RenderOutput occ = hs::render::render(scene, rs, st, *as_auto);
+  EXPECT_EQ(occ.camera_backend, "cpu");
+  // The same image as a CPU render: the device's occ map equals the CPU's (up to its division
+  // rounding, see VulkanParity.OccupancyMap), so compare loosely: mean |difference| of V.
+  hs::cpu::CpuBackend cpu_backend;
+  const hs::render::RenderOutput occ_cpu = hs::render::render(scene, rs, st, cpu_backend);
+  ASSERT_EQ(occ.visibility.size(), occ_cpu.visibility.size());
+  double diff = 0.0;
+  for (size_t i = 0; i < occ.visibility.size(); ++i) diff += std::fabs(occ.visibility[i] - occ_cpu.visibility[i]);
+  EXPECT_LT(diff / double(occ.visibility.size()), 1e-3);
 #else
   GTEST_SKIP() << "built without Vulkan";
 #endif

@@ -322,6 +322,30 @@ TEST(VulkanParity, EveryMethodWithAMeshOccluder) {
                     rx, *vulkan);
 }
 
+// occ, the one baseline the device builds: a sun, a point light with partial tiles and a slab
+// count that does not divide the bits, and a mesh occluder; the same outlier rule and bounds.
+TEST(VulkanParity, OccupancyMap) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(600, 16, 7, 0.004f, 0.6f);
+  const std::vector<glm::vec3> rx = hs_test::segment_midpoints(cloud);
+  const auto check = [&](const char* what, const hs::BuildRequest& req) {
+    expect_parity(what, vulkan->build_visibility(req), hs::cpu::build_visibility(req), rx);
+  };
+  check("occ cloud/sun 128", request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))),
+                                     hs_test::settings(128, 0.75f), Method::Occ));
+  hs::Settings st = hs_test::settings(100, 1.0f);
+  st.occ_bits = 128;
+  st.occ_slabs = 5;
+  st.occ_threshold = 0.5f;
+  check("occ cloud/point 100 128/5", request({&cloud}, hs_test::point_light(glm::vec3(0.5f, -0.4f, 4.0f)), st,
+                                             Method::Occ));
+  const hs::Mesh ground = make_ground(0.1f);
+  hs::BuildRequest req = request({&cloud}, hs_test::sun(glm::vec3(0.0f, 0.1f, -1.0f)), hs_test::settings(64, 0.75f),
+                                 Method::Occ);
+  req.meshes = {&ground};
+  check("occ cloud+mesh 64", req);
+}
+
 // Discrete GPUs: device-local memory is not mapped, so uploads and readbacks go through staging
 // buffers and copy commands. Forced here on a device whose memory is all host-visible.
 TEST(VulkanParity, ThroughStagingBuffers) {

@@ -42,7 +42,7 @@ class Backend {
   // plan (shadow/method_plan.h). Throws hs::Error; Status::Cancelled when request.cancel is set.
   virtual VisibilityMap build_visibility(const BuildRequest& request) = 0;
   // Whether build_visibility runs `method` here; where not, it throws Status::Unsupported naming
-  // it (the Vulkan backend and the literature's baselines, which are CPU only).
+  // it (the Vulkan backend and the literature's baselines it lacks: avsm, moments, fom).
   virtual bool supports(Method method) const { return (void)method, true; }
 
   // The camera view: mesh shading, the eye-space passes of frame.oit, resolve and composite, into

@@ -77,11 +77,10 @@ class OccTiles final : public BaselineTiles {
           float* tx = texel(g);
           float* B = tx + lay.weights;
           float* words = tx + lay.bits;
-          const float threshold = st.occ_threshold * b_max[l];
           for (uint32_t j = 0; j < s.n; ++j) {
             const int bit = baseline::occ_bit(z_min[l], z_max[l], bits, s.depth[j]);
             B[baseline::occ_slab_of_bit(bit, bits, M)] += s.b[j];
-            if (s.b[j] > threshold) baseline::occ_set_bit(words, bit);
+            if (baseline::occ_sets_bit(s.b[j], st.occ_threshold, b_max[l])) baseline::occ_set_bit(words, bit);
           }
         });
         break;

@@ -19,15 +19,16 @@
 namespace hs::baseline {
 
 // ---------------------------------------------------------------------------------------------
-// occ: occupancy maps (Sintorn & Assarsson 2009, "Hair self shadowing and transparency depth
+// occ: occupancy maps (built by both backends; the accumulation's two kernels are shared) (Sintorn & Assarsson 2009, "Hair self shadowing and transparency depth
 // ordering using occupancy maps"). `bits` occupancy bits over the texel's [z_min, z_max] say
 // where hair is; M slabs over the same range hold its optical depth. A slab's optical depth is
 // spread evenly over its set bits, and across each set bit linearly, so steps land where the
 // hair is and not smeared over the slab. Bit i belongs to slab (i * M) / bits.
 inline int occ_bit(float z_min, float z_max, int bits, float d) { return texel::uniform_bin(z_min, z_max, bits, d); }
-inline int occ_slab_of_bit(int bit, int bits, int M) { return int((int64_t(bit) * M) / bits); }
+using texel::occ_sets_bit;
+using texel::occ_slab_of_bit;  // shared with the device (texel_math_shared.h)
 // The first bit of slab j: the smallest i with (i * M) / bits >= j.
-inline int occ_slab_first_bit(int j, int bits, int M) { return int((int64_t(j) * bits + M - 1) / M); }
+inline int occ_slab_first_bit(int j, int bits, int M) { return (j * bits + M - 1) / M; }
 
 inline uint32_t occ_word(const float* words, int w) {
   uint32_t u;

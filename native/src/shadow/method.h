@@ -18,7 +18,7 @@ enum class Method {
   Osm = HS_METHOD_OSM,           // opacity shadow maps: N slices over the global caster depth range
   Dom = HS_METHOD_DOM,           // deep opacity maps: front depth, then K layers measured from it
   Depth = HS_METHOD_DEPTH,       // a plain depth shadow map with PCF: the speed floor
-  // Baselines from the literature (shadow/baseline_math.h; CPU only):
+  // Baselines from the literature (shadow/baseline_math.h; CPU only but occ, which both build):
   Occ = HS_METHOD_OCC,          // occupancy bits over [z_min, z_max] plus slab optical depths (Sintorn 2009)
   Avsm = HS_METHOD_AVSM,        // adaptive volumetric shadow map: N (depth, T) nodes (Salvi 2010)
   Moments = HS_METHOD_MOMENTS,  // power moments of depth, Hamburger bounds (MBOIT, Muenstermann 2018)
@@ -30,7 +30,8 @@ const char* method_name(Method m);
 Method parse_method(const std::string& name);
 // The project's methods ("all"): what both backends build.
 const std::vector<Method>& all_methods();
-// The literature's baselines ("baselines"): CPU only.
+// The literature's baselines ("baselines"): the CPU builds them all, the Vulkan backend occ
+// (Backend::supports); their lookups in the camera view run on the CPU.
 const std::vector<Method>& baseline_methods();
 bool is_baseline(Method m);
 // Parses "dc,exact,depth", "all" or "baselines" (names and the two words may be mixed).

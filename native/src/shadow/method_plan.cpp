@@ -56,8 +56,8 @@ std::vector<PassPlan> passes(Method method) {
               {PassId::ExactFill, G, "fill", "exact_fill", nullptr},
               {PassId::ExactSort, T, "sort", "exact_sort", "exact_sort_f64"}};
     case Method::Occ:
-      return {{PassId::OccRange, G, "depth range", nullptr, nullptr},
-              {PassId::OccBits, G, "occupancy", nullptr, nullptr}};
+      return {{PassId::OccRange, G, "depth range", "occ_range", nullptr},
+              {PassId::OccBits, G, "occupancy", "occ_bits", nullptr}};
     case Method::Avsm: return {{PassId::AvsmNodes, G, "nodes", nullptr, nullptr}};
     case Method::Moments:
       return {{PassId::DepthRange, G, "depth range", nullptr, nullptr},
@@ -116,14 +116,20 @@ MethodPlan method_plan(Method method, const Settings& st) {
       p.buffers = {{WorkBuffer::ExactOffsets, "exact fragment offsets", sizeof(uint32_t)}};
       break;
     case Method::Occ:
+      p.bytes_per_texel = 4.0 * double(stride);
+      // The CPU's per-texel state is tile-local; the device keeps z_min, z_max, the largest b.
+      p.working_bytes_per_texel = texels + 3 * f;
+      p.budget_name = "occupancy map";
+      p.buffers = {{WorkBuffer::DepthRange, "depth range and largest b per texel", 3 * f},
+                   {WorkBuffer::Texels, "visibility map texels", texels}};
+      break;
     case Method::Avsm:
     case Method::Moments:
     case Method::Fom:
       // Their per-texel working state is tile-local (cpu/baseline_programs.cpp): only the map.
       p.bytes_per_texel = 4.0 * double(stride);
       p.working_bytes_per_texel = texels;
-      p.budget_name = method == Method::Occ       ? "occupancy map"
-                      : method == Method::Avsm    ? "adaptive volumetric shadow map"
+      p.budget_name = method == Method::Avsm      ? "adaptive volumetric shadow map"
                       : method == Method::Moments ? "moment shadow map"
                                                   : "Fourier opacity map";
       break;

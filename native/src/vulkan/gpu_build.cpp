@@ -218,13 +218,15 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   gpu::PassParams params = base_params;
   const size_t n = size_t(params.width) * size_t(params.height);
   // The CPU's budget check, then the plan's device buffers.
-  map.layers = plan.layout.layers, map.stride = plan.layout.stride;
+  map.layers = plan.layout.layers, map.stride = plan.layout.stride, map.occ_bits = plan.layout.occ_bits;
   if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
   check_memory(plan.working_bytes(n), budget, plan.budget_name);
   for (const WorkBufferPlan& b : plan.buffers)
     add(work_buffer_binding(b.id), b.name, uint64_t(n + (b.id == WorkBuffer::ExactOffsets ? 1 : 0)) * b.bytes_per_texel);
   map.stats.bytes_per_texel = plan.bytes_per_texel;
   params.layers = plan.layout.layers;
+  params.occ_bits = plan.layout.occ_bits;
+  params.occ_threshold = st.occ_threshold;
   if (method == Method::Dom)
     for (int k = 0; k < st.dom_layers; ++k)
       params.dom_layer_end[k] = map.dom_layer_end[k];

@@ -243,7 +243,7 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
   const PreparedRequest prepared = prepare_request(req);
   if (!supports(req.method))
     fail(Status::Unsupported, std::string("the Vulkan backend cannot build '") + method_name(req.method) +
-                                  "': it is one of the literature's baselines, which only the CPU builds "
+                                  "': it is one of the literature's baselines that only the CPU builds "
                                   "(use backend cpu or auto)");
   const Settings& st = prepared.settings;
   const int res = prepared.resolution;
@@ -267,6 +267,7 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
         build.bin_on_device(req.hair, light_projection(map.view, st.opacity_scale), res, res, st.kernel_width);
     const uint64_t own_loops = req.method == Method::Uniform ? uint64_t(st.uniform_bins)
                                : req.method == Method::Osm   ? uint64_t(st.osm_slices)
+                               : req.method == Method::Occ   ? uint64_t(method_plan(Method::Occ, st).layout.stride)
                                                              : 0;
     build.check_densest_tile(tiles, own_loops, 0);
 
