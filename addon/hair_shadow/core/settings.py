@@ -19,8 +19,9 @@ METHODS = (
     ("dom", "Deep Opacity Maps", "Front depth, then K layers behind it"),
     ("depth", "Depth Map", "A plain depth shadow map with 2x2 PCF: no partial shadowing by hair"),
 ) + (
-    # The literature's baselines, to compare against: the library builds them on the CPU only.
-    ("occ", "Baseline: Occupancy Maps", "Occupancy bits and slabs per texel (Sintorn & Assarsson 2009); CPU only"),
+    # The literature's baselines, to compare against: the library builds them on the CPU (occ also on
+    # Vulkan), and shades their lookups on the CPU.
+    ("occ", "Baseline: Occupancy Maps", "Occupancy bits and slabs per texel (Sintorn & Assarsson 2009)"),
     ("avsm", "Baseline: Adaptive Volumetric", "8 (depth, transmittance) nodes per texel (Salvi et al. 2010); CPU only"),
     ("moments", "Baseline: Moment Shadow Maps", "Power moments of depth, MBOIT bounds (Munstermann et al. 2018); CPU only"),
     ("fom", "Baseline: Fourier Opacity Maps", "Fourier series of the hair density (Jansen & Bavoil 2010); CPU only"),

@@ -73,7 +73,8 @@ class RegistrationTest(unittest.TestCase):
             else:
                 self.assertEqual(getattr(got, name), value, name)
         methods = [i.identifier for i in scene.hair_shadow.bl_rna.properties["method"].enum_items]
-        self.assertEqual(methods, ["dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth"])
+        self.assertEqual(methods, ["dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth",
+                                   "occ", "avsm", "moments", "fom"])
         backends = [i.identifier for i in scene.hair_shadow.bl_rna.properties["backend"].enum_items]
         self.assertEqual(set(backends), {"auto", "cpu", "vulkan"})
 
