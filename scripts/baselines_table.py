@@ -20,7 +20,7 @@ LIGHTS = (("L1", ["--light-dir", "0.4,0.3,-1"]), ("L2", ["--light-dir", "1,0,-0.
 RESOLUTIONS = (512, 1024)
 # (row label, method, extra --set arguments)
 ROWS = (("occ (256 bits, 6 slabs)", "occ", []), ("avsm (8 nodes)", "avsm", []),
-        ("moments (4)", "moments", ["moments=4"]), ("moments (8)", "moments", []),
+        ("moments (4)", "moments", ["moment_pairs=2"]), ("moments (8)", "moments", []),
         ("fom (5 terms)", "fom", []), ("dc", "dc", []), ("uniform-8", "uniform", []))
 
 

@@ -107,8 +107,10 @@ TEST(BaselineMath, AvsmExactWhileFragmentsFitTheNodes) {
     EXPECT_NEAR(c.T[c.n - 1], total, 1e-5 * total);
     for (int i = 0; i < c.n; ++i) {
       EXPECT_TRUE(std::any_of(f.begin(), f.end(), [&](const Fragment& x) { return x.d == c.depth[i]; }));
-      if (i > 0) EXPECT_GT(c.depth[i], c.depth[i - 1]);
-      if (i > 0) EXPECT_GE(c.T[i], c.T[i - 1]);
+      if (i > 0) {
+        EXPECT_GT(c.depth[i], c.depth[i - 1]);
+        EXPECT_GE(c.T[i], c.T[i - 1]);
+      }
     }
     float first = 1.0f, last = 0.0f;
     for (const Fragment& x : f) first = std::min(first, x.d), last = std::max(last, x.d);
@@ -441,7 +443,7 @@ TEST(Baselines, DefaultLayoutsAndPasses) {
     EXPECT_EQ(hs::parse_method(hs::method_name(e.m)), e.m);
   }
   hs::Settings four = st;
-  four.moments = 4;
+  four.moment_pairs = 2;
   EXPECT_EQ(hs::method_plan(Method::Moments, four).bytes_per_texel, 28.0);
   for (Method m : hs::all_methods()) EXPECT_TRUE(hs::has_device_passes(m)) << hs::method_name(m);
   EXPECT_EQ(hs::parse_method_list("baselines"), kBaselines);
@@ -459,10 +461,12 @@ TEST(Baselines, InvalidSettingsAreRejected) {
     }
     return std::string();
   };
-  EXPECT_NE(error_of("occ_bits", 40).find("occ_bits must be a multiple of 32"), std::string::npos);
-  EXPECT_NE(error_of("occ_bits", 512).find("occ_bits must be in [32, 256]"), std::string::npos);
-  EXPECT_NE(error_of("moments", 5).find("moments must be 4, 6 or 8"), std::string::npos);
-  EXPECT_NE(error_of("moments", 10).find("moments must be in [4, 8]"), std::string::npos);
+  EXPECT_NE(error_of("occ_words", 9).find("occ_words must be in [1, 8]"), std::string::npos);
+  EXPECT_NE(error_of("occ_words", 0).find("occ_words must be in [1, 8]"), std::string::npos);
+  EXPECT_NE(error_of("moment_pairs", 1).find("moment_pairs must be in [2, 4]"), std::string::npos);
+  EXPECT_NE(error_of("moment_pairs", 5).find("moment_pairs must be in [2, 4]"), std::string::npos);
+  EXPECT_NE(error_of("moment_overestimation", 1.5).find("moment_overestimation must be in [0, 1]"),
+            std::string::npos);
   EXPECT_NE(error_of("avsm_nodes", 1).find("avsm_nodes must be in [2, 16]"), std::string::npos);
   EXPECT_NE(error_of("fom_coefficients", 0).find("fom_coefficients must be in [1, 16]"), std::string::npos);
   EXPECT_NE(error_of("occ_slabs", 17).find("occ_slabs must be in [1, 16]"), std::string::npos);
@@ -472,7 +476,7 @@ TEST(Baselines, InvalidSettingsAreRejected) {
   req.hair = {&cloud};
   req.light = hs_test::sun({0.0f, 0.0f, -1.0f});
   req.method = Method::Occ;
-  req.settings.occ_bits = 100;
+  req.settings.occ_words = 9;
   EXPECT_THROW(hs::cpu::build_visibility(req), hs::Error);
   EXPECT_THROW(hs::parse_method("fourier"), hs::Error);
 }

@@ -810,7 +810,7 @@ std::vector<HSParameterInfo> parameter_table(HSParameterTable table) {
 
 TEST(CApi, ParameterTableDescribesEveryContextParameter) {
   const std::vector<HSParameterInfo> table = parameter_table(HS_PARAMETERS_CONTEXT);
-  ASSERT_EQ(table.size(), 13u);  // the names hairshadow.h's hsContextSet{Int,Float} take
+  ASSERT_EQ(table.size(), 21u);  // the names hairshadow.h's hsContextSet{Int,Float} take
   HSContext ctx = nullptr;
   ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
   std::vector<std::string> names;
@@ -842,8 +842,9 @@ TEST(CApi, ParameterTableDescribesEveryContextParameter) {
     EXPECT_TRUE((p.flags & HS_PARAMETER_MAX_INCLUSIVE) ? p.default_value <= p.max_value : p.default_value < p.max_value);
   }
   for (const char* name : {"shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "dom_exponent",
-                           "kernel_width", "receiver_bias", "mesh_bias", "init_scale", "opacity_scale", "threads",
-                           "memory_limit_mb"})
+                           "kernel_width", "receiver_bias", "mesh_bias", "init_scale", "occ_words", "occ_slabs",
+                           "occ_threshold", "avsm_nodes", "moment_pairs", "moment_bias", "moment_overestimation",
+                           "fom_coefficients", "opacity_scale", "threads", "memory_limit_mb"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
   hsContextRelease(ctx);
 

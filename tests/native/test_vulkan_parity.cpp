@@ -334,7 +334,7 @@ TEST(VulkanParity, OccupancyMap) {
   check("occ cloud/sun 128", request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))),
                                      hs_test::settings(128, 0.75f), Method::Occ));
   hs::Settings st = hs_test::settings(100, 1.0f);
-  st.occ_bits = 128;
+  st.occ_words = 4;  // 128 bits
   st.occ_slabs = 5;
   st.occ_threshold = 0.5f;
   check("occ cloud/point 100 128/5", request({&cloud}, hs_test::point_light(glm::vec3(0.5f, -0.4f, 4.0f)), st,

@@ -42,8 +42,6 @@ VisibilityMap start_map(const BuildRequest& req, const PreparedRequest& prepared
   map.method = req.method;
   map.resolution = prepared.resolution;
   map.receiver_bias = prepared.settings.receiver_bias;
-  map.moment_bias = prepared.settings.moment_bias;
-  map.moment_overestimation = prepared.settings.moment_overestimation;
   map.stats.method = req.method;
   map.stats.backend = backend;
   return map;

@@ -71,14 +71,14 @@ const std::vector<Entry<Settings>>& settings_table() {
            "Meshes occlude from this far behind their surface, so none shadows itself (normalised light depth)"),
       make("init_scale", &S::init_scale, open_closed(0.0, 1.0), "",
            "dc's initial cluster centres scaled toward the nearest depth (the paper's variant: 0.25)"),
-      make("occ_bits", &S::occ_bits, closed(32, kMaxOccBits), "",
-           "Occupancy bits per texel over its depth range for occ (a multiple of 32)"),
+      make("occ_words", &S::occ_words, closed(1, kMaxOccWords), "",
+           "Occupancy bits per texel over its depth range for occ, in words of 32 (8 = 256 bits)"),
       make("occ_slabs", &S::occ_slabs, closed(1, kMaxOccSlabs), "", "Slabs of optical depth per texel for occ"),
       make("occ_threshold", &S::occ_threshold, open_closed(0.0, 1.0), "",
            "occ: a fragment sets its bit when its b exceeds this fraction of the texel's largest b"),
       make("avsm_nodes", &S::avsm_nodes, closed(2, kMaxAvsmNodes), "", "Nodes of each texel's curve for avsm"),
-      make("moments", &S::moments, closed(4, kMaxMoments), "",
-           "Power moments of depth besides the zeroth for moments (4, 6 or 8)"),
+      make("moment_pairs", &S::moment_pairs, closed(2, kMaxMomentPairs), "",
+           "Power moments of depth besides the zeroth for moments, in pairs (2, 3, 4 = 4, 6, 8 moments)"),
       make("moment_bias", &S::moment_bias, closed(0.0, 0.1), "",
            "moments: weight of MBOIT's bias vector blended into the moments (against ill-conditioning)"),
       make("moment_overestimation", &S::moment_overestimation, closed(0.0, 1.0), "",
@@ -171,11 +171,6 @@ void validate_settings(const Settings& s) {
     const double v = e.get(s);
     if (!e.info.contains(v)) fail(Status::InvalidArgument, e.info.range_error(v));
   }
-  // The two settings whose valid values are not an interval.
-  if (s.occ_bits % 32 != 0)
-    fail(Status::InvalidArgument, "occ_bits must be a multiple of 32 (got " + std::to_string(s.occ_bits) + ")");
-  if (s.moments % 2 != 0)
-    fail(Status::InvalidArgument, "moments must be 4, 6 or 8 (got " + std::to_string(s.moments) + ")");
 }
 
 void validate_render_ranges(const RenderSettings& r, const std::string& prefix) {

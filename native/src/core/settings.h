@@ -19,11 +19,13 @@ struct Settings {
   float mesh_bias = 0.01f;          // meshes occlude from this far behind their surface ("mesh_bias"), so
                                     // a surface does not shadow itself (normalised depth)
   float init_scale = 1.0f;          // dc initial centres scaled toward z_min; the paper's variant is 0.25
-  int occ_bits = 256;               // occ: occupancy bits over the texel's [z_min, z_max] ("occ_bits", by 32)
+  int occ_words = 8;                // occ: occupancy bits over the texel's [z_min, z_max], in words of 32
+                                    // ("occ_words": 8 = 256 bits)
   int occ_slabs = 6;                // occ: slabs of optical depth over the same range ("occ_slabs")
   float occ_threshold = 0.25f;      // occ: a fragment sets its bit when b > this x the texel's largest b
   int avsm_nodes = 8;               // avsm: (depth, T) nodes per texel ("avsm_nodes")
-  int moments = 8;                  // moments: power moments besides the zeroth, 4, 6 or 8 ("moments")
+  int moment_pairs = 4;             // moments: power moments besides the zeroth, in pairs ("moment_pairs":
+                                    // 2, 3, 4 = 4, 6, 8 moments)
   float moment_bias = 1e-6f;        // moments: blend toward MBOIT's bias vector ("moment_bias")
   float moment_overestimation = 0.25f;  // moments: beta between the lower (0) and upper (1) bound
   int fom_coefficients = 5;         // fom: Fourier terms (cos, sin pairs) besides the constant one
@@ -37,10 +39,10 @@ constexpr int kMinShadowResolution = 8;
 constexpr int kMaxShadowResolution = 16384;
 constexpr int kMaxClusters = 8;
 constexpr int kMaxSlices = 256;
-constexpr int kMaxOccBits = 256;
+constexpr int kMaxOccWords = 8;  // 256 bits
 constexpr int kMaxOccSlabs = 16;
 constexpr int kMaxAvsmNodes = 16;
-constexpr int kMaxMoments = 8;
+constexpr int kMaxMomentPairs = 4;  // 8 moments
 constexpr int kMaxFomCoefficients = 16;
 
 }  // namespace hs

@@ -409,6 +409,8 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
   auto t0 = Clock::now();
   const TexelLayout& lay = plan.layout;
   if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
+  // The lookup's settings (here, so the camera view's eye-space maps get them too).
+  if (method == Method::Moments) map.moment_bias = st.moment_bias, map.moment_overestimation = st.moment_overestimation;
   if (method != Method::Exact)
     map.texels.assign(n_texels * size_t(lay.stride), method == Method::Depth ? kNoFragmentDepth : 0.0f);
   double allocate_ms = ms_since(t0);

@@ -142,7 +142,7 @@ inline float avsm_optical_depth(const float* depth, const float* T, int N, float
 // weights of the roots in front of z_s give the lower bound, plus z_s's own weight the upper one.
 // MBOIT takes the lower bound plus β times z_s's weight (β 0.25 its "overestimation") and blends
 // the moments with a bias vector (against an ill-conditioned B) by `bias`. All in double.
-inline constexpr int kMaxMomentPairs = 4;
+using hs::kMaxMomentPairs;  // core/settings.h
 
 // MBOIT's bias vectors for depths in [-1, 1] (moments 1..m; odd ones 0).
 inline const double* moment_bias_vector(int m) {

@@ -19,7 +19,7 @@ int method_layers(Method method, const Settings& st) {
     case Method::Exact: return 0;
     case Method::Occ: return st.occ_slabs;
     case Method::Avsm: return st.avsm_nodes;
-    case Method::Moments: return st.moments;
+    case Method::Moments: return 2 * st.moment_pairs;
     case Method::Fom: return st.fom_coefficients;
   }
   return 0;
@@ -74,7 +74,7 @@ std::vector<PassPlan> passes(Method method) {
 MethodPlan method_plan(Method method, const Settings& st) {
   MethodPlan p;
   p.method = method;
-  p.layout = texel_layout(method, method_layers(method, st), method == Method::Occ ? st.occ_bits : 0);
+  p.layout = texel_layout(method, method_layers(method, st), method == Method::Occ ? 32 * st.occ_words : 0);
   p.passes = passes(method);
   const uint64_t f = sizeof(float), stride = uint64_t(p.layout.stride);
   const uint64_t texels = f * stride;
