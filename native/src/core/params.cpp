@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "core/error.h"
 
@@ -70,6 +71,20 @@ const std::vector<Entry<Settings>>& settings_table() {
            "Meshes occlude from this far behind their surface, so none shadows itself (normalised light depth)"),
       make("init_scale", &S::init_scale, open_closed(0.0, 1.0), "",
            "dc's initial cluster centres scaled toward the nearest depth (the paper's variant: 0.25)"),
+      make("occ_words", &S::occ_words, closed(1, kMaxOccWords), "",
+           "Occupancy bits per texel over its depth range for occ, in words of 32 (8 = 256 bits)"),
+      make("occ_slabs", &S::occ_slabs, closed(1, kMaxOccSlabs), "", "Slabs of optical depth per texel for occ"),
+      make("occ_threshold", &S::occ_threshold, open_closed(0.0, 1.0), "",
+           "occ: a fragment sets its bit when its b exceeds this fraction of the texel's largest b"),
+      make("avsm_nodes", &S::avsm_nodes, closed(2, kMaxAvsmNodes), "", "Nodes of each texel's curve for avsm"),
+      make("moment_pairs", &S::moment_pairs, closed(2, kMaxMomentPairs), "",
+           "Power moments of depth besides the zeroth for moments, in pairs (2, 3, 4 = 4, 6, 8 moments)"),
+      make("moment_bias", &S::moment_bias, closed(0.0, 0.1), "",
+           "moments: weight of MBOIT's bias vector blended into the moments (against ill-conditioning)"),
+      make("moment_overestimation", &S::moment_overestimation, closed(0.0, 1.0), "",
+           "moments: 0 takes the lower bound of the optical depth, 1 the upper (MBOIT's beta)"),
+      make("fom_coefficients", &S::fom_coefficients, closed(1, kMaxFomCoefficients), "",
+           "Fourier terms per texel besides the constant one for fom"),
       make("opacity_scale", &S::opacity_scale, closed(0.0, 1000.0), "", "Multiplies every strand's opacity"),
       make("threads", &S::threads, closed(0, 1024), "", "Worker threads, 0 = all cores; results never depend on it"),
       make("memory_limit_mb", &S::memory_limit_mb, closed(16, double(int64_t(1) << 24)), "MB",
