@@ -10,6 +10,7 @@
 #define HS_METHOD_OSM 4
 #define HS_METHOD_DOM 5
 #define HS_METHOD_DEPTH 6
+#define HS_METHOD_DC_PLUS 7
 
 #define HS_LIGHT_TYPE_SUN 0
 #define HS_LIGHT_TYPE_POINT 1

@@ -31,4 +31,20 @@
 #define HS_DEPTH_Z_AT 0
 #define HS_DEPTH_STRIDE 1
 
+// dc-plus: z_min, z_max (fp32; z_min = HS_NO_FRAGMENT_DEPTH where no fragment), then K clusters,
+// then the occupancy bits (two words, bit j of 64 covering [z_min, z_max] cell j) if the format
+// has them. fp32: mu[K], sigma[K], W[K]. q16 (HS_DCPLUS_Q16): word k = unorm16 of (mu_k - z_min)
+// / (z_max - z_min) | unorm16 of sigma_k / (z_max - z_min) << 16, then W in fp16 pairs (packHalf2x16,
+// W_{2i} low). The format bits say which; a map stores them (VisibilityMap::format).
+#define HS_DCPLUS_Q16 1u        // 16-bit storage
+#define HS_DCPLUS_OCCUPANCY 2u  // 64 occupancy bits
+#define HS_DCPLUS_RAMP 4u       // clusters are the paper's ramps over their bins (W from a histogram)
+#define HS_DCPLUS_Z_MIN_AT 0
+#define HS_DCPLUS_Z_MAX_AT 1
+#define HS_DCPLUS_CLUSTERS_AT 2
+#define HS_DCPLUS_CLUSTER_WORDS(K, format) (((format) & HS_DCPLUS_Q16) != 0u ? (K) + ((K) + 1) / 2 : 3 * (K))
+#define HS_DCPLUS_BITS_AT(K, format) (HS_DCPLUS_CLUSTERS_AT + HS_DCPLUS_CLUSTER_WORDS(K, format))
+#define HS_DCPLUS_STRIDE(K, format) \
+  (HS_DCPLUS_BITS_AT(K, format) + (((format) & HS_DCPLUS_OCCUPANCY) != 0u ? 2 : 0))
+
 #endif  // HS_TEXEL_LAYOUT_SHARED_H

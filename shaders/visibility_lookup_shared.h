@@ -6,7 +6,8 @@
 //
 // A texel's floats are addressed through HS_TEXELS, the type of "where a texel's floats start"
 // (a pointer in C++; in GLSL an index into the includer's `light_texels` buffer), and read with
-// HS_TEXEL(at, i). The dialect is shaders/shared_lang.h.
+// HS_TEXEL(at, i), or as a word (dc-plus's packed fields; GLSL: the includer's `light_texel_words`,
+// the same buffer as uint) with HS_TEXEL_WORD(at, i). The dialect is shaders/shared_lang.h.
 #ifndef HS_VISIBILITY_LOOKUP_SHARED_H
 #define HS_VISIBILITY_LOOKUP_SHARED_H
 
@@ -15,11 +16,13 @@
 #ifdef __cplusplus
 #define HS_TEXELS const float*
 #define HS_TEXEL(at, i) (at)[i]
+#define HS_TEXEL_WORD(at, i) floatBitsToUint((at)[i])
 namespace hs::lookup {
 using namespace hs::glsl;
 #else
 #define HS_TEXELS uint
 #define HS_TEXEL(at, i) light_texels[(at) + uint(i)]
+#define HS_TEXEL_WORD(at, i) light_texel_words[(at) + uint(i)]
 #endif
 
 // The four texel centres (at i + 0.5) around a receiver at texel coordinates (sx, sy), and its

@@ -47,7 +47,8 @@ std::string set_help() {
   for (const hs::ParamInfo& p : hs::settings_params())
     help += std::string("\n  ") + p.name + " (" + (p.type == hs::ParamType::Int ? "int" : "float") + " in " +
             p.range_text() + (*p.units ? std::string(" ") + p.units : "") + ", default " +
-            hs::number_text(p.default_value) + "): " + p.description;
+            hs::number_text(p.default_value) + (p.choices ? std::string(", or by name: ") + p.choices : "") +
+            "): " + p.description;
   return help;
 }
 
@@ -88,8 +89,13 @@ void apply_sets(hs::Settings& settings, const std::vector<std::string>& sets) {
     if (eq == std::string::npos) hs::fail(hs::Status::InvalidArgument, "--set expects NAME=VALUE, got '" + kv + "'");
     char* end = nullptr;
     const std::string value = kv.substr(eq + 1);
-    const double v = std::strtod(value.c_str(), &end);
-    if (value.empty() || *end) hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number");
+    double v = std::strtod(value.c_str(), &end);
+    const bool named = (value.empty() || *end) && hs::choice_value(hs::settings_param(kv.substr(0, eq)), value, v);
+    if (!named && (value.empty() || *end))
+      hs::fail(hs::Status::InvalidArgument, "--set " + kv + ": value is not a number" +
+                                                (hs::settings_param(kv.substr(0, eq)).choices
+                                                     ? std::string(" or one of ") + hs::settings_param(kv.substr(0, eq)).choices
+                                                     : std::string()));
     hs::set_param(settings, kv.substr(0, eq), v, v == std::floor(v));
   }
 }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "core/error.h"
 
@@ -34,6 +35,13 @@ Entry<S> make(const char* name, int S::*member, Bounds b, const char* units, con
   Entry<S> e{{name, ParamType::Int, double(S{}.*member), b.lo, b.hi, b.lo_inclusive, b.hi_inclusive, units,
               description}};
   e.i = member;
+  return e;
+}
+// An int parameter whose values min..max are the named `choices` ("a|b|c").
+template <class S>
+Entry<S> make_choice(const char* name, int S::*member, int lo, int hi, const char* choices, const char* description) {
+  Entry<S> e = make(name, member, closed(lo, hi), "", description);
+  e.info.choices = choices;
   return e;
 }
 template <class S>
@@ -70,6 +78,20 @@ const std::vector<Entry<Settings>>& settings_table() {
            "Meshes occlude from this far behind their surface, so none shadows itself (normalised light depth)"),
       make("init_scale", &S::init_scale, open_closed(0.0, 1.0), "",
            "dc's initial cluster centres scaled toward the nearest depth (the paper's variant: 0.25)"),
+      make("dcplus_clusters", &S::dcplus_clusters, closed(1, kMaxClusters), "", "Depth clusters per texel for dc-plus (K)"),
+      make_choice("dcplus_init", &S::dcplus_init, 0, 1, "uniform|quantile",
+                  "dc-plus initial centres: 0 uniform cells (the paper), 1 quantiles of the texel's optical weight"),
+      make("dcplus_init_slices", &S::dcplus_init_slices, closed(4, kMaxInitSlices), "",
+           "Global-depth histogram slices gathered in dc-plus's depth-range pass for the quantile centres"),
+      make("dcplus_lloyd_steps", &S::dcplus_lloyd_steps, closed(1, 3), "",
+           "dc-plus k-means (Lloyd) steps, one geometry pass each"),
+      make_choice("dcplus_reconstruction", &S::dcplus_reconstruction, 0, 1, "ramp|gaussian",
+                  "dc-plus clusters as 0 the paper's ramp over mu +- sqrt(3) sigma (a histogram pass more), "
+                  "1 Gaussian CDFs"),
+      make_choice("dcplus_storage", &S::dcplus_storage, 0, 1, "fp32|q16",
+                  "dc-plus texels in 0 fp32, 1 16 bits (unorm16 mean and spread in the texel's range, fp16 weight)"),
+      make("dcplus_occupancy_bits", &S::dcplus_occupancy_bits, closed(0, kDcPlusOccupancyBits), "",
+           "dc-plus occupancy bits over the texel's depth range masking its clusters: 0 or 64"),
       make("opacity_scale", &S::opacity_scale, closed(0.0, 1000.0), "", "Multiplies every strand's opacity"),
       make("threads", &S::threads, closed(0, 1024), "", "Worker threads, 0 = all cores; results never depend on it"),
       make("memory_limit_mb", &S::memory_limit_mb, closed(16, double(int64_t(1) << 24)), "MB",
@@ -155,6 +177,26 @@ void validate_settings(const Settings& s) {
   for (const Entry<Settings>& e : settings_table()) {
     const double v = e.get(s);
     if (!e.info.contains(v)) fail(Status::InvalidArgument, e.info.range_error(v));
+  }
+  // One 64-bit word of bits or none: the layouts and the lookups know no other count.
+  if (s.dcplus_occupancy_bits != 0 && s.dcplus_occupancy_bits != kDcPlusOccupancyBits)
+    fail(Status::InvalidArgument,
+         "dcplus_occupancy_bits must be 0 or 64 (got " + std::to_string(s.dcplus_occupancy_bits) + ")");
+}
+
+bool choice_value(const ParamInfo& p, const std::string& name, double& value) {
+  if (!p.choices) return false;
+  const std::string list = p.choices;
+  size_t begin = 0;
+  for (int i = 0;; ++i) {
+    const size_t end = list.find('|', begin);
+    if (list.compare(begin, (end == std::string::npos ? list.size() : end) - begin, name) == 0 &&
+        name.size() == (end == std::string::npos ? list.size() : end) - begin) {
+      value = p.min + i;
+      return true;
+    }
+    if (end == std::string::npos) return false;
+    begin = end + 1;
   }
 }
 

@@ -22,6 +22,9 @@ struct ParamInfo {
   bool min_inclusive, max_inclusive;
   const char* units;        // "" when unitless
   const char* description;  // one line
+  // Int parameters that are named choices: the names of min, min + 1, ..., max, '|'-separated
+  // ("uniform|quantile"); nullptr otherwise. The CLI's --set takes the names too.
+  const char* choices = nullptr;
 
   // Whether `value` is accepted. A float parameter compares as float, as it is stored.
   bool contains(double value) const;
@@ -37,6 +40,9 @@ const std::vector<ParamInfo>& render_params();
 // The entry of that name; throws InvalidArgument "unknown parameter ... (valid: ...)".
 const ParamInfo& settings_param(const std::string& name);
 const ParamInfo& render_param(const std::string& name);
+
+// The value of choice `name` of `p` (ParamInfo::choices); false where `p` has no such choice.
+bool choice_value(const ParamInfo& p, const std::string& name, double& value);
 
 // Shortest text that reads back as `value`: integers without a fraction ("16777216"), else %g.
 std::string number_text(double value);

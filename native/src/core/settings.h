@@ -19,6 +19,15 @@ struct Settings {
   float mesh_bias = 0.01f;          // meshes occlude from this far behind their surface ("mesh_bias"), so
                                     // a surface does not shadow itself (normalised depth)
   float init_scale = 1.0f;          // dc initial centres scaled toward z_min; the paper's variant is 0.25
+  // dc-plus: the DC family's choices ("dcplus_*"); the defaults are the recommended combination.
+  int dcplus_clusters = 8;          // K
+  int dcplus_init = 1;              // initial centres: 0 uniform cells (the paper), 1 weight quantiles
+  int dcplus_init_slices = 64;      // slices of the global-depth histogram the quantiles come from
+  int dcplus_lloyd_steps = 2;       // k-means steps, one geometry pass each
+  int dcplus_reconstruction = 1;    // 0 the paper's ramp over mu +- sqrt(3) sigma (+ histogram pass),
+                                    // 1 a Gaussian CDF per cluster
+  int dcplus_storage = 1;           // 0 fp32, 1 q16 (unorm16 mu and sigma in [z_min, z_max], fp16 W)
+  int dcplus_occupancy_bits = 64;   // 0 or 64 occupancy bits over [z_min, z_max]
   float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")
   int threads = 0;                  // 0 = all cores ("threads"); results never depend on it
   int64_t memory_limit_mb = 4096;   // refuse a build whose buffers exceed this ("memory_limit_mb")
@@ -29,5 +38,7 @@ constexpr int kMinShadowResolution = 8;
 constexpr int kMaxShadowResolution = 16384;
 constexpr int kMaxClusters = 8;
 constexpr int kMaxSlices = 256;
+constexpr int kMaxInitSlices = 64;        // dc-plus: the quantile histogram's slices
+constexpr int kDcPlusOccupancyBits = 64;  // dc-plus: one word of occupancy bits
 
 }  // namespace hs

@@ -11,6 +11,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
+#include "cpu/dc_plus_program.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_program.h"
 #include "cpu/triangle_raster.h"
@@ -30,6 +31,7 @@ using texel::nearest_centre;  // named by the shared cluster-sum macros
 void begin_map(const MethodPlan& plan, size_t n_texels, uint64_t budget, VisibilityMap& map) {
   map.layers = plan.layout.layers;
   map.stride = plan.layout.stride;
+  map.format = plan.layout.format;
   check_memory(plan.working_bytes(n_texels), budget, plan.budget_name);
   map.stats.bytes_per_texel = plan.bytes_per_texel;
 }
@@ -450,6 +452,7 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
       phase(w);
       break;
     }
+    case Method::DcPlus: phase(*dc_plus_tiles(plan, st, map, after.work)); break;
     case Method::Exact: {
       std::vector<uint32_t> count(n_texels, 0);
       ExactCountTiles counting(plan, st, map, count);

@@ -53,7 +53,7 @@ io::DeepImage deep_visibility_image(const VisibilityMap& map) {
         img.alpha.push_back(std::isinf(optical_depth) ? 1.0f : 1.0f - std::exp(-optical_depth / float(parts)));
       }
     };
-    const TexelLayout lay = texel_layout(map.method, map.layers);
+    const TexelLayout lay = texel_layout(map.method, map.layers, map.format);
     const int K = lay.layers;
     switch (map.method) {
       case Method::Dc:
@@ -84,6 +84,26 @@ io::DeepImage deep_visibility_image(const VisibilityMap& map) {
       case Method::Depth:
         if (t[lay.z_min] != kNoFragmentDepth) add(t[lay.z_min], t[lay.z_min], INFINITY);
         break;
+      case Method::DcPlus: {
+        // Gaussian clusters are not uniform volumes: T(s) sampled at 64 equal steps of
+        // [z_min, z_max] (volume samples reproduce it linearly between them), the part in front of
+        // z_min and the part behind z_max as point samples.
+        const float z_min = t[lay.z_min], z_max = t[lay.z_max];
+        if (!(z_max >= z_min)) break;
+        const int x = int(i % size_t(res)), y = int(i / size_t(res));
+        constexpr int kSteps = 64;
+        float prev = map.texel_optical_depth(x, y, z_min);
+        add(z_min, z_min, prev);
+        for (int j = 1; j <= kSteps && z_max > z_min; ++j) {
+          const float z0 = z_min + (z_max - z_min) * float(j - 1) / float(kSteps);
+          const float z1 = j == kSteps ? z_max : z_min + (z_max - z_min) * float(j) / float(kSteps);
+          const float T = map.texel_optical_depth(x, y, z1);
+          add(z0, z1, T - prev);
+          prev = T;
+        }
+        add(z_max, z_max, map.texel_optical_depth(x, y, 2.0f * kNoFragmentDepth) - prev);
+        break;
+      }
       case Method::Exact: {
         float prev = 0.0f;
         for (uint32_t j = map.exact_offsets[i]; j < map.exact_offsets[i + 1]; ++j) {

@@ -8,7 +8,8 @@ namespace hs {
 
 const std::vector<Method>& all_methods() {
   static const std::vector<Method> methods = {Method::Dc,  Method::DcFused, Method::Exact, Method::Uniform,
-                                              Method::Osm, Method::Dom,     Method::Depth};
+                                              Method::Osm, Method::Dom,     Method::Depth,
+                                              Method::DcPlus};
   return methods;
 }
 
@@ -21,6 +22,7 @@ const char* method_name(Method m) {
     case Method::Osm: return "osm";
     case Method::Dom: return "dom";
     case Method::Depth: return "depth";
+    case Method::DcPlus: return "dc-plus";
   }
   return "?";
 }

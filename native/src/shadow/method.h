@@ -18,6 +18,8 @@ enum class Method {
   Osm = HS_METHOD_OSM,           // opacity shadow maps: N slices over the global caster depth range
   Dom = HS_METHOD_DOM,           // deep opacity maps: front depth, then K layers measured from it
   Depth = HS_METHOD_DEPTH,       // a plain depth shadow map with PCF: the speed floor
+  DcPlus = HS_METHOD_DC_PLUS,    // the DC family with named choices (dcplus_*); defaults: 8 Gaussian
+                                 // clusters from quantile centres, 64 occupancy bits, 64 B, 3 passes
 };
 
 const char* method_name(Method m);

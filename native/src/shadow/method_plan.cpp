@@ -1,5 +1,6 @@
 #include "shadow/method_plan.h"
 
+#include <algorithm>
 #include <string>
 
 #include "core/error.h"
@@ -17,16 +18,33 @@ int method_layers(Method method, const Settings& st) {
     case Method::Dom: return st.dom_layers;
     case Method::Depth: return 1;
     case Method::Exact: return 0;
+    case Method::DcPlus: return st.dcplus_clusters;
   }
   return 0;
+}
+
+uint32_t method_format(Method method, const Settings& st) {
+  if (method != Method::DcPlus) return 0;
+  return (st.dcplus_storage == 1 ? HS_DCPLUS_Q16 : 0u) | (st.dcplus_occupancy_bits > 0 ? HS_DCPLUS_OCCUPANCY : 0u) |
+         (st.dcplus_reconstruction == 0 ? HS_DCPLUS_RAMP : 0u);
 }
 
 namespace {
 
 constexpr PassKind G = PassKind::Geometry, T = PassKind::PerTexel;
 
-std::vector<PassPlan> passes(Method method) {
+std::vector<PassPlan> passes(Method method, const Settings& st) {
   switch (method) {
+    case Method::DcPlus: {
+      static const char* const lloyd_names[] = {"lloyd step 1", "lloyd step 2", "lloyd step 3"};
+      std::vector<PassPlan> p = {{PassId::DcPlusRange, G, "depth range", "dcplus_range", nullptr},
+                                 {PassId::DcPlusCentres, T, "centres", "dcplus_centres", nullptr}};
+      for (int i = 0; i < st.dcplus_lloyd_steps && i < 3; ++i)
+        p.push_back({PassId::DcPlusLloyd, G, lloyd_names[i], "dcplus_lloyd", nullptr});
+      if (st.dcplus_reconstruction == 0) p.push_back({PassId::DcPlusHistogram, G, "histogram", "dcplus_histogram", nullptr});
+      p.push_back({PassId::DcPlusPack, T, "pack", "dcplus_pack", nullptr});
+      return p;
+    }
     case Method::Dc:
       return {{PassId::DepthRange, G, "depth range", "depth_range", nullptr},
               {PassId::ClusterMeans, G, "cluster means", "cluster_means", nullptr},
@@ -60,8 +78,8 @@ std::vector<PassPlan> passes(Method method) {
 MethodPlan method_plan(Method method, const Settings& st) {
   MethodPlan p;
   p.method = method;
-  p.layout = texel_layout(method, method_layers(method, st));
-  p.passes = passes(method);
+  p.layout = texel_layout(method, method_layers(method, st), method_format(method, st));
+  p.passes = passes(method, st);
   const uint64_t f = sizeof(float), stride = uint64_t(p.layout.stride);
   const uint64_t texels = f * stride;
   switch (method) {
@@ -96,6 +114,22 @@ MethodPlan method_plan(Method method, const Settings& st) {
                                               : "depth map";
       p.buffers = {{WorkBuffer::Texels, "visibility map texels", texels}};
       break;
+    case Method::DcPlus: {
+      const uint64_t K = uint64_t(st.dcplus_clusters);
+      const uint64_t slices = st.dcplus_init == 1 ? uint64_t(st.dcplus_init_slices) : 0;
+      p.bytes_per_texel = double(texels);
+      // The device's per-texel buffers (the CPU keeps them per tile): the range and max b, the
+      // quantile histogram (256 B at 64 slices, during the first passes), the clusters, n and the
+      // bits, and the map.
+      p.working_bytes_per_texel = f * (3 + slices + 3 * K) + 12 + texels;
+      p.budget_name = "density clustering (dc-plus)";
+      p.buffers = {{WorkBuffer::DepthRange, "depth range per texel", 3 * f},
+                   {WorkBuffer::ClusterSums, "quantile histogram per texel", std::max<uint64_t>(slices, 1) * f},
+                   {WorkBuffer::ClusterMeans, "clusters per texel", 3 * K * f},
+                   {WorkBuffer::ClusterCounts, "cluster counts and bits per texel", 12},
+                   {WorkBuffer::Texels, "visibility map texels", texels}};
+      break;
+    }
     case Method::Exact:
       p.working_bytes_per_texel = 2 * sizeof(uint32_t);  // counts and offsets
       p.budget_name = "exact reference (offsets)";

@@ -25,6 +25,8 @@ struct TexelLayout {
   int weights = -1;           // B[k]: dc, dc-fused, uniform, osm, dom (optical depth per bin / layer)
   int z_min = -1, z_max = -1;  // uniform: the texel's depth range; depth: its z_min
   int z_front = -1;            // dom: z0, the front depth the layers start at
+  uint32_t format = 0;         // dc-plus: HS_DCPLUS_* bits (storage, occupancy, ramp)
+  int clusters = -1, occupancy = -1;  // dc-plus: its cluster words, its two words of bits (or -1)
 
   float L(const float* t, int k) const { return t[left + k]; }
   float R(const float* t, int k) const { return t[right + k]; }
@@ -32,11 +34,18 @@ struct TexelLayout {
   const float* bins(const float* t) const { return t + weights; }
 };
 
-// The layout of `method` with `layers` clusters, bins, slices or layers (VisibilityMap::layers).
-inline TexelLayout texel_layout(Method method, int layers) {
+// The layout of `method` with `layers` clusters, bins, slices or layers (VisibilityMap::layers),
+// and dc-plus's `format` (VisibilityMap::format).
+inline TexelLayout texel_layout(Method method, int layers, uint32_t format = 0) {
   TexelLayout l;
   l.layers = layers;
   switch (method) {
+    case Method::DcPlus:
+      l.format = format;
+      l.stride = HS_DCPLUS_STRIDE(layers, format);
+      l.z_min = HS_DCPLUS_Z_MIN_AT, l.z_max = HS_DCPLUS_Z_MAX_AT, l.clusters = HS_DCPLUS_CLUSTERS_AT;
+      if (format & HS_DCPLUS_OCCUPANCY) l.occupancy = HS_DCPLUS_BITS_AT(layers, format);
+      break;
     case Method::Dc:
     case Method::DcFused:
       l.stride = HS_BINS_STRIDE(layers);
@@ -64,6 +73,8 @@ inline TexelLayout texel_layout(Method method, int layers) {
 }
 // The layers `settings` give `method`.
 int method_layers(Method method, const Settings& settings);
+// dc-plus: the HS_DCPLUS_* format bits `settings` give (0 for every other method).
+uint32_t method_format(Method method, const Settings& settings);
 
 enum class PassId {
   DepthRange,          // dc, dc-fused, uniform: nearest and farthest fragment
@@ -82,6 +93,11 @@ enum class PassId {
   ExactCount,          // exact: fragments per texel
   ExactFill,           // exact: every fragment into its texel's list
   ExactSort,           // exact: sort each list, prefix-sum T
+  DcPlusRange,         // dc-plus: z_min, z_max, max b and the quantile histogram
+  DcPlusCentres,       // dc-plus: initial centres
+  DcPlusLloyd,         // dc-plus: a Lloyd step (the last one also sets the occupancy bits)
+  DcPlusHistogram,     // dc-plus, ramp: optical depth into the bins
+  DcPlusPack,          // dc-plus: the texels in the map's format
 };
 
 enum class PassKind {
@@ -98,6 +114,8 @@ struct PassPlan {
 };
 
 // Device working buffers a method needs besides the tile lists, per texel.
+// dc-plus: DepthRange (z_min, z_max, max b), ClusterSums (the quantile histogram), ClusterMeans
+// (mu[K], sigma[K], W[K]), ClusterCounts (n, then the bits' two words).
 enum class WorkBuffer { DepthRange, ClusterSums, ClusterMeans, ClusterCounts, Texels, ExactOffsets };
 struct WorkBufferPlan {
   WorkBuffer id;

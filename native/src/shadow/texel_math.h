@@ -9,6 +9,7 @@
 
 #include "texel_math_shared.h"
 #include "visibility_lookup_shared.h"
+#include "dc_plus_shared.h"  // after the lookup accessors it reads through
 
 namespace hs::texel {
 

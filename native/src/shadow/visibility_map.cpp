@@ -28,7 +28,7 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
     return n_front == 0 ? 0.0f : exact_optical_depth[begin + n_front - 1];
   }
   const float* t = texels.data() + texel * size_t(stride);
-  const TexelLayout lay = texel_layout(method, layers);
+  const TexelLayout lay = texel_layout(method, layers, format);
   const int K = layers;
   switch (method) {
     case Method::Dc:
@@ -41,6 +41,11 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
     case Method::Dom: return texel::optical_depth_dom(t[lay.z_front], lay.bins(t), K, dom_layer_end, s);
     case Method::Depth: return s > t[lay.z_min] ? std::numeric_limits<float>::infinity() : 0.0f;
     case Method::Exact: break;
+    case Method::DcPlus: {
+      texel::DcPlusTexel c;
+      texel::dcplus_decode(t, K, format, c);
+      return texel::dcplus_optical_depth(texel::gaussian_cdf_table().value, c, K, format, s);
+    }
   }
   return 0.0f;
 }

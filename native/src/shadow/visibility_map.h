@@ -48,6 +48,7 @@ struct BuildStats {
 //   osm:          B[N] over slices j/N .. (j+1)/N of [0, 1]
 //   dom:          z0, B[K] per layer     (z0 = 2 where no fragment: never reached)
 //   depth:        z_min                  (2 where no fragment)
+//   dc-plus:      z_min, z_max, K clusters (mu, sigma, W; fp32 or packed), occupancy bits
 //   exact:        no texel array; CSR lists of (depth, T after this fragment), depth-sorted
 struct VisibilityMap {
   Method method = Method::Dc;
@@ -55,6 +56,7 @@ struct VisibilityMap {
   int resolution = 0;
   int layers = 0;  // K clusters, N bins or slices, K layers; 1 for depth
   int stride = 0;
+  uint32_t format = 0;  // dc-plus: HS_DCPLUS_* (texel_layout_shared.h)
   float receiver_bias = 0.0f;
   float dom_exponent = 0.0f;
   float dom_layer_end[8] = {};  // dom: the layer ends D_k for span 1 (set_dom_exponent), once per map

@@ -156,6 +156,7 @@ std::string resolve_pipeline(const CameraFrame& f) {
     case Method::Dom: return "camera_resolve_dom";
     case Method::Depth: return "camera_resolve_depth";
     case Method::Exact: return "camera_resolve_exact";
+    case Method::DcPlus: return "camera_resolve_dcplus";
   }
   return "camera_resolve_bins";
 }

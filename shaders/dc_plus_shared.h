@@ -1,0 +1,269 @@
+// dc-plus, the DC family with named choices (Settings::dcplus_*), written once for both backends:
+// the initial centres (uniform cells or weight quantiles), the Lloyd step's update, the occupancy
+// bits, the 16-bit storage and the lookup T(s). The CPU's passes (cpu/dc_plus_program.cpp), the
+// compute shaders (dcplus_*.comp), VisibilityMap::texel_optical_depth and the camera view's
+// resolve (camera_shading.glsl) run this text. Layout: HS_DCPLUS_* in texel_layout_shared.h.
+//
+// Clusters follow ALGORITHM.md's k-means with moments about the current centre (W, sum b r,
+// sum b r^2, r = d - c: HS_ADD_TO_CLUSTER_MOMENTS), so every assignment pass updates the means and
+// gives the spreads. A cluster is reconstructed as a Gaussian CDF, T_k(s) = W_k Phi((s - mu_k) /
+// sigma_k), or as the paper's ramp over its bin. With occupancy bits each cluster's distribution is
+// restricted to the occupied cells of [z_min, z_max] and renormalised.
+//
+// GLSL includers include texel_math.glsl (the CDF table) first; the lookup part needs
+// HS_DCPLUS_LOOKUP and the accessors of visibility_lookup_shared.h (light_texels, light_texel_words).
+#ifndef HS_DC_PLUS_SHARED_H
+#define HS_DC_PLUS_SHARED_H
+
+#include "shared_lang.h"
+#include "texel_layout_shared.h"
+#include "texel_math_shared.h"
+
+#ifdef __cplusplus
+namespace hs::texel {
+#endif
+
+HS_CONST int kDcPlusMaxSlices = 64;    // Settings' kMaxInitSlices
+HS_CONST int kDcPlusCells = 64;        // occupancy bits
+HS_CONST float kDcPlusOccupancyRel = 0.25f;  // a fragment sets its cell's bit when b > this x max b
+// A masked cluster keeps its unmasked distribution where the occupied cells hold less than this
+// fraction of it: renormalising a remnant that small would move the whole cluster onto it.
+HS_CONST float kDcPlusMinMaskedMass = 1e-3f;
+
+// The uniform-cells centres (the paper's, init_scale 1): texel::initial_centre.
+// Quantile centres: c_k at the b-weighted quantile (k + 1/2) / K of the texel's histogram of N
+// slices over the global depth [0, 1], linear within a slice, each slice clipped to [z_min, z_max]
+// (no fragment lies outside it). A texel without weight gets the uniform cells.
+HS_INLINE void quantile_centres(const float hist[kDcPlusMaxSlices], int N, float z_min, float z_max, int K,
+                                HS_INOUT_ARRAY float c[HS_MAX_K]) {
+  HS_PRECISE float total = 0.0f;
+  for (int j = 0; j < N; ++j) total += hist[j];
+  if (!(total > 0.0f)) {
+    HS_FOR_K(k, 0, K) { c[k] = initial_centre(k, K, z_min, z_max, 1.0f); }
+    return;
+  }
+  int k = 0;
+  HS_PRECISE float before = 0.0f;  // weight of the slices before j
+  for (int j = 0; j < N && k < K; ++j) {
+    const float h = hist[j];
+    HS_PRECISE float after = before + h;
+    HS_PRECISE float lo = max(float(j) / float(N), z_min);
+    HS_PRECISE float hi = min(float(j + 1) / float(N), z_max);
+    hi = max(hi, lo);
+    // Every quantile this slice reaches (the last slice takes any left by rounding).
+    for (; k < K; ++k) {
+      HS_PRECISE float target = (float(k) + 0.5f) / float(K) * total;
+      if (!(target <= after) && j + 1 < N) break;
+      HS_PRECISE float f = h > 0.0f ? (target - before) / h : 0.5f;
+      f = f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);
+      c[k] = lo + f * (hi - lo);
+    }
+    before = after;
+  }
+}
+
+// The occupancy cell (0..63) of depth d in [z_min, z_max].
+HS_INLINE int occupancy_cell(float z_min, float z_max, float d) { return uniform_bin(z_min, z_max, kDcPlusCells, d); }
+
+// After a Lloyd pass: the non-empty clusters' means, spreads and weights from the moments about
+// the centres c[0..n), compacted into mu, sigma, W_out; returns their count. Means stay sorted
+// (nearest-centre cells of sorted centres are ordered intervals).
+HS_INLINE int lloyd_update(const float W[HS_MAX_K], const float M[HS_MAX_K], const float Q[HS_MAX_K],
+                           const float c[HS_MAX_K], int n, HS_INOUT_ARRAY float mu[HS_MAX_K],
+                           HS_INOUT_ARRAY float sigma[HS_MAX_K], HS_INOUT_ARRAY float W_out[HS_MAX_K]) {
+  int m = 0;
+  HS_FOR_K(k, 0, n) {
+    if (W[k] > 0.0f) {
+      HS_PRECISE float mean_offset = M[k] / W[k];
+      HS_PRECISE float mean = c[k] + mean_offset;
+      HS_PRECISE float variance = Q[k] / W[k] - mean_offset * mean_offset;
+      mu[m] = mean;
+      sigma[m] = sqrt(max(0.0f, variance));
+      W_out[m] = W[k];
+      ++m;
+    }
+  }
+  HS_FOR_K(k, 0, HS_MAX_K) {
+    if (k >= m) mu[k] = 0.0f, sigma[k] = 0.0f, W_out[k] = 0.0f;
+  }
+  return m;
+}
+
+// 16-bit storage: unorm16 of x in [0, 1] (clamped), and back.
+HS_INLINE uint unorm16(float x) {
+  HS_PRECISE float v = (x < 0.0f ? 0.0f : (x > 1.0f ? 1.0f : x)) * 65535.0f + 0.5f;
+  return uint(v);
+}
+HS_INLINE float from_unorm16(uint q) { return float(q) / 65535.0f; }
+
+#ifdef __cplusplus
+// GLSL's packHalf2x16 / unpackHalf2x16 on the CPU, by the compiler's IEEE binary16 (round to
+// nearest even; a device may round otherwise, which the parity tests allow for).
+inline uint16_t half_bits(float x) {
+  const _Float16 h = static_cast<_Float16>(x);
+  uint16_t u;
+  std::memcpy(&u, &h, sizeof u);
+  return u;
+}
+inline float half_value(uint16_t u) {
+  _Float16 h;
+  std::memcpy(&h, &u, sizeof h);
+  return static_cast<float>(h);
+}
+inline uint pack_half2(float a, float b) { return uint(half_bits(a)) | (uint(half_bits(b)) << 16); }
+inline void unpack_half2(uint w, float& a, float& b) {
+  a = half_value(uint16_t(w & 0xffffu));
+  b = half_value(uint16_t(w >> 16));
+}
+#else
+uint pack_half2(float a, float b) { return packHalf2x16(vec2(a, b)); }
+void unpack_half2(uint w, out float a, out float b) {
+  const vec2 v = unpackHalf2x16(w);
+  a = v.x;
+  b = v.y;
+}
+#endif
+
+// A texel's clusters in registers, as stored (q16: after the round trip).
+struct DcPlusTexel {
+  float z_min, z_max;
+  float mu[HS_MAX_K], sigma[HS_MAX_K], W[HS_MAX_K];
+  uint bits_lo, bits_hi;  // cells 0..31, 32..63
+};
+
+// The texel's words (stride HS_DCPLUS_STRIDE(K, format)) from its clusters, into out[0..stride).
+// A texel no fragment reached keeps z_min = HS_NO_FRAGMENT_DEPTH and no weight.
+HS_INLINE void dcplus_pack(HS_IN(DcPlusTexel) t, int K, uint format, HS_INOUT_ARRAY uint out[3 * HS_MAX_K + 4]) {
+  out[HS_DCPLUS_Z_MIN_AT] = floatBitsToUint(t.z_min);
+  out[HS_DCPLUS_Z_MAX_AT] = floatBitsToUint(t.z_max);
+  const int c = HS_DCPLUS_CLUSTERS_AT;
+  if ((format & HS_DCPLUS_Q16) != 0u) {
+    HS_PRECISE float range = t.z_max - t.z_min;
+    const float inv = range > 0.0f ? 1.0f / range : 0.0f;
+    HS_FOR_K(k, 0, K) {
+      HS_PRECISE float m = (t.mu[k] - t.z_min) * inv;
+      HS_PRECISE float s = t.sigma[k] * inv;
+      out[c + k] = unorm16(m) | (unorm16(s) << 16);
+    }
+    HS_FOR_K(i, 0, (K + 1) / 2) {
+      out[c + K + i] = pack_half2(t.W[2 * i], 2 * i + 1 < K ? t.W[2 * i + 1] : 0.0f);
+    }
+  } else {
+    HS_FOR_K(k, 0, K) {
+      out[c + k] = floatBitsToUint(t.mu[k]);
+      out[c + K + k] = floatBitsToUint(t.sigma[k]);
+      out[c + 2 * K + k] = floatBitsToUint(t.W[k]);
+    }
+  }
+  if ((format & HS_DCPLUS_OCCUPANCY) != 0u) {
+    out[HS_DCPLUS_BITS_AT(K, format)] = t.bits_lo;
+    out[HS_DCPLUS_BITS_AT(K, format) + 1] = t.bits_hi;
+  }
+}
+
+// The fraction of cluster k's distribution in front of depth x: Phi((x - mu) / sigma), a step
+// at mu where sigma = 0; the ramp across [L, R] (a step at L where R = L).
+HS_INLINE float dcplus_cdf(HS_CDF_PARAM bool ramp, float mu, float sigma, float L, float R, float x) {
+  if (ramp) {
+    HS_PRECISE float w = R - L;
+    if (!(w > 0.0f)) return x > L ? 1.0f : 0.0f;
+    HS_PRECISE float f = (x - L) / w;
+    return f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);
+  }
+  if (!(sigma > 0.0f)) return x > mu ? 1.0f : 0.0f;
+  HS_PRECISE float u = (x - mu) / sigma;
+  return gaussian_cdf(HS_CDF_ARG u);
+}
+
+// The lowest set bit of w != 0 (GLSL's findLSB).
+#ifdef __cplusplus
+inline int lowest_bit(uint w) { return __builtin_ctz(w); }
+#else
+int lowest_bit(uint w) { return findLSB(w); }
+#endif
+
+// T(s) of a decoded texel: sum_k W_k F_k(s), each F_k restricted to the occupied cells and
+// renormalised where the format has bits. The occupied cells are walked as runs of set bits (a run
+// crossing the word boundary is taken as two: the sums telescope), so the loop's trip count is the
+// number of runs, not 64.
+HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, uint format, float s) {
+  if (!(t.z_max >= t.z_min)) return 0.0f;  // no fragment
+  const bool ramp = (format & HS_DCPLUS_RAMP) != 0u;
+  float L[HS_MAX_K], R[HS_MAX_K], Fs[HS_MAX_K], total[HS_MAX_K], front[HS_MAX_K];
+  HS_FOR_K(k, 0, HS_MAX_K) { L[k] = 0.0f, R[k] = 0.0f, total[k] = 0.0f, front[k] = 0.0f; }
+  int n = 0;  // clusters up to the last one with weight (the bins' neighbours, as built)
+  HS_FOR_K(k, 0, K) {
+    if (t.W[k] > 0.0f) n = k + 1;
+  }
+  if (ramp && n > 0) cluster_bins(t.mu, t.sigma, n, t.z_min, t.z_max, L, R);
+  HS_FOR_K(k, 0, n) { Fs[k] = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], s); }
+  if ((format & HS_DCPLUS_OCCUPANCY) != 0u) {
+    HS_PRECISE float cell = (t.z_max - t.z_min) / float(kDcPlusCells);
+    for (int word = 0; word < 2; ++word) {
+      uint bits = word == 0 ? t.bits_lo : t.bits_hi;
+      while (bits != 0u) {
+        const int first = lowest_bit(bits);
+        const uint rest = ~(bits >> uint(first));
+        const int len = rest == 0u ? 32 - first : lowest_bit(rest);
+        bits = len + first >= 32 ? 0u : bits & ~(((1u << uint(len)) - 1u) << uint(first));
+        const int j0 = 32 * word + first;
+        HS_PRECISE float a = t.z_min + float(j0) * cell;
+        HS_PRECISE float b = j0 + len == kDcPlusCells ? t.z_max : t.z_min + float(j0 + len) * cell;
+        HS_FOR_K(k, 0, n) {
+          const float Fa = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], a);
+          const float Fb = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], b);
+          total[k] += Fb - Fa;
+          if (s > a) front[k] += (s >= b ? Fb : Fs[k]) - Fa;
+        }
+      }
+    }
+  }
+  HS_PRECISE float T = 0.0f;
+  HS_FOR_K(k, 0, n) {
+    const bool masked = (format & HS_DCPLUS_OCCUPANCY) != 0u && total[k] > kDcPlusMinMaskedMass;
+    HS_PRECISE float f = masked ? front[k] / total[k] : Fs[k];
+    T += t.W[k] * f;
+  }
+  return T;
+}
+
+#if defined(__cplusplus) || defined(HS_DCPLUS_LOOKUP)
+// Decodes the texel at `at` (visibility_lookup_shared.h's accessors: HS_TEXEL_WORD reads a word).
+HS_INLINE void dcplus_decode(HS_TEXELS at, int K, uint format, HS_OUT(DcPlusTexel) t) {
+  t.z_min = uintBitsToFloat(HS_TEXEL_WORD(at, HS_DCPLUS_Z_MIN_AT));
+  t.z_max = uintBitsToFloat(HS_TEXEL_WORD(at, HS_DCPLUS_Z_MAX_AT));
+  const int c = HS_DCPLUS_CLUSTERS_AT;
+  HS_FOR_K(k, 0, HS_MAX_K) { t.mu[k] = 0.0f, t.sigma[k] = 0.0f, t.W[k] = 0.0f; }
+  if ((format & HS_DCPLUS_Q16) != 0u) {
+    HS_PRECISE float range = t.z_max >= t.z_min ? t.z_max - t.z_min : 0.0f;
+    HS_FOR_K(k, 0, K) {
+      const uint w = HS_TEXEL_WORD(at, c + k);
+      HS_PRECISE float m = t.z_min + from_unorm16(w & 0xffffu) * range;
+      t.mu[k] = m;
+      HS_PRECISE float sd = from_unorm16(w >> 16) * range;
+      t.sigma[k] = sd;
+    }
+    HS_FOR_K(i, 0, (K + 1) / 2) {
+      float a, b;
+      unpack_half2(HS_TEXEL_WORD(at, c + K + i), a, b);
+      t.W[2 * i] = a;
+      if (2 * i + 1 < K) t.W[2 * i + 1] = b;
+    }
+  } else {
+    HS_FOR_K(k, 0, K) {
+      t.mu[k] = uintBitsToFloat(HS_TEXEL_WORD(at, c + k));
+      t.sigma[k] = uintBitsToFloat(HS_TEXEL_WORD(at, c + K + k));
+      t.W[k] = uintBitsToFloat(HS_TEXEL_WORD(at, c + 2 * K + k));
+    }
+  }
+  const bool occupancy = (format & HS_DCPLUS_OCCUPANCY) != 0u;
+  t.bits_lo = occupancy ? HS_TEXEL_WORD(at, HS_DCPLUS_BITS_AT(K, format)) : 0u;
+  t.bits_hi = occupancy ? HS_TEXEL_WORD(at, HS_DCPLUS_BITS_AT(K, format) + 1) : 0u;
+}
+#endif
+
+#ifdef __cplusplus
+}  // namespace hs::texel
+#endif
+
+#endif  // HS_DC_PLUS_SHARED_H
