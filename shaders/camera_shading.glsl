@@ -24,11 +24,19 @@ const float kOpaque = 1e30;  // the optical depth behind a depth map's caster (t
 // all use one method, and code for the others would still run on llvmpipe, which executes every
 // branch under a mask and counts every loop it enters against its loop limit.
 #if !defined(HS_LOOKUP_BINS) && !defined(HS_LOOKUP_UNIFORM) && !defined(HS_LOOKUP_DOM) && \
-    !defined(HS_LOOKUP_DEPTH) && !defined(HS_LOOKUP_EXACT)
+    !defined(HS_LOOKUP_DEPTH) && !defined(HS_LOOKUP_EXACT) && !defined(HS_LOOKUP_DCPLUS)
 #error "define one HS_LOOKUP_* (cmake/HsVulkanBackend.cmake)"
 #endif
 
 #include "visibility_lookup_shared.h"  // reads light_texels
+#if defined(HS_LOOKUP_DCPLUS)
+// The same buffer as words: dc-plus's packed fields (HS_TEXEL_WORD).
+layout(std430, set = 0, binding = HS_BINDING_LIGHT_TEXELS) readonly buffer LightTexelWordsBuffer {
+  uint light_texel_words[];
+};
+#define HS_DCPLUS_LOOKUP
+#include "dc_plus_shared.h"
+#endif
 
 // VisibilityMap::texel_optical_depth, for this pipeline's method family.
 float light_texel_optical_depth(uint l, int x, int y, float s) {
@@ -66,6 +74,10 @@ float light_texel_optical_depth(uint l, int x, int y, float s) {
   float B[HS_MAX_K];
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) B[k] = k < K ? light_texels[t + uint(HS_DOM_WEIGHT_AT + k)] : 0.0;
   T = optical_depth_dom(light_texels[t + uint(HS_DOM_FRONT_AT)], B, K, lights[l].dom_layer_end, s);
+#elif defined(HS_LOOKUP_DCPLUS)
+  DcPlusTexel c;
+  dcplus_decode(t, K, lights[l].format, c);
+  T = dcplus_optical_depth(c, K, lights[l].format, s);
 #else  // depth
   T = s > light_texels[t + uint(HS_DEPTH_Z_AT)] ? kOpaque : 0.0;
 #endif

@@ -42,7 +42,8 @@ struct GpuLight {
   float cos_half;        // spot: cos(spot_size / 2)
   float spot_blend;
   uint exact_t_at;       // exact: where its optical depths start in HS_BINDING_LIGHT_EXACT
-  float pad0, pad1;
+  uint format;           // dc-plus: VisibilityMap::format
+  float pad1;
 };
 HS_SHARED_SIZE(GpuLight, 224)
 

@@ -131,11 +131,11 @@ struct DcPlusTexel {
   uint bits_lo, bits_hi;  // cells 0..31, 32..63
 };
 
-// The texel's words (stride HS_DCPLUS_STRIDE(K, format)) from its clusters, into out[0..stride).
+// The texel's words (stride HS_DCPLUS_STRIDE(K, format)) from its clusters, into words[0..stride).
 // A texel no fragment reached keeps z_min = HS_NO_FRAGMENT_DEPTH and no weight.
-HS_INLINE void dcplus_pack(HS_IN(DcPlusTexel) t, int K, uint format, HS_INOUT_ARRAY uint out[3 * HS_MAX_K + 4]) {
-  out[HS_DCPLUS_Z_MIN_AT] = floatBitsToUint(t.z_min);
-  out[HS_DCPLUS_Z_MAX_AT] = floatBitsToUint(t.z_max);
+HS_INLINE void dcplus_pack(HS_IN(DcPlusTexel) t, int K, uint format, HS_INOUT_ARRAY uint words[3 * HS_MAX_K + 4]) {
+  words[HS_DCPLUS_Z_MIN_AT] = floatBitsToUint(t.z_min);
+  words[HS_DCPLUS_Z_MAX_AT] = floatBitsToUint(t.z_max);
   const int c = HS_DCPLUS_CLUSTERS_AT;
   if ((format & HS_DCPLUS_Q16) != 0u) {
     HS_PRECISE float range = t.z_max - t.z_min;
@@ -143,21 +143,21 @@ HS_INLINE void dcplus_pack(HS_IN(DcPlusTexel) t, int K, uint format, HS_INOUT_AR
     HS_FOR_K(k, 0, K) {
       HS_PRECISE float m = (t.mu[k] - t.z_min) * inv;
       HS_PRECISE float s = t.sigma[k] * inv;
-      out[c + k] = unorm16(m) | (unorm16(s) << 16);
+      words[c + k] = unorm16(m) | (unorm16(s) << 16);
     }
     HS_FOR_K(i, 0, (K + 1) / 2) {
-      out[c + K + i] = pack_half2(t.W[2 * i], 2 * i + 1 < K ? t.W[2 * i + 1] : 0.0f);
+      words[c + K + i] = pack_half2(t.W[2 * i], 2 * i + 1 < K ? t.W[2 * i + 1] : 0.0f);
     }
   } else {
     HS_FOR_K(k, 0, K) {
-      out[c + k] = floatBitsToUint(t.mu[k]);
-      out[c + K + k] = floatBitsToUint(t.sigma[k]);
-      out[c + 2 * K + k] = floatBitsToUint(t.W[k]);
+      words[c + k] = floatBitsToUint(t.mu[k]);
+      words[c + K + k] = floatBitsToUint(t.sigma[k]);
+      words[c + 2 * K + k] = floatBitsToUint(t.W[k]);
     }
   }
   if ((format & HS_DCPLUS_OCCUPANCY) != 0u) {
-    out[HS_DCPLUS_BITS_AT(K, format)] = t.bits_lo;
-    out[HS_DCPLUS_BITS_AT(K, format) + 1] = t.bits_hi;
+    words[HS_DCPLUS_BITS_AT(K, format)] = t.bits_lo;
+    words[HS_DCPLUS_BITS_AT(K, format) + 1] = t.bits_hi;
   }
 }
 

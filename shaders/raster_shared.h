@@ -69,6 +69,7 @@ using uint = uint32_t;
 #define HS_FLAG_EXACT 4u             // camera resolve: the eye-space map is exact's CSR lists
 #define HS_FLAG_BIN_TRIANGLES 8u     // bin_tiles: bin screen triangles, not segments
 #define HS_FLAG_MESH_LIGHT 16u       // mesh_raster: write a light's opaque depth (depth + mesh_bias)
+#define HS_FLAG_DCPLUS_BITS 32u      // dcplus_lloyd: the last step, which sets the occupancy bits
 
 // A point of a strand in light-view terms: hs::cpu::ProjectedPoint, field for field (24 bytes,
 // scalar alignment, so the host uploads the CPU's projected points unchanged).
@@ -82,7 +83,7 @@ struct GpuPoint {
 };
 HS_SHARED_SIZE(GpuPoint, 24)
 
-// Push constants of every pass (64 bytes; Vulkan guarantees 128).
+// Push constants of every pass (80 bytes; Vulkan guarantees 128).
 struct PassParams {
   int width;          // raster size in texels
   int height;
@@ -95,8 +96,11 @@ struct PassParams {
   float dom_layer_end[HS_MAX_K];  // dom: D_k of texel::dom_layer_end for span 1, computed on the host
                                   // so both backends cut layers at the same depths (std::pow and
                                   // GLSL pow may differ in the last bit)
+  int init_slices;    // dc-plus: the quantile histogram's slices (0: uniform centres)
+  uint format;        // dc-plus: HS_DCPLUS_* (texel_layout_shared.h)
+  int pad0, pad1;
 };
-HS_SHARED_SIZE(PassParams, 64)
+HS_SHARED_SIZE(PassParams, 80)
 
 // A strand point as the host uploads it (Strands: position, radius, opacity).
 struct GpuStrandPoint {

@@ -100,6 +100,7 @@ PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
       g.resolution = m->resolution;
       g.layers = m->layers;
       g.stride = m->stride;
+      g.format = m->format;
       g.scale = m->view.scale();
       g.center_x = m->view.center_x();
       g.center_y = m->view.center_y();

@@ -218,13 +218,16 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   gpu::PassParams params = base_params;
   const size_t n = size_t(params.width) * size_t(params.height);
   // The CPU's budget check, then the plan's device buffers.
-  map.layers = plan.layout.layers, map.stride = plan.layout.stride;
+  map.layers = plan.layout.layers, map.stride = plan.layout.stride, map.format = plan.layout.format;
   if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
   check_memory(plan.working_bytes(n), budget, plan.budget_name);
   for (const WorkBufferPlan& b : plan.buffers)
     add(work_buffer_binding(b.id), b.name, uint64_t(n + (b.id == WorkBuffer::ExactOffsets ? 1 : 0)) * b.bytes_per_texel);
   map.stats.bytes_per_texel = plan.bytes_per_texel;
   params.layers = plan.layout.layers;
+  params.format = plan.layout.format;
+  params.init_slices = method == Method::DcPlus && st.dcplus_init == 1 ? st.dcplus_init_slices : 0;
+  int lloyd_left = method == Method::DcPlus ? st.dcplus_lloyd_steps : 0;
   if (method == Method::Dom)
     for (int k = 0; k < st.dom_layers; ++k)
       params.dom_layer_end[k] = map.dom_layer_end[k];
@@ -232,7 +235,9 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
 
   for (const PassPlan& p : plan.passes) {
     const ComputePipeline& pipe = backend_.pipeline(pass_pipeline(p, dev_.info().float64));
-    if (p.kind == PassKind::Geometry) run_.geometry(p.name, pipe, params);
+    gpu::PassParams pass_params = params;  // dc-plus: the last Lloyd step sets the occupancy bits
+    if (p.id == PassId::DcPlusLloyd && --lloyd_left == 0) pass_params.flags |= HS_FLAG_DCPLUS_BITS;
+    if (p.kind == PassKind::Geometry) run_.geometry(p.name, pipe, pass_params);
     else run_.per_texel(p.name, pipe, params);
     if (p.id != PassId::ExactCount) continue;
     // Offsets on the host: it needs the total to size (and budget) the fragment buffers (a wait).
