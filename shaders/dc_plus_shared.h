@@ -66,7 +66,7 @@ HS_INLINE void quantile_centres(const float hist[kDcPlusMaxSlices], int N, float
 HS_INLINE int occupancy_cell(float z_min, float z_max, float d) { return uniform_bin(z_min, z_max, kDcPlusCells, d); }
 
 // After a Lloyd pass: the non-empty clusters' means, spreads and weights from the moments about
-// the centres c[0..n), compacted into mu, sigma, W_out; returns their count. Means stay sorted
+// the centres c[0..n), compacted into mu, sigma, W_out (slots m..n zeroed); returns their count m. Means stay sorted
 // (nearest-centre cells of sorted centres are ordered intervals).
 HS_INLINE int lloyd_update(const float W[HS_MAX_K], const float M[HS_MAX_K], const float Q[HS_MAX_K],
                            const float c[HS_MAX_K], int n, HS_INOUT_ARRAY float mu[HS_MAX_K],
@@ -83,7 +83,7 @@ HS_INLINE int lloyd_update(const float W[HS_MAX_K], const float M[HS_MAX_K], con
       ++m;
     }
   }
-  HS_FOR_K(k, 0, HS_MAX_K) {
+  HS_FOR_K(k, 0, n) {  // the dropped clusters' slots (the caller's arrays may hold only n)
     if (k >= m) mu[k] = 0.0f, sigma[k] = 0.0f, W_out[k] = 0.0f;
   }
   return m;

@@ -46,6 +46,7 @@ void main() {
   rasterize_tile();
   if (!owner || g_n == 0) return;
   float mu[HS_MAX_K], sigma[HS_MAX_K], W[HS_MAX_K];
+  [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) mu[k] = 0.0, sigma[k] = 0.0, W[k] = 0.0;
   const int n = lloyd_update(g_W, g_M, g_Q, g_c, g_n, mu, sigma, W);
   [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
     if (k < K) {
