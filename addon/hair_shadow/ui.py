@@ -3,6 +3,7 @@ passes in View Layer Properties; plus Blender's own panels that suit the engine.
 import bpy
 
 from . import compat, native
+from .core import settings as core_settings
 from .engine import HairShadowRenderEngine
 
 ENGINE = HairShadowRenderEngine.bl_idname
@@ -43,6 +44,9 @@ class RENDER_PT_hair_shadow(HairShadowPanel, bpy.types.Panel):
             col.prop(s, "osm_slices")
         elif s.method == 'dom':
             col.prop(s, "dom_layers")
+        elif s.method == 'dc-plus':
+            for name in core_settings.DCPLUS_PARAMS:
+                col.prop(s, name)
         col.prop(s, "kernel_width")
         col.prop(s, "opacity_scale")
         col = layout.column(heading="Camera View")

@@ -322,6 +322,25 @@ TEST(VulkanParity, EveryMethodWithAMeshOccluder) {
                     rx, *vulkan);
 }
 
+// dc-plus's choices each once on the device (the defaults are in the every-method tests): uniform
+// centres, the ramp with its histogram pass, fp32 storage, an odd K (a half-filled fp16 word),
+// no bits, one and three Lloyd steps, 16 slices. Same tolerances as every method.
+TEST(VulkanParity, DcPlusChoices) {
+  SKIP_WITHOUT_VULKAN();
+  const hs::Strands cloud = hs_test::make_cloud(400, 16, 13, 0.005f, 0.6f);
+  const hs::Light light = hs_test::point_light(glm::vec3(-0.3f, 0.4f, 4.0f));
+  std::vector<hs::Settings> variants(4, hs_test::settings(72, 0.75f));
+  variants[0].dcplus_init = 0, variants[0].dcplus_reconstruction = 0, variants[0].dcplus_storage = 0;
+  variants[1].dcplus_clusters = 3, variants[1].dcplus_occupancy_bits = 0, variants[1].dcplus_lloyd_steps = 1;
+  variants[2].dcplus_clusters = 5, variants[2].dcplus_lloyd_steps = 3, variants[2].dcplus_init_slices = 16;
+  variants[3].dcplus_reconstruction = 0, variants[3].dcplus_clusters = 6;
+  for (size_t i = 0; i < variants.size(); ++i) {
+    const hs::BuildRequest req = request({&cloud}, light, variants[i], Method::DcPlus);
+    expect_parity(("dc-plus variant " + std::to_string(i)).c_str(), vulkan->build_visibility(req),
+                  hs::cpu::build_visibility(req), hs_test::segment_midpoints(cloud));
+  }
+}
+
 // Discrete GPUs: device-local memory is not mapped, so uploads and readbacks go through staging
 // buffers and copy commands. Forced here on a device whose memory is all host-visible.
 TEST(VulkanParity, ThroughStagingBuffers) {

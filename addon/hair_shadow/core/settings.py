@@ -18,6 +18,8 @@ METHODS = (
     ("osm", "Opacity Shadow Maps", "N slices over the casters' whole depth range"),
     ("dom", "Deep Opacity Maps", "Front depth, then K layers behind it"),
     ("depth", "Depth Map", "A plain depth shadow map with 2x2 PCF: no partial shadowing by hair"),
+    ("dc-plus", "Density Clustering+", "8 Gaussian depth clusters from weight quantiles, with occupancy bits: "
+                                       "64 B per texel, several times more accurate than dc"),
 )
 BACKENDS = (
     ("auto", "Auto", "A discrete, else an integrated GPU through Vulkan where available; else the CPU"),
@@ -36,7 +38,11 @@ OIT_NAMES = tuple(o[0] for o in OIT_MODES)
 # The library parameters the add-on exposes, under the library's names: the context's
 # (hsContextSet{Int,Float}) and the render's (HSRenderDesc fields).
 CONTEXT_PARAMS = ("shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "kernel_width",
-                  "opacity_scale", "receiver_bias", "threads", "memory_limit_mb")
+                  "opacity_scale", "receiver_bias", "threads", "memory_limit_mb") + (
+                  "dcplus_clusters", "dcplus_init", "dcplus_init_slices", "dcplus_lloyd_steps",
+                  "dcplus_reconstruction", "dcplus_storage", "dcplus_occupancy_bits")
+# dc-plus's settings, shown when it is the method (ui.py).
+DCPLUS_PARAMS = CONTEXT_PARAMS[-7:]
 RENDER_PARAMS = ("oit_clusters", "ambient", "camera_filter")
 
 
@@ -62,6 +68,13 @@ class RenderSettings:
     uniform_bins: int = _library_default("uniform_bins")    # N for uniform
     osm_slices: int = _library_default("osm_slices")        # N for osm
     dom_layers: int = _library_default("dom_layers")        # K for dom
+    dcplus_clusters: int = _library_default("dcplus_clusters")  # dc-plus's choices (the library's table)
+    dcplus_init: int = _library_default("dcplus_init")
+    dcplus_init_slices: int = _library_default("dcplus_init_slices")
+    dcplus_lloyd_steps: int = _library_default("dcplus_lloyd_steps")
+    dcplus_reconstruction: int = _library_default("dcplus_reconstruction")
+    dcplus_storage: int = _library_default("dcplus_storage")
+    dcplus_occupancy_bits: int = _library_default("dcplus_occupancy_bits")
     kernel_width: float = _library_default("kernel_width")  # shadow softness in shadow texels
     opacity_scale: float = _library_default("opacity_scale")
     receiver_bias: float = _library_default("receiver_bias")

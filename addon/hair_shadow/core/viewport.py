@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import native
 from .hair import HairData
+from .settings import DCPLUS_PARAMS
 from .scene import BLACK, CameraData
 
 
@@ -430,7 +431,7 @@ class _WorkerState:
 
 def _shadow_settings(s):
     return (s.method, s.shadow_resolution, s.clusters, s.uniform_bins, s.osm_slices, s.dom_layers, s.kernel_width,
-            s.opacity_scale, s.receiver_bias)
+            s.opacity_scale, s.receiver_bias) + tuple(getattr(s, name) for name in DCPLUS_PARAMS)
 
 
 def _put_object(ctx, kind, data, object_id):

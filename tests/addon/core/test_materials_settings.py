@@ -49,7 +49,8 @@ class MaterialsTest(unittest.TestCase):
 
 class SettingsTest(unittest.TestCase):
     def test_names_match_the_library(self):
-        self.assertEqual(settings.METHOD_NAMES, ("dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth"))
+        self.assertEqual(settings.METHOD_NAMES, ("dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth",
+                                                  "dc-plus"))
         with native.Context("cpu") as ctx:
             s = settings.RenderSettings(shadow_resolution=512, clusters=3, kernel_width=2.0, opacity_scale=0.5)
             s.apply(ctx)
@@ -104,7 +105,9 @@ class ParameterTableTest(unittest.TestCase):
 
     def test_apply_sets_every_exposed_parameter(self):
         values = dict(shadow_resolution=300, clusters=5, uniform_bins=12, osm_slices=20, dom_layers=3,
-                      kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024)
+                      kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024,
+                      dcplus_clusters=5, dcplus_init=0, dcplus_init_slices=32, dcplus_lloyd_steps=3,
+                      dcplus_reconstruction=0, dcplus_storage=0, dcplus_occupancy_bits=0)
         self.assertEqual(set(values), set(settings.CONTEXT_PARAMS))
         with native.Context("cpu") as ctx:
             settings.RenderSettings(**values).apply(ctx)
