@@ -65,7 +65,7 @@ void add_inputs(CLI::App& cmd, Inputs& in) {
   auto* pos = cmd.add_option("--light-pos", in.light_pos, "Point light (perspective view) at X,Y,Z");
   dir->excludes(pos);
   cmd.add_option("--shadow-res", in.shadow_res, "Light-view resolution in texels per side");
-  cmd.add_option("--methods", in.methods, "Comma-separated methods, or all: dc,dc-fused,exact,uniform,osm,dom,depth");
+  cmd.add_option("--methods", in.methods, "Comma-separated methods, or all: dc,dc-fused,exact,uniform,osm,dom,depth,dc-plus");
   cmd.add_option("--set", in.sets, set_help());
   cmd.add_option("--radius", in.radius, "Strand radius (world units) where the file has none");
   cmd.add_option("--opacity", in.opacity, "Strand opacity where the file has none");
