@@ -47,13 +47,14 @@ HS_INLINE void quantile_centres(const float hist[kDcPlusMaxSlices], int N, float
   for (int j = 0; j < N && k < K; ++j) {
     const float h = hist[j];
     HS_PRECISE float after = before + h;
-    HS_PRECISE float lo = max(float(j) / float(N), z_min);
-    HS_PRECISE float hi = min(float(j + 1) / float(N), z_max);
-    hi = max(hi, lo);
-    // Every quantile this slice reaches (the last slice takes any left by rounding).
+    // Every quantile this slice reaches (the last slice takes any left by rounding). The slice's
+    // bounds only where one does: two divisions a slice were most of this step's time.
     for (; k < K; ++k) {
       HS_PRECISE float target = (float(k) + 0.5f) / float(K) * total;
       if (!(target <= after) && j + 1 < N) break;
+      HS_PRECISE float lo = max(float(j) / float(N), z_min);
+      HS_PRECISE float hi = min(float(j + 1) / float(N), z_max);
+      hi = max(hi, lo);
       HS_PRECISE float f = h > 0.0f ? (target - before) / h : 0.5f;
       f = f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);
       c[k] = lo + f * (hi - lo);
