@@ -36,22 +36,25 @@ HS_CONST float kDcPlusMinMaskedMass = 1e-3f;
 // (no fragment lies outside it). A texel without weight gets the uniform cells.
 HS_INLINE void quantile_centres(const float hist[kDcPlusMaxSlices], int N, float z_min, float z_max, int K,
                                 HS_INOUT_ARRAY float c[HS_MAX_K]) {
+  // Only the slices of [z_min, z_max] hold weight (uniform_bin is monotonic in d): the others
+  // would add zeros, which change no sum.
+  const int j0 = uniform_bin(0.0f, 1.0f, N, z_min), j1 = uniform_bin(0.0f, 1.0f, N, z_max);
   HS_PRECISE float total = 0.0f;
-  for (int j = 0; j < N; ++j) total += hist[j];
+  for (int j = j0; j <= j1; ++j) total += hist[j];
   if (!(total > 0.0f)) {
     HS_FOR_K(k, 0, K) { c[k] = initial_centre(k, K, z_min, z_max, 1.0f); }
     return;
   }
   int k = 0;
   HS_PRECISE float before = 0.0f;  // weight of the slices before j
-  for (int j = 0; j < N && k < K; ++j) {
+  for (int j = j0; j <= j1 && k < K; ++j) {
     const float h = hist[j];
     HS_PRECISE float after = before + h;
-    // Every quantile this slice reaches (the last slice takes any left by rounding). The slice's
+    // Every quantile this slice reaches (the last slice takes any left by rounding); the slice's
     // bounds only where one does: two divisions a slice were most of this step's time.
     for (; k < K; ++k) {
       HS_PRECISE float target = (float(k) + 0.5f) / float(K) * total;
-      if (!(target <= after) && j + 1 < N) break;
+      if (!(target <= after) && j < j1) break;
       HS_PRECISE float lo = max(float(j) / float(N), z_min);
       HS_PRECISE float hi = min(float(j + 1) / float(N), z_max);
       hi = max(hi, lo);
