@@ -104,6 +104,7 @@ HS_INLINE float from_unorm16(uint q) { return float(q) / 65535.0f; }
 // GLSL's packHalf2x16 / unpackHalf2x16 on the CPU, by the compiler's IEEE binary16 (round to
 // nearest even; a device may round otherwise, which the parity tests allow for).
 inline uint16_t half_bits(float x) {
+  if (floatBitsToUint(x) == 0u) return 0;  // +0, the empty slots: libgcc's conversion is a call
   const _Float16 h = static_cast<_Float16>(x);
   uint16_t u;
   std::memcpy(&u, &h, sizeof u);
