@@ -26,7 +26,7 @@ UI = {
     "dcplus_lloyd_steps": dict(name="Lloyd Steps"),
     "dcplus_reconstruction": dict(name="Gaussian Clusters"),
     "dcplus_storage": dict(name="16-bit Storage"),
-    "dcplus_occupancy_bits": dict(name="Occupancy Bits", step=64),
+    "dcplus_occupancy": dict(name="Occupancy Bits"),
     "kernel_width": dict(name="Softness", soft_min=0.01, soft_max=8.0),
     "opacity_scale": dict(name="Opacity Scale", soft_max=4.0),
     "receiver_bias": dict(name="Receiver Bias", precision=4, step=0.01),

@@ -300,7 +300,8 @@ HS_API HSStatus hsContextCancel(HSContext context);
 /* ---- Visibility maps ----------------------------------------------------------------------- */
 
 /* Builds light `light_index`'s visibility map with `method`: "dc" (density clustering), "dc-fused",
- * "exact", "uniform", "osm", "dom" or "depth". Errors: an empty scene, a light inside the hair, an
+ * "exact", "uniform", "osm", "dom", "depth" or "dc-plus" (the DC family's choices, the dcplus_*
+ * parameters). Errors: an empty scene, a light inside the hair, an
  * unknown method, a memory limit, cancellation. */
 HS_API HSStatus hsBuildVisibility(HSContext context, uint32_t light_index, const char* method,
                                   HSVisibility* out_visibility);

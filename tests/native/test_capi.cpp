@@ -810,7 +810,7 @@ std::vector<HSParameterInfo> parameter_table(HSParameterTable table) {
 
 TEST(CApi, ParameterTableDescribesEveryContextParameter) {
   const std::vector<HSParameterInfo> table = parameter_table(HS_PARAMETERS_CONTEXT);
-  ASSERT_EQ(table.size(), 13u);  // the names hairshadow.h's hsContextSet{Int,Float} take
+  ASSERT_EQ(table.size(), 20u);  // the names hairshadow.h's hsContextSet{Int,Float} take
   HSContext ctx = nullptr;
   ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
   std::vector<std::string> names;
@@ -843,7 +843,8 @@ TEST(CApi, ParameterTableDescribesEveryContextParameter) {
   }
   for (const char* name : {"shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "dom_exponent",
                            "kernel_width", "receiver_bias", "mesh_bias", "init_scale", "opacity_scale", "threads",
-                           "memory_limit_mb"})
+                           "memory_limit_mb", "dcplus_clusters", "dcplus_init", "dcplus_init_slices",
+                           "dcplus_lloyd_steps", "dcplus_reconstruction", "dcplus_storage", "dcplus_occupancy"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
   hsContextRelease(ctx);
 

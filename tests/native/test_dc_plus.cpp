@@ -47,7 +47,7 @@ hs::Settings dcplus_settings(int res) {
   EXPECT_EQ(st.dcplus_lloyd_steps, 2);
   EXPECT_EQ(st.dcplus_reconstruction, 1);
   EXPECT_EQ(st.dcplus_storage, 1);
-  EXPECT_EQ(st.dcplus_occupancy_bits, 64);
+  EXPECT_EQ(st.dcplus_occupancy, 1);
   return st;
 }
 
@@ -186,7 +186,7 @@ tx::DcPlusTexel dcplus_texel(const std::vector<Frag>& f, const hs::Settings& st)
       }
     }
     n = tx::lloyd_update(Ws, M, Q, c, n, mu, sigma, W);
-    if (st.dcplus_occupancy_bits) t.bits_lo = word[0], t.bits_hi = word[1];
+    if (st.dcplus_occupancy) t.bits_lo = word[0], t.bits_hi = word[1];
   }
   if (st.dcplus_reconstruction == 0) {
     float L[8], R[8], B[8] = {};
@@ -218,7 +218,7 @@ TEST(DcPlus, TexelMathReproducesBackend) {
   std::vector<hs::Settings> variants(5, base);
   variants[1].dcplus_init = 0, variants[1].dcplus_storage = 0;
   variants[2].dcplus_reconstruction = 0, variants[2].dcplus_lloyd_steps = 1;
-  variants[3].dcplus_clusters = 3, variants[3].dcplus_occupancy_bits = 0, variants[3].dcplus_init_slices = 16;
+  variants[3].dcplus_clusters = 3, variants[3].dcplus_occupancy = 0, variants[3].dcplus_init_slices = 16;
   variants[4].dcplus_lloyd_steps = 3, variants[4].dcplus_clusters = 5;
   for (const hs::Settings& st : variants) {
     const VisibilityMap map = build(cloud, light, st, Method::DcPlus);
@@ -373,7 +373,7 @@ TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
   st.dcplus_init = 0;
   const VisibilityMap exact = build(two, light, st, Method::Exact);
   const VisibilityMap masked = build(two, light, st, Method::DcPlus);
-  st.dcplus_occupancy_bits = 0;
+  st.dcplus_occupancy = 0;
   const VisibilityMap plain = build(two, light, st, Method::DcPlus);
   int x, y;
   texel_of(masked, glm::vec3(0.1f, 0.05f, 0.0f), x, y);
@@ -419,16 +419,17 @@ TEST(DcPlus, EveryParameterRangeIsChecked) {
   EXPECT_EQ(error_of("dcplus_lloyd_steps", 4), "dcplus_lloyd_steps must be in [1, 3] (got 4)");
   EXPECT_EQ(error_of("dcplus_reconstruction", -1), "dcplus_reconstruction must be in [0, 1] (got -1)");
   EXPECT_EQ(error_of("dcplus_storage", 2), "dcplus_storage must be in [0, 1] (got 2)");
-  EXPECT_EQ(error_of("dcplus_occupancy_bits", 65), "dcplus_occupancy_bits must be in [0, 64] (got 65)");
-  EXPECT_EQ(error_of("dcplus_occupancy_bits", 32), "dcplus_occupancy_bits must be 0 or 64 (got 32)");
+  EXPECT_EQ(error_of("dcplus_occupancy", 2), "dcplus_occupancy must be in [0, 1] (got 2)");
   for (const char* ok : {"dcplus_clusters", "dcplus_lloyd_steps"}) EXPECT_EQ(error_of(ok, 1), "");
-  EXPECT_EQ(error_of("dcplus_occupancy_bits", 0), "");
+  EXPECT_EQ(error_of("dcplus_occupancy", 0), "");
   // Named choices (the CLI's --set takes them).
   double v = -1.0;
   EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_init"), "quantile", v));
   EXPECT_EQ(v, 1.0);
   EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_reconstruction"), "ramp", v));
   EXPECT_EQ(v, 0.0);
+  EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_occupancy"), "bits64", v));
+  EXPECT_EQ(v, 1.0);
   EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_storage"), "q16", v));
   EXPECT_EQ(v, 1.0);
   EXPECT_FALSE(hs::choice_value(hs::settings_param("dcplus_storage"), "q1", v));
@@ -445,7 +446,7 @@ TEST(DcPlus, PlanBytesPassesAndBudget) {
   for (const hs::PassPlan& pass : p.passes) geometry += pass.kind == hs::PassKind::Geometry;
   EXPECT_EQ(geometry, 3);
   EXPECT_EQ(p.working_bytes_per_texel, 4u * (3 + 64 + 24) + 12 + 64);
-  st.dcplus_reconstruction = 0, st.dcplus_lloyd_steps = 3, st.dcplus_storage = 0, st.dcplus_occupancy_bits = 0;
+  st.dcplus_reconstruction = 0, st.dcplus_lloyd_steps = 3, st.dcplus_storage = 0, st.dcplus_occupancy = 0;
   st.dcplus_clusters = 3;
   p = hs::method_plan(Method::DcPlus, st);
   EXPECT_EQ(p.bytes_per_texel, 4.0 * (2 + 9));

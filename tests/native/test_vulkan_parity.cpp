@@ -331,7 +331,7 @@ TEST(VulkanParity, DcPlusChoices) {
   const hs::Light light = hs_test::point_light(glm::vec3(-0.3f, 0.4f, 4.0f));
   std::vector<hs::Settings> variants(4, hs_test::settings(72, 0.75f));
   variants[0].dcplus_init = 0, variants[0].dcplus_reconstruction = 0, variants[0].dcplus_storage = 0;
-  variants[1].dcplus_clusters = 3, variants[1].dcplus_occupancy_bits = 0, variants[1].dcplus_lloyd_steps = 1;
+  variants[1].dcplus_clusters = 3, variants[1].dcplus_occupancy = 0, variants[1].dcplus_lloyd_steps = 1;
   variants[2].dcplus_clusters = 5, variants[2].dcplus_lloyd_steps = 3, variants[2].dcplus_init_slices = 16;
   variants[3].dcplus_reconstruction = 0, variants[3].dcplus_clusters = 6;
   for (size_t i = 0; i < variants.size(); ++i) {

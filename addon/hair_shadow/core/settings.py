@@ -40,7 +40,7 @@ OIT_NAMES = tuple(o[0] for o in OIT_MODES)
 CONTEXT_PARAMS = ("shadow_resolution", "clusters", "uniform_bins", "osm_slices", "dom_layers", "kernel_width",
                   "opacity_scale", "receiver_bias", "threads", "memory_limit_mb") + (
                   "dcplus_clusters", "dcplus_init", "dcplus_init_slices", "dcplus_lloyd_steps",
-                  "dcplus_reconstruction", "dcplus_storage", "dcplus_occupancy_bits")
+                  "dcplus_reconstruction", "dcplus_storage", "dcplus_occupancy")
 # dc-plus's settings, shown when it is the method (ui.py).
 DCPLUS_PARAMS = CONTEXT_PARAMS[-7:]
 RENDER_PARAMS = ("oit_clusters", "ambient", "camera_filter")
@@ -74,7 +74,7 @@ class RenderSettings:
     dcplus_lloyd_steps: int = _library_default("dcplus_lloyd_steps")
     dcplus_reconstruction: int = _library_default("dcplus_reconstruction")
     dcplus_storage: int = _library_default("dcplus_storage")
-    dcplus_occupancy_bits: int = _library_default("dcplus_occupancy_bits")
+    dcplus_occupancy: int = _library_default("dcplus_occupancy")
     kernel_width: float = _library_default("kernel_width")  # shadow softness in shadow texels
     opacity_scale: float = _library_default("opacity_scale")
     receiver_bias: float = _library_default("receiver_bias")

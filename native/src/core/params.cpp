@@ -90,8 +90,8 @@ const std::vector<Entry<Settings>>& settings_table() {
                   "1 Gaussian CDFs"),
       make_choice("dcplus_storage", &S::dcplus_storage, 0, 1, "fp32|q16",
                   "dc-plus texels in 0 fp32, 1 16 bits (unorm16 mean and spread in the texel's range, fp16 weight)"),
-      make("dcplus_occupancy_bits", &S::dcplus_occupancy_bits, closed(0, kDcPlusOccupancyBits), "",
-           "dc-plus occupancy bits over the texel's depth range masking its clusters: 0 or 64"),
+      make_choice("dcplus_occupancy", &S::dcplus_occupancy, 0, 1, "none|bits64",
+                  "dc-plus occupancy bits masking its clusters: 0 none, 1 64 over the texel's depth range"),
       make("opacity_scale", &S::opacity_scale, closed(0.0, 1000.0), "", "Multiplies every strand's opacity"),
       make("threads", &S::threads, closed(0, 1024), "", "Worker threads, 0 = all cores; results never depend on it"),
       make("memory_limit_mb", &S::memory_limit_mb, closed(16, double(int64_t(1) << 24)), "MB",
@@ -178,10 +178,6 @@ void validate_settings(const Settings& s) {
     const double v = e.get(s);
     if (!e.info.contains(v)) fail(Status::InvalidArgument, e.info.range_error(v));
   }
-  // One 64-bit word of bits or none: the layouts and the lookups know no other count.
-  if (s.dcplus_occupancy_bits != 0 && s.dcplus_occupancy_bits != kDcPlusOccupancyBits)
-    fail(Status::InvalidArgument,
-         "dcplus_occupancy_bits must be 0 or 64 (got " + std::to_string(s.dcplus_occupancy_bits) + ")");
 }
 
 bool choice_value(const ParamInfo& p, const std::string& name, double& value) {

@@ -73,7 +73,7 @@ class RegistrationTest(unittest.TestCase):
             else:
                 self.assertEqual(getattr(got, name), value, name)
         methods = [i.identifier for i in scene.hair_shadow.bl_rna.properties["method"].enum_items]
-        self.assertEqual(methods, ["dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth"])
+        self.assertEqual(methods, ["dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth", "dc-plus"])
         backends = [i.identifier for i in scene.hair_shadow.bl_rna.properties["backend"].enum_items]
         self.assertEqual(set(backends), {"auto", "cpu", "vulkan"})
 

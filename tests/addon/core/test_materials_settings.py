@@ -107,7 +107,7 @@ class ParameterTableTest(unittest.TestCase):
         values = dict(shadow_resolution=300, clusters=5, uniform_bins=12, osm_slices=20, dom_layers=3,
                       kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024,
                       dcplus_clusters=5, dcplus_init=0, dcplus_init_slices=32, dcplus_lloyd_steps=3,
-                      dcplus_reconstruction=0, dcplus_storage=0, dcplus_occupancy_bits=0)
+                      dcplus_reconstruction=0, dcplus_storage=0, dcplus_occupancy=0)
         self.assertEqual(set(values), set(settings.CONTEXT_PARAMS))
         with native.Context("cpu") as ctx:
             settings.RenderSettings(**values).apply(ctx)
