@@ -22,7 +22,6 @@
 #include "backend/camera_frame.h"
 #include "backend/shading.h"
 #include "core/timing.h"
-#include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 #include "vulkan/gpu_build.h"
 #include "vulkan/gpu_passes.h"
@@ -127,8 +126,10 @@ PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
 }
 
 // Loop back-edges camera_shading.glsl runs per hair fragment: the light loop (and its exit) and,
-// for uniform and osm, the loop over their bins (by 8), for dc-plus the loop over occupancy runs, in
-// the lookups of a light's 4 texels. The bisections of exact are unrolled. llvmpipe runs every branch
+// for uniform and osm, the loop over their bins (by 8) in the lookups of a light's 4 texels. The
+// bisections of exact are unrolled. dc-plus's loop over a texel's runs of occupancy bits is not
+// counted: bounding it by the map's most runs refused frames llvmpipe ran (the shaders' count
+// catches a loop it cut). llvmpipe runs every branch
 // under a mask, so each segment of a tile costs this whether or not it draws; counted twice per
 // iteration, which matched what its limit cut on Sintel (the shaders' own count is the backstop).
 uint64_t back_edges_per_fragment(const CameraFrame& f) {
@@ -137,21 +138,6 @@ uint64_t back_edges_per_fragment(const CameraFrame& f) {
   for (size_t l = 0; l < lights && l < f.maps->size(); ++l) {
     const VisibilityMap& m = (*f.maps)[l];
     if (m.method == Method::Uniform || m.method == Method::Osm) n += 4 * (uint64_t(m.layers) / 8 + 2);
-    if (m.method == Method::DcPlus && (m.format & HS_DCPLUS_OCCUPANCY)) {
-      // dc-plus walks each texel's runs of occupancy bits, per word: the map's most.
-      const int at = texel_layout(m.method, m.layers, m.format).occupancy;
-      uint64_t most = 0;
-      for (size_t t = 0; t + size_t(m.stride) <= m.texels.size(); t += size_t(m.stride)) {
-        uint64_t runs = 0;
-        for (int w = 0; w < 2; ++w) {
-          uint32_t bits;
-          std::memcpy(&bits, &m.texels[t + size_t(at + w)], sizeof bits);
-          runs += uint64_t(__builtin_popcount(bits & ~(bits << 1)));  // the first bit of each run
-        }
-        most = std::max(most, runs);
-      }
-      n += 4 * (most + 3);
-    }
   }
   return n;
 }
