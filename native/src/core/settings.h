@@ -29,6 +29,15 @@ struct Settings {
   float moment_bias = 1e-6f;        // moments: blend toward MBOIT's bias vector ("moment_bias")
   float moment_overestimation = 0.25f;  // moments: beta between the lower (0) and upper (1) bound
   int fom_coefficients = 5;         // fom: Fourier terms (cos, sin pairs) besides the constant one
+  // dc-plus: the DC family's choices ("dcplus_*"); the defaults are the recommended combination.
+  int dcplus_clusters = 8;          // K
+  int dcplus_init = 1;              // initial centres: 0 uniform cells (the paper), 1 weight quantiles
+  int dcplus_init_slices = 64;      // slices of the global-depth histogram the quantiles come from
+  int dcplus_lloyd_steps = 2;       // k-means steps, one geometry pass each
+  int dcplus_reconstruction = 1;    // 0 the paper's ramp over mu +- sqrt(3) sigma (+ histogram pass),
+                                    // 1 a Gaussian CDF per cluster
+  int dcplus_storage = 1;           // 0 fp32, 1 q16 (unorm16 mu and sigma in [z_min, z_max], fp16 W)
+  int dcplus_occupancy = 1;         // 0 none, 1 64 occupancy bits over [z_min, z_max]
   float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")
   int threads = 0;                  // 0 = all cores ("threads"); results never depend on it
   int64_t memory_limit_mb = 4096;   // refuse a build whose buffers exceed this ("memory_limit_mb")
@@ -44,5 +53,6 @@ constexpr int kMaxOccSlabs = 16;
 constexpr int kMaxAvsmNodes = 16;
 constexpr int kMaxMomentPairs = 4;  // 8 moments
 constexpr int kMaxFomCoefficients = 16;
+constexpr int kMaxInitSlices = 64;        // dc-plus: the quantile histogram's slices
 
 }  // namespace hs

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "cpu/baseline_programs.h"
+#include "cpu/dc_plus_program.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_program.h"
 #include "cpu/triangle_raster.h"
@@ -32,6 +33,7 @@ void begin_map(const MethodPlan& plan, size_t n_texels, uint64_t budget, Visibil
   map.layers = plan.layout.layers;
   map.stride = plan.layout.stride;
   map.occ_bits = plan.layout.occ_bits;
+  map.format = plan.layout.format;
   check_memory(plan.working_bytes(n_texels), budget, plan.budget_name);
   map.stats.bytes_per_texel = plan.bytes_per_texel;
 }
@@ -458,6 +460,7 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
     case Method::Avsm:
     case Method::Moments:
     case Method::Fom: phase(*make_baseline_tiles(plan, st, map, after.work)); break;
+    case Method::DcPlus: phase(*dc_plus_tiles(plan, st, map, after.work)); break;
     case Method::Exact: {
       std::vector<uint32_t> count(n_texels, 0);
       ExactCountTiles counting(plan, st, map, count);

@@ -9,7 +9,8 @@ namespace hs {
 
 const std::vector<Method>& all_methods() {
   static const std::vector<Method> methods = {Method::Dc,  Method::DcFused, Method::Exact, Method::Uniform,
-                                              Method::Osm, Method::Dom,     Method::Depth};
+                                              Method::Osm, Method::Dom,     Method::Depth,
+                                              Method::DcPlus};
   return methods;
 }
 
@@ -35,6 +36,7 @@ const char* method_name(Method m) {
     case Method::Avsm: return "avsm";
     case Method::Moments: return "moments";
     case Method::Fom: return "fom";
+    case Method::DcPlus: return "dc-plus";
   }
   return "?";
 }

@@ -23,6 +23,8 @@ enum class Method {
   Avsm = HS_METHOD_AVSM,        // adaptive volumetric shadow map: N (depth, T) nodes (Salvi 2010)
   Moments = HS_METHOD_MOMENTS,  // power moments of depth, Hamburger bounds (MBOIT, Muenstermann 2018)
   Fom = HS_METHOD_FOM,          // Fourier opacity map: N Fourier coefficients (Jansen & Bavoil 2010)
+  DcPlus = HS_METHOD_DC_PLUS,    // the DC family with named choices (dcplus_*); defaults: 8 Gaussian
+                                 // clusters from quantile centres, 64 occupancy bits, 64 B, 3 passes
 };
 
 const char* method_name(Method m);

@@ -27,6 +27,8 @@ struct TexelLayout {
   int z_front = -1;            // dom: z0, the front depth the layers start at
   int bits = -1, occ_bits = 0;  // occ: where its occupancy bits start, and how many
   int node_depth = -1;          // avsm: node depths (weights: T behind each node)
+  uint32_t format = 0;         // dc-plus: HS_DCPLUS_* bits (storage, occupancy, ramp)
+  int clusters = -1, occupancy = -1;  // dc-plus: its cluster words, its two words of bits (or -1)
 
   float L(const float* t, int k) const { return t[left + k]; }
   float R(const float* t, int k) const { return t[right + k]; }
@@ -35,11 +37,18 @@ struct TexelLayout {
 };
 
 // The layout of `method` with `layers` clusters, bins, slices or layers (VisibilityMap::layers);
-// occ: `layers` slabs and `occ_bits` bits; avsm: nodes; moments: moments; fom: Fourier terms.
-inline TexelLayout texel_layout(Method method, int layers, int occ_bits = 0) {
+// dc-plus: its `format` (VisibilityMap::format); occ: `layers` slabs and `occ_bits` bits
+// (VisibilityMap::occ_bits); avsm: nodes; moments: moments; fom: Fourier terms.
+inline TexelLayout texel_layout(Method method, int layers, uint32_t format = 0, int occ_bits = 0) {
   TexelLayout l;
   l.layers = layers;
   switch (method) {
+    case Method::DcPlus:
+      l.format = format;
+      l.stride = HS_DCPLUS_STRIDE(layers, format);
+      l.z_min = HS_DCPLUS_Z_MIN_AT, l.z_max = HS_DCPLUS_Z_MAX_AT, l.clusters = HS_DCPLUS_CLUSTERS_AT;
+      if (format & HS_DCPLUS_OCCUPANCY) l.occupancy = HS_DCPLUS_BITS_AT(layers, format);
+      break;
     case Method::Dc:
     case Method::DcFused:
       l.stride = HS_BINS_STRIDE(layers);
@@ -84,6 +93,8 @@ inline TexelLayout texel_layout(Method method, int layers, int occ_bits = 0) {
 }
 // The layers `settings` give `method`.
 int method_layers(Method method, const Settings& settings);
+// dc-plus: the HS_DCPLUS_* format bits `settings` give (0 for every other method).
+uint32_t method_format(Method method, const Settings& settings);
 
 enum class PassId {
   DepthRange,          // dc, dc-fused, uniform: nearest and farthest fragment
@@ -108,6 +119,11 @@ enum class PassId {
   AvsmNodes,           // avsm: every fragment inserted into its texel's nodes, in raster order
   MomentsSums,         // moments: b0 and the power moments (in double), normalised
   FomSums,             // fom: the Fourier coefficients
+  DcPlusRange,         // dc-plus: z_min, z_max, max b and the quantile histogram
+  DcPlusCentres,       // dc-plus: initial centres
+  DcPlusLloyd,         // dc-plus: a Lloyd step (the last one also sets the occupancy bits)
+  DcPlusHistogram,     // dc-plus, ramp: optical depth into the bins
+  DcPlusPack,          // dc-plus: the texels in the map's format
 };
 
 enum class PassKind {
@@ -125,6 +141,8 @@ struct PassPlan {
 };
 
 // Device working buffers a method needs besides the tile lists, per texel.
+// dc-plus: DepthRange (z_min, z_max, max b), ClusterSums (the quantile histogram), ClusterMeans
+// (mu[K], sigma[K], W[K]), ClusterCounts (n, then the bits' two words).
 enum class WorkBuffer { DepthRange, ClusterSums, ClusterMeans, ClusterCounts, Texels, ExactOffsets };
 struct WorkBufferPlan {
   WorkBuffer id;

@@ -29,7 +29,7 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
     return n_front == 0 ? 0.0f : exact_optical_depth[begin + n_front - 1];
   }
   const float* t = texels.data() + texel * size_t(stride);
-  const TexelLayout lay = texel_layout(method, layers, occ_bits);
+  const TexelLayout lay = texel_layout(method, layers, format, occ_bits);
   const int K = layers;
   switch (method) {
     case Method::Dc:
@@ -50,6 +50,11 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
                                              moment_bias, moment_overestimation, s);
     case Method::Fom:
       return baseline::fom_optical_depth(t[lay.z_min], t[lay.z_max], lay.bins(t), lay.bins(t) + K + 1, K, s);
+    case Method::DcPlus: {
+      texel::DcPlusTexel c;
+      texel::dcplus_decode(t, K, format, c);
+      return texel::dcplus_optical_depth(texel::gaussian_cdf_table().value, c, K, format, s);
+    }
   }
   return 0.0f;
 }

@@ -49,6 +49,7 @@ struct BuildStats {
 //   dom:          z0, B[K] per layer     (z0 = 2 where no fragment: never reached)
 //   depth:        z_min                  (2 where no fragment)
 //   occ, avsm, moments, fom: see shaders/texel_layout_shared.h and shadow/baseline_math.h
+//   dc-plus:      z_min, z_max, K clusters (mu, sigma, W; fp32 or packed), occupancy bits
 //   exact:        no texel array; CSR lists of (depth, T after this fragment), depth-sorted
 struct VisibilityMap {
   Method method = Method::Dc;
@@ -56,6 +57,7 @@ struct VisibilityMap {
   int resolution = 0;
   int layers = 0;  // K clusters, N bins or slices, K layers; 1 for depth
   int stride = 0;
+  uint32_t format = 0;  // dc-plus: HS_DCPLUS_* (texel_layout_shared.h)
   float receiver_bias = 0.0f;
   float dom_exponent = 0.0f;
   int occ_bits = 0;                   // occ: occupancy bits per texel (its layers are the slabs)

@@ -100,6 +100,7 @@ PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
       g.resolution = m->resolution;
       g.layers = m->layers;
       g.stride = m->stride;
+      g.format = m->format;
       g.scale = m->view.scale();
       g.center_x = m->view.center_x();
       g.center_y = m->view.center_y();
@@ -125,7 +126,10 @@ PackedLights pack_lights(const CameraFrame& f, const VulkanBackend& backend) {
 }
 
 // Loop back-edges camera_shading.glsl runs per hair fragment: the light loop (and its exit) and,
-// for uniform and osm, the loop over their bins (by 8) in the lookups of a light's 4 texels. The bisections of exact are unrolled. llvmpipe runs every branch
+// for uniform and osm, the loop over their bins (by 8) in the lookups of a light's 4 texels. The
+// bisections of exact are unrolled. dc-plus's loop over a texel's runs of occupancy bits is not
+// counted: bounding it by the map's most runs refused frames llvmpipe ran (the shaders' count
+// catches a loop it cut). llvmpipe runs every branch
 // under a mask, so each segment of a tile costs this whether or not it draws; counted twice per
 // iteration, which matched what its limit cut on Sintel (the shaders' own count is the backstop).
 uint64_t back_edges_per_fragment(const CameraFrame& f) {
@@ -162,6 +166,7 @@ std::string resolve_pipeline(const CameraFrame& f) {
     case Method::Fom:
       fail(Status::Unsupported, std::string("Vulkan camera view: no lookup for the baseline '") +
                                     method_name(*method) + "' (CPU only)");
+    case Method::DcPlus: return "camera_resolve_dcplus";
   }
   return "camera_resolve_bins";
 }

@@ -50,7 +50,7 @@ class MaterialsTest(unittest.TestCase):
 class SettingsTest(unittest.TestCase):
     def test_names_match_the_library(self):
         self.assertEqual(settings.METHOD_NAMES, ("dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth",
-                                                 "occ", "avsm", "moments", "fom"))
+                                                 "dc-plus", "occ", "avsm", "moments", "fom"))
         self.assertEqual(settings.METHOD_NAMES[-4:], settings.BASELINE_METHODS)
         with native.Context("cpu") as ctx:
             s = settings.RenderSettings(shadow_resolution=512, clusters=3, kernel_width=2.0, opacity_scale=0.5)
@@ -106,7 +106,9 @@ class ParameterTableTest(unittest.TestCase):
 
     def test_apply_sets_every_exposed_parameter(self):
         values = dict(shadow_resolution=300, clusters=5, uniform_bins=12, osm_slices=20, dom_layers=3,
-                      kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024)
+                      kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024,
+                      dcplus_clusters=5, dcplus_init=0, dcplus_init_slices=32, dcplus_lloyd_steps=3,
+                      dcplus_reconstruction=0, dcplus_storage=0, dcplus_occupancy=0)
         self.assertEqual(set(values), set(settings.CONTEXT_PARAMS))
         with native.Context("cpu") as ctx:
             settings.RenderSettings(**values).apply(ctx)
