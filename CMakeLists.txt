@@ -168,6 +168,10 @@ if(HS_BUILD_TESTS)
   # The command line on bad input: clear errors (exit status 2), no crash, no hang.
   if(HS_BUILD_CLI)
     add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/test_cli.sh $<TARGET_FILE:hairshadow_cli>)
+    # Outputs on a real full disk (a 512 KiB tmpfs): a clear error, the old file intact. Needs root
+    # to mount; elsewhere it exits 77 and ctest reports it skipped (docs/RELIABILITY.md section 5).
+    add_test(NAME reliability.full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/reliability/full_disk.sh $<TARGET_FILE:hairshadow_cli>)
+    set_tests_properties(reliability.full_disk PROPERTIES SKIP_RETURN_CODE 77)
   endif()
 
   # Debian's python3 (with python3-numpy, as Blender's add-on will use), not a PATH-first pyenv.
