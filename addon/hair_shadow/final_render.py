@@ -117,6 +117,12 @@ def render(engine, depsgraph):
     except (CameraError, ValueError, native.NativeLibraryError) as e:
         _report_error(engine, str(e))
         _end_cleanly(engine, width, height, layer_name, background, region)
+    except ReferenceError as e:
+        # Blender freed this engine while render() ran (a .blend loaded from a handler during a
+        # background render): nothing of it may be touched again, not even to report. Leaving the
+        # `with` in render_frame released the context, which cancels the worker's render.
+        last_frame.update(error=f"{STATS_PREFIX}: the render engine was freed during the render", cancelled=True)
+        print(f"{STATS_PREFIX}: render abandoned: Blender freed the render engine during the render ({e})")
     except Exception as e:  # a bug of ours: report it, never let it take the render down
         traceback.print_exc()
         _report_error(engine, f"internal error: {type(e).__name__}: {e}")

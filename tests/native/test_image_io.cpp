@@ -559,6 +559,45 @@ TEST(DeepExrIo, NonFiniteOrInconsistentSamplesAreInvalidArgument) {
   expect_same_deep(far, hs::io::read_deep_exr(path));
 }
 
+// A header size field that disagrees with its value (a fixed-size type, a channel list) sent
+// OpenEXR down another path through the header than the one the size check walked: a 667-byte
+// file made it allocate and clear 1.6 GB (fuzz/regressions/exr/timeout-size-field-mismatch).
+// Both readers refuse such a header before OpenEXR reads it.
+TEST(ExrIo, SizeFieldsThatDisagreeWithTheirValueAreIo) {
+  const std::string flat = temp_path("flat.exr"), deep = temp_path("deep.exr");
+  hs::io::write_exr(flat, make_image(3, 2, {"R"}));
+  hs::io::write_deep_exr(deep, make_deep(2, 1, {1, 2}));
+  // A copy of `path` with the size field after `name\0type\0` changed by `delta`.
+  const auto patched = [&](const std::string& path, const std::string& name_and_type, int32_t delta) {
+    std::vector<char> bytes = read_bytes(path);
+    const auto found = std::search(bytes.begin(), bytes.end(), name_and_type.begin(), name_and_type.end());
+    EXPECT_NE(found, bytes.end()) << name_and_type;
+    const size_t at = size_t(found - bytes.begin()) + name_and_type.size();
+    uint32_t size = 0;
+    for (int i = 0; i < 4; ++i) size |= uint32_t(uint8_t(bytes[at + size_t(i)])) << (8 * i);
+    size = uint32_t(int32_t(size) + delta);
+    for (int i = 0; i < 4; ++i) bytes[at + size_t(i)] = char(size >> (8 * i));
+    const std::string out = path + ".patched";
+    write_bytes(out, bytes.data(), bytes.size());
+    return out;
+  };
+  const std::string compression("compression\0compression\0", 24), chlist("channels\0chlist\0", 16);
+  const auto read_flat = [](const std::string& p) { hs::io::read_exr(p); };
+  const auto read_deep = [](const std::string& p) { hs::io::read_deep_exr(p); };
+  for (const auto& [path, read] : {std::pair<std::string, std::function<void(const std::string&)>>{flat, read_flat},
+                                   {deep, read_deep}}) {
+    std::string message = expect_error([&] { read(patched(path, compression, 1)); }, Status::Io);
+    EXPECT_NE(message.find("attribute 'compression' of type compression claims 2 bytes; the type has 1"),
+              std::string::npos) << message;
+    message = expect_error([&] { read(patched(path, chlist, 18)); }, Status::Io);
+    EXPECT_NE(message.find("attribute 'channels' of type chlist claims"), std::string::npos) << message;
+    EXPECT_NE(message.find("its channels take"), std::string::npos) << message;
+    message = expect_error([&] { read(patched(path, chlist, -1)); }, Status::Io);
+    EXPECT_NE(message.find("attribute 'channels' of type chlist"), std::string::npos) << message;
+    read(patched(path, compression, 0));  // unchanged sizes still read
+  }
+}
+
 TEST(DeepExrIo, TruncatedOrCorruptFileIsIo) {
   const std::string path = temp_path("exr");
   std::vector<uint32_t> counts(5 * 20);

@@ -13,39 +13,20 @@
 #include <vector>
 
 #include "hairshadow.h"
+#include "test_scenes.h"
 
 namespace {
 
-#define ASSERT_HS_OK(call)                                                             \
-  do {                                                                                 \
-    const HSStatus hs_status_ = (call);                                                \
-    const char* hs_message_ = nullptr;                                                 \
-    if (hs_status_ != HS_OK) hsGetLastError(&hs_message_);                             \
-    ASSERT_EQ(hs_status_, HS_OK) << #call << ": " << (hs_message_ ? hs_message_ : ""); \
-  } while (0)
+using hs_test::api::buffer;
+using hs_test::api::camera_at;
 
-HSBuffer buffer(const void* data, size_t count, HSFormat format) {
-  HSBuffer b;
-  std::memset(&b, 0, sizeof b);
-  b.data = data;
-  b.count = count;
-  b.format = format;
-  return b;
-}
-
-// A ball of curly-free radial strands (a head of hair in miniature), offset by `shift` in x.
-struct Hair {
-  std::vector<float> xyz;
-  std::vector<uint32_t> offsets{0};
+// A ball of radial strands (a head of hair in miniature) with a material that a test can change.
+struct Hair : hs_test::api::Ball {
   float color[3] = {0.6f, 0.4f, 0.25f};
   float radius_scale = 1.0f;
+  using Ball::Ball;
   HSHairDesc desc() const {
-    HSHairDesc d;
-    std::memset(&d, 0, sizeof d);
-    d.points = buffer(xyz.data(), xyz.size() / 3, HS_FORMAT_FLOAT3);
-    d.strand_offsets = buffer(offsets.data(), offsets.size(), HS_FORMAT_UINT32);
-    d.default_radius = 0.01f;
-    d.default_opacity = 0.6f;
+    HSHairDesc d = Ball::desc();
     d.use_melanin = 0;
     for (int i = 0; i < 3; ++i) d.base_color[i] = color[i], d.tint[i] = 1.0f;
     d.roughness = 0.3f;
@@ -56,18 +37,10 @@ struct Hair {
   }
 };
 
+// Five points per strand over `length` from radius 0.6, offset by `shift` in x.
 Hair ball(int n, float shift = 0.0f, float length = 0.4f) {
-  Hair h;
-  for (int s = 0; s < n; ++s) {
-    const float u = (float(s) + 0.5f) / float(n), z = 1.0f - 2.0f * u, r = std::sqrt(1.0f - z * z);
-    const float a = 2.399963f * float(s);
-    const float d[3] = {r * std::cos(a), r * std::sin(a), z};
-    for (int i = 0; i < 5; ++i) {
-      const float t = 0.6f + length * float(i) / 4.0f;
-      h.xyz.insert(h.xyz.end(), {t * d[0] + shift, t * d[1], t * d[2]});
-    }
-    h.offsets.push_back(uint32_t(h.xyz.size() / 3));
-  }
+  Hair h(n, 5, length / 4.0f, shift);
+  h.default_radius = 0.01f;
   return h;
 }
 
@@ -84,55 +57,8 @@ struct Floor {
   }
 };
 
-HSLightDesc point_light(float x, float y, float z) {
-  HSLightDesc l;
-  std::memset(&l, 0, sizeof l);
-  l.type = HS_LIGHT_POINT;
-  l.position[0] = x, l.position[1] = y, l.position[2] = z;
-  l.direction[2] = -1.0f;
-  l.color[0] = l.color[1] = l.color[2] = 1.0f;
-  l.power = 800.0f;
-  return l;
-}
-
-HSLightDesc sun_light(float dx, float dy, float dz) {
-  HSLightDesc l = point_light(0, 0, 0);
-  l.type = HS_LIGHT_SUN;
-  l.direction[0] = dx, l.direction[1] = dy, l.direction[2] = dz;
-  l.power = 3.0f;
-  return l;
-}
-
-// A camera at `eye` looking at the origin, +Z up (column-major camera_to_world).
-HSCameraDesc camera_at(float ex, float ey, float ez) {
-  HSCameraDesc c;
-  std::memset(&c, 0, sizeof c);
-  c.type = HS_CAMERA_PERSPECTIVE;
-  c.sensor_fit = HS_SENSOR_FIT_AUTO;
-  const float e[3] = {ex, ey, ez};
-  float f[3] = {-ex, -ey, -ez};  // forward
-  const float fl = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-  for (float& v : f) v /= fl;
-  float r[3] = {f[1] * 1.0f - f[2] * 0.0f, f[2] * 0.0f - f[0] * 1.0f, 0.0f};  // f x up(0,0,1)
-  const float rl = std::sqrt(r[0] * r[0] + r[1] * r[1]);
-  for (float& v : r) v /= rl;
-  const float u[3] = {r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]};
-  float* m = c.camera_to_world;
-  for (int i = 0; i < 3; ++i) {
-    m[0 + i] = r[i];   // column 0: camera +X
-    m[4 + i] = u[i];   // column 1: camera +Y
-    m[8 + i] = -f[i];  // column 2: camera +Z (it looks down -Z)
-    m[12 + i] = e[i];
-  }
-  m[15] = 1.0f;
-  c.lens_mm = 50.0f;
-  c.sensor_width_mm = 36.0f;
-  c.sensor_height_mm = 24.0f;
-  c.ortho_scale = 6.0f;
-  c.clip_start = 0.1f;
-  c.clip_end = 100.0f;
-  return c;
-}
+HSLightDesc point_light(float x, float y, float z) { return hs_test::api::point_light_desc(x, y, z); }
+HSLightDesc sun_light(float dx, float dy, float dz) { return hs_test::api::sun_desc(dx, dy, dz); }
 
 struct Frame {
   std::vector<float> rgba;
@@ -169,11 +95,7 @@ void submit(HSContext ctx, const SceneSpec& s) {
 }
 
 void render(HSContext ctx, Frame& out) {
-  HSRenderDesc rd;
-  std::memset(&rd, 0, sizeof rd);
-  rd.width = kW;
-  rd.height = kH;
-  rd.ambient = 0.05f;
+  const HSRenderDesc rd = hs_test::api::render_desc(kW, kH);
   HSImage image = nullptr;
   ASSERT_HS_OK(hsRender(ctx, &rd, &image));
   out.rgba.assign(size_t(kW) * kH * 4, -1.0f);

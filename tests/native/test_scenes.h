@@ -1,13 +1,18 @@
 // Small synthetic scenes and helpers shared by the shadow-method and rasterizer tests: sheets of
 // parallel strands (whose optical depth has a closed form), clouds of curly strands, and a
-// deterministic random generator whose sequence does not depend on the standard library.
+// deterministic random generator whose sequence does not depend on the standard library. At the
+// end (hs_test::api), what the tests that go through the public C API share: descriptors of a
+// ball of strands, lights and a camera, a context holding them, and the status assertion.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
@@ -16,6 +21,7 @@
 #include "core/settings.h"
 #include "core/strands.h"
 #include "cpu/cpu_backend.h"
+#include "hairshadow.h"
 #include "shadow/method.h"
 #include "shadow/visibility_map.h"
 
@@ -182,4 +188,135 @@ inline double sheet_cut_jump(double alpha, double w, double sigma) {
   return -std::log1p(-alpha * c);
 }
 
+// ---- through the C API -----------------------------------------------------------------------
+namespace api {
+
+// The calling thread's last error message ("" if none); reading it clears it.
+inline std::string last_message() {
+  const char* m = nullptr;
+  hsGetLastError(&m);
+  return m ? m : "";
+}
+
+inline HSBuffer buffer(const void* data, size_t count, HSFormat format) {
+  HSBuffer b;
+  std::memset(&b, 0, sizeof b);
+  b.data = data;
+  b.count = count;
+  b.format = format;
+  return b;
+}
+
+// n radial strands over a unit sphere's directions (a Fibonacci spiral), `points` points each from
+// radius 0.6 outwards `step` apart, shifted by `shift` in x: a small head of hair, dense enough to
+// shadow itself and what lies behind it.
+struct Ball {
+  std::vector<float> xyz;
+  std::vector<uint32_t> offsets{0};
+  float default_radius = 0.004f, default_opacity = 0.6f;
+  explicit Ball(int n, int points = 4, float step = 0.1f, float shift = 0.0f) {
+    for (int s = 0; s < n; ++s) {
+      const float u = (float(s) + 0.5f) / float(n), z = 1.0f - 2.0f * u, r = std::sqrt(1.0f - z * z);
+      const float a = 2.399963f * float(s);
+      for (int i = 0; i < points; ++i) {
+        const float t = 0.6f + step * float(i);
+        xyz.insert(xyz.end(), {t * r * std::cos(a) + shift, t * r * std::sin(a), t * z});
+      }
+      offsets.push_back(uint32_t(xyz.size() / 3));
+    }
+  }
+  HSHairDesc desc() const {
+    HSHairDesc d;
+    std::memset(&d, 0, sizeof d);
+    d.points = buffer(xyz.data(), xyz.size() / 3, HS_FORMAT_FLOAT3);
+    d.strand_offsets = buffer(offsets.data(), offsets.size(), HS_FORMAT_UINT32);
+    d.default_radius = default_radius;
+    d.default_opacity = default_opacity;
+    return d;
+  }
+};
+
+inline HSLightDesc sun_desc(float dx, float dy, float dz, float power = 3.0f) {
+  HSLightDesc l;
+  std::memset(&l, 0, sizeof l);
+  l.type = HS_LIGHT_SUN;
+  l.direction[0] = dx, l.direction[1] = dy, l.direction[2] = dz;
+  l.color[0] = l.color[1] = l.color[2] = 1.0f;
+  l.power = power;
+  return l;
+}
+
+inline HSLightDesc point_light_desc(float x, float y, float z, float power = 800.0f) {
+  HSLightDesc l = sun_desc(0.0f, 0.0f, -1.0f, power);
+  l.type = HS_LIGHT_POINT;
+  l.position[0] = x, l.position[1] = y, l.position[2] = z;
+  return l;
+}
+
+// A perspective camera at `eye` looking at the origin, +Z up (column-major camera_to_world;
+// Blender's convention: the camera looks down its local -Z).
+inline HSCameraDesc camera_at(float ex, float ey, float ez) {
+  HSCameraDesc c;
+  std::memset(&c, 0, sizeof c);
+  c.type = HS_CAMERA_PERSPECTIVE;
+  c.sensor_fit = HS_SENSOR_FIT_AUTO;
+  const float e[3] = {ex, ey, ez};
+  float f[3] = {-ex, -ey, -ez};  // forward
+  const float fl = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+  for (float& v : f) v /= fl;
+  float r[3] = {f[1] * 1.0f - f[2] * 0.0f, f[2] * 0.0f - f[0] * 1.0f, 0.0f};  // f x up(0,0,1)
+  const float rl = std::sqrt(r[0] * r[0] + r[1] * r[1]);
+  for (float& v : r) v /= rl;
+  const float u[3] = {r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]};
+  float* m = c.camera_to_world;
+  for (int i = 0; i < 3; ++i) {
+    m[0 + i] = r[i];   // column 0: camera +X
+    m[4 + i] = u[i];   // column 1: camera +Y
+    m[8 + i] = -f[i];  // column 2: camera +Z
+    m[12 + i] = e[i];
+  }
+  m[15] = 1.0f;
+  c.lens_mm = 50.0f;
+  c.sensor_width_mm = 36.0f;
+  c.sensor_height_mm = 24.0f;
+  c.ortho_scale = 6.0f;
+  c.clip_start = 0.1f;
+  c.clip_end = 100.0f;
+  return c;
+}
+
+inline HSRenderDesc render_desc(int width, int height) {
+  HSRenderDesc r;
+  std::memset(&r, 0, sizeof r);
+  r.width = width, r.height = height;
+  r.ambient = 0.05f;
+  return r;
+}
+
+// A context on `backend` holding `hair`, `light` and (if given) `camera`, or nullptr with the
+// library's reason in *why.
+inline HSContext context_with(const char* backend, const HSHairDesc& hair, const HSLightDesc& light,
+                              const HSCameraDesc* camera, std::string* why) {
+  HSContext ctx = nullptr;
+  if (hsContextCreate(backend, &ctx) != HS_OK) {
+    *why = last_message();
+    return nullptr;
+  }
+  if (hsContextAddHair(ctx, &hair, nullptr) != HS_OK || hsContextAddLight(ctx, &light, nullptr) != HS_OK ||
+      (camera && hsContextSetCamera(ctx, camera) != HS_OK)) {
+    *why = last_message();
+    hsContextRelease(ctx);
+    return nullptr;
+  }
+  return ctx;
+}
+
+}  // namespace api
 }  // namespace hs_test
+
+// A C-API call that must succeed; on failure the library's message is part of the report.
+#define ASSERT_HS_OK(call)                                                                        \
+  do {                                                                                            \
+    const HSStatus hs_status_ = (call);                                                           \
+    ASSERT_EQ(hs_status_, HS_OK) << #call << ": " << (hs_status_ ? ::hs_test::api::last_message() : ""); \
+  } while (0)

@@ -15,65 +15,15 @@
 #include <vector>
 
 #include "hairshadow.h"
+#include "test_scenes.h"
 
 namespace {
 
-std::string last_message() {
-  const char* m = nullptr;
-  hsGetLastError(&m);
-  return m ? m : "";
-}
+using hs_test::api::buffer;
+using hs_test::api::last_message;
+using Hair = hs_test::api::Ball;  // n strands from just inside a unit ball outwards
 
-#define ASSERT_OK(call)                                                  \
-  do {                                                                   \
-    const HSStatus s_ = (call);                                          \
-    ASSERT_EQ(s_, HS_OK) << #call << ": " << (s_ ? last_message() : ""); \
-  } while (0)
-
-HSBuffer buffer(const void* data, size_t count, HSFormat format) {
-  HSBuffer b;
-  std::memset(&b, 0, sizeof b);
-  b.data = data;
-  b.count = count;
-  b.format = format;
-  return b;
-}
-
-// n strands from just inside a unit ball outwards (as test_capi.cpp's ball).
-struct Hair {
-  std::vector<float> xyz;
-  std::vector<uint32_t> offsets{0};
-  explicit Hair(int n) {
-    for (int s = 0; s < n; ++s) {
-      const float u = (float(s) + 0.5f) / float(n), z = 1.0f - 2.0f * u, r = std::sqrt(1.0f - z * z);
-      const float a = 2.399963f * float(s);
-      for (int i = 0; i < 4; ++i) {
-        const float t = 0.6f + 0.1f * float(i);
-        xyz.insert(xyz.end(), {t * r * std::cos(a), t * r * std::sin(a), t * z});
-      }
-      offsets.push_back(uint32_t(xyz.size() / 3));
-    }
-  }
-  HSHairDesc desc() const {
-    HSHairDesc d;
-    std::memset(&d, 0, sizeof d);
-    d.points = buffer(xyz.data(), xyz.size() / 3, HS_FORMAT_FLOAT3);
-    d.strand_offsets = buffer(offsets.data(), offsets.size(), HS_FORMAT_UINT32);
-    d.default_radius = 0.004f;
-    d.default_opacity = 0.6f;
-    return d;
-  }
-};
-
-HSLightDesc sun() {
-  HSLightDesc l;
-  std::memset(&l, 0, sizeof l);
-  l.type = HS_LIGHT_SUN;
-  l.direction[2] = -1.0f;
-  l.color[0] = l.color[1] = l.color[2] = 1.0f;
-  l.power = 3.0f;
-  return l;
-}
+HSLightDesc sun() { return hs_test::api::sun_desc(0.0f, 0.0f, -1.0f); }
 
 // Under ThreadSanitizer, TBB runs serially (threads = 1): Debian's libtbb is not instrumented, so
 // TSan would report its scheduler's internals (tests/sanitizers/tsan.supp says why that is not
@@ -89,13 +39,10 @@ bool serial_under_tsan(HSContext ctx) {
 
 // A CPU context holding the ball and a sun, at `resolution`.
 HSContext scene_context(int strands, int resolution) {
-  HSContext ctx = nullptr;
-  if (hsContextCreate("cpu", &ctx) != HS_OK) return nullptr;
-  const Hair h(strands);
-  const HSHairDesc d = h.desc();
-  const HSLightDesc l = sun();
-  if (hsContextAddHair(ctx, &d, nullptr) != HS_OK || hsContextAddLight(ctx, &l, nullptr) != HS_OK ||
-      hsContextSetInt(ctx, "shadow_resolution", resolution) != HS_OK || !serial_under_tsan(ctx)) {
+  std::string why;
+  HSContext ctx = hs_test::api::context_with("cpu", Hair(strands).desc(), sun(), nullptr, &why);
+  if (!ctx) ADD_FAILURE() << "scene_context: " << why;
+  if (ctx && (hsContextSetInt(ctx, "shadow_resolution", resolution) != HS_OK || !serial_under_tsan(ctx))) {
     hsContextRelease(ctx);
     return nullptr;
   }
@@ -134,7 +81,7 @@ TEST(Threading, SecondCallOnABusyContextIsRefusedAndChangesNothing) {
   // Now the build is inside the library: a setter is refused and changes nothing.
   const HSStatus set_status = hsContextSetInt(ctx, "shadow_resolution", 128);
   const std::string refusal = set_status ? last_message() : "";
-  ASSERT_OK(hsContextCancel(ctx));
+  ASSERT_HS_OK(hsContextCancel(ctx));
   builder.join();
   ASSERT_FALSE(refusal.empty()) << "the build finished before a second call was refused";
   EXPECT_NE(refusal.find("busy"), std::string::npos) << refusal;
@@ -145,13 +92,13 @@ TEST(Threading, SecondCallOnABusyContextIsRefusedAndChangesNothing) {
   EXPECT_EQ(build_status, HS_ERROR_CANCELLED);
   EXPECT_EQ(vis, nullptr);
   // The refused set changed nothing.
-  ASSERT_OK(hsContextGetInt(ctx, "shadow_resolution", &value));
+  ASSERT_HS_OK(hsContextGetInt(ctx, "shadow_resolution", &value));
   EXPECT_EQ(value, kSlowResolution);
   // And the context is usable afterwards.
-  ASSERT_OK(hsContextSetInt(ctx, "shadow_resolution", 64));
-  ASSERT_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
-  ASSERT_OK(hsVisibilityRelease(vis));
-  ASSERT_OK(hsContextRelease(ctx));
+  ASSERT_HS_OK(hsContextSetInt(ctx, "shadow_resolution", 64));
+  ASSERT_HS_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
+  ASSERT_HS_OK(hsVisibilityRelease(vis));
+  ASSERT_HS_OK(hsContextRelease(ctx));
 }
 
 // Release while another thread builds: the release returns at once, the build is cancelled and
@@ -171,7 +118,7 @@ TEST(Threading, ReleaseDuringABuildCancelsItAndFreesAfterIt) {
   });
   const std::string refusal = wait_until_busy([&] { return hsContextSetFloat(ctx, "kernel_width", 1.0f); }, done);
   const auto t0 = std::chrono::steady_clock::now();
-  ASSERT_OK(hsContextRelease(ctx));
+  ASSERT_HS_OK(hsContextRelease(ctx));
   const double release_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   // Dead at once, for every kind of call, while the build may still be unwinding.
   EXPECT_EQ(hsContextSetInt(ctx, "shadow_resolution", 64), HS_ERROR_INVALID_ARGUMENT);
@@ -197,7 +144,7 @@ TEST(Threading, ReleaseDuringABuildCancelsItAndFreesAfterIt) {
 TEST(Threading, WorkerSetsParametersWhileAnotherThreadReleases) {
   for (int round = 0; round < 50; ++round) {
     HSContext ctx = nullptr;
-    ASSERT_OK(hsContextCreate("auto", &ctx));
+    ASSERT_HS_OK(hsContextCreate("auto", &ctx));
     std::atomic<bool> started{false};
     std::atomic<int> ok{0}, refused{0}, other{0};
     std::thread worker([&] {
@@ -216,7 +163,7 @@ TEST(Threading, WorkerSetsParametersWhileAnotherThreadReleases) {
       }
     });
     while (!started.load()) std::this_thread::yield();
-    ASSERT_OK(hsContextRelease(ctx));
+    ASSERT_HS_OK(hsContextRelease(ctx));
     worker.join();
     EXPECT_EQ(other.load(), 0) << "round " << round;
     EXPECT_EQ(refused.load(), 1) << "round " << round;
@@ -254,9 +201,9 @@ TEST(Threading, ManyThreadsOnOneContextEitherRunOrAreRefused) {
   EXPECT_EQ(ran.load() + busy.load(), 4 * 2000);
   EXPECT_GT(ran.load(), 0);
   HSVisibility vis = nullptr;
-  ASSERT_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
-  ASSERT_OK(hsVisibilityRelease(vis));
-  ASSERT_OK(hsContextRelease(ctx));
+  ASSERT_HS_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
+  ASSERT_HS_OK(hsVisibilityRelease(vis));
+  ASSERT_HS_OK(hsContextRelease(ctx));
 }
 
 // Different contexts are independent: four threads build and evaluate the same scene at once and
@@ -278,7 +225,7 @@ TEST(Threading, DifferentContextsRunConcurrentlyWithIdenticalResults) {
     return s;
   };
   std::vector<float> alone;
-  ASSERT_OK(run(alone));
+  ASSERT_HS_OK(run(alone));
   std::array<std::vector<float>, 4> each;
   std::array<HSStatus, 4> status{};
   std::vector<std::thread> threads;
@@ -299,8 +246,8 @@ TEST(Threading, EvaluateOnManyThreadsWhileTheMapIsReleased) {
   HSContext ctx = scene_context(400, 256);
   ASSERT_NE(ctx, nullptr) << last_message();
   HSVisibility vis = nullptr;
-  ASSERT_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
-  ASSERT_OK(hsContextRelease(ctx));  // maps outlive their context
+  ASSERT_HS_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
+  ASSERT_HS_OK(hsContextRelease(ctx));  // maps outlive their context
   std::vector<float> points(3 * 4096, 0.0f);
   for (size_t i = 0; i < points.size(); i += 3) points[i + 2] = -0.7f;
   const HSBuffer pts = buffer(points.data(), points.size() / 3, HS_FORMAT_FLOAT3);
@@ -325,7 +272,7 @@ TEST(Threading, EvaluateOnManyThreadsWhileTheMapIsReleased) {
     });
   go.store(true);
   while (ok.load() < 4) std::this_thread::yield();
-  ASSERT_OK(hsVisibilityRelease(vis));
+  ASSERT_HS_OK(hsVisibilityRelease(vis));
   for (std::thread& th : threads) th.join();
   EXPECT_EQ(wrong.load(), 0);
   EXPECT_GE(ok.load(), 4);
@@ -336,7 +283,7 @@ TEST(Threading, HandlesAreTyped) {
   HSContext ctx = scene_context(64, 64);
   ASSERT_NE(ctx, nullptr) << last_message();
   HSVisibility vis = nullptr;
-  ASSERT_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
+  ASSERT_HS_OK(hsBuildVisibility(ctx, 0, "dc", &vis));
   HSContext as_context = reinterpret_cast<HSContext>(vis);
   EXPECT_EQ(hsContextSetInt(as_context, "clusters", 2), HS_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(last_message().find("is a handle of kind 'visibility', not 'context'"), std::string::npos);
@@ -347,8 +294,8 @@ TEST(Threading, HandlesAreTyped) {
   HSStats stats;
   EXPECT_EQ(hsVisibilityGetStats(reinterpret_cast<HSVisibility>(ctx), &stats), HS_ERROR_INVALID_ARGUMENT);
   last_message();
-  ASSERT_OK(hsVisibilityRelease(vis));
-  ASSERT_OK(hsContextRelease(ctx));
+  ASSERT_HS_OK(hsVisibilityRelease(vis));
+  ASSERT_HS_OK(hsContextRelease(ctx));
 }
 
 }  // namespace

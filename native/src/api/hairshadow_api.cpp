@@ -337,8 +337,7 @@ hs::HairMaterial material_from_desc(const HSHairDesc& d) {
 
 HSStatus status_of(const hs::Error& e) { return HSStatus(int(e.status())); }
 
-// ---- incremental frames: what hsContextUpdate{Mesh,Light} read, as hsContextAdd{Mesh,Light} do
-// (the same checks and messages; kept apart from those so the add paths stay untouched) ---------
+// ---- descriptors: what hsContextAdd{Mesh,Light} and hsContextUpdate{Mesh,Light} read ----------
 hs::Mesh mesh_from_desc(const HSMeshDesc& d) {
   hs::Mesh mesh;
   mesh.positions = read_vec3(d.positions, "mesh positions");
@@ -395,6 +394,7 @@ hs::SceneLight light_from_desc(const HSLightDesc& d) {
   return scene_light;
 }
 
+// ---- the update/remove entry points' lookup: the object or light a call names, checked --------
 // A live (added, not removed) object id, else InvalidArgument (never added) or InvalidOperation.
 void check_object(const HSContextImpl& c, HSObjectKind kind, uint32_t id) {
   const bool hair = kind == HS_OBJECT_HAIR;
@@ -407,6 +407,23 @@ void check_object(const HSContextImpl& c, HSObjectKind kind, uint32_t id) {
                                               std::to_string(n) + " added)");
   if ((hair ? c.removed_hair : c.removed_meshes).count(id))
     hs::fail(hs::Status::InvalidOperation, std::string(what) + " id " + std::to_string(id) + " was removed");
+}
+
+hs::HairObject& live_hair(HSContextImpl& c, uint32_t id) {
+  check_object(c, HS_OBJECT_HAIR, id);
+  return c.scene.hair[id];
+}
+
+hs::Mesh& live_mesh(HSContextImpl& c, uint32_t id) {
+  check_object(c, HS_OBJECT_MESH, id);
+  return c.scene.meshes[id];
+}
+
+hs::SceneLight& live_light(HSContextImpl& c, uint32_t light_index) {
+  if (light_index >= c.scene.lights.size())
+    hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added (" +
+                                              std::to_string(c.scene.lights.size()) + " lights)");
+  return c.scene.lights[light_index];
 }
 
 const std::vector<hs::ParamInfo>& parameter_table(HSParameterTable table) {
@@ -575,32 +592,7 @@ HS_API HSStatus hsContextAddMesh(HSContext context, const HSMeshDesc* desc, uint
   HS_TRY
   ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
-  hs::Mesh mesh;
-  mesh.positions = read_vec3(desc->positions, "mesh positions");
-  mesh.indices = read_index(desc->indices, "mesh indices");
-  if (mesh.indices.size() % 3 != 0)
-    hs::fail(hs::Status::InvalidArgument, "mesh indices must be a multiple of 3 (triangles)");
-  for (size_t i = 0; i < mesh.indices.size(); ++i)
-    if (mesh.indices[i] >= mesh.positions.size())
-      hs::fail(hs::Status::InvalidArgument, "mesh index " + std::to_string(i) + " (" + std::to_string(mesh.indices[i]) +
-                                                ") is past the vertex count " + std::to_string(mesh.positions.size()));
-  for (size_t i = 0; i < mesh.positions.size(); ++i)
-    if (!std::isfinite(mesh.positions[i].x) || !std::isfinite(mesh.positions[i].y) || !std::isfinite(mesh.positions[i].z))
-      hs::fail(hs::Status::InvalidArgument, "mesh vertex " + std::to_string(i) + " has a non-finite coordinate");
-  mesh.normals = read_vec3(desc->normals, "mesh normals");
-  if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size())
-    hs::fail(hs::Status::InvalidArgument, "mesh normals must have one value per vertex");
-  for (const glm::vec3& n : mesh.normals)
-    if (!std::isfinite(n.x) || !std::isfinite(n.y) || !std::isfinite(n.z))
-      hs::fail(hs::Status::InvalidArgument, "mesh normals must be finite");
-  prefixed("mesh", [&] { hs::transform_mesh(mesh, glm::dmat4(read_transform(desc->transform))); });
-  if (!all_zero(desc->color, 3)) {
-    for (int i = 0; i < 3; ++i)
-      if (!(desc->color[i] >= 0.0f && std::isfinite(desc->color[i])))
-        hs::fail(hs::Status::InvalidArgument, "mesh color must be finite and >= 0");
-    mesh.color = glm::vec3(desc->color[0], desc->color[1], desc->color[2]);
-  }
-  ctx->scene.meshes.push_back(std::move(mesh));
+  ctx->scene.meshes.push_back(mesh_from_desc(*desc));
   if (out_id) *out_id = uint32_t(ctx->scene.meshes.size() - 1);
   HS_CATCH
 }
@@ -609,31 +601,7 @@ HS_API HSStatus hsContextAddLight(HSContext context, const HSLightDesc* desc, ui
   HS_TRY
   ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
-  hs::Light light;
-  if (desc->type < HS_LIGHT_SUN || desc->type > HS_LIGHT_AREA)
-    hs::fail(hs::Status::InvalidArgument, "light type " + std::to_string(int(desc->type)) + " is unknown");
-  light.type = hs::LightType(desc->type);
-  light.position = glm::vec3(desc->position[0], desc->position[1], desc->position[2]);
-  light.direction = glm::vec3(desc->direction[0], desc->direction[1], desc->direction[2]);
-  for (float v : {light.position.x, light.position.y, light.position.z, light.direction.x, light.direction.y,
-                  light.direction.z, desc->power, desc->spot_size, desc->spot_blend, desc->angle, desc->size})
-    if (!std::isfinite(v)) hs::fail(hs::Status::InvalidArgument, "light has a non-finite field");
-  if (light.type == hs::LightType::Sun && glm::length(light.direction) == 0.0f)
-    hs::fail(hs::Status::InvalidArgument, "sun light direction is zero");
-  const hs::ParamInfo& resolution = hs::settings_param("shadow_resolution");
-  if (desc->shadow_resolution != 0 && !resolution.contains(desc->shadow_resolution))
-    hs::fail(hs::Status::InvalidArgument, "light shadow_resolution " + std::to_string(desc->shadow_resolution) +
-                                              " is out of range " + resolution.range_text() + " (0 = context default)");
-  light.shadow_resolution = desc->shadow_resolution;
-  hs::SceneLight scene_light;
-  scene_light.view = light;
-  scene_light.shading.color = glm::vec3(desc->color[0], desc->color[1], desc->color[2]);
-  scene_light.shading.power = desc->power;
-  scene_light.shading.spot_size = desc->spot_size;
-  scene_light.shading.spot_blend = desc->spot_blend;
-  scene_light.shading.angle = desc->angle;
-  scene_light.shading.size = desc->size;
-  ctx->scene.lights.push_back(scene_light);
+  ctx->scene.lights.push_back(light_from_desc(*desc));
   if (out_index) *out_index = uint32_t(ctx->scene.lights.size() - 1);
   HS_CATCH
 }
@@ -678,9 +646,9 @@ HS_API HSStatus hsContextUpdateHair(HSContext context, uint32_t id, const HSHair
   check_pointer(desc, "desc");
   hs::Strands strands = strands_from_desc(*desc);
   hs::HairMaterial material = material_from_desc(*desc);
-  check_object(*ctx, HS_OBJECT_HAIR, id);
-  ctx->scene.hair[id].strands = std::move(strands);
-  ctx->scene.hair[id].material = material;
+  hs::HairObject& hair = live_hair(*ctx, id);
+  hair.strands = std::move(strands);
+  hair.material = material;
   HS_CATCH
 }
 
@@ -689,8 +657,7 @@ HS_API HSStatus hsContextUpdateMesh(HSContext context, uint32_t id, const HSMesh
   ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   hs::Mesh mesh = mesh_from_desc(*desc);
-  check_object(*ctx, HS_OBJECT_MESH, id);
-  hs::Mesh& old = ctx->scene.meshes[id];
+  hs::Mesh& old = live_mesh(*ctx, id);
   mesh.visible_camera = old.visible_camera;
   mesh.casts_shadow = old.casts_shadow;
   mesh.name = old.name;
@@ -723,10 +690,7 @@ HS_API HSStatus hsContextUpdateLight(HSContext context, uint32_t light_index, co
   ContextCall ctx(context, __func__);
   check_pointer(desc, "desc");
   hs::SceneLight light = light_from_desc(*desc);
-  if (light_index >= ctx->scene.lights.size())
-    hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added (" +
-                                              std::to_string(ctx->scene.lights.size()) + " lights)");
-  hs::SceneLight& old = ctx->scene.lights[light_index];
+  hs::SceneLight& old = live_light(*ctx, light_index);
   light.view.kernel_width = old.view.kernel_width;
   light.name = old.name;
   old = light;
@@ -736,9 +700,7 @@ HS_API HSStatus hsContextUpdateLight(HSContext context, uint32_t light_index, co
 HS_API HSStatus hsContextRemoveLight(HSContext context, uint32_t light_index) {
   HS_TRY
   ContextCall ctx(context, __func__);
-  if (light_index >= ctx->scene.lights.size())
-    hs::fail(hs::Status::InvalidArgument, "light index " + std::to_string(light_index) + " was not added (" +
-                                              std::to_string(ctx->scene.lights.size()) + " lights)");
+  live_light(*ctx, light_index);
   ctx->scene.lights.erase(ctx->scene.lights.begin() + light_index);
   HS_CATCH
 }

@@ -308,11 +308,31 @@ void write_exr(const std::string& path, const FlatImage& image,
 
 namespace {
 
+// The size of a value of each fixed-size attribute type of OpenEXR 3.1 (its TypedAttribute reads
+// exactly this many bytes, whatever the size field says); -1 for a type not listed.
+int fixed_attribute_size(const std::string& type) {
+  static const std::pair<const char*, int> kSizes[] = {
+      {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1}, {"deepImageState", 1},
+      {"double", 8}, {"envmap", 1}, {"float", 4}, {"int", 4}, {"keycode", 28}, {"lineOrder", 1},
+      {"m33f", 36}, {"m33d", 72}, {"m44f", 64}, {"m44d", 128}, {"rational", 8}, {"tiledesc", 9},
+      {"timecode", 8}, {"v2i", 8}, {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12}, {"v3d", 24}};
+  for (const auto& [name, size] : kSizes)
+    if (type == name) return size;
+  return -1;
+}
+
 // OpenEXR allocates each header attribute at the size the file claims before it reads the value,
 // so a 2 KB file can make it allocate gigabytes (found by fuzz_exr). The headers are walked here
 // first and every attribute whose claimed size runs past the end of the file is refused, as the
 // hair readers check counts against the file size. Only the header layout is read (magic,
 // version, then per part: name\0 type\0 int32 size, value, ..., a terminating \0).
+// The walk must follow the path OpenEXR takes through the header, and OpenEXR does not always
+// skip `size` bytes: it reads a fixed-size type at its own size and a channel list up to its
+// terminating NUL, then goes on from there. A size field that disagrees with the value sent
+// OpenEXR past the walk into bytes the walk never checked (a 667-byte file made it allocate and
+// clear 1.6 GB; found by fuzz_exr). Such a header is corrupt and is refused: a fixed-size type
+// must claim its size, a channel list must end exactly at its size, a preview must hold
+// 8 + 4 * width * height bytes.
 void check_exr_header_sizes(const char* function, const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return;  // OpenEXR reports the missing file with its reason
@@ -349,6 +369,34 @@ void check_exr_header_sizes(const char* function, const std::string& path) {
         fail_at(Status::Io, function, path,
                 "header attribute '" + name + "' claims " + std::to_string(size) + " bytes; the file has " +
                     std::to_string(file_size) + " (corrupt or truncated)");
+      const auto corrupt = [&](const std::string& why) {
+        fail_at(Status::Io, function, path, "header attribute '" + name + "' of type " + type + " " + why + " (corrupt)");
+      };
+      const int fixed = fixed_attribute_size(type);
+      if (fixed >= 0 && size != fixed)
+        corrupt("claims " + std::to_string(size) + " bytes; the type has " + std::to_string(fixed));
+      if (type == "chlist") {  // channels: name\0 and 16 bytes each, then a NUL
+        size_t c = at;
+        for (;;) {
+          if (c >= head.size()) return;  // past what was read: OpenEXR checks the rest
+          if (head[c] == 0) break;
+          size_t n = 0;
+          while (c < head.size() && head[c] != 0 && n <= 256) ++c, ++n;
+          c += 1 + 16;
+          if (c > at + size_t(size)) corrupt("runs past its size " + std::to_string(size));
+        }
+        if (c + 1 != at + size_t(size))
+          corrupt("claims " + std::to_string(size) + " bytes; its channels take " + std::to_string(c + 1 - at));
+      } else if (type == "preview") {  // width, height (uint32), then 4 bytes per pixel
+        if (size < 8) corrupt("claims " + std::to_string(size) + " bytes, less than its 8-byte size header");
+        if (at + 8 > head.size()) return;
+        const auto u32 = [&](size_t i) {
+          return uint64_t(head[i]) | uint64_t(head[i + 1]) << 8 | uint64_t(head[i + 2]) << 16 | uint64_t(head[i + 3]) << 24;
+        };
+        if (8 + 4 * u32(at) * u32(at + 4) != uint64_t(size))
+          corrupt("of " + std::to_string(u32(at)) + "x" + std::to_string(u32(at + 4)) + " pixels claims " +
+                  std::to_string(size) + " bytes");
+      }
       at += size_t(size);
       if (at > head.size()) return;
     }
