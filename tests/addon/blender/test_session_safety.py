@@ -1,16 +1,21 @@
 """Session safety (issue 11): the add-on never takes the Blender session down. Enable / disable /
 reload it 20 times, cancel renders at every stage, start a final render while another render runs
-on a worker thread, and the viewport-style worker thread of the crash report: no crash, no leaked
-thread, no growth in memory."""
+on a worker thread, reload the .blend while renders run, and the viewport-style worker thread of
+the crash report: no crash, no leaked thread, no growth in memory."""
 import gc
 import importlib
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import threading
 import time
 import unittest
+from pathlib import Path
 
 import addon_utils
+import bpy
 import numpy as np
 
 import helpers
@@ -22,8 +27,22 @@ CYCLE_RSS_BOUND_KB = 16 * 1024
 
 
 def os_threads():
-    """Threads of this process as the kernel counts them (Python's and native ones, TBB's too)."""
-    return len(os.listdir("/proc/self/task"))
+    """Threads of this process as the kernel counts them (Python's and native ones, TBB's too),
+    less jemalloc's: Blender's allocator starts a background thread per arena on demand and keeps
+    it ("jemalloc_bg_thd"); a file load or a burst of allocations starts one. Not ours."""
+    return len([n for n in thread_names() if n != "jemalloc_bg_thd"])
+
+
+def thread_names():
+    """The kernel's name of each thread of this process, sorted (for a report of what changed)."""
+    names = []
+    for task in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{task}/comm") as f:
+                names.append(f.read().strip())
+        except OSError:  # ended meanwhile
+            pass
+    return sorted(names)
 
 
 def small_scene():
@@ -144,6 +163,129 @@ class CancelAtEveryStageTest(unittest.TestCase):
         print(f"MEASURE cancel at every stage: {outcomes}, threads {threads_before} -> {os_threads()}")
         self.assertIn("cancelled", outcomes)
         self.assertEqual(os_threads(), threads_before)
+
+
+class ReloadBlendDuringRenderTest(unittest.TestCase):
+    """Loading a .blend (bpy.ops.wm.open_mainfile) while renders run.
+
+    In Blender's UI a final render is a job: loading a file first kills every job (the render's
+    test_break() turns True, and Blender waits for the job to end), so the engine sees a cancel,
+    which CancelAtEveryStageTest and test_session's SIGINT test cover. In background mode a final
+    render is synchronous, so the only way to load a file during one is from a handler that runs
+    inside it (render_stats, called by every update_stats); the second test does that. Renders on
+    the add-on's worker threads (the viewport's, render_job's) do run while the main thread loads a
+    file; the first test does that."""
+
+    def setUp(self):
+        self.tmp = Path(tempfile.mkdtemp(prefix="hairshadow-reload-"))
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def test_reload_while_a_worker_renders(self):
+        """A worker thread renders frames (as the viewport's worker does, on its own context) while
+        the main thread loads the .blend 5 times: every load finishes, the worker's frames are
+        bit-identical to one rendered alone, no thread is left, and a final render in the loaded
+        file succeeds."""
+        from hair_shadow.core import render_job
+        from hair_shadow.core.settings import RenderSettings
+        small_scene()
+        blend = self.tmp / "scene.blend"
+        bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+        settings = RenderSettings(backend="cpu", shadow_resolution=256)
+        reference = render_job.render_frame(core_scene(), settings)
+        helpers.render()
+        gc.collect()
+        threads_before = os_threads()
+        outcome, loads, frame_ends = {}, [], []
+        stop = threading.Event()
+
+        def worker():
+            frames = []
+            try:
+                while not stop.is_set() or len(frames) < 3:
+                    frames.append(render_job.render_frame(core_scene(), settings))
+                    frame_ends.append(time.perf_counter())
+            except Exception as e:  # noqa: BLE001
+                outcome["error"] = e
+            outcome["frames"] = frames
+
+        t = threading.Thread(target=worker)
+        t.start()
+        loads_started = time.perf_counter()
+        for _ in range(5):
+            loads.append(bpy.ops.wm.open_mainfile(filepath=str(blend)))
+        loads_ended = time.perf_counter()
+        stop.set()
+        t.join(120)
+        self.assertFalse(t.is_alive())
+        self.assertNotIn("error", outcome)
+        self.assertEqual(loads, [{'FINISHED'}] * 5)
+        # The worker renders back to back from before the first load: a frame ending after the
+        # first load began was being rendered while the file loaded.
+        self.assertGreater(frame_ends[0], loads_started)
+        for frame in outcome["frames"]:
+            np.testing.assert_array_equal(frame.rgba, reference.rgba)
+        self.assertEqual(bpy.context.scene.render.engine, helpers.ENGINE)
+        helpers.render()
+        self.assertIsNone(helpers.last_frame()["error"])
+        gc.collect()
+        time.sleep(0.2)  # the worker's threads have returned; let the OS reap them
+        print(f"MEASURE reload x5 ({(loads_ended - loads_started) * 1000:.0f} ms) while a worker rendered "
+              f"{len(outcome['frames'])} frames (first done {(frame_ends[0] - loads_started) * 1000:.0f} ms after the "
+              f"first load began): "
+              f"threads {threads_before} -> {os_threads()} (jemalloc's not counted; all now: {thread_names()})")
+        self.assertEqual(os_threads(), threads_before)
+
+    def test_reload_from_a_handler_inside_a_background_final_render(self):
+        """A render_stats handler loads the .blend while our engine's native render runs. Blender
+        3.4.1 then frees the render engine under render() (its Python object reports "StructRNA ...
+        has been removed"): the add-on must notice, touch nothing of it, release its context (which
+        cancels the worker's render) and return. What Blender does after render() returns is not
+        the add-on's to decide: 3.4.1 then dies with SIGSEGV in its own render pipeline, with or
+        without this add-on's engine code on the stack (docs/RELIABILITY.md section 7), so the test
+        accepts that exit status and checks everything the add-on does before it."""
+        scene = helpers.new_scene()
+        helpers.add_camera(location=(0, -8, 0))
+        helpers.add_hair_emitter(parents=2000, children=10, render_children=10, hair_length=1.0, render_step=3)
+        helpers.add_light('SUN')
+        scene.hair_shadow.shadow_resolution = 1024
+        scene.hair_shadow.kernel_width = 12.0  # seconds of native render: update_stats runs meanwhile
+        blend = self.tmp / "heavy.blend"
+        bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+        probe = self.tmp / "probe.py"
+        probe.write_text("""
+import bpy
+from hair_shadow import final_render
+state = {"loaded": False}
+
+@bpy.app.handlers.persistent
+def on_stats(*args):
+    # Once the scene is exported (last_frame has its counts) the native render runs on its worker.
+    if not state["loaded"] and final_render.last_frame.get("strands") is not None:
+        state["loaded"] = True
+        print("PROBE loading the .blend during the render", flush=True)
+        print("PROBE open_mainfile:", bpy.ops.wm.open_mainfile(filepath=bpy.data.filepath), flush=True)
+
+bpy.app.handlers.render_stats.append(on_stats)
+bpy.ops.render.render()
+print("PROBE render returned:", final_render.last_frame.get("error"), flush=True)
+""")
+        folders = helpers.UserFolders()
+        try:
+            result = helpers.run_blender([str(blend), "--factory-startup", "--addons", helpers.ADDON,
+                                          "--python", str(probe)], folders, timeout=300)
+        finally:
+            folders.cleanup()
+        out = result.stdout
+        self.assertIn("PROBE open_mainfile: {'FINISHED'}", out, out[-3000:])
+        self.assertIn("Hair Shadow: render abandoned: Blender freed the render engine during the render", out,
+                      out[-3000:])
+        self.assertNotIn("Traceback", out, out[-3000:])  # nothing of ours raised
+        # 0 if Blender survives its own render pipeline afterwards; -11 (SIGSEGV) is 3.4.1's.
+        print(f"MEASURE reload inside a background final render: the engine returned cleanly; Blender's exit "
+              f"status afterwards {result.returncode}")
+        self.assertIn(result.returncode, (0, -11), out[-3000:])
 
 
 class WorkerThreadCrashTest(unittest.TestCase):
