@@ -598,6 +598,32 @@ TEST(ExrIo, SizeFieldsThatDisagreeWithTheirValueAreIo) {
   }
 }
 
+// OpenEXR allocates tables per row of the data window before it decodes anything: a 530-byte file
+// claiming a 51-million-row window took 6 s and 480 MB in its constructor (fuzz/regressions/exr/
+// timeout-row-tables). The window is checked against the decode budget before OpenEXR opens it.
+TEST(ExrIo, DataWindowBeyondTheBudgetIsRefusedBeforeOpenExrOpensIt) {
+  const std::string flat = temp_path("flat.exr"), deep = temp_path("deep.exr");
+  hs::io::write_exr(flat, make_image(3, 2, {"R"}));
+  hs::io::write_deep_exr(deep, make_deep(2, 1, {1, 2}));
+  for (const std::string& path : {flat, deep}) {
+    std::vector<char> bytes = read_bytes(path);
+    const std::string window("dataWindow\0box2i\0", 17);
+    const auto found = std::search(bytes.begin(), bytes.end(), window.begin(), window.end());
+    ASSERT_NE(found, bytes.end());
+    const size_t ymax = size_t(found - bytes.begin()) + window.size() + 4 + 12;  // after the size field
+    const uint32_t rows = 50000000;  // 50 M rows x 2 or 3 columns x 4 bytes: above a 64 MB budget
+    for (int i = 0; i < 4; ++i) bytes[ymax + size_t(i)] = char(rows >> (8 * i));
+    const std::string patched = path + ".tall";
+    write_bytes(patched, bytes.data(), bytes.size());
+    const size_t budget = size_t(64) << 20;
+    const std::string message = expect_error(
+        [&] { path == flat ? (void)hs::io::read_exr(patched, budget) : (void)hs::io::read_deep_exr(patched, budget); },
+        Status::OutOfMemory);
+    EXPECT_NE(message.find("pixels needs at least"), std::string::npos) << message;  // the header check's
+    EXPECT_NE(message.find("above the reader's limit of 64 MB"), std::string::npos) << message;
+  }
+}
+
 TEST(DeepExrIo, TruncatedOrCorruptFileIsIo) {
   const std::string path = temp_path("exr");
   std::vector<uint32_t> counts(5 * 20);

@@ -333,7 +333,11 @@ int fixed_attribute_size(const std::string& type) {
 // clear 1.6 GB; found by fuzz_exr). Such a header is corrupt and is refused: a fixed-size type
 // must claim its size, a channel list must end exactly at its size, a preview must hold
 // 8 + 4 * width * height bytes.
-void check_exr_header_sizes(const char* function, const std::string& path) {
+// OpenEXR's constructors also allocate tables per row of the data window (offsets, sample counts)
+// before anything is decoded: a 530-byte file with a 51-million-row window took 6 s and 480 MB
+// there (fuzz_exr). The window is therefore checked against the decode budget here, at 4 bytes a
+// pixel (one float channel, or one deep sample count: the least either reader then allocates).
+void check_exr_header_sizes(const char* function, const std::string& path, size_t max_bytes) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return;  // OpenEXR reports the missing file with its reason
   std::vector<unsigned char> head(size_t(1) << 16);
@@ -397,6 +401,19 @@ void check_exr_header_sizes(const char* function, const std::string& path) {
           corrupt("of " + std::to_string(u32(at)) + "x" + std::to_string(u32(at + 4)) + " pixels claims " +
                   std::to_string(size) + " bytes");
       }
+      if (name == "dataWindow" && type == "box2i" && at + 16 <= head.size()) {
+        const auto i32 = [&](size_t i) {
+          return int64_t(int32_t(uint32_t(head[i]) | uint32_t(head[i + 1]) << 8 | uint32_t(head[i + 2]) << 16 |
+                                 uint32_t(head[i + 3]) << 24));
+        };
+        const int64_t width = i32(at + 8) - i32(at) + 1, height = i32(at + 12) - i32(at + 4) + 1;
+        const double least = double(width) * double(height) * 4.0;
+        if (width > 0 && height > 0 && least > double(max_bytes))
+          fail_at(Status::OutOfMemory, function, path,
+                  "the data window of " + std::to_string(width) + " x " + std::to_string(height) + " pixels needs at least " +
+                      std::to_string(uint64_t(least / 1048576.0 + 0.5)) + " MB to decode, above the reader's limit of " +
+                      std::to_string(max_bytes >> 20) + " MB");
+      }
       at += size_t(size);
       if (at > head.size()) return;
     }
@@ -408,7 +425,7 @@ void check_exr_header_sizes(const char* function, const std::string& path) {
 
 FlatImage read_exr(const std::string& path, size_t max_bytes) {
   constexpr const char* kFn = "read_exr";
-  check_exr_header_sizes(kFn, path);
+  check_exr_header_sizes(kFn, path, max_bytes);
   return guarded(kFn, "read", path, [&] {
     Imf::InputFile file(path.c_str());
     const Imf::Header& header = file.header();
@@ -497,7 +514,7 @@ void write_deep_exr(const std::string& path, const DeepImage& image) {
 
 DeepImage read_deep_exr(const std::string& path, size_t max_bytes) {
   constexpr const char* kFn = "read_deep_exr";
-  check_exr_header_sizes(kFn, path);
+  check_exr_header_sizes(kFn, path, max_bytes);
   return guarded(kFn, "read", path, [&] {
     // A flat file would fail in DeepScanLineInputFile as if corrupt ("no type attribute"); the
     // magic and version flags tell the two apart. Missing or damaged files fall through to its Io.
