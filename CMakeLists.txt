@@ -186,6 +186,14 @@ if(HS_BUILD_TESTS)
 
   # The add-on: its bpy-free core under plain Python, then the Blender suite in background Blender
   # (serial: it times cancels and measures memory while starting Blender subprocesses).
+  # 20 s of the viewport-style soak (scripts/soak.py; the long run is in docs/RELIABILITY.md):
+  # RSS growth between the means of two 5 s windows under 16 MiB. The sampling noise of such a
+  # difference is ~3 MiB (one sample's sd over the 22-minute run: 4.9 MiB); a visibility map
+  # leaked per frame (a 512^2 float map, 1 MiB, for each of 2 lights over ~12 frames) adds ~24 MiB.
+  add_test(NAME reliability.soak_short
+    COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/soak.py --library $<TARGET_FILE:hairshadow>
+            --minutes 0.33 --frames 4 --warmup-seconds 6 --window-seconds 5 --sample-seconds 1
+            --csv ${CMAKE_CURRENT_BINARY_DIR}/soak_short.csv --max-growth-mib 16)
   add_test(NAME addon.core
     COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run_core_tests.py --library $<TARGET_FILE:hairshadow>)
   find_program(HS_BLENDER blender)
