@@ -168,6 +168,10 @@ if(HS_BUILD_TESTS)
   # The command line on bad input: clear errors (exit status 2), no crash, no hang.
   if(HS_BUILD_CLI)
     add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/test_cli.sh $<TARGET_FILE:hairshadow_cli>)
+    # Outputs on a real full disk (a 512 KiB tmpfs): a clear error, the old file intact. Needs root
+    # to mount; elsewhere it exits 77 and ctest reports it skipped (docs/RELIABILITY.md section 5).
+    add_test(NAME reliability.full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/reliability/full_disk.sh $<TARGET_FILE:hairshadow_cli>)
+    set_tests_properties(reliability.full_disk PROPERTIES SKIP_RETURN_CODE 77)
   endif()
 
   # Debian's python3 (with python3-numpy, as Blender's add-on will use), not a PATH-first pyenv.
@@ -192,6 +196,14 @@ if(HS_BUILD_TESTS)
 
   # The add-on: its bpy-free core under plain Python, then the Blender suite in background Blender
   # (serial: it times cancels and measures memory while starting Blender subprocesses).
+  # 20 s of the viewport-style soak (scripts/soak.py; the long run is in docs/RELIABILITY.md):
+  # RSS growth between the means of two 5 s windows under 16 MiB. The sampling noise of such a
+  # difference is ~3 MiB (one sample's sd over the 22-minute run: 4.9 MiB); a visibility map
+  # leaked per frame (a 512^2 float map, 1 MiB, for each of 2 lights over ~12 frames) adds ~24 MiB.
+  add_test(NAME reliability.soak_short
+    COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/soak.py --library $<TARGET_FILE:hairshadow>
+            --minutes 0.33 --frames 4 --warmup-seconds 6 --window-seconds 5 --sample-seconds 1
+            --csv ${CMAKE_CURRENT_BINARY_DIR}/soak_short.csv --max-growth-mib 16)
   add_test(NAME addon.core
     COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/run_core_tests.py --library $<TARGET_FILE:hairshadow>)
   find_program(HS_BLENDER blender)

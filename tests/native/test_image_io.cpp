@@ -559,6 +559,71 @@ TEST(DeepExrIo, NonFiniteOrInconsistentSamplesAreInvalidArgument) {
   expect_same_deep(far, hs::io::read_deep_exr(path));
 }
 
+// A header size field that disagrees with its value (a fixed-size type, a channel list) sent
+// OpenEXR down another path through the header than the one the size check walked: a 667-byte
+// file made it allocate and clear 1.6 GB (fuzz/regressions/exr/timeout-size-field-mismatch).
+// Both readers refuse such a header before OpenEXR reads it.
+TEST(ExrIo, SizeFieldsThatDisagreeWithTheirValueAreIo) {
+  const std::string flat = temp_path("flat.exr"), deep = temp_path("deep.exr");
+  hs::io::write_exr(flat, make_image(3, 2, {"R"}));
+  hs::io::write_deep_exr(deep, make_deep(2, 1, {1, 2}));
+  // A copy of `path` with the size field after `name\0type\0` changed by `delta`.
+  const auto patched = [&](const std::string& path, const std::string& name_and_type, int32_t delta) {
+    std::vector<char> bytes = read_bytes(path);
+    const auto found = std::search(bytes.begin(), bytes.end(), name_and_type.begin(), name_and_type.end());
+    EXPECT_NE(found, bytes.end()) << name_and_type;
+    const size_t at = size_t(found - bytes.begin()) + name_and_type.size();
+    uint32_t size = 0;
+    for (int i = 0; i < 4; ++i) size |= uint32_t(uint8_t(bytes[at + size_t(i)])) << (8 * i);
+    size = uint32_t(int32_t(size) + delta);
+    for (int i = 0; i < 4; ++i) bytes[at + size_t(i)] = char(size >> (8 * i));
+    const std::string out = path + ".patched";
+    write_bytes(out, bytes.data(), bytes.size());
+    return out;
+  };
+  const std::string compression("compression\0compression\0", 24), chlist("channels\0chlist\0", 16);
+  const auto read_flat = [](const std::string& p) { hs::io::read_exr(p); };
+  const auto read_deep = [](const std::string& p) { hs::io::read_deep_exr(p); };
+  for (const auto& [path, read] : {std::pair<std::string, std::function<void(const std::string&)>>{flat, read_flat},
+                                   {deep, read_deep}}) {
+    std::string message = expect_error([&] { read(patched(path, compression, 1)); }, Status::Io);
+    EXPECT_NE(message.find("attribute 'compression' of type compression claims 2 bytes; the type has 1"),
+              std::string::npos) << message;
+    message = expect_error([&] { read(patched(path, chlist, 18)); }, Status::Io);
+    EXPECT_NE(message.find("attribute 'channels' of type chlist claims"), std::string::npos) << message;
+    EXPECT_NE(message.find("its channels take"), std::string::npos) << message;
+    message = expect_error([&] { read(patched(path, chlist, -1)); }, Status::Io);
+    EXPECT_NE(message.find("attribute 'channels' of type chlist"), std::string::npos) << message;
+    read(patched(path, compression, 0));  // unchanged sizes still read
+  }
+}
+
+// OpenEXR allocates tables per row of the data window before it decodes anything: a 530-byte file
+// claiming a 51-million-row window took 6 s and 480 MB in its constructor (fuzz/regressions/exr/
+// timeout-row-tables). The window is checked against the decode budget before OpenEXR opens it.
+TEST(ExrIo, DataWindowBeyondTheBudgetIsRefusedBeforeOpenExrOpensIt) {
+  const std::string flat = temp_path("flat.exr"), deep = temp_path("deep.exr");
+  hs::io::write_exr(flat, make_image(3, 2, {"R"}));
+  hs::io::write_deep_exr(deep, make_deep(2, 1, {1, 2}));
+  for (const std::string& path : {flat, deep}) {
+    std::vector<char> bytes = read_bytes(path);
+    const std::string window("dataWindow\0box2i\0", 17);
+    const auto found = std::search(bytes.begin(), bytes.end(), window.begin(), window.end());
+    ASSERT_NE(found, bytes.end());
+    const size_t ymax = size_t(found - bytes.begin()) + window.size() + 4 + 12;  // after the size field
+    const uint32_t rows = 50000000;  // 50 M rows x 2 or 3 columns x 4 bytes: above a 64 MB budget
+    for (int i = 0; i < 4; ++i) bytes[ymax + size_t(i)] = char(rows >> (8 * i));
+    const std::string patched = path + ".tall";
+    write_bytes(patched, bytes.data(), bytes.size());
+    const size_t budget = size_t(64) << 20;
+    const std::string message = expect_error(
+        [&] { path == flat ? (void)hs::io::read_exr(patched, budget) : (void)hs::io::read_deep_exr(patched, budget); },
+        Status::OutOfMemory);
+    EXPECT_NE(message.find("pixels needs at least"), std::string::npos) << message;  // the header check's
+    EXPECT_NE(message.find("above the reader's limit of 64 MB"), std::string::npos) << message;
+  }
+}
+
 TEST(DeepExrIo, TruncatedOrCorruptFileIsIo) {
   const std::string path = temp_path("exr");
   std::vector<uint32_t> counts(5 * 20);
