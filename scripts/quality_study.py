@@ -48,8 +48,8 @@ VARIANTS = [
     ("depth", "depth", {}, "depth"),
     ("occ", "occ", {}, "occ"),
     ("avsm-8", "avsm", {}, "avsm"),
-    ("moments-4", "moments", {"moments": 4}, "moments"),
-    ("moments-8", "moments", {"moments": 8}, "moments"),
+    ("moments-4", "moments", {"moment_pairs": 2}, "moments"),
+    ("moments-8", "moments", {"moment_pairs": 4}, "moments"),
     ("fom", "fom", {}, "fom"),
 ]
 DEFAULT = "dc-plus"  # the recommended default the "Done when" criteria are about
