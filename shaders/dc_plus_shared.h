@@ -203,6 +203,16 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
   if (ramp && n > 0) cluster_bins(t.mu, t.sigma, n, t.z_min, t.z_max, L, R);
   HS_FOR_K(k, 0, n) { Fs[k] = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], s); }
   if ((format & HS_DCPLUS_OCCUPANCY) != 0u) {
+    // Where a Gaussian's CDF is flat: gaussian_cdf is exactly 0 below -kCdfRange and 1 above, so a
+    // run wholly outside [lo, hi] adds exactly 0 to the cluster's sums and is skipped (1 % margin
+    // over the table's range against rounding; a step at mu where sigma = 0). The result is the
+    // same to the bit; the lookup walks each cluster's nearby runs only.
+    float lo[HS_MAX_K], hi[HS_MAX_K];
+    HS_FOR_K(k, 0, HS_MAX_K) { lo[k] = 0.0f, hi[k] = 0.0f; }
+    HS_FOR_K(k, 0, n) {
+      const float reach = t.sigma[k] > 0.0f ? 1.01f * kCdfRange * t.sigma[k] : 0.0f;
+      lo[k] = t.mu[k] - reach, hi[k] = t.mu[k] + reach;
+    }
     HS_PRECISE float cell = (t.z_max - t.z_min) / float(kDcPlusCells);
     for (int word = 0; word < 2; ++word) {
       uint bits = word == 0 ? t.bits_lo : t.bits_hi;
@@ -215,10 +225,12 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
         HS_PRECISE float a = t.z_min + float(j0) * cell;
         HS_PRECISE float b = j0 + len == kDcPlusCells ? t.z_max : t.z_min + float(j0 + len) * cell;
         HS_FOR_K(k, 0, n) {
-          const float Fa = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], a);
-          const float Fb = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], b);
-          total[k] += Fb - Fa;
-          if (s > a) front[k] += (s >= b ? Fb : Fs[k]) - Fa;
+          if (ramp || !(b < lo[k] || a > hi[k])) {
+            const float Fa = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], a);
+            const float Fb = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], b);
+            total[k] += Fb - Fa;
+            if (s > a) front[k] += (s >= b ? Fb : Fs[k]) - Fa;
+          }
         }
       }
     }
