@@ -14,7 +14,10 @@
 #include <thread>
 #include <vector>
 
+#include "api/testing_hooks.h"
 #include "hairshadow.h"
+#include "shadow/method.h"
+#include "shadow/method_plan.h"
 #include "test_scenes.h"
 
 namespace {
@@ -119,6 +122,91 @@ TEST_P(Faults, CancelAtEveryMomentOfABuildAndARenderThenUsable) {
     }
   }
   EXPECT_GT(cancelled, 0) << "no cancel landed inside a call";
+  ASSERT_HS_OK(hsContextRelease(ctx));
+}
+
+// V of `vis` at a line of points through the hair (the ball of strands is about the origin).
+std::vector<float> visibility_line(HSVisibility vis) {
+  std::vector<float> points;
+  for (int i = 0; i < 64; ++i) points.insert(points.end(), {-0.9f + 1.8f * float(i) / 63.0f, 0.1f, -0.2f});
+  const HSBuffer buf{points.data(), 3 * sizeof(float), 64, HS_FORMAT_FLOAT3, 0};
+  std::vector<float> v(64, -1.0f);
+  EXPECT_EQ(hsVisibilityEvaluate(vis, &buf, v.data(), 1), HS_OK);
+  return v;
+}
+
+// A failure injected at every pass of every method (core/fault_injection.h, through
+// api/testing_hooks.h: as if an allocation
+// failed there: the CPU's tile stages, the device's dispatches), baselines included where the
+// backend builds them: each build returns HS_ERROR_OUT_OF_MEMORY naming the pass and no handle,
+// and the same context then builds the method again, V equal to the bit to a build before.
+TEST_P(Faults, InjectedAtEveryPassOfEveryMethodThenUsable) {
+  const Scene scene(300);
+  HSContext ctx = make(scene);
+  if (!ctx) GTEST_SKIP() << "no Vulkan device";
+  ASSERT_HS_OK(hsContextSetInt(ctx, "shadow_resolution", 64));
+  std::vector<hs::Method> methods = hs::all_methods();
+  for (hs::Method m : hs::baseline_methods()) methods.push_back(m);
+  int injected = 0;
+  for (hs::Method m : methods) {
+    const char* name = hs::method_name(m);
+    HSVisibility vis = nullptr;
+    const HSStatus first = hsBuildVisibility(ctx, 0, name, &vis);
+    if (first == HS_ERROR_UNSUPPORTED) continue;  // the Vulkan backend refuses the CPU-only baselines
+    ASSERT_HS_OK(first);
+    const std::vector<float> reference = visibility_line(vis);
+    ASSERT_HS_OK(hsVisibilityRelease(vis));
+    // The context's settings are the defaults but the resolution, which no plan depends on.
+    for (const hs::PassPlan& pass : hs::method_plan(m, hs::Settings{}).passes) {
+      SCOPED_TRACE(std::string(name) + " / " + pass.name);
+      hsTestingArmFault(pass.name);  // the library's own hook (a static copy here would miss)
+      vis = nullptr;
+      EXPECT_EQ(hsBuildVisibility(ctx, 0, name, &vis), HS_ERROR_OUT_OF_MEMORY);
+      const bool fired = hsTestingFaultFired() != 0;
+      hsTestingArmFault(nullptr);
+      EXPECT_TRUE(fired) << "the pass has no fault point on this backend";
+      EXPECT_EQ(vis, nullptr);
+      EXPECT_NE(last_message().find(std::string("injected fault in the '") + pass.name + "' pass"), std::string::npos)
+          << last_message();
+      ASSERT_HS_OK(hsBuildVisibility(ctx, 0, name, &vis));
+      EXPECT_EQ(visibility_line(vis), reference);
+      ASSERT_HS_OK(hsVisibilityRelease(vis));
+      ++injected;
+    }
+  }
+  EXPECT_GE(injected, 26);  // at least the 26 passes of the nine methods both backends build
+
+  // A render: its light maps (dc) and its camera view (dc-fused in eye space, then "resolve"), each
+  // pass failed in turn (a pass both have fails in the first to run); the next render's visibility
+  // equals the first's to the bit.
+  const HSRenderDesc desc = render_desc(48, 32);
+  const auto visibility_image = [&](std::vector<float>& out) {
+    HSImage image = nullptr;
+    ASSERT_HS_OK(hsRender(ctx, &desc, &image));
+    out.assign(48 * 32, -1.0f);
+    ASSERT_HS_OK(hsImageGetChannel(image, "visibility", out.data(), out.size()));
+    ASSERT_HS_OK(hsImageRelease(image));
+  };
+  std::vector<float> reference, again;
+  visibility_image(reference);
+  std::vector<std::string> passes;
+  for (const hs::PassPlan& p : hs::method_plan(hs::Method::Dc, hs::Settings{}).passes) passes.push_back(p.name);
+  for (const hs::PassPlan& p : hs::method_plan(hs::Method::DcFused, hs::Settings{}).passes) passes.push_back(p.name);
+  passes.push_back("resolve");
+  for (const std::string& pass : passes) {
+    SCOPED_TRACE("render / " + pass);
+    ASSERT_HS_OK(hsContextDropMaps(ctx));  // else the light maps are kept from the render before
+    hsTestingArmFault(pass.c_str());
+    HSImage image = nullptr;
+    EXPECT_EQ(hsRender(ctx, &desc, &image), HS_ERROR_OUT_OF_MEMORY);
+    const bool fired = hsTestingFaultFired() != 0;
+    hsTestingArmFault(nullptr);
+    EXPECT_TRUE(fired);
+    EXPECT_EQ(image, nullptr);
+    EXPECT_NE(last_message().find("injected fault in the '" + pass + "' pass"), std::string::npos) << last_message();
+    visibility_image(again);
+    EXPECT_EQ(again, reference);
+  }
   ASSERT_HS_OK(hsContextRelease(ctx));
 }
 

@@ -18,6 +18,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 
+#include "core/fault_injection.h"
 #include "core/timing.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_fragments.h"
@@ -80,6 +81,7 @@ class StageTimes {
   static constexpr int kMaxStages = 16;
   explicit StageTimes(std::vector<std::string> names);
   int count() const { return int(names_.size()); }
+  const std::string& name(int stage) const { return names_[size_t(stage)]; }
   void add(int stage, int64_t ns) { ns_[size_t(stage)].fetch_add(ns, std::memory_order_relaxed); }
   // Appends the stages as passes, dividing wall_ms among them by their share of core time.
   // `geometry[i]` marks the stages that are the method's geometry passes.
@@ -159,6 +161,7 @@ class TileContext {
   }
   // Ends the current stage: its time since the last lap goes to `stage`.
   void lap(int stage) {
+    fault::point(times_.name(stage));  // a test may fail this pass (core/fault_injection.h)
     const auto now = Clock::now();
     times_.add(stage, std::chrono::duration_cast<std::chrono::nanoseconds>(now - lap_).count());
     lap_ = now;

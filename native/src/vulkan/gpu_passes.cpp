@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "core/fault_injection.h"
 #include "core/timing.h"
 #include "vulkan/vulkan_check.h"
 
@@ -76,6 +77,7 @@ void GpuPassRunner::dispatch(const char* name, const ComputePipeline& p, const g
 
 void GpuPassRunner::record(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
                            uint32_t groups_x, uint32_t groups_y) {
+  fault::point(name);  // a test may fail this pass (core/fault_injection.h)
   if (pending_.size() == kMaxPending) finish();
   if (pending_.empty()) {
     cmd_.begin();
