@@ -101,19 +101,33 @@ HS_INLINE uint unorm16(float x) {
 HS_INLINE float from_unorm16(uint q) { return float(q) / 65535.0f; }
 
 #ifdef __cplusplus
-// GLSL's packHalf2x16 / unpackHalf2x16 on the CPU, by the compiler's IEEE binary16 (round to
-// nearest even; a device may round otherwise, which the parity tests allow for).
+// GLSL's packHalf2x16 / unpackHalf2x16 on the CPU: IEEE binary16 with round to nearest even (a
+// device may round otherwise, which the parity tests allow for). By bits, not by the compiler's
+// _Float16, which clang 14 (the fuzz and sanitizer builds) does not have on x86.
 inline uint16_t half_bits(float x) {
-  if (floatBitsToUint(x) == 0u) return 0;  // +0, the empty slots: libgcc's conversion is a call
-  const _Float16 h = static_cast<_Float16>(x);
-  uint16_t u;
-  std::memcpy(&u, &h, sizeof u);
-  return u;
+  const uint32_t f = floatBitsToUint(x);
+  const uint32_t sign = (f >> 16) & 0x8000u, abs = f & 0x7fffffffu;
+  if (abs >= 0x7f800000u)  // inf, or NaN (kept quiet, with its top payload bits)
+    return uint16_t(sign | 0x7c00u | (abs > 0x7f800000u ? 0x200u | ((abs >> 13) & 0x3ffu) : 0u));
+  if (abs >= 0x477ff000u) return uint16_t(sign | 0x7c00u);  // from 65520 (the tie above 65504) up: inf
+  if (abs < 0x38800000u) {     // below 2^-14: a subnormal half in units of 2^-24, or zero
+    if (abs <= 0x33000000u) return uint16_t(sign);  // up to 2^-25 (a tie, to even): zero
+    const uint32_t e = abs >> 23, m = (abs & 0x7fffffu) | 0x800000u;  // x = m 2^(e - 150)
+    const uint32_t shift = 126u - e, half = 1u << (shift - 1u), rem = m & ((1u << shift) - 1u);
+    uint32_t q = m >> shift;
+    if (rem > half || (rem == half && (q & 1u) != 0u)) ++q;  // may carry into the smallest normal
+    return uint16_t(sign | q);
+  }
+  uint32_t h = (abs - 0x38000000u) >> 13;  // exponent rebiased 127 -> 15, 10 mantissa bits
+  const uint32_t rem = abs & 0x1fffu;
+  if (rem > 0x1000u || (rem == 0x1000u && (h & 1u) != 0u)) ++h;  // a carry may raise the exponent
+  return uint16_t(sign | h);
 }
 inline float half_value(uint16_t u) {
-  _Float16 h;
-  std::memcpy(&h, &u, sizeof h);
-  return static_cast<float>(h);
+  const uint32_t sign = uint32_t(u & 0x8000u) << 16, e = (u >> 10) & 0x1fu, m = u & 0x3ffu;
+  if (e == 0u) return uintBitsToFloat(floatBitsToUint(float(m) * 5.9604644775390625e-8f) | sign);  // m 2^-24
+  if (e == 31u) return uintBitsToFloat(sign | 0x7f800000u | (m << 13));
+  return uintBitsToFloat(sign | ((e + 112u) << 23) | (m << 13));
 }
 inline uint pack_half2(float a, float b) { return uint(half_bits(a)) | (uint(half_bits(b)) << 16); }
 inline void unpack_half2(uint w, float& a, float& b) {

@@ -329,6 +329,53 @@ TEST(DcPlus, GaussianMixturesAlongARay) {
   }
 }
 
+// The CPU's binary16 conversion (q16 weights; GLSL's packHalf2x16 on the device), by bits: every
+// half decodes to its value (checked against ldexp) and re-encodes to itself; every float in a
+// sweep of all exponents rounds to the nearer of its two neighbouring halves, ties to even. Where
+// the compiler has _Float16 (gcc), both directions also equal its conversion bit for bit.
+TEST(DcPlus, HalfConversionIsIeeeRoundToNearestEven) {
+  for (uint32_t u = 0; u < 0x10000u; ++u) {
+    const uint16_t h = uint16_t(u);
+    const uint32_t e = (u >> 10) & 0x1fu, m = u & 0x3ffu;
+    const float v = tx::half_value(h);
+    if (e == 31u) {
+      EXPECT_TRUE(m == 0u ? std::isinf(v) : std::isnan(v)) << u;
+      continue;
+    }
+    const double mag = e == 0u ? std::ldexp(double(m), -24) : std::ldexp(double(m | 0x400u), int(e) - 25);
+    ASSERT_EQ(double(v), (u & 0x8000u) ? -mag : mag) << u;
+    ASSERT_EQ(tx::half_bits(v), h) << u;  // round trip (-0 included)
+#ifdef __FLT16_MAX__
+    _Float16 ref;
+    std::memcpy(&ref, &h, sizeof ref);
+    ASSERT_EQ(v, static_cast<float>(ref)) << u;
+#endif
+  }
+  // Floats between halves: the nearer one, ties to the even code; above 65504 + 16, infinity.
+  for (uint32_t f = 0; f < 0x7f800000u; f += 0x1357u) {  // about 1.6 M floats over every exponent
+    float x;
+    std::memcpy(&x, &f, sizeof x);
+    const uint16_t h = tx::half_bits(x);
+    const float got = tx::half_value(h);
+    if (std::isinf(got)) {
+      ASSERT_GE(double(x), 65520.0) << f;
+      continue;
+    }
+    const uint16_t lo = double(got) <= double(x) ? h : uint16_t(h - 1), hi = uint16_t(lo + 1);
+    const double dl = double(x) - double(tx::half_value(lo)), dh = double(tx::half_value(hi)) - double(x);
+    ASSERT_GE(dl, 0.0) << f;
+    ASSERT_GE(dh, 0.0) << f;
+    const uint16_t want = dl < dh ? lo : (dh < dl ? hi : ((lo & 1u) ? hi : lo));
+    ASSERT_EQ(h, want) << f;
+#ifdef __FLT16_MAX__
+    const _Float16 ref = static_cast<_Float16>(x);
+    uint16_t rb;
+    std::memcpy(&rb, &ref, sizeof rb);
+    ASSERT_EQ(h, rb) << f;
+#endif
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 // q16 against fp32: behind all the hair T is the sum of the weights in both (the masked CDFs reach
 // 1 exactly), so they differ by the fp16 rounding of each weight (2^-11 relative, or 2^-25 absolute
