@@ -23,6 +23,25 @@ def world_background(scene):
     return tuple(float(c) for c in world.color[:3]) if world is not None else (0.05, 0.05, 0.05)
 
 
+def scene_instances(depsgraph, lights_out, warnings):
+    """The depsgraph's instances that may carry hair or meshes and are visible to camera or shadow
+    rays, as (instance, object, type, visible_camera, visible_shadow); lights go to `lights_out`.
+    `instance.object` is valid only until the next instance: the caller copies what it needs."""
+    for instance in depsgraph.object_instances:
+        obj = instance.object
+        kind = obj.type
+        if kind == 'LIGHT':
+            light = lights.export_light(obj, np.array(instance.matrix_world), warnings)
+            if light is not None:
+                lights_out.append(light)
+            continue
+        if kind not in meshes.MESH_TYPES and kind != 'CURVES':
+            continue
+        visible_camera, visible_shadow = compat.ray_visibility(obj)
+        if visible_camera or visible_shadow:
+            yield instance, obj, kind, visible_camera, visible_shadow
+
+
 def export_scene(depsgraph, camera_object=None, size=None):
     """SceneData for an evaluated depsgraph. camera_object: the evaluated camera (default: the
     scene's); size: (width, height) in pixels (default: the scene's render size)."""
@@ -35,19 +54,7 @@ def export_scene(depsgraph, camera_object=None, size=None):
     data.camera = camera_export.export_camera(camera_object, scene.render, data.warnings)
 
     geometry_cache = {}
-    for instance in depsgraph.object_instances:
-        obj = instance.object  # valid only inside this iteration: copy what is needed now
-        kind = obj.type
-        if kind == 'LIGHT':
-            light = lights.export_light(obj, np.array(instance.matrix_world), data.warnings)
-            if light is not None:
-                data.lights.append(light)
-            continue
-        if kind not in meshes.MESH_TYPES and kind != 'CURVES':
-            continue
-        visible_camera, visible_shadow = compat.ray_visibility(obj)
-        if not visible_camera and not visible_shadow:
-            continue
+    for instance, obj, kind, visible_camera, visible_shadow in scene_instances(depsgraph, data.lights, data.warnings):
         first_hair, first_mesh = len(data.hair), len(data.meshes)
         matrix_world = np.array(instance.matrix_world, dtype=np.float64)
         if instance.show_particles and kind == 'MESH' and len(obj.particle_systems):
@@ -92,19 +99,7 @@ def export_snapshot(depsgraph, previous=None, dirty=None):
     old_by_base = getattr(previous, "items_by_base", {}) if previous is not None else {}
     snap.items_by_base = {}
     geometry_cache = {}
-    for instance in depsgraph.object_instances:
-        obj = instance.object
-        kind = obj.type
-        if kind == 'LIGHT':
-            light = lights.export_light(obj, np.array(instance.matrix_world), snap.warnings)
-            if light is not None:
-                snap.lights.append(light)
-            continue
-        if kind not in meshes.MESH_TYPES and kind != 'CURVES':
-            continue
-        visible_camera, visible_shadow = compat.ray_visibility(obj)
-        if not visible_camera and not visible_shadow:
-            continue
+    for instance, obj, kind, visible_camera, visible_shadow in scene_instances(depsgraph, snap.lights, snap.warnings):
         base = instance_key(instance, obj)
         matrix_world = np.array(instance.matrix_world, dtype=np.float64)
         flags = (visible_camera, visible_shadow, bool(instance.show_particles), bool(instance.show_self))
