@@ -220,6 +220,13 @@ if(HS_BUILD_TESTS)
         COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/run_ui_tests.py --blender ${HS_BLENDER}
                 --library $<TARGET_FILE:hairshadow> --out ${CMAKE_CURRENT_BINARY_DIR}/viewport_ui)
       set_tests_properties(addon.viewport_ui PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+      # Loading files (open, revert, home, after an add-on re-enable) from Rendered shading, 8 times:
+      # Blender survives each load and the new file's view draws our frame again.
+      add_test(NAME addon.viewport_file_load_ui
+        COMMAND ${HS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/run_ui_tests.py --blender ${HS_BLENDER}
+                --library $<TARGET_FILE:hairshadow> --script ${CMAKE_CURRENT_SOURCE_DIR}/tests/addon/ui/test_file_load_ui.py
+                --out ${CMAKE_CURRENT_BINARY_DIR}/viewport_file_load_ui)
+      set_tests_properties(addon.viewport_file_load_ui PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
       # The worker-thread crash of issue 11 in Blender's UI, on a virtual display (docs/RELIABILITY.md).
       add_test(NAME addon.blender_ui_worker_thread
         COMMAND ${HS_XVFB_RUN} -a ${HS_BLENDER} --factory-startup --python

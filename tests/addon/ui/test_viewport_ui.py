@@ -16,7 +16,7 @@ the hair that casts no shadow (the overlay's occluder). Checks, all on screensho
 5. A groom edit (hair length) re-exports it; deleting the hair while its frame renders: no error.
 6. 50 enter/leave cycles of Rendered shading: no viewport threads left, sessions all closed, memory
    bounded.
-7. Disabling the add-on and loading another file while Rendered shading runs end the thread.
+7. Disabling the add-on, and loading another file straight from Rendered shading, end the thread.
 A screenshot without our frame fails 1, 2 and 3 (a uniform background has no brighter side) and
 4 (plain Solid equals plain Solid).
 """
@@ -295,12 +295,9 @@ def steps(args, results):
     waited = yield from ui.wait_until(lambda: current_viewport() is not None and bool(current_viewport().engine_views)
                                       and bool(ui.viewport_threads()), 20.0)
     results.check("add-on enabled again: Rendered shading runs again", waited is not None)
-    # Loading a file straight from Rendered shading hung Blender 3.4.1 inside read_homefile in 2
-    # of 3 runs of this test (no Python frame, our worker already gone): not understood yet, so
-    # the view leaves Rendered shading first, and the load stops what the overlay and the closed
-    # engine left (the handler's own path; the engine's teardown is checked above).
-    space.shading.type = 'SOLID'
-    yield 0.5
+    # Straight from Rendered shading (test_file_load_ui.py loads files from it repeatedly). The
+    # steps' timer is persistent: a plain timer is removed by the load, which stopped this test
+    # after read_homefile whenever the worker had not ended yet (the "hang" once reported here).
     bpy.ops.wm.read_homefile(use_empty=True)
     waited = yield from ui.wait_until(lambda: not ui.viewport_threads(), 20.0)
     results.check("file closed (new file loaded): the thread ends", waited is not None,
@@ -322,7 +319,7 @@ def main():
     # Python stack on stderr, then exit.
     faulthandler.dump_traceback_later(args.deadline + 15.0, exit=True)
     results = ui.Results(args.out)
-    ui.run_steps(steps(args, results), results, args.deadline)
+    ui.run_steps(steps(args, results), results, args.deadline, persistent=True)
 
 
 main()

@@ -132,9 +132,10 @@ class Results:
         return failed
 
 
-def run_steps(steps, results, deadline_s):
+def run_steps(steps, results, deadline_s, persistent=False):
     """Runs the generator `steps` in a timer; exits Blender with 0 (all checks passed), 1 (a check
-    failed or a step raised) or 2 (the deadline passed)."""
+    failed or a step raised) or 2 (the deadline passed). Steps that load files need
+    persistent=True: every file load removes the timers that are not."""
     started = time.perf_counter()
 
     def tick():
@@ -157,7 +158,7 @@ def run_steps(steps, results, deadline_s):
             sys.stdout.flush()
             os._exit(1)
 
-    bpy.app.timers.register(tick, first_interval=1.0)
+    bpy.app.timers.register(tick, first_interval=1.0, persistent=persistent)
 
 
 def wait_until(predicate, timeout, poll=0.02):
