@@ -104,24 +104,53 @@ def view_request(context, scale=1.0):
     return key, core_viewport.ViewRequest(camera=camera, width=width, height=height, key=key)
 
 
+# Largest texture made in one piece. Mesa's llvmpipe (Blender 3.4.1 under Xvfb) takes ~100 ms to
+# create a 1280x720 RGBA32F texture (14.7 MB) but ~0.2 ms for a 1280x180 one (3.7 MB): the cost
+# jumps between 5 and 7 MB. Frames are uploaded as bands of at most this many bytes (measured in
+# docs/VIEWPORT.md); a real GPU's driver copies either in a few ms.
+BAND_BYTES = 2 << 20
+
+
+def frame_bands(height, width, texel_bytes=16):
+    """[(y0, y1, a0, a1)]: band rows [y0, y1) of a top-down frame and the rows [a0, a1) its
+    texture holds, one more on each side where the frame has it, so a linear filter at a band's
+    edge reads the same neighbours as one whole texture would."""
+    rows = max(1, min(height, BAND_BYTES // max(1, width * texel_bytes) - 2))
+    return [(y0, min(height, y0 + rows), max(0, y0 - 1), min(height, y0 + rows + 1))
+            for y0 in range(0, height, rows)]
+
+
 class FrameTextures:
-    """The GPU copies of the newest frame (made on the UI thread, where a GPU context exists)."""
+    """The GPU copies of the newest frame (made on the UI thread, where a GPU context exists), as
+    bands (frame_bands): [(y0, y1, a0, a1, rgba texture, depth texture or None)]."""
 
     def __init__(self):
         self.serial = None
-        self.rgba = None
-        self.depth = None
+        self.bands = []
         self.frame = None
+
+    @property
+    def rgba(self):
+        return self.bands[0][4] if self.bands else None
 
     def upload(self, frame, with_depth=False):
         if frame is None or frame.serial == self.serial:
             return False
         h, w = frame.rgba.shape[:2]
-        rgba = np.ascontiguousarray(frame.rgba, dtype=np.float32)  # float32 C order: zero-copy Buffer
-        self.rgba = gpu.types.GPUTexture((w, h), format='RGBA32F', data=gpu.types.Buffer('FLOAT', rgba.size, rgba))
-        if with_depth:
-            depth = np.ascontiguousarray(frame.depth, dtype=np.float32)
-            self.depth = gpu.types.GPUTexture((w, h), format='R32F', data=gpu.types.Buffer('FLOAT', depth.size, depth))
+        rgba = np.ascontiguousarray(frame.rgba, dtype=np.float32)  # float32 C order: zero-copy Buffers
+        depth = np.ascontiguousarray(frame.depth, dtype=np.float32) if with_depth else None
+        bands = []
+        for y0, y1, a0, a1 in frame_bands(h, w):
+            part = rgba[a0:a1]  # whole rows of a C-order array: contiguous, no copy
+            texture = gpu.types.GPUTexture((w, a1 - a0), format='RGBA32F',
+                                           data=gpu.types.Buffer('FLOAT', part.size, part))
+            depth_texture = None
+            if depth is not None:
+                part = depth[a0:a1]
+                depth_texture = gpu.types.GPUTexture((w, a1 - a0), format='R32F',
+                                                     data=gpu.types.Buffer('FLOAT', part.size, part))
+            bands.append((y0, y1, a0, a1, texture, depth_texture))
+        self.bands = bands
         self.serial, self.frame = frame.serial, frame
         return True
 
@@ -245,17 +274,25 @@ def _draw_frame(engine, context, view, scene):
         return
     region = context.region
     shader = compat.image_shader()
-    if view.batch_key != (region.width, region.height):
-        view.batch = batch_for_shader(shader, 'TRIS', {
-            "pos": ((0, 0), (region.width, 0), (region.width, region.height), (0, region.height)),
-            "texCoord": ((0, 1), (1, 1), (1, 0), (0, 0))},  # v flipped: the library's row 0 is the top
-            indices=((0, 1, 2), (0, 2, 3)))
-        view.batch_key = (region.width, region.height)
+    frame_height = view.textures.frame.rgba.shape[0]
+    batch_key = (region.width, region.height, frame_height, tuple(b[:4] for b in view.textures.bands))
+    if view.batch_key != batch_key:
+        view.batch = []
+        for y0, y1, a0, a1, _, _ in view.textures.bands:
+            # Frame rows are top-down, region y bottom-up; the band's texture v runs from its row a0.
+            top, bottom = region.height * (1.0 - y0 / frame_height), region.height * (1.0 - y1 / frame_height)
+            v_top, v_bottom = (y0 - a0) / (a1 - a0), (y1 - a0) / (a1 - a0)
+            view.batch.append(batch_for_shader(shader, 'TRIS', {
+                "pos": ((0, bottom), (region.width, bottom), (region.width, top), (0, top)),
+                "texCoord": ((0, v_bottom), (1, v_bottom), (1, v_top), (0, v_top))},
+                indices=((0, 1, 2), (0, 2, 3))))
+        view.batch_key = batch_key
     gpu.state.blend_set('ALPHA_PREMULT')  # the library's rgba is premultiplied
     engine.bind_display_space_shader(scene)
     shader.bind()
-    shader.uniform_sampler("image", view.textures.rgba)
-    view.batch.draw(shader)
+    for batch, band in zip(view.batch, view.textures.bands):
+        shader.uniform_sampler("image", band[4])
+        batch.draw(shader)
     engine.unbind_display_space_shader()
     gpu.state.blend_set('NONE')
 
@@ -324,6 +361,7 @@ def overlay_shader():
     info.push_constant('FLOAT', 'depth_offset')
     info.push_constant('FLOAT', 'bias')
     info.push_constant('INT', 'perspective')
+    info.push_constant('VEC4', 'band')  # the band's frame v range (top, bottom) and texture v range
     info.sampler(0, 'FLOAT_2D', 'image')
     info.sampler(1, 'FLOAT_2D', 'depth_image')
     iface = gpu.types.GPUStageInterfaceInfo("hair_shadow_overlay")
@@ -333,7 +371,12 @@ def overlay_shader():
     info.fragment_out(0, 'VEC4', 'color')
     compat.shader_depth_write(info)
     info.vertex_source(
-        "void main() { uv = vec2(pos.x * 0.5 + 0.5, 0.5 - pos.y * 0.5); gl_Position = vec4(pos, 0.0, 1.0); }")
+        # pos: x in NDC, y 0 at the band's top and 1 at its bottom
+        "void main() {\n"
+        "  float v = mix(band.x, band.y, pos.y);\n"
+        "  uv = vec2(pos.x * 0.5 + 0.5, mix(band.z, band.w, pos.y));\n"
+        "  gl_Position = vec4(pos.x, 1.0 - 2.0 * v, 0.0, 1.0);\n"
+        "}")
     info.fragment_source(
         "void main() {\n"
         "  float d = texture(depth_image, uv).r;\n"
@@ -403,7 +446,7 @@ def _draw_overlay(context, view, frame):
     global _overlay_batch
     shader = overlay_shader()
     if _overlay_batch is None:
-        _overlay_batch = batch_for_shader(shader, 'TRIS', {"pos": ((-1, -1), (1, -1), (1, 1), (-1, 1))},
+        _overlay_batch = batch_for_shader(shader, 'TRIS', {"pos": ((-1, 1), (1, 1), (1, 0), (-1, 0))},
                                           indices=((0, 1, 2), (0, 2, 3)))
     P = context.region_data.window_matrix
     camera = frame.view.camera
@@ -421,9 +464,13 @@ def _draw_overlay(context, view, frame):
     shader.uniform_float("depth_offset", depth_offset)
     shader.uniform_float("bias", float(context.scene.hair_shadow.overlay_depth_bias))  # over Blender's strands
     shader.uniform_int("perspective", 1 if perspective else 0)
-    shader.uniform_sampler("image", view.textures.rgba)
-    shader.uniform_sampler("depth_image", view.textures.depth)
-    _overlay_batch.draw(shader)
+    frame_height = frame.rgba.shape[0]
+    for y0, y1, a0, a1, rgba, depth in view.textures.bands:
+        shader.uniform_float("band", (y0 / frame_height, y1 / frame_height,
+                                      (y0 - a0) / (a1 - a0), (y1 - a0) / (a1 - a0)))
+        shader.uniform_sampler("image", rgba)
+        shader.uniform_sampler("depth_image", depth)
+        _overlay_batch.draw(shader)
     gpu.state.blend_set('NONE')
     gpu.state.depth_test_set('NONE')
 
