@@ -1,17 +1,18 @@
 """Legacy particle hair (ParticleSystem of type HAIR) from an evaluated emitter.
 
 ParticleSystem.co_hair is the only supported path that includes children and the displayed
-(stepped, kinked, clumped) strand shape; it costs one RNA call per point (1-2 M points/s measured on
-3.4.1), so the one Python loop left is the generator feeding np.fromiter. Everything after it
-(zero filtering, radius profile) is vectorised in core.hair. ParticleHairKey.co is not used: on
-evaluated data it crashes 3.4.1.
+(stepped, kinked, clumped) strand shape, at one RNA call per point (~1.4 us: 300 ms for 200K
+segments). particle_cache reads the same path cache in bulk (~10 ms for 200K), checked against
+co_hair bit for bit on sampled strands; where it cannot read safely the export uses co_hair as
+before. Everything after it (zero filtering, radius profile) is vectorised in core.hair.
+ParticleHairKey.co is not used: on evaluated data it crashes 3.4.1.
 """
 import itertools
 
 import numpy as np
 
 from ..core import hair as core_hair
-from . import materials
+from . import materials, particle_cache
 
 
 def psys_modifier_enabled(obj, psys, render):
@@ -42,7 +43,17 @@ def strand_range(psys, render):
 
 
 def co_hair_points(obj, psys, first, count, per_strand):
-    """co_hair for strands [first, first + count), all steps: (count * per_strand, 3) float32, world."""
+    """co_hair for strands [first, first + count), all steps: (count * per_strand, 3) float32, world.
+    From the path cache in bulk where that read checks out (particle_cache), else one call a point."""
+    points = particle_cache.co_hair_bulk(obj, psys, first, count, per_strand, len(psys.particles),
+                                         len(psys.child_particles))
+    if points is not None:
+        return points
+    return co_hair_points_per_call(obj, psys, first, count, per_strand)
+
+
+def co_hair_points_per_call(obj, psys, first, count, per_strand):
+    """co_hair_points through ParticleSystem.co_hair, one RNA call per point (the reference)."""
     co_hair = psys.co_hair
     steps = tuple(range(per_strand))
     flat = np.fromiter(itertools.chain.from_iterable(co_hair(object=obj, particle_no=p, step=s)

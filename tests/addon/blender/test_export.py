@@ -9,7 +9,7 @@ import numpy as np
 import helpers
 from hair_shadow import native
 from hair_shadow.core import hair as core_hair
-from hair_shadow.export import particles, scene as scene_export
+from hair_shadow.export import particle_cache, particles, scene as scene_export
 from hair_shadow.export.materials import hair_material
 
 
@@ -76,6 +76,67 @@ class ParticleHairTest(unittest.TestCase):
                 self.assertLess(abs(hair.strand_count - expected), 0.2 * expected)
                 lengths = np.array([np.abs(s).sum() for s in strands_of(hair)])
                 self.assertTrue(np.all(lengths > 0), "an all-zero strand was exported")
+
+    def test_bulk_path_cache_read_equals_co_hair_bit_for_bit(self):
+        """particle_cache reads the path cache directly; it must give co_hair's exact floats (zeros
+        included) in every layout the export meets, and the whole export must equal the one made
+        with one co_hair call per point."""
+        def emitter_moved(obj):
+            obj.location, obj.rotation_euler, obj.scale = (0.3, -0.2, 0.5), (0.3, 0.2, 0.1), (1.2, 1.2, 1.2)
+
+        def kinked(obj):
+            s = obj.particle_systems[0].settings
+            s.kink, s.kink_amplitude, s.clump_factor, s.roughness_2 = 'CURL', 0.1, 0.5, 0.1
+
+        def simple(obj):
+            obj.particle_systems[0].settings.child_type = 'SIMPLE'
+
+        def percent(obj):
+            obj.particle_systems[0].settings.display_percentage = 40
+
+        cases = [("parents", dict(parents=150, display_step=3), [emitter_moved]),
+                 ("interpolated children", dict(parents=60, children=6), [emitter_moved, kinked]),
+                 ("simple children", dict(parents=40, children=4), [simple]),
+                 ("parents 40 %", dict(parents=200), [percent]),
+                 ("children 40 %", dict(parents=100, children=8), [percent, kinked])]
+        for name, kwargs, edits in cases:
+            with self.subTest(case=name):
+                helpers.new_scene()
+                helpers.add_camera()
+                obj = helpers.add_hair_emitter(**kwargs)
+                for edit in edits:
+                    edit(obj)
+                depsgraph, obj_eval = helpers.evaluated(obj)
+                psys = obj_eval.particle_systems[0]
+                first, count, per_strand = particles.strand_range(psys, render=False)
+                bulk = particle_cache.co_hair_bulk(obj_eval, psys, first, count, per_strand,
+                                                   len(psys.particles), len(psys.child_particles))
+                self.assertIsNotNone(bulk, "the path cache read fell back to co_hair")
+                slow = particles.co_hair_points_per_call(obj_eval, psys, first, count, per_strand)
+                self.assertTrue(np.array_equal(bulk, slow), f"max |difference| {np.abs(bulk - slow).max()}")
+                fast_export = export_viewport().hair[0]
+                original = particle_cache.co_hair_bulk
+                particle_cache.co_hair_bulk = lambda *args: None  # forces the per-call path
+                try:
+                    slow_export = export_viewport().hair[0]
+                finally:
+                    particle_cache.co_hair_bulk = original
+                for field in ("points", "offsets", "radius"):
+                    a, b = getattr(fast_export, field), getattr(slow_export, field)
+                    self.assertEqual(a.dtype, b.dtype, field)
+                    self.assertTrue(np.array_equal(a, b), field)
+
+    def test_bulk_read_refuses_a_layout_it_cannot_check(self):
+        """A system whose cache does not match what RNA says (here: counts asked beyond it) is not
+        read; the caller then uses co_hair."""
+        obj = helpers.add_hair_emitter(parents=50, children=3)
+        depsgraph, obj_eval = helpers.evaluated(obj)
+        psys = obj_eval.particle_systems[0]
+        first, count, per_strand = particles.strand_range(psys, render=False)
+        self.assertIsNone(particle_cache.co_hair_bulk(obj_eval, psys, first, count + 1, per_strand,
+                                                      len(psys.particles), len(psys.child_particles)))
+        self.assertIsNone(particle_cache.co_hair_bulk(obj_eval, psys, first, count, per_strand + 1,
+                                                      len(psys.particles), len(psys.child_particles)))
 
     def test_radius_profile_as_cycles(self):
         obj = helpers.add_hair_emitter(parents=20, display_step=3)

@@ -78,9 +78,12 @@ class EdgeScenesTest(unittest.TestCase):
                                            render_step=3, hair_length=0.4)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         scene_export.export_scene(depsgraph)  # warm-up: the first evaluation builds the child cache
-        started = time.perf_counter()
+        # Wall time, and this thread's CPU time (what the export costs when the shared machine's
+        # other jobs delay it; the figure the targets are compared with when the two differ).
+        started, cpu_started = time.perf_counter(), time.thread_time()
         data = scene_export.export_scene(depsgraph)
         particle_ms = (time.perf_counter() - started) * 1000.0
+        particle_cpu_ms = (time.thread_time() - cpu_started) * 1000.0
         self.assertEqual(data.segment_count, 200_000)
         started = time.perf_counter()
         helpers.render()
@@ -93,12 +96,13 @@ class EdgeScenesTest(unittest.TestCase):
         bpy.ops.curves.convert_from_particle_system()
         emitter.hide_viewport = True
         depsgraph = bpy.context.evaluated_depsgraph_get()
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         data = scene_export.export_scene(depsgraph)
         curves_ms = (time.perf_counter() - started) * 1000.0
+        curves_cpu_ms = (time.thread_time() - cpu_started) * 1000.0
         self.assertEqual(data.segment_count, 200_000)
-        print(f"MEASURE 200K segments: particle hair export {particle_ms:.0f} ms (viewport, co_hair), "
-              f"Curves export {curves_ms:.1f} ms, render 160x120 shadow 256: {render_s:.2f} s "
+        print(f"MEASURE 200K segments: particle hair export {particle_ms:.0f} ms (CPU {particle_cpu_ms:.0f} ms; "
+              f"viewport, path cache), Curves export {curves_ms:.1f} ms (CPU {curves_cpu_ms:.1f} ms), render 160x120 shadow 256: {render_s:.2f} s "
               f"(export {info['export_ms']:.0f} ms, shadows {info['shadow_ms']:.0f} ms, "
               f"camera {info['camera_ms']:.0f} ms)")
 
