@@ -25,6 +25,7 @@ from gpu_extras.batch import batch_for_shader
 from . import compat
 from .core import viewport as core_viewport
 from .core.hair import HairData
+from .export import particle_cache
 from .export.scene import export_snapshot
 
 STATS_PREFIX = "Hair Shadow"
@@ -587,6 +588,11 @@ def draw_header_toggle(self, context):
 _handle = None
 
 
+def _find_particle_layout():
+    particle_cache.particle_system_layout()
+    return None
+
+
 def register():
     global _handle
     _handle = bpy.types.SpaceView3D.draw_handler_add(_overlay_draw, (), 'WINDOW', 'POST_VIEW')
@@ -594,13 +600,16 @@ def register():
     bpy.app.handlers.depsgraph_update_post.append(_on_depsgraph_update)
     bpy.app.handlers.load_pre.append(_on_load_pre)
     bpy.app.timers.register(_poll_overlays, first_interval=0.05, persistent=True)
+    # The particle export's struct offsets, found on the main thread before a render thread needs them.
+    bpy.app.timers.register(_find_particle_layout, first_interval=0.2)
 
 
 def unregister():
     global _handle, _overlay_shader, _overlay_batch
     close_all()
-    if bpy.app.timers.is_registered(_poll_overlays):
-        bpy.app.timers.unregister(_poll_overlays)
+    for timer in (_poll_overlays, _find_particle_layout):
+        if bpy.app.timers.is_registered(timer):
+            bpy.app.timers.unregister(timer)
     for handlers, fn in ((bpy.app.handlers.depsgraph_update_post, _on_depsgraph_update),
                          (bpy.app.handlers.load_pre, _on_load_pre)):
         for h in [h for h in handlers if getattr(h, "__name__", "") == fn.__name__]:

@@ -17,6 +17,7 @@ import ctypes
 import os
 import struct
 import tempfile
+import threading
 
 import bpy
 import numpy as np
@@ -104,8 +105,12 @@ def _parse_dna(dna):
 
 
 def particle_system_layout():
-    """The ParticleSystem field offsets this module needs, found once per Blender session."""
+    """The ParticleSystem field offsets this module needs, found once per Blender session, on the
+    main thread only (it writes a small .blend; a render thread gets None, so co_hair, until the
+    UI thread has found them: viewport.register schedules that in a timer)."""
     if "offsets" not in _layout:
+        if threading.current_thread() is not threading.main_thread():
+            return None
         _layout["offsets"] = None
         try:
             with tempfile.TemporaryDirectory(prefix="hairshadow-sdna-") as folder:
