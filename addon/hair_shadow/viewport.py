@@ -105,14 +105,20 @@ def view_request(context, scale=1.0):
     return key, core_viewport.ViewRequest(camera=camera, width=width, height=height, key=key)
 
 
-# Largest texture made in one piece. Mesa's llvmpipe (Blender 3.4.1 under Xvfb) takes ~100 ms to
-# create a 1280x720 RGBA32F texture (14.7 MB) but ~0.2 ms for a 1280x180 one (3.7 MB): the cost
-# jumps between 5 and 7 MB. Frames are uploaded as bands of at most this many bytes (measured in
-# docs/VIEWPORT.md); a real GPU's driver copies either in a few ms.
+# Uploading a frame. What costs is the new texture's memory, not the copy: on Mesa's llvmpipe
+# (Blender 3.4.1 under Xvfb) creating an empty 1280x720 RGBA32F GPUTexture costs as much as one
+# with data (~100 ms on an idle 2-core machine), four 1280x180 textures as much as one 1280x720;
+# GPUTexture has no update method to reuse one. So a frame is uploaded as bands of at most
+# BAND_BYTES, as many per draw as fit in UPLOAD_BUDGET_MS (at least one), and shown when all its
+# bands are in (the previous frame stays up meanwhile; the draw asks for the next draw itself).
+# RGBA16F halves the bytes: relative error <= 2^-11 (0.05 %) of each linear value, well under
+# one 8-bit display level, and HDR values are kept. Measured in docs/VIEWPORT.md.
 BAND_BYTES = 2 << 20
+UPLOAD_BUDGET_MS = 10.0
+RGBA_FORMAT = 'RGBA16F'
 
 
-def frame_bands(height, width, texel_bytes=16):
+def frame_bands(height, width, texel_bytes=8):
     """[(y0, y1, a0, a1)]: band rows [y0, y1) of a top-down frame and the rows [a0, a1) its
     texture holds, one more on each side where the frame has it, so a linear filter at a band's
     edge reads the same neighbours as one whole texture would."""
@@ -123,35 +129,54 @@ def frame_bands(height, width, texel_bytes=16):
 
 class FrameTextures:
     """The GPU copies of the newest frame (made on the UI thread, where a GPU context exists), as
-    bands (frame_bands): [(y0, y1, a0, a1, rgba texture, depth texture or None)]."""
+    bands (frame_bands): [(y0, y1, a0, a1, rgba texture, depth texture or None)]. `pending` is a
+    newer frame whose upload is under way."""
 
     def __init__(self):
         self.serial = None
         self.bands = []
         self.frame = None
+        self.pending = None  # (frame, rgba, depth, remaining bands, bands made)
 
     @property
     def rgba(self):
         return self.bands[0][4] if self.bands else None
 
+    @property
+    def uploading(self):
+        return self.pending is not None
+
     def upload(self, frame, with_depth=False):
-        if frame is None or frame.serial == self.serial:
+        """Goes on uploading the newest frame within the time budget; True when a new frame became
+        the current one in this call. While `uploading`, the caller asks for another draw."""
+        if frame is not None and frame.serial != self.serial and (self.pending is None
+                                                                  or self.pending[0].serial != frame.serial):
+            h, w = frame.rgba.shape[:2]
+            rgba = np.ascontiguousarray(frame.rgba, dtype=np.float32)  # float32 C order: zero-copy Buffers
+            depth = np.ascontiguousarray(frame.depth, dtype=np.float32) if with_depth else None
+            texel_bytes = 8 if RGBA_FORMAT == 'RGBA16F' else 16
+            self.pending = (frame, rgba, depth, frame_bands(h, w, texel_bytes), [])
+        if self.pending is None:
             return False
-        h, w = frame.rgba.shape[:2]
-        rgba = np.ascontiguousarray(frame.rgba, dtype=np.float32)  # float32 C order: zero-copy Buffers
-        depth = np.ascontiguousarray(frame.depth, dtype=np.float32) if with_depth else None
-        bands = []
-        for y0, y1, a0, a1 in frame_bands(h, w):
+        frame, rgba, depth, remaining, made = self.pending
+        w = rgba.shape[1]
+        started = time.perf_counter()
+        while remaining:
+            y0, y1, a0, a1 = remaining.pop(0)
             part = rgba[a0:a1]  # whole rows of a C-order array: contiguous, no copy
-            texture = gpu.types.GPUTexture((w, a1 - a0), format='RGBA32F',
+            texture = gpu.types.GPUTexture((w, a1 - a0), format=RGBA_FORMAT,
                                            data=gpu.types.Buffer('FLOAT', part.size, part))
             depth_texture = None
             if depth is not None:
                 part = depth[a0:a1]
                 depth_texture = gpu.types.GPUTexture((w, a1 - a0), format='R32F',
                                                      data=gpu.types.Buffer('FLOAT', part.size, part))
-            bands.append((y0, y1, a0, a1, texture, depth_texture))
-        self.bands = bands
+            made.append((y0, y1, a0, a1, texture, depth_texture))
+            if (time.perf_counter() - started) * 1000.0 >= UPLOAD_BUDGET_MS:
+                break
+        if remaining:
+            return False
+        self.bands, self.pending = made, None
         self.serial, self.frame = frame.serial, frame
         return True
 
@@ -260,6 +285,8 @@ def _view_draw(engine, context, depsgraph):
             draw_log["engine_uploads"] += 1
             draw_log["uploads"].append((time.perf_counter(), frame.serial, frame.generation, frame.full))
             del draw_log["uploads"][:-200]
+        if view.textures.uploading:
+            engine.tag_redraw()  # the rest of the frame's bands in the next draws
         _draw_frame(engine, context, view, depsgraph.scene)
         _show_status(engine, view)
     except Exception as e:
@@ -431,6 +458,8 @@ def _overlay_draw_body():
         frame = view.session.latest()
         if view.textures.upload(frame, with_depth=True):
             draw_log["overlay_uploads"] += 1
+        if view.textures.uploading:
+            view.needs_redraw = True  # the timer redraws the area for the next bands
         frame = view.textures.frame
         if frame is None or frame.stats.get("empty"):
             return

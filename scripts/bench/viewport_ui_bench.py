@@ -81,6 +81,8 @@ def steps(args, results):
     snap = export_snapshot(dg)
     results.figures["export_full_ms"] = (time.perf_counter() - t0) * 1000.0
     results.figures["segments"] = sum(h.segment_count for h in snap.objects.values() if hasattr(h, "segment_count"))
+    from hair_shadow.export import particle_cache
+    results.figures["particle_systems_read"] = dict(particle_cache.counts)  # bulk path cache or co_hair
     space.shading.type = 'RENDERED'
 
     def engine():

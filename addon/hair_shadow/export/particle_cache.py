@@ -29,6 +29,7 @@ PATH_CACHE_BUF_SIZE = 1024  # strands per key buffer of the cache (particle.cc),
 MIN_STRANDS = 64         # below this co_hair is cheap, and a wrong stride could not be told by runs
 
 _layout = {}             # "offsets": ParticleSystem field -> byte offset, or None if unavailable
+counts = {"bulk": 0, "co_hair": 0}  # systems read each way (for tests and the benchmark)
 
 
 def _sdna_offsets(path):
@@ -168,6 +169,12 @@ def _mul_m4_v3(m, p):
 def co_hair_bulk(obj, psys, first, count, per_strand, parents, children):
     """What co_hair returns for strands [first, first + count), every step, as (count * per_strand,
     3) float32; None when the cache cannot be read safely (the caller falls back to co_hair)."""
+    points = _co_hair_bulk(obj, psys, first, count, per_strand, parents, children)
+    counts["bulk" if points is not None else "co_hair"] += 1
+    return points
+
+
+def _co_hair_bulk(obj, psys, first, count, per_strand, parents, children):
     offsets = particle_system_layout()
     if offsets is None or count < MIN_STRANDS:
         return None

@@ -134,26 +134,28 @@ def steps(args, results):
     results.check("rendered: hair under the plate is darker than hair beside it", l1 - s1 > 0.05,
                   f"shadowed {s1:.3f}, lit {l1:.3f}")
 
-    # ---- 1b. the banded upload draws the pixels one texture draws ----------------------------
+    # ---- 1b. the banded RGBA16F upload draws the pixels one RGBA32F texture draws --------------
     view = engine_view()
     bands = len(view.textures.bands)
-    saved_band_bytes = viewport.BAND_BYTES
-    viewport.BAND_BYTES = 1 << 40  # the whole frame in one texture, as before the bands
+    saved = viewport.BAND_BYTES, viewport.RGBA_FORMAT
+    viewport.BAND_BYTES, viewport.RGBA_FORMAT = 1 << 40, 'RGBA32F'  # one float texture, as before the bands
     view.textures.serial = None    # upload the same frame again
     area.tag_redraw()
     yield from ui.wait_until(lambda: view.textures.serial is not None, 10.0)
     yield 0.3
     whole = ui.region_pixels(ui.screenshot(os.path.join(args.out, "rendered_one_texture.png")), region)
-    viewport.BAND_BYTES = saved_band_bytes
+    one_texture = len(view.textures.bands)
+    viewport.BAND_BYTES, viewport.RGBA_FORMAT = saved
     view.textures.serial = None
     area.tag_redraw()
     yield from ui.wait_until(lambda: view.textures.serial is not None, 10.0)
     yield 0.3
     band_diff = np.abs(whole - shot1)
-    # 1/255: one display level (the dither the orbit-back check allows); the band edges, if wrong,
+    # 1/255: one display level (half floats are within 0.05 % of each value, less than half a level
+    # at any brightness, so a value can round to the neighbouring level); the band edges, if wrong,
     # show as whole rows off by far more.
-    results.check("rendered: the banded upload draws what one texture draws",
-                  bands > 1 and float(band_diff.max()) <= 1.0 / 255.0 + 1e-6,
+    results.check("rendered: the banded RGBA16F upload draws what one RGBA32F texture draws",
+                  bands > 1 and one_texture == 1 and float(band_diff.max()) <= 1.0 / 255.0 + 1e-6,
                   f"{bands} bands, max |difference| {band_diff.max():.5f}, mean {band_diff.mean():.6f}")
 
     # ---- 2. an orbit changes the image; back again gives the same image -------------------------
