@@ -170,7 +170,7 @@ class CameraDesc(C.Structure):
 class RenderDesc(C.Structure):
     _fields_ = [("width", C.c_int32), ("height", C.c_int32), ("shadow_method", C.c_char_p), ("oit", C.c_char_p),
                 ("ambient", C.c_float), ("camera_filter", C.c_float), ("oit_clusters", C.c_int32),
-                ("_pad0", C.c_uint32)]
+                ("camera_strand_step", C.c_int32)]
 
 
 class RenderStats(C.Structure):
@@ -265,6 +265,7 @@ SIGNATURES = {
     "hsImageGetSize": (_status, [_handle, C.POINTER(C.c_int32), C.POINTER(C.c_int32)]),
     "hsImageGetChannel": (_status, [_handle, C.c_char_p, _pf, C.c_size_t]),
     "hsImageGetStats": (_status, [_handle, C.POINTER(RenderStats)]),
+    "hsImageGetTimings": (_status, [_handle, C.POINTER(PassStats), C.c_uint32, C.POINTER(C.c_uint32)]),
 }
 
 
@@ -499,6 +500,14 @@ class Image(_Handle):
                 "maps_reused": s.maps_reused, "maps_built": s.maps_built,
                 "reused_lights": [l for l in range(min(s.lights, 64)) if s.reused_lights >> l & 1]}
 
+    def timings(self):
+        """The frame's stage timings in the order they ran, as [(name, ms)] (hsImageGetTimings)."""
+        count = C.c_uint32()
+        self.lib.check(self.lib.hsImageGetTimings(self._live(), None, 0, C.byref(count)))
+        rows = (PassStats * max(1, count.value))()
+        self.lib.check(self.lib.hsImageGetTimings(self._live(), rows, count.value, C.byref(count)))
+        return [(rows[i].name.decode(), rows[i].ms) for i in range(min(count.value, len(rows)))]
+
 
 class Context(_Handle):
     """A library context: the scene, its parameters, and renders of it. One call at a time: a call
@@ -647,11 +656,13 @@ class Context(_Handle):
         return Visibility(self.lib, out.value)
 
     def render(self, width, height, shadow_method="dc", oit="clustered", ambient=0.05, camera_filter=0.0,
-               oit_clusters=0):
-        """Renders the scene; returns an Image (release it). Raises HSError(CANCELLED) on cancel()."""
+               oit_clusters=0, camera_strand_step=0):
+        """Renders the scene; returns an Image (release it). Raises HSError(CANCELLED) on cancel().
+        camera_strand_step n > 1: the camera view draws every n-th strand, n times as wide (a preview)."""
         method_bytes, oit_bytes = shadow_method.encode(), oit.encode()  # kept alive for the call
         desc = RenderDesc(width=width, height=height, shadow_method=method_bytes, oit=oit_bytes, ambient=ambient,
-                          camera_filter=camera_filter, oit_clusters=oit_clusters)
+                          camera_filter=camera_filter, oit_clusters=oit_clusters,
+                          camera_strand_step=camera_strand_step)
         out = _handle()
         self.lib.check(self.lib.hsRender(self._live(), C.byref(desc), C.byref(out)))
         return Image(self.lib, out.value)

@@ -366,7 +366,10 @@ typedef struct HSRenderDesc {
   float ambient;             /* fraction of the lit colour added unshadowed */
   float camera_filter;       /* strand prefilter sigma in pixels; 0 = 0.5 */
   int32_t oit_clusters;      /* 0 = 4 */
-  uint32_t _pad0;
+  /* A preview's cost (added in 0.1 where the struct had padding): the camera view draws every n-th
+   * strand of each object, each n times as wide, so about the same coverage with 1/n of the
+   * fragments; shadows are still cast by every strand. 0 or 1 = every strand; at most 64. */
+  int32_t camera_strand_step;
 } HSRenderDesc;
 
 typedef struct HSImageImpl* HSImage;
@@ -393,6 +396,13 @@ typedef struct HSRenderStats {
 } HSRenderStats;
 
 HS_API HSStatus hsImageGetStats(HSImage image, HSRenderStats* out_stats);
+
+/* The frame's stage timings, in the order they ran: the light maps ("shadow 0 (dc)", "shadow 0
+ * (reused)"), the renderer's own setup ("prepare hair", "mesh gather") and the camera view's stages
+ * ("meshes", "hair setup", the eye-space passes as "eye <pass>", "composite"). Writes up to
+ * `capacity` entries to `out` (names cut to 31 characters; `geometry` is 0) and the frame's entry
+ * count to *out_count; out may be NULL when capacity is 0, to ask for the count. (Added in 0.1.) */
+HS_API HSStatus hsImageGetTimings(HSImage image, HSPassStats* out, uint32_t capacity, uint32_t* out_count);
 
 #ifdef __cplusplus
 }

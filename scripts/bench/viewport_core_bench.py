@@ -6,6 +6,15 @@ worker delivers after an orbit and after a light move, at 1280x720.
 
 Reads ../shared/data/sintel (TFX groom, OBJ head; Y up, turned to Blender's Z up). Times are from
 the request (update_view / update_scene on the calling thread) to the published frame.
+
+For each case it prints where the first pixels' time went: the wait before the worker began
+(queue: a frame in flight being cancelled), the session's Python work (scene sync, camera set,
+copies out of the image), the library call (its shadow builds and camera view, with the stage
+timings of hsImageGetTimings where the library has it), and the coarse frame's size. The case
+"orbit during full" orbits again while the full frame of the previous orbit renders, as dragging
+the view does, and reports how long the cancelled frame took to return.
+
+    --addon /work/main/addon   measures another checkout's session (main's, for before/after)
 """
 import argparse
 import math
@@ -61,9 +70,12 @@ def main():
     p.add_argument("--library", required=True)
     p.add_argument("--shadow-resolution", type=int, default=512)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--addon", default=str(REPO / "addon"), help="the add-on folder whose session is measured")
+    p.add_argument("--into-full-ms", type=float, default=300.0,
+                   help="orbit during full: how long into the full frame the next orbit comes")
     args = p.parse_args()
     os.environ["HAIRSHADOW_LIBRARY"] = str(Path(args.library).resolve())
-    sys.path.insert(0, str(REPO / "addon"))
+    sys.path.insert(0, str(Path(args.addon).resolve()))
     from hair_shadow import native
     from hair_shadow.core import scene as core_scene, viewport
     from hair_shadow.core.hair import HairData
@@ -88,40 +100,83 @@ def main():
 
     session = viewport.ViewportSession(RenderSettings(backend="cpu", shadow_resolution=args.shadow_resolution))
 
-    def wait(generation):
-        """(ms to the first frame, ms to the full frame, full frame stats) of `generation`."""
-        t0 = time.perf_counter()
-        first = None
+    def wait(generation, t0=None, full=True):
+        """(ms to the first frame, ms to the full frame, full frame stats, first frame stats) of
+        `generation`; with full=False it returns at the first frame (full ms None)."""
+        t0 = t0 or time.perf_counter()
+        first = first_stats = None
         while True:
             f = session.latest()
             if f is not None and f.generation == generation:
-                first = first or (f.finished - t0) * 1000.0
-                if f.full:
-                    return first, (f.finished - t0) * 1000.0, f.stats
+                if first is None:
+                    first, first_stats = (f.finished - t0) * 1000.0, f.stats
+                if f.full or not full:
+                    return first, ((f.finished - t0) * 1000.0 if f.full else None), f.stats, first_stats
             text, error = session.status()
             if error:
                 raise SystemExit(f"error: {error}")
             time.sleep(0.001)
 
+    def breakdown(name, runs):
+        """The first frames' medians, split into where the time went."""
+        firsts = [r[3] for r in runs]
+        keys = ["queue_ms", "sync_ms", "camera_set_ms", "render_ms", "shadow_ms", "camera_ms", "copy_ms"]
+        parts = []
+        for k in keys:
+            vals = [f[k] for f in firsts if k in f]
+            if vals:
+                parts.append(f"{k[:-3]} {statistics.median(vals):.0f}")
+        sizes = [f.get("size") for f in firsts]
+        shadow = [f.get("shadow_resolution") for f in firsts]
+        steps = [f.get("strand_step", 1) for f in firsts]
+        print(f"  {name} first frame: " + ", ".join(parts) + f" ms; size {sizes}, strand step {steps}, "
+              f"shadow res {shadow}")
+        for label, st in (("first", firsts[-1]), ("full", runs[-1][2])):
+            timings = st.get("timings")
+            if timings:
+                print(f"    stages of the last {label} frame: " + ", ".join(f"{n} {ms:.1f}" for n, ms in timings))
+
     snap = viewport.SceneSnapshot(objects={("hair",): hair, ("head",): head}, lights=[sun(0.3)])
     session.update_scene(snap)
     session.update_view(view(0.0))
-    first, full, stats = wait(session.generation)
+    first, full, stats, _ = wait(session.generation)
     print(f"enter: first {first:.0f} ms, full {full:.0f} ms ({hair.segment_count} segments)")
-    orbit, light = [], []
+    orbit, light, dragged, cancel_waits = [], [], [], []
+    angle = 0.0
     for i in range(args.repeats):
-        session.update_view(view(0.25 * (i + 1)))
+        angle += 0.25
+        session.update_view(view(angle))
         orbit.append(wait(session.generation))
     for i in range(args.repeats):
         session.update_scene(viewport.SceneSnapshot(objects=snap.objects, lights=[sun(0.3 + 0.4 * (i + 1))]))
         light.append(wait(session.generation))
+    for i in range(args.repeats):
+        # An orbit, its first frame, then args.into_full_ms into its full frame another orbit.
+        angle += 0.25
+        session.update_view(view(angle))
+        wait(session.generation, full=False)
+        time.sleep(args.into_full_ms / 1000.0)
+        waits_before = len(getattr(session, "cancel_waits_ms", []))
+        angle += 0.1
+        session.update_view(view(angle))
+        dragged.append(wait(session.generation))
+        cancel_waits += getattr(session, "cancel_waits_ms", [])[waits_before:]
     session.close()
     session.join(30)
     med = lambda xs: statistics.median(xs)  # noqa: E731
+    fmt = lambda xs: "[" + ", ".join(f"{x:.0f}" for x in xs) + "]"  # noqa: E731
     print(f"orbit: first pixels {med([o[0] for o in orbit]):.0f} ms, full {med([o[1] for o in orbit]):.0f} ms "
-          f"(maps reused {orbit[-1][2]['maps_reused']}, camera {orbit[-1][2]['camera_ms']:.0f} ms); all {orbit}")
+          f"(maps reused {orbit[-1][2]['maps_reused']}, camera {orbit[-1][2]['camera_ms']:.0f} ms); "
+          f"first {fmt([o[0] for o in orbit])}, full {fmt([o[1] for o in orbit])}")
+    breakdown("orbit", orbit)
     print(f"light move: first pixels {med([o[0] for o in light]):.0f} ms, full {med([o[1] for o in light]):.0f} ms "
-          f"(shadows {light[-1][2]['shadow_ms']:.0f} ms, camera {light[-1][2]['camera_ms']:.0f} ms)")
+          f"(shadows {light[-1][2]['shadow_ms']:.0f} ms, camera {light[-1][2]['camera_ms']:.0f} ms); "
+          f"first {fmt([o[0] for o in light])}, full {fmt([o[1] for o in light])}")
+    breakdown("light move", light)
+    print(f"orbit during full ({args.into_full_ms:.0f} ms into it): first pixels {med([o[0] for o in dragged]):.0f} ms, "
+          f"full {med([o[1] for o in dragged]):.0f} ms; first {fmt([o[0] for o in dragged])}; cancelled frame "
+          f"returned after {fmt(cancel_waits) if cancel_waits else 'n/a (this session does not record it)'} ms")
+    breakdown("orbit during full", dragged)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -365,4 +366,129 @@ TEST(Incremental, BadUpdatesAreRefusedAndChangeNothing) {
   render(live.ctx, after);
   EXPECT_EQ(after.stats.maps_reused, 2) << "refused updates changed nothing";
   expect_same_pixels(before, after, "after refused updates");
+}
+
+namespace {
+
+// A frame at `step` (HSRenderDesc.camera_strand_step) with its hair coverage and stage timings.
+struct StepFrame {
+  Frame frame;
+  double hair_alpha = 0.0;
+  std::vector<HSPassStats> timings;
+};
+
+void render_step(HSContext ctx, int step, StepFrame& out, int w = kW, int h = kH) {
+  HSRenderDesc rd = hs_test::api::render_desc(w, h);
+  rd.camera_strand_step = step;
+  HSImage image = nullptr;
+  ASSERT_HS_OK(hsRender(ctx, &rd, &image));
+  out.frame.rgba.assign(size_t(w) * h * 4, -1.0f);
+  ASSERT_HS_OK(hsImageGetChannel(image, "rgba", out.frame.rgba.data(), out.frame.rgba.size()));
+  std::vector<float> alpha(size_t(w) * h, -1.0f);
+  ASSERT_HS_OK(hsImageGetChannel(image, "hair_alpha", alpha.data(), alpha.size()));
+  out.hair_alpha = 0.0;
+  for (float a : alpha) out.hair_alpha += a;
+  ASSERT_HS_OK(hsImageGetStats(image, &out.frame.stats));
+  uint32_t count = 0;
+  ASSERT_HS_OK(hsImageGetTimings(image, nullptr, 0, &count));
+  out.timings.resize(count);
+  uint32_t again = 0;
+  ASSERT_HS_OK(hsImageGetTimings(image, out.timings.data(), count, &again));
+  EXPECT_EQ(again, count);
+  ASSERT_HS_OK(hsImageRelease(image));
+}
+
+bool has_stage(const StepFrame& f, const std::string& name) {
+  for (const HSPassStats& p : f.timings)
+    if (name == p.name) return true;
+  return false;
+}
+
+}  // namespace
+
+// The viewport's coarse pass draws every n-th strand in the camera view: the maps are those of
+// every strand (reused, not rebuilt: the casters did not change), the camera makes fewer fragments,
+// and the hair covers about as much of the image.
+TEST(Incremental, CameraStrandStepThinsTheCameraViewOnly) {
+  SceneSpec spec;
+  spec.hair.push_back(ball(2000, 0.0f, 0.6f));
+  spec.hair.back().default_radius = 0.002f;  // thin: well under a pixel, where coverage ~ opacity x width
+  spec.lights.push_back(sun_light(-0.5f, 0.3f, -1.0f));
+  Live live(spec);
+  StepFrame every, zero, thinned;
+  render_step(live.ctx, 1, every);
+  EXPECT_EQ(every.frame.stats.maps_built, 1);
+  render_step(live.ctx, 0, zero);
+  expect_same_pixels(zero.frame, every.frame, "step 0 means every strand");
+  render_step(live.ctx, 4, thinned);
+  EXPECT_EQ(thinned.frame.stats.maps_reused, 1) << "the shadows are cast by every strand: the map is kept";
+  EXPECT_EQ(thinned.frame.stats.maps_built, 0);
+  EXPECT_LT(thinned.frame.stats.camera_fragments, every.frame.stats.camera_fragments * 3 / 4)
+      << every.frame.stats.camera_fragments << " fragments with every strand";
+  // Coverage: a quarter of the strands at 1/0.6 the opacity (capped at 1) and 4 x 0.6 the width
+  // cover the same in the thin limit; where strands overlap, fewer, denser ones cover a little
+  // less or more, so the total hair alpha is held to 25 % (a wrong scaling, e.g. none, gives 75 %
+  // less; the measured difference is printed).
+  ASSERT_GT(every.hair_alpha, 10.0) << "the ball is in view";
+  const double ratio = thinned.hair_alpha / every.hair_alpha;
+  EXPECT_NEAR(ratio, 1.0, 0.25) << "hair alpha with every 4th strand / every strand";
+  std::printf("camera_strand_step 4: fragments %llu -> %llu, hair alpha ratio %.3f\n",
+              (unsigned long long)every.frame.stats.camera_fragments,
+              (unsigned long long)thinned.frame.stats.camera_fragments, ratio);
+  EXPECT_GT(differing(thinned.frame, every.frame), 0u) << "the thinned view is a different image";
+}
+
+TEST(Incremental, CameraStrandStepOutOfRangeIsRefused) {
+  Live live(two_light_scene());
+  for (int bad : {-1, 65}) {
+    HSRenderDesc rd = hs_test::api::render_desc(kW, kH);
+    rd.camera_strand_step = bad;
+    HSImage image = nullptr;
+    EXPECT_EQ(hsRender(live.ctx, &rd, &image), HS_ERROR_INVALID_ARGUMENT) << bad;
+    EXPECT_EQ(image, nullptr);
+    const char* message = nullptr;
+    EXPECT_EQ(hsGetLastError(&message), HS_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(message).find("camera_strand_step"), std::string::npos) << message;
+  }
+  StepFrame most;
+  render_step(live.ctx, 64, most);  // the top of the range: more than the ball's strands / 64 drawn
+  EXPECT_GT(most.frame.stats.camera_fragments, 0u);
+}
+
+// hsImageGetTimings: the frame's stages in order, the reused maps named as such; a short buffer
+// gets a prefix and the full count.
+TEST(Incremental, ImageTimingsNameTheFramesStages) {
+  Live live(two_light_scene());
+  StepFrame first, orbit;
+  render_step(live.ctx, 1, first);
+  for (const char* stage : {"prepare hair", "shadow 0 (dc)", "shadow 1 (dc)", "mesh gather", "meshes", "hair setup",
+                            "composite"})
+    EXPECT_TRUE(has_stage(first, stage)) << stage;
+  live.spec.camera = camera_at(-3.0f, -5.5f, 1.5f);
+  ASSERT_HS_OK(hsContextSetCamera(live.ctx, &live.spec.camera));
+  render_step(live.ctx, 1, orbit);
+  EXPECT_TRUE(has_stage(orbit, "shadow 0 (reused)"));
+  EXPECT_TRUE(has_stage(orbit, "shadow 1 (reused)"));
+  double sum = 0.0;
+  for (const HSPassStats& p : orbit.timings) {
+    EXPECT_GE(p.ms, 0.0) << p.name;
+    EXPECT_EQ(p.geometry, 0) << p.name;
+    sum += p.ms;
+  }
+  EXPECT_GT(sum, 0.0);
+
+  HSRenderDesc rd = hs_test::api::render_desc(kW, kH);
+  HSImage image = nullptr;
+  ASSERT_HS_OK(hsRender(live.ctx, &rd, &image));
+  HSPassStats two[2];
+  std::memset(two, 0xAB, sizeof two);
+  uint32_t count = 0;
+  ASSERT_HS_OK(hsImageGetTimings(image, two, 2, &count));
+  EXPECT_EQ(count, uint32_t(orbit.timings.size()));
+  EXPECT_STREQ(two[0].name, orbit.timings[0].name);
+  EXPECT_STREQ(two[1].name, orbit.timings[1].name);
+  EXPECT_EQ(hsImageGetTimings(image, nullptr, 2, &count), HS_ERROR_INVALID_ARGUMENT) << "capacity without a buffer";
+  EXPECT_EQ(hsImageGetTimings(image, two, 2, nullptr), HS_ERROR_INVALID_ARGUMENT);
+  ASSERT_HS_OK(hsImageRelease(image));
+  EXPECT_EQ(hsImageGetTimings(image, two, 2, &count), HS_ERROR_INVALID_ARGUMENT) << "a released image";
 }

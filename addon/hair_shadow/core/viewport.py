@@ -7,11 +7,17 @@ Threads:
   generation number and call hsContextCancel on the frame in flight (safe from any thread).
 - The worker owns the context (created, used and released on the worker only). For each new
   generation it applies what changed since the frame it last rendered (objects added, updated or
-  removed by key, lights updated by index, the camera), then renders progressively: a coarse frame
-  (a fraction of the image resolution and, while maps must be rebuilt, of the shadow resolution),
-  then the full frame. The context keeps every light's visibility map between frames
-  (hsContextUpdate*, HSRenderStats.maps_reused), so an orbit re-runs only the camera view.
-  A frame whose generation is stale when it finishes is dropped. After publishing a frame the
+  removed by key, lights updated by index, the camera), then renders progressively: a coarse frame,
+  then the full frame. The coarse frame's cost is held near a budget (ViewportOptions) from the
+  last coarse frame's measured cost: it draws every n-th strand (HSRenderDesc.camera_strand_step;
+  the camera view costs per fragment, and a thin strand makes a few fragments at any image size)
+  at a fraction of the image size and, while maps must be rebuilt, builds them at a lower shadow
+  resolution, each chosen the same way. The context keeps every light's visibility map between
+  frames (hsContextUpdate*, HSRenderStats.maps_reused), so an orbit re-runs only the camera view.
+  A newer request cancels the frame in flight (hsContextCancel); a frame whose generation is stale
+  when it finishes is dropped, checked under the lock that publishes it, so a stale frame is never
+  shown. Each frame's stats say where its time went (the session's Python work, the library's
+  stages from hsImageGetTimings, the wait for a cancelled frame). After publishing a frame the
   worker calls `notify()` (the add-on passes a weakref-guarded engine.tag_redraw).
 
 Snapshots: `SceneSnapshot.objects` maps a stable key (object name, instance id, system) to a
@@ -102,9 +108,57 @@ class ViewportFrame:
 
 @dataclass
 class ViewportOptions:
-    coarse_divider: int = 4           # the coarse pass renders width / 4 x height / 4 ...
-    coarse_shadow_divider: int = 4    # ... and, while maps are rebuilt, shadow_resolution / 4
+    # The coarse pass is chosen from the last coarse pass's measured cost so that its camera view
+    # (everything but the map builds) takes about `coarse_budget_ms`. Two knobs: the strand step
+    # (the camera view draws every n-th strand, n times as wide: its cost is per fragment, and a
+    # thin strand makes a few fragments at any image size, so a smaller image alone stops paying
+    # off), within [1, max_coarse_strand_step]; and, once the step is at an end, the divider of
+    # each image side, within [min_coarse_divider, max_coarse_divider] (sides of 8 px or more).
+    # The first coarse pass, before any measurement, uses coarse_divider and coarse_strand_step.
+    coarse_budget_ms: float = 80.0
+    coarse_divider: float = 4.0
+    min_coarse_divider: float = 2.0
+    max_coarse_divider: float = 8.0
+    coarse_strand_step: float = 4.0
+    max_coarse_strand_step: float = 32.0
+    # While maps are rebuilt, the coarse pass builds its own at a lower resolution, chosen the same
+    # way from the last coarse build's cost (`coarse_shadow_budget_ms` for all lights together),
+    # starting at shadow_resolution / coarse_shadow_divider, within [min_coarse_shadow,
+    # shadow_resolution / 2] and a multiple of 16 texels (the maps are cached by resolution).
+    coarse_shadow_budget_ms: float = 120.0
+    coarse_shadow_divider: int = 4
     min_coarse_shadow: int = 64
+    adaptive: bool = True             # False: the fixed dividers above, whatever the cost
+
+
+# How far one measurement moves the coarse size: time grows with the side (fragments of thin
+# lines) to the side squared (pixels), so a side scaled by (t / budget) ** 0.75 converges in both
+# regimes without overshooting into oscillation; one step changes the side by at most 2x.
+_ADAPT_EXPONENT = 0.75
+_ADAPT_STEP = 2.0
+
+
+def adapt_divider(divider, measured_ms, budget_ms, lo, hi):
+    """The next coarse divider (of each side) after a coarse pass that cost `measured_ms` at `divider`."""
+    if not (measured_ms > 0.0) or not (budget_ms > 0.0):
+        return min(hi, max(lo, divider))
+    ratio = min(_ADAPT_STEP, max(1.0 / _ADAPT_STEP, (measured_ms / budget_ms) ** _ADAPT_EXPONENT))
+    return min(hi, max(lo, divider * ratio))
+
+
+def adapt_coarse(divider, step, measured_ms, budget_ms, options):
+    """(divider, strand step) of the next coarse pass after one that cost `measured_ms`: the step
+    first (the cost is about proportional to the strands drawn: scaled by t / budget, at most 4x a
+    step), then the image divider once the step is at an end."""
+    o = options
+    if not (measured_ms > 0.0) or not (budget_ms > 0.0):
+        return divider, step
+    ratio = min(4.0, max(0.25, measured_ms / budget_ms))
+    new_step = min(o.max_coarse_strand_step, max(1.0, step * ratio))
+    if new_step != step * ratio:  # the step hit an end: what is left goes to the image size
+        left = (step * ratio) / new_step
+        divider = adapt_divider(divider, left * budget_ms, budget_ms, o.min_coarse_divider, o.max_coarse_divider)
+    return divider, new_step
 
 
 def _key_light(light):
@@ -134,6 +188,13 @@ class ViewportSession:
         self._error = None
         self._ctx = None                 # the worker's; read by cancel() under _ctx_lock
         self._ctx_lock = threading.Lock()
+        self._requested_at = time.perf_counter()  # the newest request's time (UI thread), under _lock
+        self._rendering = False          # the worker is inside hsRender, under _lock
+        self._cancel_asked_at = None     # when a request cancelled the frame in flight, under _lock
+        self.cancel_waits_ms = []        # per cancelled frame: from the cancelling request to its return
+        self._coarse_divider = float(self._options.coarse_divider)   # the worker's
+        self._coarse_step = float(self._options.coarse_strand_step)  # the worker's
+        self._coarse_shadow = None       # the worker's: the last coarse map resolution chosen
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
@@ -153,6 +214,9 @@ class ViewportSession:
 
     def _bump(self):
         self._generation += 1
+        self._requested_at = time.perf_counter()
+        if self._rendering and self._cancel_asked_at is None:
+            self._cancel_asked_at = self._requested_at
         self._status, self._error = "Updating", None  # an error stays until the next request
         self._lock.notify_all()
         self._cancel_in_flight()
@@ -223,8 +287,9 @@ class ViewportSession:
                     if self._closed:
                         return
                     generation, scene, view, settings = self._generation, self._scene, self._view, self._settings
+                    requested = self._requested_at
                 try:
-                    self._render_generation(state, generation, scene, view, settings)
+                    self._render_generation(state, generation, scene, view, settings, requested)
                 except native.HSError as e:
                     if e.status != native.Status.CANCELLED:
                         self._set_status("Error", str(e))
@@ -262,57 +327,128 @@ class ViewportSession:
         state.backend = settings.backend
         return ctx
 
-    def _render_generation(self, state, generation, scene, view, settings):
+    def _coarse_pass(self, view, settings, maps_dirty):
+        """(width, height, shadow_resolution, divider, strand step) of the coarse pass, or None."""
+        opts = self._options
+        div = self._coarse_divider if opts.adaptive else float(opts.coarse_divider)
+        step = self._coarse_step if opts.adaptive else float(opts.coarse_strand_step)
+        if div <= 1.0 or min(view.width, view.height) < 16:
+            return None
+        w, h = max(8, int(round(view.width / div))), max(8, int(round(view.height / div)))
+        if w >= view.width or h >= view.height:
+            return None
+        shadow = settings.shadow_resolution
+        if maps_dirty:
+            cap = max(opts.min_coarse_shadow, settings.shadow_resolution // 2)
+            if self._coarse_shadow is None or not opts.adaptive:
+                shadow = settings.shadow_resolution // max(1, opts.coarse_shadow_divider)
+            else:
+                shadow = self._coarse_shadow
+            shadow = min(settings.shadow_resolution, cap, max(opts.min_coarse_shadow, shadow // 16 * 16))
+        return w, h, shadow, div, max(1, int(round(step)))
+
+    def _adapt(self, stats, shadow_resolution, settings):
+        """Moves the coarse size (and, after a map build, its map resolution) toward their budgets."""
+        opts = self._options
+        if not opts.adaptive:
+            return
+        camera_ms = stats["render_ms"] - stats.get("shadow_ms", 0.0) + stats.get("copy_ms", 0.0)
+        self._coarse_divider, self._coarse_step = adapt_coarse(self._coarse_divider, self._coarse_step, camera_ms,
+                                                               opts.coarse_budget_ms, opts)
+        if stats.get("maps_built", 0) > 0 and stats.get("shadow_ms", 0.0) > 0.0:
+            # The map's cost grows with its texels (its side squared) down to a floor of projecting
+            # every segment: a side scaled by sqrt(budget / t), one step at most 2x.
+            cap = max(opts.min_coarse_shadow, settings.shadow_resolution // 2)
+            ratio = min(_ADAPT_STEP, max(1.0 / _ADAPT_STEP,
+                                         (opts.coarse_shadow_budget_ms / stats["shadow_ms"]) ** 0.5))
+            self._coarse_shadow = int(min(cap, max(opts.min_coarse_shadow, shadow_resolution * ratio)))
+
+    def _render_generation(self, state, generation, scene, view, settings, requested):
         ctx = self._ensure_context(state, settings)
         started = time.perf_counter()
         maps_dirty = state.sync(ctx, scene, settings)
+        sync_ms = (time.perf_counter() - started) * 1000.0
         if not state.drawable:
-            self._publish(generation, True, None, view, {"empty": True}, started)
+            self._publish(generation, True, None, view, {"empty": True}, requested)
             self._set_status("Nothing to draw: no hair and no meshes visible"
                              + ("" if not scene.warnings else " (" + "; ".join(scene.warnings) + ")"))
             return
+        t0 = time.perf_counter()
         state.set_camera(ctx, view.camera)
-        opts = self._options
+        camera_set_ms = (time.perf_counter() - t0) * 1000.0
         passes = []
-        div = max(1, int(opts.coarse_divider))
-        if div > 1 and min(view.width, view.height) // div >= 8:
-            coarse_shadow = settings.shadow_resolution
-            if maps_dirty or not state.full_maps_ready:
-                coarse_shadow = max(opts.min_coarse_shadow, settings.shadow_resolution // max(1, opts.coarse_shadow_divider))
-                coarse_shadow = min(coarse_shadow, settings.shadow_resolution)
-            passes.append((False, max(8, view.width // div), max(8, view.height // div), coarse_shadow))
-        passes.append((True, view.width, view.height, settings.shadow_resolution))
-        for full, w, h, shadow_resolution in passes:
+        coarse = self._coarse_pass(view, settings, maps_dirty or not state.full_maps_ready)
+        if coarse is not None:
+            passes.append((False,) + coarse)
+        passes.append((True, view.width, view.height, settings.shadow_resolution, 1.0, 1))
+        for full, w, h, shadow_resolution, divider, strand_step in passes:
             if self._stale(generation):
                 return
             self._set_status("Rendering" if full else "Preview")
             state.set_shadow_resolution(ctx, shadow_resolution)
             t0 = time.perf_counter()
-            with ctx.render(w, h, shadow_method=settings.method, oit=settings.oit, ambient=settings.ambient,
-                            camera_filter=settings.camera_filter, oit_clusters=settings.oit_clusters) as image:
+            with self._lock:
+                if self._closed or self._generation != generation:
+                    return
+                self._rendering, self._cancel_asked_at = True, None
+            try:
+                image = ctx.render(w, h, shadow_method=settings.method, oit=settings.oit, ambient=settings.ambient,
+                                   camera_filter=settings.camera_filter, oit_clusters=settings.oit_clusters,
+                                   camera_strand_step=strand_step)
+            except native.HSError as e:
+                if e.status == native.Status.CANCELLED:
+                    self._note_cancelled()
+                raise
+            finally:
+                with self._lock:
+                    self._rendering = False
+            t1 = time.perf_counter()
+            with image:
                 rgba, depth, stats = image.channel("rgba"), image.channel("depth"), image.stats()
+                stats["timings"] = image.timings()
+            t2 = time.perf_counter()
             if self._fill_depth:
                 fill_hair_depth(rgba, depth)
-            stats["render_ms"] = (time.perf_counter() - t0) * 1000.0
+            stats["render_ms"] = (t1 - t0) * 1000.0          # the library call
+            stats["copy_ms"] = (t2 - t1) * 1000.0            # channels and stats out of the image
+            stats["fill_depth_ms"] = (time.perf_counter() - t2) * 1000.0
+            stats["sync_ms"], stats["camera_set_ms"] = sync_ms, camera_set_ms
+            stats["queue_ms"] = (started - requested) * 1000.0  # request -> this worker began (a cancel's wait)
             stats["shadow_resolution"] = shadow_resolution
+            stats["coarse_divider"], stats["strand_step"] = divider, strand_step
+            stats["size"] = (w, h)
+            with self._lock:
+                stats["cancel_waits_ms"] = list(self.cancel_waits_ms[-4:])
+            if not full:
+                self._adapt(stats, shadow_resolution, settings)
             if self._stale(generation):
                 return
             if full:
                 state.full_maps_ready = True
-            self._publish(generation, full, (rgba, depth), view, stats, started)
-            self._set_status("Done" if full else "Preview", None)
+            if self._publish(generation, full, (rgba, depth), view, stats, requested):
+                self._set_status("Done" if full else "Preview", None)
 
-    def _publish(self, generation, full, images, view, stats, started):
+    def _note_cancelled(self):
+        with self._lock:
+            if self._cancel_asked_at is not None:
+                self.cancel_waits_ms.append((time.perf_counter() - self._cancel_asked_at) * 1000.0)
+                del self.cancel_waits_ms[:-64]
+            self._cancel_asked_at = None
+
+    def _publish(self, generation, full, images, view, stats, requested):
         if images is None:
             rgba = np.zeros((1, 1, 4), np.float32)
             depth = np.full((1, 1), 1e10, np.float32)
         else:
             rgba, depth = images
-        stats["since_request_ms"] = (time.perf_counter() - started) * 1000.0
+        stats["since_request_ms"] = (time.perf_counter() - requested) * 1000.0
         with self._lock:
+            if self._closed or self._generation != generation:
+                return False  # a newer request came after the last check: never show a stale frame
             self._serial += 1
             self._frame = ViewportFrame(serial=self._serial, generation=generation, full=full, rgba=rgba,
                                         depth=depth, stats=stats, view=view, finished=time.perf_counter())
+        return True
 
 
 def fill_hair_depth(rgba, depth, steps=(1, 2, 4, 8, 16)):

@@ -836,10 +836,12 @@ HS_API HSStatus hsRender(HSContext context, const HSRenderDesc* desc, HSImage* o
   rs.ambient = desc->ambient;
   if (desc->camera_filter != 0.0f) rs.camera_filter = desc->camera_filter;
   if (desc->oit_clusters != 0) rs.oit_clusters = desc->oit_clusters;
+  hs::render::FrameOptions frame;
+  if (desc->camera_strand_step != 0) frame.camera_strand_step = desc->camera_strand_step;
   ctx.begin_cancellable();
   auto image = std::make_shared<HSImageImpl>();
   image->output = hs::render::render(ctx->scene, rs, ctx->settings, *ctx->backend, &ctx->cancel,
-                                     &ctx->map_cache);
+                                     &ctx->map_cache, frame);
   *out_image = register_handle(std::move(image));
   HS_CATCH
 }
@@ -878,6 +880,23 @@ HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, s
     hs::fail(hs::Status::InvalidArgument, "channel '" + n + "' needs " + std::to_string(src->size()) +
                                               " floats; the buffer holds " + std::to_string(count));
   std::copy(src->begin(), src->end(), out);
+  HS_CATCH
+}
+
+HS_API HSStatus hsImageGetTimings(HSImage image, HSPassStats* out, uint32_t capacity, uint32_t* out_count) {
+  HS_TRY
+  const std::shared_ptr<HSImageImpl> hold = acquire(image, "image");
+  check_pointer(out_count, "out_count");
+  if (capacity > 0) check_pointer(out, "out");
+  const std::vector<hs::RenderTiming>& timings = image->output.timings;
+  for (size_t i = 0; i < timings.size() && i < capacity; ++i) {
+    HSPassStats p;
+    std::memset(&p, 0, sizeof(p));
+    std::strncpy(p.name, timings[i].name.c_str(), sizeof(p.name) - 1);
+    p.ms = timings[i].ms;
+    out[i] = p;
+  }
+  *out_count = uint32_t(timings.size());
   HS_CATCH
 }
 

@@ -21,6 +21,7 @@ namespace {
 
 struct HairScene {
   std::vector<Strands> effective;       // per object: radius and opacity with the material applied
+  std::vector<Strands> thinned;         // per camera object, with a camera strand step > 1
   std::vector<HairShading> shading;     // per object
   std::vector<const Strands*> casters;  // objects that cast shadows
   std::vector<const Strands*> camera;   // objects the camera sees
@@ -35,7 +36,30 @@ size_t drawable_segments(const std::vector<const Strands*>& hair) {
   return n;
 }
 
-HairScene prepare_hair(const Scene& scene) {
+// Every `step`-th strand of `s` standing in for `step` (FrameOptions::camera_strand_step). A thin
+// strand covers a pixel by about opacity x width, so that product is scaled by `step`: the opacity
+// first, up to 1 (free: no more fragments), then the width (each texel more it covers is a
+// fragment more per segment).
+Strands thin_strands(const Strands& s, int step) {
+  Strands t;
+  t.offsets.assign(1, 0u);
+  const bool colored = s.color.size() == s.points.size();
+  for (size_t k = 0; k < s.strand_count(); k += size_t(step)) {
+    const uint32_t b = s.offsets[k], e = s.offsets[k + 1];
+    t.points.insert(t.points.end(), s.points.begin() + b, s.points.begin() + e);
+    for (uint32_t i = b; i < e; ++i) {
+      const float a = s.opacity[i];
+      const float boost = a > 0.0f ? std::min(float(step), 1.0f / a) : 1.0f;
+      t.opacity.push_back(std::min(1.0f, a * boost));
+      t.radius.push_back(s.radius[i] * (float(step) / boost));
+    }
+    if (colored) t.color.insert(t.color.end(), s.color.begin() + b, s.color.begin() + e);
+    t.offsets.push_back(uint32_t(t.points.size()));
+  }
+  return t;
+}
+
+HairScene prepare_hair(const Scene& scene, int camera_strand_step = 1) {
   HairScene h;
   for (size_t o = 0; o < scene.hair.size(); ++o) {
     const HairObject& obj = scene.hair[o];
@@ -45,12 +69,18 @@ HairScene prepare_hair(const Scene& scene) {
     h.shading.push_back(hair_shading(hair_color(obj.material), obj.material.roughness));
     h.effective.push_back(std::move(s));
   }
+  h.thinned.reserve(scene.hair.size());
   for (size_t o = 0; o < scene.hair.size(); ++o) {  // pointers once `effective` no longer moves
     const Strands& s = h.effective[o];
     if (scene.hair[o].casts_shadow) h.casters.push_back(&s);
     if (!scene.hair[o].visible_camera) continue;
-    h.camera.push_back(&s);
-    h.point_object.insert(h.point_object.end(), s.points.size(), uint32_t(o));
+    const Strands* seen = &s;
+    if (camera_strand_step > 1) {
+      h.thinned.push_back(thin_strands(s, camera_strand_step));
+      seen = &h.thinned.back();
+    }
+    h.camera.push_back(seen);
+    h.point_object.insert(h.point_object.end(), seen->points.size(), uint32_t(o));
   }
   return h;
 }
@@ -130,7 +160,11 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
 }
 
 RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings& settings, Backend& backend,
-                    const std::atomic<bool>* cancel, MapCache* cache) {
+                    const std::atomic<bool>* cancel, MapCache* cache, const FrameOptions& options) {
+  if (options.camera_strand_step < 1 || options.camera_strand_step > kMaxCameraStrandStep)
+    fail(Status::InvalidArgument, "render: camera_strand_step must be in [1, " +
+                                      std::to_string(kMaxCameraStrandStep) + "] (got " +
+                                      std::to_string(options.camera_strand_step) + ")");
   validate_settings(settings);
   if (scene.hair.empty() && scene.meshes.empty())
     fail(Status::InvalidArgument, "render: the scene is empty (no hair and no meshes)");
@@ -152,7 +186,8 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
   tbb::task_arena arena(settings.threads > 0 ? settings.threads : tbb::task_arena::automatic);
   arena.execute([&] {
     const FrameScope frame(backend);
-    HairScene hair = prepare_hair(scene);
+    auto t_prepare = Clock::now();
+    HairScene hair = prepare_hair(scene, options.camera_strand_step);
     const std::vector<const Strands*>& casters = hair.casters;
     const size_t hair_segments = drawable_segments(casters);
     const size_t camera_segments = drawable_segments(hair.camera);
@@ -167,6 +202,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       ++cache->frame;
       if (hair_segments > 0) casters_key = hash_casters(casters, scene.mesh_pointers());
     }
+    out.timings.push_back({"prepare hair", ms_since(t_prepare)});
     struct GiveBack {
       std::vector<MapCache::Entry*>& borrowed;
       std::vector<VisibilityMap>& maps;
@@ -251,6 +287,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     f.oit = oit;
 
     // The meshes the camera sees, concatenated.
+    const auto t_gather = Clock::now();
     for (const Mesh& m : scene.meshes) {
       if (!m.visible_camera) continue;
       const uint32_t base = uint32_t(f.mesh_positions.size());
@@ -262,6 +299,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       f.mesh_colors.insert(f.mesh_colors.end(), m.positions.size(), m.color);
       for (uint32_t i : m.indices) f.mesh_indices.push_back(base + i);
     }
+    out.timings.push_back({"mesh gather", ms_since(t_gather)});
     check_cancel();
     if (camera_segments > 0) {
       f.hair = hair.camera;

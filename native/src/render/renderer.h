@@ -53,6 +53,17 @@ struct MapCache {
   void clear() { entries.clear(); }
 };
 
+// Per-frame choices beyond the scene and the settings (the viewport's coarse pass).
+constexpr int kMaxCameraStrandStep = 64;
+
+struct FrameOptions {
+  // The camera view draws every n-th strand of each object (strands 0, n, 2n, ...), each n times as
+  // wide, so that the hair covers about as much of each pixel with 1/n of the fragments: a coarse
+  // frame's camera view costs per fragment, and a thin strand makes a few fragments at any image
+  // size. Shadows are cast by every strand whatever n is (the maps are the same as with 1).
+  int camera_strand_step = 1;
+};
+
 // The content hash of a scene's shadow casters as render() builds them (hair with its material's
 // radius and opacity scale applied, meshes with casts_shadow); equal scenes hash equal.
 uint64_t caster_hash(const Scene& scene);
@@ -69,6 +80,6 @@ RenderOutput render(const Scene& scene, const RenderSettings& render, const Sett
 // the maps it builds there. The images are those of render() without a cache: a map's build is
 // deterministic, so a reused map is the one a new build would make.
 RenderOutput render(const Scene& scene, const RenderSettings& render, const Settings& settings, Backend& backend,
-                    const std::atomic<bool>* cancel, MapCache* cache);
+                    const std::atomic<bool>* cancel, MapCache* cache, const FrameOptions& options = {});
 
 }  // namespace hs::render

@@ -137,8 +137,13 @@ class ViewportSessionTest(unittest.TestCase):
         self.assertEqual(after.stats["maps_reused"], after.stats["lights"], "an orbit rebuilds no map")
         self.assertEqual(after.stats["maps_built"], 0)
         self.assertFalse(np.array_equal(after.rgba, full.rgba), "the orbit changed the image")
+        opts = viewport.ViewportOptions()
         for c in coarse_seen:
-            self.assertEqual(c.rgba.shape, (12, 16, 4), "the coarse pass is a quarter of each side")
+            h, w = c.rgba.shape[:2]
+            self.assertEqual(c.rgba.shape[2], 4)
+            self.assertTrue(64 / opts.max_coarse_divider - 1 <= w <= 64 / opts.min_coarse_divider + 1,
+                            f"the coarse pass's side within its divider's bounds: {w}")
+            self.assertEqual((w, h), c.stats["size"])
             self.assertEqual(c.stats["maps_reused"], c.stats["lights"],
                              "after an orbit even the coarse pass uses the full maps")
 
@@ -218,6 +223,155 @@ class ViewportSessionTest(unittest.TestCase):
         finally:
             other.close()
             self.assertTrue(other.join(WAIT_S))
+
+
+class FrameLog:
+    """Every frame the session publishes, in order: notify() runs on the worker right after each
+    publish (and status change), before the worker goes on, so latest() then is the new frame."""
+
+    def __init__(self):
+        self.session = None
+        self.frames = []
+        self.on_frame = None
+        self.lock = threading.Lock()
+
+    def __call__(self):
+        frame = self.session.latest() if self.session is not None else None
+        with self.lock:
+            if frame is None or (self.frames and self.frames[-1].serial == frame.serial):
+                return
+            self.frames.append(frame)
+        if self.on_frame is not None:
+            self.on_frame(frame)
+
+    def of(self, generation):
+        with self.lock:
+            return [f for f in self.frames if f.generation == generation]
+
+
+class ViewportProgressTest(unittest.TestCase):
+    """The coarse pass, its adaptive size, and cancellation, asserted on what is published (never
+    on timings)."""
+
+    def session(self, options=None, **settings):
+        log = FrameLog()
+        settings = dict(dict(backend="cpu", shadow_resolution=128, threads=2), **settings)
+        s = viewport.ViewportSession(RenderSettings(**settings),
+                                     notify=log, options=options)
+        log.session = s
+        self.addCleanup(lambda: (s.close(), self.assertTrue(s.join(WAIT_S), "the worker ends after close()")))
+        return s, log
+
+    def test_adapt_coarse_stays_within_bounds(self):
+        o = viewport.ViewportOptions()
+        div, step = o.coarse_divider, o.coarse_strand_step
+        for _ in range(20):  # always 100x over budget: the step tops out first, then the divider
+            div, step = viewport.adapt_coarse(div, step, 100.0 * o.coarse_budget_ms, o.coarse_budget_ms, o)
+            self.assertTrue(1.0 <= step <= o.max_coarse_strand_step)
+            self.assertTrue(o.min_coarse_divider <= div <= o.max_coarse_divider)
+        self.assertEqual((div, step), (o.max_coarse_divider, o.max_coarse_strand_step))
+        for _ in range(20):  # always 100x under: every strand, then the largest coarse image
+            div, step = viewport.adapt_coarse(div, step, o.coarse_budget_ms / 100.0, o.coarse_budget_ms, o)
+        self.assertEqual((div, step), (o.min_coarse_divider, 1.0))
+        # On budget: nothing moves.
+        self.assertEqual(viewport.adapt_coarse(4.0, 8.0, o.coarse_budget_ms, o.coarse_budget_ms, o), (4.0, 8.0))
+        # One measurement moves the step by at most 4x (a noisy frame cannot swing it further).
+        self.assertEqual(viewport.adapt_coarse(4.0, 2.0, 1e9, o.coarse_budget_ms, o)[1], 8.0)
+        # No measurement (0 ms) leaves both.
+        self.assertEqual(viewport.adapt_coarse(4.0, 8.0, 0.0, o.coarse_budget_ms, o), (4.0, 8.0))
+
+    def orbit_frames(self, s, log, count, width=64, height=48):
+        s.update_scene(snapshot())
+        frames = []
+        for k in range(count):
+            s.update_view(request(orbit(0.1 * k), width=width, height=height))
+            wait_full(s, 0, s.generation)
+            frames.append(log.of(s.generation))
+        return frames
+
+    def test_coarse_frame_precedes_the_full_one(self):
+        s, log = self.session()
+        for frames in self.orbit_frames(s, log, 3, width=128, height=96):
+            self.assertEqual([f.full for f in frames], [False, True], "one coarse frame, then the full one")
+            coarse, full = frames
+            self.assertLess(coarse.rgba.shape[1], full.rgba.shape[1])
+            self.assertEqual(full.rgba.shape, (96, 128, 4))
+            self.assertEqual(full.stats["strand_step"], 1, "the full frame draws every strand")
+            self.assertGreaterEqual(coarse.stats["strand_step"], 1)
+            self.assertLess(coarse.serial, full.serial)
+            for f in frames:  # where the time went is in every frame's stats
+                for key in ("render_ms", "copy_ms", "sync_ms", "queue_ms", "since_request_ms"):
+                    self.assertGreaterEqual(f.stats[key], 0.0, key)
+                names = [name for name, _ in f.stats["timings"]]
+                self.assertIn("hair setup", names)
+                self.assertIn("composite", names)
+
+    def test_coarse_size_adapts_to_its_budget_within_bounds(self):
+        # A budget no frame can meet: the coarse pass goes to its cheapest (every 32nd strand, an
+        # eighth of each side) and stays there.
+        o = viewport.ViewportOptions(coarse_budget_ms=1e-6)
+        s, log = self.session(o)
+        frames = self.orbit_frames(s, log, 6, width=256, height=192)
+        last = frames[-1][0]
+        self.assertFalse(last.full)
+        self.assertEqual(last.stats["strand_step"], o.max_coarse_strand_step)
+        self.assertEqual(last.stats["size"], (256 // 8, 192 // 8))
+        # A budget every frame meets: every strand, half of each side.
+        o = viewport.ViewportOptions(coarse_budget_ms=1e7)
+        s, log = self.session(o)
+        last = self.orbit_frames(s, log, 6, width=256, height=192)[-1][0]
+        self.assertEqual(last.stats["strand_step"], 1)
+        self.assertEqual(last.stats["size"], (128, 96))
+        # Not adaptive: the fixed first choice.
+        o = viewport.ViewportOptions(coarse_budget_ms=1e-6, adaptive=False)
+        s, log = self.session(o)
+        last = self.orbit_frames(s, log, 3, width=256, height=192)[-1][0]
+        self.assertEqual(last.stats["size"], (64, 48))
+        self.assertEqual(last.stats["strand_step"], int(o.coarse_strand_step))
+
+    def test_a_light_move_builds_its_coarse_map_small(self):
+        s, log = self.session()
+        s.update_scene(snapshot())
+        s.update_view(request())
+        wait_full(s, 0, s.generation)
+        base = snapshot()
+        s.update_scene(viewport.SceneSnapshot(objects=base.objects, lights=[core_scene.LightData(
+            "sun", native.LightType.SUN, direction=(0.4, 1.0, 0.0), power=3.0)]))
+        wait_full(s, 0, s.generation)
+        coarse, full = log.of(s.generation)
+        self.assertEqual(coarse.stats["maps_built"], 1)
+        self.assertLess(coarse.stats["shadow_resolution"], 128)
+        self.assertGreaterEqual(coarse.stats["shadow_resolution"], viewport.ViewportOptions().min_coarse_shadow)
+        self.assertEqual(full.stats["shadow_resolution"], 128)
+
+    def test_a_newer_request_cancels_the_frame_in_flight_which_is_never_published(self):
+        # A full frame of seconds (a large image on one thread); the next orbit comes 50 ms into it,
+        # sent from the notify of the coarse frame before it, so it always lands in flight.
+        s, log = self.session(threads=1)
+        s.update_scene(snapshot(hair=curtain(strands=400)))
+        s.update_view(request(width=64, height=48))
+        wait_full(s, 0, s.generation)
+        first = s.generation + 1
+        timers = []
+
+        def next_orbit(frame):
+            if frame.generation == first and not frame.full:
+                t = threading.Timer(0.05, lambda: s.update_view(request(orbit(0.4), width=64, height=48)))
+                timers.append(t)
+                t.start()
+        log.on_frame = next_orbit
+        s.update_view(request(orbit(0.2), width=2048, height=1536))
+        self.assertEqual(s.generation, first)
+        deadline = time.perf_counter() + WAIT_S
+        while s.generation == first and time.perf_counter() < deadline:
+            time.sleep(0.005)
+        final = wait_full(s, 0, s.generation)
+        for t in timers:
+            t.join()
+        self.assertEqual(final.generation, first + 1)
+        self.assertEqual([f.full for f in log.of(first)], [False], "the cancelled frame's full pass never shows")
+        self.assertTrue(s.cancel_waits_ms, "the cancel reached the frame in flight (and its wait was measured)")
+        self.assertEqual(log.of(first + 1)[-1].stats["cancel_waits_ms"][-1:], s.cancel_waits_ms[-1:])
 
 
 class ViewportLifetimeTest(unittest.TestCase):
