@@ -427,11 +427,11 @@ TEST(Incremental, CameraStrandStepThinsTheCameraViewOnly) {
       << every.frame.stats.camera_fragments << " fragments with every strand";
   // Coverage: a quarter of the strands at 1/0.6 the opacity (capped at 1) and 4 x 0.6 the width
   // cover the same in the thin limit; where strands overlap, fewer, denser ones cover a little
-  // less or more, so the total hair alpha is held to 25 % (a wrong scaling, e.g. none, gives 75 %
-  // less; the measured difference is printed).
+  // less or more, so the total hair alpha is held to 10 % (measured 0.7 %, printed below; no
+  // compensation would give 75 % less, widening without the opacity cap would overshoot).
   ASSERT_GT(every.hair_alpha, 10.0) << "the ball is in view";
   const double ratio = thinned.hair_alpha / every.hair_alpha;
-  EXPECT_NEAR(ratio, 1.0, 0.25) << "hair alpha with every 4th strand / every strand";
+  EXPECT_NEAR(ratio, 1.0, 0.10) << "hair alpha with every 4th strand / every strand";
   std::printf("camera_strand_step 4: fragments %llu -> %llu, hair alpha ratio %.3f\n",
               (unsigned long long)every.frame.stats.camera_fragments,
               (unsigned long long)thinned.frame.stats.camera_fragments, ratio);
