@@ -128,6 +128,10 @@ class ViewportOptions:
     coarse_shadow_budget_ms: float = 120.0
     coarse_shadow_divider: int = 4
     min_coarse_shadow: int = 64
+    # A map's cost has the same floor as the camera view's (a few texels per segment at any map
+    # size), so the coarse map is cast by a stand-in of each hair object with every n-th strand
+    # (shadow_proxy_hair), each standing for n; 1 casts the coarse map with every strand.
+    coarse_shadow_strand_step: int = 4
     adaptive: bool = True             # False: the fixed dividers above, whatever the cost
 
 
@@ -386,6 +390,9 @@ class ViewportSession:
                 return
             self._set_status("Rendering" if full else "Preview")
             state.set_shadow_resolution(ctx, shadow_resolution)
+            # The coarse pass's own maps (built at a lower resolution) are cast by the stand-ins.
+            builds_coarse_maps = not full and shadow_resolution != settings.shadow_resolution
+            shadow_step = state.cast_with_proxies(ctx, builds_coarse_maps, int(self._options.coarse_shadow_strand_step))
             t0 = time.perf_counter()
             with self._lock:
                 if self._closed or self._generation != generation:
@@ -416,6 +423,7 @@ class ViewportSession:
             stats["queue_ms"] = (started - requested) * 1000.0  # request -> this worker began (a cancel's wait)
             stats["shadow_resolution"] = shadow_resolution
             stats["coarse_divider"], stats["strand_step"] = divider, strand_step
+            stats["shadow_strand_step"] = shadow_step
             stats["size"] = (w, h)
             with self._lock:
                 stats["cancel_waits_ms"] = list(self.cancel_waits_ms[-4:])
@@ -477,6 +485,29 @@ def fill_hair_depth(rgba, depth, steps=(1, 2, 4, 8, 16)):
     rgba[still] = 0.0
 
 
+def shadow_proxy_hair(data, step):
+    """A stand-in caster for `data` (HairData) for the coarse pass's maps: every `step`-th strand,
+    each standing for `step` (a thin strand's optical depth along a light ray goes with opacity x
+    width: that product is scaled by `step`, the opacity first up to 1, then the width), casting
+    only. None when there are too few strands to thin."""
+    if step <= 1 or data.strand_count < 2 * step:
+        return None
+    offsets = np.asarray(data.offsets)
+    keep = np.arange(0, data.strand_count, step)
+    starts, ends = offsets[keep], offsets[keep + 1]
+    lengths = (ends - starts).astype(np.int64)
+    index = np.repeat(starts.astype(np.int64) - np.concatenate(([0], np.cumsum(lengths)[:-1])), lengths) + \
+        np.arange(int(lengths.sum()))
+    opacity = float(data.opacity)
+    boost = min(float(step), 1.0 / opacity) if opacity > 0.0 else 1.0
+    widen = step / boost
+    radius = None if data.radius is None else np.ascontiguousarray(np.asarray(data.radius)[index] * widen, np.float32)
+    return HairData(data.name + " (coarse caster)", np.ascontiguousarray(np.asarray(data.points)[index]),
+                    np.concatenate(([0], np.cumsum(lengths))).astype(np.uint32), radius=radius,
+                    default_radius=data.default_radius * widen, opacity=min(1.0, opacity * boost),
+                    transform=data.transform, material=data.material, visible_camera=False, casts_shadow=True)
+
+
 class _WorkerState:
     """What the worker's context holds: library ids per snapshot key, the lights it was given, the
     camera and settings last set."""
@@ -490,6 +521,7 @@ class _WorkerState:
         self.shadow_resolution = None
         self.full_maps_ready = False
         self.drawable = False
+        self.proxies = {}        # key -> [source data, step, proxy id or None, casting]: coarse-map casters
 
     def reset_after_error(self, session):
         # The context may hold half a change: start over with a new one on the next request.
@@ -504,6 +536,10 @@ class _WorkerState:
             self.settings = settings
             self.shadow_resolution = settings.shadow_resolution
         # objects
+        for key in list(self.proxies):
+            known = scene.objects.get(key)
+            if known is None or known is not self.proxies[key][0]:
+                self._drop_proxy(ctx, key)
         for key in list(self.objects):
             if key not in scene.objects:
                 data, kind, object_id = self.objects.pop(key)
@@ -548,6 +584,51 @@ class _WorkerState:
         if dirty:
             self.full_maps_ready = False
         return dirty
+
+    def _drop_proxy(self, ctx, key):
+        proxy_id = self.proxies.pop(key)[2]
+        if proxy_id is not None:
+            ctx.remove_object(native.ObjectKind.HAIR, proxy_id)
+
+    def cast_with_proxies(self, ctx, on, step):
+        """Makes the coarse stand-ins (shadow_proxy_hair) cast the maps instead of their hair (on),
+        or the hair itself (off). The stand-ins are made when first needed and kept while their hair
+        is unchanged (sync drops those of changed or removed objects). Returns the strand step the
+        maps are cast with (1: every strand)."""
+        on = bool(on and step > 1)
+        if on:
+            for key, (data, kind, object_id) in self.objects.items():
+                if kind != native.ObjectKind.HAIR or object_id is None or not data.casts_shadow:
+                    continue
+                known = self.proxies.get(key)
+                if known is not None and known[0] is data and known[1] == step:
+                    continue
+                if known is not None:
+                    self._set_proxy(ctx, key, False)
+                    self._drop_proxy(ctx, key)
+                proxy = shadow_proxy_hair(data, step)
+                proxy_id = None
+                if proxy is not None:
+                    proxy_id = _put_object(ctx, native.ObjectKind.HAIR, proxy, None)
+                    ctx.set_object_visibility(native.ObjectKind.HAIR, proxy_id, False, False)
+                self.proxies[key] = [data, step, proxy_id, False]
+        casting = False
+        for key in self.proxies:
+            casting = self._set_proxy(ctx, key, on) or casting
+        return step if casting else 1
+
+    def _set_proxy(self, ctx, key, on):
+        """The stand-in of `key` casts (on) or its hair does; True when the stand-in casts."""
+        entry = self.proxies[key]
+        data, _, proxy_id, casting = entry
+        if proxy_id is None or key not in self.objects:
+            return False
+        if casting != on:
+            _, kind, object_id = self.objects[key]
+            ctx.set_object_visibility(native.ObjectKind.HAIR, proxy_id, False, on)
+            ctx.set_object_visibility(kind, object_id, data.visible_camera, data.casts_shadow and not on)
+            entry[3] = on
+        return on
 
     def set_camera(self, ctx, camera):
         if camera is self.camera:

@@ -342,7 +342,36 @@ class ViewportProgressTest(unittest.TestCase):
         self.assertEqual(coarse.stats["maps_built"], 1)
         self.assertLess(coarse.stats["shadow_resolution"], 128)
         self.assertGreaterEqual(coarse.stats["shadow_resolution"], viewport.ViewportOptions().min_coarse_shadow)
+        self.assertEqual(coarse.stats["shadow_strand_step"], viewport.ViewportOptions().coarse_shadow_strand_step,
+                         "the coarse map is cast by the thinned stand-in")
         self.assertEqual(full.stats["shadow_resolution"], 128)
+        self.assertEqual(full.stats["shadow_strand_step"], 1)
+        self.assertEqual(full.stats["maps_built"], 1)
+        # The full frame is the one a fresh session renders: the stand-in cast nothing into it.
+        fresh, fresh_log = self.session()
+        fresh.update_scene(viewport.SceneSnapshot(objects=base.objects, lights=[core_scene.LightData(
+            "sun", native.LightType.SUN, direction=(0.4, 1.0, 0.0), power=3.0)]))
+        fresh.update_view(request())
+        np.testing.assert_array_equal(wait_full(fresh, 0, fresh.generation).rgba, full.rgba)
+        # An orbit after it: the coarse pass uses the full maps (the hair casts again, not the stand-in).
+        s.update_view(request(orbit(0.3)))
+        wait_full(s, 0, s.generation)
+        coarse, full = log.of(s.generation)
+        self.assertEqual((coarse.stats["maps_reused"], coarse.stats["maps_built"]), (1, 0))
+        self.assertEqual(coarse.stats["shadow_strand_step"], 1)
+        self.assertEqual(full.stats["maps_reused"], 1)
+
+    def test_shadow_proxy_hair_keeps_opacity_times_width(self):
+        from test_render_job import curtain as make
+        hair = make(strands=40, per=4)
+        proxy = viewport.shadow_proxy_hair(hair, 4)
+        self.assertEqual(proxy.strand_count, 10)
+        np.testing.assert_array_equal(proxy.points, hair.points.reshape(40, 4, 3)[::4].reshape(-1, 3))
+        self.assertAlmostEqual(proxy.opacity * proxy.default_radius, 4 * hair.opacity * hair.default_radius, places=9)
+        self.assertLessEqual(proxy.opacity, 1.0)
+        self.assertEqual((proxy.visible_camera, proxy.casts_shadow), (False, True))
+        self.assertIsNone(viewport.shadow_proxy_hair(hair, 1))
+        self.assertIsNone(viewport.shadow_proxy_hair(make(strands=7, per=4), 4), "too few strands to thin")
 
     def test_a_newer_request_cancels_the_frame_in_flight_which_is_never_published(self):
         # A full frame of seconds (a large image on one thread); the next orbit comes 50 ms into it,
