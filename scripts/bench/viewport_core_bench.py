@@ -129,8 +129,13 @@ def main():
         sizes = [f.get("size") for f in firsts]
         shadow = [f.get("shadow_resolution") for f in firsts]
         steps = [f.get("strand_step", 1) for f in firsts]
+        shadow_steps = [f.get("shadow_strand_step", 1) for f in firsts]
         print(f"  {name} first frame: " + ", ".join(parts) + f" ms; size {sizes}, strand step {steps}, "
-              f"shadow res {shadow}")
+              f"shadow res {shadow}, shadow strand step {shadow_steps}")
+        fulls = [r[2] for r in runs]
+        if all("copy_ms" in f for f in fulls):
+            print(f"  {name} full frame: copies out of the image {statistics.median([f['copy_ms'] for f in fulls]):.0f} ms, "
+                  f"session sync {statistics.median([f['sync_ms'] for f in fulls]):.1f} ms")
         for label, st in (("first", firsts[-1]), ("full", runs[-1][2])):
             timings = st.get("timings")
             if timings:
