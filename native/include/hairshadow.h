@@ -358,7 +358,8 @@ typedef struct HSCameraDesc {
 
 HS_API HSStatus hsContextSetCamera(HSContext context, const HSCameraDesc* desc);
 
-/* Ranges of the numeric fields: the HS_PARAMETERS_RENDER table. */
+/* Ranges of the numeric fields: the HS_PARAMETERS_RENDER table, but camera_strand_step's (a preview's
+ * choice, not a render setting: its range is in its comment). */
 typedef struct HSRenderDesc {
   int32_t width, height;
   const char* shadow_method; /* NULL = "dc" */
