@@ -15,6 +15,7 @@
 #include "cpu/dc_plus_program.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_program.h"
+#include "cpu/tile_sweeps.h"
 #include "cpu/triangle_raster.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
@@ -105,6 +106,9 @@ class DcTiles final : public MethodTiles {
     float* const mu = sums + T * size_t(acc * K);
     float* const bounds = mu + T * size_t(K);  // L[K], R[K] per texel
     uint8_t n_clusters[kTileTexels] = {};
+    // The sweeps vectorized across texels (cpu/tile_sweeps.h), or the scalar loops below: the
+    // same sums to the bit.
+    const bool simd = sweeps::enabled();
     const auto bins_out = [&](uint32_t l, size_t g, int n) {  // the texel's L and R, in the map too
       float* tx = map.texels.data() + g * size_t(lay.stride);
       const float* b = bounds + size_t(l) * size_t(2 * K);
@@ -114,11 +118,19 @@ class DcTiles final : public MethodTiles {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::DepthRange:
-          t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) { depth_range(s, z_min[l], z_max[l]); });
+          if (simd) sweeps::depth_range(t.runs(), z_min, z_max);
+          else t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) { depth_range(s, z_min[l], z_max[l]); });
           break;
         case PassId::ClusterMeans:
         case PassId::ClusterMeansSpread:
           // One k-means step from uniform centres.
+          if (simd) {  // the centres in mu's place until the means replace them
+            for (int l = 0; l < kTileTexels; ++l)
+              for (int k = 0; k < K; ++k)
+                mu[size_t(l) * size_t(K) + size_t(k)] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
+            sweeps::nearest_sums(t.runs(), fused ? ClusterSums::Moments : ClusterSums::Means, K, mu, K, nullptr, sums);
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
             float c[texel::kMaxK], W[texel::kMaxK] = {}, M[texel::kMaxK] = {}, Q[texel::kMaxK] = {};
             for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
@@ -157,6 +169,10 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::ClusterSpread:
           // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
+          if (simd) {
+            sweeps::nearest_sums(t.runs(), ClusterSums::Spread, K, mu, K, n_clusters, sums);
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
             float W[texel::kMaxK] = {}, S[texel::kMaxK] = {};
             const float* const m = mu + size_t(l) * size_t(K);
@@ -184,6 +200,14 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Histogram:
           // Pass 5: histogram into the bins.
+          if (simd) {  // into sums' place (free after the bins), then the map
+            sweeps::histogram(t.runs(), K, bounds, mu, n_clusters, sums);
+            t.texels([&](uint32_t l, size_t g) {
+              const float* B = sums + size_t(l) * size_t(K);
+              std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float B[texel::kMaxK] = {};
             const float* bl = bounds + size_t(l) * size_t(2 * K);
@@ -261,11 +285,19 @@ class DomTiles final : public MethodTiles {
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
     const int K = lay.layers;
-    float* const z0 = t.texel_state(kTileTexels);
+    float* const z0 = t.texel_state(size_t(2 + K) * kTileTexels);
+    float* const z_back = z0 + kTileTexels;     // the vectorized front depth's by-product
+    float* const layers = z_back + kTileTexels;  // K per texel
+    const bool simd = sweeps::enabled();         // cpu/tile_sweeps.h, or the scalar loops
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::FrontDepth:
+          if (simd) {  // z0 = min(kNoFragmentDepth, d...): depth_range's z_min
+            sweeps::depth_range(t.runs(), z0, z_back);
+            t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z0[l]; });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float z = kNoFragmentDepth;
             for (uint32_t j = 0; j < s.n; ++j) z = std::min(z, s.depth[j]);
@@ -275,6 +307,14 @@ class DomTiles final : public MethodTiles {
           break;
         case PassId::Layers:
           // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
+          if (simd) {  // from 0, as the map's own weights would be
+            sweeps::dom_layers(t.runs(), K, z0, map.dom_layer_end, layers);
+            t.texels([&](uint32_t l, size_t g) {
+              const float* B = layers + size_t(l) * size_t(K);
+              std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float* B = map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights);
             for (uint32_t j = 0; j < s.n; ++j) B[texel::dom_layer(z0[l], s.depth[j], K, map.dom_layer_end)] += s.b[j];
@@ -295,13 +335,21 @@ class DepthTiles final : public MethodTiles {
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
-        case PassId::Depth:
-          // One pass: a sweep in raster order, no grouping by texel.
-          t.sweep([&](const TileFragment& f) {
-            float& z = texel_row(t, f.local)[lay.z_min];
-            if (f.core) z = std::min(z, f.depth);
-          });
+        case PassId::Depth: {
+          // One pass: a sweep in raster order, no grouping by texel, into a tile-local copy
+          // without branches (whether a fragment is in the core is close to a coin toss).
+          float z[kTileTexels];
+          std::fill(z, z + kTileTexels, kNoFragmentDepth);
+          const TileFragments& F = t.fragments();
+          for (size_t j = 0; j < F.count; ++j) {
+            const uint32_t l = F.texel[j] & TileFragments::kTexelMask;
+            const bool core = (F.texel[j] & TileFragments::kCoreBit) != 0;
+            const float d = F.depth[j];
+            z[l] = core && d < z[l] ? d : z[l];  // std::min(z, d) for core fragments
+          }
+          t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_min)] = z[l]; });
           break;
+        }
         default: unplanned(plan, p);
       }
       t.lap(stage_of(i));

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "cpu/tile_sweeps.h"
 #include "shadow/texel_math.h"
 
 namespace hs::cpu {
@@ -34,11 +35,16 @@ class DcPlusTiles final : public TileWork {
     // Tile-local per-texel state: z_min, z_max, max b; the quantile histogram (N); the clusters
     // mu[K], sigma[K], W[K] (before the first Lloyd step mu holds the initial centres).
     const size_t T = kTileTexels;
-    float* const z_min = t.texel_state(T * size_t(3 + N + 3 * K));
+    float* const z_min = t.texel_state(T * size_t(4 + N + 6 * K));
     float* const z_max = z_min + T;
     float* const b_max = z_max + T;
     float* const hist = b_max + T;
     float* const clusters = hist + T * size_t(N);
+    // The vectorized sweeps' outputs (cpu/tile_sweeps.h): a Lloyd step's W, M, Q per texel and
+    // the occupancy thresholds. Without them the scalar loops below run: the same sums to the bit.
+    float* const moments = clusters + T * size_t(3 * K);
+    float* const bit_threshold = moments + T * size_t(3 * K);
+    const bool simd = sweeps::enabled();
     uint8_t n_clusters[kTileTexels] = {};
     uint32_t bits[2 * kTileTexels] = {};
     const auto mu_of = [&](uint32_t l) { return clusters + size_t(l) * size_t(3 * K); };
@@ -47,6 +53,10 @@ class DcPlusTiles final : public TileWork {
       const PassPlan& p = plan_.passes[i];
       switch (p.id) {
         case PassId::DcPlusRange:
+          if (simd) {
+            sweeps::range_and_slices(t.runs(), z_min, z_max, b_max, N, hist);
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
             float lo = kNoFragmentDepth, hi = -1.0f, top = 0.0f;
             float* h = hist + size_t(l) * size_t(N);
@@ -74,6 +84,26 @@ class DcPlusTiles final : public TileWork {
           break;
         case PassId::DcPlusLloyd: {
           const bool set_bits = occupancy && ++lloyd_done == lloyd_steps;
+          if (simd) {
+            const TexelRuns runs = t.runs();
+            if (set_bits) {
+              for (int l = 0; l < kTileTexels; ++l) bit_threshold[l] = texel::kDcPlusOccupancyRel * b_max[l];
+              sweeps::moments_and_occupancy(runs, K, clusters, 3 * K, n_clusters, moments, z_min, z_max, bit_threshold,
+                                            bits);
+            } else {
+              sweeps::nearest_sums(runs, ClusterSums::Moments, K, clusters, 3 * K, n_clusters, moments);
+            }
+            t.texels([&](uint32_t l, size_t) {
+              const int n = n_clusters[l];
+              if (!n) return;
+              float c[texel::kMaxK];
+              float* const mu = mu_of(l);
+              std::copy(mu, mu + n, c);
+              const float* W = moments + size_t(l) * size_t(3 * K);
+              n_clusters[l] = uint8_t(texel::lloyd_update(W, W + K, W + 2 * K, c, n, mu, mu + K, mu + 2 * K));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
             const int n = n_clusters[l];
             if (!n) return;

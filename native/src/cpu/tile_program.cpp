@@ -37,13 +37,20 @@ void TileContext::group() {
   TileFragments& G = scratch_.by_texel;
   if (G.capacity() < F.count || G.wide() != F.wide()) G.reserve(std::max(F.count, F.capacity()), F.wide());
   uint32_t* begin = scratch_.texel_begin;
-  std::fill(begin, begin + kTileTexels + 1, 0u);
-  for (size_t i = 0; i < F.count; ++i) ++begin[(F.texel[i] & TileFragments::kTexelMask) + 1];
-  for (int l = 0; l < kTileTexels; ++l) begin[l + 1] += begin[l];
+  // Counted into four tables in turn: a strand's consecutive segments meet the same texels, and
+  // one table's increments then waited on each other through memory.
+  uint32_t counts[4][kTileTexels] = {};
+  size_t i = 0;
+  for (; i + 4 <= F.count; i += 4)
+    for (int w = 0; w < 4; ++w) ++counts[w][F.texel[i + size_t(w)] & TileFragments::kTexelMask];
+  for (; i < F.count; ++i) ++counts[0][F.texel[i] & TileFragments::kTexelMask];
+  begin[0] = 0;
+  for (int l = 0; l < kTileTexels; ++l)
+    begin[l + 1] = begin[l] + counts[0][l] + counts[1][l] + counts[2][l] + counts[3][l];
   uint32_t cursor[kTileTexels];
   std::copy(begin, begin + kTileTexels, cursor);
   const bool wide = F.wide();
-  for (size_t i = 0; i < F.count; ++i) {
+  for (i = 0; i < F.count; ++i) {
     const uint32_t at = cursor[F.texel[i] & TileFragments::kTexelMask]++;
     G.texel[at] = F.texel[i];
     G.depth[at] = F.depth[i];

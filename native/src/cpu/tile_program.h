@@ -22,6 +22,7 @@
 #include "core/timing.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_fragments.h"
+#include "cpu/tile_sweeps.h"
 #include "shadow/visibility_map.h"
 
 namespace hs::cpu {
@@ -125,6 +126,8 @@ class TileContext {
     return scratch_.texel_state.data();
   }
   size_t fragment_count() const { return fragments_.count; }
+  // The fragments in rasterize_tile's order, for sweeps that read the arrays themselves.
+  const TileFragments& fragments() const { return fragments_; }
 
   // Calls visit(const TileFragment&) for every fragment, in rasterize_tile's order.
   template <class Visit>
@@ -158,6 +161,11 @@ class TileContext {
       if (G.wide()) s.a = G.a + begin, s.t = G.t + begin, s.segment = G.segment + begin;
       f(l, g, s);
     });
+  }
+  // The tile's fragments grouped by texel, for the vectorized sweeps (cpu/tile_sweeps.h).
+  TexelRuns runs() {
+    if (!grouped_) group();
+    return {scratch_.texel_begin, scratch_.by_texel.depth, scratch_.by_texel.b};
   }
   // Ends the current stage: its time since the last lap goes to `stage`.
   void lap(int stage) {

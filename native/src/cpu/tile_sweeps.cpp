@@ -1,0 +1,414 @@
+// cpu/tile_sweeps.h with Highway. A vector holds N consecutive texels of the tile (a row of 16 with
+// AVX-512, half a row with AVX2); step j gathers fragment j of every lane's texel, lanes whose
+// texel has fewer fragments idle (neighbouring texels have similar counts). Every lane does the
+// scalar loop's operations on its own texel in the same order: a sum is only ever replaced by
+// itself plus the same term, or kept (IfThenElse), so it is the scalar sum to the bit.
+#include "cpu/tile_sweeps.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+
+#include "cpu/segment_raster.h"
+#include "shadow/method_plan.h"
+#include "shadow/texel_math.h"
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "cpu/tile_sweeps.cpp"
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS HWY_SSSE3
+#endif
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace hs::cpu {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+constexpr int kTexels = kTileSize * kTileSize;
+constexpr int kMaxK = 8;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+using MF = hn::Mask<DF>;
+
+// One vector of texels [l0, l0 + N): each lane's first fragment and fragment count, and the most
+// fragments of any lane (the steps the vector takes).
+struct Lanes {
+  VI begin, count;
+  uint32_t most = 0;  // unsigned, as the steps below: no signed overflow for the compiler to reason from
+};
+HWY_INLINE Lanes lanes_at(const TexelRuns& runs, int l0) {
+  const DI di;
+  const int N = int(hn::Lanes(di));
+  HWY_ALIGN int32_t begin[HWY_MAX_BYTES / 4], count[HWY_MAX_BYTES / 4];
+  Lanes s;
+  for (int i = 0; i < N; ++i) {
+    begin[i] = int32_t(runs.begin[l0 + i]);
+    count[i] = int32_t(runs.begin[l0 + i + 1] - runs.begin[l0 + i]);
+    s.most = std::max(s.most, uint32_t(count[i]));
+  }
+  s.begin = hn::Load(di, begin);
+  s.count = hn::Load(di, count);
+  return s;
+}
+
+// Fragment j of every lane's texel; lanes past their count read fragment 0 of the tile (a real
+// one: the tile has fragments when any lane steps) and must be masked by `active`.
+struct Step {
+  VF d, b;
+  MF active;
+};
+HWY_INLINE Step step_at(const TexelRuns& runs, const Lanes& s, uint32_t j) {
+  const DF df;
+  const DI di;
+  const auto active = hn::Lt(hn::Set(di, int32_t(j)), s.count);
+  // In unsigned arithmetic: signed overflow, impossible here, would let the compiler assume things.
+  const hn::RebindToUnsigned<DF> du;
+  const VI index = hn::IfThenElseZero(active, hn::BitCast(di, hn::Add(hn::BitCast(du, s.begin), hn::Set(du, uint32_t(j)))));
+  return {hn::GatherIndex(df, runs.depth, index), hn::GatherIndex(df, runs.b, index), hn::RebindMask(df, active)};
+}
+
+// Per-texel arrays of `stride` floats: element k of each lane's texel, and back.
+HWY_INLINE VF load_strided(const float* base, int l0, int stride, int k) {
+  const DF df;
+  const DI di;
+  return hn::GatherIndex(df, base + size_t(l0) * size_t(stride) + size_t(k), hn::Mul(hn::Iota(di, 0), hn::Set(di, stride)));
+}
+HWY_INLINE void store_strided(VF v, float* base, int l0, int stride, int k) {
+  const DF df;
+  HWY_ALIGN float lane[HWY_MAX_BYTES / 4];
+  hn::Store(v, df, lane);
+  for (size_t i = 0; i < hn::Lanes(df); ++i) base[(size_t(l0) + i) * size_t(stride) + size_t(k)] = lane[i];
+}
+
+// Clusters per lane: n[l], or K.
+HWY_INLINE VI clusters_at(const uint8_t* n, int l0, int K) {
+  const DI di;
+  if (!n) return hn::Set(di, K);
+  HWY_ALIGN int32_t v[HWY_MAX_BYTES / 4];
+  for (size_t i = 0; i < hn::Lanes(di); ++i) v[i] = n[size_t(l0) + i];
+  return hn::Load(di, v);
+}
+
+// texel::nearest_centre(c, n, d) per lane: the first k < n of least |d - c[k]|.
+template <int KM>
+HWY_INLINE VI nearest(const VF* c, int K, VI n, VF d) {
+  const DF df;
+  const DI di;
+  VI best = hn::Zero(di);
+  VF best_dist = hn::Abs(hn::Sub(d, c[0]));
+  for (int k = 1; k < KM; ++k) {
+    if (k >= K) break;
+    const VF dist = hn::Abs(hn::Sub(d, c[k]));
+    const MF closer = hn::And(hn::Lt(dist, best_dist), hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)));
+    best = hn::IfThenElse(hn::RebindMask(di, closer), hn::Set(di, k), best);
+    best_dist = hn::IfThenElse(closer, dist, best_dist);
+  }
+  return best;
+}
+
+HWY_INLINE MF lane_is(VI best, int k, MF active) {
+  const DF df;
+  return hn::And(hn::RebindMask(df, hn::Eq(best, hn::Set(DI(), k))), active);
+}
+
+void DepthRange(const TexelRuns& runs, float* z_min, float* z_max) {
+  const DF df;
+  const int N = int(hn::Lanes(df));
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const Lanes s = lanes_at(runs, l0);
+    VF lo = hn::Set(df, kNoFragmentDepth), hi = hn::Set(df, -1.0f);
+    for (uint32_t j = 0; j < s.most; ++j) {
+      const Step f = step_at(runs, s, j);
+      // std::min(lo, d) and std::max(hi, d): d < lo ? d : lo, hi < d ? d : hi.
+      lo = hn::IfThenElse(hn::And(hn::Lt(f.d, lo), f.active), f.d, lo);
+      hi = hn::IfThenElse(hn::And(hn::Lt(hi, f.d), f.active), f.d, hi);
+    }
+    hn::StoreU(lo, df, z_min + l0);
+    hn::StoreU(hi, df, z_max + l0);
+  }
+}
+
+// texel::uniform_bin(lo, hi, N, d) per lane: int((d - lo) / (hi - lo) * N) clamped to [0, N), 0
+// where !(hi > lo).
+HWY_INLINE VI uniform_bin(VF lo, VF hi, int N, VF d) {
+  const DF df;
+  const DI di;
+  const VF x = hn::Mul(hn::Div(hn::Sub(d, lo), hn::Sub(hi, lo)), hn::Set(df, float(N)));
+  const VI j = hn::Min(hn::Max(hn::ConvertTo(di, x), hn::Zero(di)), hn::Set(di, N - 1));
+  return hn::IfThenElseZero(hn::RebindMask(di, hn::Lt(lo, hi)), j);
+}
+
+// dc-plus's occupancy bits of one texel per lane, two words of 32 cells.
+struct Occupancy {
+  const float *z_min, *z_max, *threshold;
+  uint32_t* bits;
+};
+
+template <int KM, ClusterSums kWhat, bool kBits = false>
+void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n_of,
+                  float* sums, const Occupancy* occ = nullptr) {
+  const DF df;
+  const DI di;
+  const hn::RebindToUnsigned<DF> du;
+  using VU = hn::Vec<decltype(du)>;
+  const int N = int(hn::Lanes(df));
+  const int acc = kWhat == ClusterSums::Moments ? 3 : 2;
+  const int stride = acc * K;
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const Lanes s = lanes_at(runs, l0);
+    VF W[KM], A[KM], Q[KM], c[KM];
+    for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = c[k] = hn::Zero(df);
+    VU word0 = hn::Zero(du), word1 = hn::Zero(du);
+    if (s.most > 0) {
+      const VI n = clusters_at(n_of, l0, K);
+      for (int k = 0; k < K; ++k) c[k] = load_strided(centres, l0, centre_stride, k);
+      VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
+      if constexpr (kBits) {
+        lo = hn::LoadU(df, occ->z_min + l0), hi = hn::LoadU(df, occ->z_max + l0);
+        threshold = hn::LoadU(df, occ->threshold + l0);
+      }
+      for (uint32_t j = 0; j < s.most; ++j) {
+        const Step f = step_at(runs, s, j);
+        if constexpr (kBits) {
+          const VI cell = uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
+          const auto set = hn::RebindMask(di, hn::And(hn::Gt(f.b, threshold), f.active));
+          const VU bit = hn::Set(du, 1u) << hn::BitCast(du, hn::And(cell, hn::Set(di, 31)));
+          const auto high = hn::Gt(cell, hn::Set(di, 31));
+          word0 = hn::Or(word0, hn::BitCast(du, hn::IfThenElseZero(hn::AndNot(high, set), hn::BitCast(di, bit))));
+          word1 = hn::Or(word1, hn::BitCast(du, hn::IfThenElseZero(hn::And(high, set), hn::BitCast(di, bit))));
+        }
+        const VI best = nearest<KM>(c, K, n, f.d);
+        for (int k = 0; k < KM; ++k) {
+          if (k >= K) break;
+          const MF hit = lane_is(best, k, f.active);
+          W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
+          if constexpr (kWhat == ClusterSums::Means) {
+            A[k] = hn::IfThenElse(hit, hn::Add(A[k], hn::Mul(f.b, f.d)), A[k]);
+          } else {
+            const VF r = hn::Sub(f.d, c[k]);
+            const VF br = hn::Mul(f.b, r);
+            if constexpr (kWhat == ClusterSums::Moments) {
+              A[k] = hn::IfThenElse(hit, hn::Add(A[k], br), A[k]);
+              Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], hn::Mul(br, r)), Q[k]);
+            } else {
+              A[k] = hn::IfThenElse(hit, hn::Add(A[k], hn::Mul(br, r)), A[k]);
+            }
+          }
+        }
+      }
+    }
+    for (int k = 0; k < K; ++k) {
+      store_strided(W[k], sums, l0, stride, k);
+      store_strided(A[k], sums, l0, stride, K + k);
+      if (kWhat == ClusterSums::Moments) store_strided(Q[k], sums, l0, stride, 2 * K + k);
+    }
+    if constexpr (kBits) {
+      HWY_ALIGN uint32_t w0[HWY_MAX_BYTES / 4], w1[HWY_MAX_BYTES / 4];
+      hn::Store(word0, du, w0);
+      hn::Store(word1, du, w1);
+      for (size_t i = 0; i < hn::Lanes(du); ++i)
+        occ->bits[2 * (size_t(l0) + i)] = w0[i], occ->bits[2 * (size_t(l0) + i) + 1] = w1[i];
+    }
+  }
+}
+
+void MomentsAndOccupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
+                         float* sums, const float* z_min, const float* z_max, const float* threshold, uint32_t* bits) {
+  const Occupancy occ{z_min, z_max, threshold, bits};
+  return K == 4 ? NearestSumsK<4, ClusterSums::Moments, true>(runs, K, centres, centre_stride, n, sums, &occ)
+                : NearestSumsK<kMaxK, ClusterSums::Moments, true>(runs, K, centres, centre_stride, n, sums, &occ);
+}
+
+void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
+  const DF df;
+  const DI di;
+  const int L = int(hn::Lanes(df));
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  for (int l0 = 0; l0 < kTexels; l0 += L) {
+    const Lanes s = lanes_at(runs, l0);
+    VF lo = hn::Set(df, kNoFragmentDepth), hi = hn::Set(df, -1.0f), top = zero;
+    const VI slice0 = hn::Mul(hn::Add(hn::Iota(di, 0), hn::Set(di, l0)), hn::Set(di, N));
+    // Only texels with fragments have their slices read (dc-plus's centres skip the others).
+    if (N && s.most > 0) std::fill(hist + size_t(l0) * size_t(N), hist + size_t(l0 + L) * size_t(N), 0.0f);
+    for (uint32_t j = 0; j < s.most; ++j) {
+      const Step f = step_at(runs, s, j);
+      // std::min, std::max as in the scalar loop: d < lo ? d : lo, hi < d ? d : hi, top < b ? b : top.
+      lo = hn::IfThenElse(hn::And(hn::Lt(f.d, lo), f.active), f.d, lo);
+      hi = hn::IfThenElse(hn::And(hn::Lt(hi, f.d), f.active), f.d, hi);
+      top = hn::IfThenElse(hn::And(hn::Lt(top, f.b), f.active), f.b, top);
+      if (N) {  // each lane its own texel's slices: no two lanes meet
+        const VI at = hn::Add(slice0, uniform_bin(zero, one, N, f.d));
+        const VF h = hn::GatherIndex(df, hist, at);
+        hn::ScatterIndex(hn::IfThenElse(f.active, hn::Add(h, f.b), h), df, hist, at);
+      }
+    }
+    hn::StoreU(lo, df, z_min + l0);
+    hn::StoreU(hi, df, z_max + l0);
+    hn::StoreU(top, df, b_max + l0);
+  }
+}
+
+void NearestSums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride, const uint8_t* n,
+                 float* sums) {
+  // K as a constant where it is dc's default, so the cluster loops unroll into registers.
+  switch (what) {
+    case ClusterSums::Means:
+      return K == 4 ? NearestSumsK<4, ClusterSums::Means>(runs, K, centres, centre_stride, n, sums)
+                    : NearestSumsK<kMaxK, ClusterSums::Means>(runs, K, centres, centre_stride, n, sums);
+    case ClusterSums::Moments:
+      return K == 4 ? NearestSumsK<4, ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums)
+                    : NearestSumsK<kMaxK, ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums);
+    case ClusterSums::Spread:
+      return K == 4 ? NearestSumsK<4, ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums)
+                    : NearestSumsK<kMaxK, ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums);
+  }
+}
+
+template <int KM>
+void HistogramK(const TexelRuns& runs, int K, const float* bounds, const float* mu_of, const uint8_t* n_of, float* B) {
+  const DF df;
+  const DI di;
+  const int N = int(hn::Lanes(df));
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const Lanes s = lanes_at(runs, l0);
+    VF H[KM], L[KM], R[KM], mu[KM];
+    for (int k = 0; k < KM; ++k) H[k] = L[k] = R[k] = mu[k] = hn::Zero(df);
+    if (s.most > 0) {
+      const VI n = clusters_at(n_of, l0, K);
+      for (int k = 0; k < K; ++k) {
+        L[k] = load_strided(bounds, l0, 2 * K, k);
+        R[k] = load_strided(bounds, l0, 2 * K, K + k);
+        mu[k] = load_strided(mu_of, l0, K, k);
+      }
+      for (uint32_t j = 0; j < s.most; ++j) {
+        const Step f = step_at(runs, s, j);
+        // The first bin k < n with L_k <= d <= R_k, else the nearest mean's (looked for only when
+        // a lane needs it: most fragments lie in a bin).
+        VI bin = hn::Zero(di);
+        MF found = hn::Lt(hn::Zero(df), hn::Zero(df));
+        for (int k = 0; k < KM; ++k) {
+          if (k >= K) break;
+          const MF in = hn::AndNot(found, hn::And(hn::And(hn::Ge(f.d, L[k]), hn::Le(f.d, R[k])),
+                                                  hn::RebindMask(df, hn::Lt(hn::Set(di, k), n))));
+          bin = hn::IfThenElse(hn::RebindMask(di, in), hn::Set(di, k), bin);
+          found = hn::Or(found, in);
+        }
+        if (!hn::AllFalse(df, hn::AndNot(found, f.active)))
+          bin = hn::IfThenElse(hn::RebindMask(di, found), bin, nearest<KM>(mu, K, n, f.d));
+        for (int k = 0; k < KM; ++k) {
+          if (k >= K) break;
+          const MF hit = lane_is(bin, k, f.active);
+          H[k] = hn::IfThenElse(hit, hn::Add(H[k], f.b), H[k]);
+        }
+      }
+    }
+    for (int k = 0; k < K; ++k) store_strided(H[k], B, l0, K, k);
+  }
+}
+
+void Histogram(const TexelRuns& runs, int K, const float* bounds, const float* mu, const uint8_t* n, float* B) {
+  return K == 4 ? HistogramK<4>(runs, K, bounds, mu, n, B) : HistogramK<kMaxK>(runs, K, bounds, mu, n, B);
+}
+
+template <int KM>
+void DomLayersK(const TexelRuns& runs, int K, const float* z0_of, const float* layer_end, float* B) {
+  const DF df;
+  const DI di;
+  const int N = int(hn::Lanes(df));
+  VF end[KM];
+  for (int k = 0; k < KM; ++k) end[k] = hn::Set(df, k < K ? layer_end[k] : 0.0f);
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const Lanes s = lanes_at(runs, l0);
+    VF H[KM];
+    for (int k = 0; k < KM; ++k) H[k] = hn::Zero(df);
+    if (s.most > 0) {
+      const VF z0 = hn::LoadU(df, z0_of + l0);
+      for (uint32_t j = 0; j < s.most; ++j) {
+        const Step f = step_at(runs, s, j);
+        // texel::dom_layer: the first k < K - 1 with d - z0 <= end[k], else K - 1.
+        const VF rel = hn::Sub(f.d, z0);
+        VI layer = hn::Set(di, K - 1);
+        MF found = hn::Lt(hn::Zero(df), hn::Zero(df));
+        for (int k = 0; k < KM - 1; ++k) {
+          if (k >= K - 1) break;
+          const MF in = hn::AndNot(found, hn::Le(rel, end[k]));
+          layer = hn::IfThenElse(hn::RebindMask(di, in), hn::Set(di, k), layer);
+          found = hn::Or(found, in);
+        }
+        for (int k = 0; k < KM; ++k) {
+          if (k >= K) break;
+          const MF hit = lane_is(layer, k, f.active);
+          H[k] = hn::IfThenElse(hit, hn::Add(H[k], f.b), H[k]);
+        }
+      }
+    }
+    for (int k = 0; k < K; ++k) store_strided(H[k], B, l0, K, k);
+  }
+}
+
+void DomLayers(const TexelRuns& runs, int K, const float* z0, const float* layer_end, float* B) {
+  return K == 4 ? DomLayersK<4>(runs, K, z0, layer_end, B) : DomLayersK<kMaxK>(runs, K, z0, layer_end, B);
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace hs::cpu
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace hs::cpu {
+
+HWY_EXPORT(DepthRange);
+HWY_EXPORT(NearestSums);
+HWY_EXPORT(Histogram);
+HWY_EXPORT(MomentsAndOccupancy);
+HWY_EXPORT(RangeAndSlices);
+HWY_EXPORT(DomLayers);
+
+namespace sweeps {
+namespace {
+std::atomic<bool>& enabled_flag() {
+  static std::atomic<bool> flag{[] {
+    const char* v = std::getenv("HS_SWEEPS");
+    if (v && std::strcmp(v, "scalar") == 0) return false;
+    // Highway's portable target evaluates one lane at a time and both sides of every choice.
+    const int64_t best = hwy::SupportedTargets() & HWY_TARGETS & -(hwy::SupportedTargets() & HWY_TARGETS);
+    return best != HWY_SCALAR && best != HWY_EMU128;
+  }()};
+  return flag;
+}
+}  // namespace
+
+bool enabled() { return enabled_flag().load(std::memory_order_relaxed); }
+void set_enabled(bool on) { enabled_flag().store(on, std::memory_order_relaxed); }
+
+void depth_range(const TexelRuns& runs, float* z_min, float* z_max) {
+  HWY_DYNAMIC_DISPATCH(DepthRange)(runs, z_min, z_max);
+}
+void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride,
+                  const uint8_t* n, float* sums) {
+  HWY_DYNAMIC_DISPATCH(NearestSums)(runs, what, K, centres, centre_stride, n, sums);
+}
+void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
+                           float* sums, const float* z_min, const float* z_max, const float* threshold,
+                           uint32_t* bits) {
+  HWY_DYNAMIC_DISPATCH(MomentsAndOccupancy)(runs, K, centres, centre_stride, n, sums, z_min, z_max, threshold, bits);
+}
+void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
+  HWY_DYNAMIC_DISPATCH(RangeAndSlices)(runs, z_min, z_max, b_max, N, hist);
+}
+void histogram(const TexelRuns& runs, int K, const float* bounds, const float* mu, const uint8_t* n, float* B) {
+  HWY_DYNAMIC_DISPATCH(Histogram)(runs, K, bounds, mu, n, B);
+}
+void dom_layers(const TexelRuns& runs, int K, const float* z0, const float* layer_end, float* B) {
+  HWY_DYNAMIC_DISPATCH(DomLayers)(runs, K, z0, layer_end, B);
+}
+
+}  // namespace sweeps
+}  // namespace hs::cpu
+#endif  // HWY_ONCE

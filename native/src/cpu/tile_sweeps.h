@@ -1,0 +1,70 @@
+// The per-fragment sweeps of the light methods, vectorized across texels: each lane of a vector
+// owns one texel of the tile and walks that texel's own fragments (grouped by TileContext::by_texel),
+// so every per-texel sum is accumulated in the same order, with the same operations, as the
+// scalar loops in cpu_backend.cpp and dc_plus_program.cpp (the shared kernels of
+// shaders/texel_math_shared.h, with the nearest centre and the bin chosen without branches). The
+// maps are therefore the same to the bit (the tests compare every compiled target with the scalar
+// loops). Written with Highway, dispatched at run time like the rasterizer (cpu/tile_raster_simd.h).
+//
+// Every function covers all kTileTexels texels of a tile; a texel without fragments gets the
+// value of an empty loop (z_min = kNoFragmentDepth, z_max = -1, zero sums).
+#pragma once
+
+#include <cstdint>
+
+namespace hs::cpu {
+
+// A tile's fragments grouped by texel: texel l's are [begin[l], begin[l + 1]) of depth and b.
+struct TexelRuns {
+  const uint32_t* begin = nullptr;  // kTileTexels + 1 offsets
+  const float* depth = nullptr;
+  const float* b = nullptr;
+};
+
+// The cluster sums of a nearest-centre sweep (texel_math_shared.h's macros).
+enum class ClusterSums {
+  Means,    // HS_ADD_TO_CLUSTER_MEANS: W, M = sum b d; 2 K floats per texel
+  Moments,  // HS_ADD_TO_CLUSTER_MOMENTS: W, M = sum b r, Q = sum b r r; 3 K floats
+  Spread,   // HS_ADD_TO_CLUSTER_SPREAD: W, S = sum b r r; 2 K floats
+};
+
+namespace sweeps {
+
+// False where only Highway's portable target runs (slower than the scalar loops) or when
+// HS_SWEEPS=scalar is set (read once); the programs then run their scalar loops.
+bool enabled();
+void set_enabled(bool on);  // tests and benchmarks
+
+// z_min = min d and z_max = max d of each texel (depth_range in cpu_backend.cpp).
+void depth_range(const TexelRuns& runs, float* z_min, float* z_max);
+
+// Each fragment to the nearest of its texel's n[l] centres (ties to the lower index), summing
+// `what` per cluster. centres: K of every `centre_stride` floats per texel; n: clusters per texel (nullptr: K for every texel);
+// sums: per texel W[K], then M[K] (Means, Moments) or S[K] (Spread), then Q[K] (Moments).
+// K <= 8.
+void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride,
+                  const uint8_t* n, float* sums);
+
+// dc-plus's Lloyd step with its occupancy bits (dc_plus_program.cpp): nearest_sums' Moments
+// and, for each fragment with b > threshold[l], bit texel::occupancy_cell(z_min[l], z_max[l], d)
+// of bits[2 l] (cells 0-31) or bits[2 l + 1] (32-63), bits zeroed here.
+void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
+                           float* sums, const float* z_min, const float* z_max, const float* threshold,
+                           uint32_t* bits);
+
+// dc-plus's depth range: z_min, z_max, the largest b (std::max from 0) and, for N > 0 slices,
+// hist[l * N + uniform_bin(0, 1, N, d)] += b (hist zeroed here
+// where the texel has fragments; the others' slices are left as they were).
+void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist);
+
+// dc's histogram (texel::histogram_bin): B[bin] += b, the first of the texel's n[l] bins that
+// holds d, else the nearest mean's. bounds: per texel L[K] then R[K]; mu: K per texel; B: K per
+// texel (zeroed here).
+void histogram(const TexelRuns& runs, int K, const float* bounds, const float* mu, const uint8_t* n, float* B);
+
+// dom's layers (texel::dom_layer): B[layer] += b with the layer of d - z0[l] against `layer_end`
+// (K ends, the same for every texel). B: K per texel (zeroed here).
+void dom_layers(const TexelRuns& runs, int K, const float* z0, const float* layer_end, float* B);
+
+}  // namespace sweeps
+}  // namespace hs::cpu
