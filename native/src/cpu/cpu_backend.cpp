@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <string>
 
@@ -343,9 +344,15 @@ class DepthTiles final : public MethodTiles {
           const TileFragments& F = t.fragments();
           for (size_t j = 0; j < F.count; ++j) {
             const uint32_t l = F.texel[j] & TileFragments::kTexelMask;
-            const bool core = (F.texel[j] & TileFragments::kCoreBit) != 0;
-            const float d = F.depth[j];
-            z[l] = core && d < z[l] ? d : z[l];  // std::min(z, d) for core fragments
+            // std::min(z, d) for core fragments; the others' d is replaced by +inf, which no
+            // z (at most kNoFragmentDepth) exceeds. Bit masks: the compiler branched on a ?:.
+            const uint32_t core = 0u - uint32_t((F.texel[j] & TileFragments::kCoreBit) != 0);
+            uint32_t bits;
+            std::memcpy(&bits, F.depth + j, sizeof bits);
+            bits = (bits & core) | (0x7f800000u & ~core);
+            float d;
+            std::memcpy(&d, &bits, sizeof d);
+            z[l] = d < z[l] ? d : z[l];
           }
           t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_min)] = z[l]; });
           break;

@@ -12,7 +12,8 @@ namespace hs::cpu {
 uint64_t TileScratch::memory_bytes() const {
   uint64_t n = 0;
   for (const TileThreadScratch& s : per_thread_)
-    n += s.narrow.memory_bytes() + s.wide.memory_bytes() + s.texel_state.capacity() * sizeof(float);
+    n += s.narrow.memory_bytes() + s.wide.memory_bytes() + s.by_texel.memory_bytes() +
+         (s.texel_state.capacity() + s.lane_depth.capacity() + s.lane_b.capacity()) * sizeof(float);
   return n;
 }
 
@@ -31,11 +32,8 @@ void StageTimes::report(double wall_ms, const std::vector<bool>& geometry, Build
   }
 }
 
-void TileContext::group() {
-  // Stable counting sort by texel: a texel's fragments keep their order, so its sums do too.
+void TileContext::count_texels() {
   const TileFragments& F = fragments_;
-  TileFragments& G = scratch_.by_texel;
-  if (G.capacity() < F.count || G.wide() != F.wide()) G.reserve(std::max(F.count, F.capacity()), F.wide());
   uint32_t* begin = scratch_.texel_begin;
   // Counted into four tables in turn: a strand's consecutive segments meet the same texels, and
   // one table's increments then waited on each other through memory.
@@ -47,10 +45,19 @@ void TileContext::group() {
   begin[0] = 0;
   for (int l = 0; l < kTileTexels; ++l)
     begin[l + 1] = begin[l] + counts[0][l] + counts[1][l] + counts[2][l] + counts[3][l];
+}
+
+void TileContext::group() {
+  // Stable counting sort by texel: a texel's fragments keep their order, so its sums do too.
+  const TileFragments& F = fragments_;
+  TileFragments& G = scratch_.by_texel;
+  if (G.capacity() < F.count || G.wide() != F.wide()) G.reserve(std::max(F.count, F.capacity()), F.wide());
+  if (!interleaved_) count_texels();
+  const uint32_t* begin = scratch_.texel_begin;
   uint32_t cursor[kTileTexels];
   std::copy(begin, begin + kTileTexels, cursor);
   const bool wide = F.wide();
-  for (i = 0; i < F.count; ++i) {
+  for (size_t i = 0; i < F.count; ++i) {
     const uint32_t at = cursor[F.texel[i] & TileFragments::kTexelMask]++;
     G.texel[at] = F.texel[i];
     G.depth[at] = F.depth[i];
@@ -59,6 +66,39 @@ void TileContext::group() {
   }
   G.count = F.count;
   grouped_ = true;
+}
+
+void TileContext::interleave() {
+  // The same counting sort, into the interleaved layout of TexelRuns: a texel's fragments keep
+  // their order, one row apart.
+  const TileFragments& F = fragments_;
+  count_texels();
+  const uint32_t* begin = scratch_.texel_begin;
+  const int N = sweeps::lanes();
+  uint32_t* row = scratch_.lane_row;
+  row[0] = 0;
+  for (int v = 0; v < kTileTexels / N; ++v) {
+    uint32_t most = 0;
+    for (int i = 0; i < N; ++i) most = std::max(most, begin[v * N + i + 1] - begin[v * N + i]);
+    row[v + 1] = row[v] + most;
+  }
+  const size_t slots = size_t(row[kTileTexels / N]) * size_t(N);
+  // Neighbouring texels have similar counts (Sintel: about 1.5 slots a fragment); a tile whose
+  // counts differ wildly is grouped instead, which needs no padding.
+  if (slots > 3 * F.count + size_t(kTileTexels)) return;
+  if (scratch_.lane_depth.size() < slots) scratch_.lane_depth.resize(slots), scratch_.lane_b.resize(slots);
+  float* const depth = scratch_.lane_depth.data();
+  float* const b = scratch_.lane_b.data();
+  uint32_t slot[kTileTexels];  // each texel's next slot
+  for (int l = 0; l < kTileTexels; ++l) slot[l] = row[l / N] * uint32_t(N) + uint32_t(l % N);
+  for (size_t i = 0; i < F.count; ++i) {
+    uint32_t& at = slot[F.texel[i] & TileFragments::kTexelMask];
+    depth[at] = F.depth[i];
+    b[at] = F.b[i];
+    at += uint32_t(N);
+  }
+  lanes_ = N;
+  interleaved_ = true;
 }
 
 namespace {

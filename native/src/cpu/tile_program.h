@@ -35,6 +35,9 @@ struct TileThreadScratch {
   TileFragments by_texel;          // the same fragments grouped by texel (stable: order kept)
   uint32_t texel_begin[kTileSize * kTileSize + 1] = {};
   std::vector<float> texel_state;  // per-texel sums of the tile's passes
+  // The same fragments interleaved for the vectorized sweeps (TexelRuns, cpu/tile_sweeps.h).
+  std::vector<float> lane_depth, lane_b;
+  uint32_t lane_row[kTileSize * kTileSize + 1] = {};
 };
 
 // Owned by a backend so buffers live from build to build (no fresh pages on the hot path).
@@ -162,8 +165,17 @@ class TileContext {
       f(l, g, s);
     });
   }
-  // The tile's fragments grouped by texel, for the vectorized sweeps (cpu/tile_sweeps.h).
+  // The tile's fragments by texel for the vectorized sweeps (cpu/tile_sweeps.h): interleaved,
+  // or grouped where the camera view's resolve groups them anyway (wide) or where interleaving
+  // would pad too much.
   TexelRuns runs() {
+    if (!interleaved_ && !grouped_ && !fragments_.wide()) interleave();
+    if (interleaved_) {
+      TexelRuns r{scratch_.texel_begin, scratch_.lane_depth.data(), scratch_.lane_b.data()};
+      r.lanes = lanes_;
+      r.row = scratch_.lane_row;
+      return r;
+    }
     if (!grouped_) group();
     return {scratch_.texel_begin, scratch_.by_texel.depth, scratch_.by_texel.b};
   }
@@ -177,6 +189,9 @@ class TileContext {
 
  private:
   void group();
+  void interleave();
+  // Each texel's fragment count into scratch_.texel_begin (as offsets).
+  void count_texels();
   const SegmentRaster& raster_;
   TileThreadScratch& scratch_;
   const TileFragments& fragments_;
@@ -184,6 +199,8 @@ class TileContext {
   uint32_t tile_;
   int tx0_, ty0_;
   bool grouped_ = false;
+  bool interleaved_ = false;
+  int lanes_ = 0;
   Clock::time_point lap_;
 };
 

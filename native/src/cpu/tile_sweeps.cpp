@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "core/error.h"
 #include "cpu/segment_raster.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
@@ -40,6 +41,7 @@ using MF = hn::Mask<DF>;
 // fragments of any lane (the steps the vector takes).
 struct Lanes {
   VI begin, count;
+  size_t row = 0;     // interleaved: the vector's first row
   uint32_t most = 0;  // unsigned, as the steps below: no signed overflow for the compiler to reason from
 };
 HWY_INLINE Lanes lanes_at(const TexelRuns& runs, int l0) {
@@ -54,6 +56,10 @@ HWY_INLINE Lanes lanes_at(const TexelRuns& runs, int l0) {
   }
   s.begin = hn::Load(di, begin);
   s.count = hn::Load(di, count);
+  if (runs.lanes) {
+    if (runs.lanes != N) fail(Status::Internal, "tile sweeps: interleaved for another vector width");
+    s.row = runs.row[l0 / N];
+  }
   return s;
 }
 
@@ -68,6 +74,10 @@ HWY_INLINE Step step_at(const TexelRuns& runs, const Lanes& s, uint32_t j) {
   const DI di;
   const auto active = hn::Lt(hn::Set(di, int32_t(j)), s.count);
   // In unsigned arithmetic: signed overflow, impossible here, would let the compiler assume things.
+  if (runs.lanes) {
+    const size_t at = (s.row + j) * hn::Lanes(df);
+    return {hn::LoadU(df, runs.depth + at), hn::LoadU(df, runs.b + at), hn::RebindMask(df, active)};
+  }
   const hn::RebindToUnsigned<DF> du;
   const VI index = hn::IfThenElseZero(active, hn::BitCast(di, hn::Add(hn::BitCast(du, s.begin), hn::Set(du, uint32_t(j)))));
   return {hn::GatherIndex(df, runs.depth, index), hn::GatherIndex(df, runs.b, index), hn::RebindMask(df, active)};
@@ -356,6 +366,8 @@ void DomLayers(const TexelRuns& runs, int K, const float* z0, const float* layer
   return K == 4 ? DomLayersK<4>(runs, K, z0, layer_end, B) : DomLayersK<kMaxK>(runs, K, z0, layer_end, B);
 }
 
+int VectorLanes() { return int(hn::Lanes(DF())); }
+
 }  // namespace HWY_NAMESPACE
 }  // namespace hs::cpu
 HWY_AFTER_NAMESPACE();
@@ -369,6 +381,7 @@ HWY_EXPORT(Histogram);
 HWY_EXPORT(MomentsAndOccupancy);
 HWY_EXPORT(RangeAndSlices);
 HWY_EXPORT(DomLayers);
+HWY_EXPORT(VectorLanes);
 
 namespace sweeps {
 namespace {
@@ -386,6 +399,7 @@ std::atomic<bool>& enabled_flag() {
 
 bool enabled() { return enabled_flag().load(std::memory_order_relaxed); }
 void set_enabled(bool on) { enabled_flag().store(on, std::memory_order_relaxed); }
+int lanes() { return HWY_DYNAMIC_DISPATCH(VectorLanes)(); }
 
 void depth_range(const TexelRuns& runs, float* z_min, float* z_max) {
   HWY_DYNAMIC_DISPATCH(DepthRange)(runs, z_min, z_max);

@@ -14,11 +14,19 @@
 
 namespace hs::cpu {
 
-// A tile's fragments grouped by texel: texel l's are [begin[l], begin[l + 1]) of depth and b.
+// A tile's fragments by texel, in one of two layouts. Texel l has begin[l + 1] - begin[l]
+// fragments, in raster order.
+// - Grouped (lanes == 0): texel l's are [begin[l], begin[l + 1]) of depth and b; the sweeps
+//   gather them.
+// - Interleaved (lanes == sweeps::lanes()): the texels in vectors of `lanes`, fragment j of the
+//   texel in lane i of vector v at (row[v] + j) * lanes + i of depth and b, so a sweep step loads
+//   one vector; slots past a texel's count hold stale values, never used.
 struct TexelRuns {
   const uint32_t* begin = nullptr;  // kTileTexels + 1 offsets
   const float* depth = nullptr;
   const float* b = nullptr;
+  int lanes = 0;
+  const uint32_t* row = nullptr;  // interleaved: kTileTexels / lanes first rows
 };
 
 // The cluster sums of a nearest-centre sweep (texel_math_shared.h's macros).
@@ -34,6 +42,8 @@ namespace sweeps {
 // HS_SWEEPS=scalar is set (read once); the programs then run their scalar loops.
 bool enabled();
 void set_enabled(bool on);  // tests and benchmarks
+// The lanes of the target the sweeps run now: the interleaved layout's width.
+int lanes();
 
 // z_min = min d and z_max = max d of each texel (depth_range in cpu_backend.cpp).
 void depth_range(const TexelRuns& runs, float* z_min, float* z_max);
