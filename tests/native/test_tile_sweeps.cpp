@@ -1,6 +1,6 @@
 // The sweeps vectorized across texels (cpu/tile_sweeps.h) against the scalar loops they replace:
 // every map float for float, on every Highway target this CPU runs, for the methods that use them
-// (dc, dc-fused, dom, dc-plus), K = 4 (the unrolled kernels), 8 and 3 (the general ones, with
+// (dc, dc-fused, dom, dc-plus, uniform with 2 K bins), K = 4 (the unrolled kernels), 8 and 3 (the general ones, with
 // clusters masked per texel), orthographic and perspective, kept tiles and band fallbacks.
 #include <gtest/gtest.h>
 
@@ -38,7 +38,7 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
   uint64_t fragments = 0;
   int compared = 0;
   for (const hs::Light& light : lights) {
-    for (Method m : {Method::Dc, Method::DcFused, Method::Dom, Method::DcPlus}) {
+    for (Method m : {Method::Dc, Method::DcFused, Method::Dom, Method::DcPlus, Method::Uniform}) {
       for (int K : {4, 8, 3}) {
         hs::BuildRequest req;
         req.hair = {&cloud};
@@ -47,6 +47,7 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
         req.settings.clusters = K;
         req.settings.dom_layers = K;
         req.settings.dcplus_clusters = K;
+        req.settings.uniform_bins = 2 * K;
         req.method = m;
         SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) +
                      (light.type == hs::LightType::Sun ? ", sun" : ", point light"));
@@ -70,7 +71,7 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
   }
   hs::cpu::sweeps::set_enabled(was_enabled);
   EXPECT_GT(fragments, 100000u);
-  EXPECT_GE(compared, 24);
+  EXPECT_GE(compared, 30);
 }
 
 }  // namespace

@@ -232,12 +232,22 @@ class UniformTiles final : public MethodTiles {
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
     const int N = lay.layers;
-    float* const z_min = t.texel_state(2 * kTileTexels);
+    float* const z_min = t.texel_state(size_t(2 + N) * kTileTexels);
     float* const z_max = z_min + kTileTexels;
+    float* const bins = z_max + kTileTexels;  // N per texel: the vectorized histogram's
+    const bool simd = sweeps::enabled();      // cpu/tile_sweeps.h, or the scalar loops
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::DepthRange:
+          if (simd) {
+            sweeps::depth_range(t.runs(), z_min, z_max);
+            t.texels([&](uint32_t l, size_t g) {
+              float* tx = map.texels.data() + g * size_t(lay.stride);
+              tx[lay.z_min] = z_min[l], tx[lay.z_max] = z_max[l];
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             depth_range(s, z_min[l], z_max[l]);
             float* tx = map.texels.data() + g * size_t(lay.stride);
@@ -245,6 +255,16 @@ class UniformTiles final : public MethodTiles {
           });
           break;
         case PassId::UniformHistogram:
+          if (simd) {  // from 0, as the map's own weights would be; texels without fragments keep the map's zeros
+            const TexelRuns runs = t.runs();
+            sweeps::uniform_histogram(runs, N, z_min, z_max, bins);
+            t.texels([&](uint32_t l, size_t g) {
+              if (runs.begin[l + 1] == runs.begin[l]) return;
+              const float* B = bins + size_t(l) * size_t(N);
+              std::copy(B, B + N, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float* B = map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights);
             for (uint32_t j = 0; j < s.n; ++j) B[texel::uniform_bin(z_min[l], z_max[l], N, s.depth[j])] += s.b[j];

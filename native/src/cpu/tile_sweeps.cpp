@@ -280,6 +280,26 @@ void NearestSums(const TexelRuns& runs, ClusterSums what, int K, const float* ce
   }
 }
 
+void UniformHistogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B) {
+  const DF df;
+  const DI di;
+  const int L = int(hn::Lanes(df));
+  for (int l0 = 0; l0 < kTexels; l0 += L) {
+    const Lanes s = lanes_at(runs, l0);
+    if (s.most == 0) continue;
+    std::fill(B + size_t(l0) * size_t(N), B + size_t(l0 + L) * size_t(N), 0.0f);
+    const VF lo = hn::LoadU(df, z_min + l0), hi = hn::LoadU(df, z_max + l0);
+    const VI bin0 = hn::Mul(hn::Add(hn::Iota(di, 0), hn::Set(di, l0)), hn::Set(di, N));
+    for (uint32_t j = 0; j < s.most; ++j) {
+      const Step f = step_at(runs, s, j);
+      // Each lane adds to its own texel's bins: no two lanes meet.
+      const VI at = hn::Add(bin0, uniform_bin(lo, hi, N, f.d));
+      const VF h = hn::GatherIndex(df, B, at);
+      hn::ScatterIndex(hn::IfThenElse(f.active, hn::Add(h, f.b), h), df, B, at);
+    }
+  }
+}
+
 template <int KM>
 void HistogramK(const TexelRuns& runs, int K, const float* bounds, const float* mu_of, const uint8_t* n_of, float* B) {
   const DF df;
@@ -382,6 +402,7 @@ HWY_EXPORT(MomentsAndOccupancy);
 HWY_EXPORT(RangeAndSlices);
 HWY_EXPORT(DomLayers);
 HWY_EXPORT(VectorLanes);
+HWY_EXPORT(UniformHistogram);
 
 namespace sweeps {
 namespace {
@@ -415,6 +436,9 @@ void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, i
 }
 void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
   HWY_DYNAMIC_DISPATCH(RangeAndSlices)(runs, z_min, z_max, b_max, N, hist);
+}
+void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B) {
+  HWY_DYNAMIC_DISPATCH(UniformHistogram)(runs, N, z_min, z_max, B);
 }
 void histogram(const TexelRuns& runs, int K, const float* bounds, const float* mu, const uint8_t* n, float* B) {
   HWY_DYNAMIC_DISPATCH(Histogram)(runs, K, bounds, mu, n, B);

@@ -67,6 +67,10 @@ void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, i
 // where the texel has fragments; the others' slices are left as they were).
 void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist);
 
+// uniform's histogram (texel::uniform_bin): B[l * N + uniform_bin(z_min[l], z_max[l], N, d)] += b,
+// B zeroed here for the texels with fragments (the others' are left as they were).
+void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B);
+
 // dc's histogram (texel::histogram_bin): B[bin] += b, the first of the texel's n[l] bins that
 // holds d, else the nearest mean's. bounds: per texel L[K] then R[K]; mu: K per texel; B: K per
 // texel (zeroed here).
