@@ -151,6 +151,7 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::BinsFused:
           t.texels([&](uint32_t l, size_t g) {
+            if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(3 * K);
             float m[texel::kMaxK], sigma[texel::kMaxK];
             const int n = texel::clusters_from_moments(s, s + K, s + 2 * K, K, z_min[l], z_max[l], st.init_scale, m,
@@ -164,6 +165,7 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Means:
           t.texels([&](uint32_t l, size_t) {
+            if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(2 * K);
             n_clusters[l] = uint8_t(texel::cluster_means(s, s + K, K, mu + size_t(l) * size_t(K)));
           });
@@ -204,6 +206,7 @@ class DcTiles final : public MethodTiles {
           if (simd) {  // into sums' place (free after the bins), then the map
             sweeps::histogram(t.runs(), K, bounds, mu, n_clusters, sums);
             t.texels([&](uint32_t l, size_t g) {
+              if (!n_clusters[l]) return;  // no fragment: the map's zeros
               const float* B = sums + size_t(l) * size_t(K);
               std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
             });
@@ -329,8 +332,10 @@ class DomTiles final : public MethodTiles {
         case PassId::Layers:
           // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
           if (simd) {  // from 0, as the map's own weights would be
-            sweeps::dom_layers(t.runs(), K, z0, map.dom_layer_end, layers);
+            const TexelRuns runs = t.runs();
+            sweeps::dom_layers(runs, K, z0, map.dom_layer_end, layers);
             t.texels([&](uint32_t l, size_t g) {
+              if (runs.begin[l + 1] == runs.begin[l]) return;  // no fragment: the map's zeros
               const float* B = layers + size_t(l) * size_t(K);
               std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
             });

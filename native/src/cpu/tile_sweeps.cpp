@@ -213,6 +213,7 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
         }
       }
     }
+    if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
     for (int k = 0; k < K; ++k) {
       store_strided(W[k], sums, l0, stride, k);
       store_strided(A[k], sums, l0, stride, K + k);
@@ -338,6 +339,7 @@ void HistogramK(const TexelRuns& runs, int K, const float* bounds, const float* 
         }
       }
     }
+    if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
     for (int k = 0; k < K; ++k) store_strided(H[k], B, l0, K, k);
   }
 }
@@ -378,6 +380,7 @@ void DomLayersK(const TexelRuns& runs, int K, const float* z0_of, const float* l
         }
       }
     }
+    if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
     for (int k = 0; k < K; ++k) store_strided(H[k], B, l0, K, k);
   }
 }

@@ -6,8 +6,10 @@
 // maps are therefore the same to the bit (the tests compare every compiled target with the scalar
 // loops). Written with Highway, dispatched at run time like the rasterizer (cpu/tile_raster_simd.h).
 //
-// Every function covers all kTileTexels texels of a tile; a texel without fragments gets the
-// value of an empty loop (z_min = kNoFragmentDepth, z_max = -1, zero sums).
+// Every function covers all kTileTexels texels of a tile. depth_range and range_and_slices give a
+// texel without fragments the value of an empty loop (z_min = kNoFragmentDepth, z_max = -1); the
+// sums and histograms of such a texel may be left as they were (callers skip empty texels),
+// except the occupancy bits, which are zeroed.
 #pragma once
 
 #include <cstdint>
