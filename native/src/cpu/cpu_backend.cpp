@@ -127,7 +127,7 @@ class DcTiles final : public MethodTiles {
           // One k-means step from uniform centres.
           if (simd) {  // the centres in mu's place until the means replace them
             for (int l = 0; l < kTileTexels; ++l)
-              for (int k = 0; k < K; ++k)
+              for (int k = 0; k < K && z_max[l] >= z_min[l]; ++k)  // only a texel with fragments uses its own
                 mu[size_t(l) * size_t(K) + size_t(k)] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
             sweeps::nearest_sums(t.runs(), fused ? ClusterSums::Moments : ClusterSums::Means, K, mu, K, nullptr, sums);
             break;
