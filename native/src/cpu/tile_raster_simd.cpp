@@ -228,13 +228,9 @@ bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int 
   const VI lane_index = hn::Iota(di, 0);
   // Row spans, relative to p0 (row_span's lo and hi before the slabs cut them).
   const float lo_x = float(bx0) + 0.5f, hi_x = float(bx1) - 0.5f;
-  // Two-level prefetch: a segment's first-point index far ahead, its points nearer. Loading the
-  // index only to prefetch the points (one level) stalled on that load's own cache miss: the
-  // tile's segment indices are scattered over the whole strand set.
-  constexpr uint32_t kPrefetchAhead = 4, kPrefetchIndexAhead = 16;
+  constexpr uint32_t kPrefetchAhead = 4;
 
   for (uint32_t entry = begin; entry < end; ++entry) {
-    if (entry + kPrefetchIndexAhead < end) hwy::Prefetch(first_point + entries[entry + kPrefetchIndexAhead]);
     if (entry + kPrefetchAhead < end) hwy::Prefetch(points + first_point[entries[entry + kPrefetchAhead]]);
     const uint32_t seg = entries[entry];
     const uint32_t first = first_point[seg];
