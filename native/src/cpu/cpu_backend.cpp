@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <string>
 
@@ -15,6 +16,7 @@
 #include "cpu/dc_plus_program.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_program.h"
+#include "cpu/tile_sweeps.h"
 #include "cpu/triangle_raster.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
@@ -105,6 +107,9 @@ class DcTiles final : public MethodTiles {
     float* const mu = sums + T * size_t(acc * K);
     float* const bounds = mu + T * size_t(K);  // L[K], R[K] per texel
     uint8_t n_clusters[kTileTexels] = {};
+    // The sweeps vectorized across texels (cpu/tile_sweeps.h), or the scalar loops below: the
+    // same sums to the bit.
+    const bool simd = sweeps::enabled();
     const auto bins_out = [&](uint32_t l, size_t g, int n) {  // the texel's L and R, in the map too
       float* tx = map.texels.data() + g * size_t(lay.stride);
       const float* b = bounds + size_t(l) * size_t(2 * K);
@@ -114,11 +119,19 @@ class DcTiles final : public MethodTiles {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::DepthRange:
-          t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) { depth_range(s, z_min[l], z_max[l]); });
+          if (simd) sweeps::depth_range(t.runs(), z_min, z_max);
+          else t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) { depth_range(s, z_min[l], z_max[l]); });
           break;
         case PassId::ClusterMeans:
         case PassId::ClusterMeansSpread:
           // One k-means step from uniform centres.
+          if (simd) {  // the centres in mu's place until the means replace them
+            for (int l = 0; l < kTileTexels; ++l)
+              for (int k = 0; k < K && z_max[l] >= z_min[l]; ++k)  // only a texel with fragments uses its own
+                mu[size_t(l) * size_t(K) + size_t(k)] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
+            sweeps::nearest_sums(t.runs(), fused ? ClusterSums::Moments : ClusterSums::Means, K, mu, K, nullptr, sums);
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
             float c[texel::kMaxK], W[texel::kMaxK] = {}, M[texel::kMaxK] = {}, Q[texel::kMaxK] = {};
             for (int k = 0; k < K; ++k) c[k] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
@@ -138,6 +151,7 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::BinsFused:
           t.texels([&](uint32_t l, size_t g) {
+            if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(3 * K);
             float m[texel::kMaxK], sigma[texel::kMaxK];
             const int n = texel::clusters_from_moments(s, s + K, s + 2 * K, K, z_min[l], z_max[l], st.init_scale, m,
@@ -151,12 +165,17 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Means:
           t.texels([&](uint32_t l, size_t) {
+            if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(2 * K);
             n_clusters[l] = uint8_t(texel::cluster_means(s, s + K, K, mu + size_t(l) * size_t(K)));
           });
           break;
         case PassId::ClusterSpread:
           // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
+          if (simd) {
+            sweeps::nearest_sums(t.runs(), ClusterSums::Spread, K, mu, K, n_clusters, sums);
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
             float W[texel::kMaxK] = {}, S[texel::kMaxK] = {};
             const float* const m = mu + size_t(l) * size_t(K);
@@ -184,6 +203,15 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Histogram:
           // Pass 5: histogram into the bins.
+          if (simd) {  // into sums' place (free after the bins), then the map
+            sweeps::histogram(t.runs(), K, bounds, mu, n_clusters, sums);
+            t.texels([&](uint32_t l, size_t g) {
+              if (!n_clusters[l]) return;  // no fragment: the map's zeros
+              const float* B = sums + size_t(l) * size_t(K);
+              std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float B[texel::kMaxK] = {};
             const float* bl = bounds + size_t(l) * size_t(2 * K);
@@ -207,12 +235,22 @@ class UniformTiles final : public MethodTiles {
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
     const int N = lay.layers;
-    float* const z_min = t.texel_state(2 * kTileTexels);
+    float* const z_min = t.texel_state(size_t(2 + N) * kTileTexels);
     float* const z_max = z_min + kTileTexels;
+    float* const bins = z_max + kTileTexels;  // N per texel: the vectorized histogram's
+    const bool simd = sweeps::enabled();      // cpu/tile_sweeps.h, or the scalar loops
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::DepthRange:
+          if (simd) {
+            sweeps::depth_range(t.runs(), z_min, z_max);
+            t.texels([&](uint32_t l, size_t g) {
+              float* tx = map.texels.data() + g * size_t(lay.stride);
+              tx[lay.z_min] = z_min[l], tx[lay.z_max] = z_max[l];
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             depth_range(s, z_min[l], z_max[l]);
             float* tx = map.texels.data() + g * size_t(lay.stride);
@@ -220,6 +258,16 @@ class UniformTiles final : public MethodTiles {
           });
           break;
         case PassId::UniformHistogram:
+          if (simd) {  // from 0, as the map's own weights would be; texels without fragments keep the map's zeros
+            const TexelRuns runs = t.runs();
+            sweeps::uniform_histogram(runs, N, z_min, z_max, bins);
+            t.texels([&](uint32_t l, size_t g) {
+              if (runs.begin[l + 1] == runs.begin[l]) return;
+              const float* B = bins + size_t(l) * size_t(N);
+              std::copy(B, B + N, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float* B = map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights);
             for (uint32_t j = 0; j < s.n; ++j) B[texel::uniform_bin(z_min[l], z_max[l], N, s.depth[j])] += s.b[j];
@@ -261,11 +309,19 @@ class DomTiles final : public MethodTiles {
   using MethodTiles::MethodTiles;
   void run(TileContext& t) override {
     const int K = lay.layers;
-    float* const z0 = t.texel_state(kTileTexels);
+    float* const z0 = t.texel_state(size_t(2 + K) * kTileTexels);
+    float* const z_back = z0 + kTileTexels;     // the vectorized front depth's by-product
+    float* const layers = z_back + kTileTexels;  // K per texel
+    const bool simd = sweeps::enabled();         // cpu/tile_sweeps.h, or the scalar loops
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::FrontDepth:
+          if (simd) {  // z0 = min(kNoFragmentDepth, d...): depth_range's z_min
+            sweeps::depth_range(t.runs(), z0, z_back);
+            t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z0[l]; });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float z = kNoFragmentDepth;
             for (uint32_t j = 0; j < s.n; ++j) z = std::min(z, s.depth[j]);
@@ -275,6 +331,16 @@ class DomTiles final : public MethodTiles {
           break;
         case PassId::Layers:
           // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
+          if (simd) {  // from 0, as the map's own weights would be
+            const TexelRuns runs = t.runs();
+            sweeps::dom_layers(runs, K, z0, map.dom_layer_end, layers);
+            t.texels([&](uint32_t l, size_t g) {
+              if (runs.begin[l + 1] == runs.begin[l]) return;  // no fragment: the map's zeros
+              const float* B = layers + size_t(l) * size_t(K);
+              std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
+            });
+            break;
+          }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
             float* B = map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights);
             for (uint32_t j = 0; j < s.n; ++j) B[texel::dom_layer(z0[l], s.depth[j], K, map.dom_layer_end)] += s.b[j];
@@ -295,13 +361,27 @@ class DepthTiles final : public MethodTiles {
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
-        case PassId::Depth:
-          // One pass: a sweep in raster order, no grouping by texel.
-          t.sweep([&](const TileFragment& f) {
-            float& z = texel_row(t, f.local)[lay.z_min];
-            if (f.core) z = std::min(z, f.depth);
-          });
+        case PassId::Depth: {
+          // One pass: a sweep in raster order, no grouping by texel, into a tile-local copy
+          // without branches (whether a fragment is in the core is close to a coin toss).
+          float z[kTileTexels];
+          std::fill(z, z + kTileTexels, kNoFragmentDepth);
+          const TileFragments& F = t.fragments();
+          for (size_t j = 0; j < F.count; ++j) {
+            const uint32_t l = F.texel[j] & TileFragments::kTexelMask;
+            // std::min(z, d) for core fragments; the others' d is replaced by +inf, which no
+            // z (at most kNoFragmentDepth) exceeds. Bit masks: the compiler branched on a ?:.
+            const uint32_t core = 0u - uint32_t((F.texel[j] & TileFragments::kCoreBit) != 0);
+            uint32_t bits;
+            std::memcpy(&bits, F.depth + j, sizeof bits);
+            bits = (bits & core) | (0x7f800000u & ~core);
+            float d;
+            std::memcpy(&d, &bits, sizeof d);
+            z[l] = d < z[l] ? d : z[l];
+          }
+          t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_min)] = z[l]; });
           break;
+        }
         default: unplanned(plan, p);
       }
       t.lap(stage_of(i));
