@@ -1,6 +1,7 @@
 // The camera view: shadows land where geometry says, meshes occlude in the light view, the
 // eye-space clustering matches the sorted reference within a stated bound, sub-pixel coverage is
 // conserved, the render EXR and the deep export round-trip, and the camera frames as Blender does.
+#include <cstring>
 #include <filesystem>
 #include <string>
 
@@ -86,6 +87,20 @@ hs::Strands scaled(hs::Strands s, float size) {
 
 // Pixel column of world x under an orthographic camera of `scale` metres across `width` pixels.
 int column_of(float x, float scale, int width) { return int((x / scale + 0.5f) * float(width)); }
+
+// The CPU backend with the camera view's reference resolve (every fragment through the maps' own
+// lookups), what the fast resolve is held to.
+class ReferenceResolveBackend final : public hs::Backend {
+ public:
+  const char* name() const override { return "cpu"; }
+  hs::VisibilityMap build_visibility(const hs::BuildRequest& request) override { return cpu_.build_visibility(request); }
+  void camera_view(const hs::CameraFrame& frame, const std::atomic<bool>* cancel, hs::CameraImages& out) override {
+    hs::cpu::camera_view(frame, cancel, out, nullptr, hs::cpu::CameraResolve::Reference);
+  }
+
+ private:
+  hs::cpu::CpuBackend cpu_;
+};
 
 }  // namespace
 
@@ -384,4 +399,52 @@ TEST(Render, RefusesEmptyScenesAndMissingCameras) {
   } catch (const hs::Error& e) {
     EXPECT_NE(std::string(e.what()).find("camera"), std::string::npos) << e.what();
   }
+}
+
+TEST(Render, FastResolveMatchesTheReference) {
+  // The fast resolve (per-frame light terms, per-map lookups, the eye map's lookup per tile) runs
+  // the same arithmetic as the reference resolve, so every image must be equal bit for bit: no
+  // tolerance. Two lights (a sun and a spot, whose cone cosine the fast path derives once), hair over
+  // a mesh that both shadows it and is shaded, light maps of several methods and both blending modes.
+  hs::Scene scene;
+  scene.hair.push_back(hair_object(scaled(hs_test::make_cloud(400, 10, 23, 0.002f, 0.6f), 0.3f)));
+  scene.meshes.push_back(quad(-0.6f, 0.6f, -0.6f, 0.6f, -0.35f));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f))));
+  hs::SceneLight spot;
+  spot.view.type = hs::LightType::Spot;
+  spot.view.position = glm::vec3(0.4f, -0.3f, 1.2f);
+  spot.view.direction = -spot.view.position;  // not normalised: the shading normalises it
+  spot.shading.power = 30.0f;
+  spot.shading.spot_size = 1.0f;
+  scene.lights.push_back(spot);
+  hs::Camera cam;
+  cam.camera_to_world = glm::inverse(glm::lookAt(glm::vec3(0.2f, -1.2f, 0.5f), glm::vec3(0.0f), glm::vec3(0, 0, 1)));
+  cam.clip_start = 0.1f;
+  cam.clip_end = 10.0f;
+  scene.camera = cam;
+  scene.has_camera = true;
+  hs::Settings st;
+  st.shadow_resolution = 128;
+  for (const char* method : {"dc", "dc-fused", "uniform", "dom", "exact", "dc-plus"})
+    for (const char* oit : {"clustered", "sorted"}) {
+      SCOPED_TRACE(std::string(method) + ", " + oit);
+      hs::RenderSettings rs;
+      rs.width = 96;
+      rs.height = 72;
+      rs.method = method;
+      rs.oit = oit;
+      hs::cpu::CpuBackend fast;
+      ReferenceResolveBackend reference;
+      const hs::render::RenderOutput a = hs::render::render(scene, rs, st, fast);
+      const hs::render::RenderOutput b = hs::render::render(scene, rs, st, reference);
+      size_t hair = 0, shadowed = 0;
+      for (size_t p = 0; p < b.hair_alpha.size(); ++p) hair += b.hair_alpha[p] > 0.01f, shadowed += b.visibility[p] < 0.9f;
+      ASSERT_GT(hair, 500u);      // the cloud is in the frame
+      ASSERT_GT(shadowed, 100u);  // and shadows reach it and the mesh
+      ASSERT_EQ(a.rgba.size(), b.rgba.size());
+      EXPECT_EQ(std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)), 0);
+      EXPECT_EQ(std::memcmp(a.depth.data(), b.depth.data(), a.depth.size() * sizeof(float)), 0);
+      EXPECT_EQ(std::memcmp(a.hair_alpha.data(), b.hair_alpha.data(), a.hair_alpha.size() * sizeof(float)), 0);
+      EXPECT_EQ(std::memcmp(a.visibility.data(), b.visibility.data(), a.visibility.size() * sizeof(float)), 0);
+    }
 }

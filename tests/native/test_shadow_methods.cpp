@@ -786,3 +786,50 @@ TEST(ShadowMethods, KeptFragmentsMatchReRasterizing) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// The camera view's MapLookup resolves a map's layout and decode once; every lookup it answers
+// must equal VisibilityMap's own bit for bit (exact equality, no tolerance: it runs the same
+// kernels on the same operands), for every method, every dc K (each has its own instantiation),
+// with and without the opaque depths, at receivers in front of, inside, behind and off the map.
+TEST(ShadowMethods, MapLookupMatchesTheMapBitForBit) {
+  const hs::Strands cloud = hs_test::make_cloud(300, 12, 17, 0.006f, 0.5f);
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.3f, -0.2f, -1.0f)));
+  std::vector<glm::vec3> rx = hs_test::segment_midpoints(cloud);
+  uint64_t state = 12345;
+  const auto uniform = [&state] {  // [-1.5, 1.5): around and beyond the unit-ball cloud
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return 3.0f * float(state >> 40) / float(1ull << 24) - 1.5f;
+  };
+  for (int i = 0; i < 3000; ++i) rx.push_back(glm::vec3(uniform(), uniform(), uniform()));
+  std::vector<std::pair<Method, int>> cases;
+  for (Method m : hs::all_methods()) cases.push_back({m, 0});
+  for (int K = 1; K <= 8; ++K) cases.push_back({Method::Dc, K}), cases.push_back({Method::DcFused, K});
+  size_t checked = 0, shadowed = 0;
+  for (const auto& [method, K] : cases) {
+    SCOPED_TRACE(std::string(hs::method_name(method)) + " K " + std::to_string(K));
+    hs::Settings st = hs_test::settings(96, kSigma);
+    if (K) st.clusters = K;
+    VisibilityMap map = build(cloud, light, st, method);
+    for (int with_mesh = 0; with_mesh < 2; ++with_mesh) {
+      if (with_mesh) {  // a made-up occluder over every third texel, at mid depth
+        map.opaque_depth.assign(size_t(map.resolution) * size_t(map.resolution), hs::kNoOccluderDepth);
+        for (size_t t = 0; t < map.opaque_depth.size(); t += 3) map.opaque_depth[t] = 0.5f;
+      }
+      const hs::MapLookup lookup(map);
+      for (const glm::vec3& p : rx)
+        for (bool with_opaque : {true, false}) {
+          const float a = lookup.transmittance(p, with_opaque), b = map.transmittance(p, with_opaque);
+          ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << a << " vs " << b;
+          ++checked, shadowed += b < 1.0f;
+        }
+      for (int y = 0; y < map.resolution; y += 5)
+        for (int x = 0; x < map.resolution; x += 3)
+          for (float s : {0.0f, 0.3f, 0.55f, 1.0f, 2.0f}) {
+            const float a = lookup.optical_depth(x, y, s), b = map.texel_optical_depth(x, y, s);
+            ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << a << " vs " << b;
+          }
+    }
+  }
+  EXPECT_GT(shadowed, checked / 10);  // the receivers do reach the hair's shadow
+}

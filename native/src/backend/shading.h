@@ -16,13 +16,27 @@ using shading::kEmptyZ;
 using shading::kMaxShadedOpticalDepth;
 using shading::kPi;
 
+// A light's operands of shading::light_irradiance that do not depend on the receiver, derived once.
+struct LightTerms {
+  int type;
+  glm::vec3 position, direction;  // direction normalised (a point light's is unused)
+  float power, cos_half, spot_blend;
+
+  explicit LightTerms(const SceneLight& l)
+      : type(int(l.view.type)),
+        position(l.view.position),
+        direction(l.view.type == LightType::Point ? l.view.direction : glm::normalize(l.view.direction)),
+        power(l.shading.power),
+        cos_half(l.view.type == LightType::Spot ? std::cos(0.5f * l.shading.spot_size) : 0.0f),
+        spot_blend(l.shading.spot_blend) {}
+  float irradiance(const glm::vec3& p, glm::vec3& to_light) const {
+    return shading::light_irradiance(type, position, direction, power, cos_half, spot_blend, p, to_light);
+  }
+};
+
 // Irradiance (W/m^2, Blender's units) a light delivers at p, and the direction towards it.
 inline float light_irradiance(const SceneLight& l, const glm::vec3& p, glm::vec3& to_light) {
-  const LightType type = l.view.type;
-  const glm::vec3 direction = type == LightType::Point ? l.view.direction : glm::normalize(l.view.direction);
-  const float cos_half = type == LightType::Spot ? std::cos(0.5f * l.shading.spot_size) : 0.0f;
-  return shading::light_irradiance(int(type), l.view.position, direction, l.shading.power, cos_half,
-                                   l.shading.spot_blend, p, to_light);
+  return LightTerms(l).irradiance(p, to_light);
 }
 
 struct HairShading {

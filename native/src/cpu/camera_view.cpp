@@ -3,8 +3,8 @@
 // paper's own suggestion), then one resolve over the same fragments and the composite.
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <memory>
+#include <optional>
 
 #include <glm/geometric.hpp>
 #include <tbb/parallel_for.h>
@@ -53,7 +53,8 @@ struct Lit {
   float visibility = 1.0f;  // irradiance-weighted V over the lights; 1 without lights
 };
 
-// Sums each light's irradiance x V x BRDF at p (hair receivers see meshes' shadows too).
+// Sums each light's irradiance x V x BRDF at p (hair receivers see meshes' shadows too). The
+// reference: each light through SceneLight and VisibilityMap as they stand, per receiver.
 template <class Surface>
 Lit shade(const CameraFrame& f, const glm::vec3& p, bool hair_receiver, const Surface& surface) {
   Lit lit;
@@ -73,6 +74,51 @@ Lit shade(const CameraFrame& f, const glm::vec3& p, bool hair_receiver, const Su
   return lit;
 }
 
+// The same sums with each light's constants and its map's lookup resolved once per frame
+// (LightTerms, MapLookup): bit for bit the reference's (Render.FastResolveMatchesTheReference).
+struct FrameLight {
+  LightTerms terms;
+  glm::vec3 color;
+  std::optional<MapLookup> map;  // none: V = 1
+};
+
+std::vector<FrameLight> frame_lights(const CameraFrame& f) {
+  std::vector<FrameLight> out;
+  const std::vector<VisibilityMap>& maps = *f.maps;
+  for (size_t l = 0; l < f.scene->lights.size(); ++l) {
+    const SceneLight& light = f.scene->lights[l];
+    FrameLight fl{LightTerms(light), light.shading.color, std::nullopt};
+    if (l < maps.size() && maps[l].resolution > 0) fl.map.emplace(maps[l]);
+    out.push_back(std::move(fl));
+  }
+  return out;
+}
+
+template <class Surface>
+Lit shade(const std::vector<FrameLight>& lights, const glm::vec3& p, bool hair_receiver, const Surface& surface) {
+  Lit lit;
+  float e_sum = 0.0f, ev_sum = 0.0f;
+  for (const FrameLight& light : lights) {
+    glm::vec3 L;
+    const float e = light.terms.irradiance(p, L);
+    if (e <= 0.0f) continue;
+    const float v = light.map ? light.map->transmittance(p, hair_receiver) : 1.0f;
+    lit.radiance += light.color * (e * v) * surface(L);
+    e_sum += e;
+    ev_sum += e * v;
+  }
+  lit.visibility = e_sum > 0.0f ? ev_sum / e_sum : 1.0f;
+  return lit;
+}
+
+// A TileWork that runs a lambda (no std::function call per tile).
+template <class F>
+struct LambdaWork final : TileWork {
+  explicit LambdaWork(F f) : body(std::move(f)) {}
+  F body;
+  void run(TileContext& t) override { body(t); }
+};
+
 glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
   return shading::to_eye(f.camera.perspective, f.eye_position, f.view_direction, p);
 }
@@ -86,7 +132,8 @@ struct MeshPixels {
   bool at(size_t i) const { return depth[i] <= 1.0f; }
 };
 
-MeshPixels mesh_pixels(const CameraFrame& f, CameraImages& out) {
+MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference,
+                       CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   auto t0 = Clock::now();
   const std::vector<SurfaceSample> surface =
@@ -111,7 +158,8 @@ MeshPixels mesh_pixels(const CameraFrame& f, CameraImages& out) {
     const glm::vec3 n = shading::surface_normal(P[tri[0]], P[tri[1]], P[tri[2]], N[tri[0]], N[tri[1]], N[tri[2]],
                                                 s.b1, s.b2, to_eye(f, p));
     const glm::vec3 albedo = f.mesh_colors[tri[0]];
-    const Lit lit = shade(f, p, false, [&](const glm::vec3& L) { return lambert(albedo, n, L); });
+    const auto brdf = [&](const glm::vec3& L) { return lambert(albedo, n, L); };
+    const Lit lit = reference ? shade(f, p, false, brdf) : shade(lights, p, false, brdf);
     m.rgb[i] = lit.radiance + f.render->ambient * albedo;
     m.visibility[i] = lit.visibility;
   });
@@ -123,6 +171,7 @@ MeshPixels mesh_pixels(const CameraFrame& f, CameraImages& out) {
 // as a light view), then "resolve", one more geometry pass that shades each fragment once and
 // weighs it by its transmittance from the camera.
 std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshPixels& mesh,
+                                               const std::vector<FrameLight>& lights, bool reference,
                                                const std::atomic<bool>* cancel, TileScratch* scratch,
                                                CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
@@ -143,9 +192,7 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
 
   // T in front of `depth` at pixel i; for exact strictly in front, so the sorted reference
   // composites over the fragments before this one.
-  const auto front_optical_depth = [&](size_t i, float depth) {
-    if (f.oit != Method::Exact)
-      return eye.texel_optical_depth(int(i % size_t(width)), int(i / size_t(width)), depth);
+  const auto exact_front = [&](size_t i, float depth) {
     const uint32_t begin = eye.exact_offsets[i], end = eye.exact_offsets[i + 1];
     const auto it = std::lower_bound(eye.exact_depth.begin() + begin, eye.exact_depth.begin() + end, depth);
     const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
@@ -153,18 +200,17 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
   };
   // "resolve": in each tile, once the eye-space passes have finished its pixels, a sweep over the
   // same fragments that shades each once (every light in one go) and weighs it by its
-  // transmittance from the camera.
+  // transmittance from the camera. `reference` evaluates every fragment through the maps' own
+  // lookups; the fast path resolves the eye map's and the lights' constants once per tile and
+  // frame, with the same arithmetic (bit for bit, tested).
   std::vector<shading::ResolveSums> sums(n_pixels, shading::resolve_sums());
-  struct Resolve final : TileWork {
-    std::function<void(TileContext&)> body;
-    void run(TileContext& t) override { body(t); }
-  } resolve;
-  resolve.body = [&](TileContext& t) {
+  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth, const auto& shade_at) {
     t.by_texel([&](uint32_t, size_t i, const TexelFragments& frag) {
       shading::ResolveSums& s = sums[i];
+      const int x = int(i % size_t(width)), y = int(i / size_t(width));
       for (uint32_t j = 0; j < frag.n; ++j) {
         const float depth = frag.depth[j], b = frag.b[j];
-        const float T_front = front_optical_depth(i, depth);
+        const float T_front = front_optical_depth(i, x, y, depth);
         if (!shading::resolve_reaches(s, T_front, b, depth)) continue;
         const float w = shading::resolve_weight(frag.a[j], T_front);
         const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
@@ -174,11 +220,31 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
         const glm::vec3 T = glm::normalize(B - A);
         const HairShading& hs = f.hair_shading[f.point_object[p0]];
         const glm::vec3 E = to_eye(f, P);
-        const Lit lit = shade(f, P, true, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+        const Lit lit = shade_at(P, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
         shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
       }
     });
   };
+  auto resolve_body = [&](TileContext& t) {
+    if (reference) {
+      resolve_fragments(
+          t,
+          [&](size_t i, int x, int y, float depth) {
+            return f.oit == Method::Exact ? exact_front(i, depth) : eye.texel_optical_depth(x, y, depth);
+          },
+          [&](const glm::vec3& P, const auto& surface) { return shade(f, P, true, surface); });
+      return;
+    }
+    const auto shade_fast = [&](const glm::vec3& P, const auto& surface) { return shade(lights, P, true, surface); };
+    if (f.oit == Method::Exact) {
+      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); }, shade_fast);
+      return;
+    }
+    const MapLookup eye_lookup(eye);  // per tile: the eye map's storage is in place once its passes run
+    resolve_fragments(
+        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); }, shade_fast);
+  };
+  LambdaWork<decltype(resolve_body)> resolve(resolve_body);
   TileScratch own_scratch;
   run_method_tiles(raster, f.oit, eye_settings, f.memory_limit, cancel, scratch ? *scratch : own_scratch, eye,
                    TileAfter{&resolve, "resolve", true});
@@ -200,11 +266,14 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
 
 }  // namespace
 
-void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out, TileScratch* scratch) {
+void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out, TileScratch* scratch,
+                 CameraResolve resolve) {
   const size_t n_pixels = f.pixel_count();
-  const MeshPixels mesh = mesh_pixels(f, out);
+  const bool reference = resolve == CameraResolve::Reference;
+  const std::vector<FrameLight> lights = frame_lights(f);
+  const MeshPixels mesh = mesh_pixels(f, lights, reference, out);
   if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
-  const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, cancel, scratch, out);
+  const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, lights, reference, cancel, scratch, out);
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
   const auto t0 = Clock::now();

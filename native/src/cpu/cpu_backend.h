@@ -25,9 +25,14 @@ class SegmentRaster;
 // `scratch` keeps the per-thread tile buffers between builds (a temporary one if null).
 VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch = nullptr);
 
+// How the camera view evaluates its fragments: Fast resolves per-map and per-light constants once
+// per frame; Reference evaluates each fragment through the maps' own lookups (what the tests hold
+// the fast path to, bit for bit).
+enum class CameraResolve { Fast, Reference };
+
 // The camera view on the CPU (cpu/camera_view.cpp): see Backend::camera_view.
 void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out,
-                 TileScratch* scratch = nullptr);
+                 TileScratch* scratch = nullptr, CameraResolve resolve = CameraResolve::Fast);
 
 // What a build runs in each tile once the method's passes have finished its texels: the camera
 // view's resolve, which needs the wide fragments (opacity, segment, position along it).

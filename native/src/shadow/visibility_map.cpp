@@ -89,3 +89,79 @@ void VisibilityMap::transmittance(const glm::vec3* points, size_t count, float* 
 }
 
 }  // namespace hs
+
+namespace hs {
+
+MapLookup::MapLookup(const VisibilityMap& map)
+    : map_(&map),
+      layout_(texel_layout(map.method, map.layers, map.format, map.occ_bits)),
+      resolution_(map.resolution),
+      receiver_bias_(map.receiver_bias),
+      texels_(map.texels.data()),
+      opaque_(map.opaque_depth.empty() ? nullptr : map.opaque_depth.data()),
+      optical_depth_(&MapLookup::generic_depth),
+      transmittance_(&MapLookup::generic_transmittance) {
+  if (map.method != Method::Dc && map.method != Method::DcFused) return;
+  switch (map.layers) {
+#define HS_BINS_CASE(K)                                 \
+  case K:                                               \
+    optical_depth_ = &MapLookup::bins_depth<K>;         \
+    transmittance_ = &MapLookup::bins_transmittance<K>; \
+    break;
+    HS_BINS_CASE(1) HS_BINS_CASE(2) HS_BINS_CASE(3) HS_BINS_CASE(4)
+    HS_BINS_CASE(5) HS_BINS_CASE(6) HS_BINS_CASE(7) HS_BINS_CASE(8)
+#undef HS_BINS_CASE
+    default: break;
+  }
+  static_assert(texel::kMaxK == 8, "a specialisation per K");
+}
+
+// The same kernel and operands as texel_optical_depth's dc case, with K known to the compiler.
+template <int K>
+float MapLookup::bins_depth(size_t texel, float s) const {
+  const float* t = texels_ + texel * size_t(HS_BINS_STRIDE(K));
+  return texel::optical_depth_bins(t + HS_BINS_LEFT_AT(K), t + HS_BINS_RIGHT_AT(K), t + HS_BINS_WEIGHT_AT(K), K, s);
+}
+
+float MapLookup::generic_depth(size_t texel, float s) const {
+  return map_->texel_optical_depth(int(texel % size_t(resolution_)), int(texel / size_t(resolution_)), s);
+}
+
+// VisibilityMap::transmittance's filter, step for step; exp(-0) is 1 exactly, so texels with
+// nothing in front of the receiver skip the exp.
+template <class Depth>
+float MapLookup::filtered(const glm::vec3& p, bool with_opaque, const Depth& depth) const {
+  const LightSample ls = map_->view.project(p);
+  const float s = ls.depth - receiver_bias_;
+  if (!(s > 0.0f)) return 1.0f;
+  lookup::TexelFootprint fp;
+  if (!lookup::texel_footprint(ls.x, ls.y, resolution_, fp)) return 1.0f;
+  const float* opaque = with_opaque ? opaque_ : nullptr;
+  float v = 0.0f;
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      const int x = fp.x0 + i, y = fp.y0 + j;
+      const float w = lookup::footprint_weight(fp, i, j);
+      if (w == 0.0f) continue;
+      if (!(x >= 0 && y >= 0 && x < resolution_ && y < resolution_)) {
+        v += w;
+        continue;
+      }
+      const size_t texel = size_t(y) * size_t(resolution_) + size_t(x);
+      if (opaque && s > opaque[texel]) continue;  // V = 0
+      const float T = depth(texel, s);
+      v += w * (T == 0.0f ? 1.0f : std::exp(-T));
+    }
+  return v;
+}
+
+template <int K>
+float MapLookup::bins_transmittance(const glm::vec3& p, bool with_opaque) const {
+  return filtered(p, with_opaque, [this](size_t texel, float s) { return bins_depth<K>(texel, s); });
+}
+
+float MapLookup::generic_transmittance(const glm::vec3& p, bool with_opaque) const {
+  return filtered(p, with_opaque, [this](size_t texel, float s) { return generic_depth(texel, s); });
+}
+
+}  // namespace hs

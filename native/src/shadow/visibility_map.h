@@ -13,6 +13,7 @@
 #include "core/light_view.h"
 #include "core/settings.h"
 #include "shadow/method.h"
+#include "shadow/method_plan.h"
 
 namespace hs {
 
@@ -90,6 +91,42 @@ struct VisibilityMap {
   float transmittance(const glm::vec3& p, bool with_opaque = true) const;
   // Batch form for arrays of receivers; parallel, deterministic.
   void transmittance(const glm::vec3* points, size_t count, float* out) const;
+};
+
+// One map's lookup with what is constant per map resolved once (its layout, the method's decode,
+// the texel pointers), for the camera view's per-fragment use: VisibilityMap::texel_optical_depth
+// and transmittance bit for bit (test_render.cpp checks both on every method), without re-deriving
+// the layout and switching on the method per texel. dc and dc-fused, the defaults of the light
+// maps and the eye-space clustering, get the kernel instantiated for their K. Holds pointers into
+// the map: valid while the map lives and its storage is not reallocated.
+class MapLookup {
+ public:
+  explicit MapLookup(const VisibilityMap& map);
+  // T(s) of texel (x, y): VisibilityMap::texel_optical_depth.
+  float optical_depth(int x, int y, float s) const {
+    return (this->*optical_depth_)(size_t(y) * size_t(resolution_) + size_t(x), s);
+  }
+  // VisibilityMap::transmittance.
+  float transmittance(const glm::vec3& p, bool with_opaque = true) const { return (this->*transmittance_)(p, with_opaque); }
+
+ private:
+  template <int K>
+  float bins_depth(size_t texel, float s) const;
+  float generic_depth(size_t texel, float s) const;
+  template <int K>
+  float bins_transmittance(const glm::vec3& p, bool with_opaque) const;
+  float generic_transmittance(const glm::vec3& p, bool with_opaque) const;
+  template <class Depth>
+  float filtered(const glm::vec3& p, bool with_opaque, const Depth& depth) const;
+
+  const VisibilityMap* map_;
+  TexelLayout layout_;
+  int resolution_;
+  float receiver_bias_;
+  const float* texels_;
+  const float* opaque_;  // null without meshes
+  float (MapLookup::*optical_depth_)(size_t, float) const;
+  float (MapLookup::*transmittance_)(const glm::vec3&, bool) const;
 };
 
 }  // namespace hs
