@@ -94,15 +94,18 @@ std::vector<FrameLight> frame_lights(const CameraFrame& f) {
   return out;
 }
 
-template <class Surface>
-Lit shade(const std::vector<FrameLight>& lights, const glm::vec3& p, bool hair_receiver, const Surface& surface) {
+// `sample(l)`: p projected into light l's map (asked only where the light has one).
+template <class Surface, class Sample>
+Lit shade(const std::vector<FrameLight>& lights, const glm::vec3& p, bool hair_receiver, const Surface& surface,
+          const Sample& sample) {
   Lit lit;
   float e_sum = 0.0f, ev_sum = 0.0f;
-  for (const FrameLight& light : lights) {
+  for (size_t l = 0; l < lights.size(); ++l) {
+    const FrameLight& light = lights[l];
     glm::vec3 L;
     const float e = light.terms.irradiance(p, L);
     if (e <= 0.0f) continue;
-    const float v = light.map ? light.map->transmittance(p, hair_receiver) : 1.0f;
+    const float v = light.map ? light.map->transmittance(sample(l), hair_receiver) : 1.0f;
     lit.radiance += light.color * (e * v) * surface(L);
     e_sum += e;
     ev_sum += e * v;
@@ -159,7 +162,8 @@ MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& ligh
                                                 s.b1, s.b2, to_eye(f, p));
     const glm::vec3 albedo = f.mesh_colors[tri[0]];
     const auto brdf = [&](const glm::vec3& L) { return lambert(albedo, n, L); };
-    const Lit lit = reference ? shade(f, p, false, brdf) : shade(lights, p, false, brdf);
+    const Lit lit = reference ? shade(f, p, false, brdf)
+                              : shade(lights, p, false, brdf, [&](size_t l) { return lights[l].map->project(p); });
     m.rgb[i] = lit.radiance + f.render->ambient * albedo;
     m.visibility[i] = lit.visibility;
   });
@@ -179,9 +183,14 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
   std::vector<shading::ResolvedHair> hair(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
   if (f.hair.empty()) return hair;
   auto t0 = Clock::now();
-  std::vector<glm::vec3> world;  // the raster's points in world space, in its order
-  for (const Strands* s : f.hair) world.insert(world.end(), s->points.begin(), s->points.end());
-  const std::unique_ptr<SegmentRaster> hair_raster = camera_hair_raster(f, world.size(), mesh.depth);
+  // The raster's points in world space, in its order: the one object's own array (the usual
+  // case; no copy per frame), else the objects' concatenation.
+  std::vector<glm::vec3> joined;
+  if (f.hair.size() > 1)
+    for (const Strands* s : f.hair) joined.insert(joined.end(), s->points.begin(), s->points.end());
+  const glm::vec3* world = f.hair.size() > 1 ? joined.data() : f.hair[0]->points.data();
+  const size_t n_points = f.hair.size() > 1 ? joined.size() : f.hair[0]->points.size();
+  const std::unique_ptr<SegmentRaster> hair_raster = camera_hair_raster(f, n_points, mesh.depth);
   const SegmentRaster& raster = *hair_raster;
   out.timings.push_back({"hair setup", ms_since(t0)});
   VisibilityMap eye;  // the eye-space visibility function per pixel
@@ -204,11 +213,20 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
   // lookups; the fast path resolves the eye map's and the lights' constants once per tile and
   // frame, with the same arithmetic (bit for bit, tested).
   std::vector<shading::ResolveSums> sums(n_pixels, shading::resolve_sums());
-  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth, const auto& shade_at) {
+  const auto fragment_point = [&](const TexelFragments& frag, uint32_t j) {
+    const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
+    const glm::vec3& A = world[p0];
+    const glm::vec3& B = world[p0 + 1];
+    return A + frag.t[j] * (B - A);
+  };
+  // `next(frag, j)` runs first for every fragment (the fast path's look-ahead).
+  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth, const auto& next,
+                                     const auto& shade_at) {
     t.by_texel([&](uint32_t, size_t i, const TexelFragments& frag) {
       shading::ResolveSums& s = sums[i];
       const int x = int(i % size_t(width)), y = int(i / size_t(width));
       for (uint32_t j = 0; j < frag.n; ++j) {
+        next(frag, j);
         const float depth = frag.depth[j], b = frag.b[j];
         const float T_front = front_optical_depth(i, x, y, depth);
         if (!shading::resolve_reaches(s, T_front, b, depth)) continue;
@@ -216,7 +234,7 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
         const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
         const glm::vec3& A = world[p0];
         const glm::vec3& B = world[p0 + 1];
-        const glm::vec3 P = A + frag.t[j] * (B - A);
+        const glm::vec3 P = fragment_point(frag, j);
         const glm::vec3 T = glm::normalize(B - A);
         const HairShading& hs = f.hair_shading[f.point_object[p0]];
         const glm::vec3 E = to_eye(f, P);
@@ -232,17 +250,39 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
           [&](size_t i, int x, int y, float depth) {
             return f.oit == Method::Exact ? exact_front(i, depth) : eye.texel_optical_depth(x, y, depth);
           },
+          [](const TexelFragments&, uint32_t) {},
           [&](const glm::vec3& P, const auto& surface) { return shade(f, P, true, surface); });
       return;
     }
-    const auto shade_fast = [&](const glm::vec3& P, const auto& surface) { return shade(lights, P, true, surface); };
+    // Each fragment's projection into every light map is made one fragment ahead and its texels
+    // prefetched: the maps (48 MiB a light at 1024², K = 4) miss the caches, and the lookup waited
+    // on those loads. The projections are the ones the lookup would make (same function, same point).
+    std::vector<LightSample> current(lights.size()), ahead(lights.size());
+    const auto project = [&](const glm::vec3& P, std::vector<LightSample>& out_samples, bool prefetch) {
+      for (size_t l = 0; l < lights.size(); ++l)
+        if (lights[l].map) {
+          out_samples[l] = lights[l].map->project(P);
+          if (prefetch) lights[l].map->prefetch(out_samples[l]);
+        }
+    };
+    const auto next = [&](const TexelFragments& frag, uint32_t j) {
+      if (j == 0)
+        project(fragment_point(frag, 0), current, false);
+      else
+        current.swap(ahead);
+      if (j + 1 < frag.n) project(fragment_point(frag, j + 1), ahead, true);
+    };
+    const auto shade_fast = [&](const glm::vec3& P, const auto& surface) {
+      return shade(lights, P, true, surface, [&](size_t l) { return current[l]; });
+    };
     if (f.oit == Method::Exact) {
-      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); }, shade_fast);
+      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); }, next, shade_fast);
       return;
     }
     const MapLookup eye_lookup(eye);  // per tile: the eye map's storage is in place once its passes run
     resolve_fragments(
-        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); }, shade_fast);
+        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); }, next,
+        shade_fast);
   };
   LambdaWork<decltype(resolve_body)> resolve(resolve_body);
   TileScratch own_scratch;

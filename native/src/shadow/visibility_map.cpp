@@ -5,6 +5,9 @@
 #include <limits>
 
 #include <tbb/parallel_for.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "shadow/baseline_math.h"
 #include "shadow/method_plan.h"
@@ -116,10 +119,51 @@ MapLookup::MapLookup(const VisibilityMap& map)
   static_assert(texel::kMaxK == 8, "a specialisation per K");
 }
 
+namespace {
+
+#if defined(__SSE2__)
+// texel::optical_depth_bins for K a multiple of 4, four bins an instruction: per bin the same IEEE
+// operations (the division, the compares, the clamp's selects, the product) and the same sequential
+// sum over k, so the result is equal bit for bit (ShadowMethods.MapLookupMatchesTheMapBitForBit);
+// the scalar kernel's divisions were the lookup's largest cost. Lanes of bins with w <= 0 divide by
+// zero or less, and the select discards them as the kernel's branch does.
+template <int K>
+float bins_depth_sse(const float* t, float s) {
+  static_assert(K % 4 == 0, "whole vectors of bins");
+  const __m128 vs = _mm_set1_ps(s), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+  float T = 0.0f;
+  for (int c = 0; c < K; c += 4) {
+    const __m128 L = _mm_loadu_ps(t + HS_BINS_LEFT_AT(K) + c);
+    const __m128 R = _mm_loadu_ps(t + HS_BINS_RIGHT_AT(K) + c);
+    const __m128 B = _mm_loadu_ps(t + HS_BINS_WEIGHT_AT(K) + c);
+    const __m128 w = _mm_sub_ps(R, L);
+    const __m128 q = _mm_div_ps(_mm_sub_ps(vs, L), w);
+    const __m128 below = _mm_cmplt_ps(q, zero), above = _mm_cmpgt_ps(q, one);
+    // f < 0 ? 0 : (f > 1 ? 1 : f)
+    const __m128 clamped = _mm_andnot_ps(below, _mm_or_ps(_mm_and_ps(above, one), _mm_andnot_ps(above, q)));
+    const __m128 step = _mm_and_ps(_mm_cmpgt_ps(vs, L), one);  // s > L ? 1 : 0
+    const __m128 ramp = _mm_cmpgt_ps(w, zero);
+    const __m128 f = _mm_or_ps(_mm_and_ps(ramp, clamped), _mm_andnot_ps(ramp, step));
+    alignas(16) float bf[4];
+    _mm_store_ps(bf, _mm_mul_ps(B, f));
+    T += bf[0];
+    T += bf[1];
+    T += bf[2];
+    T += bf[3];
+  }
+  return T;
+}
+#endif
+
+}  // namespace
+
 // The same kernel and operands as texel_optical_depth's dc case, with K known to the compiler.
 template <int K>
 float MapLookup::bins_depth(size_t texel, float s) const {
   const float* t = texels_ + texel * size_t(HS_BINS_STRIDE(K));
+#if defined(__SSE2__)
+  if constexpr (K % 4 == 0) return bins_depth_sse<K>(t, s);
+#endif
   return texel::optical_depth_bins(t + HS_BINS_LEFT_AT(K), t + HS_BINS_RIGHT_AT(K), t + HS_BINS_WEIGHT_AT(K), K, s);
 }
 
@@ -130,8 +174,7 @@ float MapLookup::generic_depth(size_t texel, float s) const {
 // VisibilityMap::transmittance's filter, step for step; exp(-0) is 1 exactly, so texels with
 // nothing in front of the receiver skip the exp.
 template <class Depth>
-float MapLookup::filtered(const glm::vec3& p, bool with_opaque, const Depth& depth) const {
-  const LightSample ls = map_->view.project(p);
+float MapLookup::filtered(const LightSample& ls, bool with_opaque, const Depth& depth) const {
   const float s = ls.depth - receiver_bias_;
   if (!(s > 0.0f)) return 1.0f;
   lookup::TexelFootprint fp;
@@ -155,13 +198,29 @@ float MapLookup::filtered(const glm::vec3& p, bool with_opaque, const Depth& dep
   return v;
 }
 
-template <int K>
-float MapLookup::bins_transmittance(const glm::vec3& p, bool with_opaque) const {
-  return filtered(p, with_opaque, [this](size_t texel, float s) { return bins_depth<K>(texel, s); });
+void MapLookup::prefetch(const LightSample& ls) const {
+  if (!(ls.depth - receiver_bias_ > 0.0f) || !texels_) return;
+  lookup::TexelFootprint fp;
+  if (!lookup::texel_footprint(ls.x, ls.y, resolution_, fp)) return;
+  const int x = std::max(fp.x0, 0), last_x = std::min(fp.x0 + 1, resolution_ - 1);
+  const size_t stride = size_t(layout_.stride);
+  for (int y = std::max(fp.y0, 0); y <= std::min(fp.y0 + 1, resolution_ - 1); ++y) {
+    const size_t row = size_t(y) * size_t(resolution_);
+    const float* first = texels_ + (row + size_t(x)) * stride;
+    const float* end = texels_ + (row + size_t(last_x) + 1) * stride;
+    for (const float* at = first; at < end; at += 16) __builtin_prefetch(at);  // 16 floats: a 64-byte line
+    __builtin_prefetch(end - 1);
+    if (opaque_) __builtin_prefetch(opaque_ + row + size_t(x));
+  }
 }
 
-float MapLookup::generic_transmittance(const glm::vec3& p, bool with_opaque) const {
-  return filtered(p, with_opaque, [this](size_t texel, float s) { return generic_depth(texel, s); });
+template <int K>
+float MapLookup::bins_transmittance(const LightSample& ls, bool with_opaque) const {
+  return filtered(ls, with_opaque, [this](size_t texel, float s) { return bins_depth<K>(texel, s); });
+}
+
+float MapLookup::generic_transmittance(const LightSample& ls, bool with_opaque) const {
+  return filtered(ls, with_opaque, [this](size_t texel, float s) { return generic_depth(texel, s); });
 }
 
 }  // namespace hs

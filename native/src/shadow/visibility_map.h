@@ -95,10 +95,12 @@ struct VisibilityMap {
 
 // One map's lookup with what is constant per map resolved once (its layout, the method's decode,
 // the texel pointers), for the camera view's per-fragment use: VisibilityMap::texel_optical_depth
-// and transmittance bit for bit (test_render.cpp checks both on every method), without re-deriving
-// the layout and switching on the method per texel. dc and dc-fused, the defaults of the light
-// maps and the eye-space clustering, get the kernel instantiated for their K. Holds pointers into
-// the map: valid while the map lives and its storage is not reallocated.
+// and transmittance bit for bit (ShadowMethods.MapLookupMatchesTheMapBitForBit, every method),
+// without re-deriving the layout and switching on the method per texel. dc and dc-fused, the
+// defaults of the light maps and the eye-space clustering, get the kernel instantiated for their K.
+// The projection is split from the filter so a caller can project a receiver ahead and prefetch
+// its texels while it works on another. Holds pointers into the map: valid while the map lives and
+// its storage is not reallocated.
 class MapLookup {
  public:
   explicit MapLookup(const VisibilityMap& map);
@@ -106,18 +108,24 @@ class MapLookup {
   float optical_depth(int x, int y, float s) const {
     return (this->*optical_depth_)(size_t(y) * size_t(resolution_) + size_t(x), s);
   }
-  // VisibilityMap::transmittance.
-  float transmittance(const glm::vec3& p, bool with_opaque = true) const { return (this->*transmittance_)(p, with_opaque); }
+  LightSample project(const glm::vec3& p) const { return map_->view.project(p); }
+  // Asks the caches for the texels (and opaque depths) the filter of `ls` will read.
+  void prefetch(const LightSample& ls) const;
+  // VisibilityMap::transmittance of the receiver projected to `ls`.
+  float transmittance(const LightSample& ls, bool with_opaque = true) const {
+    return (this->*transmittance_)(ls, with_opaque);
+  }
+  float transmittance(const glm::vec3& p, bool with_opaque = true) const { return transmittance(project(p), with_opaque); }
 
  private:
   template <int K>
   float bins_depth(size_t texel, float s) const;
   float generic_depth(size_t texel, float s) const;
   template <int K>
-  float bins_transmittance(const glm::vec3& p, bool with_opaque) const;
-  float generic_transmittance(const glm::vec3& p, bool with_opaque) const;
+  float bins_transmittance(const LightSample& ls, bool with_opaque) const;
+  float generic_transmittance(const LightSample& ls, bool with_opaque) const;
   template <class Depth>
-  float filtered(const glm::vec3& p, bool with_opaque, const Depth& depth) const;
+  float filtered(const LightSample& ls, bool with_opaque, const Depth& depth) const;
 
   const VisibilityMap* map_;
   TexelLayout layout_;
@@ -126,7 +134,7 @@ class MapLookup {
   const float* texels_;
   const float* opaque_;  // null without meshes
   float (MapLookup::*optical_depth_)(size_t, float) const;
-  float (MapLookup::*transmittance_)(const glm::vec3&, bool) const;
+  float (MapLookup::*transmittance_)(const LightSample&, bool) const;
 };
 
 }  // namespace hs
