@@ -213,20 +213,11 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
   // lookups; the fast path resolves the eye map's and the lights' constants once per tile and
   // frame, with the same arithmetic (bit for bit, tested).
   std::vector<shading::ResolveSums> sums(n_pixels, shading::resolve_sums());
-  const auto fragment_point = [&](const TexelFragments& frag, uint32_t j) {
-    const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
-    const glm::vec3& A = world[p0];
-    const glm::vec3& B = world[p0 + 1];
-    return A + frag.t[j] * (B - A);
-  };
-  // `next(frag, j)` runs first for every fragment (the fast path's look-ahead).
-  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth, const auto& next,
-                                     const auto& shade_at) {
+  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth, const auto& shade_at) {
     t.by_texel([&](uint32_t, size_t i, const TexelFragments& frag) {
       shading::ResolveSums& s = sums[i];
       const int x = int(i % size_t(width)), y = int(i / size_t(width));
       for (uint32_t j = 0; j < frag.n; ++j) {
-        next(frag, j);
         const float depth = frag.depth[j], b = frag.b[j];
         const float T_front = front_optical_depth(i, x, y, depth);
         if (!shading::resolve_reaches(s, T_front, b, depth)) continue;
@@ -234,7 +225,7 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
         const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
         const glm::vec3& A = world[p0];
         const glm::vec3& B = world[p0 + 1];
-        const glm::vec3 P = fragment_point(frag, j);
+        const glm::vec3 P = A + frag.t[j] * (B - A);
         const glm::vec3 T = glm::normalize(B - A);
         const HairShading& hs = f.hair_shading[f.point_object[p0]];
         const glm::vec3 E = to_eye(f, P);
@@ -250,39 +241,19 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
           [&](size_t i, int x, int y, float depth) {
             return f.oit == Method::Exact ? exact_front(i, depth) : eye.texel_optical_depth(x, y, depth);
           },
-          [](const TexelFragments&, uint32_t) {},
           [&](const glm::vec3& P, const auto& surface) { return shade(f, P, true, surface); });
       return;
     }
-    // Each fragment's projection into every light map is made one fragment ahead and its texels
-    // prefetched: the maps (48 MiB a light at 1024², K = 4) miss the caches, and the lookup waited
-    // on those loads. The projections are the ones the lookup would make (same function, same point).
-    std::vector<LightSample> current(lights.size()), ahead(lights.size());
-    const auto project = [&](const glm::vec3& P, std::vector<LightSample>& out_samples, bool prefetch) {
-      for (size_t l = 0; l < lights.size(); ++l)
-        if (lights[l].map) {
-          out_samples[l] = lights[l].map->project(P);
-          if (prefetch) lights[l].map->prefetch(out_samples[l]);
-        }
-    };
-    const auto next = [&](const TexelFragments& frag, uint32_t j) {
-      if (j == 0)
-        project(fragment_point(frag, 0), current, false);
-      else
-        current.swap(ahead);
-      if (j + 1 < frag.n) project(fragment_point(frag, j + 1), ahead, true);
-    };
     const auto shade_fast = [&](const glm::vec3& P, const auto& surface) {
-      return shade(lights, P, true, surface, [&](size_t l) { return current[l]; });
+      return shade(lights, P, true, surface, [&](size_t l) { return lights[l].map->project(P); });
     };
     if (f.oit == Method::Exact) {
-      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); }, next, shade_fast);
+      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); }, shade_fast);
       return;
     }
     const MapLookup eye_lookup(eye);  // per tile: the eye map's storage is in place once its passes run
     resolve_fragments(
-        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); }, next,
-        shade_fast);
+        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); }, shade_fast);
   };
   LambdaWork<decltype(resolve_body)> resolve(resolve_body);
   TileScratch own_scratch;

@@ -198,22 +198,6 @@ float MapLookup::filtered(const LightSample& ls, bool with_opaque, const Depth& 
   return v;
 }
 
-void MapLookup::prefetch(const LightSample& ls) const {
-  if (!(ls.depth - receiver_bias_ > 0.0f) || !texels_) return;
-  lookup::TexelFootprint fp;
-  if (!lookup::texel_footprint(ls.x, ls.y, resolution_, fp)) return;
-  const int x = std::max(fp.x0, 0), last_x = std::min(fp.x0 + 1, resolution_ - 1);
-  const size_t stride = size_t(layout_.stride);
-  for (int y = std::max(fp.y0, 0); y <= std::min(fp.y0 + 1, resolution_ - 1); ++y) {
-    const size_t row = size_t(y) * size_t(resolution_);
-    const float* first = texels_ + (row + size_t(x)) * stride;
-    const float* end = texels_ + (row + size_t(last_x) + 1) * stride;
-    for (const float* at = first; at < end; at += 16) __builtin_prefetch(at);  // 16 floats: a 64-byte line
-    __builtin_prefetch(end - 1);
-    if (opaque_) __builtin_prefetch(opaque_ + row + size_t(x));
-  }
-}
-
 template <int K>
 float MapLookup::bins_transmittance(const LightSample& ls, bool with_opaque) const {
   return filtered(ls, with_opaque, [this](size_t texel, float s) { return bins_depth<K>(texel, s); });

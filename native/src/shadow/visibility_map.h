@@ -98,8 +98,7 @@ struct VisibilityMap {
 // and transmittance bit for bit (ShadowMethods.MapLookupMatchesTheMapBitForBit, every method),
 // without re-deriving the layout and switching on the method per texel. dc and dc-fused, the
 // defaults of the light maps and the eye-space clustering, get the kernel instantiated for their K.
-// The projection is split from the filter so a caller can project a receiver ahead and prefetch
-// its texels while it works on another. Holds pointers into the map: valid while the map lives and
+// Holds pointers into the map: valid while the map lives and
 // its storage is not reallocated.
 class MapLookup {
  public:
@@ -109,8 +108,6 @@ class MapLookup {
     return (this->*optical_depth_)(size_t(y) * size_t(resolution_) + size_t(x), s);
   }
   LightSample project(const glm::vec3& p) const { return map_->view.project(p); }
-  // Asks the caches for the texels (and opaque depths) the filter of `ls` will read.
-  void prefetch(const LightSample& ls) const;
   // VisibilityMap::transmittance of the receiver projected to `ls`.
   float transmittance(const LightSample& ls, bool with_opaque = true) const {
     return (this->*transmittance_)(ls, with_opaque);
