@@ -135,8 +135,16 @@ struct MeshPixels {
   bool at(size_t i) const { return depth[i] <= 1.0f; }
 };
 
+// A newer viewport request cancels the frame in flight: the stages before the eye-space tiles (which
+// poll per tile) check too, so that a cancel returns within a stage, not after all of them.
+bool cancel_requested(const std::atomic<bool>* cancel) { return cancel && cancel->load(std::memory_order_relaxed); }
+
+void check_cancel(const std::atomic<bool>* cancel) {
+  if (cancel_requested(cancel)) fail(Status::Cancelled, "render cancelled");
+}
+
 MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference,
-                       CameraImages& out) {
+                       const std::atomic<bool>* cancel, CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   auto t0 = Clock::now();
   const std::vector<SurfaceSample> surface =
@@ -148,11 +156,12 @@ MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& ligh
     m.depth[i] = s.triangle == ~0u || s.depth > 1.0f ? kNoOccluderDepth : s.depth;
   });
   out.timings.push_back({"meshes", ms_since(t0)});
+  check_cancel(cancel);
   t0 = Clock::now();
   m.rgb.assign(n_pixels, glm::vec3(0.0f));
   m.visibility.assign(n_pixels, 1.0f);
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    if (!m.at(i)) return;
+    if (!m.at(i) || cancel_requested(cancel)) return;
     const SurfaceSample& s = surface[i];
     const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
     const std::vector<glm::vec3>& P = f.mesh_positions;
@@ -168,6 +177,7 @@ MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& ligh
     m.visibility[i] = lit.visibility;
   });
   out.timings.push_back({"mesh shading", ms_since(t0)});
+  check_cancel(cancel);
   return m;
 }
 
@@ -193,6 +203,7 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
   const std::unique_ptr<SegmentRaster> hair_raster = camera_hair_raster(f, n_points, mesh.depth);
   const SegmentRaster& raster = *hair_raster;
   out.timings.push_back({"hair setup", ms_since(t0)});
+  check_cancel(cancel);
   VisibilityMap eye;  // the eye-space visibility function per pixel
   eye.method = f.oit;
   eye.resolution = width;
@@ -282,8 +293,8 @@ void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraIm
   const size_t n_pixels = f.pixel_count();
   const bool reference = resolve == CameraResolve::Reference;
   const std::vector<FrameLight> lights = frame_lights(f);
-  const MeshPixels mesh = mesh_pixels(f, lights, reference, out);
-  if (cancel && cancel->load()) fail(Status::Cancelled, "render cancelled");
+  check_cancel(cancel);
+  const MeshPixels mesh = mesh_pixels(f, lights, reference, cancel, out);
   const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, lights, reference, cancel, scratch, out);
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
