@@ -320,7 +320,7 @@ def main():
     bench = os.path.join("scripts", "bench", "viewport_core_bench.py")
     if os.path.exists(os.path.join(a.sintel, "sintel_head.obj")) and os.path.exists(library):
         vb = subprocess.run(["/usr/bin/python3", bench, "--library", library], capture_output=True, text=True)
-        got = [l.strip() for l in vb.stdout.splitlines() if l.startswith(("enter:", "orbit:", "light move:"))]
+        got = [l.strip() for l in vb.stdout.splitlines() if l.startswith(("enter:", "orbit:", "orbit during full", "light move:"))]
         lines += ["## Viewport", "",
                   "The viewport's session (`addon/hair_shadow/core/viewport.py`: a worker thread with one "
                   "persistent context, coarse frame then full) on the Sintel groom and head at 1280×720, one sun, "
