@@ -14,7 +14,6 @@ screenshot where the hair is).
 The steps run in a *persistent* timer: a plain bpy.app.timers timer is removed by every file load
 (BLI_timer_on_file_load), which would stop the test itself at the first load.
 """
-import argparse
 import os
 import signal
 import sys
@@ -162,22 +161,4 @@ def steps(args, results):
                   viewport_module().draw_log["errors"])
 
 
-def main():
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    p = argparse.ArgumentParser()
-    p.add_argument("--build", help="write the scene .blend and quit (background)")
-    p.add_argument("--out", default="out/file_load_ui")
-    p.add_argument("--deadline", type=float, default=400.0)
-    args = p.parse_args(argv)
-    if args.build:
-        build_scene(args.build)
-        return
-    import faulthandler
-    # A hang inside Blender (no timer runs, so run_steps' deadline cannot fire): every thread's
-    # Python stack on stderr, then exit.
-    faulthandler.dump_traceback_later(args.deadline + 15.0, exit=True)
-    results = ui.Results(args.out)
-    ui.run_steps(steps(args, results), results, args.deadline, persistent=True)
-
-
-main()
+ui.test_main(build_scene, steps, "out/file_load_ui", 400.0)

@@ -20,7 +20,6 @@ the hair that casts no shadow (the overlay's occluder). Checks, all on screensho
 A screenshot without our frame fails 1, 2 and 3 (a uniform background has no brighter side) and
 4 (plain Solid equals plain Solid).
 """
-import argparse
 import os
 import sys
 import time
@@ -328,22 +327,4 @@ def steps(args, results):
                   [t.name for t in ui.viewport_threads()])
 
 
-def main():
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    p = argparse.ArgumentParser()
-    p.add_argument("--build", help="write the scene .blend and quit (background)")
-    p.add_argument("--out", default="out/viewport_ui")
-    p.add_argument("--deadline", type=float, default=420.0)
-    args = p.parse_args(argv)
-    if args.build:
-        build_scene(args.build)
-        return
-    import faulthandler
-    # A hang inside Blender (no timer runs, so run_steps' deadline cannot fire): every thread's
-    # Python stack on stderr, then exit.
-    faulthandler.dump_traceback_later(args.deadline + 15.0, exit=True)
-    results = ui.Results(args.out)
-    ui.run_steps(steps(args, results), results, args.deadline, persistent=True)
-
-
-main()
+ui.test_main(build_scene, steps, "out/viewport_ui", 420.0)

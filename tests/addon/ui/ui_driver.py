@@ -169,3 +169,24 @@ def wait_until(predicate, timeout, poll=0.02):
             return time.perf_counter() - t0
         yield poll
     return None
+
+
+def test_main(build_scene, steps, default_out, default_deadline_s):
+    """The command line of a UI test script: `--build PATH` writes its scene and returns (background);
+    otherwise `steps(args, results)` runs in a persistent timer (files may be loaded) under a
+    deadline, and a hang inside Blender, where no timer runs, dumps every thread's Python stack
+    on stderr and exits."""
+    import argparse
+    import faulthandler
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    p = argparse.ArgumentParser()
+    p.add_argument("--build", help="write the scene .blend and quit (background)")
+    p.add_argument("--out", default=default_out)
+    p.add_argument("--deadline", type=float, default=default_deadline_s)
+    args = p.parse_args(argv)
+    if args.build:
+        build_scene(args.build)
+        return
+    faulthandler.dump_traceback_later(args.deadline + 15.0, exit=True)
+    results = Results(args.out)
+    run_steps(steps(args, results), results, args.deadline, persistent=True)
