@@ -82,7 +82,8 @@ def speed_section(cli, base_cli, hair_light, sintel, quick):
     `base_cli` in the same run, alternating; where the time goes per stage, in core ns per fragment."""
     lines = ["## Speed: rasterize once per tile (CPU backend, sun above front)", "",
              "Each tile task rasterizes its segments once into a per-thread buffer and runs every pass as a sweep "
-             "over the tile's fragments, grouped by texel (docs/DESIGN.md, \"Tile programs\"). Times are the wall "
+             "over the tile's fragments, grouped by texel, vectorized across texels with Highway (docs/DESIGN.md, "
+             "\"Tile programs\"). Times are the wall "
              "time of a build as the caller waits for it, allocation included (`bench`'s \"= wall\"), median over "
              "the repeats; the two binaries alternate, method by method, so that drift in machine load hits both "
              "alike. Maps are bit-identical between the two (tests: `ShadowMethods.KeptFragmentsMatchReRasterizing`, "
