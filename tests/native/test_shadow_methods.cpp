@@ -20,6 +20,7 @@
 #include "cpu/segment_raster.h"
 #include "cpu/tile_program.h"
 #include "shadow/method.h"
+#include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"

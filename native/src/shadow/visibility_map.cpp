@@ -62,8 +62,14 @@ float VisibilityMap::texel_optical_depth(int x, int y, float s) const {
   return 0.0f;
 }
 
-float VisibilityMap::transmittance(const glm::vec3& p, bool with_opaque) const {
-  const LightSample ls = view.project(p);
+namespace {
+
+// The bilinear filter of evaluated V over a receiver's four texels (lookup::texel_footprint), with
+// depth(texel, s) the texel's T(s); `opaque` (null: none) are the meshes' depths, V = 0 behind them.
+// exp(-0) is 1 exactly, so texels with nothing in front of the receiver skip the exp.
+template <class Depth>
+float filtered_transmittance(const LightSample& ls, int resolution, float receiver_bias, const float* opaque,
+                             const Depth& depth) {
   const float s = ls.depth - receiver_bias;
   if (!(s > 0.0f)) return 1.0f;  // in front of every caster (or behind a perspective light)
   lookup::TexelFootprint fp;
@@ -74,15 +80,25 @@ float VisibilityMap::transmittance(const glm::vec3& p, bool with_opaque) const {
       const int x = fp.x0 + i, y = fp.y0 + j;
       const float w = lookup::footprint_weight(fp, i, j);
       if (w == 0.0f) continue;
-      const bool inside = x >= 0 && y >= 0 && x < resolution && y < resolution;
-      if (!inside) {
+      if (!(x >= 0 && y >= 0 && x < resolution && y < resolution)) {
         v += w;
         continue;
       }
-      if (with_opaque && !opaque_depth.empty() && s > opaque_depth[size_t(y) * size_t(resolution) + size_t(x)]) continue;  // V = 0
-      v += w * std::exp(-texel_optical_depth(x, y, s));
+      const size_t texel = size_t(y) * size_t(resolution) + size_t(x);
+      if (opaque && s > opaque[texel]) continue;  // V = 0
+      const float T = depth(texel, s);
+      v += w * (T == 0.0f ? 1.0f : std::exp(-T));
     }
   return v;
+}
+
+}  // namespace
+
+float VisibilityMap::transmittance(const glm::vec3& p, bool with_opaque) const {
+  const float* opaque = with_opaque && !opaque_depth.empty() ? opaque_depth.data() : nullptr;
+  return filtered_transmittance(view.project(p), resolution, receiver_bias, opaque, [this](size_t texel, float s) {
+    return texel_optical_depth(int(texel % size_t(resolution)), int(texel / size_t(resolution)), s);
+  });
 }
 
 void VisibilityMap::transmittance(const glm::vec3* points, size_t count, float* out) const {
@@ -91,13 +107,8 @@ void VisibilityMap::transmittance(const glm::vec3* points, size_t count, float* 
   });
 }
 
-}  // namespace hs
-
-namespace hs {
-
 MapLookup::MapLookup(const VisibilityMap& map)
     : map_(&map),
-      layout_(texel_layout(map.method, map.layers, map.format, map.occ_bits)),
       resolution_(map.resolution),
       receiver_bias_(map.receiver_bias),
       texels_(map.texels.data()),
@@ -171,40 +182,15 @@ float MapLookup::generic_depth(size_t texel, float s) const {
   return map_->texel_optical_depth(int(texel % size_t(resolution_)), int(texel / size_t(resolution_)), s);
 }
 
-// VisibilityMap::transmittance's filter, step for step; exp(-0) is 1 exactly, so texels with
-// nothing in front of the receiver skip the exp.
-template <class Depth>
-float MapLookup::filtered(const LightSample& ls, bool with_opaque, const Depth& depth) const {
-  const float s = ls.depth - receiver_bias_;
-  if (!(s > 0.0f)) return 1.0f;
-  lookup::TexelFootprint fp;
-  if (!lookup::texel_footprint(ls.x, ls.y, resolution_, fp)) return 1.0f;
-  const float* opaque = with_opaque ? opaque_ : nullptr;
-  float v = 0.0f;
-  for (int j = 0; j < 2; ++j)
-    for (int i = 0; i < 2; ++i) {
-      const int x = fp.x0 + i, y = fp.y0 + j;
-      const float w = lookup::footprint_weight(fp, i, j);
-      if (w == 0.0f) continue;
-      if (!(x >= 0 && y >= 0 && x < resolution_ && y < resolution_)) {
-        v += w;
-        continue;
-      }
-      const size_t texel = size_t(y) * size_t(resolution_) + size_t(x);
-      if (opaque && s > opaque[texel]) continue;  // V = 0
-      const float T = depth(texel, s);
-      v += w * (T == 0.0f ? 1.0f : std::exp(-T));
-    }
-  return v;
-}
-
 template <int K>
 float MapLookup::bins_transmittance(const LightSample& ls, bool with_opaque) const {
-  return filtered(ls, with_opaque, [this](size_t texel, float s) { return bins_depth<K>(texel, s); });
+  return filtered_transmittance(ls, resolution_, receiver_bias_, with_opaque ? opaque_ : nullptr,
+                                [this](size_t texel, float s) { return bins_depth<K>(texel, s); });
 }
 
 float MapLookup::generic_transmittance(const LightSample& ls, bool with_opaque) const {
-  return filtered(ls, with_opaque, [this](size_t texel, float s) { return generic_depth(texel, s); });
+  return filtered_transmittance(ls, resolution_, receiver_bias_, with_opaque ? opaque_ : nullptr,
+                                [this](size_t texel, float s) { return generic_depth(texel, s); });
 }
 
 }  // namespace hs

@@ -13,7 +13,6 @@
 #include "core/light_view.h"
 #include "core/settings.h"
 #include "shadow/method.h"
-#include "shadow/method_plan.h"
 
 namespace hs {
 
@@ -121,11 +120,8 @@ class MapLookup {
   template <int K>
   float bins_transmittance(const LightSample& ls, bool with_opaque) const;
   float generic_transmittance(const LightSample& ls, bool with_opaque) const;
-  template <class Depth>
-  float filtered(const LightSample& ls, bool with_opaque, const Depth& depth) const;
 
   const VisibilityMap* map_;
-  TexelLayout layout_;
   int resolution_;
   float receiver_bias_;
   const float* texels_;
