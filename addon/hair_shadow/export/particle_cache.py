@@ -53,27 +53,30 @@ def _parse_dna(dna):
     def align(p):
         return (p + 3) & ~3
 
-    if dna[:8] != b"SDNANAME":
+    def strings(tag, p):
+        """The block `tag` at p (its tag, a count, then that many NUL-terminated strings): the
+        strings and the aligned position after them, or None."""
+        if dna[p:p + 4] != tag:
+            return None
+        count = struct.unpack_from("<i", dna, p + 4)[0]
+        p += 8
+        out = []
+        for _ in range(count):
+            end = dna.index(b"\0", p)
+            out.append(dna[p:end].decode("ascii"))
+            p = end + 1
+        return out, align(p)
+
+    if dna[:4] != b"SDNA":
         return None
-    p = 8
-    count = struct.unpack_from("<i", dna, p)[0]
-    p += 4
-    names = []
-    for _ in range(count):
-        end = dna.index(b"\0", p)
-        names.append(dna[p:end].decode("ascii"))
-        p = end + 1
-    p = align(p)
-    if dna[p:p + 4] != b"TYPE":
+    got = strings(b"NAME", 4)
+    if got is None:
         return None
-    count = struct.unpack_from("<i", dna, p + 4)[0]
-    p += 8
-    types = []
-    for _ in range(count):
-        end = dna.index(b"\0", p)
-        types.append(dna[p:end].decode("ascii"))
-        p = end + 1
-    p = align(p)
+    names, p = got
+    got = strings(b"TYPE", p)
+    if got is None:
+        return None
+    types, p = got
     if dna[p:p + 4] != b"TLEN":
         return None
     lengths = struct.unpack_from(f"<{len(types)}H", dna, p + 4)
