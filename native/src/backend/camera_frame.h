@@ -43,6 +43,11 @@ struct CameraFrame {
   std::vector<uint32_t> point_object;
   std::vector<HairShading> hair_shading;
 
+  // Nonzero: a hash of everything the eye-space work depends on (camera, image size, the camera-
+  // visible hair and meshes, the eye-space settings), none of the lights. A backend that kept the
+  // eye work of a frame with the same key may reuse it and rerun only what the lights change.
+  uint64_t eye_key = 0;
+
   size_t pixel_count() const { return size_t(camera.width) * size_t(camera.height); }
 };
 
@@ -62,6 +67,7 @@ struct CameraImages {
   std::vector<RenderTiming> timings;
   BuildStats camera_stats;        // the camera passes (eye-space passes, resolve; the device's setup)
   std::string camera_backend = "cpu";  // what ran the camera passes: "cpu" or "vulkan"
+  bool eye_reused = false;  // the eye-space work was the frame before's (CameraFrame::eye_key)
 };
 
 }  // namespace hs

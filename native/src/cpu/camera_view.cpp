@@ -129,9 +129,10 @@ glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
 // The meshes the camera sees: per pixel the nearest surface ("meshes"), its normalised depth
 // (kNoOccluderDepth where none: hair is kept there), then its shading ("mesh shading").
 struct MeshPixels {
-  std::vector<float> depth;
-  std::vector<glm::vec3> rgb;
-  std::vector<float> visibility;
+  std::vector<SurfaceSample> surface;
+  std::vector<float> depth;  // the hair raster's opaque depth
+  LargeVector<glm::vec3> rgb;
+  LargeVector<float> visibility;
   bool at(size_t i) const { return depth[i] <= 1.0f; }
 };
 
@@ -143,26 +144,29 @@ void check_cancel(const std::atomic<bool>* cancel) {
   if (cancel_requested(cancel)) fail(Status::Cancelled, "render cancelled");
 }
 
-MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference,
-                       const std::atomic<bool>* cancel, CameraImages& out) {
+// `reuse`: m.surface and m.depth are this frame's already (the eye work is reused): only the shading runs.
+void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference, bool reuse,
+                 const std::atomic<bool>* cancel, MeshPixels& m, CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   auto t0 = Clock::now();
-  const std::vector<SurfaceSample> surface =
-      rasterize_triangles(f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
-  MeshPixels m;
-  m.depth.resize(n_pixels);
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    const SurfaceSample& s = surface[i];
-    m.depth[i] = s.triangle == ~0u || s.depth > 1.0f ? kNoOccluderDepth : s.depth;
-  });
-  out.timings.push_back({"meshes", ms_since(t0)});
+  if (reuse) {
+    out.timings.push_back({"meshes (reused)", 0.0});
+  } else {
+    m.surface = rasterize_triangles(f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
+    m.depth.resize(n_pixels);
+    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+      const SurfaceSample& s = m.surface[i];
+      m.depth[i] = s.triangle == ~0u || s.depth > 1.0f ? kNoOccluderDepth : s.depth;
+    });
+    out.timings.push_back({"meshes", ms_since(t0)});
+  }
   check_cancel(cancel);
   t0 = Clock::now();
   m.rgb.assign(n_pixels, glm::vec3(0.0f));
   m.visibility.assign(n_pixels, 1.0f);
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
     if (!m.at(i) || cancel_requested(cancel)) return;
-    const SurfaceSample& s = surface[i];
+    const SurfaceSample& s = m.surface[i];
     const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
     const std::vector<glm::vec3>& P = f.mesh_positions;
     const std::vector<glm::vec3>& N = f.mesh_normals;
@@ -178,20 +182,105 @@ MeshPixels mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& ligh
   });
   out.timings.push_back({"mesh shading", ms_since(t0)});
   check_cancel(cancel);
-  return m;
+}
+
+// A hair fragment the resolve shades, as the eye-space work leaves it: its weight w = a exp(-T_front)
+// and where it lies (the first point of its segment, the position along it). Only fragments that
+// reach (shading::resolve_reaches) get one.
+struct ShadeRecord {
+  float w, t;
+  uint32_t p0;
+};
+// A pixel's records: the next `count` of its tile's.
+struct PixelRun {
+  uint32_t pixel, count;
+};
+// One camera tile's records, pixel by pixel in the tile's order, each pixel's in fragment order (the
+// order of the sums, so that shading them again gives the same sums bit for bit).
+struct TileRecords {
+  std::vector<ShadeRecord> records;
+  std::vector<PixelRun> runs;
+  void clear() { records.clear(), runs.clear(); }
+};
+
+// One frame size's camera view kept from frame to frame: its full-size buffers (no fresh pages per
+// frame) and the last eye-space work, which depends only on the camera, the camera-visible hair and
+// meshes and the eye-space settings (CameraFrame::eye_key), not on the lights.
+struct CameraSlot {
+  uint64_t eye_key = 0;    // the frame the eye work below is of; 0: none complete
+  bool reference = false;  // the resolve mode that weighed the records
+  size_t pixels = 0;
+  uint64_t last_used = 0;
+  MeshPixels mesh;
+  VisibilityMap eye;  // the eye-space map (its storage reused)
+  LargeVector<shading::ResolveSums> sums;  // half_depth1 from the eye work; rgb, w, wv per resolve
+  LargeVector<float> total_optical_depth;  // per pixel, T over all its hair
+  LargeVector<shading::ResolvedHair> hair;
+  std::vector<TileRecords> tiles;          // per camera tile
+  BuildStats eye_stats;
+};
+
+}  // namespace
+
+// Two slots: the viewport alternates a coarse and a full frame, and a light move reuses each's.
+class CameraViewState {
+ public:
+  CameraSlot slots[2];
+  uint64_t frame = 0;
+  // The slot holding `key`'s eye work, else the least recently used one.
+  CameraSlot& pick(uint64_t key) {
+    ++frame;
+    CameraSlot* s = &slots[0];
+    for (CameraSlot& c : slots) {
+      if (key != 0 && c.eye_key == key) {
+        s = &c;
+        break;
+      }
+      if (c.last_used < s->last_used) s = &c;
+    }
+    s->last_used = frame;
+    return *s;
+  }
+};
+
+void CameraViewStateDeleter::operator()(CameraViewState* s) const { delete s; }
+CameraViewStatePtr make_camera_view_state() { return CameraViewStatePtr(new CameraViewState); }
+
+namespace {
+
+// The records' shading: each pixel's records in order, shaded (every light in one go) and added to
+// its sums. The same for a frame that weighed them and one that reuses them.
+template <class ShadeAt>
+void shade_records(const CameraFrame& f, const glm::vec3* world, const TileRecords& rec, size_t first_run,
+                   size_t first_record, const ShadeAt& shade_at, LargeVector<shading::ResolveSums>& sums) {
+  size_t r = first_record;
+  for (size_t k = first_run; k < rec.runs.size(); ++k) {
+    shading::ResolveSums& s = sums[rec.runs[k].pixel];
+    for (uint32_t j = 0; j < rec.runs[k].count; ++j, ++r) {
+      const ShadeRecord& q = rec.records[r];
+      const glm::vec3& A = world[q.p0];
+      const glm::vec3& B = world[q.p0 + 1];
+      const glm::vec3 P = A + q.t * (B - A);
+      const glm::vec3 T = glm::normalize(B - A);
+      const HairShading& hs = f.hair_shading[f.point_object[q.p0]];
+      const glm::vec3 E = to_eye(f, P);
+      const Lit lit = shade_at(P, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
+      shading::resolve_add(s, q.w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
+    }
+  }
 }
 
 // The hair: the eye-space passes of the blending method over the camera raster (the same passes
-// as a light view), then "resolve", one more geometry pass that shades each fragment once and
-// weighs it by its transmittance from the camera.
-std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshPixels& mesh,
-                                               const std::vector<FrameLight>& lights, bool reference,
-                                               const std::atomic<bool>* cancel, TileScratch* scratch,
-                                               CameraImages& out) {
+// as a light view), then "resolve", one more geometry pass that weighs each fragment by its
+// transmittance from the camera and shades it once. With `reuse`, the state holds this frame's
+// eye work already (CameraFrame::eye_key): only the shading of its records runs.
+void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector<FrameLight>& lights, bool reference,
+                 bool reuse, const std::atomic<bool>* cancel, TileScratch* scratch, CameraSlot& st,
+                 CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   const int width = f.camera.width;
-  std::vector<shading::ResolvedHair> hair(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
-  if (f.hair.empty()) return hair;
+  st.hair.assign(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
+  if (f.hair.empty()) return;
   auto t0 = Clock::now();
   // The raster's points in world space, in its order: the one object's own array (the usual
   // case; no copy per frame), else the objects' concatenation.
@@ -200,13 +289,56 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
     for (const Strands* s : f.hair) joined.insert(joined.end(), s->points.begin(), s->points.end());
   const glm::vec3* world = f.hair.size() > 1 ? joined.data() : f.hair[0]->points.data();
   const size_t n_points = f.hair.size() > 1 ? joined.size() : f.hair[0]->points.size();
+  // `reference` evaluates every fragment through the maps' own lookups; the fast path resolves the
+  // eye map's and the lights' constants once per tile and frame, with the same arithmetic (bit for
+  // bit, tested).
+  const auto shade_reference = [&](const glm::vec3& P, const auto& surface) { return shade(f, P, true, surface); };
+  const auto shade_fast = [&](const glm::vec3& P, const auto& surface) {
+    return shade(lights, P, true, surface, [&](size_t l) { return lights[l].map->project(P); });
+  };
+  const auto shade_tile = [&](const TileRecords& rec, size_t first_run, size_t first_record) {
+    if (reference)
+      shade_records(f, world, rec, first_run, first_record, shade_reference, st.sums);
+    else
+      shade_records(f, world, rec, first_run, first_record, shade_fast, st.sums);
+  };
+  const auto finish = [&] {
+    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+      if (st.sums[i].w > 0.0f) st.hair[i] = shading::resolve_hair(st.sums[i], st.total_optical_depth[i]);
+    });
+  };
+
+  if (reuse) {
+    out.timings.push_back({"hair setup (reused)", 0.0});
+    out.timings.push_back({"eye passes (reused)", 0.0});
+    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+      shading::ResolveSums& s = st.sums[i];
+      s.rgb = glm::vec3(0.0f);
+      s.w = 0.0f;
+      s.wv = 0.0f;
+    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, st.tiles.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        if (cancel_requested(cancel)) return;
+        shade_tile(st.tiles[k], 0, 0);
+      }
+    });
+    check_cancel(cancel);
+    finish();
+    out.camera_stats = st.eye_stats;
+    out.timings.push_back({"eye resolve", ms_since(t0)});
+    out.eye_reused = true;
+    return;
+  }
+
   const std::unique_ptr<SegmentRaster> hair_raster = camera_hair_raster(f, n_points, mesh.depth);
   const SegmentRaster& raster = *hair_raster;
   out.timings.push_back({"hair setup", ms_since(t0)});
   check_cancel(cancel);
-  VisibilityMap eye;  // the eye-space visibility function per pixel
+  VisibilityMap& eye = st.eye;  // the eye-space visibility function per pixel
   eye.method = f.oit;
   eye.resolution = width;
+  eye.stats = BuildStats{};
   Settings eye_settings = *f.settings;
   eye_settings.clusters = f.render->oit_clusters;
 
@@ -218,60 +350,66 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
     const size_t n = size_t(it - (eye.exact_depth.begin() + begin));
     return n ? eye.exact_optical_depth[begin + n - 1] : 0.0f;
   };
+  // The records are kept for the next frame while they fit an eighth of memory_limit_mb; past
+  // that, the tiles' records go to a per-thread buffer and are shaded at once, kept for nothing.
+  const uint64_t keep_budget = f.memory_limit / 8;
+  std::atomic<uint64_t> kept_bytes{0};
+  std::atomic<bool> all_kept{true};
+  tbb::enumerable_thread_specific<TileRecords> spill;
+  st.tiles.resize(raster.tile_count());
+  for (TileRecords& rec : st.tiles) rec.clear();
+  st.sums.assign(n_pixels, shading::resolve_sums());
+
   // "resolve": in each tile, once the eye-space passes have finished its pixels, a sweep over the
-  // same fragments that shades each once (every light in one go) and weighs it by its
-  // transmittance from the camera. `reference` evaluates every fragment through the maps' own
-  // lookups; the fast path resolves the eye map's and the lights' constants once per tile and
-  // frame, with the same arithmetic (bit for bit, tested).
-  std::vector<shading::ResolveSums> sums(n_pixels, shading::resolve_sums());
-  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth, const auto& shade_at) {
+  // same fragments that weighs each by its transmittance from the camera (a record per fragment
+  // that reaches), then the records' shading.
+  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth) {
+    const size_t bound = t.fragment_count();
+    TileRecords* rec = &st.tiles[t.tile()];
+    const uint64_t bytes = uint64_t(bound) * sizeof(ShadeRecord) + kTileTexels * sizeof(PixelRun);
+    if (!all_kept.load(std::memory_order_relaxed) || kept_bytes.fetch_add(bytes) + bytes > keep_budget) {
+      all_kept = false;
+      rec = &spill.local();
+      rec->clear();
+    }
+    const size_t first_run = rec->runs.size(), first_record = rec->records.size();
+    rec->records.reserve(first_record + bound);
     t.by_texel([&](uint32_t, size_t i, const TexelFragments& frag) {
-      shading::ResolveSums& s = sums[i];
+      shading::ResolveSums& s = st.sums[i];
       const int x = int(i % size_t(width)), y = int(i / size_t(width));
+      const size_t before = rec->records.size();
       for (uint32_t j = 0; j < frag.n; ++j) {
         const float depth = frag.depth[j], b = frag.b[j];
         const float T_front = front_optical_depth(i, x, y, depth);
         if (!shading::resolve_reaches(s, T_front, b, depth)) continue;
-        const float w = shading::resolve_weight(frag.a[j], T_front);
-        const uint32_t p0 = raster.segment_first_point(frag.segment[j]);
-        const glm::vec3& A = world[p0];
-        const glm::vec3& B = world[p0 + 1];
-        const glm::vec3 P = A + frag.t[j] * (B - A);
-        const glm::vec3 T = glm::normalize(B - A);
-        const HairShading& hs = f.hair_shading[f.point_object[p0]];
-        const glm::vec3 E = to_eye(f, P);
-        const Lit lit = shade_at(P, [&](const glm::vec3& L) { return kajiya_kay(T, L, E, hs); });
-        shading::resolve_add(s, w, lit.radiance, f.render->ambient, hs.color, lit.visibility);
+        rec->records.push_back(
+            {shading::resolve_weight(frag.a[j], T_front), frag.t[j], raster.segment_first_point(frag.segment[j])});
       }
+      if (rec->records.size() > before) rec->runs.push_back({uint32_t(i), uint32_t(rec->records.size() - before)});
     });
+    shade_tile(*rec, first_run, first_record);
   };
   auto resolve_body = [&](TileContext& t) {
     if (reference) {
-      resolve_fragments(
-          t,
-          [&](size_t i, int x, int y, float depth) {
-            return f.oit == Method::Exact ? exact_front(i, depth) : eye.texel_optical_depth(x, y, depth);
-          },
-          [&](const glm::vec3& P, const auto& surface) { return shade(f, P, true, surface); });
+      resolve_fragments(t, [&](size_t i, int x, int y, float depth) {
+        return f.oit == Method::Exact ? exact_front(i, depth) : eye.texel_optical_depth(x, y, depth);
+      });
       return;
     }
-    const auto shade_fast = [&](const glm::vec3& P, const auto& surface) {
-      return shade(lights, P, true, surface, [&](size_t l) { return lights[l].map->project(P); });
-    };
     if (f.oit == Method::Exact) {
-      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); }, shade_fast);
+      resolve_fragments(t, [&](size_t i, int, int, float depth) { return exact_front(i, depth); });
       return;
     }
     const MapLookup eye_lookup(eye);  // per tile: the eye map's storage is in place once its passes run
-    resolve_fragments(
-        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); }, shade_fast);
+    resolve_fragments(t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); });
   };
   LambdaWork<decltype(resolve_body)> resolve(resolve_body);
   TileScratch own_scratch;
   run_method_tiles(raster, f.oit, eye_settings, f.memory_limit, cancel, scratch ? *scratch : own_scratch, eye,
                    TileAfter{&resolve, "resolve", true});
+  st.total_optical_depth.resize(n_pixels);
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    if (!(sums[i].w > 0.0f)) return;
+    if (!(st.sums[i].w > 0.0f)) return;
     float T_total;
     if (f.oit == Method::Exact) {
       const uint32_t end = eye.exact_offsets[i + 1];
@@ -279,23 +417,43 @@ std::vector<shading::ResolvedHair> hair_pixels(const CameraFrame& f, const MeshP
     } else {
       T_total = eye.texel_optical_depth(int(i % size_t(width)), int(i / size_t(width)), 2.0f);
     }
-    hair[i] = shading::resolve_hair(sums[i], T_total);
+    st.total_optical_depth[i] = T_total;
   });
+  finish();
   out.camera_stats = eye.stats;
   for (const PassTiming& p : eye.stats.passes) out.timings.push_back({"eye " + p.name, p.ms});
-  return hair;
+  if (all_kept) {
+    st.eye_stats = eye.stats;
+  } else {
+    for (TileRecords& rec : st.tiles) rec = TileRecords{};  // a partial set is of no use: its memory back
+    st.tiles.clear();
+  }
+  st.eye_key = all_kept ? f.eye_key : 0;
 }
 
 }  // namespace
 
 void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraImages& out, TileScratch* scratch,
-                 CameraResolve resolve) {
+                 CameraResolve resolve, CameraViewState* state) {
   const size_t n_pixels = f.pixel_count();
   const bool reference = resolve == CameraResolve::Reference;
+  CameraViewStatePtr own_state;
+  if (!state) own_state = make_camera_view_state(), state = own_state.get();
+  CameraSlot& st = state->pick(f.eye_key);
+  // The eye work of the frame before is this frame's where its inputs are the same (eye_key) and
+  // the same resolve weighed it. Anything else redoes it, and until it completes there is none.
+  const bool reuse = f.eye_key != 0 && st.eye_key == f.eye_key && st.reference == reference && st.pixels == n_pixels;
+  if (!reuse) {
+    st.eye_key = 0;
+    st.reference = reference;
+    st.pixels = n_pixels;
+  }
   const std::vector<FrameLight> lights = frame_lights(f);
   check_cancel(cancel);
-  const MeshPixels mesh = mesh_pixels(f, lights, reference, cancel, out);
-  const std::vector<shading::ResolvedHair> hair = hair_pixels(f, mesh, lights, reference, cancel, scratch, out);
+  mesh_pixels(f, lights, reference, reuse, cancel, st.mesh, out);
+  hair_pixels(f, st.mesh, lights, reference, reuse, cancel, scratch, st, out);
+  const MeshPixels& mesh = st.mesh;
+  const LargeVector<shading::ResolvedHair>& hair = st.hair;
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
   const auto t0 = Clock::now();

@@ -606,13 +606,13 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch) {
 
 namespace hs::cpu {
 
-CpuBackend::CpuBackend() : scratch_(std::make_unique<TileScratch>()) {}
+CpuBackend::CpuBackend() : scratch_(std::make_unique<TileScratch>()), camera_(make_camera_view_state()) {}
 CpuBackend::~CpuBackend() = default;
 VisibilityMap CpuBackend::build_visibility(const BuildRequest& request) {
   return cpu::build_visibility(request, scratch_.get());
 }
 void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) {
-  cpu::camera_view(frame, cancel, out, scratch_.get());
+  cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
 }
 
 }  // namespace hs::cpu

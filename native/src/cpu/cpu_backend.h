@@ -30,9 +30,21 @@ VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch
 // the fast path to, bit for bit).
 enum class CameraResolve { Fast, Reference };
 
-// The camera view on the CPU (cpu/camera_view.cpp): see Backend::camera_view.
+// What the camera view keeps from frame to frame (cpu/camera_view.cpp): its full-size buffers, so
+// that a frame touches no fresh pages, and the last frame's eye-space work (the meshes' raster, the
+// hair fragments' weights), which a frame with the same CameraFrame::eye_key reuses.
+class CameraViewState;
+struct CameraViewStateDeleter {
+  void operator()(CameraViewState* state) const;
+};
+using CameraViewStatePtr = std::unique_ptr<CameraViewState, CameraViewStateDeleter>;
+CameraViewStatePtr make_camera_view_state();
+
+// The camera view on the CPU (cpu/camera_view.cpp): see Backend::camera_view. `state`: kept by the
+// caller between frames (a temporary one if null).
 void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out,
-                 TileScratch* scratch = nullptr, CameraResolve resolve = CameraResolve::Fast);
+                 TileScratch* scratch = nullptr, CameraResolve resolve = CameraResolve::Fast,
+                 CameraViewState* state = nullptr);
 
 // What a build runs in each tile once the method's passes have finished its texels: the camera
 // view's resolve, which needs the wide fragments (opacity, segment, position along it).
@@ -62,6 +74,7 @@ class CpuBackend final : public Backend {
 
  private:
   std::unique_ptr<TileScratch> scratch_;  // tile buffers reused by every build and frame
+  CameraViewStatePtr camera_;             // the camera view's buffers and eye work, frame to frame
 };
 
 }  // namespace hs::cpu

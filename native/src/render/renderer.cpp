@@ -142,6 +142,40 @@ bool same_build_settings(const Settings& a, const Settings& b) {
          a.init_scale == b.init_scale && a.opacity_scale == b.opacity_scale && a.memory_limit_mb == b.memory_limit_mb;
 }
 
+// CameraFrame::eye_key: the hair and meshes as the camera sees them, the camera, the image size,
+// the blending mode and K, the camera filter and every Settings parameter but `threads`; nothing
+// of the lights. Nonzero.
+uint64_t eye_key(const CameraFrame& f, const RenderSettings& rs, const Settings& settings) {
+  Hasher h;
+  h.mix(f.hair.size());
+  for (const Strands* s : f.hair) {
+    h.vec(s->points);
+    h.vec(s->offsets);
+    h.vec(s->radius);
+    h.vec(s->opacity);
+  }
+  h.vec(f.point_object);
+  h.vec(f.mesh_positions);
+  h.vec(f.mesh_indices);
+  const Camera& c = f.scene->camera;
+  h.mix(uint64_t(c.type));
+  h.mix(uint64_t(c.sensor_fit));
+  h.bytes(&c.camera_to_world, sizeof(c.camera_to_world));
+  const float camera_floats[] = {c.lens_mm,   c.sensor_width_mm, c.sensor_height_mm, c.ortho_scale,     c.shift_x,
+                                 c.shift_y,   c.clip_start,      c.clip_end,         rs.camera_filter};
+  h.bytes(camera_floats, sizeof(camera_floats));
+  h.mix(uint64_t(rs.width));
+  h.mix(uint64_t(rs.height));
+  h.mix(uint64_t(f.oit));
+  h.mix(uint64_t(rs.oit_clusters));
+  for (const ParamInfo& p : settings_params()) {
+    if (std::strcmp(p.name, "threads") == 0) continue;
+    const double v = get_param(settings, p.name, p.type == ParamType::Int);
+    h.bytes(&v, sizeof(v));
+  }
+  return h.h | 1u;
+}
+
 }  // namespace
 
 uint64_t caster_hash(const Scene& scene) {
@@ -305,6 +339,13 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
       f.hair = hair.camera;
       f.point_object = std::move(hair.point_object);
       f.hair_shading = std::move(hair.shading);
+    }
+    // With a cache (a context's frames), the backend may keep the eye-space work for the next
+    // frame whose camera, camera-visible hair and meshes and settings are the same.
+    if (cache) {
+      const auto t_key = Clock::now();
+      f.eye_key = eye_key(f, rs, settings);
+      out.timings.push_back({"eye key", ms_since(t_key)});
     }
     backend.camera_view(f, cancel, out);
     out.camera_ms = ms_since(t_camera);
