@@ -492,3 +492,97 @@ TEST(Incremental, ImageTimingsNameTheFramesStages) {
   ASSERT_HS_OK(hsImageRelease(image));
   EXPECT_EQ(hsImageGetTimings(image, two, 2, &count), HS_ERROR_INVALID_ARGUMENT) << "a released image";
 }
+
+namespace {
+
+// A frame with `oit` blending and strand step `step`, its timings' names collected.
+void render_oit(HSContext ctx, const char* oit, int step, StepFrame& out) {
+  HSRenderDesc rd = hs_test::api::render_desc(kW, kH);
+  rd.oit = oit;
+  rd.camera_strand_step = step;
+  HSImage image = nullptr;
+  ASSERT_HS_OK(hsRender(ctx, &rd, &image));
+  out.frame.rgba.assign(size_t(kW) * kH * 4, -1.0f);
+  ASSERT_HS_OK(hsImageGetChannel(image, "rgba", out.frame.rgba.data(), out.frame.rgba.size()));
+  ASSERT_HS_OK(hsImageGetStats(image, &out.frame.stats));
+  uint32_t count = 0;
+  ASSERT_HS_OK(hsImageGetTimings(image, nullptr, 0, &count));
+  out.timings.resize(count);
+  ASSERT_HS_OK(hsImageGetTimings(image, out.timings.data(), count, &count));
+  ASSERT_HS_OK(hsImageRelease(image));
+}
+
+void fresh_oit(const SceneSpec& s, const char* oit, int step, StepFrame& out) {
+  HSContext ctx = nullptr;
+  ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
+  setup_context(ctx);
+  submit(ctx, s);
+  render_oit(ctx, oit, step, out);
+  hsContextRelease(ctx);
+}
+
+// The eye-space work (meshes' raster, hair setup, the eye passes) was the frame before's.
+bool eye_reused(const StepFrame& f) {
+  return has_stage(f, "hair setup (reused)") && has_stage(f, "meshes (reused)") &&
+         has_stage(f, "eye rasterize (reused)") && has_stage(f, "eye resolve") && !has_stage(f, "hair setup");
+}
+
+}  // namespace
+
+TEST(Incremental, LightChangesReuseTheEyeWorkAndMatchAFreshRender) {
+  // A light's move, power or colour changes nothing the camera view's eye-space work depends on, so
+  // the context's next frame shades the kept records again; its image must equal a fresh context's
+  // bit for bit (same sums in the same order). A camera move, a coarse frame (another strand step)
+  // and an opacity change are new eye work; a coarse frame in between keeps the full frame's (two
+  // slots), and a hair colour change is shading only.
+  for (const char* oit : {"clustered", "sorted"}) {
+    SCOPED_TRACE(oit);
+    Live live(two_light_scene());
+    StepFrame first, moved, reference;
+    render_oit(live.ctx, oit, 1, first);
+    EXPECT_FALSE(eye_reused(first));
+    EXPECT_TRUE(has_stage(first, "hair setup"));
+
+    live.spec.lights[0] = point_light(2.0f, -3.0f, 3.0f);  // a light move in the viewport
+    ASSERT_HS_OK(hsContextUpdateLight(live.ctx, 0, &live.spec.lights[0]));
+    render_oit(live.ctx, oit, 1, moved);
+    EXPECT_TRUE(eye_reused(moved));
+    EXPECT_EQ(moved.frame.stats.camera_fragments, first.frame.stats.camera_fragments);
+    EXPECT_GT(differing(first.frame, moved.frame), size_t(kW * kH / 20)) << "the light move is visible";
+    fresh_oit(live.spec, oit, 1, reference);
+    EXPECT_FALSE(eye_reused(reference));
+    expect_same_pixels(moved.frame, reference.frame, "light move with reused eye work vs fresh context");
+
+    // A coarse frame is other eye work; the full frame's stays in the other slot.
+    StepFrame coarse, full;
+    render_oit(live.ctx, oit, 2, coarse);
+    EXPECT_FALSE(eye_reused(coarse));
+    live.spec.lights[1].power *= 0.5f;
+    live.spec.lights[1].color[2] = 0.3f;
+    ASSERT_HS_OK(hsContextUpdateLight(live.ctx, 1, &live.spec.lights[1]));
+    render_oit(live.ctx, oit, 1, full);
+    EXPECT_TRUE(eye_reused(full));
+    fresh_oit(live.spec, oit, 1, reference);
+    expect_same_pixels(full.frame, reference.frame, "light colour change after a coarse frame vs fresh context");
+
+    // Hair colour shades only: reused. Opacity changes the eye-space weights: new work.
+    StepFrame recolored, denser;
+    live.spec.hair[0].color[0] = 0.2f;
+    HSHairDesc d = live.spec.hair[0].desc();
+    ASSERT_HS_OK(hsContextUpdateHair(live.ctx, 0, &d));
+    render_oit(live.ctx, oit, 1, recolored);
+    EXPECT_TRUE(eye_reused(recolored));
+    fresh_oit(live.spec, oit, 1, reference);
+    expect_same_pixels(recolored.frame, reference.frame, "hair colour change vs fresh context");
+    d.opacity_scale = 0.5f;
+    ASSERT_HS_OK(hsContextUpdateHair(live.ctx, 0, &d));
+    render_oit(live.ctx, oit, 1, denser);
+    EXPECT_FALSE(eye_reused(denser));
+
+    StepFrame orbit;
+    live.spec.camera = camera_at(-3.0f, -5.5f, 1.5f);
+    ASSERT_HS_OK(hsContextSetCamera(live.ctx, &live.spec.camera));
+    render_oit(live.ctx, oit, 1, orbit);
+    EXPECT_FALSE(eye_reused(orbit));
+  }
+}

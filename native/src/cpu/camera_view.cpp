@@ -310,7 +310,6 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
 
   if (reuse) {
     out.timings.push_back({"hair setup (reused)", 0.0});
-    out.timings.push_back({"eye passes (reused)", 0.0});
     tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
       shading::ResolveSums& s = st.sums[i];
       s.rgb = glm::vec3(0.0f);
@@ -326,7 +325,11 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
     check_cancel(cancel);
     finish();
     out.camera_stats = st.eye_stats;
-    out.timings.push_back({"eye resolve", ms_since(t0)});
+    // The eye stages as the frame that ran them listed them, each marked reused, but the resolve.
+    const double resolve_ms = ms_since(t0);
+    for (const PassTiming& p : st.eye_stats.passes)
+      out.timings.push_back(p.name == "resolve" ? RenderTiming{"eye resolve", resolve_ms}
+                                                : RenderTiming{"eye " + p.name + " (reused)", 0.0});
     out.eye_reused = true;
     return;
   }
