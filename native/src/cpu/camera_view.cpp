@@ -227,7 +227,8 @@ class CameraViewState {
  public:
   CameraSlot slots[2];
   uint64_t frame = 0;
-  // The slot holding `key`'s eye work, else the least recently used one.
+  // The slot holding `key`'s eye work, else the least recently used one. Without a key (no reuse
+  // possible: the CLI's frames) the last one, whose buffers are the warm ones.
   CameraSlot& pick(uint64_t key) {
     ++frame;
     CameraSlot* s = &slots[0];
@@ -236,7 +237,7 @@ class CameraViewState {
         s = &c;
         break;
       }
-      if (c.last_used < s->last_used) s = &c;
+      if (key == 0 ? c.last_used > s->last_used : c.last_used < s->last_used) s = &c;
     }
     s->last_used = frame;
     return *s;
