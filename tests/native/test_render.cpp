@@ -448,3 +448,54 @@ TEST(Render, FastResolveMatchesTheReference) {
       EXPECT_EQ(std::memcmp(a.visibility.data(), b.visibility.data(), a.visibility.size() * sizeof(float)), 0);
     }
 }
+
+TEST(Render, EyeWorkIsKeptOnlyWithinTheMemoryLimit) {
+  // A context's frames (render with a MapCache) keep the camera view's shade records while they fit
+  // an eighth of memory_limit_mb; a frame whose records do not fit still renders the same image (its
+  // tiles shade from a per-thread buffer) but keeps nothing, so the next light move redoes the eye
+  // work. Both must equal a from-scratch render bit for bit.
+  hs::Scene scene;
+  scene.hair.push_back(hair_object(scaled(hs_test::make_cloud(3000, 10, 23, 0.002f, 0.6f), 0.3f)));
+  scene.meshes.push_back(quad(-0.6f, 0.6f, -0.6f, 0.6f, -0.35f));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f))));
+  hs::Camera cam;
+  cam.camera_to_world = glm::inverse(glm::lookAt(glm::vec3(0.2f, -1.2f, 0.5f), glm::vec3(0.0f), glm::vec3(0, 0, 1)));
+  cam.clip_start = 0.1f;
+  cam.clip_end = 10.0f;
+  scene.camera = cam;
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = 320;  // 16 MB holds its image and eye-space buffers, not its records
+  rs.height = 240;
+  const auto reused = [](const hs::render::RenderOutput& o) {
+    bool hair_setup_reused = false;
+    for (const hs::RenderTiming& t : o.timings) hair_setup_reused |= t.name == "hair setup (reused)";
+    EXPECT_EQ(hair_setup_reused, o.eye_reused);
+    return o.eye_reused;
+  };
+  for (const int limit_mb : {4096, 16}) {
+    SCOPED_TRACE(limit_mb);
+    hs::Settings st;
+    st.shadow_resolution = 128;
+    st.memory_limit_mb = limit_mb;
+    hs::cpu::CpuBackend backend;
+    hs::render::MapCache cache;
+    const hs::render::RenderOutput first = hs::render::render(scene, rs, st, backend, nullptr, &cache);
+    EXPECT_FALSE(reused(first));
+    scene.lights[0].view.direction = glm::normalize(glm::vec3(-0.4f, 0.3f, -1.0f));
+    const hs::render::RenderOutput moved = hs::render::render(scene, rs, st, backend, nullptr, &cache);
+    const bool fits = first.camera_stats.fragments * 12 < (uint64_t(limit_mb) << 20) / 8 / 2;
+    const bool over = first.camera_stats.fragments * 12 > (uint64_t(limit_mb) << 20) / 8;
+    ASSERT_TRUE(fits || over) << "the test's two limits are either side of the records' size";
+    EXPECT_EQ(reused(moved), fits) << first.camera_stats.fragments << " fragments";
+    hs::cpu::CpuBackend fresh_backend;
+    const hs::render::RenderOutput fresh = hs::render::render(scene, rs, st, fresh_backend);
+    EXPECT_FALSE(reused(fresh));
+    ASSERT_EQ(moved.rgba.size(), fresh.rgba.size());
+    EXPECT_EQ(std::memcmp(moved.rgba.data(), fresh.rgba.data(), fresh.rgba.size() * sizeof(float)), 0);
+    EXPECT_EQ(std::memcmp(moved.depth.data(), fresh.depth.data(), fresh.depth.size() * sizeof(float)), 0);
+    EXPECT_EQ(std::memcmp(moved.visibility.data(), fresh.visibility.data(), fresh.visibility.size() * sizeof(float)),
+              0);
+    scene.lights[0].view.direction = glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f));
+  }
+}
