@@ -290,7 +290,7 @@ HS_API HSStatus hsContextRemoveObject(HSContext context, HSObjectKind kind, uint
 HS_API HSStatus hsContextUpdateLight(HSContext context, uint32_t light_index, const HSLightDesc* desc);
 /* Removes light `light_index`; the lights after it move down one index. */
 HS_API HSStatus hsContextRemoveLight(HSContext context, uint32_t light_index);
-/* Frees the kept maps (the next hsRender builds every map). */
+/* Frees the kept maps (the next hsRender builds every map and redoes the camera view's eye-space work). */
 HS_API HSStatus hsContextDropMaps(HSContext context);
 
 /* Asks a build or render running on another thread to stop; that call returns HS_ERROR_CANCELLED.

@@ -144,9 +144,10 @@ bool same_build_settings(const Settings& a, const Settings& b) {
 
 // CameraFrame::eye_key: the hair and meshes as the camera sees them, the camera, the image size,
 // the blending mode and K, the camera filter and every Settings parameter but `threads`; nothing
-// of the lights. Nonzero.
-uint64_t eye_key(const CameraFrame& f, const RenderSettings& rs, const Settings& settings) {
+// of the lights. Nonzero. `epoch`: MapCache::epoch.
+uint64_t eye_key(const CameraFrame& f, const RenderSettings& rs, const Settings& settings, uint64_t epoch) {
   Hasher h;
+  h.mix(epoch);
   h.mix(f.hair.size());
   for (const Strands* s : f.hair) {
     h.vec(s->points);
@@ -344,7 +345,7 @@ RenderOutput render(const Scene& scene, const RenderSettings& rs, const Settings
     // frame whose camera, camera-visible hair and meshes and settings are the same.
     if (cache) {
       const auto t_key = Clock::now();
-      f.eye_key = eye_key(f, rs, settings);
+      f.eye_key = eye_key(f, rs, settings, cache->epoch);
       out.timings.push_back({"eye key", ms_since(t_key)});
     }
     backend.camera_view(f, cancel, out);

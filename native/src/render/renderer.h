@@ -50,7 +50,10 @@ struct MapCache {
   std::list<Entry> entries;      // a list: the frame holds pointers to entries while others are added
   uint64_t frame = 0;            // frames rendered through this cache
   size_t min_capacity = 4;
-  void clear() { entries.clear(); }
+  // Bumped by clear() and part of CameraFrame::eye_key: a frame after a clear redoes the camera
+  // view's eye-space work too (hsContextDropMaps: the next frame runs every pass).
+  uint64_t epoch = 0;
+  void clear() { entries.clear(), ++epoch; }
 };
 
 // Per-frame choices beyond the scene and the settings (the viewport's coarse pass).
