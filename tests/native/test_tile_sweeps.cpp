@@ -74,4 +74,62 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
   EXPECT_GE(compared, 30);
 }
 
+// dc-plus's vectorized passes (range with slices, quantile centres, the Lloyd steps with the update
+// fused) against its scalar loops over its choices, each varied from the default and some together:
+// uniform and quantile centres with 4, 17 and 64 slices, 1 to 3 Lloyd steps, ramp and Gaussian,
+// fp32 and q16, with and without occupancy bits; K = 8 (unrolled), 4 and 3.
+TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
+  const hs::Strands cloud = hs_test::make_cloud(400, 16, 43, 0.005f, 0.5f);
+  const std::vector<hs::Light> lights = {hs_test::sun(glm::normalize(glm::vec3(-0.3f, 0.2f, -1.0f))),
+                                         hs_test::point_light(glm::vec3(1.0f, -1.1f, 1.6f))};
+  struct Choice {
+    int init, slices, lloyd, reconstruction, storage, occupancy;
+  };
+  const std::vector<Choice> choices = {
+      {1, 64, 2, 1, 1, 1}, {0, 64, 2, 1, 1, 1}, {1, 4, 2, 1, 1, 1}, {1, 17, 2, 1, 1, 1}, {1, 64, 1, 1, 1, 1},
+      {1, 64, 3, 1, 1, 1}, {1, 64, 2, 0, 1, 1}, {1, 64, 2, 1, 0, 1}, {1, 64, 2, 1, 1, 0}, {0, 64, 3, 0, 0, 0},
+      {1, 17, 1, 0, 0, 1}};
+  hs::cpu::TileScratch scratch;
+  hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));  // dense tiles go through bands
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  int compared = 0;
+  for (size_t li = 0; li < lights.size(); ++li) {
+    for (const Choice& c : choices) {
+      for (int K : {8, 4, 3}) {
+        if (li == 1 && K != 8) continue;  // the point light: the default K only
+        hs::BuildRequest req;
+        req.hair = {&cloud};
+        req.light = lights[li];
+        req.settings = hs_test::settings(128, 1.0f);
+        req.settings.dcplus_clusters = K;
+        req.settings.dcplus_init = c.init;
+        req.settings.dcplus_init_slices = c.slices;
+        req.settings.dcplus_lloyd_steps = c.lloyd;
+        req.settings.dcplus_reconstruction = c.reconstruction;
+        req.settings.dcplus_storage = c.storage;
+        req.settings.dcplus_occupancy = c.occupancy;
+        req.method = Method::DcPlus;
+        SCOPED_TRACE("K " + std::to_string(K) + " init " + std::to_string(c.init) + " slices " +
+                     std::to_string(c.slices) + " lloyd " + std::to_string(c.lloyd) + " reconstruction " +
+                     std::to_string(c.reconstruction) + " storage " + std::to_string(c.storage) + " occupancy " +
+                     std::to_string(c.occupancy) + (li == 0 ? ", sun" : ", point light"));
+        hs::cpu::sweeps::set_enabled(false);
+        const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
+        ASSERT_GT(scalar.stats.fragments, 10000u);
+        hs::cpu::sweeps::set_enabled(true);
+        for (int64_t target : hs::cpu::simd_raster_targets()) {
+          hs::cpu::force_simd_raster_target(target);
+          SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
+          EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &scratch)));
+          EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &tiny)));
+          ++compared;
+        }
+        hs::cpu::force_simd_raster_target(0);
+      }
+    }
+  }
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 44);
+}
+
 }  // namespace

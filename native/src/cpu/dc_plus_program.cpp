@@ -32,18 +32,18 @@ class DcPlusTiles final : public TileWork {
     const uint32_t format = plan_.layout.format;
     const bool occupancy = (format & HS_DCPLUS_OCCUPANCY) != 0;
     const int lloyd_steps = st_.dcplus_lloyd_steps;
-    // Tile-local per-texel state: z_min, z_max, max b; the quantile histogram (N); the clusters
+    // Tile-local per-texel state: z_min, z_max, max b; the quantile histogram (N: by texel in the
+    // scalar loops, slice-major in the vectorized sweeps'); the clusters
     // mu[K], sigma[K], W[K] (before the first Lloyd step mu holds the initial centres).
     const size_t T = kTileTexels;
-    float* const z_min = t.texel_state(T * size_t(4 + N + 6 * K));
+    float* const z_min = t.texel_state(T * size_t(4 + N + 3 * K));
     float* const z_max = z_min + T;
     float* const b_max = z_max + T;
     float* const hist = b_max + T;
     float* const clusters = hist + T * size_t(N);
-    // The vectorized sweeps' outputs (cpu/tile_sweeps.h): a Lloyd step's W, M, Q per texel and
-    // the occupancy thresholds. Without them the scalar loops below run: the same sums to the bit.
-    float* const moments = clusters + T * size_t(3 * K);
-    float* const bit_threshold = moments + T * size_t(3 * K);
+    // The vectorized sweeps' occupancy thresholds (cpu/tile_sweeps.h), whose Lloyd steps update
+    // the clusters in place. Without them the scalar loops below run: the same sums to the bit.
+    float* const bit_threshold = clusters + T * size_t(3 * K);
     const bool simd = sweeps::enabled();
     uint8_t n_clusters[kTileTexels] = {};
     uint32_t bits[2 * kTileTexels] = {};
@@ -70,6 +70,10 @@ class DcPlusTiles final : public TileWork {
           });
           break;
         case PassId::DcPlusCentres:
+          if (simd && N) {  // range_and_slices' slice-major histogram
+            sweeps::quantile_centres(z_min, z_max, N, hist, K, clusters, n_clusters);
+            break;
+          }
           t.texels([&](uint32_t l, size_t) {
             float* c = mu_of(l);
             std::fill(c, c + 3 * K, 0.0f);
@@ -84,24 +88,10 @@ class DcPlusTiles final : public TileWork {
           break;
         case PassId::DcPlusLloyd: {
           const bool set_bits = occupancy && ++lloyd_done == lloyd_steps;
-          if (simd) {
-            const TexelRuns runs = t.runs();
-            if (set_bits) {
+          if (simd) {  // the sums turned into the clusters as each vector of texels ends
+            if (set_bits)
               for (int l = 0; l < kTileTexels; ++l) bit_threshold[l] = texel::kDcPlusOccupancyRel * b_max[l];
-              sweeps::moments_and_occupancy(runs, K, clusters, 3 * K, n_clusters, moments, z_min, z_max, bit_threshold,
-                                            bits);
-            } else {
-              sweeps::nearest_sums(runs, ClusterSums::Moments, K, clusters, 3 * K, n_clusters, moments);
-            }
-            t.texels([&](uint32_t l, size_t) {
-              const int n = n_clusters[l];
-              if (!n) return;
-              float c[texel::kMaxK];
-              float* const mu = mu_of(l);
-              std::copy(mu, mu + n, c);
-              const float* W = moments + size_t(l) * size_t(3 * K);
-              n_clusters[l] = uint8_t(texel::lloyd_update(W, W + K, W + 2 * K, c, n, mu, mu + K, mu + 2 * K));
-            });
+            sweeps::lloyd_step(t.runs(), K, clusters, n_clusters, z_min, z_max, bit_threshold, set_bits ? bits : nullptr);
             break;
           }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {

@@ -54,45 +54,56 @@ SegmentRaster::SegmentRaster(std::vector<ProjectedPoint> points, std::vector<uin
   bin_segments(memory_limit_bytes);
 }
 
-// Bin segments into tiles: count, prefix-sum, fill, then sort each tile's list so the order (and
-// therefore every per-texel sum) is independent of the parallel schedule.
+// Bin segments into tiles: count, prefix-sum, fill. The segments are cut into contiguous chunks,
+// each counted and filled by one task with its own counters (no atomics shared between threads)
+// and its own place in every tile's list, chunks in segment order: each list comes out ascending,
+// the same for any schedule and any number of chunks, with no sort.
 void SegmentRaster::bin_segments(uint64_t memory_limit_bytes) {
   const size_t n_segments = segment_first_point_.size();
   const uint32_t n_tiles = tile_count();
-  std::vector<std::atomic<uint32_t>> counts(n_tiles);
-  for (auto& c : counts) c.store(0, std::memory_order_relaxed);
-  std::atomic<uint64_t> total{0};
-  tbb::parallel_for(size_t(0), n_segments, [&](size_t i) {
+  // Enough chunks for the threads to share, their counters bounded (4 Mi entries, 16 MiB).
+  constexpr size_t kMaxChunks = 16, kMaxCounters = size_t(1) << 22, kMinChunkSegments = 4096;
+  const size_t n_chunks = std::max<size_t>(
+      1, std::min({kMaxChunks, kMaxCounters / n_tiles, (n_segments + kMinChunkSegments - 1) / kMinChunkSegments}));
+  const auto chunk_begin = [&](size_t c) { return n_segments * c / n_chunks; };
+  std::vector<uint32_t> counts(n_chunks * size_t(n_tiles), 0);  // chunk c's count for tile t at c * n_tiles + t
+  std::vector<uint64_t> chunk_entries(n_chunks, 0);
+  const auto for_each_tile = [&](size_t i, auto&& f) {
     int r[4];
     const uint32_t p = segment_first_point_[i];
     if (!raster::segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r[0], r[1], r[2], r[3]))
       return;
-    uint64_t n = 0;
     for (int ty = r[1]; ty <= r[3]; ++ty)
-      for (int tx = r[0]; tx <= r[2]; ++tx) counts[size_t(ty) * tiles_x_ + tx].fetch_add(1, std::memory_order_relaxed), ++n;
-    total.fetch_add(n, std::memory_order_relaxed);
+      for (int tx = r[0]; tx <= r[2]; ++tx) f(size_t(ty) * size_t(tiles_x_) + size_t(tx));
+  };
+  tbb::parallel_for(size_t(0), n_chunks, [&](size_t c) {
+    uint32_t* const count = counts.data() + c * n_tiles;
+    uint64_t n = 0;
+    for (size_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) for_each_tile(i, [&](size_t t) { ++count[t], ++n; });
+    chunk_entries[c] = n;
   });
-  const uint64_t entries = total.load();
+  uint64_t entries = 0;
+  for (uint64_t n : chunk_entries) entries += n;
   const uint64_t bytes = entries * sizeof(uint32_t) + points_.size() * sizeof(ProjectedPoint);
   if (bytes > memory_limit_bytes || entries >= (uint64_t(1) << 32))
     fail(Status::OutOfMemory, "the segment tile lists need " + std::to_string(bytes >> 20) +
                                   " MiB, over memory_limit_mb; lower the resolution or kernel_width");
+  // Each chunk's counts become its first slot in each tile's list.
   tile_offsets_.assign(n_tiles + 1, 0);
-  for (uint32_t t = 0; t < n_tiles; ++t) tile_offsets_[t + 1] = tile_offsets_[t] + counts[t].load();
+  for (uint32_t t = 0; t < n_tiles; ++t) {
+    uint32_t at = tile_offsets_[t];
+    for (size_t c = 0; c < n_chunks; ++c) {
+      const uint32_t n = counts[c * n_tiles + t];
+      counts[c * n_tiles + t] = at;
+      at += n;
+    }
+    tile_offsets_[t + 1] = at;
+  }
   tile_segments_.resize(entries);
-  std::vector<std::atomic<uint32_t>> cursor(n_tiles);
-  for (uint32_t t = 0; t < n_tiles; ++t) cursor[t].store(tile_offsets_[t], std::memory_order_relaxed);
-  tbb::parallel_for(size_t(0), n_segments, [&](size_t i) {
-    int r[4];
-    const uint32_t p = segment_first_point_[i];
-    if (!raster::segment_tile_range(points_[p], points_[p + 1], support_, width_, height_, r[0], r[1], r[2], r[3]))
-      return;
-    for (int ty = r[1]; ty <= r[3]; ++ty)
-      for (int tx = r[0]; tx <= r[2]; ++tx)
-        tile_segments_[cursor[size_t(ty) * tiles_x_ + tx].fetch_add(1, std::memory_order_relaxed)] = uint32_t(i);
-  });
-  tbb::parallel_for(uint32_t(0), n_tiles, [&](uint32_t t) {
-    std::sort(tile_segments_.begin() + tile_offsets_[t], tile_segments_.begin() + tile_offsets_[t + 1]);
+  tbb::parallel_for(size_t(0), n_chunks, [&](size_t c) {
+    uint32_t* const cursor = counts.data() + c * n_tiles;
+    for (size_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i)
+      for_each_tile(i, [&](size_t t) { tile_segments_[cursor[t]++] = uint32_t(i); });
   });
 }
 

@@ -160,9 +160,59 @@ struct Occupancy {
   uint32_t* bits;
 };
 
-template <int KM, ClusterSums kWhat, bool kBits = false>
+// texel::lloyd_update per lane from a vector's sums W, M, Q about the centres c: the lanes' n
+// clusters in `clusters` (stride 3 K: mu, sigma, W) and their count in n_of. Slots s >= n keep
+// what they held, as in the scalar update; a texel with n = 0 is left as it was.
+template <int KM>
+HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, int K, VI n, float* clusters, int l0,
+                            uint8_t* n_of) {
+  const DF df;
+  const DI di;
+  const int stride = 3 * K;
+  const VF zero = hn::Zero(df);
+  VF mu[KM], sd[KM], w[KM];
+  for (int s = 0; s < KM; ++s) {
+    if (s >= K) break;
+    const MF keep = hn::RebindMask(df, hn::Not(hn::Lt(hn::Set(di, s), n)));  // s >= n
+    mu[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, s));
+    sd[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, K + s));
+    w[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, 2 * K + s));
+  }
+  VI m = hn::Zero(di);
+  for (int k = 0; k < KM; ++k) {
+    if (k >= K) break;
+    const MF valid = hn::And(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), hn::Gt(W[k], zero));
+    if (hn::AllFalse(df, valid)) continue;
+    // The scalar update's operations in its order; lanes without weight divide by 0 unused.
+    const VF mean_offset = hn::Div(M[k], W[k]);
+    const VF mean = hn::Add(c[k], mean_offset);
+    const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
+    const VF sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    for (int s = 0; s <= k; ++s) {
+      const MF at = hn::And(valid, hn::RebindMask(df, hn::Eq(m, hn::Set(di, s))));
+      mu[s] = hn::IfThenElse(at, mean, mu[s]);
+      sd[s] = hn::IfThenElse(at, sigma, sd[s]);
+      w[s] = hn::IfThenElse(at, W[k], w[s]);
+    }
+    m = hn::Add(m, hn::IfThenElseZero(hn::RebindMask(di, valid), hn::Set(di, 1)));
+  }
+  for (int s = 0; s < KM; ++s) {
+    if (s >= K) break;
+    store_strided(mu[s], clusters, l0, stride, s);
+    store_strided(sd[s], clusters, l0, stride, K + s);
+    store_strided(w[s], clusters, l0, stride, 2 * K + s);
+  }
+  HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
+  hn::Store(m, di, lane);
+  for (size_t i = 0; i < hn::Lanes(di); ++i)
+    if (n_of[size_t(l0) + i]) n_of[size_t(l0) + i] = uint8_t(lane[i]);
+}
+
+// kUpdate: the sums are not stored but turned into the clusters at once (LloydUpdate), written
+// over the centres (`update`, stride 3 K) with the counts in `n_update`.
+template <int KM, ClusterSums kWhat, bool kBits = false, bool kUpdate = false>
 void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n_of,
-                  float* sums, const Occupancy* occ = nullptr) {
+                  float* sums, const Occupancy* occ = nullptr, float* update = nullptr, uint8_t* n_update = nullptr) {
   const DF df;
   const DI di;
   const hn::RebindToUnsigned<DF> du;
@@ -175,8 +225,9 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
     VF W[KM], A[KM], Q[KM], c[KM];
     for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = c[k] = hn::Zero(df);
     VU word0 = hn::Zero(du), word1 = hn::Zero(du);
+    VI n = hn::Zero(di);
     if (s.most > 0) {
-      const VI n = clusters_at(n_of, l0, K);
+      n = clusters_at(n_of, l0, K);
       for (int k = 0; k < K; ++k) c[k] = load_strided(centres, l0, centre_stride, k);
       VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
       if constexpr (kBits) {
@@ -214,10 +265,14 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
       }
     }
     if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
-    for (int k = 0; k < K; ++k) {
-      store_strided(W[k], sums, l0, stride, k);
-      store_strided(A[k], sums, l0, stride, K + k);
-      if (kWhat == ClusterSums::Moments) store_strided(Q[k], sums, l0, stride, 2 * K + k);
+    if constexpr (kUpdate) {
+      LloydUpdate<KM>(W, A, Q, c, K, n, update, l0, n_update);
+    } else {
+      for (int k = 0; k < K; ++k) {
+        store_strided(W[k], sums, l0, stride, k);
+        store_strided(A[k], sums, l0, stride, K + k);
+        if (kWhat == ClusterSums::Moments) store_strided(Q[k], sums, l0, stride, 2 * K + k);
+      }
     }
     if constexpr (kBits) {
       HWY_ALIGN uint32_t w0[HWY_MAX_BYTES / 4], w1[HWY_MAX_BYTES / 4];
@@ -229,11 +284,23 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
   }
 }
 
-void MomentsAndOccupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
-                         float* sums, const float* z_min, const float* z_max, const float* threshold, uint32_t* bits) {
+void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
+               const float* threshold, uint32_t* bits) {
+  // The centres are read before a vector's clusters are written, each vector its own texels.
   const Occupancy occ{z_min, z_max, threshold, bits};
-  return K == 4 ? NearestSumsK<4, ClusterSums::Moments, true>(runs, K, centres, centre_stride, n, sums, &occ)
-                : NearestSumsK<kMaxK, ClusterSums::Moments, true>(runs, K, centres, centre_stride, n, sums, &occ);
+  const int stride = 3 * K;
+  if (bits) {
+    switch (K) {
+      case 4: return NearestSumsK<4, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n);
+      case 8: return NearestSumsK<8, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n);
+      default: return NearestSumsK<kMaxK, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n);
+    }
+  }
+  switch (K) {
+    case 4: return NearestSumsK<4, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n);
+    case 8: return NearestSumsK<8, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n);
+    default: return NearestSumsK<kMaxK, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n);
+  }
 }
 
 void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
@@ -244,9 +311,10 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const Lanes s = lanes_at(runs, l0);
     VF lo = hn::Set(df, kNoFragmentDepth), hi = hn::Set(df, -1.0f), top = zero;
-    const VI slice0 = hn::Mul(hn::Add(hn::Iota(di, 0), hn::Set(di, l0)), hn::Set(di, N));
+    const VI texel = hn::Add(hn::Iota(di, 0), hn::Set(di, l0));
     // Only texels with fragments have their slices read (dc-plus's centres skip the others).
-    if (N && s.most > 0) std::fill(hist + size_t(l0) * size_t(N), hist + size_t(l0 + L) * size_t(N), 0.0f);
+    if (N && s.most > 0)
+      for (int j = 0; j < N; ++j) std::fill(hist + size_t(j) * kTexels + size_t(l0), hist + size_t(j) * kTexels + size_t(l0 + L), 0.0f);
     for (uint32_t j = 0; j < s.most; ++j) {
       const Step f = step_at(runs, s, j);
       // std::min, std::max as in the scalar loop: d < lo ? d : lo, hi < d ? d : hi, top < b ? b : top.
@@ -254,7 +322,7 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
       hi = hn::IfThenElse(hn::And(hn::Lt(hi, f.d), f.active), f.d, hi);
       top = hn::IfThenElse(hn::And(hn::Lt(top, f.b), f.active), f.b, top);
       if (N) {  // each lane its own texel's slices: no two lanes meet
-        const VI at = hn::Add(slice0, uniform_bin(zero, one, N, f.d));
+        const VI at = hn::Add(texel, hn::Mul(uniform_bin(zero, one, N, f.d), hn::Set(di, kTexels)));
         const VF h = hn::GatherIndex(df, hist, at);
         hn::ScatterIndex(hn::IfThenElse(f.active, hn::Add(h, f.b), h), df, hist, at);
       }
@@ -262,6 +330,86 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
     hn::StoreU(lo, df, z_min + l0);
     hn::StoreU(hi, df, z_max + l0);
     hn::StoreU(top, df, b_max + l0);
+  }
+}
+
+// texel::quantile_centres per lane, the slices walked once for the lanes together (neighbouring
+// texels cover similar slices): at slice j each lane places its next centres while their
+// quantile lies within the weight up to j (every one left at its last slice), with the scalar
+// kernel's operations on its own texel in its order. Lanes whose texel has fragments but no
+// weight take the uniform cells, in scalar code.
+void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const float* hist, int K, float* clusters,
+                     uint8_t* n_of) {
+  const DF df;
+  const DI di;
+  const int L = int(hn::Lanes(df));
+  const int stride = 3 * K;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), K_f = hn::Set(df, float(K));
+  const VI K_i = hn::Set(di, K);
+  for (int l0 = 0; l0 < kTexels; l0 += L) {
+    const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
+    const MF has = hn::Ge(z_max, z_min);  // fragments: no fragment leaves z_min > z_max
+    VF c[kMaxK];
+    for (int k = 0; k < kMaxK; ++k) c[k] = zero;
+    HWY_ALIGN int32_t first[HWY_MAX_BYTES / 4], last[HWY_MAX_BYTES / 4], any[HWY_MAX_BYTES / 4];
+    const VI j0 = uniform_bin(zero, one, N, z_min), j1 = uniform_bin(zero, one, N, z_max);
+    hn::Store(j0, di, first);
+    hn::Store(j1, di, last);
+    hn::Store(hn::IfThenElseZero(hn::RebindMask(di, has), hn::Set(di, 1)), di, any);
+    int j_lo = N, j_hi = -1;
+    for (int i = 0; i < L; ++i)
+      if (any[i]) j_lo = std::min(j_lo, first[i]), j_hi = std::max(j_hi, last[i]);
+    VF total = zero;
+    for (int j = j_lo; j <= j_hi; ++j) {
+      const VI jv = hn::Set(di, j);
+      const MF in = hn::And(has, hn::RebindMask(df, hn::Not(hn::Or(hn::Lt(jv, j0), hn::Lt(j1, jv)))));
+      total = hn::IfThenElse(in, hn::Add(total, hn::LoadU(df, hist + size_t(j) * kTexels + size_t(l0))), total);
+    }
+    const MF quantiles = hn::And(has, hn::Gt(total, zero));
+    VI next = hn::Zero(di);  // the next centre of each lane
+    VF before = zero;        // weight of the slices before j
+    for (int j = j_lo; j <= j_hi; ++j) {
+      const VI jv = hn::Set(di, j);
+      const MF in = hn::And(quantiles, hn::RebindMask(df, hn::Not(hn::Or(hn::Lt(jv, j0), hn::Lt(j1, jv)))));
+      if (hn::AllFalse(df, in)) continue;
+      const VF h = hn::LoadU(df, hist + size_t(j) * kTexels + size_t(l0));
+      const VF after = hn::Add(before, h);
+      const MF at_last = hn::RebindMask(df, hn::Eq(jv, j1));
+      // The slice's bounds: max(j / N, z_min), min((j + 1) / N, z_max), hi = max(hi, lo).
+      const VF a = hn::Set(df, float(j) / float(N)), b = hn::Set(df, float(j + 1) / float(N));
+      const VF lo = hn::IfThenElse(hn::Lt(a, z_min), z_min, a);
+      VF hi = hn::IfThenElse(hn::Lt(z_max, b), z_max, b);
+      hi = hn::IfThenElse(hn::Lt(hi, lo), lo, hi);
+      const MF has_h = hn::Gt(h, zero);
+      for (int step = 0; step < K; ++step) {
+        const VF target = hn::Mul(hn::Div(hn::Add(hn::ConvertTo(df, next), half), K_f), total);
+        const MF place = hn::And(hn::And(in, hn::RebindMask(df, hn::Lt(next, K_i))),
+                                 hn::Or(hn::Le(target, after), at_last));
+        if (hn::AllFalse(df, place)) break;
+        VF f = hn::IfThenElse(has_h, hn::Div(hn::Sub(target, before), h), half);
+        f = hn::IfThenElse(hn::Lt(f, zero), zero, hn::IfThenElse(hn::Gt(f, one), one, f));
+        const VF centre = hn::Add(lo, hn::Mul(f, hn::Sub(hi, lo)));
+        for (int k = 0; k < kMaxK; ++k) {
+          if (k >= K) break;
+          c[k] = hn::IfThenElse(hn::And(place, hn::RebindMask(df, hn::Eq(next, hn::Set(di, k)))), centre, c[k]);
+        }
+        next = hn::Add(next, hn::IfThenElseZero(hn::RebindMask(di, place), hn::Set(di, 1)));
+      }
+      before = hn::IfThenElse(in, after, before);
+    }
+    for (int k = 0; k < K; ++k) {
+      store_strided(c[k], clusters, l0, stride, k);
+      store_strided(zero, clusters, l0, stride, K + k);
+      store_strided(zero, clusters, l0, stride, 2 * K + k);
+    }
+    HWY_ALIGN int32_t placed[HWY_MAX_BYTES / 4];
+    hn::Store(hn::IfThenElseZero(hn::RebindMask(di, quantiles), hn::Set(di, 1)), di, placed);
+    for (int i = 0; i < L; ++i) {
+      const size_t l = size_t(l0 + i);
+      n_of[l] = uint8_t(any[i] ? K : 0);
+      if (any[i] && !placed[i])
+        for (int k = 0; k < K; ++k) clusters[l * size_t(stride) + size_t(k)] = texel::initial_centre(k, K, z_min_of[l], z_max_of[l], 1.0f);
+    }
   }
 }
 
@@ -401,8 +549,9 @@ namespace hs::cpu {
 HWY_EXPORT(DepthRange);
 HWY_EXPORT(NearestSums);
 HWY_EXPORT(Histogram);
-HWY_EXPORT(MomentsAndOccupancy);
 HWY_EXPORT(RangeAndSlices);
+HWY_EXPORT(QuantileCentres);
+HWY_EXPORT(LloydStep);
 HWY_EXPORT(DomLayers);
 HWY_EXPORT(VectorLanes);
 HWY_EXPORT(UniformHistogram);
@@ -432,13 +581,16 @@ void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* c
                   const uint8_t* n, float* sums) {
   HWY_DYNAMIC_DISPATCH(NearestSums)(runs, what, K, centres, centre_stride, n, sums);
 }
-void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
-                           float* sums, const float* z_min, const float* z_max, const float* threshold,
-                           uint32_t* bits) {
-  HWY_DYNAMIC_DISPATCH(MomentsAndOccupancy)(runs, K, centres, centre_stride, n, sums, z_min, z_max, threshold, bits);
-}
 void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
   HWY_DYNAMIC_DISPATCH(RangeAndSlices)(runs, z_min, z_max, b_max, N, hist);
+}
+void quantile_centres(const float* z_min, const float* z_max, int N, const float* hist, int K, float* clusters,
+                      uint8_t* n) {
+  HWY_DYNAMIC_DISPATCH(QuantileCentres)(z_min, z_max, N, hist, K, clusters, n);
+}
+void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
+                const float* threshold, uint32_t* bits) {
+  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits);
 }
 void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B) {
   HWY_DYNAMIC_DISPATCH(UniformHistogram)(runs, N, z_min, z_max, B);

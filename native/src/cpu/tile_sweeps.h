@@ -57,17 +57,27 @@ void depth_range(const TexelRuns& runs, float* z_min, float* z_max);
 void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride,
                   const uint8_t* n, float* sums);
 
-// dc-plus's Lloyd step with its occupancy bits (dc_plus_program.cpp): nearest_sums' Moments
-// and, for each fragment with b > threshold[l], bit texel::occupancy_cell(z_min[l], z_max[l], d)
-// of bits[2 l] (cells 0-31) or bits[2 l + 1] (32-63), bits zeroed here.
-void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
-                           float* sums, const float* z_min, const float* z_max, const float* threshold,
-                           uint32_t* bits);
-
 // dc-plus's depth range: z_min, z_max, the largest b (std::max from 0) and, for N > 0 slices,
-// hist[l * N + uniform_bin(0, 1, N, d)] += b (hist zeroed here
-// where the texel has fragments; the others' slices are left as they were).
+// hist[uniform_bin(0, 1, N, d) * kTileTexels + l] += b, slice-major so that quantile_centres loads
+// a slice of a vector's texels at once (hist zeroed here where the texel has fragments; the
+// others' slices are left as they were).
 void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist);
+
+// dc-plus's quantile centres (texel::quantile_centres, the uniform cells where a texel has no
+// weight) from range_and_slices' z_min, z_max and slice-major hist (N > 0 slices): for every
+// texel, clusters[3 K l + k] = c_k (k < K) and the K spreads and weights after them 0, all 0 and
+// n[l] = 0 where the texel has no fragment, else n[l] = K.
+void quantile_centres(const float* z_min, const float* z_max, int N, const float* hist, int K, float* clusters,
+                      uint8_t* n);
+
+// One dc-plus Lloyd step (dc_plus_program.cpp's scalar loop): nearest_sums' Moments about the
+// centres clusters[3 K l + k] (k < n[l]) and texel::lloyd_update of them, written over the
+// texel's clusters (mu, sigma, W, stride 3 K) with n[l] the clusters kept; with `bits`, the
+// occupancy bits for each fragment with b > threshold[l],
+// bit texel::occupancy_cell(z_min[l], z_max[l], d) of bits[2 l] (cells 0-31) or bits[2 l + 1]
+// (32-63), bits written for every texel of a vector with fragments. Texels with n[l] = 0 are left as they were.
+void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
+                const float* threshold, uint32_t* bits);
 
 // uniform's histogram (texel::uniform_bin): B[l * N + uniform_bin(z_min[l], z_max[l], N, d)] += b,
 // B zeroed here for the texels with fragments (the others' are left as they were).
