@@ -128,6 +128,15 @@ class DcPlusTiles final : public TileWork {
           });
           break;
         case PassId::DcPlusPack:
+          if (simd && (format & HS_DCPLUS_Q16) != 0) {
+            const size_t stride = size_t(plan_.layout.stride);
+            uint32_t words[kTileTexels * (3 * texel::kMaxK + 4)];
+            sweeps::dcplus_pack_q16(z_min, z_max, clusters, bits, K, occupancy, words);
+            t.texels([&](uint32_t l, size_t g) {
+              std::memcpy(map_.texels.data() + g * stride, words + l * stride, sizeof(uint32_t) * stride);
+            });
+            break;
+          }
           t.texels([&](uint32_t l, size_t g) {
             texel::DcPlusTexel c{};
             c.z_min = z_min[l], c.z_max = z_max[l];

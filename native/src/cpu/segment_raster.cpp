@@ -10,12 +10,12 @@
 
 namespace hs::cpu {
 namespace {
-std::vector<ProjectedPoint> project_for_light(const std::vector<const Strands*>& hair, const LightView& view,
+LargeVector<ProjectedPoint> project_for_light(const std::vector<const Strands*>& hair, const LightView& view,
                                               const Settings& settings) {
   size_t n_points = 0;
   for (const Strands* s : hair) n_points += s->point_count();
   if (n_points >= (uint64_t(1) << 32)) fail(Status::OutOfMemory, "more than 2^32 hair points");
-  std::vector<ProjectedPoint> points(n_points);
+  LargeVector<ProjectedPoint> points(n_points);
   size_t base = 0;
   for (const Strands* s : hair) {
     tbb::parallel_for(size_t(0), s->point_count(), [&](size_t i) {
@@ -34,7 +34,12 @@ SegmentRaster::SegmentRaster(const std::vector<const Strands*>& hair, const Ligh
     : SegmentRaster(project_for_light(hair, view, settings), segment_first_points(hair), view.resolution(),
                     view.resolution(), settings.kernel_width, memory_limit_bytes) {}
 
-SegmentRaster::SegmentRaster(std::vector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point,
+SegmentRaster::SegmentRaster(const std::vector<ProjectedPoint>& points, std::vector<uint32_t> segment_first_point,
+                             int width, int height, float kernel_width, uint64_t memory_limit_bytes)
+    : SegmentRaster(LargeVector<ProjectedPoint>(points.begin(), points.end()), std::move(segment_first_point), width,
+                    height, kernel_width, memory_limit_bytes) {}
+
+SegmentRaster::SegmentRaster(LargeVector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point,
                              int width, int height, float kernel_width, uint64_t memory_limit_bytes)
     : width_(width),
       height_(height),

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/large_blocks.h"
 #include "core/light_view.h"
 #include "core/settings.h"
 #include "core/strands.h"
@@ -47,7 +48,9 @@ class SegmentRaster {
   // General form (the camera view uses it): points already projected into a width x height
   // raster, segments as first-point indices. `opaque_depth` (width*height, or empty) drops
   // fragments behind an opaque surface, so meshes hide hair in every method.
-  SegmentRaster(std::vector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point, int width,
+  SegmentRaster(const std::vector<ProjectedPoint>& points, std::vector<uint32_t> segment_first_point, int width,
+                int height, float kernel_width, uint64_t memory_limit_bytes);
+  SegmentRaster(LargeVector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point, int width,
                 int height, float kernel_width, uint64_t memory_limit_bytes);
   void set_opaque_depth(const std::vector<float>* opaque_depth) { opaque_depth_ = opaque_depth; }
 
@@ -58,7 +61,7 @@ class SegmentRaster {
   uint32_t tile_count() const { return uint32_t(tiles_x_) * uint32_t(tiles_y_); }
   const ProjectedPoint& point(uint32_t i) const { return points_[i]; }
   // The flat arrays themselves, for the Vulkan backend's upload (it rasterizes the same lists).
-  const std::vector<ProjectedPoint>& points() const { return points_; }
+  const LargeVector<ProjectedPoint>& points() const { return points_; }
   const std::vector<uint32_t>& segments() const { return segment_first_point_; }
   const std::vector<uint32_t>& tile_offsets() const { return tile_offsets_; }
   const std::vector<uint32_t>& tile_segments() const { return tile_segments_; }
@@ -96,7 +99,8 @@ class SegmentRaster {
   float support_;                            // 3 sigma: the Gaussian tail beyond is dropped (0.27% of a
                                              // thin strand's coverage)
   const float* cdf_;                         // texel::gaussian_cdf_table()
-  std::vector<ProjectedPoint> points_;
+  // From the large-block cache: a build's 24 B per point on fresh pages cost more than projecting.
+  LargeVector<ProjectedPoint> points_;
   std::vector<uint32_t> segment_first_point_;  // segment i joins points p and p + 1
   std::vector<uint32_t> tile_offsets_;       // tile_count() + 1
   std::vector<uint32_t> tile_segments_;      // segment indices per tile, ascending

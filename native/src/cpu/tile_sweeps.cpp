@@ -413,6 +413,87 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
   }
 }
 
+// Per-texel words: element w of each lane's texel (stride words a texel), as the scalar stores.
+HWY_INLINE void store_words(VI v, uint32_t* base, int l0, int stride, int w) {
+  const DI di;
+  HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
+  hn::Store(v, di, lane);
+  for (size_t i = 0; i < hn::Lanes(di); ++i) base[(size_t(l0) + i) * size_t(stride) + size_t(w)] = uint32_t(lane[i]);
+}
+
+// texel::unorm16 per lane: uint(clamp(x, 0, 1) * 65535 + 0.5), the clamp as the scalar's choices.
+HWY_INLINE VI unorm16(VF x) {
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const VF clamped = hn::IfThenElse(hn::Lt(x, zero), zero, hn::IfThenElse(hn::Gt(x, one), one, x));
+  return hn::ConvertTo(di, hn::Add(hn::Mul(clamped, hn::Set(df, 65535.0f)), hn::Set(df, 0.5f)));
+}
+
+// texel::half_bits per lane, the same integer steps as choices (every value fits int32, so signed
+// compares serve).
+HWY_INLINE VI half_bits(VF x) {
+  const DI di;
+  const auto C = [&](int32_t v) { return hn::Set(di, v); };
+  const VI f = hn::BitCast(di, x);
+  const VI sign = hn::And(hn::ShiftRight<16>(f), C(0x8000));  // arithmetic shift: bit 15 is the sign either way
+  const VI a = hn::And(f, C(0x7fffffff));
+  // Normal halves: exponent rebiased, 10 mantissa bits, to nearest even (a carry may raise the exponent).
+  const VI h = hn::ShiftRight<13>(hn::Sub(a, C(0x38000000)));
+  const VI rem = hn::And(a, C(0x1fff));
+  const auto up = hn::Or(hn::Gt(rem, C(0x1000)), hn::And(hn::Eq(rem, C(0x1000)), hn::Eq(hn::And(h, C(1)), C(1))));
+  VI out = hn::Add(h, hn::IfThenElseZero(up, C(1)));
+  // Subnormal halves in units of 2^-24 (shift kept in [1, 31] for the lanes that are not).
+  const VI e = hn::ShiftRight<23>(a), m = hn::Or(hn::And(a, C(0x7fffff)), C(0x800000));
+  const VI shift = hn::Min(hn::Max(hn::Sub(C(126), e), C(1)), C(31));
+  const VI half = C(1) << hn::Sub(shift, C(1));
+  const VI sub_rem = hn::And(m, hn::Sub(C(1) << shift, C(1)));
+  const VI q = m >> shift;
+  const auto sub_up = hn::Or(hn::Gt(sub_rem, half), hn::And(hn::Eq(sub_rem, half), hn::Eq(hn::And(q, C(1)), C(1))));
+  const VI sub = hn::IfThenElseZero(hn::Gt(a, C(0x33000000)), hn::Add(q, hn::IfThenElseZero(sub_up, C(1))));
+  out = hn::IfThenElse(hn::Lt(a, C(0x38800000)), sub, out);
+  out = hn::IfThenElse(hn::Lt(a, C(0x477ff000)), out, C(0x7c00));  // from 65520 up: inf
+  const VI nan = hn::Or(C(0x7c00), hn::IfThenElseZero(hn::Gt(a, C(0x7f800000)),
+                                                       hn::Or(C(0x200), hn::And(hn::ShiftRight<13>(a), C(0x3ff)))));
+  out = hn::IfThenElse(hn::Lt(a, C(0x7f800000)), out, nan);
+  return hn::Or(sign, out);
+}
+
+// texel::dcplus_pack of q16 texels per lane, every texel of the tile, into words (stride a texel).
+void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* clusters, const uint32_t* bits, int K,
+                   bool occupancy, uint32_t* words) {
+  const DF df;
+  const DI di;
+  const int L = int(hn::Lanes(df));
+  const int cstride = 3 * K, c = HS_DCPLUS_CLUSTERS_AT;
+  const uint32_t format = HS_DCPLUS_Q16 | (occupancy ? HS_DCPLUS_OCCUPANCY : 0u);
+  const int stride = HS_DCPLUS_STRIDE(K, format), bits_at = HS_DCPLUS_BITS_AT(K, format);
+  const VF zero = hn::Zero(df);
+  for (int l0 = 0; l0 < kTexels; l0 += L) {
+    const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
+    store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT);
+    store_words(hn::BitCast(di, z_max), words, l0, stride, HS_DCPLUS_Z_MAX_AT);
+    const VF range = hn::Sub(z_max, z_min);
+    const VF inv = hn::IfThenElseZero(hn::Gt(range, zero), hn::Div(hn::Set(df, 1.0f), range));
+    for (int k = 0; k < K; ++k) {
+      const VF m = hn::Mul(hn::Sub(load_strided(clusters, l0, cstride, k), z_min), inv);
+      const VF s = hn::Mul(load_strided(clusters, l0, cstride, K + k), inv);
+      store_words(hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(s))), words, l0, stride, c + k);
+    }
+    for (int i = 0; i < (K + 1) / 2; ++i) {
+      const VF a = load_strided(clusters, l0, cstride, 2 * K + 2 * i);
+      const VF b = 2 * i + 1 < K ? load_strided(clusters, l0, cstride, 2 * K + 2 * i + 1) : zero;
+      store_words(hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b))), words, l0, stride, c + K + i);
+    }
+    if (occupancy)
+      for (int i = 0; i < L; ++i) {
+        const size_t l = size_t(l0 + i);
+        words[l * size_t(stride) + size_t(bits_at)] = bits[2 * l];
+        words[l * size_t(stride) + size_t(bits_at) + 1] = bits[2 * l + 1];
+      }
+  }
+}
+
 void NearestSums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride, const uint8_t* n,
                  float* sums) {
   // K as a constant where it is dc's default, so the cluster loops unroll into registers.
@@ -552,6 +633,7 @@ HWY_EXPORT(Histogram);
 HWY_EXPORT(RangeAndSlices);
 HWY_EXPORT(QuantileCentres);
 HWY_EXPORT(LloydStep);
+HWY_EXPORT(DcPlusPackQ16);
 HWY_EXPORT(DomLayers);
 HWY_EXPORT(VectorLanes);
 HWY_EXPORT(UniformHistogram);
@@ -591,6 +673,10 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
                 const float* threshold, uint32_t* bits) {
   HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits);
+}
+void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
+                     bool occupancy, uint32_t* words) {
+  HWY_DYNAMIC_DISPATCH(DcPlusPackQ16)(z_min, z_max, clusters, bits, K, occupancy, words);
 }
 void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B) {
   HWY_DYNAMIC_DISPATCH(UniformHistogram)(runs, N, z_min, z_max, B);

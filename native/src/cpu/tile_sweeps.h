@@ -79,6 +79,14 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
                 const float* threshold, uint32_t* bits);
 
+// texel::dcplus_pack of dc-plus's q16 texels (format HS_DCPLUS_Q16, with HS_DCPLUS_OCCUPANCY where
+// `occupancy`), every texel of the tile: the words of texel l at words[l * stride], stride
+// HS_DCPLUS_STRIDE(K, format), from z_min, z_max, the clusters (stride 3 K: mu, sigma, W) and
+// bits (2 a texel, read where `occupancy`). The fp16 weights by integer steps, not F16C, so every
+// target rounds as half_bits does.
+void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
+                     bool occupancy, uint32_t* words);
+
 // uniform's histogram (texel::uniform_bin): B[l * N + uniform_bin(z_min[l], z_max[l], N, d)] += b,
 // B zeroed here for the texels with fragments (the others' are left as they were).
 void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B);
