@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "cpu/tile_raster_simd.h"
 #include "cpu/tile_sweeps.h"
 #include "shadow/method.h"
+#include "shadow/texel_math.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"
 
@@ -130,6 +132,66 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
   }
   hs::cpu::sweeps::set_enabled(was_enabled);
   EXPECT_GE(compared, 44);
+}
+
+// The vectorized q16 pack against texel::dcplus_pack texel by texel, on every target, with weights
+// at fp16's edges (ties to even, subnormal halves, the largest half, the tie to inf, inf, NaN),
+// empty texels, texels with z_min = z_max, and means and spreads clamped at both ends.
+TEST(TileSweeps, DcPlusPackMatchesScalarKernel) {
+  const int T = hs::cpu::kTileTexels;
+  const float inf = std::numeric_limits<float>::infinity();
+  const std::vector<float> weights = {0.0f, 1.0f, 0.1f, 1.0f + 1.0f / 2048.0f, 1.0f + 3.0f / 2048.0f,
+                                      6.1035156e-05f, 6.0e-05f, 2.98e-08f, 2.9802322e-08f, 5.96e-08f,
+                                      3.0e-06f, 65504.0f, 65519.0f, 65520.0f, 1.0e6f, inf, -0.5f, -3.0e-06f,
+                                      std::numeric_limits<float>::quiet_NaN(), 1.0e-20f, 0.7f, 12.25f};
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  int compared = 0;
+  for (int K : {8, 5, 1}) {
+    for (bool occupancy : {true, false}) {
+      const uint32_t format = HS_DCPLUS_Q16 | (occupancy ? HS_DCPLUS_OCCUPANCY : 0u);
+      const int stride = HS_DCPLUS_STRIDE(K, format);
+      std::vector<float> z_min(T), z_max(T), clusters(size_t(T) * 3 * K);
+      std::vector<uint32_t> bits(2 * T);
+      for (int l = 0; l < T; ++l) {
+        z_min[l] = 0.3f + 0.001f * float(l % 7);
+        z_max[l] = l % 11 == 3 ? z_min[l] : z_min[l] + 0.01f * float(1 + l % 5);
+        if (l % 13 == 5) z_min[l] = float(HS_NO_FRAGMENT_DEPTH), z_max[l] = -1.0f;  // no fragment
+        for (int k = 0; k < K; ++k) {
+          float* c = clusters.data() + size_t(l) * 3 * K;
+          c[k] = z_min[l] + (z_max[l] - z_min[l]) * (float((l + k) % 9) - 1.0f) / 6.0f;  // below, inside, above
+          c[K + k] = 0.002f * float((l * 3 + k) % 6);
+          c[2 * K + k] = weights[size_t(l * K + k) % weights.size()];
+        }
+        bits[2 * l] = 0x9e3779b9u * uint32_t(l + 1), bits[2 * l + 1] = 0x85ebca6bu * uint32_t(l + 7);
+      }
+      std::vector<uint32_t> expected(size_t(T) * stride);
+      for (int l = 0; l < T; ++l) {
+        hs::texel::DcPlusTexel t{};
+        t.z_min = z_min[l], t.z_max = z_max[l];
+        const float* c = clusters.data() + size_t(l) * 3 * K;
+        for (int k = 0; k < K; ++k) t.mu[k] = c[k], t.sigma[k] = c[K + k], t.W[k] = c[2 * K + k];
+        t.bits_lo = bits[2 * l], t.bits_hi = bits[2 * l + 1];
+        uint32_t words[3 * hs::texel::kMaxK + 4];
+        hs::texel::dcplus_pack(t, K, format, words);
+        std::copy(words, words + stride, expected.begin() + size_t(l) * stride);
+      }
+      hs::cpu::sweeps::set_enabled(true);
+      for (int64_t target : hs::cpu::simd_raster_targets()) {
+        hs::cpu::force_simd_raster_target(target);
+        SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target) + ", K " + std::to_string(K) +
+                     (occupancy ? ", bits" : ""));
+        std::vector<uint32_t> words(size_t(T) * stride, 0xdeadbeefu);
+        hs::cpu::sweeps::dcplus_pack_q16(z_min.data(), z_max.data(), clusters.data(), bits.data(), K, occupancy,
+                                         words.data());
+        for (size_t i = 0; i < words.size(); ++i)
+          ASSERT_EQ(words[i], expected[i]) << "texel " << i / size_t(stride) << " word " << i % size_t(stride);
+        ++compared;
+      }
+      hs::cpu::force_simd_raster_target(0);
+    }
+  }
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 6);
 }
 
 }  // namespace
