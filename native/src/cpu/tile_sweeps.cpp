@@ -171,9 +171,13 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   const int stride = 3 * K;
   const VF zero = hn::Zero(df);
   VF mu[KM], sd[KM], w[KM];
+  const MF any_cluster = hn::RebindMask(df, hn::Lt(hn::Zero(di), n));  // the lanes written back
   for (int s = 0; s < KM; ++s) {
     if (s >= K) break;
-    const MF keep = hn::RebindMask(df, hn::Not(hn::Lt(hn::Set(di, s), n)));  // s >= n
+    mu[s] = sd[s] = w[s] = zero;
+    // s >= n > 0: the slot keeps what it held (read only where a lane has such a slot).
+    const MF keep = hn::AndNot(hn::RebindMask(df, hn::Lt(hn::Set(di, s), n)), any_cluster);
+    if (hn::AllFalse(df, keep)) continue;
     mu[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, s));
     sd[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, K + s));
     w[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, 2 * K + s));
@@ -196,16 +200,23 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     }
     m = hn::Add(m, hn::IfThenElseZero(hn::RebindMask(di, valid), hn::Set(di, 1)));
   }
+  // Back to the texels with clusters only (n = 0: left as they were), texel by texel.
+  HWY_ALIGN float out[3 * KM][HWY_MAX_BYTES / 4];
   for (int s = 0; s < KM; ++s) {
     if (s >= K) break;
-    store_strided(mu[s], clusters, l0, stride, s);
-    store_strided(sd[s], clusters, l0, stride, K + s);
-    store_strided(w[s], clusters, l0, stride, 2 * K + s);
+    hn::Store(mu[s], df, out[s]);
+    hn::Store(sd[s], df, out[K + s]);
+    hn::Store(w[s], df, out[2 * K + s]);
   }
   HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
   hn::Store(m, di, lane);
-  for (size_t i = 0; i < hn::Lanes(di); ++i)
-    if (n_of[size_t(l0) + i]) n_of[size_t(l0) + i] = uint8_t(lane[i]);
+  for (size_t i = 0; i < hn::Lanes(di); ++i) {
+    const size_t l = size_t(l0) + i;
+    if (!n_of[l]) continue;
+    n_of[l] = uint8_t(lane[i]);
+    float* const texel = clusters + l * size_t(stride);
+    for (int j = 0; j < stride; ++j) texel[j] = out[j][i];
+  }
 }
 
 // kUpdate: the sums are not stored but turned into the clusters at once (LloydUpdate), written
@@ -349,6 +360,12 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
     const MF has = hn::Ge(z_max, z_min);  // fragments: no fragment leaves z_min > z_max
+    // The vector's texels are contiguous: their spreads, weights (and an empty texel's centres) 0.
+    std::fill(clusters + size_t(l0) * size_t(stride), clusters + size_t(l0 + L) * size_t(stride), 0.0f);
+    if (hn::AllFalse(df, has)) {
+      std::fill(n_of + l0, n_of + l0 + L, uint8_t(0));
+      continue;
+    }
     VF c[kMaxK];
     for (int k = 0; k < kMaxK; ++k) c[k] = zero;
     HWY_ALIGN int32_t first[HWY_MAX_BYTES / 4], last[HWY_MAX_BYTES / 4], any[HWY_MAX_BYTES / 4];
@@ -397,11 +414,7 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       }
       before = hn::IfThenElse(in, after, before);
     }
-    for (int k = 0; k < K; ++k) {
-      store_strided(c[k], clusters, l0, stride, k);
-      store_strided(zero, clusters, l0, stride, K + k);
-      store_strided(zero, clusters, l0, stride, 2 * K + k);
-    }
+    for (int k = 0; k < K; ++k) store_strided(c[k], clusters, l0, stride, k);
     HWY_ALIGN int32_t placed[HWY_MAX_BYTES / 4];
     hn::Store(hn::IfThenElseZero(hn::RebindMask(di, quantiles), hn::Set(di, 1)), di, placed);
     for (int i = 0; i < L; ++i) {
