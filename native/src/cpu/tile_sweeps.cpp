@@ -154,6 +154,15 @@ HWY_INLINE VI uniform_bin(VF lo, VF hi, int N, VF d) {
   return hn::IfThenElseZero(hn::RebindMask(di, hn::Lt(lo, hi)), j);
 }
 
+// uniform_bin(0, 1, N, d), the global-depth slice: (d - 0) / (1 - 0) is d to the bit (x - 0 and
+// x / 1 are exact in IEEE arithmetic, NaN stays NaN), so the division per fragment is left out.
+HWY_INLINE VI unit_bin(int N, VF d) {
+  const DF df;
+  const DI di;
+  const VI j = hn::ConvertTo(di, hn::Mul(hn::Sub(d, hn::Zero(df)), hn::Set(df, float(N))));
+  return hn::Min(hn::Max(j, hn::Zero(di)), hn::Set(di, N - 1));
+}
+
 // dc-plus's occupancy bits of one texel per lane, two words of 32 cells.
 struct Occupancy {
   const float *z_min, *z_max, *threshold;
@@ -318,7 +327,7 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
   const DF df;
   const DI di;
   const int L = int(hn::Lanes(df));
-  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const VF zero = hn::Zero(df);
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const Lanes s = lanes_at(runs, l0);
     VF lo = hn::Set(df, kNoFragmentDepth), hi = hn::Set(df, -1.0f), top = zero;
@@ -333,7 +342,7 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
       hi = hn::IfThenElse(hn::And(hn::Lt(hi, f.d), f.active), f.d, hi);
       top = hn::IfThenElse(hn::And(hn::Lt(top, f.b), f.active), f.b, top);
       if (N) {  // each lane its own texel's slices: no two lanes meet
-        const VI at = hn::Add(texel, hn::Mul(uniform_bin(zero, one, N, f.d), hn::Set(di, kTexels)));
+        const VI at = hn::Add(texel, hn::Mul(unit_bin(N, f.d), hn::Set(di, kTexels)));
         const VF h = hn::GatherIndex(df, hist, at);
         hn::ScatterIndex(hn::IfThenElse(f.active, hn::Add(h, f.b), h), df, hist, at);
       }
@@ -369,7 +378,7 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
     VF c[kMaxK];
     for (int k = 0; k < kMaxK; ++k) c[k] = zero;
     HWY_ALIGN int32_t first[HWY_MAX_BYTES / 4], last[HWY_MAX_BYTES / 4], any[HWY_MAX_BYTES / 4];
-    const VI j0 = uniform_bin(zero, one, N, z_min), j1 = uniform_bin(zero, one, N, z_max);
+    const VI j0 = unit_bin(N, z_min), j1 = unit_bin(N, z_max);
     hn::Store(j0, di, first);
     hn::Store(j1, di, last);
     hn::Store(hn::IfThenElseZero(hn::RebindMask(di, has), hn::Set(di, 1)), di, any);
