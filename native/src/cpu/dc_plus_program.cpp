@@ -130,6 +130,8 @@ class DcPlusTiles final : public TileWork {
         case PassId::DcPlusPack:
           if (simd && (format & HS_DCPLUS_Q16) != 0) {
             const size_t stride = size_t(plan_.layout.stride);
+            if (stride != size_t(HS_DCPLUS_STRIDE(K, format)))  // dcplus_pack_q16 writes this layout
+              fail(Status::Internal, "dc-plus: the plan's texel stride is not the q16 pack's");
             uint32_t words[kTileTexels * (3 * texel::kMaxK + 4)];
             sweeps::dcplus_pack_q16(z_min, z_max, clusters, bits, K, occupancy, words);
             t.texels([&](uint32_t l, size_t g) {

@@ -307,20 +307,16 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
 void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
                const float* threshold, uint32_t* bits) {
   // The centres are read before a vector's clusters are written, each vector its own texels.
+  // K = 4 unrolled as in NearestSums; K = 8, dc-plus's default, is kMaxK's.
   const Occupancy occ{z_min, z_max, threshold, bits};
   const int stride = 3 * K;
-  if (bits) {
-    switch (K) {
-      case 4: return NearestSumsK<4, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n);
-      case 8: return NearestSumsK<8, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n);
-      default: return NearestSumsK<kMaxK, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n);
-    }
-  }
-  switch (K) {
-    case 4: return NearestSumsK<4, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n);
-    case 8: return NearestSumsK<8, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n);
-    default: return NearestSumsK<kMaxK, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n);
-  }
+  if (bits)
+    return K == 4 ? NearestSumsK<4, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n)
+                  : NearestSumsK<kMaxK, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ,
+                                                                          clusters, n);
+  return K == 4 ? NearestSumsK<4, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n)
+                : NearestSumsK<kMaxK, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr,
+                                                                         clusters, n);
 }
 
 void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
