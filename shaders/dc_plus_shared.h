@@ -69,6 +69,36 @@ HS_INLINE void quantile_centres(const float hist[kDcPlusMaxSlices], int N, float
 // The occupancy cell (0..63) of depth d in [z_min, z_max].
 HS_INLINE int occupancy_cell(float z_min, float z_max, float d) { return uniform_bin(z_min, z_max, kDcPlusCells, d); }
 
+// Front cells (HS_DCPLUS_FRONT_CELLS, dcplus_occupancy "bits64_front"): cell j covers the fraction
+// e(j / 64) .. e((j + 1) / 64) of [z_min, z_max], e(x) = ((1 + p x)^2 - 1) / a, p = sqrt(1 + a) - 1:
+// with a = 8 (p = 2) the cells grow linearly from 1/2 of the equal width at z_min to 3/2 at z_max.
+// Under a grazing light a texel's range runs far behind the depth where V is ~0, where cells
+// resolve nothing that matters, while the front, where V is sensitive, was coarse. The inverse
+// costs one sqrt per fragment that sets a bit.
+HS_CONST float kDcPlusFrontA = 8.0f;
+HS_CONST float kDcPlusFrontP = 2.0f;  // sqrt(1 + kDcPlusFrontA) - 1
+HS_INLINE int occupancy_front_cell(float z_min, float z_max, float d) {
+  if (!(z_max > z_min)) return 0;
+  HS_PRECISE float u = (d - z_min) / (z_max - z_min);
+  u = u < 0.0f ? 0.0f : (u > 1.0f ? 1.0f : u);
+  HS_PRECISE float r = sqrt(1.0f + kDcPlusFrontA * u);
+  HS_PRECISE float x = (r - 1.0f) * (float(kDcPlusCells) / kDcPlusFrontP);
+  const int j = int(x);
+  return j >= kDcPlusCells ? kDcPlusCells - 1 : j;
+}
+// The front edge of cell j (0..64; 64 is z_max) of `format`'s cells.
+HS_INLINE float occupancy_edge(uint format, float z_min, float z_max, int j) {
+  if (j >= kDcPlusCells) return z_max;
+  HS_PRECISE float range = z_max - z_min;
+  if ((format & HS_DCPLUS_FRONT_CELLS) == 0u) {
+    HS_PRECISE float cell = range / float(kDcPlusCells);
+    return z_min + float(j) * cell;
+  }
+  HS_PRECISE float y = 1.0f + kDcPlusFrontP * (float(j) / float(kDcPlusCells));
+  HS_PRECISE float e = (y * y - 1.0f) / kDcPlusFrontA;
+  return z_min + e * range;
+}
+
 // After a Lloyd pass: the non-empty clusters' means, spreads and weights from the moments about
 // the centres c[0..n), compacted into mu, sigma, W_out (slots m..n zeroed); returns their count m. Means stay sorted
 // (nearest-centre cells of sorted centres are ordered intervals).
@@ -227,7 +257,6 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
       const float reach = t.sigma[k] > 0.0f ? 1.01f * kCdfRange * t.sigma[k] : 0.0f;
       lo[k] = t.mu[k] - reach, hi[k] = t.mu[k] + reach;
     }
-    HS_PRECISE float cell = (t.z_max - t.z_min) / float(kDcPlusCells);
     for (int word = 0; word < 2; ++word) {
       uint bits = word == 0 ? t.bits_lo : t.bits_hi;
       while (bits != 0u) {
@@ -236,8 +265,8 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
         const int len = rest == 0u ? 32 - first : lowest_bit(rest);
         bits = len + first >= 32 ? 0u : bits & ~(((1u << uint(len)) - 1u) << uint(first));
         const int j0 = 32 * word + first;
-        HS_PRECISE float a = t.z_min + float(j0) * cell;
-        HS_PRECISE float b = j0 + len == kDcPlusCells ? t.z_max : t.z_min + float(j0 + len) * cell;
+        HS_PRECISE float a = occupancy_edge(format, t.z_min, t.z_max, j0);
+        HS_PRECISE float b = occupancy_edge(format, t.z_min, t.z_max, j0 + len);
         HS_FOR_K(k, 0, n) {
           if (ramp || !(b < lo[k] || a > hi[k])) {
             const float Fa = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], a);

@@ -24,7 +24,8 @@ void visit(Fragment f) {
   if (g_n == 0) return;
   HS_ADD_TO_CLUSTER_MOMENTS(g_c, g_n, f.depth, f.b, g_W, g_M, g_Q);
   if ((params.flags & HS_FLAG_DCPLUS_BITS) != 0u && f.b > g_threshold) {
-    const int cell = occupancy_cell(g_z_min, g_z_max, f.depth);
+    const int cell = (params.flags & HS_FLAG_DCPLUS_FRONT_CELLS) != 0u ? occupancy_front_cell(g_z_min, g_z_max, f.depth)
+                                                                        : occupancy_cell(g_z_min, g_z_max, f.depth);
     g_bits[cell >> 5] |= 1u << uint(cell & 31);
   }
 }

@@ -70,6 +70,7 @@ using uint = uint32_t;
 #define HS_FLAG_BIN_TRIANGLES 8u     // bin_tiles: bin screen triangles, not segments
 #define HS_FLAG_MESH_LIGHT 16u       // mesh_raster: write a light's opaque depth (depth + mesh_bias)
 #define HS_FLAG_DCPLUS_BITS 32u      // dcplus_lloyd: the last step, which sets the occupancy bits
+#define HS_FLAG_DCPLUS_FRONT_CELLS 64u  // dcplus_lloyd: ... in cells widening toward the back
 
 // A point of a strand in light-view terms: hs::cpu::ProjectedPoint, field for field (24 bytes,
 // scalar alignment, so the host uploads the CPU's projected points unchanged).

@@ -65,6 +65,7 @@
 #define HS_DCPLUS_Q16 1u        // 16-bit storage
 #define HS_DCPLUS_OCCUPANCY 2u  // 64 occupancy bits
 #define HS_DCPLUS_RAMP 4u       // clusters are the paper's ramps over their bins (W from a histogram)
+#define HS_DCPLUS_FRONT_CELLS 8u  // with OCCUPANCY: the cells widen toward z_max (occupancy_edge)
 #define HS_DCPLUS_Z_MIN_AT 0
 #define HS_DCPLUS_Z_MAX_AT 1
 #define HS_DCPLUS_CLUSTERS_AT 2

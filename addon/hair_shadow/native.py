@@ -196,6 +196,17 @@ class Parameter(NamedTuple):
     max_inclusive: bool
     units: str
     description: str
+    choices: tuple = ()    # names of the values min, min + 1, ..., max (hsGetParameterChoices); () for numbers
+
+    def choice_value(self, name):
+        """The value of choice `name` (ValueError naming the valid ones where there is none)."""
+        if name not in self.choices:
+            raise ValueError(f"unknown {self.name} '{name}' (valid: {', '.join(self.choices)})")
+        return int(self.min) + self.choices.index(name)
+
+    def choice_name(self, value):
+        """The name of value `value` of a named-choice parameter."""
+        return self.choices[int(value) - int(self.min)]
 
     def contains(self, value):
         """Whether the library accepts `value` (FLOAT parameters compare as float32, as stored)."""
@@ -235,6 +246,7 @@ SIGNATURES = {
     "hsGetStructSize": (C.c_size_t, [_c_enum]),
     "hsGetParameterCount": (_status, [_c_enum, C.POINTER(C.c_uint32)]),
     "hsGetParameterInfo": (_status, [_c_enum, C.c_uint32, C.POINTER(ParameterInfo)]),
+    "hsGetParameterChoices": (_status, [_c_enum, C.c_uint32, C.POINTER(C.c_char_p)]),
     "hsContextCreate": (_status, [C.c_char_p, C.POINTER(_handle)]),
     "hsContextRelease": (_status, [_handle]),
     "hsContextGetBackend": (_status, [_handle, C.POINTER(C.c_char_p)]),
@@ -331,6 +343,8 @@ class Library:
             for i in range(count.value):
                 info = ParameterInfo()
                 self.check(self.hsGetParameterInfo(int(table), i, C.byref(info)))
+                choices = C.c_char_p()
+                self.check(self.hsGetParameterChoices(int(table), i, C.byref(choices)))
                 kind = ParameterType(info.type)
                 number = int if kind == ParameterType.INT else float
                 default = number(info.default_value)
@@ -341,7 +355,8 @@ class Library:
                     min=number(info.min_value), max=number(info.max_value),
                     min_inclusive=bool(info.flags & PARAMETER_MIN_INCLUSIVE),
                     max_inclusive=bool(info.flags & PARAMETER_MAX_INCLUSIVE),
-                    units=info.units.decode(), description=info.description.decode())
+                    units=info.units.decode(), description=info.description.decode(),
+                    choices=tuple(choices.value.decode().split("|")) if choices.value else ())
             cache[table] = rows
         return cache[table]
 

@@ -182,6 +182,10 @@ typedef struct HSParameterInfo {
  * one library version). */
 HS_API HSStatus hsGetParameterCount(HSParameterTable table, uint32_t* out_count);
 HS_API HSStatus hsGetParameterInfo(HSParameterTable table, uint32_t index, HSParameterInfo* out_info);
+/* The names of an INT parameter's values min_value, min_value + 1, ..., max_value, '|'-separated
+ * ("uniform|quantile" for dcplus_init: 0 is "uniform"), for a UI's menu; "" where the parameter's
+ * values are plain numbers. The string is static. hsContextSetInt takes the numbers only. */
+HS_API HSStatus hsGetParameterChoices(HSParameterTable table, uint32_t index, const char** out_choices);
 
 /* Removes all hair, meshes and lights. */
 HS_API HSStatus hsContextClearScene(HSContext context);

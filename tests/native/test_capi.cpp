@@ -797,6 +797,44 @@ TEST(CApi, ObjectVisibilityAndLightOverrides) {
   EXPECT_HS_ERROR(hsBuildVisibility(ctx, light_id, "dc", &none), HS_ERROR_INVALID_ARGUMENT, "no shadow casters");
 }
 
+// The choice names: one per value of min..max for the named-choice parameters; "" for plain numbers.
+TEST(CApi, ParameterChoicesNameEveryValue) {
+  uint32_t count = 0;
+  ASSERT_HS_OK(hsGetParameterCount(HS_PARAMETERS_CONTEXT, &count));
+  std::vector<std::string> with_choices;
+  for (uint32_t i = 0; i < count; ++i) {
+    HSParameterInfo info;
+    ASSERT_HS_OK(hsGetParameterInfo(HS_PARAMETERS_CONTEXT, i, &info));
+    const char* choices = nullptr;
+    ASSERT_HS_OK(hsGetParameterChoices(HS_PARAMETERS_CONTEXT, i, &choices));
+    ASSERT_NE(choices, nullptr);
+    if (!*choices) continue;
+    SCOPED_TRACE(info.name);
+    with_choices.push_back(info.name);
+    EXPECT_EQ(info.type, HS_PARAMETER_INT);
+    std::vector<std::string> names;
+    std::string text = choices;
+    for (size_t at = 0;;) {
+      const size_t bar = text.find('|', at);
+      names.push_back(text.substr(at, bar - at));
+      if (bar == std::string::npos) break;
+      at = bar + 1;
+    }
+    ASSERT_EQ(double(names.size()), info.max_value - info.min_value + 1.0);
+    for (const std::string& name : names) EXPECT_FALSE(name.empty());
+    if (std::string(info.name) == "dcplus_init") EXPECT_EQ(names, (std::vector<std::string>{"uniform", "quantile"}));
+    if (std::string(info.name) == "dcplus_storage") EXPECT_EQ(names, (std::vector<std::string>{"fp32", "q16"}));
+  }
+  EXPECT_EQ(with_choices, (std::vector<std::string>{"dcplus_init", "dcplus_reconstruction", "dcplus_storage",
+                                                    "dcplus_occupancy"}));
+  const char* choices = nullptr;
+  EXPECT_HS_ERROR(hsGetParameterChoices(HS_PARAMETERS_CONTEXT, count, &choices), HS_ERROR_INVALID_ARGUMENT,
+                  "parameter index");
+  EXPECT_HS_ERROR(hsGetParameterChoices(HS_PARAMETERS_CONTEXT, 0, nullptr), HS_ERROR_INVALID_ARGUMENT, "out_choices");
+  ASSERT_HS_OK(hsGetParameterChoices(HS_PARAMETERS_RENDER, 0, &choices));
+  EXPECT_STREQ(choices, "");
+}
+
 // ---------------------------------------------------------------------------------------------
 // The parameter table: every entry is a settable name whose default is what a new context holds,
 // and whose range is enforced at exactly its ends (inclusive or not, as the flags say).

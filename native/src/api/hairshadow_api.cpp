@@ -501,6 +501,18 @@ HS_API HSStatus hsGetParameterInfo(HSParameterTable table, uint32_t index, HSPar
   HS_CATCH
 }
 
+HS_API HSStatus hsGetParameterChoices(HSParameterTable table, uint32_t index, const char** out_choices) {
+  HS_TRY
+  check_pointer(out_choices, "out_choices");
+  *out_choices = "";
+  const std::vector<hs::ParamInfo>& params = parameter_table(table);
+  if (index >= params.size())
+    hs::fail(hs::Status::InvalidArgument, "parameter index " + std::to_string(index) + " is past the table's " +
+                                              std::to_string(params.size()) + " entries");
+  if (params[index].choices) *out_choices = params[index].choices;  // a string literal: static
+  HS_CATCH
+}
+
 HS_API HSStatus hsContextCreate(const char* backend, HSContext* out_context) {
   HS_TRY
   check_pointer(out_context, "out_context");

@@ -31,6 +31,7 @@ class DcPlusTiles final : public TileWork {
     const int N = st_.dcplus_init == 1 ? st_.dcplus_init_slices : 0;
     const uint32_t format = plan_.layout.format;
     const bool occupancy = (format & HS_DCPLUS_OCCUPANCY) != 0;
+    const bool front_cells = (format & HS_DCPLUS_FRONT_CELLS) != 0;
     const int lloyd_steps = st_.dcplus_lloyd_steps;
     // Tile-local per-texel state: z_min, z_max, max b; the quantile histogram (N); the clusters
     // mu[K], sigma[K], W[K] (before the first Lloyd step mu holds the initial centres).
@@ -89,7 +90,7 @@ class DcPlusTiles final : public TileWork {
             if (set_bits) {
               for (int l = 0; l < kTileTexels; ++l) bit_threshold[l] = texel::kDcPlusOccupancyRel * b_max[l];
               sweeps::moments_and_occupancy(runs, K, clusters, 3 * K, n_clusters, moments, z_min, z_max, bit_threshold,
-                                            bits);
+                                            bits, front_cells);
             } else {
               sweeps::nearest_sums(runs, ClusterSums::Moments, K, clusters, 3 * K, n_clusters, moments);
             }
@@ -116,7 +117,7 @@ class DcPlusTiles final : public TileWork {
               const float d = s.depth[j], b = s.b[j];
               HS_ADD_TO_CLUSTER_MOMENTS(c, n, d, b, W, M, Q);
               if (set_bits && b > threshold) {
-                const int cell = texel::occupancy_cell(lo, hi, d);
+                const int cell = front_cells ? texel::occupancy_front_cell(lo, hi, d) : texel::occupancy_cell(lo, hi, d);
                 word[cell >> 5] |= 1u << (cell & 31);
               }
             }

@@ -158,7 +158,19 @@ HWY_INLINE VI uniform_bin(VF lo, VF hi, int N, VF d) {
 struct Occupancy {
   const float *z_min, *z_max, *threshold;
   uint32_t* bits;
+  bool front_cells;  // texel::occupancy_front_cell's cells, else uniform_bin's
 };
+
+// texel::occupancy_front_cell per lane: the same operations in the same order.
+HWY_INLINE VI front_cell(VF lo, VF hi, VF d) {
+  const DF df;
+  const DI di;
+  const VF u = hn::Min(hn::Max(hn::Div(hn::Sub(d, lo), hn::Sub(hi, lo)), hn::Zero(df)), hn::Set(df, 1.0f));
+  const VF r = hn::Sqrt(hn::Add(hn::Set(df, 1.0f), hn::Mul(hn::Set(df, texel::kDcPlusFrontA), u)));
+  const VF x = hn::Mul(hn::Sub(r, hn::Set(df, 1.0f)), hn::Set(df, float(texel::kDcPlusCells) / texel::kDcPlusFrontP));
+  const VI j = hn::Min(hn::ConvertTo(di, x), hn::Set(di, texel::kDcPlusCells - 1));
+  return hn::IfThenElseZero(hn::RebindMask(di, hn::Lt(lo, hi)), j);
+}
 
 template <int KM, ClusterSums kWhat, bool kBits = false>
 void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n_of,
@@ -186,7 +198,7 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
       for (uint32_t j = 0; j < s.most; ++j) {
         const Step f = step_at(runs, s, j);
         if constexpr (kBits) {
-          const VI cell = uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
+          const VI cell = occ->front_cells ? front_cell(lo, hi, f.d) : uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
           const auto set = hn::RebindMask(di, hn::And(hn::Gt(f.b, threshold), f.active));
           const VU bit = hn::Set(du, 1u) << hn::BitCast(du, hn::And(cell, hn::Set(di, 31)));
           const auto high = hn::Gt(cell, hn::Set(di, 31));
@@ -230,8 +242,9 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
 }
 
 void MomentsAndOccupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
-                         float* sums, const float* z_min, const float* z_max, const float* threshold, uint32_t* bits) {
-  const Occupancy occ{z_min, z_max, threshold, bits};
+                         float* sums, const float* z_min, const float* z_max, const float* threshold, uint32_t* bits,
+                         bool front_cells) {
+  const Occupancy occ{z_min, z_max, threshold, bits, front_cells};
   return K == 4 ? NearestSumsK<4, ClusterSums::Moments, true>(runs, K, centres, centre_stride, n, sums, &occ)
                 : NearestSumsK<kMaxK, ClusterSums::Moments, true>(runs, K, centres, centre_stride, n, sums, &occ);
 }
@@ -434,8 +447,9 @@ void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* c
 }
 void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
                            float* sums, const float* z_min, const float* z_max, const float* threshold,
-                           uint32_t* bits) {
-  HWY_DYNAMIC_DISPATCH(MomentsAndOccupancy)(runs, K, centres, centre_stride, n, sums, z_min, z_max, threshold, bits);
+                           uint32_t* bits, bool front_cells) {
+  HWY_DYNAMIC_DISPATCH(MomentsAndOccupancy)(runs, K, centres, centre_stride, n, sums, z_min, z_max, threshold, bits,
+                                            front_cells);
 }
 void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
   HWY_DYNAMIC_DISPATCH(RangeAndSlices)(runs, z_min, z_max, b_max, N, hist);

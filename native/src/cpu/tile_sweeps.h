@@ -59,10 +59,11 @@ void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* c
 
 // dc-plus's Lloyd step with its occupancy bits (dc_plus_program.cpp): nearest_sums' Moments
 // and, for each fragment with b > threshold[l], bit texel::occupancy_cell(z_min[l], z_max[l], d)
-// of bits[2 l] (cells 0-31) or bits[2 l + 1] (32-63), bits zeroed here.
+// of bits[2 l] (cells 0-31) or bits[2 l + 1] (32-63), bits zeroed here; with front_cells
+// texel::occupancy_front_cell's cells.
 void moments_and_occupancy(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n,
                            float* sums, const float* z_min, const float* z_max, const float* threshold,
-                           uint32_t* bits);
+                           uint32_t* bits, bool front_cells = false);
 
 // dc-plus's depth range: z_min, z_max, the largest b (std::max from 0) and, for N > 0 slices,
 // hist[l * N + uniform_bin(0, 1, N, d)] += b (hist zeroed here

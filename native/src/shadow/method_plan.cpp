@@ -29,7 +29,8 @@ int method_layers(Method method, const Settings& st) {
 
 uint32_t method_format(Method method, const Settings& st) {
   if (method != Method::DcPlus) return 0;
-  return (st.dcplus_storage == 1 ? HS_DCPLUS_Q16 : 0u) | (st.dcplus_occupancy == 1 ? HS_DCPLUS_OCCUPANCY : 0u) |
+  return (st.dcplus_storage == 1 ? HS_DCPLUS_Q16 : 0u) | (st.dcplus_occupancy >= 1 ? HS_DCPLUS_OCCUPANCY : 0u) |
+         (st.dcplus_occupancy == 2 ? HS_DCPLUS_FRONT_CELLS : 0u) |
          (st.dcplus_reconstruction == 0 ? HS_DCPLUS_RAMP : 0u);
 }
 

@@ -239,7 +239,10 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   for (const PassPlan& p : plan.passes) {
     const ComputePipeline& pipe = backend_.pipeline(pass_pipeline(p, dev_.info().float64));
     gpu::PassParams pass_params = params;  // dc-plus: the last Lloyd step sets the occupancy bits
-    if (p.id == PassId::DcPlusLloyd && --lloyd_left == 0) pass_params.flags |= HS_FLAG_DCPLUS_BITS;
+    if (p.id == PassId::DcPlusLloyd && --lloyd_left == 0) {
+      pass_params.flags |= HS_FLAG_DCPLUS_BITS;
+      if (plan.layout.format & HS_DCPLUS_FRONT_CELLS) pass_params.flags |= HS_FLAG_DCPLUS_FRONT_CELLS;
+    }
     if (p.kind == PassKind::Geometry) run_.geometry(p.name, pipe, pass_params);
     else run_.per_texel(p.name, pipe, params);
     if (p.id != PassId::ExactCount) continue;
