@@ -31,7 +31,10 @@ def number(value):
 
 
 def range_text(p):
-    return f"{'[' if p.min_inclusive else '('}{number(p.min)}, {number(p.max)}{']' if p.max_inclusive else ')'}"
+    text = f"{'[' if p.min_inclusive else '('}{number(p.min)}, {number(p.max)}{']' if p.max_inclusive else ')'}"
+    if p.choices:  # the values' names (hsGetParameterChoices), which the CLI's --set also takes
+        text += ": " + ", ".join(f"{int(p.min) + i} `{c}`" for i, c in enumerate(p.choices))
+    return text
 
 
 def table(rows):

@@ -71,12 +71,14 @@ HS_INLINE int occupancy_cell(float z_min, float z_max, float d) { return uniform
 
 // Front cells (HS_DCPLUS_FRONT_CELLS, dcplus_occupancy "bits64_front"): cell j covers the fraction
 // e(j / 64) .. e((j + 1) / 64) of [z_min, z_max], e(x) = ((1 + p x)^2 - 1) / a, p = sqrt(1 + a) - 1:
-// with a = 8 (p = 2) the cells grow linearly from 1/2 of the equal width at z_min to 3/2 at z_max.
+// with a = 24 (p = 4) the cells grow linearly from 1/3 of the equal width at z_min to 5/3 at z_max
+// (a = 8 and 48 measured too: Sintel 1024², L1 / L2 / L3 0.00953 / 0.01119 / 0.01022 and 0.00947 /
+// 0.01088 / 0.01046, against 0.00946 / 0.01100 / 0.01030 at 24 and 0.00988 / 0.01182 / 0.01049 equal).
 // Under a grazing light a texel's range runs far behind the depth where V is ~0, where cells
 // resolve nothing that matters, while the front, where V is sensitive, was coarse. The inverse
 // costs one sqrt per fragment that sets a bit.
-HS_CONST float kDcPlusFrontA = 8.0f;
-HS_CONST float kDcPlusFrontP = 2.0f;  // sqrt(1 + kDcPlusFrontA) - 1
+HS_CONST float kDcPlusFrontA = 24.0f;
+HS_CONST float kDcPlusFrontP = 4.0f;  // sqrt(1 + kDcPlusFrontA) - 1
 HS_INLINE int occupancy_front_cell(float z_min, float z_max, float d) {
   if (!(z_max > z_min)) return 0;
   HS_PRECISE float u = (d - z_min) / (z_max - z_min);

@@ -21,12 +21,12 @@ UI = {
     "osm_slices": dict(name="Slices"),
     "dom_layers": dict(name="Layers"),
     "dcplus_clusters": dict(name="Clusters (K)"),
-    "dcplus_init": dict(name="Quantile Centres"),
+    "dcplus_init": dict(name="Initial Centres"),
     "dcplus_init_slices": dict(name="Quantile Slices"),
     "dcplus_lloyd_steps": dict(name="Lloyd Steps"),
-    "dcplus_reconstruction": dict(name="Gaussian Clusters"),
-    "dcplus_storage": dict(name="16-bit Storage"),
-    "dcplus_occupancy": dict(name="Occupancy Bits"),
+    "dcplus_reconstruction": dict(name="Reconstruction"),
+    "dcplus_storage": dict(name="Storage"),
+    "dcplus_occupancy": dict(name="Occupancy"),
     "kernel_width": dict(name="Softness", soft_min=0.01, soft_max=8.0),
     "opacity_scale": dict(name="Opacity Scale", soft_max=4.0),
     "receiver_bias": dict(name="Receiver Bias", precision=4, step=0.01),
@@ -40,7 +40,13 @@ UI = {
 
 def library_property(row, **overrides):
     """An Int/FloatProperty for a native.Parameter: its default, its range as closed bounds (an
-    open end moved to the nearest value inside) and its description; `overrides` win."""
+    open end moved to the nearest value inside) and its description; `overrides` win. A parameter
+    with named values (row.choices) becomes an EnumProperty of those names."""
+    if row.choices:
+        items = [(choice, choice, f"{row.description} ({choice} = {row.choice_value(choice)})") for choice in row.choices]
+        kwargs = dict(items=items, default=row.choice_name(row.default), description=row.description)
+        kwargs.update({k: v for k, v in overrides.items() if k == "name"})
+        return EnumProperty(**kwargs)
     lo, hi = row.inclusive_bounds()
     kwargs = dict(default=row.default, min=lo, max=hi, description=row.description)
     kwargs.update(overrides)

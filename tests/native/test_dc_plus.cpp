@@ -47,7 +47,7 @@ hs::Settings dcplus_settings(int res) {
   EXPECT_EQ(st.dcplus_lloyd_steps, 2);
   EXPECT_EQ(st.dcplus_reconstruction, 1);
   EXPECT_EQ(st.dcplus_storage, 1);
-  EXPECT_EQ(st.dcplus_occupancy, 1);
+  EXPECT_EQ(st.dcplus_occupancy, 2);
   return st;
 }
 
@@ -181,7 +181,8 @@ tx::DcPlusTexel dcplus_texel(const std::vector<Frag>& f, const hs::Settings& st)
       const float r = g.d - c[k];
       Ws[k] += g.b, M[k] += g.b * r, Q[k] += g.b * r * r;
       if (step == st.dcplus_lloyd_steps && g.b > tx::kDcPlusOccupancyRel * b_max) {
-        const int cell = tx::occupancy_cell(t.z_min, t.z_max, g.d);
+        const int cell = st.dcplus_occupancy == 2 ? tx::occupancy_front_cell(t.z_min, t.z_max, g.d)
+                                                  : tx::occupancy_cell(t.z_min, t.z_max, g.d);
         word[cell >> 5] |= 1u << (cell & 31);
       }
     }
@@ -215,11 +216,13 @@ TEST(DcPlus, TexelMathReproducesBackend) {
   const hs::Strands cloud = hs_test::make_cloud(300, 12, 11, 0.006f, 0.5f);
   const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(-0.2f, 0.5f, -1.0f)));
   hs::Settings base = dcplus_settings(48);
-  std::vector<hs::Settings> variants(5, base);
+  std::vector<hs::Settings> variants(7, base);
   variants[1].dcplus_init = 0, variants[1].dcplus_storage = 0;
   variants[2].dcplus_reconstruction = 0, variants[2].dcplus_lloyd_steps = 1;
   variants[3].dcplus_clusters = 3, variants[3].dcplus_occupancy = 0, variants[3].dcplus_init_slices = 16;
   variants[4].dcplus_lloyd_steps = 3, variants[4].dcplus_clusters = 5;
+  variants[5].dcplus_occupancy = 1;  // equal cells and front cells, whichever is not the default
+  variants[6].dcplus_occupancy = 2, variants[6].dcplus_storage = 0, variants[6].dcplus_reconstruction = 0;
   for (const hs::Settings& st : variants) {
     const VisibilityMap map = build(cloud, light, st, Method::DcPlus);
     const hs::cpu::SegmentRaster raster({&cloud}, map.view, st, uint64_t(1) << 30);
@@ -413,9 +416,12 @@ TEST(DcPlus, Q16AgainstFp32) {
 // at half the total (equal sheets: the mean lies midway, the two cells hold equal mass), and the
 // total behind. Without the bits T rises through the gap.
 TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
+  for (int occupancy : {1, 2}) {  // equal cells, front cells: both hold each sheet in one cell
+  SCOPED_TRACE(occupancy);
   const hs::Strands two = sheets(32, {0.0f, -0.8f}, {0.5f, 0.5f});
   const hs::Light light = hs_test::sun({0.0f, 0.0f, -1.0f});
   hs::Settings st = dcplus_settings(32);
+  st.dcplus_occupancy = occupancy;
   st.dcplus_clusters = 1;
   st.dcplus_init = 0;
   const VisibilityMap exact = build(two, light, st, Method::Exact);
@@ -442,6 +448,38 @@ TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
   const float early = plain.texel_optical_depth(x, y, d0 + 0.2f * (d1 - d0)),
               late = plain.texel_optical_depth(x, y, d0 + 0.8f * (d1 - d0));
   EXPECT_GT(late - early, 0.2 * (T0 + T1)) << "without bits the Gaussian fills the gap";
+  }
+}
+
+// Front cells: the edges rise from z_min to z_max, cell j's width is e'(x) range / 64 at its middle
+// x (e(x) = ((1 + p x)^2 - 1) / a, e'(x) = 2 p (1 + p x) / a: growing linearly toward z_max), and
+// every depth falls in the cell whose edges hold it (a depth exactly on an edge may round to either
+// neighbour: the build's sqrt against the lookup's square, so there the test allows one cell).
+TEST(DcPlus, FrontCellsPartitionTheRange) {
+  const uint32_t front = HS_DCPLUS_OCCUPANCY | HS_DCPLUS_FRONT_CELLS;
+  EXPECT_EQ(tx::kDcPlusFrontP, std::sqrt(1.0f + tx::kDcPlusFrontA) - 1.0f);  // e(1) = 1
+  for (const float lo : {0.0f, 0.137f, 0.6f}) {
+    const float hi = lo + 0.31f, range = hi - lo;
+    EXPECT_EQ(tx::occupancy_edge(front, lo, hi, 0), lo);
+    EXPECT_EQ(tx::occupancy_edge(front, lo, hi, tx::kDcPlusCells), hi);
+    // The equal cells' edges as before: z_min + j (range / 64).
+    EXPECT_EQ(tx::occupancy_edge(HS_DCPLUS_OCCUPANCY, lo, hi, 5), lo + 5.0f * (range / 64.0f));
+    for (int j = 0; j < tx::kDcPlusCells; ++j) {
+      const float a = tx::occupancy_edge(front, lo, hi, j), b = tx::occupancy_edge(front, lo, hi, j + 1);
+      ASSERT_LT(a, b) << j;
+      const double p = tx::kDcPlusFrontP, x = (double(j) + 0.5) / 64.0;
+      const double expected = 2.0 * p * (1.0 + p * x) / tx::kDcPlusFrontA * range / 64.0;
+      // Width against e' at the cell's middle: e is quadratic, so the midpoint rule is exact; float
+      // rounding of the two edges (ulp of ~1 over range / 192 ~ 1.6e-3) adds 1e-4 relative.
+      EXPECT_NEAR(b - a, expected, 1e-4 * range + 1e-4 * expected) << j;
+      for (const float f : {0.25f, 0.5f, 0.75f}) EXPECT_EQ(tx::occupancy_front_cell(lo, hi, a + f * (b - a)), j) << j;
+      EXPECT_LE(std::abs(tx::occupancy_front_cell(lo, hi, a) - j), 1) << j;
+    }
+    EXPECT_EQ(tx::occupancy_front_cell(lo, hi, lo - 0.1f), 0);
+    EXPECT_EQ(tx::occupancy_front_cell(lo, hi, hi), tx::kDcPlusCells - 1);
+    EXPECT_EQ(tx::occupancy_front_cell(lo, hi, hi + 0.1f), tx::kDcPlusCells - 1);
+  }
+  EXPECT_EQ(tx::occupancy_front_cell(0.3f, 0.3f, 0.3f), 0);  // one depth: one cell
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -466,7 +504,7 @@ TEST(DcPlus, EveryParameterRangeIsChecked) {
   EXPECT_EQ(error_of("dcplus_lloyd_steps", 4), "dcplus_lloyd_steps must be in [1, 3] (got 4)");
   EXPECT_EQ(error_of("dcplus_reconstruction", -1), "dcplus_reconstruction must be in [0, 1] (got -1)");
   EXPECT_EQ(error_of("dcplus_storage", 2), "dcplus_storage must be in [0, 1] (got 2)");
-  EXPECT_EQ(error_of("dcplus_occupancy", 2), "dcplus_occupancy must be in [0, 1] (got 2)");
+  EXPECT_EQ(error_of("dcplus_occupancy", 3), "dcplus_occupancy must be in [0, 2] (got 3)");
   for (const char* ok : {"dcplus_clusters", "dcplus_lloyd_steps"}) EXPECT_EQ(error_of(ok, 1), "");
   EXPECT_EQ(error_of("dcplus_occupancy", 0), "");
   // Named choices (the CLI's --set takes them).
@@ -477,6 +515,8 @@ TEST(DcPlus, EveryParameterRangeIsChecked) {
   EXPECT_EQ(v, 0.0);
   EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_occupancy"), "bits64", v));
   EXPECT_EQ(v, 1.0);
+  EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_occupancy"), "bits64_front", v));
+  EXPECT_EQ(v, 2.0);
   EXPECT_TRUE(hs::choice_value(hs::settings_param("dcplus_storage"), "q16", v));
   EXPECT_EQ(v, 1.0);
   EXPECT_FALSE(hs::choice_value(hs::settings_param("dcplus_storage"), "q1", v));

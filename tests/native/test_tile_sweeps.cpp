@@ -48,6 +48,8 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
         req.settings.dom_layers = K;
         req.settings.dcplus_clusters = K;
         req.settings.uniform_bins = 2 * K;
+        // dc-plus's occupancy cells: the default front cells at K 4 and 8, equal cells at K 3.
+        if (K == 3) req.settings.dcplus_occupancy = 1;
         req.method = m;
         SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) +
                      (light.type == hs::LightType::Sun ? ", sun" : ", point light"));

@@ -51,6 +51,9 @@ CONTEXT_PARAMS = ("shadow_resolution", "clusters", "uniform_bins", "osm_slices",
                   "dcplus_reconstruction", "dcplus_storage", "dcplus_occupancy")
 # dc-plus's settings, shown when it is the method (ui.py).
 DCPLUS_PARAMS = CONTEXT_PARAMS[-7:]
+# The context parameters whose values are named choices (hsGetParameterChoices): held and offered
+# (an enum in the UI) by name, set in the library as the number of that name.
+CHOICE_PARAMS = ("dcplus_init", "dcplus_reconstruction", "dcplus_storage", "dcplus_occupancy")
 RENDER_PARAMS = ("oit_clusters", "ambient", "camera_filter")
 
 
@@ -66,6 +69,10 @@ def _library_default(name):
     return field(default_factory=lambda: parameter(name).default)
 
 
+def _library_choice_default(name):
+    return field(default_factory=lambda: parameter(name).choice_name(parameter(name).default))
+
+
 @dataclass
 class RenderSettings:
     """Everything a render needs besides the scene. Numeric defaults are the library's."""
@@ -77,12 +84,12 @@ class RenderSettings:
     osm_slices: int = _library_default("osm_slices")        # N for osm
     dom_layers: int = _library_default("dom_layers")        # K for dom
     dcplus_clusters: int = _library_default("dcplus_clusters")  # dc-plus's choices (the library's table)
-    dcplus_init: int = _library_default("dcplus_init")
+    dcplus_init: str = _library_choice_default("dcplus_init")  # CHOICE_PARAMS: by name
     dcplus_init_slices: int = _library_default("dcplus_init_slices")
     dcplus_lloyd_steps: int = _library_default("dcplus_lloyd_steps")
-    dcplus_reconstruction: int = _library_default("dcplus_reconstruction")
-    dcplus_storage: int = _library_default("dcplus_storage")
-    dcplus_occupancy: int = _library_default("dcplus_occupancy")
+    dcplus_reconstruction: str = _library_choice_default("dcplus_reconstruction")
+    dcplus_storage: str = _library_choice_default("dcplus_storage")
+    dcplus_occupancy: str = _library_choice_default("dcplus_occupancy")
     kernel_width: float = _library_default("kernel_width")  # shadow softness in shadow texels
     opacity_scale: float = _library_default("opacity_scale")
     receiver_bias: float = _library_default("receiver_bias")
@@ -99,11 +106,15 @@ class RenderSettings:
                                    (self.oit, OIT_NAMES, "OIT mode")):
             if value not in names:
                 raise ValueError(f"unknown {what} '{value}' (valid: {', '.join(names)})")
+        for name in CHOICE_PARAMS:
+            parameter(name).choice_value(getattr(self, name))  # ValueError naming the valid ones
 
     def apply(self, context):
         """Sets the context parameters (the library range-checks them and raises HSError)."""
         for name in CONTEXT_PARAMS:
-            if parameter(name, context.lib).type == native.ParameterType.INT:
+            if name in CHOICE_PARAMS:
+                context.set_int(name, parameter(name, context.lib).choice_value(getattr(self, name)))
+            elif parameter(name, context.lib).type == native.ParameterType.INT:
                 context.set_int(name, getattr(self, name))
             else:
                 context.set_float(name, getattr(self, name))

@@ -106,7 +106,7 @@ const std::vector<Entry<Settings>>& settings_table() {
                   "dc-plus texels in 0 fp32, 1 16 bits (unorm16 mean and spread in the texel's range, fp16 weight)"),
       make_choice("dcplus_occupancy", &S::dcplus_occupancy, 0, 2, "none|bits64|bits64_front",
                   "dc-plus occupancy bits masking its clusters: 0 none, 1 64 equal cells over the texel's depth "
-                  "range, 2 64 cells widening toward the back (1/2 to 3/2 of equal)"),
+                  "range, 2 64 cells widening toward the back (1/3 to 5/3 of equal)"),
       make("opacity_scale", &S::opacity_scale, closed(0.0, 1000.0), "", "Multiplies every strand's opacity"),
       make("threads", &S::threads, closed(0, 1024), "", "Worker threads, 0 = all cores; results never depend on it"),
       make("memory_limit_mb", &S::memory_limit_mb, closed(16, double(int64_t(1) << 24)), "MB",

@@ -37,7 +37,7 @@ struct Settings {
   int dcplus_reconstruction = 1;    // 0 the paper's ramp over mu +- sqrt(3) sigma (+ histogram pass),
                                     // 1 a Gaussian CDF per cluster
   int dcplus_storage = 1;           // 0 fp32, 1 q16 (unorm16 mu and sigma in [z_min, z_max], fp16 W)
-  int dcplus_occupancy = 1;         // 0 none, 1 64 occupancy bits over [z_min, z_max], 2 front cells
+  int dcplus_occupancy = 2;         // 0 none, 1 64 equal occupancy cells over [z_min, z_max], 2 front cells
   float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")
   int threads = 0;                  // 0 = all cores ("threads"); results never depend on it
   int64_t memory_limit_mb = 4096;   // refuse a build whose buffers exceed this ("memory_limit_mb")

@@ -107,11 +107,32 @@ class ParameterTableTest(unittest.TestCase):
     def test_apply_sets_every_exposed_parameter(self):
         values = dict(shadow_resolution=300, clusters=5, uniform_bins=12, osm_slices=20, dom_layers=3,
                       kernel_width=1.25, opacity_scale=2.0, receiver_bias=0.01, threads=2, memory_limit_mb=1024,
-                      dcplus_clusters=5, dcplus_init=0, dcplus_init_slices=32, dcplus_lloyd_steps=3,
-                      dcplus_reconstruction=0, dcplus_storage=0, dcplus_occupancy=0)
+                      dcplus_clusters=5, dcplus_init="uniform", dcplus_init_slices=32, dcplus_lloyd_steps=3,
+                      dcplus_reconstruction="ramp", dcplus_storage="fp32", dcplus_occupancy="bits64_front")
+        numbers = dict(dcplus_init=0, dcplus_reconstruction=0, dcplus_storage=0, dcplus_occupancy=2)
         self.assertEqual(set(values), set(settings.CONTEXT_PARAMS))
         with native.Context("cpu") as ctx:
             settings.RenderSettings(**values).apply(ctx)
             for name, value in values.items():
+                value = numbers.get(name, value)  # the choices are set as the numbers of their names
                 getter = ctx.get_int if isinstance(value, int) else ctx.get_float
                 self.assertAlmostEqual(getter(name), value, places=6, msg=name)
+
+    def test_choice_parameters_by_name(self):
+        # CHOICE_PARAMS are exactly the exposed parameters the library names the values of, and
+        # the defaults are the names of the library's defaults.
+        lib = native.load()
+        named = [name for name in settings.CONTEXT_PARAMS if settings.parameter(name, lib).choices]
+        self.assertEqual(tuple(named), settings.CHOICE_PARAMS)
+        s = settings.RenderSettings()
+        for name in settings.CHOICE_PARAMS:
+            row = settings.parameter(name, lib)
+            self.assertEqual(len(row.choices), row.max - row.min + 1, name)
+            self.assertEqual(row.choice_value(getattr(s, name)), row.default, name)
+        self.assertEqual(settings.parameter("dcplus_init", lib).choices, ("uniform", "quantile"))
+        self.assertEqual(settings.parameter("shadow_resolution", lib).choices, ())
+        bad = settings.RenderSettings(dcplus_storage="fp16")
+        with self.assertRaisesRegex(ValueError, "dcplus_storage 'fp16'.*fp32, q16"):
+            bad.validate()
+        with native.Context("cpu") as ctx, self.assertRaises(ValueError):
+            bad.apply(ctx)
