@@ -413,8 +413,8 @@ TEST(DcPlus, Q16AgainstFp32) {
 
 // Two equal sheets far apart and one cluster: its Gaussian spans the gap. The occupancy bits (set
 // only in the sheets' cells) restrict it to those cells: T is 0 in front, flat across the whole gap
-// at half the total (equal sheets: the mean lies midway, the two cells hold equal mass), and the
-// total behind. Without the bits T rises through the gap.
+// (with equal cells at half the total: the mean lies midway, the two cells hold equal mass), and
+// the total behind. Without the bits T rises through the gap.
 TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
   for (int occupancy : {1, 2}) {  // equal cells, front cells: both hold each sheet in one cell
   SCOPED_TRACE(occupancy);
@@ -442,7 +442,23 @@ TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
     const float T = masked.texel_optical_depth(x, y, s);
     if (first < 0.0f) first = T;
     EXPECT_EQ(T, first) << "the gap is flat";
-    EXPECT_NEAR(T, 0.5 * (T0 + T1), tol);
+    if (occupancy == 1) EXPECT_NEAR(T, 0.5 * (T0 + T1), tol);
+  }
+  // The flat value from the stored cluster: W times the Gaussian's mass in the front sheet's cell
+  // over its mass in both cells (double-precision erfc). Equal cells hold equal mass about a mean
+  // midway (the check above); front cells make the first cell 1/3 and the last 5/3 of the equal
+  // width, so the front sheet gets about a sixth: the mask's known bias for a cluster spanning a
+  // gap, which K = 8 clusters rarely leave. Tolerance: the CDF table's interpolation, 3e-6 in each
+  // of four lookups, relative to the two cells' mass.
+  {
+    tx::DcPlusTexel c;
+    tx::dcplus_decode(masked.texels.data() + (size_t(y) * 32 + size_t(x)) * size_t(masked.stride), 1, masked.format, c);
+    const auto Phi = [&](double z) { return 0.5 * std::erfc(-(z - c.mu[0]) / (c.sigma[0] * std::sqrt(2.0))); };
+    const auto edge = [&](int j) { return double(tx::occupancy_edge(masked.format, c.z_min, c.z_max, j)); };
+    const double m0 = Phi(edge(1)) - Phi(edge(0)), m1 = Phi(edge(64)) - Phi(edge(63));
+    ASSERT_EQ(c.bits_lo, 1u);
+    ASSERT_EQ(c.bits_hi, 1u << 31);
+    EXPECT_NEAR(first, c.W[0] * m0 / (m0 + m1), c.W[0] * 4.0 * 3e-6 / (m0 + m1));
   }
   EXPECT_NEAR(masked.texel_optical_depth(x, y, 2.0f), T0 + T1, kHalfRel * (T0 + T1) + kSumRel * (T0 + T1));
   const float early = plain.texel_optical_depth(x, y, d0 + 0.2f * (d1 - d0)),
