@@ -77,7 +77,9 @@ class ParameterTableTest(unittest.TestCase):
             for name in settings.CONTEXT_PARAMS:
                 row = settings.parameter(name)
                 got = getattr(defaults, name)
-                if row.type == native.ParameterType.INT:
+                if name in settings.CHOICE_PARAMS:  # held by name: the name of the context's value
+                    self.assertEqual(got, row.choice_name(ctx.get_int(name)), name)
+                elif row.type == native.ParameterType.INT:
                     self.assertEqual(got, ctx.get_int(name), name)
                 else:  # the table's float32 written shortest: equal once stored as float32
                     self.assertEqual(float(np.float32(got)), ctx.get_float(name), name)
