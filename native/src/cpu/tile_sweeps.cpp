@@ -167,7 +167,19 @@ HWY_INLINE VI unit_bin(int N, VF d) {
 struct Occupancy {
   const float *z_min, *z_max, *threshold;
   uint32_t* bits;
+  bool front_cells;  // texel::occupancy_front_cell's cells, else uniform_bin's
 };
+
+// texel::occupancy_front_cell per lane: the same operations in the same order.
+HWY_INLINE VI front_cell(VF lo, VF hi, VF d) {
+  const DF df;
+  const DI di;
+  const VF u = hn::Min(hn::Max(hn::Div(hn::Sub(d, lo), hn::Sub(hi, lo)), hn::Zero(df)), hn::Set(df, 1.0f));
+  const VF r = hn::Sqrt(hn::Add(hn::Set(df, 1.0f), hn::Mul(hn::Set(df, texel::kDcPlusFrontA), u)));
+  const VF x = hn::Mul(hn::Sub(r, hn::Set(df, 1.0f)), hn::Set(df, float(texel::kDcPlusCells) / texel::kDcPlusFrontP));
+  const VI j = hn::Min(hn::ConvertTo(di, x), hn::Set(di, texel::kDcPlusCells - 1));
+  return hn::IfThenElseZero(hn::RebindMask(di, hn::Lt(lo, hi)), j);
+}
 
 // texel::lloyd_update per lane from a vector's sums W, M, Q about the centres c: the lanes' n
 // clusters in `clusters` (stride 3 K: mu, sigma, W) and their count in n_of. Slots s >= n keep
@@ -257,7 +269,7 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
       for (uint32_t j = 0; j < s.most; ++j) {
         const Step f = step_at(runs, s, j);
         if constexpr (kBits) {
-          const VI cell = uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
+          const VI cell = occ->front_cells ? front_cell(lo, hi, f.d) : uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
           const auto set = hn::RebindMask(di, hn::And(hn::Gt(f.b, threshold), f.active));
           const VU bit = hn::Set(du, 1u) << hn::BitCast(du, hn::And(cell, hn::Set(di, 31)));
           const auto high = hn::Gt(cell, hn::Set(di, 31));
@@ -305,10 +317,10 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
 }
 
 void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-               const float* threshold, uint32_t* bits) {
+               const float* threshold, uint32_t* bits, bool front_cells) {
   // The centres are read before a vector's clusters are written, each vector its own texels.
   // K = 4 unrolled as in NearestSums; K = 8, dc-plus's default, is kMaxK's.
-  const Occupancy occ{z_min, z_max, threshold, bits};
+  const Occupancy occ{z_min, z_max, threshold, bits, front_cells};
   const int stride = 3 * K;
   if (bits)
     return K == 4 ? NearestSumsK<4, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n)
@@ -689,8 +701,8 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
   HWY_DYNAMIC_DISPATCH(QuantileCentres)(z_min, z_max, N, hist, K, clusters, n);
 }
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-                const float* threshold, uint32_t* bits) {
-  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits);
+                const float* threshold, uint32_t* bits, bool front_cells) {
+  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits, front_cells);
 }
 void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
                      bool occupancy, uint32_t* words) {

@@ -75,9 +75,10 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
 // texel's clusters (mu, sigma, W, stride 3 K) with n[l] the clusters kept; with `bits`, the
 // occupancy bits for each fragment with b > threshold[l],
 // bit texel::occupancy_cell(z_min[l], z_max[l], d) of bits[2 l] (cells 0-31) or bits[2 l + 1]
-// (32-63), bits written for every texel of a vector with fragments. Texels with n[l] = 0 are left as they were.
+// (32-63), or texel::occupancy_front_cell's bit with front_cells, bits written for every texel of
+// a vector with fragments. Texels with n[l] = 0 are left as they were.
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-                const float* threshold, uint32_t* bits);
+                const float* threshold, uint32_t* bits, bool front_cells = false);
 
 // texel::dcplus_pack of dc-plus's q16 texels (format HS_DCPLUS_Q16, with HS_DCPLUS_OCCUPANCY where
 // `occupancy`), every texel of the tile: the words of texel l at words[l * stride], stride
