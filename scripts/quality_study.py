@@ -8,7 +8,8 @@
 
 Every evaluation is cached per configuration in out/quality/cache (one JSON per method variant,
 light, resolution and receiver set), so a rerun after adding methods computes only what is new;
---fresh empties the cache first (do that when an existing method changes). --quick is a smoke
+--fresh empties the cache first (do that when an existing method's code changes; a changed
+parameter default changes every key by itself). --quick is a smoke
 run: lower resolutions, fewer frames, a smaller Cycles render, its own cache and output folder
 (out/quality-quick/, docs untouched unless --docs is given).
 
@@ -69,10 +70,19 @@ CREDIT = ("*Sintel* © Blender Foundation (CC-BY), via Ben Dansie's \"Sintel Lit
           "frostbitten-hair-webgpu.")
 
 
+def library_defaults(library):
+    """{name: default} of the library's context parameters (what `eval --set` changes)."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "addon"))
+    from hair_shadow import native
+    lib = native.load(os.path.abspath(library))
+    return {name: p.default for name, p in lib.parameters(native.ParameterTable.CONTEXT).items()}
+
+
 class Study:
     def __init__(self, a):
         self.a = a
         self.cli = os.path.abspath(os.path.join(a.build, "hairshadow"))
+        self.defaults = library_defaults(os.path.join(a.build, "libhairshadow.so"))
         self.out = os.path.abspath(a.out or ("out/quality-quick" if a.quick else "out/quality"))
         self.cache_dir = os.path.join(self.out, "cache")
         if a.fresh and os.path.isdir(self.cache_dir):
@@ -123,7 +133,9 @@ class Study:
         return out
 
     def key(self, args, v, extra=""):
-        text = json.dumps([CACHE_VERSION, args, list(v[:3]), extra], sort_keys=True)
+        # The defaults are in the key: a variant names only what it sets, and a result computed
+        # under another default (say dc-plus's occupancy cells) must not be read back.
+        text = json.dumps([CACHE_VERSION, args, list(v[:3]), extra, self.defaults], sort_keys=True)
         return hashlib.sha1(text.encode()).hexdigest()[:20]
 
     def evaluate(self, args, variants, what=""):
