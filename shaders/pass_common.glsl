@@ -7,12 +7,20 @@
 #include "raster_shared.h"
 #include "texel_layout_shared.h"
 
-layout(local_size_x = HS_TILE_SIZE, local_size_y = HS_TILE_SIZE, local_size_z = 1) in;
+// A workgroup is one tile, or (tile programs, HS_GROUP_SIDE 8) one block of a tile: the
+// includer defines HS_GROUP_SIDE before this file to use blocks.
+#ifndef HS_GROUP_SIDE
+#define HS_GROUP_SIDE HS_TILE_SIZE
+#endif
+#define HS_GROUP_INVOCATIONS (HS_GROUP_SIDE * HS_GROUP_SIDE)
+#define HS_GROUPS_PER_TILE_SIDE (HS_TILE_SIZE / HS_GROUP_SIDE)
+
+layout(local_size_x = HS_GROUP_SIDE, local_size_y = HS_GROUP_SIDE, local_size_z = 1) in;
 
 layout(push_constant) uniform PassParamsBlock { PassParams params; };
 
 // The texel this invocation owns, and whether it lies on the raster (edge tiles are partial).
-ivec2 owned_texel() { return ivec2(gl_WorkGroupID.xy) * HS_TILE_SIZE + ivec2(gl_LocalInvocationID.xy); }
+ivec2 owned_texel() { return ivec2(gl_WorkGroupID.xy) * HS_GROUP_SIDE + ivec2(gl_LocalInvocationID.xy); }
 bool owns_texel() {
   const ivec2 p = owned_texel();
   return p.x < params.width && p.y < params.height;

@@ -22,6 +22,16 @@ using uint = uint32_t;
 // entries / HS_SEGMENT_UNROLL + 2 entries / HS_SEGMENT_BATCH.
 #define HS_SEGMENT_UNROLL 8
 
+// Tile programs (dc_tiles.comp): one 8x8 workgroup per block of a tile, staging HS_BLOCK_BATCH
+// segments at a time (one per invocation) and keeping the block's fragments (a float depth and a
+// float b each: 8 bytes) in shared memory, up to the permutation's capacity: 3328 fit 32 KiB
+// (lavapipe's maxComputeSharedMemorySize) beside the staged segments and the lists' offsets,
+// 5376 fit 48 KiB (what discrete GPUs give a workgroup without opting in).
+#define HS_BLOCK_SIDE 8
+#define HS_BLOCK_BATCH 64
+#define HS_BLOCK_FRAGMENTS_32K 3328
+#define HS_BLOCK_FRAGMENTS_48K 5376
+
 // Descriptor set 0: every pass of a build sees the same buffers; each shader declares the ones it
 // uses. Unused bindings hold a small placeholder buffer.
 #define HS_BINDING_POINTS 0          // GpuPoint[points]
@@ -30,7 +40,8 @@ using uint = uint32_t;
 #define HS_BINDING_TILE_SEGMENTS 3   // uint[entries]: segment indices per tile, ascending
 #define HS_BINDING_CDF 4             // float[1025]: texel::gaussian_cdf_table()
 #define HS_BINDING_OPAQUE_DEPTH 5    // float[texels]: mesh depth + mesh_bias; hair behind it is dropped
-#define HS_BINDING_TILE_FRAGMENTS 6  // uint[tiles]: fragments rasterized per tile (first geometry pass)
+#define HS_BINDING_TILE_FRAGMENTS 6  // uint[workgroups]: fragments rasterized per tile (first geometry pass),
+                                     // per block in a tile program
 #define HS_BINDING_DEPTH_RANGE 7     // float[2 texels]: (z_min, z_max) per texel
 #define HS_BINDING_SUMS 8            // float[texels * acc * K]: per-cluster sums, the CPU's layout
 #define HS_BINDING_MEANS 9           // float[texels * K]: cluster means mu_k
@@ -50,7 +61,8 @@ using uint = uint32_t;
 #define HS_BINDING_MESH_INDICES 19   // uint[3 triangles]
 #define HS_BINDING_SCREEN_TRIANGLES 20  // GpuScreenTriangle[2 triangles]: after near-plane clipping
 #define HS_BINDING_SURFACE 21        // GpuSurface[pixels]: the meshes' visibility buffer
-#define HS_BINDING_STATUS 22         // uint[4]: [0] invocations whose loops the driver ended early
+#define HS_BINDING_STATUS 22         // uint[4]: [0] invocations whose loops the driver ended early;
+                                     // tile programs: [1] blocks that fell back, [2] the fullest block's fragments
 #define HS_BINDING_COUNT 23          // the light views' pipeline layout
 // The camera view's layout extends it (camera_shared.h): bindings 0..22 as above over the camera
 // raster, then these.
@@ -83,7 +95,7 @@ struct GpuPoint {
 };
 HS_SHARED_SIZE(GpuPoint, 24)
 
-// Push constants of every pass (80 bytes; Vulkan guarantees 128).
+// Push constants of every pass (84 bytes; Vulkan guarantees 128).
 struct PassParams {
   int width;          // raster size in texels
   int height;
@@ -100,8 +112,9 @@ struct PassParams {
   float occ_threshold;  // occ: a fragment sets its bit when b > this x the texel's largest b
   int init_slices;    // dc-plus: the quantile histogram's slices (0: uniform centres)
   uint format;        // dc-plus: HS_DCPLUS_* (texel_layout_shared.h)
+  uint block_fragments;  // tile programs: a lower fragment budget per block (tests); 0: the capacity
 };
-HS_SHARED_SIZE(PassParams, 80)
+HS_SHARED_SIZE(PassParams, 84)
 
 // A strand point as the host uploads it (Strands: position, radius, opacity).
 struct GpuStrandPoint {

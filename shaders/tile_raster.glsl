@@ -8,6 +8,11 @@
 // its own texel. Each texel is therefore written by exactly one invocation, in the CPU's order:
 // no atomics, and per-texel float sums are summed in the same order as the reference.
 //
+// A tile program (HS_GROUP_SIDE 8, before the includes) runs one 8x8 workgroup per block of a
+// tile instead: each block walks its whole tile's list, with the tile's bounds (so every span is
+// the CPU's, to the bit), and evaluates its own 64 texels; it stages HS_RASTER_BATCH segments
+// at a time (one per invocation).
+//
 // The includer defines
 //   void visit(Fragment f);   called for each fragment of the invocation's texel (declared below)
 // and calls rasterize_tile() from main() in uniform control flow (it contains barriers).
@@ -49,7 +54,10 @@ struct Fragment {
 
 void visit(Fragment f);
 
-shared StagedSegment s_segments[HS_SEGMENT_BATCH];
+#ifndef HS_RASTER_BATCH
+#define HS_RASTER_BATCH HS_SEGMENT_BATCH
+#endif
+shared StagedSegment s_segments[HS_RASTER_BATCH];
 shared uint s_fragments;
 
 // rasterize_segment restricted to texel (x, y): the texel gets a fragment exactly when the CPU's
@@ -77,10 +85,12 @@ uint rasterize_segment_texel(uint j, int x, int y, int tx0, int tx1) {
 }
 
 // Walks the workgroup's tile. Call from uniform control flow: every invocation, owner or not,
-// takes part in staging the segments.
-void rasterize_tile() {
-  const uint tile = gl_WorkGroupID.y * uint(params.tiles_x) + gl_WorkGroupID.x;
-  const int tx0 = int(gl_WorkGroupID.x) * HS_TILE_SIZE, ty0 = int(gl_WorkGroupID.y) * HS_TILE_SIZE;
+// takes part in staging the segments. `count`: write the fragments the workgroup's texels got to
+// HS_BINDING_TILE_FRAGMENTS (at the workgroup's index: the tile, or a tile program's block).
+void rasterize_tile_counting(bool count) {
+  const uvec2 tile_xy = gl_WorkGroupID.xy / uint(HS_GROUPS_PER_TILE_SIDE);
+  const uint tile = tile_xy.y * uint(params.tiles_x) + tile_xy.x;
+  const int tx0 = int(tile_xy.x) * HS_TILE_SIZE, ty0 = int(tile_xy.y) * HS_TILE_SIZE;
   const int tx1 = min(tx0 + HS_TILE_SIZE, params.width), ty1 = min(ty0 + HS_TILE_SIZE, params.height);
   const ivec2 p = owned_texel();
   const bool owner = owns_texel();
@@ -90,13 +100,13 @@ void rasterize_tile() {
   barrier();
   uint fragments = 0u;
   uint visited = 0u;  // segments walked: fewer than the tile's if the driver ended the loop early
-  for (uint base = begin; base < end; base += HS_SEGMENT_BATCH) {
-    if (lane < HS_SEGMENT_BATCH && base + lane < end) {
+  for (uint base = begin; base < end; base += HS_RASTER_BATCH) {
+    if (lane < HS_RASTER_BATCH && base + lane < end) {
       const uint first = segment_first_point[tile_segments[base + lane]];
       s_segments[lane] = stage_segment(points[first], points[first + 1u], first, params.support, tx0, ty0, tx1, ty1);
     }
     barrier();
-    const uint n = min(uint(HS_SEGMENT_BATCH), end - base);
+    const uint n = min(uint(HS_RASTER_BATCH), end - base);
     // Unrolled by 8: llvmpipe (Mesa 22) ends an invocation's loops after 65535 back-edges in all.
     if (owner)
       for (uint j = 0u; j < n; j += HS_SEGMENT_UNROLL) {
@@ -109,11 +119,13 @@ void rasterize_tile() {
     barrier();
   }
   if (owner && visited != end - begin) atomicAdd(pass_status[0], 1u);  // the host refuses the result
-  if ((params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u) {
+  if (count) {
     if (fragments != 0u) atomicAdd(s_fragments, fragments);
     barrier();
-    if (lane == 0u) tile_fragments[tile] = s_fragments;
+    if (lane == 0u) tile_fragments[gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = s_fragments;
   }
 }
+
+void rasterize_tile() { rasterize_tile_counting((params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u); }
 
 #endif  // HS_TILE_RASTER_GLSL

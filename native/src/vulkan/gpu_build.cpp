@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <optional>
 
 #include <tbb/parallel_for.h>
 
@@ -46,8 +47,10 @@ GpuBuild::GpuBuild(VulkanBackend& backend, TileGrid grid, uint64_t memory_limit,
       pool_(dev_),
       placeholder_(dev_.create_buffer("placeholder", 16, MemoryKind::DeviceLocal)),
       run_(dev_, grid,
+           // per 8x8 block: a tile program counts by block
            buf_.add(dev_, HS_BINDING_TILE_FRAGMENTS, "fragment counts per tile",
-                    uint64_t(grid.tile_count()) * sizeof(uint32_t)),
+                    uint64_t(grid.tile_count()) * (HS_TILE_SIZE / HS_BLOCK_SIDE) * (HS_TILE_SIZE / HS_BLOCK_SIDE) *
+                        sizeof(uint32_t)),
            cancel, stats, backend.loop_limit() != 0) {
   buf_.at[HS_BINDING_STATUS] = &run_.status();
 }
@@ -84,6 +87,7 @@ void GpuBuild::bin_items(BuildBuffers& buf, DeviceTiles& t, uint64_t items, uint
   download(counts, totals.data(), totals.size() * sizeof(uint32_t));
   t.entries = totals[tiles];
   t.densest = totals[size_t(tiles) + 1];
+  if (prefix.empty()) densest_ = t.densest;
   const uint64_t bytes = t.entries * sizeof(uint32_t) + t.points * sizeof(gpu::GpuPoint);
   if (totals[size_t(tiles) + 2] != 0 || bytes > limit_)
     fail(Status::OutOfMemory, "the " + std::string(prefix.empty() ? "segment" : "triangle") + " tile lists need " +
@@ -207,6 +211,12 @@ void GpuBuild::raster_meshes(const DeviceMeshes& meshes, const RasterProjection&
   run_.per_texel("mesh raster", backend_.pipeline("mesh_raster"), params);
 }
 
+bool GpuBuild::tile_program_fits_loops(const VulkanBackend::TileProgram& tp) const {
+  if (!backend_.tile_programs_.enabled) return false;
+  const uint64_t limit = backend_.loop_limit();
+  return limit == 0 || tile_program_back_edges(densest_, tp.block_fragments) <= limit;
+}
+
 void GpuBuild::check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry) {
   check_loop_limit(geometry_back_edges(tiles.densest, own_loops) + uint64_t(tiles.densest) * per_entry,
                    backend_.loop_limit(), dev_, "the densest tile (" + std::to_string(tiles.densest) + " segments)");
@@ -222,8 +232,6 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   map.format = plan.layout.format, map.occ_bits = plan.layout.occ_bits;
   if (method == Method::Dom) map.set_dom_exponent(st.dom_exponent);
   check_memory(plan.working_bytes(n), budget, plan.budget_name);
-  for (const WorkBufferPlan& b : plan.buffers)
-    add(work_buffer_binding(b.id), b.name, uint64_t(n + (b.id == WorkBuffer::ExactOffsets ? 1 : 0)) * b.bytes_per_texel);
   map.stats.bytes_per_texel = plan.bytes_per_texel;
   params.layers = plan.layout.layers;
   params.occ_bits = plan.layout.occ_bits;
@@ -234,6 +242,20 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   if (method == Method::Dom)
     for (int k = 0; k < st.dom_layers; ++k)
       params.dom_layer_end[k] = map.dom_layer_end[k];
+
+  // The tile program, where this build may use one: the plan's passes in one dispatch, its work
+  // buffers in registers (only the map is allocated).
+  if (const std::optional<VulkanBackend::TileProgram> tp = tile_programs_ ? backend_.tile_program(method) : std::nullopt;
+      tp && tile_program_fits_loops(*tp)) {
+    for (const WorkBufferPlan& b : plan.buffers)
+      if (b.id == WorkBuffer::Texels) add(HS_BINDING_TEXELS, b.name, uint64_t(n) * b.bytes_per_texel);
+    params.block_fragments = backend_.tile_programs_.block_fragments;
+    bind_buffers();
+    run_.tile_program(backend_.pipeline(tp->pipeline), params, plan.passes);
+    return;
+  }
+  for (const WorkBufferPlan& b : plan.buffers)
+    add(work_buffer_binding(b.id), b.name, uint64_t(n + (b.id == WorkBuffer::ExactOffsets ? 1 : 0)) * b.bytes_per_texel);
   bind_buffers();
 
   for (const PassPlan& p : plan.passes) {

@@ -17,6 +17,7 @@
 #include "shadow/method_plan.h"
 #include "shadow/visibility_map.h"
 #include "vulkan/gpu_passes.h"
+#include "vulkan/vulkan_backend.h"
 
 namespace hs::vk {
 
@@ -75,9 +76,12 @@ class GpuBuild {
   void check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry);
   // `method`'s plan: the CPU's budget check, its buffers, its passes over the raster bound now,
   // leaving the results on the device. Fills map's layout fields, bytes_per_texel and, for exact,
-  // exact_offsets.
+  // exact_offsets. After allow_tile_programs(), dc and dc-fused run as the backend's tile program
+  // where it has one and the densest tile's walks fit the driver's loop limit.
   void run_method(Method method, const Settings& settings, const gpu::PassParams& params, uint64_t budget,
                   VisibilityMap& map);
+  // Light maps only: the camera view's eye-space passes leave sums that its resolve reads.
+  void allow_tile_programs() { tile_programs_ = true; }
 
  private:
   // "bin count", "bin offsets", "bin fill", "bin sort" (names after `prefix`) over `items`
@@ -85,6 +89,7 @@ class GpuBuild {
   // lists into buf's bindings, their size into `tiles`.
   void bin_items(BuildBuffers& buf, DeviceTiles& tiles, uint64_t items, uint32_t flags, const std::string& prefix);
   void bind(const BuildBuffers& buf, bool camera);
+  bool tile_program_fits_loops(const VulkanBackend::TileProgram& program) const;
 
   VulkanBackend& backend_;
   const Device& dev_;
@@ -95,6 +100,8 @@ class GpuBuild {
   BuildBuffers buf_;
   std::deque<BuildBuffers> scratch_;  // the meshes' own tile lists, alive as long as the build
   GpuPassRunner run_;
+  uint32_t densest_ = 0;       // segments in the fullest tile of the hair's lists
+  bool tile_programs_ = false;
 };
 
 }  // namespace hs::vk

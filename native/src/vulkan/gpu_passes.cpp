@@ -57,9 +57,27 @@ GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& 
 
 void GpuPassRunner::geometry(const char* name, const ComputePipeline& p, gpu::PassParams params) {
   const bool count = stats_.geometry_passes == 0;
-  if (count) params.flags |= HS_FLAG_COUNT_FRAGMENTS, count_pending_ = true;
+  if (count) params.flags |= HS_FLAG_COUNT_FRAGMENTS, count_pending_ = true, counted_groups_ = grid_.tile_count();
   ++stats_.geometry_passes;
+  ++stats_.rasterizations;
   record(name, p, params, true, uint32_t(grid_.tiles_x), uint32_t(grid_.tiles_y));
+}
+
+void GpuPassRunner::tile_program(const ComputePipeline& p, gpu::PassParams params,
+                                 const std::vector<PassPlan>& passes) {
+  constexpr uint32_t kBlocks = HS_TILE_SIZE / HS_BLOCK_SIDE;  // per tile side
+  if (passes.empty() || stats_.geometry_passes != 0)
+    fail(Status::Internal, "Vulkan: a tile program runs a whole plan, first");
+  params.flags |= HS_FLAG_COUNT_FRAGMENTS;
+  count_pending_ = true;
+  counted_groups_ = kBlocks * kBlocks * grid_.tile_count();
+  std::vector<PassTiming> shared;
+  for (size_t i = 1; i < passes.size(); ++i) shared.push_back({passes[i].name, 0.0, passes[i].kind == PassKind::Geometry});
+  tile_program_walks_ = 0;
+  for (const PassPlan& pass : passes) tile_program_walks_ += pass.kind == PassKind::Geometry;
+  stats_.geometry_passes += tile_program_walks_;
+  record(passes.front().name, p, params, passes.front().kind == PassKind::Geometry, kBlocks * uint32_t(grid_.tiles_x),
+         kBlocks * uint32_t(grid_.tiles_y), std::move(shared));
 }
 
 void GpuPassRunner::per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params) {
@@ -76,7 +94,7 @@ void GpuPassRunner::dispatch(const char* name, const ComputePipeline& p, const g
 }
 
 void GpuPassRunner::record(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
-                           uint32_t groups_x, uint32_t groups_y) {
+                           uint32_t groups_x, uint32_t groups_y, std::vector<PassTiming> shared) {
   fault::point(name);  // a test may fail this pass (core/fault_injection.h)
   if (pending_.size() == kMaxPending) finish();
   if (pending_.empty()) {
@@ -90,8 +108,7 @@ void GpuPassRunner::record(const char* name, const ComputePipeline& p, const gpu
   cmd_.dispatch(groups_x, groups_y, 1);
   cmd_.compute_barrier();
   if (timestamps_) cmd_.timestamp(queries_, q + 1);
-  pending_.push_back({name, geometry});
-  if (!timestamps_) finish();  // host timing needs a submission per pass
+  pending_.push_back({name, geometry, std::move(shared)});
 }
 
 void GpuPassRunner::finish() {
@@ -104,21 +121,31 @@ void GpuPassRunner::finish() {
   std::string what = "the '" + done.front().name + "'" +
                      (done.size() > 1 ? " to '" + done.back().name + "' passes" : std::string(" pass"));
   cmd_.submit_and_wait(what);
-  for (size_t i = 0; i < done.size(); ++i)
-    stats_.passes.push_back({done[i].name, timestamps_ ? queries_.elapsed_ms(2 * uint32_t(i), 2 * uint32_t(i) + 1)
-                                                       : ms_since(t0),
-                             done[i].geometry});
+  const double submission_ms = ms_since(t0);
+  for (size_t i = 0; i < done.size(); ++i) {
+    const double ms = timestamps_ ? queries_.elapsed_ms(2 * uint32_t(i), 2 * uint32_t(i) + 1)
+                      : i == 0    ? submission_ms
+                                  : 0.0;
+    stats_.passes.push_back({done[i].name, ms, done[i].geometry});
+    stats_.passes.insert(stats_.passes.end(), done[i].shared.begin(), done[i].shared.end());
+  }
   if (count_pending_) {
     count_pending_ = false;
-    std::vector<uint32_t> per_tile(grid_.tile_count());
-    device_.download(tile_fragments_, per_tile.data(), per_tile.size() * sizeof(uint32_t));
-    stats_.fragments = std::accumulate(per_tile.begin(), per_tile.end(), uint64_t(0));
+    std::vector<uint32_t> per_group(counted_groups_);
+    device_.download(tile_fragments_, per_group.data(), per_group.size() * sizeof(uint32_t));
+    stats_.fragments = std::accumulate(per_group.begin(), per_group.end(), uint64_t(0));
   }
   throw_if_cancelled();
-  if (check_loops_) {
-    uint32_t cut = 0;
-    device_.download(status_, &cut, sizeof(cut));
-    if (cut != 0)
+  if (check_loops_ || tile_program_walks_ != 0) {
+    uint32_t status[4] = {};
+    device_.download(status_, status, sizeof(status));
+    const uint32_t cut = status[0];
+    if (tile_program_walks_ != 0) {
+      stats_.fallback_tiles = status[1];
+      stats_.rasterizations = status[1] != 0 ? tile_program_walks_ : 2;
+      block_peak_fragments_ = status[2];
+    }
+    if (check_loops_ && cut != 0)
       fail(Status::Unsupported, "Vulkan: " + device_.info().describe() + " ended the loops of " +
                                     std::to_string(cut) + " invocations of " + what +
                                     " early (llvmpipe in Mesa 22 stops every shader loop after 65535 "
@@ -149,6 +176,11 @@ gpu::GpuProjection raster_projection_params(const RasterProjection& r) {
 
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
   return entries / HS_SEGMENT_UNROLL + 2 * (entries / HS_SEGMENT_BATCH + 1) + own_loops + 16;
+}
+
+uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments) {
+  const uint64_t walk = entries / HS_SEGMENT_UNROLL + 2 * (entries / HS_BLOCK_BATCH + 1);
+  return std::max(4 * walk, 2 * walk + 3 * block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + 16;
 }
 
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }

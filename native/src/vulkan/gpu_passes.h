@@ -14,6 +14,7 @@
 #include "core/projection.h"
 #include "core/settings.h"
 #include "raster_shared.h"
+#include "shadow/method_plan.h"
 #include "shadow/visibility_map.h"
 #include "vulkan/vulkan_device.h"
 
@@ -34,7 +35,8 @@ struct BuildBuffers {
   Buffer take(int binding);
 };
 
-// The tile grid a pass dispatches over: one workgroup per 16x16 tile.
+// The tile grid a pass dispatches over: one workgroup per 16x16 tile (a tile program: per 8x8
+// block, four per tile).
 struct TileGrid {
   int tiles_x = 0, tiles_y = 0;
   uint32_t tile_count() const { return uint32_t(tiles_x) * uint32_t(tiles_y); }
@@ -43,8 +45,10 @@ struct TileGrid {
 // Records a build's passes into one command buffer, a GPU timestamp pair around each, and submits
 // them at finish(): the only waits of a build are where the host must read a result (tile list
 // sizes, exact's fragment counts, the map). finish() then times the passes into the stats, reads
-// the fragment count of the first geometry pass and the loop status, and checks cancellation.
-// Without timestamps every pass is its own submission, timed on the host.
+// the fragment count of the first geometry pass and the pass status, and checks cancellation.
+// Without timestamps (lavapipe) the passes still go in one submission, timed on the host as a
+// whole: its time is the first pass's entry, the others read 0 ms (per-pass times need
+// timestamps).
 class GpuPassRunner {
  public:
   // `check_loops`: at each finish(), read HS_BINDING_STATUS and refuse (Unsupported) passes
@@ -52,10 +56,19 @@ class GpuPassRunner {
   GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments, const std::atomic<bool>* cancel,
                 BuildStats& stats, bool check_loops);
   const Buffer& status() const { return status_; }
+  // A tile program's fullest block, in fragments (read at the finish() after it).
+  uint32_t block_peak_fragments() const { return block_peak_fragments_; }
 
   void use(const DescriptorSet& set) { set_ = &set; }
   // A rasterization of every segment: one workgroup per tile. The first one counts fragments.
   void geometry(const char* name, const ComputePipeline& p, gpu::PassParams params);
+  // A tile program: one dispatch, one 8x8 workgroup per block of each tile, that runs `passes`
+  // (a method's whole plan) at once. The stats list the plan's passes as the pass-per-dispatch
+  // path does: the dispatch's time under the first, 0 ms under the others; its geometry passes
+  // count in geometry_passes; it counts the fragments (per block) and, at finish(), the blocks
+  // that fell back (fallback_tiles) and the walks (rasterizations: 2, or every geometry pass's
+  // where a block fell back).
+  void tile_program(const ComputePipeline& p, gpu::PassParams params, const std::vector<PassPlan>& passes);
   // A step per texel over the same grid.
   void per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params);
   // Any other dispatch (the setup passes): `groups` workgroups of a 1D shader, spread over x and
@@ -69,9 +82,10 @@ class GpuPassRunner {
   struct Pending {
     std::string name;
     bool geometry;
+    std::vector<PassTiming> shared;  // a tile program's other passes: entries of 0 ms after this one
   };
   void record(const char* name, const ComputePipeline& p, const gpu::PassParams& params, bool geometry,
-              uint32_t groups_x, uint32_t groups_y);
+              uint32_t groups_x, uint32_t groups_y, std::vector<PassTiming> shared = {});
   void throw_if_cancelled() const;
 
   const Device& device_;
@@ -87,6 +101,9 @@ class GpuPassRunner {
   bool timestamps_;
   std::vector<Pending> pending_;  // recorded, not yet submitted
   bool count_pending_ = false;    // the fragment-counting pass is among them
+  uint32_t counted_groups_ = 0;   // its workgroups: entries of tile_fragments_
+  int tile_program_walks_ = 0;    // a tile program's geometry passes (walks when blocks fall back)
+  uint32_t block_peak_fragments_ = 0;
 };
 
 // A raster's tile lists as the setup passes left them on the device (bindings 0..3), with what
@@ -114,6 +131,10 @@ uint64_t bin_sort_back_edges(uint64_t n);
 // (tile_raster.glsl: the batch loop, and the segment loop unrolled by HS_SEGMENT_UNROLL), plus
 // the pass's own loops.
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
+// dc_tiles.comp over a tile of `entries` segments with lists of `block_fragments`: the walk
+// (batches of HS_BLOCK_BATCH) up to four times where a block falls back, or twice and three
+// sweeps over a list (at most block_fragments), plus the offsets' prefix sum.
+uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments);
 // exact_sort.comp over a texel of n fragments: heapify (n / 2), extract (n), prefix sum (n); the
 // sift-down is unrolled.
 uint64_t sort_back_edges(uint64_t n);

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "core/timing.h"
 #include "raster_shared.h"
+#include "segment_raster_shared.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
 #include "vulkan/embedded_shaders.h"
@@ -160,8 +161,28 @@ VulkanBackend::BinnedLists VulkanBackend::bin_light_view(const std::vector<const
   return out;
 }
 
+std::optional<VulkanBackend::TileProgram> VulkanBackend::tile_program(Method method) const {
+  if (method != Method::Dc && method != Method::DcFused) return std::nullopt;
+  const bool fused = method == Method::DcFused;
+  const uint32_t shared = device_->info().limits.maxComputeSharedMemorySize;
+  const uint32_t invocations = HS_BLOCK_SIDE * HS_BLOCK_SIDE;
+  // dc_tiles.comp's shared memory: the staged segments, the fragment counter, the lists' offsets
+  // and the lists.
+  const auto footprint = [&](uint32_t fragments) {
+    return uint32_t(HS_BLOCK_BATCH * sizeof(raster::StagedSegment) + 4 + (invocations + 1) * 4 + 8 * fragments);
+  };
+  if (shared >= footprint(HS_BLOCK_FRAGMENTS_48K))
+    return TileProgram{fused ? "dc_fused_tiles_48k" : "dc_tiles_48k", HS_BLOCK_FRAGMENTS_48K,
+                       footprint(HS_BLOCK_FRAGMENTS_48K)};
+  if (shared >= footprint(HS_BLOCK_FRAGMENTS_32K))
+    return TileProgram{fused ? "dc_fused_tiles_32k" : "dc_tiles_32k", HS_BLOCK_FRAGMENTS_32K,
+                       footprint(HS_BLOCK_FRAGMENTS_32K)};
+  return std::nullopt;
+}
+
 void VulkanBackend::build_method_pipelines(Method method) {
   for (const PassPlan& p : method_plan(method, Settings{}).passes) pipeline(pass_pipeline(p, device_->info().float64));
+  if (const std::optional<TileProgram> t = tile_program(method)) pipeline(t->pipeline);
 }
 
 // ---- build_visibility's stages -----------------------------------------------------------------
@@ -262,6 +283,7 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
     map.view = fit_light_view(req, res);
     build_setup_pipelines(req.method, meshes);
     GpuBuild build(*this, grid_of(res), limit, req.cancel, map.stats);
+    build.allow_tile_programs();
     map.stats.passes.push_back({"setup", ms_since(t0), false});
     const DeviceTiles tiles =
         build.bin_on_device(req.hair, light_projection(map.view, st.opacity_scale), res, res, st.kernel_width);

@@ -21,6 +21,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "backend/backend.h"
@@ -82,6 +83,24 @@ class VulkanBackend final : public Backend {
   };
   BinnedLists bin_light_view(const std::vector<const Strands*>& hair, const LightView& view, const Settings& settings);
 
+  // dc's and dc-fused's light maps run as one tile program (shaders/dc_tiles.comp) where the
+  // device's shared memory holds one (32 or 48 KiB) and its loop limit allows the walks; else,
+  // and with `enabled` false, as a dispatch per pass of the plan. `block_fragments` (tests): a
+  // lower budget of fragments per 8x8 block, so that blocks fall back (0: the shader's capacity).
+  struct TilePrograms {
+    bool enabled = true;
+    uint32_t block_fragments = 0;
+  };
+  void set_tile_programs(TilePrograms t) { tile_programs_ = t; }
+  // The tile program's pipeline for `method` on this device ("dc_tiles_32k" ...), with its
+  // fragment capacity and shared-memory footprint; nullptr where it has none.
+  struct TileProgram {
+    const char* pipeline;
+    uint32_t block_fragments;
+    uint32_t shared_bytes;
+  };
+  std::optional<TileProgram> tile_program(Method method) const;
+
   std::string device_description() const;  // "llvmpipe (...) (cpu, Vulkan 1.3)"
   const Device& device() const { return *device_; }
 
@@ -118,6 +137,7 @@ class VulkanBackend final : public Backend {
   };
   std::vector<ResidentStrands> resident_strands_;
   int64_t loop_limit_ = -1;  // -1 = not measured yet
+  TilePrograms tile_programs_;
 };
 
 }  // namespace hs::vk
