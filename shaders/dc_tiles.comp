@@ -103,9 +103,13 @@ void sweep(int walk, uint begin, uint end, bool owner) {
 }
 
 void main() {
-  // Blocks past the raster's edge (a partial tile's) own no texel: the whole workgroup leaves.
-  if (int(gl_WorkGroupID.x) * HS_GROUP_SIDE >= params.width || int(gl_WorkGroupID.y) * HS_GROUP_SIDE >= params.height)
+  // Blocks past the raster's edge (a partial tile's) own no texel: the whole workgroup leaves,
+  // counting no fragment.
+  if (int(gl_WorkGroupID.x) * HS_GROUP_SIDE >= params.width || int(gl_WorkGroupID.y) * HS_GROUP_SIDE >= params.height) {
+    if (gl_LocalInvocationIndex == 0u && (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u)
+      tile_fragments[gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = 0u;
     return;
+  }
   g_K = params.layers;
   const bool owner = owns_texel();
   const uint texel = owner ? owned_texel_index() : 0u;

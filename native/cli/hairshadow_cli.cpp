@@ -495,7 +495,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
   std::map<hs::Method, std::vector<PassSeries>> passes;
   std::map<hs::Method, uint64_t> fragments;
   std::map<hs::Method, int> rasterizations;
-  std::map<hs::Method, uint64_t> scratch_bytes, peak_bytes;
+  std::map<hs::Method, uint64_t> scratch_bytes, peak_bytes, fallback_tiles;
   std::string header;
   for (int r = -warmup; r < repeats; ++r) {
     // Round-robin over methods so that drift in machine load hits every method alike.
@@ -511,6 +511,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
       rasterizations[m] = map.stats.rasterizations;
       scratch_bytes[m] = map.stats.scratch_bytes;
       peak_bytes[m] = map.stats.peak_bytes;
+      fallback_tiles[m] = map.stats.fallback_tiles;
       auto& p = passes[m];
       if (p.empty())
         for (const hs::PassTiming& t : map.stats.passes) p.push_back({t.name, {}, {}});
@@ -547,6 +548,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
                                  {"ratio_to_depth", ratio},       {"repeats", repeats},
                                  {"fragments", fragments[m]},     {"rasterizations", rasterizations[m]},
                                  {"scratch_bytes", scratch_bytes[m]}, {"peak_bytes", peak_bytes[m]},
+                                 {"fallback_tiles", fallback_tiles[m]},
                                  {"passes", jp}};
     } else {
       for (const PassSeries& ps : passes[m]) {
