@@ -143,7 +143,9 @@ TEST(VulkanTilePrograms, SameMapsAsADispatchPerPass) {
       const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
       expect_same_map((std::string(hs::method_name(m)) + " " + name).c_str(), tiles, passes);
       EXPECT_EQ(tiles.stats.rasterizations, tiles.stats.fallback_tiles ? tiles.stats.geometry_passes : 2);
-      if (req.settings.shadow_resolution == 128) EXPECT_EQ(tiles.stats.fallback_tiles, 0u);
+      if (req.settings.shadow_resolution == 128) {
+        EXPECT_EQ(tiles.stats.fallback_tiles, 0u);
+      }
     }
   }
 }
