@@ -456,14 +456,23 @@ TEST(VulkanFaults, BufferOverTheDeviceLimitIsNamed) {
   if (range >= uint64_t(2048) * 2048 * 16 * 4)
     GTEST_SKIP() << "this device allows storage buffers of " << (range >> 20) << " MiB";
   const hs::Strands cloud = hs_test::make_cloud(50, 8, 3, 0.004f, 0.6f);
-  try {
-    vulkan->build_visibility(request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), st, Method::Dc));
-    FAIL() << "expected OutOfMemory";
-  } catch (const hs::Error& e) {
-    EXPECT_EQ(e.status(), hs::Status::OutOfMemory);
-    EXPECT_NE(std::string(e.what()).find("cluster sums per texel"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("maxStorageBufferRange"), std::string::npos) << e.what();
+  // A dispatch per pass allocates the sums first; a tile program keeps them in registers and
+  // allocates only the map (2048^2 texels x 24 floats = 384 MiB).
+  for (const bool tile_programs : {false, true}) {
+    SCOPED_TRACE(tile_programs ? "tile program" : "a dispatch per pass");
+    vulkan->set_tile_programs({tile_programs, 0});
+    try {
+      vulkan->build_visibility(request({&cloud}, hs_test::sun(glm::vec3(0, 0, -1)), st, Method::Dc));
+      ADD_FAILURE() << "expected OutOfMemory";
+    } catch (const hs::Error& e) {
+      EXPECT_EQ(e.status(), hs::Status::OutOfMemory);
+      const char* named = tile_programs && vulkan->tile_program(Method::Dc) ? "visibility map texels"
+                                                                            : "cluster sums per texel";
+      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("maxStorageBufferRange"), std::string::npos) << e.what();
+    }
   }
+  vulkan->set_tile_programs({});
 }
 
 TEST(VulkanFaults, OutOfDeviceMemoryNamesWhatDidNotFit) {

@@ -72,7 +72,10 @@ void GpuPassRunner::tile_program(const ComputePipeline& p, gpu::PassParams param
   count_pending_ = true;
   counted_groups_ = kBlocks * kBlocks * grid_.tile_count();
   std::vector<PassTiming> shared;
-  for (size_t i = 1; i < passes.size(); ++i) shared.push_back({passes[i].name, 0.0, passes[i].kind == PassKind::Geometry});
+  for (size_t i = 1; i < passes.size(); ++i) {
+    fault::point(passes[i].name);  // the passes it runs keep their fault points (record() has the first's)
+    shared.push_back({passes[i].name, 0.0, passes[i].kind == PassKind::Geometry});
+  }
   tile_program_walks_ = 0;
   for (const PassPlan& pass : passes) tile_program_walks_ += pass.kind == PassKind::Geometry;
   stats_.geometry_passes += tile_program_walks_;
