@@ -16,6 +16,7 @@
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 #include "raster_shared.h"
+#define HS_WALK_KINDS
 #define HS_GROUP_SIDE HS_BLOCK_SIDE
 #define HS_RASTER_BATCH HS_BLOCK_BATCH
 #include "tile_raster.glsl"
@@ -31,13 +32,12 @@ shared float s_depth[HS_BLOCK_FRAGMENTS];
 shared float s_b[HS_BLOCK_FRAGMENTS];
 shared uint s_offset[HS_GROUP_INVOCATIONS + 1];
 
-// What visit() does with a fragment: the walk in progress.
+// What visit() does with a fragment: the walk in progress, a constant at every call.
 #define WALK_RANGE 0
 #define WALK_FILL 1
 #define WALK_MEANS 2
 #define WALK_SPREAD 3
 #define WALK_HISTOGRAM 4
-int g_walk;
 
 int g_K;
 uint g_count;   // walk 1: the texel's fragments; walk 2: the next free entry of its list
@@ -67,19 +67,19 @@ void add_histogram(float d, float b) {
   g_B[k] += b;
 }
 
-void visit(Fragment f) {
-  if (g_walk == WALK_RANGE) {
+void visit(int walk, Fragment f) {
+  if (walk == WALK_RANGE) {
     g_z_min = min(g_z_min, f.depth);
     g_z_max = max(g_z_max, f.depth);
     ++g_count;
-  } else if (g_walk == WALK_FILL) {
+  } else if (walk == WALK_FILL) {
     s_depth[g_count] = f.depth;
     s_b[g_count] = f.b;
     ++g_count;
-  } else if (g_walk == WALK_MEANS) {
+  } else if (walk == WALK_MEANS) {
     add_means(f.depth, f.b);
 #ifndef HS_FUSED
-  } else if (g_walk == WALK_SPREAD) {
+  } else if (walk == WALK_SPREAD) {
     add_spread(f.depth, f.b);
 #endif
   } else {
@@ -116,11 +116,10 @@ void main() {
   const uint lane = gl_LocalInvocationIndex;
 
   // "depth range" (depth_range.comp), counting each texel's fragments.
-  g_walk = WALK_RANGE;
   g_z_min = HS_NO_FRAGMENT_DEPTH;
   g_z_max = -1.0;
   g_count = 0u;
-  rasterize_tile();
+  rasterize_tile_walk(WALK_RANGE, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u);
   s_offset[lane + 1u] = g_count;
   barrier();
   if (lane == 0u) {
@@ -139,9 +138,8 @@ void main() {
                                                    : uint(HS_BLOCK_FRAGMENTS);
   const bool kept = total <= budget;  // the same for the whole workgroup: the walks below stay uniform
   if (kept) {
-    g_walk = WALK_FILL;
     g_count = begin;
-    rasterize_tile_counting(false);  // an invocation reads only its own list: no barrier needed after
+    rasterize_tile_walk(WALK_FILL, false);  // an invocation reads only its own list: no barrier needed after
   }
 
   // "cluster means" (cluster_means.comp; fused: "cluster means+spread").
@@ -158,8 +156,7 @@ void main() {
   if (kept) {
     sweep(WALK_MEANS, begin, end, owner);
   } else {
-    g_walk = WALK_MEANS;
-    rasterize_tile_counting(false);
+    rasterize_tile_walk(WALK_MEANS, false);
   }
 
   float sigma[HS_MAX_K];
@@ -182,8 +179,7 @@ void main() {
   if (kept) {
     sweep(WALK_SPREAD, begin, end, owner);
   } else {
-    g_walk = WALK_SPREAD;
-    rasterize_tile_counting(false);
+    rasterize_tile_walk(WALK_SPREAD, false);
   }
   // "bins" (bins.comp): the spreads, then the bin bounds.
   {
@@ -205,8 +201,7 @@ void main() {
   if (kept) {
     sweep(WALK_HISTOGRAM, begin, end, owner);
   } else {
-    g_walk = WALK_HISTOGRAM;
-    rasterize_tile_counting(false);
+    rasterize_tile_walk(WALK_HISTOGRAM, false);
   }
   if (!owner) return;
   const uint t = texel * uint(HS_BINS_STRIDE(g_K));

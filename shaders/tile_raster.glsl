@@ -15,7 +15,11 @@
 //
 // The includer defines
 //   void visit(Fragment f);   called for each fragment of the invocation's texel (declared below)
-// and calls rasterize_tile() from main() in uniform control flow (it contains barriers).
+// and calls rasterize_tile() from main() in uniform control flow (it contains barriers). A shader
+// with several kinds of walk (a tile program) defines HS_WALK_KINDS before the includes, and
+//   void visit(int walk, Fragment f);
+// instead, and calls rasterize_tile_walk(walk, count) with a constant `walk`: once inlined, each
+// walk keeps only its own visitor (llvmpipe would otherwise run every visitor under a mask).
 #ifndef HS_TILE_RASTER_GLSL
 #define HS_TILE_RASTER_GLSL
 
@@ -52,7 +56,13 @@ struct Fragment {
   bool core;    // inside the strand's 1-texel-wide core: what a plain depth map rasterizes
 };
 
+#ifdef HS_WALK_KINDS
+void visit(int walk, Fragment f);
+#define HS_VISIT(walk, f) visit(walk, f)
+#else
 void visit(Fragment f);
+#define HS_VISIT(walk, f) visit(f)
+#endif
 
 #ifndef HS_RASTER_BATCH
 #define HS_RASTER_BATCH HS_SEGMENT_BATCH
@@ -62,7 +72,7 @@ shared uint s_fragments;
 
 // rasterize_segment restricted to texel (x, y): the texel gets a fragment exactly when the CPU's
 // row span visits it, with the same value. Returns the fragment count (0 or 1).
-uint rasterize_segment_texel(uint j, int x, int y, int tx0, int tx1) {
+uint rasterize_segment_texel(int walk, uint j, int x, int y, int tx0, int tx1) {
   if (y < s_segments[j].y_lo || y >= s_segments[j].y_hi || x < s_segments[j].x_lo || x >= s_segments[j].x_hi)
     return 0u;
   const StagedSegment s = s_segments[j];
@@ -80,14 +90,15 @@ uint rasterize_segment_texel(uint j, int x, int y, int tx0, int tx1) {
   f.b = optical_weight(hit.a);
   f.t = hit.t;
   f.core = hit.core;
-  visit(f);
+  HS_VISIT(walk, f);
   return 1u;
 }
 
 // Walks the workgroup's tile. Call from uniform control flow: every invocation, owner or not,
-// takes part in staging the segments. `count`: write the fragments the workgroup's texels got to
+// takes part in staging the segments. `walk`: passed to visit() (HS_WALK_KINDS). `count`: write
+// the fragments the workgroup's texels got to
 // HS_BINDING_TILE_FRAGMENTS (at the workgroup's index: the tile, or a tile program's block).
-void rasterize_tile_counting(bool count) {
+void rasterize_tile_walk(int walk, bool count) {
   const uvec2 tile_xy = gl_WorkGroupID.xy / uint(HS_GROUPS_PER_TILE_SIDE);
   const uint tile = tile_xy.y * uint(params.tiles_x) + tile_xy.x;
   const int tx0 = int(tile_xy.x) * HS_TILE_SIZE, ty0 = int(tile_xy.y) * HS_TILE_SIZE;
@@ -113,7 +124,7 @@ void rasterize_tile_counting(bool count) {
         [[unroll]] for (uint u = 0u; u < HS_SEGMENT_UNROLL; ++u)
           if (j + u < n) {
             ++visited;
-            fragments += rasterize_segment_texel(j + u, p.x, p.y, tx0, tx1);
+            fragments += rasterize_segment_texel(walk, j + u, p.x, p.y, tx0, tx1);
           }
       }
     barrier();
@@ -126,6 +137,8 @@ void rasterize_tile_counting(bool count) {
   }
 }
 
-void rasterize_tile() { rasterize_tile_counting((params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u); }
+#ifndef HS_WALK_KINDS
+void rasterize_tile() { rasterize_tile_walk(0, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u); }
+#endif
 
 #endif  // HS_TILE_RASTER_GLSL

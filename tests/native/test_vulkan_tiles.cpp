@@ -151,7 +151,7 @@ TEST(VulkanTilePrograms, SameMapsAsADispatchPerPass) {
 }
 
 // A lower budget makes blocks fall back: every block (budget 1), or some of them (the mean
-// block's fragments, or the shader's capacity if lower); the maps stay those of a dispatch per
+// block's fragments, or the shader's capacity if lower, halved); the maps stay those of a dispatch per
 // pass.
 TEST(VulkanTilePrograms, BlocksThatFallBackGiveTheSameMaps) {
   SKIP_WITHOUT_TILE_PROGRAMS();
@@ -168,7 +168,7 @@ TEST(VulkanTilePrograms, BlocksThatFallBackGiveTheSameMaps) {
     EXPECT_LE(all.stats.fallback_tiles, blocks_of(res));
     EXPECT_EQ(all.stats.rasterizations, all.stats.geometry_passes);
     const uint32_t budget =
-        std::min(uint32_t(passes.stats.fragments / blocks_of(res)), vulkan->tile_program(m)->block_fragments);
+        std::min(uint32_t(passes.stats.fragments / blocks_of(res)), vulkan->tile_program(m)->block_fragments) / 2;
     const VisibilityMap some = build_with(*vulkan, req, {true, budget});
     expect_same_map((std::string(hs::method_name(m)) + " budget " + std::to_string(budget)).c_str(), some, passes);
     EXPECT_GT(some.stats.fallback_tiles, 0u);
