@@ -7,6 +7,14 @@
 #   bench_2048.json     the same at 2048^2 (dc, dc-fused, dom, depth: ratios to depth in the JSON)
 #   frame_1080.json     hairshadow render examples/sintel.json at 1920x1080, 5 frames on one backend
 #   cpu_1080.json       the same frame on the CPU backend of that machine (16 cores), for the ratio
+# Expected on a discrete GPU (not yet measured: no device has been lent since the tile programs):
+#   parity.txt   every Vulkan* test passes; VulkanTilePrograms.FitTheDevicesSharedMemory prints
+#                dc_tiles_48k (5376 fragments per 8x8 block, 48904 bytes) where the device gives a
+#                workgroup 48 KiB, dc_tiles_32k on 32 KiB
+#   bench_*.json dc and dc-fused list their passes as before, the whole tile program's time under
+#                "depth range" (0 ms under the others); "fallback_tiles" counts 8x8 blocks that
+#                re-walked per pass (the prototype study: 0.7 % of blocks at 1024^2 with 48 KiB),
+#                "rasterizations" is 2 where none did. Target: dc at 1024^2 <= 1 ms of device time.
 set -u
 out="${OUT:-out/gpu}"
 mkdir -p "$out"
