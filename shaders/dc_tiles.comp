@@ -119,7 +119,7 @@ void main() {
   g_z_min = HS_NO_FRAGMENT_DEPTH;
   g_z_max = -1.0;
   g_count = 0u;
-  rasterize_tile_walk(WALK_RANGE, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u);
+  rasterize_tile_walk(WALK_RANGE, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u, true);
   s_offset[lane + 1u] = g_count;
   barrier();
   if (lane == 0u) {
@@ -139,7 +139,7 @@ void main() {
   const bool kept = total <= budget;  // the same for the whole workgroup: the walks below stay uniform
   if (kept) {
     g_count = begin;
-    rasterize_tile_walk(WALK_FILL, false);  // an invocation reads only its own list: no barrier needed after
+    rasterize_tile_walk(WALK_FILL, false, true);  // an invocation reads only its own list: no barrier needed after
   }
 
   // "cluster means" (cluster_means.comp; fused: "cluster means+spread").
@@ -156,7 +156,7 @@ void main() {
   if (kept) {
     sweep(WALK_MEANS, begin, end, owner);
   } else {
-    rasterize_tile_walk(WALK_MEANS, false);
+    rasterize_tile_walk(WALK_MEANS, false, false);  // a fallback walk: rolled
   }
 
   float sigma[HS_MAX_K];
@@ -179,7 +179,7 @@ void main() {
   if (kept) {
     sweep(WALK_SPREAD, begin, end, owner);
   } else {
-    rasterize_tile_walk(WALK_SPREAD, false);
+    rasterize_tile_walk(WALK_SPREAD, false, false);  // a fallback walk: rolled
   }
   // "bins" (bins.comp): the spreads, then the bin bounds.
   {
@@ -201,7 +201,7 @@ void main() {
   if (kept) {
     sweep(WALK_HISTOGRAM, begin, end, owner);
   } else {
-    rasterize_tile_walk(WALK_HISTOGRAM, false);
+    rasterize_tile_walk(WALK_HISTOGRAM, false, false);  // a fallback walk: rolled
   }
   if (!owner) return;
   const uint t = texel * uint(HS_BINS_STRIDE(g_K));

@@ -96,9 +96,11 @@ uint rasterize_segment_texel(int walk, uint j, int x, int y, int tx0, int tx1) {
 
 // Walks the workgroup's tile. Call from uniform control flow: every invocation, owner or not,
 // takes part in staging the segments. `walk`: passed to visit() (HS_WALK_KINDS). `count`: write
-// the fragments the workgroup's texels got to
-// HS_BINDING_TILE_FRAGMENTS (at the workgroup's index: the tile, or a tile program's block).
-void rasterize_tile_walk(int walk, bool count) {
+// the fragments the workgroup's texels got to HS_BINDING_TILE_FRAGMENTS (at the workgroup's
+// index: the tile, or a tile program's block). `unrolled` (a constant at each call): the segment
+// loop unrolled by 8, or rolled (a back-edge per segment), which keeps a tile program's rare
+// fallback walks small: llvmpipe takes about 50 s to compile five unrolled walks.
+void rasterize_tile_walk(int walk, bool count, bool unrolled) {
   const uvec2 tile_xy = gl_WorkGroupID.xy / uint(HS_GROUPS_PER_TILE_SIDE);
   const uint tile = tile_xy.y * uint(params.tiles_x) + tile_xy.x;
   const int tx0 = int(tile_xy.x) * HS_TILE_SIZE, ty0 = int(tile_xy.y) * HS_TILE_SIZE;
@@ -119,14 +121,33 @@ void rasterize_tile_walk(int walk, bool count) {
     barrier();
     const uint n = min(uint(HS_RASTER_BATCH), end - base);
     // Unrolled by 8: llvmpipe (Mesa 22) ends an invocation's loops after 65535 back-edges in all.
-    if (owner)
+    // By hand: spirv-opt leaves an [[unroll]] loop rolled in a shader with several walks (a tile
+    // program's), and llvmpipe then pays a masked loop per segment.
+#if HS_SEGMENT_UNROLL != 8
+#error "tile_raster.glsl unrolls the segment loop by 8"
+#endif
+#define HS_WALK_SEGMENT(u)                                                    \
+  if (j + u < n) {                                                            \
+    ++visited;                                                                \
+    fragments += rasterize_segment_texel(walk, j + u, p.x, p.y, tx0, tx1);    \
+  }
+    if (owner && unrolled)
       for (uint j = 0u; j < n; j += HS_SEGMENT_UNROLL) {
-        [[unroll]] for (uint u = 0u; u < HS_SEGMENT_UNROLL; ++u)
-          if (j + u < n) {
-            ++visited;
-            fragments += rasterize_segment_texel(walk, j + u, p.x, p.y, tx0, tx1);
-          }
+        HS_WALK_SEGMENT(0u)
+        HS_WALK_SEGMENT(1u)
+        HS_WALK_SEGMENT(2u)
+        HS_WALK_SEGMENT(3u)
+        HS_WALK_SEGMENT(4u)
+        HS_WALK_SEGMENT(5u)
+        HS_WALK_SEGMENT(6u)
+        HS_WALK_SEGMENT(7u)
       }
+    if (owner && !unrolled)
+      for (uint j = 0u; j < n; ++j) {
+        ++visited;
+        fragments += rasterize_segment_texel(walk, j, p.x, p.y, tx0, tx1);
+      }
+#undef HS_WALK_SEGMENT
     barrier();
   }
   if (owner && visited != end - begin) atomicAdd(pass_status[0], 1u);  // the host refuses the result
@@ -138,7 +159,7 @@ void rasterize_tile_walk(int walk, bool count) {
 }
 
 #ifndef HS_WALK_KINDS
-void rasterize_tile() { rasterize_tile_walk(0, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u); }
+void rasterize_tile() { rasterize_tile_walk(0, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u, true); }
 #endif
 
 #endif  // HS_TILE_RASTER_GLSL

@@ -112,9 +112,10 @@ TEST(VulkanTilePrograms, FitTheDevicesSharedMemory) {
                 vulkan->device().info().limits.maxComputeSharedMemorySize);
   }
   EXPECT_FALSE(vulkan->tile_program(Method::Depth));  // one walk already: nothing to fuse
-  // The loop budget: four walks where a block falls back, or two and three sweeps of a full list.
+  // The loop budget: two unrolled walks, then three rolled ones where a block falls back or
+  // three sweeps of a full list.
   EXPECT_EQ(hs::vk::tile_program_back_edges(0, 100), 2 * 2 + 300 + 64 + 16u);
-  EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100), 4 * (800 + 2 * 101) + 64 + 16u);
+  EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100), 2 * (800 + 2 * 101) + 3 * (6400 + 2 * 101) + 64 + 16u);
 }
 
 // Sun and point light (partial edge tiles: 100 is no multiple of 16, so some blocks lie wholly

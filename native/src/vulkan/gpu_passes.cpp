@@ -182,8 +182,9 @@ uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
 }
 
 uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments) {
-  const uint64_t walk = entries / HS_SEGMENT_UNROLL + 2 * (entries / HS_BLOCK_BATCH + 1);
-  return std::max(4 * walk, 2 * walk + 3 * block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + 16;
+  const uint64_t staging = 2 * (entries / HS_BLOCK_BATCH + 1);
+  const uint64_t unrolled = entries / HS_SEGMENT_UNROLL + staging, rolled = entries + staging;
+  return 2 * unrolled + std::max(3 * rolled, 3 * block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + 16;
 }
 
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }

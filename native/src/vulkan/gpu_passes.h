@@ -131,9 +131,9 @@ uint64_t bin_sort_back_edges(uint64_t n);
 // (tile_raster.glsl: the batch loop, and the segment loop unrolled by HS_SEGMENT_UNROLL), plus
 // the pass's own loops.
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
-// dc_tiles.comp over a tile of `entries` segments with lists of `block_fragments`: the walk
-// (batches of HS_BLOCK_BATCH) up to four times where a block falls back, or twice and three
-// sweeps over a list (at most block_fragments), plus the offsets' prefix sum.
+// dc_tiles.comp over a tile of `entries` segments with lists of `block_fragments`: two walks
+// unrolled by 8 (batches of HS_BLOCK_BATCH), then three rolled walks where a block falls back or
+// three sweeps over a list (at most block_fragments), plus the offsets' prefix sum.
 uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments);
 // exact_sort.comp over a texel of n fragments: heapify (n / 2), extract (n), prefix sum (n); the
 // sift-down is unrolled.
