@@ -121,8 +121,8 @@ void rasterize_tile_walk(int walk, bool count, bool unrolled) {
     barrier();
     const uint n = min(uint(HS_RASTER_BATCH), end - base);
     // Unrolled by 8: llvmpipe (Mesa 22) ends an invocation's loops after 65535 back-edges in all.
-    // By hand: spirv-opt leaves an [[unroll]] loop rolled in a shader with several walks (a tile
-    // program's), and llvmpipe then pays a masked loop per segment.
+    // A tile program's by hand: spirv-opt leaves an [[unroll]] loop rolled in a shader with
+    // several walks, and llvmpipe then pays a masked loop per segment.
 #if HS_SEGMENT_UNROLL != 8
 #error "tile_raster.glsl unrolls the segment loop by 8"
 #endif
@@ -133,6 +133,7 @@ void rasterize_tile_walk(int walk, bool count, bool unrolled) {
   }
     if (owner && unrolled)
       for (uint j = 0u; j < n; j += HS_SEGMENT_UNROLL) {
+#ifdef HS_WALK_KINDS
         HS_WALK_SEGMENT(0u)
         HS_WALK_SEGMENT(1u)
         HS_WALK_SEGMENT(2u)
@@ -141,6 +142,9 @@ void rasterize_tile_walk(int walk, bool count, bool unrolled) {
         HS_WALK_SEGMENT(5u)
         HS_WALK_SEGMENT(6u)
         HS_WALK_SEGMENT(7u)
+#else
+        [[unroll]] for (uint u = 0u; u < HS_SEGMENT_UNROLL; ++u) HS_WALK_SEGMENT(u)
+#endif
       }
     if (owner && !unrolled)
       for (uint j = 0u; j < n; ++j) {
