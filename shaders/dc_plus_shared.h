@@ -248,18 +248,25 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
   }
   if (ramp && n > 0) cluster_bins(t.mu, t.sigma, n, t.z_min, t.z_max, L, R);
   HS_FOR_K(k, 0, n) { Fs[k] = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], s); }
+  bool walk[HS_MAX_K];  // the clusters whose masked F needs the occupied runs
+  HS_FOR_K(k, 0, HS_MAX_K) { walk[k] = false; }
   if ((format & HS_DCPLUS_OCCUPANCY) != 0u) {
     // Where a Gaussian's CDF is flat: gaussian_cdf is exactly 0 below -kCdfRange and 1 above, so a
     // run wholly outside [lo, hi] adds exactly 0 to the cluster's sums and is skipped (1 % margin
-    // over the table's range against rounding; a step at mu where sigma = 0). The result is the
-    // same to the bit; the lookup walks each cluster's nearby runs only.
+    // over the table's range against rounding; a step at mu where sigma = 0). And with s outside
+    // [lo, hi] every run the cluster does walk adds the same to front as to total (s > hi) or 0 to
+    // front (s < lo), so its masked F is exactly Fs[k] (1 or 0) and it walks no run at all. The
+    // result is the same to the bit; the lookup walks only the runs near s's own clusters.
     float lo[HS_MAX_K], hi[HS_MAX_K];
     HS_FOR_K(k, 0, HS_MAX_K) { lo[k] = 0.0f, hi[k] = 0.0f; }
+    bool any = false;
     HS_FOR_K(k, 0, n) {
       const float reach = t.sigma[k] > 0.0f ? 1.01f * kCdfRange * t.sigma[k] : 0.0f;
       lo[k] = t.mu[k] - reach, hi[k] = t.mu[k] + reach;
+      walk[k] = ramp || !(s > hi[k] || s < lo[k]);
+      any = any || walk[k];
     }
-    for (int word = 0; word < 2; ++word) {
+    for (int word = 0; word < (any ? 2 : 0); ++word) {
       uint bits = word == 0 ? t.bits_lo : t.bits_hi;
       while (bits != 0u) {
         const int first = lowest_bit(bits);
@@ -270,7 +277,7 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
         HS_PRECISE float a = occupancy_edge(format, t.z_min, t.z_max, j0);
         HS_PRECISE float b = occupancy_edge(format, t.z_min, t.z_max, j0 + len);
         HS_FOR_K(k, 0, n) {
-          if (ramp || !(b < lo[k] || a > hi[k])) {
+          if (walk[k] && (ramp || !(b < lo[k] || a > hi[k]))) {
             const float Fa = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], a);
             const float Fb = dcplus_cdf(HS_CDF_ARG ramp, t.mu[k], t.sigma[k], L[k], R[k], b);
             total[k] += Fb - Fa;
@@ -282,7 +289,7 @@ HS_INLINE float dcplus_optical_depth(HS_CDF_PARAM HS_IN(DcPlusTexel) t, int K, u
   }
   HS_PRECISE float T = 0.0f;
   HS_FOR_K(k, 0, n) {
-    const bool masked = (format & HS_DCPLUS_OCCUPANCY) != 0u && total[k] > kDcPlusMinMaskedMass;
+    const bool masked = (format & HS_DCPLUS_OCCUPANCY) != 0u && walk[k] && total[k] > kDcPlusMinMaskedMass;
     HS_PRECISE float f = masked ? front[k] / total[k] : Fs[k];
     T += t.W[k] * f;
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <random>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -465,6 +466,86 @@ TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
               late = plain.texel_optical_depth(x, y, d0 + 0.8f * (d1 - d0));
   EXPECT_GT(late - early, 0.2 * (T0 + T1)) << "without bits the Gaussian fills the gap";
   }
+}
+
+// The lookup walks only the occupied runs near s's own clusters (dcplus_optical_depth's skips). A
+// straightforward walk of every run for every cluster must give the same T to the bit: the skipped
+// runs and clusters add exactly 0 (or, for a cluster wholly in front of s, the same to front as to
+// total). Random texels over both cell kinds, spreads down to 0 and depths on and near the
+// skips' edges (mu +- 1.01 kCdfRange sigma).
+float walk_every_run(const tx::DcPlusTexel& t, int K, uint32_t format, float s) {
+  const float* cdf = tx::gaussian_cdf_table().value;
+  if (!(t.z_max >= t.z_min)) return 0.0f;
+  float T = 0.0f;
+  for (int k = 0; k < K; ++k) {
+    if (!(t.W[k] > 0.0f) && k >= 1) {
+      bool later = false;
+      for (int j = k + 1; j < K; ++j) later = later || t.W[j] > 0.0f;
+      if (!later) break;  // the clusters up to the last one with weight, as the lookup takes
+    }
+    const float Fs = tx::dcplus_cdf(cdf, false, t.mu[k], t.sigma[k], 0.0f, 0.0f, s);
+    float total = 0.0f, front = 0.0f;
+    for (int word = 0; word < 2; ++word) {
+      uint32_t bits = word == 0 ? t.bits_lo : t.bits_hi;
+      while (bits != 0u) {  // the runs as the lookup cuts them
+        const int first = __builtin_ctz(bits);
+        const uint32_t rest = ~(bits >> uint32_t(first));
+        const int len = rest == 0u ? 32 - first : __builtin_ctz(rest);
+        bits = len + first >= 32 ? 0u : bits & ~(((1u << uint32_t(len)) - 1u) << uint32_t(first));
+        const float a = tx::occupancy_edge(format, t.z_min, t.z_max, 32 * word + first);
+        const float b = tx::occupancy_edge(format, t.z_min, t.z_max, 32 * word + first + len);
+        const float Fa = tx::dcplus_cdf(cdf, false, t.mu[k], t.sigma[k], 0.0f, 0.0f, a);
+        const float Fb = tx::dcplus_cdf(cdf, false, t.mu[k], t.sigma[k], 0.0f, 0.0f, b);
+        total += Fb - Fa;
+        if (s > a) front += (s >= b ? Fb : Fs) - Fa;
+      }
+    }
+    const float f = total > tx::kDcPlusMinMaskedMass ? front / total : Fs;
+    T += t.W[k] * f;
+  }
+  return T;
+}
+
+TEST(DcPlus, LookupSkipsOnlyWhatAddsNothing) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  int compared = 0, skipped_clusters = 0;
+  for (const uint32_t format : {uint32_t(HS_DCPLUS_OCCUPANCY), uint32_t(HS_DCPLUS_OCCUPANCY | HS_DCPLUS_FRONT_CELLS),
+                                uint32_t(HS_DCPLUS_OCCUPANCY | HS_DCPLUS_Q16 | HS_DCPLUS_FRONT_CELLS)}) {
+    for (int trial = 0; trial < 400; ++trial) {
+      const int K = 1 + int(rng() % 8);
+      tx::DcPlusTexel t{};
+      t.z_min = 0.2f + 0.3f * unit(rng);
+      t.z_max = t.z_min + (trial % 17 == 0 ? 0.0f : 0.4f * unit(rng));
+      for (int k = 0; k < K; ++k) {
+        t.mu[k] = t.z_min + (t.z_max - t.z_min) * unit(rng);
+        t.sigma[k] = trial % 5 == 0 && k == 0 ? 0.0f : (t.z_max - t.z_min + 1e-3f) * 0.1f * unit(rng);
+        t.W[k] = trial % 7 == 3 && k == K / 2 ? 0.0f : 2.0f * unit(rng);
+      }
+      const uint64_t bits = (uint64_t(rng()) << 32 | rng()) & (uint64_t(rng()) << 32 | rng());
+      t.bits_lo = uint32_t(bits), t.bits_hi = uint32_t(bits >> 32);
+      std::vector<float> depths = {t.z_min - 0.01f, t.z_min, t.z_max, t.z_max + 0.01f};
+      for (int i = 0; i < 6; ++i) depths.push_back(t.z_min + (t.z_max - t.z_min) * unit(rng));
+      for (int k = 0; k < K; ++k) {
+        const float reach = 1.01f * tx::kCdfRange * t.sigma[k];
+        for (const float edge : {t.mu[k] - reach, t.mu[k] + reach, t.mu[k]})
+          for (const float d : {std::nextafter(edge, -1.0f), edge, std::nextafter(edge, 2.0f)}) depths.push_back(d);
+      }
+      for (const float s : depths) {
+        const float fast = tx::dcplus_optical_depth(tx::gaussian_cdf_table().value, t, K, format, s);
+        const float slow = walk_every_run(t, K, format, s);
+        ASSERT_EQ(std::memcmp(&fast, &slow, sizeof fast), 0)
+            << "format " << format << " trial " << trial << " s " << s << ": " << fast << " against " << slow;
+        ++compared;
+        for (int k = 0; k < K; ++k) {
+          const float reach = t.sigma[k] > 0.0f ? 1.01f * tx::kCdfRange * t.sigma[k] : 0.0f;
+          skipped_clusters += s > t.mu[k] + reach || s < t.mu[k] - reach;
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 10000);
+  EXPECT_GT(skipped_clusters, compared) << "the skips were exercised";
 }
 
 // Front cells: the edges rise from z_min to z_max, cell j's width is e'(x) range / 64 at its middle
