@@ -122,6 +122,26 @@ HWY_INLINE VI nearest(const VF* c, int K, VI n, VF d) {
   return best;
 }
 
+// nearest() where the centres past each lane's n are NaN (never closer), and -1 in the lanes
+// not `active`, so that a cluster's lanes are one compare.
+template <int KM>
+HWY_INLINE VI nearest_of(const VF* c, int K, VF d, MF active, VF* centre) {
+  const DI di;
+  VI best = hn::Zero(di);
+  VF best_dist = hn::Abs(hn::Sub(d, c[0]));
+  VF best_c = c[0];
+  for (int k = 1; k < KM; ++k) {
+    if (k >= K) break;
+    const VF dist = hn::Abs(hn::Sub(d, c[k]));
+    const MF closer = hn::Lt(dist, best_dist);
+    best = hn::IfThenElse(hn::RebindMask(di, closer), hn::Set(di, k), best);
+    best_dist = hn::IfThenElse(closer, dist, best_dist);
+    best_c = hn::IfThenElse(closer, c[k], best_c);
+  }
+  *centre = best_c;
+  return hn::IfThenElse(hn::RebindMask(di, active), best, hn::Set(di, -1));
+}
+
 HWY_INLINE MF lane_is(VI best, int k, MF active) {
   const DF df;
   return hn::And(hn::RebindMask(df, hn::Eq(best, hn::Set(DI(), k))), active);
@@ -242,9 +262,12 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
 
 // kUpdate: the sums are not stored but turned into the clusters at once (LloydUpdate), written
 // over the centres (`update`, stride 3 K) with the counts in `n_update`.
-template <int KM, ClusterSums kWhat, bool kBits = false, bool kUpdate = false>
-void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n_of,
+// kExact: K is KM, a constant, so that every loop over the clusters unrolls and the sums stay in
+// registers (with K only bounded by KM they went through the stack).
+template <int KM, bool kExact, ClusterSums kWhat, bool kBits = false, bool kUpdate = false>
+void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int centre_stride, const uint8_t* n_of,
                   float* sums, const Occupancy* occ = nullptr, float* update = nullptr, uint8_t* n_update = nullptr) {
+  const int K = kExact ? KM : K_of;
   const DF df;
   const DI di;
   const hn::RebindToUnsigned<DF> du;
@@ -260,7 +283,12 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
     VI n = hn::Zero(di);
     if (s.most > 0) {
       n = clusters_at(n_of, l0, K);
-      for (int k = 0; k < K; ++k) c[k] = load_strided(centres, l0, centre_stride, k);
+      // Centres k >= n (k > 0) NaN: a distance to one is NaN, never closer, so the search below
+      // needs no per-cluster mask of n (the update reads c[k] only where k < n).
+      const VF nan = hn::BitCast(df, hn::Set(di, 0x7fc00000));
+      c[0] = load_strided(centres, l0, centre_stride, 0);
+      for (int k = 1; k < K; ++k)
+        c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), load_strided(centres, l0, centre_stride, k), nan);
       VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
       if constexpr (kBits) {
         lo = hn::LoadU(df, occ->z_min + l0), hi = hn::LoadU(df, occ->z_max + l0);
@@ -269,30 +297,38 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
       for (uint32_t j = 0; j < s.most; ++j) {
         const Step f = step_at(runs, s, j);
         if constexpr (kBits) {
-          const VI cell = occ->front_cells ? front_cell(lo, hi, f.d) : uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
           const auto set = hn::RebindMask(di, hn::And(hn::Gt(f.b, threshold), f.active));
-          const VU bit = hn::Set(du, 1u) << hn::BitCast(du, hn::And(cell, hn::Set(di, 31)));
-          const auto high = hn::Gt(cell, hn::Set(di, 31));
-          word0 = hn::Or(word0, hn::BitCast(du, hn::IfThenElseZero(hn::AndNot(high, set), hn::BitCast(di, bit))));
-          word1 = hn::Or(word1, hn::BitCast(du, hn::IfThenElseZero(hn::And(high, set), hn::BitCast(di, bit))));
+          // The cell (a division, and a sqrt for front cells) only for a step that sets a bit.
+          if (!hn::AllFalse(di, set)) {
+            const VI cell = occ->front_cells ? front_cell(lo, hi, f.d) : uniform_bin(lo, hi, texel::kDcPlusCells, f.d);
+            const VU bit = hn::Set(du, 1u) << hn::BitCast(du, hn::And(cell, hn::Set(di, 31)));
+            const auto high = hn::Gt(cell, hn::Set(di, 31));
+            word0 = hn::Or(word0, hn::BitCast(du, hn::IfThenElseZero(hn::AndNot(high, set), hn::BitCast(di, bit))));
+            word1 = hn::Or(word1, hn::BitCast(du, hn::IfThenElseZero(hn::And(high, set), hn::BitCast(di, bit))));
+          }
         }
-        const VI best = nearest<KM>(c, K, n, f.d);
+        // The terms once, about the lane's own nearest centre: b d, or r = d - c[best], b r and
+        // (b r) r, the scalar macros' products; each cluster then only adds them where it is nearest.
+        VF centre;
+        const VI best = nearest_of<KM>(c, K, f.d, f.active, &centre);
+        VF term_a, term_q = hn::Zero(df);
+        if constexpr (kWhat == ClusterSums::Means) {
+          term_a = hn::Mul(f.b, f.d);
+        } else {
+          const VF r = hn::Sub(f.d, centre);
+          const VF br = hn::Mul(f.b, r);
+          if constexpr (kWhat == ClusterSums::Moments) {
+            term_a = br, term_q = hn::Mul(br, r);
+          } else {
+            term_a = hn::Mul(br, r);
+          }
+        }
         for (int k = 0; k < KM; ++k) {
           if (k >= K) break;
-          const MF hit = lane_is(best, k, f.active);
+          const MF hit = hn::RebindMask(df, hn::Eq(best, hn::Set(di, k)));
           W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
-          if constexpr (kWhat == ClusterSums::Means) {
-            A[k] = hn::IfThenElse(hit, hn::Add(A[k], hn::Mul(f.b, f.d)), A[k]);
-          } else {
-            const VF r = hn::Sub(f.d, c[k]);
-            const VF br = hn::Mul(f.b, r);
-            if constexpr (kWhat == ClusterSums::Moments) {
-              A[k] = hn::IfThenElse(hit, hn::Add(A[k], br), A[k]);
-              Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], hn::Mul(br, r)), Q[k]);
-            } else {
-              A[k] = hn::IfThenElse(hit, hn::Add(A[k], hn::Mul(br, r)), A[k]);
-            }
-          }
+          A[k] = hn::IfThenElse(hit, hn::Add(A[k], term_a), A[k]);
+          if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], term_q), Q[k]);
         }
       }
     }
@@ -319,16 +355,49 @@ void NearestSumsK(const TexelRuns& runs, int K, const float* centres, int centre
 void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
                const float* threshold, uint32_t* bits, bool front_cells) {
   // The centres are read before a vector's clusters are written, each vector its own texels.
-  // K = 4 unrolled as in NearestSums; K = 8, dc-plus's default, is kMaxK's.
+  // K = 4 and 8 (dc-plus's default) as constants, as in NearestSums.
   const Occupancy occ{z_min, z_max, threshold, bits, front_cells};
   const int stride = 3 * K;
-  if (bits)
-    return K == 4 ? NearestSumsK<4, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ, clusters, n)
-                  : NearestSumsK<kMaxK, ClusterSums::Moments, true, true>(runs, K, clusters, stride, n, nullptr, &occ,
-                                                                          clusters, n);
-  return K == 4 ? NearestSumsK<4, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr, clusters, n)
-                : NearestSumsK<kMaxK, ClusterSums::Moments, false, true>(runs, K, clusters, stride, n, nullptr, nullptr,
-                                                                         clusters, n);
+  const auto step = [&](auto kernel) { kernel(runs, K, clusters, stride, n, nullptr, bits ? &occ : nullptr, clusters, n); };
+  if (bits) {
+    if (K == 4) return step(NearestSumsK<4, true, ClusterSums::Moments, true, true>);
+    if (K == kMaxK) return step(NearestSumsK<kMaxK, true, ClusterSums::Moments, true, true>);
+    return step(NearestSumsK<kMaxK, false, ClusterSums::Moments, true, true>);
+  }
+  if (K == 4) return step(NearestSumsK<4, true, ClusterSums::Moments, false, true>);
+  if (K == kMaxK) return step(NearestSumsK<kMaxK, true, ClusterSums::Moments, false, true>);
+  return step(NearestSumsK<kMaxK, false, ClusterSums::Moments, false, true>);
+}
+
+// The slice sums of one vector whose fragments all fall in slices [j_lo, j_lo + R): slice j_lo + r
+// of every lane in a register, the adds in fragment order as the scatter's (0 + b is b, so the
+// same sums to the bit). False, with nothing written, where a fragment's slice lies outside (a NaN
+// depth, which min and max skip): the caller scatters that vector instead.
+template <int R>
+HWY_INLINE bool SliceSums(const TexelRuns& runs, const Lanes& s, int N, int j_lo, int span, float* hist, int l0) {
+  const DF df;
+  const DI di;
+  const hn::RebindToUnsigned<DI> du;
+  VF acc[R];
+  for (int r = 0; r < R; ++r) acc[r] = hn::Zero(df);
+  const VI first = hn::Set(di, j_lo);
+  auto miss = hn::Lt(hn::Zero(di), hn::Zero(di));
+  for (uint32_t j = 0; j < s.most; ++j) {
+    const Step f = step_at(runs, s, j);
+    const VI rel = hn::Sub(unit_bin(N, f.d), first);
+    const auto active = hn::RebindMask(di, f.active);
+    miss = hn::Or(miss, hn::And(active, hn::RebindMask(di, hn::Lt(hn::Set(du, uint32_t(span - 1)), hn::BitCast(du, rel)))));
+    for (int r = 0; r < R; ++r) {
+      const MF hit = hn::And(hn::RebindMask(df, hn::Eq(rel, hn::Set(di, r))), f.active);
+      acc[r] = hn::IfThenElse(hit, hn::Add(acc[r], f.b), acc[r]);
+    }
+  }
+  if (!hn::AllFalse(di, miss)) return false;
+  for (int r = 0; r < R; ++r) {
+    if (r >= span) break;
+    hn::StoreU(acc[r], df, hist + size_t(j_lo + r) * kTexels + size_t(l0));
+  }
+  return true;
 }
 
 void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist) {
@@ -339,25 +408,38 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const Lanes s = lanes_at(runs, l0);
     VF lo = hn::Set(df, kNoFragmentDepth), hi = hn::Set(df, -1.0f), top = zero;
-    const VI texel = hn::Add(hn::Iota(di, 0), hn::Set(di, l0));
-    // Only texels with fragments have their slices read (dc-plus's centres skip the others).
-    if (N && s.most > 0)
-      for (int j = 0; j < N; ++j) std::fill(hist + size_t(j) * kTexels + size_t(l0), hist + size_t(j) * kTexels + size_t(l0 + L), 0.0f);
     for (uint32_t j = 0; j < s.most; ++j) {
       const Step f = step_at(runs, s, j);
       // std::min, std::max as in the scalar loop: d < lo ? d : lo, hi < d ? d : hi, top < b ? b : top.
       lo = hn::IfThenElse(hn::And(hn::Lt(f.d, lo), f.active), f.d, lo);
       hi = hn::IfThenElse(hn::And(hn::Lt(hi, f.d), f.active), f.d, hi);
       top = hn::IfThenElse(hn::And(hn::Lt(top, f.b), f.active), f.b, top);
-      if (N) {  // each lane its own texel's slices: no two lanes meet
-        const VI at = hn::Add(texel, hn::Mul(unit_bin(N, f.d), hn::Set(di, kTexels)));
-        const VF h = hn::GatherIndex(df, hist, at);
-        hn::ScatterIndex(hn::IfThenElse(f.active, hn::Add(h, f.b), h), df, hist, at);
-      }
     }
     hn::StoreU(lo, df, z_min + l0);
     hn::StoreU(hi, df, z_max + l0);
     hn::StoreU(top, df, b_max + l0);
+    if (!N || s.most == 0) continue;
+    // The slices quantile_centres reads: [j_lo, j_hi] over the lanes with fragments (every
+    // fragment's slice lies between its texel's z_min's and z_max's, uniform_bin being monotonic).
+    // A few of them are summed in registers, a second walk over the vector's fragments (still in
+    // L1): a gather and a scatter a step cost more than a compare and an add per slice.
+    const MF has = hn::Ge(hi, lo);
+    const int j_lo = hn::GetLane(hn::MinOfLanes(di, hn::IfThenElse(hn::RebindMask(di, has), unit_bin(N, lo), hn::Set(di, N))));
+    const int j_hi = hn::GetLane(hn::MaxOfLanes(di, hn::IfThenElse(hn::RebindMask(di, has), unit_bin(N, hi), hn::Set(di, -1))));
+    const int span = j_hi - j_lo + 1;
+    if (span > 0 && span <= 4 && SliceSums<4>(runs, s, N, j_lo, span, hist, l0)) continue;
+    if (span > 4 && span <= 8 && SliceSums<8>(runs, s, N, j_lo, span, hist, l0)) continue;
+    if (span > 8 && span <= 16 && SliceSums<16>(runs, s, N, j_lo, span, hist, l0)) continue;
+    // Many slices (or a NaN depth): every slice zeroed and each fragment's added where it lies,
+    // each lane its own texel's slices, so no two lanes meet.
+    for (int j = 0; j < N; ++j) std::fill(hist + size_t(j) * kTexels + size_t(l0), hist + size_t(j) * kTexels + size_t(l0 + L), 0.0f);
+    const VI texel = hn::Add(hn::Iota(di, 0), hn::Set(di, l0));
+    for (uint32_t j = 0; j < s.most; ++j) {
+      const Step f = step_at(runs, s, j);
+      const VI at = hn::Add(texel, hn::Mul(unit_bin(N, f.d), hn::Set(di, kTexels)));
+      const VF h = hn::GatherIndex(df, hist, at);
+      hn::ScatterIndex(hn::IfThenElse(f.active, hn::Add(h, f.b), h), df, hist, at);
+    }
   }
 }
 
@@ -524,19 +606,23 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
   }
 }
 
+template <ClusterSums kWhat>
+void NearestSumsOf(const TexelRuns& runs, int K, const float* centres, int centre_stride, const uint8_t* n, float* sums) {
+  if (K == 4) return NearestSumsK<4, true, kWhat>(runs, K, centres, centre_stride, n, sums);
+  if (K == kMaxK) return NearestSumsK<kMaxK, true, kWhat>(runs, K, centres, centre_stride, n, sums);
+  return NearestSumsK<kMaxK, false, kWhat>(runs, K, centres, centre_stride, n, sums);
+}
+
 void NearestSums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride, const uint8_t* n,
                  float* sums) {
-  // K as a constant where it is dc's default, so the cluster loops unroll into registers.
+  // K as a constant where it is dc's default (4) or dc-plus's (8), so the cluster loops unroll into registers.
   switch (what) {
     case ClusterSums::Means:
-      return K == 4 ? NearestSumsK<4, ClusterSums::Means>(runs, K, centres, centre_stride, n, sums)
-                    : NearestSumsK<kMaxK, ClusterSums::Means>(runs, K, centres, centre_stride, n, sums);
+      return NearestSumsOf<ClusterSums::Means>(runs, K, centres, centre_stride, n, sums);
     case ClusterSums::Moments:
-      return K == 4 ? NearestSumsK<4, ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums)
-                    : NearestSumsK<kMaxK, ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums);
+      return NearestSumsOf<ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums);
     case ClusterSums::Spread:
-      return K == 4 ? NearestSumsK<4, ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums)
-                    : NearestSumsK<kMaxK, ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums);
+      return NearestSumsOf<ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums);
   }
 }
 

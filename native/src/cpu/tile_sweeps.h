@@ -59,8 +59,9 @@ void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* c
 
 // dc-plus's depth range: z_min, z_max, the largest b (std::max from 0) and, for N > 0 slices,
 // hist[uniform_bin(0, 1, N, d) * kTileTexels + l] += b, slice-major so that quantile_centres loads
-// a slice of a vector's texels at once (hist zeroed here where the texel has fragments; the
-// others' slices are left as they were).
+// a slice of a vector's texels at once. Written: for each vector of texels with fragments, at
+// least the slices [j_lo, j_hi] that quantile_centres reads (uniform_bin(0, 1, N, z) of the lanes'
+// z_min and z_max), 0 in the slices a lane's fragments miss; the other slices are left as they were.
 void range_and_slices(const TexelRuns& runs, float* z_min, float* z_max, float* b_max, int N, float* hist);
 
 // dc-plus's quantile centres (texel::quantile_centres, the uniform cells where a texel has no
