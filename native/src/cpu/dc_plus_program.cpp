@@ -136,8 +136,10 @@ class DcPlusTiles final : public TileWork {
               fail(Status::Internal, "dc-plus: the plan's texel stride is not the q16 pack's");
             uint32_t words[kTileTexels * (3 * texel::kMaxK + 4)];
             sweeps::dcplus_pack_q16(z_min, z_max, clusters, bits, K, occupancy, words);
-            t.texels([&](uint32_t l, size_t g) {
-              std::memcpy(map_.texels.data() + g * stride, words + l * stride, sizeof(uint32_t) * stride);
+            // A row of texels at once: 16 copies of 64 bytes (K = 8 with bits) ran as rep movs,
+            // whose start-up was most of this loop.
+            t.texel_rows([&](uint32_t l, size_t g, size_t n) {
+              std::memcpy(map_.texels.data() + g * stride, words + l * stride, sizeof(uint32_t) * stride * n);
             });
             break;
           }

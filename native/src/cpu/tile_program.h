@@ -123,6 +123,14 @@ class TileContext {
       for (int x = x0; x < x1; ++x)
         f(uint32_t((y - ty0_) * kTileSize + (x - tx0_)), size_t(y) * size_t(raster_.width()) + size_t(x));
   }
+  // Calls f(local, global, n) for each row of those texels: n texels, consecutive both in the tile
+  // and in the map, from `local` and `global` (one copy a row where a copy a texel was slow).
+  template <class F>
+  void texel_rows(F f) const {
+    for (int y = y0; y < y1; ++y)
+      f(uint32_t((y - ty0_) * kTileSize + (x0 - tx0_)), size_t(y) * size_t(raster_.width()) + size_t(x0),
+        size_t(x1 - x0));
+  }
   // The thread's per-texel scratch, at least `floats` long (contents undefined).
   float* texel_state(size_t floats) {
     if (scratch_.texel_state.size() < floats) scratch_.texel_state.resize(floats);
