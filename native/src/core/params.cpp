@@ -108,6 +108,9 @@ const std::vector<Entry<Settings>>& settings_table() {
                   "dc-plus occupancy bits masking its clusters: 0 none, 1 64 equal cells over the texel's depth "
                   "range, 2 64 cells widening toward the back (1/3 to 5/3 of equal)"),
       make("opacity_scale", &S::opacity_scale, closed(0.0, 1000.0), "", "Multiplies every strand's opacity"),
+      make("resolve_cutoff", &S::resolve_cutoff, closed(0.0, 14.0), "",
+           "Camera view: hair fragments deeper than this optical depth from the camera are not shaded (each can "
+           "change its pixel by at most exp(-cutoff) of the colour range); 0 = off, every fragment"),
       make("threads", &S::threads, closed(0, 1024), "", "Worker threads, 0 = all cores; results never depend on it"),
       make("memory_limit_mb", &S::memory_limit_mb, closed(16, double(int64_t(1) << 24)), "MB",
            "A build or frame whose buffers would exceed this is refused"),

@@ -39,6 +39,10 @@ struct Settings {
   int dcplus_storage = 1;           // 0 fp32, 1 q16 (unorm16 mu and sigma in [z_min, z_max], fp16 W)
   int dcplus_occupancy = 2;         // 0 none, 1 64 equal occupancy cells over [z_min, z_max], 2 front cells
   float opacity_scale = 1.0f;       // multiplies every strand opacity ("opacity_scale")
+  float resolve_cutoff = 6.0f;  // the camera view's resolve skips a hair fragment whose optical
+                                    // depth from the camera exceeds this: its weight is below exp(-cutoff)
+                                    // and so is what it can change in the pixel (DESIGN.md, "Camera view");
+                                    // 0 = off, every fragment to exp(-14), the image before the setting
   int threads = 0;                  // 0 = all cores ("threads"); results never depend on it
   int64_t memory_limit_mb = 4096;   // refuse a build whose buffers exceed this ("memory_limit_mb")
 };

@@ -30,7 +30,7 @@ std::unique_ptr<SegmentRaster> camera_hair_raster(const CameraFrame& f, size_t p
   const Camera& camera = f.scene->camera;
   const RasterProjection& cam = f.camera;
   const float opacity_scale = f.settings->opacity_scale;
-  std::vector<ProjectedPoint> pts(points);
+  LargeVector<ProjectedPoint> pts(points);  // reused storage, moved into the raster
   size_t base = 0;
   for (const Strands* sp : f.hair) {
     const Strands& s = *sp;
@@ -129,7 +129,7 @@ glm::vec3 to_eye(const CameraFrame& f, const glm::vec3& p) {
 // The meshes the camera sees: per pixel the nearest surface ("meshes"), its normalised depth
 // (kNoOccluderDepth where none: hair is kept there), then its shading ("mesh shading").
 struct MeshPixels {
-  std::vector<SurfaceSample> surface;
+  LargeVector<SurfaceSample> surface;
   std::vector<float> depth;  // the hair raster's opaque depth
   LargeVector<glm::vec3> rgb;
   LargeVector<float> visibility;
@@ -357,6 +357,9 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   // The records are kept for the next frame while they fit an eighth of memory_limit_mb; past
   // that, the tiles' records go to a per-thread buffer and are shaded at once, kept for nothing.
   const uint64_t keep_budget = f.memory_limit / 8;
+  // Settings::resolve_cutoff: past it a fragment's weight a exp(-T_front) < exp(-cutoff) is left out
+  // (off: resolve_reaches's own bound alone, the image bit for bit as before the setting).
+  const float cutoff = f.settings->resolve_cutoff > 0.0f ? f.settings->resolve_cutoff : kMaxShadedOpticalDepth;
   std::atomic<uint64_t> kept_bytes{0};
   std::atomic<bool> all_kept{true};
   tbb::enumerable_thread_specific<TileRecords> spill;
@@ -385,7 +388,8 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
       for (uint32_t j = 0; j < frag.n; ++j) {
         const float depth = frag.depth[j], b = frag.b[j];
         const float T_front = front_optical_depth(i, x, y, depth);
-        if (!shading::resolve_reaches(s, T_front, b, depth)) continue;
+        // resolve_reaches first: the pixel's hair depth counts every fragment, skipped or not.
+        if (!shading::resolve_reaches(s, T_front, b, depth) || T_front > cutoff) continue;
         rec->records.push_back(
             {shading::resolve_weight(frag.a[j], T_front), frag.t[j], raster.segment_first_point(frag.segment[j])});
       }

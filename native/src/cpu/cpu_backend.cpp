@@ -472,7 +472,7 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
   }
   const RasterProjection proj = view.raster_projection();
   const float clip_z = light_mesh_clip_z(proj.far_z);
-  const std::vector<SurfaceSample> s = rasterize_triangles(positions, indices, proj, clip_z, false);
+  const LargeVector<SurfaceSample> s = rasterize_triangles(positions, indices, proj, clip_z, false);
   std::vector<float> depth(s.size());
   for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? kNoOccluderDepth : s[i].depth + bias;
   return depth;

@@ -16,11 +16,11 @@ using raster::GpuScreenTriangle;
 
 }  // namespace
 
-std::vector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& positions,
-                                               const std::vector<uint32_t>& indices, const RasterProjection& proj,
-                                               float clip_z, bool clip_ortho) {
+LargeVector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& positions,
+                                              const std::vector<uint32_t>& indices, const RasterProjection& proj,
+                                              float clip_z, bool clip_ortho) {
   const int W = proj.width, H = proj.height;
-  std::vector<SurfaceSample> out(size_t(W) * size_t(H));
+  LargeVector<SurfaceSample> out(size_t(W) * size_t(H));
   const size_t n_tris = indices.size() / 3;
   if (n_tris == 0) return out;
 

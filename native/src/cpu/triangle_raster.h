@@ -12,6 +12,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "core/large_blocks.h"
 #include "core/projection.h"
 
 namespace hs::cpu {
@@ -25,8 +26,10 @@ struct SurfaceSample {
 // Rasterizes triangles (positions world space, 3 indices each) and keeps the nearest surface per
 // pixel. `clip_z`: view distance below which geometry is clipped away (camera clip_start, or a
 // small epsilon for perspective lights); ignored for orthographic projections unless clip_ortho.
-std::vector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& positions,
-                                               const std::vector<uint32_t>& indices, const RasterProjection& proj,
-                                               float clip_z, bool clip_ortho);
+// The raster lives in reused storage (core/large_blocks.h): a frame-size buffer, no fresh pages per
+// frame or build.
+LargeVector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& positions,
+                                              const std::vector<uint32_t>& indices, const RasterProjection& proj,
+                                              float clip_z, bool clip_ortho);
 
 }  // namespace hs::cpu
