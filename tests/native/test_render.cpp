@@ -499,3 +499,77 @@ TEST(Render, EyeWorkIsKeptOnlyWithinTheMemoryLimit) {
     scene.lights[0].view.direction = glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f));
   }
 }
+
+TEST(Render, ResolveCutoffChangesAPixelByAtMostItsBound) {
+  // Stacked sheets of strands, seen from above: with exact fronts (sorted blending) and distinct
+  // depths, the weights telescope, sum_j a_j exp(-T_j) = exp(-T_first) - exp(-T_total), so the weight
+  // the cutoff skips is at most exp(-cutoff). The pixel is alpha x (weighted mean of the shaded
+  // colours), alpha exact, so leaving out weight d changes it by d x |mean kept - mean skipped| <=
+  // exp(-cutoff) x the spread of the colours. No lights: each fragment's colour is ambient x its
+  // object's hair colour, two objects (front sheets, back sheets), so the spread is known.
+  hs::Scene scene;
+  hs::HairMaterial front, back;
+  front.color = glm::vec3(0.9f, 0.1f, 0.1f);
+  back.color = glm::vec3(0.1f, 0.2f, 0.9f);
+  hs::Strands strands[2];
+  const int n_sheets = 12;
+  for (int k = 0; k < n_sheets; ++k) {
+    int i = 0;
+    for (float y = -0.4f; y <= 0.4f; y += 0.011f, ++i) {
+      // Every strand at its own depth (1e-4 apart, far above the depth's float resolution): a
+      // depth tie would share one T_front between fragments and break the telescoping sum.
+      const float z = -0.05f * float(k) - 1e-4f * float(i);
+      hs_test::add_strand(strands[k < 3 ? 0 : 1], {{-0.4f, y, z}, {0.4f, y, z}}, 0.008f, 0.7f);
+    }
+  }
+  for (int o = 0; o < 2; ++o) {
+    scene.hair.push_back(hair_object(strands[o]));
+    scene.hair.back().material = o == 0 ? front : back;
+  }
+  scene.camera = ortho_camera_looking_down(2.0f, 1.0f);
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = 64;
+  rs.height = 64;
+  rs.ambient = 1.0f;
+  rs.oit = "sorted";
+  const glm::vec3 spread = glm::abs(hs::render::hair_color(front) - hs::render::hair_color(back)) * rs.ambient;
+  hs::Settings st;
+  st.shadow_resolution = 64;
+  st.resolve_cutoff = 0.0f;
+  const hs::render::RenderOutput all = render_cpu(scene, rs, st);
+  st.resolve_cutoff = 14.0f;  // resolve_reaches's own bound: "off" is the same image bit for bit
+  const hs::render::RenderOutput at14 = render_cpu(scene, rs, st);
+  EXPECT_EQ(std::memcmp(all.rgba.data(), at14.rgba.data(), all.rgba.size() * sizeof(float)), 0);
+  size_t deep = 0;
+  for (float a : all.hair_alpha) deep += a > 1.0f - std::exp(-8.0f);
+  ASSERT_GT(deep, 1500u);  // most pixels hold far more optical depth than the cutoffs below
+  for (const char* oit : {"sorted", "clustered"})
+    for (float cutoff : {2.0f, 4.0f, 6.0f}) {
+      SCOPED_TRACE(std::string(oit) + ", cutoff " + std::to_string(cutoff));
+      rs.oit = oit;
+      st.resolve_cutoff = 0.0f;
+      const hs::render::RenderOutput ref = render_cpu(scene, rs, st);
+      st.resolve_cutoff = cutoff;
+      const hs::render::RenderOutput cut = render_cpu(scene, rs, st);
+      double worst_ratio = 0.0;
+      for (size_t p = 0; p < ref.hair_alpha.size(); ++p) {
+        ASSERT_EQ(cut.hair_alpha[p], ref.hair_alpha[p]);  // alpha and depth never depend on the cutoff
+        ASSERT_EQ(cut.depth[p], ref.depth[p]);
+        for (int c = 0; c < 3; ++c) {
+          const double bound = std::exp(-double(cutoff)) * double(spread[c]);
+          const double e = std::fabs(double(cut.rgba[4 * p + size_t(c)]) - double(ref.rgba[4 * p + size_t(c)]));
+          worst_ratio = std::max(worst_ratio, e / bound);
+          // 1e-5: the float sums of ~40 weights of colours <= 1 round to a few 1e-7; the margin is
+          // that, not slack in the bound.
+          if (rs.oit == std::string("sorted")) ASSERT_LE(e, bound + 1e-5) << "pixel " << p << " channel " << c;
+        }
+      }
+      std::printf("%s, cutoff %.0f: worst pixel error %.3f x exp(-cutoff) x colour spread\n", oit, double(cutoff),
+                  worst_ratio);
+      EXPECT_GT(worst_ratio, 0.05);  // the cutoff skipped weight somewhere: the test has teeth
+      // Clustered fronts are estimates (the cluster ramps), so the telescoping does not hold exactly;
+      // on this scene the same bound held (measured, printed), asserted with margin.
+      if (rs.oit == std::string("clustered")) EXPECT_LE(worst_ratio, 1.5);  // measured 0.74-0.95
+    }
+}
