@@ -302,9 +302,10 @@ TEST(Render, ExrChannelsAndAttributesRoundTrip) {
     ASSERT_EQ(R[i], out.rgba[4 * i]);
     ASSERT_EQ(A[i], out.rgba[4 * i + 3]);
   }
-  EXPECT_EQ(channel("Z"), out.depth);
-  EXPECT_EQ(channel("HairAlpha"), out.hair_alpha);
-  EXPECT_EQ(channel("HairVisibility"), out.visibility);
+  const auto plain = [](const hs::LargeVector<float>& v) { return std::vector<float>(v.begin(), v.end()); };
+  EXPECT_EQ(channel("Z"), plain(out.depth));
+  EXPECT_EQ(channel("HairAlpha"), plain(out.hair_alpha));
+  EXPECT_EQ(channel("HairVisibility"), plain(out.visibility));
   bool method = false, k = false, timing = false;
   for (const auto& a : back.attributes) {
     if (a.name == "hairshadow/method") method = std::get<std::string>(a.value) == "dc";

@@ -881,7 +881,7 @@ HS_API HSStatus hsImageGetChannel(HSImage image, const char* name, float* out, s
   check_pointer(out, "out");
   const hs::render::RenderOutput& o = image->output;
   const std::string n = name;
-  const std::vector<float>* src = n == "rgba"         ? &o.rgba
+  const hs::LargeVector<float>* src = n == "rgba"     ? &o.rgba
                                   : n == "depth"      ? &o.depth
                                   : n == "hair_alpha" ? &o.hair_alpha
                                   : n == "visibility" ? &o.visibility

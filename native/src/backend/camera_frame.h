@@ -60,10 +60,12 @@ struct RenderTiming {
 // shadow builds.
 struct CameraImages {
   int width = 0, height = 0;
-  std::vector<float> rgba;        // linear, premultiplied, 4 floats per pixel, row 0 at the top
-  std::vector<float> depth;       // camera distance of the visible surface; kEmptyZ where nothing
-  std::vector<float> hair_alpha;  // hair coverage in front of any mesh
-  std::vector<float> visibility;  // light-weighted V at the visible surface; 1 = unshadowed
+  // Frame-size images in reused storage (core/large_blocks.h): a frame's images take the blocks the
+  // frame before released, not fresh pages (33 MB of rgba at 1080p).
+  LargeVector<float> rgba;        // linear, premultiplied, 4 floats per pixel, row 0 at the top
+  LargeVector<float> depth;       // camera distance of the visible surface; kEmptyZ where nothing
+  LargeVector<float> hair_alpha;  // hair coverage in front of any mesh
+  LargeVector<float> visibility;  // light-weighted V at the visible surface; 1 = unshadowed
   std::vector<RenderTiming> timings;
   BuildStats camera_stats;        // the camera passes (eye-space passes, resolve; the device's setup)
   std::string camera_backend = "cpu";  // what ran the camera passes: "cpu" or "vulkan"

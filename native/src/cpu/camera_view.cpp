@@ -152,6 +152,7 @@ void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bo
   if (reuse) {
     out.timings.push_back({"meshes (reused)", 0.0});
   } else {
+    LargeVector<SurfaceSample>().swap(m.surface);  // its block back first: the new raster reuses it
     m.surface = rasterize_triangles(f.mesh_positions, f.mesh_indices, f.camera, f.scene->camera.clip_start, true);
     m.depth.resize(n_pixels);
     tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {

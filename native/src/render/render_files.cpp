@@ -20,9 +20,9 @@ io::FlatImage render_image(const RenderOutput& out, std::vector<io::ExrAttribute
     for (size_t i = 0; i < n; ++i) ch.pixels[i] = out.rgba[4 * i + size_t(c)];
     img.channels.push_back(std::move(ch));
   }
-  img.channels.push_back({"Z", out.depth});
-  img.channels.push_back({"HairAlpha", out.hair_alpha});
-  img.channels.push_back({"HairVisibility", out.visibility});
+  img.channels.push_back({"Z", {out.depth.begin(), out.depth.end()}});
+  img.channels.push_back({"HairAlpha", {out.hair_alpha.begin(), out.hair_alpha.end()}});
+  img.channels.push_back({"HairVisibility", {out.visibility.begin(), out.visibility.end()}});
   for (const RenderTiming& t : out.timings) attributes.push_back({"hairshadow/ms/" + t.name, t.ms});
   attributes.push_back({"hairshadow/shadow_ms", out.shadow_ms});
   attributes.push_back({"hairshadow/camera_ms", out.camera_ms});
