@@ -62,7 +62,7 @@ vec3 world_point(uint i) { return vec3(strand_points[i].x, strand_points[i].y, s
 
 void visit(Fragment f) {
   const float T_front = front_optical_depth(f.depth);
-  if (!resolve_reaches(g_sums, T_front, f.b, f.depth)) return;
+  if (!resolve_reaches(g_sums, T_front, f.b, f.depth, frame.resolve_cutoff)) return;
   const float w = resolve_weight(f.a, T_front);
   const vec3 A = world_point(f.first_point), B = world_point(f.first_point + 1u);
   const vec3 P = A + f.t * (B - A);

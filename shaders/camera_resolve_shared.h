@@ -42,12 +42,13 @@ HS_INLINE ResolveSums resolve_sums() {
 }
 
 // A fragment at `depth` with optical weight b and T_front in front of it. Returns false where it
-// lies too deep to weigh anything (exp(-14) = 8e-7 or less): the caller then neither shades it nor
-// adds it.
-HS_INLINE bool resolve_reaches(HS_INOUT(ResolveSums) s, float T_front, float b, float depth) {
+// lies past `cutoff` (Settings::resolve_cutoff, at most kMaxShadedOpticalDepth: exp(-14) = 8e-7),
+// too deep to weigh more than exp(-cutoff): the caller then neither shades it nor adds it. The
+// pixel's hair depth counts it either way.
+HS_INLINE bool resolve_reaches(HS_INOUT(ResolveSums) s, float T_front, float b, float depth, float cutoff) {
   if (T_front + b >= kHalfOpacityDepth)
     s.half_depth1 = s.half_depth1 == 0.0f ? depth + 1.0f : min(s.half_depth1, depth + 1.0f);
-  return !(T_front > kMaxShadedOpticalDepth);
+  return !(T_front > cutoff);
 }
 
 HS_INLINE float resolve_weight(float a, float T_front) { return a * exp(-T_front); }

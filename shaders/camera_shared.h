@@ -62,8 +62,10 @@ struct GpuFrame {
   float ambient;
   float clip_start, clip_range;  // Blender's Z = clip_start + depth * clip_range
   uint has_hair;
+  float resolve_cutoff;  // resolve_cutoff(Settings) (backend/shading.h)
+  uint pad0, pad1, pad2;
 };
-HS_SHARED_SIZE(GpuFrame, 48)
+HS_SHARED_SIZE(GpuFrame, 64)
 
 // HS_BINDING_IMAGE: 8 floats per pixel.
 #define HS_IMAGE_R 0       // premultiplied linear RGBA

@@ -848,6 +848,12 @@ TEST(VulkanCamera, ClusteredAndSortedOitWithMeshesAndTwoLights) {
   expect_camera_parity("clustered K4, dc shadows", scene, rs, st, *vulkan);
   rs.oit = "sorted";
   expect_camera_parity("sorted, dc shadows", scene, rs, st, *vulkan);
+  // A cutoff that skips much (this sparse cloud's pixels rarely reach an eye optical depth of 1;
+  // past 0.25 a fragment weighs up to exp(-0.25) = 0.78): the device must skip what the CPU skips,
+  // or the pixels behind the first fragments differ by far more than the parity rule allows.
+  hs::Settings cut = st;
+  cut.resolve_cutoff = 0.25f;
+  expect_camera_parity("sorted, resolve cutoff 0.25", scene, rs, cut, *vulkan);
   rs.oit = "clustered";
   rs.oit_clusters = 8;
   rs.camera_filter = 0.8f;

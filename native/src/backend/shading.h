@@ -2,6 +2,7 @@
 // text the resolve shader runs too) over the scene's own types.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include <glm/geometric.hpp>
@@ -9,12 +10,20 @@
 
 #include "camera_shading_shared.h"
 #include "core/scene.h"
+#include "core/settings.h"
 
 namespace hs {
 
 using shading::kEmptyZ;
 using shading::kMaxShadedOpticalDepth;
 using shading::kPi;
+
+// The eye optical depth past which the resolve shades no fragment (shading::resolve_reaches):
+// Settings::resolve_cutoff, where a fragment's weight a exp(-T_front) is below exp(-cutoff); off
+// (0): kMaxShadedOpticalDepth alone, the image as before the setting.
+inline float resolve_cutoff(const Settings& s) {
+  return s.resolve_cutoff > 0.0f ? std::min(s.resolve_cutoff, kMaxShadedOpticalDepth) : kMaxShadedOpticalDepth;
+}
 
 // A light's operands of shading::light_irradiance that do not depend on the receiver, derived once.
 struct LightTerms {

@@ -358,9 +358,7 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   // The records are kept for the next frame while they fit an eighth of memory_limit_mb; past
   // that, the tiles' records go to a per-thread buffer and are shaded at once, kept for nothing.
   const uint64_t keep_budget = f.memory_limit / 8;
-  // Settings::resolve_cutoff: past it a fragment's weight a exp(-T_front) < exp(-cutoff) is left out
-  // (off: resolve_reaches's own bound alone, the image bit for bit as before the setting).
-  const float cutoff = f.settings->resolve_cutoff > 0.0f ? f.settings->resolve_cutoff : kMaxShadedOpticalDepth;
+  const float cutoff = resolve_cutoff(*f.settings);
   std::atomic<uint64_t> kept_bytes{0};
   std::atomic<bool> all_kept{true};
   tbb::enumerable_thread_specific<TileRecords> spill;
@@ -390,7 +388,7 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
         const float depth = frag.depth[j], b = frag.b[j];
         const float T_front = front_optical_depth(i, x, y, depth);
         // resolve_reaches first: the pixel's hair depth counts every fragment, skipped or not.
-        if (!shading::resolve_reaches(s, T_front, b, depth) || T_front > cutoff) continue;
+        if (!shading::resolve_reaches(s, T_front, b, depth, cutoff)) continue;
         rec->records.push_back(
             {shading::resolve_weight(frag.a[j], T_front), frag.t[j], raster.segment_first_point(frag.segment[j])});
       }

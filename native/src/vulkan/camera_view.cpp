@@ -253,6 +253,7 @@ static CameraInputs upload_camera_inputs(GpuBuild& build, const CameraFrame& f, 
   frame.clip_start = f.scene->camera.clip_start;
   frame.clip_range = f.scene->camera.clip_end - f.scene->camera.clip_start;
   frame.has_hair = f.hair.empty() ? 0u : 1u;
+  frame.resolve_cutoff = resolve_cutoff(*f.settings);
   build.add_filled(HS_BINDING_FRAME, "frame constants", &frame, sizeof(frame));
   check_memory(uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float), limit, "the camera image on the device");
   in.image = &build.add(HS_BINDING_IMAGE, "camera image", uint64_t(n) * HS_IMAGE_STRIDE * sizeof(float));
