@@ -848,7 +848,7 @@ std::vector<HSParameterInfo> parameter_table(HSParameterTable table) {
 
 TEST(CApi, ParameterTableDescribesEveryContextParameter) {
   const std::vector<HSParameterInfo> table = parameter_table(HS_PARAMETERS_CONTEXT);
-  ASSERT_EQ(table.size(), 28u);  // the names hairshadow.h's hsContextSet{Int,Float} take
+  ASSERT_EQ(table.size(), 29u);  // the names hairshadow.h's hsContextSet{Int,Float} take
   HSContext ctx = nullptr;
   ASSERT_HS_OK(hsContextCreate("cpu", &ctx));
   std::vector<std::string> names;
