@@ -85,6 +85,22 @@ hs::Strands scaled(hs::Strands s, float size) {
   return s;
 }
 
+// A cloud of `strands` strands (0.6 m across) over a mesh quad that both shadows it and is
+// shaded, under a sun, seen by a perspective camera from the front and above.
+hs::Scene cloud_over_a_quad(int strands) {
+  hs::Scene scene;
+  scene.hair.push_back(hair_object(scaled(hs_test::make_cloud(strands, 10, 23, 0.002f, 0.6f), 0.3f)));
+  scene.meshes.push_back(quad(-0.6f, 0.6f, -0.6f, 0.6f, -0.35f));
+  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f))));
+  hs::Camera cam;
+  cam.camera_to_world = glm::inverse(glm::lookAt(glm::vec3(0.2f, -1.2f, 0.5f), glm::vec3(0.0f), glm::vec3(0, 0, 1)));
+  cam.clip_start = 0.1f;
+  cam.clip_end = 10.0f;
+  scene.camera = cam;
+  scene.has_camera = true;
+  return scene;
+}
+
 // Pixel column of world x under an orthographic camera of `scale` metres across `width` pixels.
 int column_of(float x, float scale, int width) { return int((x / scale + 0.5f) * float(width)); }
 
@@ -407,10 +423,7 @@ TEST(Render, FastResolveMatchesTheReference) {
   // the same arithmetic as the reference resolve, so every image must be equal bit for bit: no
   // tolerance. Two lights (a sun and a spot, whose cone cosine the fast path derives once), hair over
   // a mesh that both shadows it and is shaded, light maps of several methods and both blending modes.
-  hs::Scene scene;
-  scene.hair.push_back(hair_object(scaled(hs_test::make_cloud(400, 10, 23, 0.002f, 0.6f), 0.3f)));
-  scene.meshes.push_back(quad(-0.6f, 0.6f, -0.6f, 0.6f, -0.35f));
-  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f))));
+  hs::Scene scene = cloud_over_a_quad(400);
   hs::SceneLight spot;
   spot.view.type = hs::LightType::Spot;
   spot.view.position = glm::vec3(0.4f, -0.3f, 1.2f);
@@ -418,12 +431,6 @@ TEST(Render, FastResolveMatchesTheReference) {
   spot.shading.power = 30.0f;
   spot.shading.spot_size = 1.0f;
   scene.lights.push_back(spot);
-  hs::Camera cam;
-  cam.camera_to_world = glm::inverse(glm::lookAt(glm::vec3(0.2f, -1.2f, 0.5f), glm::vec3(0.0f), glm::vec3(0, 0, 1)));
-  cam.clip_start = 0.1f;
-  cam.clip_end = 10.0f;
-  scene.camera = cam;
-  scene.has_camera = true;
   hs::Settings st;
   st.shadow_resolution = 128;
   for (const char* method : {"dc", "dc-fused", "uniform", "dom", "exact", "dc-plus"})
@@ -455,16 +462,7 @@ TEST(Render, EyeWorkIsKeptOnlyWithinTheMemoryLimit) {
   // an eighth of memory_limit_mb; a frame whose records do not fit still renders the same image (its
   // tiles shade from a per-thread buffer) but keeps nothing, so the next light move redoes the eye
   // work. Both must equal a from-scratch render bit for bit.
-  hs::Scene scene;
-  scene.hair.push_back(hair_object(scaled(hs_test::make_cloud(3000, 10, 23, 0.002f, 0.6f), 0.3f)));
-  scene.meshes.push_back(quad(-0.6f, 0.6f, -0.6f, 0.6f, -0.35f));
-  scene.lights.push_back(sun(glm::normalize(glm::vec3(0.3f, 0.4f, -1.0f))));
-  hs::Camera cam;
-  cam.camera_to_world = glm::inverse(glm::lookAt(glm::vec3(0.2f, -1.2f, 0.5f), glm::vec3(0.0f), glm::vec3(0, 0, 1)));
-  cam.clip_start = 0.1f;
-  cam.clip_end = 10.0f;
-  scene.camera = cam;
-  scene.has_camera = true;
+  hs::Scene scene = cloud_over_a_quad(3000);
   hs::RenderSettings rs;
   rs.width = 320;  // 16 MB holds its image and eye-space buffers, not its records
   rs.height = 240;

@@ -30,6 +30,23 @@ bool same_floats(const VisibilityMap& a, const VisibilityMap& b) {
          std::memcmp(a.texels.data(), b.texels.data(), a.texels.size() * sizeof(float)) == 0;
 }
 
+// The vectorized sweeps on every compiled Highway target against the scalar loops' map, with the
+// full scratch and with one so small that dense tiles go through bands. Returns the targets compared.
+int expect_every_target_matches(const VisibilityMap& scalar, const hs::BuildRequest& req,
+                                hs::cpu::TileScratch& scratch, hs::cpu::TileScratch& tiny) {
+  hs::cpu::sweeps::set_enabled(true);
+  int compared = 0;
+  for (int64_t target : hs::cpu::simd_raster_targets()) {
+    hs::cpu::force_simd_raster_target(target);
+    SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
+    EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &scratch)));
+    EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &tiny)));
+    ++compared;
+  }
+  hs::cpu::force_simd_raster_target(0);
+  return compared;
+}
+
 TEST(TileSweeps, SimdMatchesScalarLoops) {
   const hs::Strands cloud = hs_test::make_cloud(500, 16, 41, 0.005f, 0.5f);
   const std::vector<hs::Light> lights = {hs_test::sun(glm::normalize(glm::vec3(0.4f, 0.1f, -1.0f))),
@@ -61,15 +78,7 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
         ASSERT_GT(scalar_bands.stats.fallback_tiles, 0u);
         ASSERT_TRUE(same_floats(scalar, scalar_bands));
         fragments += scalar.stats.fragments;
-        hs::cpu::sweeps::set_enabled(true);
-        for (int64_t target : hs::cpu::simd_raster_targets()) {
-          hs::cpu::force_simd_raster_target(target);
-          SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
-          EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &scratch)));
-          EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &tiny)));
-          ++compared;
-        }
-        hs::cpu::force_simd_raster_target(0);
+        compared += expect_every_target_matches(scalar, req, scratch, tiny);
       }
     }
   }
@@ -120,15 +129,7 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
         hs::cpu::sweeps::set_enabled(false);
         const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
         ASSERT_GT(scalar.stats.fragments, 10000u);
-        hs::cpu::sweeps::set_enabled(true);
-        for (int64_t target : hs::cpu::simd_raster_targets()) {
-          hs::cpu::force_simd_raster_target(target);
-          SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target));
-          EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &scratch)));
-          EXPECT_TRUE(same_floats(scalar, hs::cpu::build_visibility(req, &tiny)));
-          ++compared;
-        }
-        hs::cpu::force_simd_raster_target(0);
+        compared += expect_every_target_matches(scalar, req, scratch, tiny);
       }
     }
   }
