@@ -822,8 +822,12 @@ TEST(CApi, ParameterChoicesNameEveryValue) {
     }
     ASSERT_EQ(double(names.size()), info.max_value - info.min_value + 1.0);
     for (const std::string& name : names) EXPECT_FALSE(name.empty());
-    if (std::string(info.name) == "dcplus_init") EXPECT_EQ(names, (std::vector<std::string>{"uniform", "quantile"}));
-    if (std::string(info.name) == "dcplus_storage") EXPECT_EQ(names, (std::vector<std::string>{"fp32", "q16"}));
+    if (std::string(info.name) == "dcplus_init") {
+      EXPECT_EQ(names, (std::vector<std::string>{"uniform", "quantile"}));
+    }
+    if (std::string(info.name) == "dcplus_storage") {
+      EXPECT_EQ(names, (std::vector<std::string>{"fp32", "q16"}));
+    }
   }
   EXPECT_EQ(with_choices, (std::vector<std::string>{"dcplus_init", "dcplus_reconstruction", "dcplus_storage",
                                                     "dcplus_occupancy"}));

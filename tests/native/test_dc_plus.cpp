@@ -443,7 +443,9 @@ TEST(DcPlus, OccupancyBitsMaskAnEmptyGap) {
     const float T = masked.texel_optical_depth(x, y, s);
     if (first < 0.0f) first = T;
     EXPECT_EQ(T, first) << "the gap is flat";
-    if (occupancy == 1) EXPECT_NEAR(T, 0.5 * (T0 + T1), tol);
+    if (occupancy == 1) {
+      EXPECT_NEAR(T, 0.5 * (T0 + T1), tol);
+    }
   }
   // The flat value from the stored cluster: W times the Gaussian's mass in the front sheet's cell
   // over its mass in both cells (double-precision erfc). Equal cells hold equal mass about a mean
