@@ -77,6 +77,13 @@ def bench_json(cli, args):
     return run(cli, ["bench"] + args + ["--json"])
 
 
+def knows_method(cli, method, hair_light):
+    """Whether `cli` has `method` (a tiny bench; an older binary rejects a newer method by name)."""
+    r = subprocess.run([cli, "bench"] + hair_light + ["--shadow-res", "16", "--methods", method, "--repeats", "1",
+                                                      "--json"], capture_output=True, text=True)
+    return r.returncode == 0 and "unknown shadow method" not in r.stderr
+
+
 def speed_section(cli, base_cli, hair_light, sintel, quick):
     """Wall times (allocation included) of every method and of whole frames, this build against
     `base_cli` in the same run, alternating; where the time goes per stage, in core ns per fragment."""
@@ -88,16 +95,18 @@ def speed_section(cli, base_cli, hair_light, sintel, quick):
              "the repeats; the two binaries alternate, method by method, so that drift in machine load hits both "
              "alike. Maps are bit-identical between the two (tests: `ShadowMethods.KeptFragmentsMatchReRasterizing`, "
              "and evals and renders compared float for float).", ""]
-    methods = ["dc", "dc-fused", "exact", "uniform", "osm", "dom", "depth"]
+    methods = ["dc", "dc-fused", "dc-plus", "exact", "uniform", "osm", "dom", "depth"]
+    # The base binary may predate a method (899f7b8 has no dc-plus): its column shows "–" there.
+    base_methods = [m for m in methods if base_cli and knows_method(base_cli, m, hair_light)]
     reps = "3" if quick else "5"
     for res in ((1024,) if quick else (1024, 2048)):
-        args = hair_light + ["--shadow-res", str(res), "--methods", ",".join(methods), "--repeats", reps, "--warmup", "1"]
+        args = hair_light + ["--shadow-res", str(res), "--repeats", reps, "--warmup", "1"]
         rounds = 1 if quick else 2
         new_runs, base_runs = [], []
         for _ in range(rounds):
             if base_cli:
-                base_runs.append(bench_json(base_cli, args))
-            new_runs.append(bench_json(cli, args))
+                base_runs.append(bench_json(base_cli, args + ["--methods", ",".join(base_methods)]))
+            new_runs.append(bench_json(cli, args + ["--methods", ",".join(methods)]))
         med = lambda rs, m, key="median_ms": sorted(r[m][key] for r in rs)[len(rs) // 2]
         new_depth = med(new_runs, "depth")
         head = "| method | before ms | after ms | speedup | after × depth | after × dom |" if base_cli else \
@@ -106,9 +115,9 @@ def speed_section(cli, base_cli, hair_light, sintel, quick):
         for m in methods:
             n = med(new_runs, m)
             if base_cli:
-                b = med(base_runs, m)
-                lines.append(f"| `{m}` | {b:.1f} | {n:.1f} | {b / n:.2f}× | {n / new_depth:.2f} | "
-                             f"{n / med(new_runs, 'dom'):.2f} |")
+                b = med(base_runs, m) if m in base_methods else None
+                before = f"{b:.1f} | {n:.1f} | {b / n:.2f}×" if b else f"– | {n:.1f} | –"
+                lines.append(f"| `{m}` | {before} | {n / new_depth:.2f} | {n / med(new_runs, 'dom'):.2f} |")
             else:
                 lines.append(f"| `{m}` | {n:.1f} | {n / new_depth:.2f} | {n / med(new_runs, 'dom'):.2f} |")
         lines.append("")
@@ -116,33 +125,37 @@ def speed_section(cli, base_cli, hair_light, sintel, quick):
         lines += [f"Where the time goes at {res}² (this build; core ns per fragment = core time summed over threads "
                   f"/ fragments; {last['dc']['fragments']:,} fragments per rasterization):", "",
                   "| method | stage | ms (wall share) | core ns/fragment |", "|---|---|---|---|"]
-        for m in ("dc", "dc-fused", "dom", "depth", "exact"):
+        for m in ("dc", "dc-fused", "dc-plus", "dom", "depth", "exact"):
             for p in last[m]["passes"]:
                 ns = f"{p['core_ns_per_fragment']:.2f}" if p.get("core_ms", 0) > 0 else "–"
                 lines.append(f"| `{m}` | {p['name']} | {p['median_ms']:.1f} | {ns} |")
             lines.append(f"| `{m}` | **wall** | **{last[m]['median_ms']:.1f}** | |")
         lines += ["", f"Scratch held per build (every thread's tile buffers, reused by the next build): "
-                  + ", ".join(f"`{m}` {last[m]['scratch_bytes'] / 2**20:.1f} MiB" for m in ("dc", "depth", "exact"))
+                  + ", ".join(f"`{m}` {last[m]['scratch_bytes'] / 2**20:.1f} MiB" for m in ("dc", "dc-plus", "depth", "exact"))
                   + f"; the largest working set (`peak_bytes`: map, tile lists, scratch) of `dc` "
                   f"{last['dc']['peak_bytes'] / 2**20:.0f} MiB.", ""]
-    # Whole frames: the Sintel example (2 lights, dc at 1024², eye-space clustering) at 720p and 1080p.
+    # Whole frames: the Sintel example (2 lights at 1024², eye-space clustering) at 720p and 1080p, with
+    # `dc` and with the default method; the slowest stages of the camera view beside the totals.
     if os.path.exists(os.path.join(sintel, "sintel_head.obj")):
-        lines += ["### Frames (Sintel example: 2 lights, `dc` maps at 1024², eye-space clustering)", "",
-                  "| size | before ms | after ms | after: shadow maps | after: camera view |" if base_cli else
-                  "| size | frame ms | shadow maps | camera view |",
-                  "|---|---|---|---|---|" if base_cli else "|---|---|---|---|"]
+        lines += ["### Frames (Sintel example: 2 lights, maps at 1024², eye-space clustering)", "",
+                  "| size | maps | before ms | after ms | after: shadow maps | after: camera view | of it: eye resolve |"
+                  if base_cli else "| size | maps | frame ms | shadow maps | camera view | of it: eye resolve |",
+                  "|---|---|---|---|---|---|---|" if base_cli else "|---|---|---|---|---|---|"]
         for w, h in ((1280, 720), (1920, 1080)):
-            args = ["render", "examples/sintel.json", "-o", f"out/speed_{w}.exr", "--width", str(w), "--height", str(h),
-                    "--set", "shadow_resolution=1024", "--repeats", "3", "--json"]
-            n = run(cli, args)
-            if base_cli:
-                b = run(base_cli, args)
-                lines.append(f"| {w}×{h} | {b['frame_ms']:.0f} | {n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | "
-                             f"{n['camera_ms']:.0f} |")
-            else:
-                lines.append(f"| {w}×{h} | {n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | {n['camera_ms']:.0f} |")
+            for m in ("dc", "dc-plus"):
+                args = ["render", "examples/sintel.json", "-o", f"out/speed_{w}.exr", "--width", str(w),
+                        "--height", str(h), "--method", m, "--set", "shadow_resolution=1024", "--repeats", "3", "--json"]
+                n = run(cli, args)
+                after = (f"{n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | {n['camera_ms']:.0f} | "
+                         f"{n.get('timings_ms', {}).get('eye resolve', float('nan')):.0f} |")
+                if base_cli:
+                    b = run(base_cli, args)['frame_ms'] if m in base_methods else None
+                    lines.append(f"| {w}×{h} | `{m}` | {f'{b:.0f}' if b else '–'} | {after}")
+                else:
+                    lines.append(f"| {w}×{h} | `{m}` | {after}")
         lines += ["", "A frame is the last of three rendered by one process (the first pays for fresh pages, "
-                  "which the reused map storage then avoids).", ""]
+                  "which the reused map storage then avoids). Targets (issue 12): 1280×720 ≤ 700 ms and "
+                  "1920×1080 ≤ 1.2 s.", ""]
     return lines
 
 
