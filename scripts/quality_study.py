@@ -830,12 +830,14 @@ def write_doc(st, a, tables, sweep, ks, mem, sun, move, fig5, cyc, imgs, main_re
         L += ["## Renders of the Sintel example", "",
               "`hairshadow render examples/sintel.json --method M` (key sun and rim point light, maps at 1024², "
               "the scene's strand radius 0.15 mm and opacity 0.8), and |V − V_exact| of the HairVisibility AOV as a "
-              "heat map (black 0, red, yellow, white ≥ 0.1; dark blue where HairAlpha ≤ 0.05: no hair, or the head).", "",
-              "| method | shadow maps ms | frame ms | mean \\|V − V_exact\\| over hair pixels | 99th percentile |",
-              "|---|---|---|---|---|"]
-        for m, sms, fms in rows:
+              "heat map (black 0, red, yellow, white ≥ 0.1; dark blue where HairAlpha ≤ 0.05: no hair, or the head). "
+              "Frame times are in [RESULTS.md](RESULTS.md) (\"Frames\"), measured there on a quiet machine; "
+              "this study runs beside other work.", "",
+              "| method | mean \\|V − V_exact\\| over hair pixels | 99th percentile |",
+              "|---|---|---|"]
+        for m, _, _ in rows:
             e = errs.get(m)
-            L.append(f"| `{m}` | {sms:.0f} | {fms:.0f} | {fmt(e[0]) if e else '–'} | {fmt(e[1], 3) if e else '–'} |")
+            L.append(f"| `{m}` | {fmt(e[0]) if e else '–'} | {fmt(e[1], 3) if e else '–'} |")
         L.append("")
         for m, _, _ in rows:
             L.append(f"![Sintel rendered with {m}](quality_sintel_{m}.png)")
