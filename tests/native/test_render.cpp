@@ -1,6 +1,9 @@
 // The camera view: shadows land where geometry says, meshes occlude in the light view, the
 // eye-space clustering matches the sorted reference within a stated bound, sub-pixel coverage is
 // conserved, the render EXR and the deep export round-trip, and the camera frames as Blender does.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -9,7 +12,9 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "core/error.h"
+#include "cpu/camera_resolve_simd.h"
 #include "cpu/cpu_backend.h"
+#include "cpu/tile_raster_simd.h"
 #include "io/exr_io.h"
 #include "render/camera.h"
 #include "render/hair_color.h"
@@ -104,19 +109,33 @@ hs::Scene cloud_over_a_quad(int strands) {
 // Pixel column of world x under an orthographic camera of `scale` metres across `width` pixels.
 int column_of(float x, float scale, int width) { return int((x / scale + 0.5f) * float(width)); }
 
-// The CPU backend with the camera view's reference resolve (every fragment through the maps' own
-// lookups), what the fast resolve is held to.
-class ReferenceResolveBackend final : public hs::Backend {
+// The CPU backend with the camera view's resolve in `mode`: Reference (every fragment through the
+// maps' own lookups, what the scalar resolve is held to), Scalar (what the vectorized ones are held
+// to), Fast or FastLibm.
+class ResolveBackend final : public hs::Backend {
  public:
+  explicit ResolveBackend(hs::cpu::CameraResolve mode) : mode_(mode) {}
   const char* name() const override { return "cpu"; }
   hs::VisibilityMap build_visibility(const hs::BuildRequest& request) override { return cpu_.build_visibility(request); }
   void camera_view(const hs::CameraFrame& frame, const std::atomic<bool>* cancel, hs::CameraImages& out) override {
-    hs::cpu::camera_view(frame, cancel, out, nullptr, hs::cpu::CameraResolve::Reference);
+    hs::cpu::camera_view(frame, cancel, out, nullptr, mode_);
   }
 
  private:
+  hs::cpu::CameraResolve mode_;
   hs::cpu::CpuBackend cpu_;
 };
+
+hs::render::RenderOutput render_resolved(const hs::Scene& scene, const hs::RenderSettings& rs, const hs::Settings& st,
+                                         hs::cpu::CameraResolve mode) {
+  ResolveBackend backend(mode);
+  return hs::render::render(scene, rs, st, backend);
+}
+
+template <class A>
+bool same_bits(const std::vector<float, A>& a, const std::vector<float, A>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
 
 }  // namespace
 
@@ -418,8 +437,8 @@ TEST(Render, RefusesEmptyScenesAndMissingCameras) {
   }
 }
 
-TEST(Render, FastResolveMatchesTheReference) {
-  // The fast resolve (per-frame light terms, per-map lookups, the eye map's lookup per tile) runs
+TEST(Render, ScalarResolveMatchesTheReference) {
+  // The scalar resolve (per-frame light terms, per-map lookups, the eye map's lookup per tile) runs
   // the same arithmetic as the reference resolve, so every image must be equal bit for bit: no
   // tolerance. Two lights (a sun and a spot, whose cone cosine the fast path derives once), hair over
   // a mesh that both shadows it and is shaded, light maps of several methods and both blending modes.
@@ -441,20 +460,148 @@ TEST(Render, FastResolveMatchesTheReference) {
       rs.height = 72;
       rs.method = method;
       rs.oit = oit;
-      hs::cpu::CpuBackend fast;
-      ReferenceResolveBackend reference;
-      const hs::render::RenderOutput a = hs::render::render(scene, rs, st, fast);
-      const hs::render::RenderOutput b = hs::render::render(scene, rs, st, reference);
+      const hs::render::RenderOutput a = render_resolved(scene, rs, st, hs::cpu::CameraResolve::Scalar);
+      const hs::render::RenderOutput b = render_resolved(scene, rs, st, hs::cpu::CameraResolve::Reference);
       size_t hair = 0, shadowed = 0;
       for (size_t p = 0; p < b.hair_alpha.size(); ++p) hair += b.hair_alpha[p] > 0.01f, shadowed += b.visibility[p] < 0.9f;
       ASSERT_GT(hair, 500u);      // the cloud is in the frame
       ASSERT_GT(shadowed, 100u);  // and shadows reach it and the mesh
-      ASSERT_EQ(a.rgba.size(), b.rgba.size());
-      EXPECT_EQ(std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)), 0);
-      EXPECT_EQ(std::memcmp(a.depth.data(), b.depth.data(), a.depth.size() * sizeof(float)), 0);
-      EXPECT_EQ(std::memcmp(a.hair_alpha.data(), b.hair_alpha.data(), a.hair_alpha.size() * sizeof(float)), 0);
-      EXPECT_EQ(std::memcmp(a.visibility.data(), b.visibility.data(), a.visibility.size() * sizeof(float)), 0);
+      EXPECT_TRUE(same_bits(a.rgba, b.rgba));
+      EXPECT_TRUE(same_bits(a.depth, b.depth));
+      EXPECT_TRUE(same_bits(a.hair_alpha, b.hair_alpha));
+      EXPECT_TRUE(same_bits(a.visibility, b.visibility));
     }
+}
+
+// For the vectorized resolve: two hair objects (their shading gathered per lane; the second's
+// roughness 0.12 gives lobe exponents of 139 and 69) over a shadowed, shaded mesh, and a light of
+// every type (a sun, a spot with a smoothed edge, a point light, an area light).
+hs::Scene every_light_scene() {
+  hs::Scene scene = cloud_over_a_quad(300);
+  hs::HairObject second = hair_object(scaled(hs_test::make_cloud(150, 8, 41, 0.002f, 0.5f), 0.2f));
+  for (glm::vec3& p : second.strands.points) p += glm::vec3(0.12f, 0.05f, 0.1f);
+  second.material.color = glm::vec3(0.7f, 0.45f, 0.2f);
+  second.material.roughness = 0.12f;
+  scene.hair.push_back(second);
+  hs::SceneLight spot;
+  spot.view.type = hs::LightType::Spot;
+  spot.view.position = glm::vec3(0.4f, -0.3f, 1.2f);
+  spot.view.direction = -spot.view.position;
+  spot.shading.power = 30.0f;
+  spot.shading.spot_size = 0.5f;  // its cone's edge crosses the hair
+  spot.shading.spot_blend = 0.4f;
+  spot.shading.color = glm::vec3(0.9f, 0.8f, 1.0f);
+  scene.lights.push_back(spot);
+  hs::SceneLight point;
+  point.view.type = hs::LightType::Point;
+  point.view.position = glm::vec3(-0.8f, -0.6f, 0.9f);
+  point.shading.power = 20.0f;
+  scene.lights.push_back(point);
+  hs::SceneLight area;
+  area.view.type = hs::LightType::Area;
+  area.view.position = glm::vec3(0.9f, 0.5f, 0.8f);
+  area.view.direction = -area.view.position;
+  area.shading.power = 15.0f;
+  scene.lights.push_back(area);
+  return scene;
+}
+
+// The vectorized resolve's cases: light maps of methods with a vector lookup (dc, dc-fused, K 4 and
+// 8) and without (looked up per lane), both blending modes, and an orthographic camera.
+struct SimdCase {
+  const char* method;
+  const char* oit;
+  int clusters;
+  bool orthographic;
+};
+constexpr SimdCase kSimdCases[] = {{"dc", "clustered", 4, false},       {"dc", "sorted", 8, false},
+                                   {"dc-fused", "clustered", 4, true},  {"uniform", "clustered", 4, false},
+                                   {"exact", "sorted", 4, false},       {"dc-plus", "clustered", 4, false}};
+
+hs::render::RenderOutput render_simd_case(hs::Scene scene, const SimdCase& c, hs::cpu::CameraResolve mode) {
+  if (c.orthographic) scene.camera = ortho_camera_looking_down(2.0f, 1.4f);
+  hs::RenderSettings rs;
+  rs.width = 96;
+  rs.height = 72;
+  rs.method = c.method;
+  rs.oit = c.oit;
+  hs::Settings st;
+  st.shadow_resolution = 128;
+  st.clusters = c.clusters;
+  return render_resolved(scene, rs, st, mode);
+}
+
+TEST(Render, SimdResolveWithLibmMathMatchesTheScalarOne) {
+  // The vectorized resolve runs each lane through the scalar resolve's operations in their order;
+  // with libm's exp and pow per lane (FastLibm) nothing else differs, so on every Highway target
+  // the image is the scalar resolve's bit for bit.
+  const hs::Scene scene = every_light_scene();
+  for (const SimdCase& c : kSimdCases) {
+    const hs::render::RenderOutput scalar = render_simd_case(scene, c, hs::cpu::CameraResolve::Scalar);
+    size_t hair = 0;
+    for (float a : scalar.hair_alpha) hair += a > 0.01f;
+    ASSERT_GT(hair, 500u) << c.method;
+    for (int64_t target : hs::cpu::simd_raster_targets()) {
+      hs::cpu::force_simd_raster_target(target);
+      SCOPED_TRACE(std::string(c.method) + ", " + c.oit + ", K " + std::to_string(c.clusters) +
+                   (c.orthographic ? ", orthographic" : "") + ", target " + hs::cpu::resolve_simd_target_name());
+      const hs::render::RenderOutput simd = render_simd_case(scene, c, hs::cpu::CameraResolve::FastLibm);
+      EXPECT_TRUE(same_bits(simd.rgba, scalar.rgba));
+      EXPECT_TRUE(same_bits(simd.visibility, scalar.visibility));
+      EXPECT_TRUE(same_bits(simd.depth, scalar.depth));
+      EXPECT_TRUE(same_bits(simd.hair_alpha, scalar.hair_alpha));
+    }
+    hs::cpu::force_simd_raster_target(0);
+  }
+}
+
+TEST(Render, SimdResolveIsWithinItsBound) {
+  // The fast resolve's exp and pow are vector forms (Highway's Exp, within 1 ulp, and
+  // exp(e/2 log u) for pow(sqrt(u), e) with its Log, within 4 ulp) where the scalar one calls
+  // expf and powf (within 1 ulp). Every other operation is the scalar one's, and a pixel's
+  // channels are sums of non-negative terms, so each differs from the scalar image by at most a
+  // relative error of the record terms':
+  // - V: each tap's exp(-T) differs by at most 2 ulp (2^-22 relative), so does their weighted sum;
+  // - a lobe pow(sqrt(u), e): the scalar one rounds sqrt(u) first (2^-24 relative), which moves its
+  //   result by e 2^-24 relative; the vector form's error is Log's 4 ulp scaled by |ln pow| plus
+  //   Exp's ulp, and pow |ln pow| <= 1/e, so at most 2^-21 of the lobe's peak;
+  // with the largest exponent here e = 2 / 0.12^2 = 139: (139 + 16) 2^-24 = 9.2e-6 relative, and
+  // 1e-9 absolute where a channel is near 0 (V = 1 exactly or an unlit 0). Alpha and depth do not
+  // go through either: equal bit for bit.
+  const hs::Scene scene = every_light_scene();
+  const double e_max = 2.0 / (0.12 * 0.12);
+  const double relative = (e_max + 16.0) * std::ldexp(1.0, -24);
+  for (const SimdCase& c : kSimdCases) {
+    const hs::render::RenderOutput scalar = render_simd_case(scene, c, hs::cpu::CameraResolve::Scalar);
+    for (int64_t target : hs::cpu::simd_raster_targets()) {
+      hs::cpu::force_simd_raster_target(target);
+      const std::string name = hs::cpu::resolve_simd_target_name();
+      SCOPED_TRACE(std::string(c.method) + ", " + c.oit + ", K " + std::to_string(c.clusters) +
+                   (c.orthographic ? ", orthographic" : "") + ", target " + name);
+      // (On a CPU whose best target is the portable one, Fast is the scalar resolve: resolve_simd_pays.)
+      const hs::render::RenderOutput simd = render_simd_case(scene, c, hs::cpu::CameraResolve::Fast);
+      double worst = 0.0, worst_abs = 0.0;
+      size_t differing = 0;
+      const auto compare = [&](const auto& a, const auto& b) {
+        ASSERT_EQ(a.size(), b.size());
+        for (size_t i = 0; i < a.size(); ++i) {
+          const double d = std::fabs(double(a[i]) - double(b[i]));
+          differing += d > 0.0;
+          worst_abs = std::max(worst_abs, d);
+          if (std::fabs(b[i]) > 1e-6) worst = std::max(worst, d / std::fabs(double(b[i])));
+          EXPECT_LE(d, relative * std::fabs(double(b[i])) + 1e-9) << "value " << i << ": " << a[i] << " against " << b[i];
+        }
+      };
+      compare(simd.rgba, scalar.rgba);
+      compare(simd.visibility, scalar.visibility);
+      EXPECT_TRUE(same_bits(simd.depth, scalar.depth));
+      EXPECT_TRUE(same_bits(simd.hair_alpha, scalar.hair_alpha));
+      std::printf("[ resolve ] %-9s %-9s K%d%s %-8s %zu values differ, max relative %.3g (bound %.3g), max |d| %.3g\n",
+                  c.method, c.oit, c.clusters, c.orthographic ? " ortho" : "      ", name.c_str(), differing, worst,
+                  relative, worst_abs);
+    }
+    hs::cpu::force_simd_raster_target(0);
+  }
 }
 
 TEST(Render, EyeWorkIsKeptOnlyWithinTheMemoryLimit) {

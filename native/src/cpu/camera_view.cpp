@@ -14,6 +14,7 @@
 #include "camera_resolve_shared.h"
 #include "core/error.h"
 #include "core/timing.h"
+#include "cpu/camera_resolve_simd.h"
 #include "cpu/cpu_backend.h"
 #include "cpu/segment_raster.h"
 #include "cpu/tile_program.h"
@@ -185,13 +186,6 @@ void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bo
   check_cancel(cancel);
 }
 
-// A hair fragment the resolve shades, as the eye-space work leaves it: its weight w = a exp(-T_front)
-// and where it lies (the first point of its segment, the position along it). Only fragments that
-// reach (shading::resolve_reaches) get one.
-struct ShadeRecord {
-  float w, t;
-  uint32_t p0;
-};
 // A pixel's records: the next `count` of its tile's.
 struct PixelRun {
   uint32_t pixel, count;
@@ -272,13 +266,33 @@ void shade_records(const CameraFrame& f, const glm::vec3* world, const TileRecor
   }
 }
 
+// shade_records with the records shaded a vector at a time (cpu/camera_resolve_simd.h), then added
+// to the sums in the same order.
+void shade_records_vector(const CameraFrame& f, const ResolveShading& shading, const TileRecords& rec, size_t first_run,
+                        size_t first_record, ResolveMath math, LargeVector<shading::ResolveSums>& sums) {
+  constexpr size_t kBatch = 256;
+  glm::vec4 lit[kBatch];
+  size_t k = first_run, in_run = 0;
+  for (size_t r0 = first_record; r0 < rec.records.size(); r0 += kBatch) {
+    const size_t n = std::min(kBatch, rec.records.size() - r0);
+    shade_records_simd(shading, rec.records.data() + r0, n, lit, math);
+    for (size_t j = 0; j < n; ++j, ++in_run) {
+      while (in_run == rec.runs[k].count) ++k, in_run = 0;
+      const ShadeRecord& q = rec.records[r0 + j];
+      const HairShading& hs = f.hair_shading[f.point_object[q.p0]];
+      shading::resolve_add(sums[rec.runs[k].pixel], q.w, glm::vec3(lit[j]), f.render->ambient, hs.color, lit[j].w);
+    }
+  }
+}
+
 // The hair: the eye-space passes of the blending method over the camera raster (the same passes
 // as a light view), then "resolve", one more geometry pass that weighs each fragment by its
 // transmittance from the camera and shades it once. With `reuse`, the state holds this frame's
 // eye work already (CameraFrame::eye_key): only the shading of its records runs.
-void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector<FrameLight>& lights, bool reference,
-                 bool reuse, const std::atomic<bool>* cancel, TileScratch* scratch, CameraSlot& st,
+void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector<FrameLight>& lights,
+                 CameraResolve mode, bool reuse, const std::atomic<bool>* cancel, TileScratch* scratch, CameraSlot& st,
                  CameraImages& out) {
+  const bool reference = mode == CameraResolve::Reference;
   const size_t n_pixels = f.pixel_count();
   const int width = f.camera.width;
   st.hair.assign(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
@@ -298,9 +312,24 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   const auto shade_fast = [&](const glm::vec3& P, const auto& surface) {
     return shade(lights, P, true, surface, [&](size_t l) { return lights[l].map->project(P); });
   };
+  std::vector<ResolveLight> simd_lights;
+  for (const FrameLight& l : lights) simd_lights.push_back({l.terms, l.color, l.map ? &*l.map : nullptr});
+  const ResolveShading simd_shading{world,
+                                    f.point_object.data(),
+                                    f.hair_shading.data(),
+                                    f.hair_shading.size(),
+                                    f.camera.perspective,
+                                    f.eye_position,
+                                    f.view_direction,
+                                    simd_lights.data(),
+                                    simd_lights.size()};
+  const bool simd = mode == CameraResolve::FastLibm || (mode == CameraResolve::Fast && resolve_simd_pays());
+  const ResolveMath math = mode == CameraResolve::FastLibm ? ResolveMath::Libm : ResolveMath::Vector;
   const auto shade_tile = [&](const TileRecords& rec, size_t first_run, size_t first_record) {
     if (reference)
       shade_records(f, world, rec, first_run, first_record, shade_reference, st.sums);
+    else if (simd)
+      shade_records_vector(f, simd_shading, rec, first_run, first_record, math, st.sums);
     else
       shade_records(f, world, rec, first_run, first_record, shade_fast, st.sums);
   };
@@ -458,7 +487,7 @@ void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraIm
   const std::vector<FrameLight> lights = frame_lights(f);
   check_cancel(cancel);
   mesh_pixels(f, lights, reference, reuse, cancel, st.mesh, out);
-  hair_pixels(f, st.mesh, lights, reference, reuse, cancel, scratch, st, out);
+  hair_pixels(f, st.mesh, lights, resolve, reuse, cancel, scratch, st, out);
   const MeshPixels& mesh = st.mesh;
   const LargeVector<shading::ResolvedHair>& hair = st.hair;
 

@@ -25,10 +25,13 @@ class SegmentRaster;
 // `scratch` keeps the per-thread tile buffers between builds (a temporary one if null).
 VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch = nullptr);
 
-// How the camera view evaluates its fragments: Fast resolves per-map and per-light constants once
-// per frame; Reference evaluates each fragment through the maps' own lookups (what the tests hold
-// the fast path to, bit for bit).
-enum class CameraResolve { Fast, Reference };
+// How the camera view evaluates its fragments. Scalar resolves per-map and per-light constants once
+// per frame and shades one record at a time; Reference evaluates each fragment through the maps' own
+// lookups (what the tests hold Scalar to, bit for bit). Fast shades the records a vector at a time
+// (cpu/camera_resolve_simd.h), exp and pow in vector form (their error bounded by tests), and is
+// Scalar where the CPU has no SIMD target; FastLibm is Fast with libm's exp and pow per lane, Scalar
+// bit for bit (for tests).
+enum class CameraResolve { Fast, FastLibm, Scalar, Reference };
 
 // What the camera view keeps from frame to frame (cpu/camera_view.cpp): its full-size buffers, so
 // that a frame touches no fresh pages, and the last frame's eye-space work (the meshes' raster, the

@@ -121,6 +121,7 @@ MapLookup::MapLookup(const VisibilityMap& map)
   case K:                                               \
     optical_depth_ = &MapLookup::bins_depth<K>;         \
     transmittance_ = &MapLookup::bins_transmittance<K>; \
+    bins_k_ = K;                                        \
     break;
     HS_BINS_CASE(1) HS_BINS_CASE(2) HS_BINS_CASE(3) HS_BINS_CASE(4)
     HS_BINS_CASE(5) HS_BINS_CASE(6) HS_BINS_CASE(7) HS_BINS_CASE(8)

@@ -113,6 +113,15 @@ class MapLookup {
   }
   float transmittance(const glm::vec3& p, bool with_opaque = true) const { return transmittance(project(p), with_opaque); }
 
+  // What a vectorized lookup (cpu/camera_resolve_simd.cpp) needs to run the same kernel: K where the
+  // map is dc or dc-fused (texel::optical_depth_bins over L[K], R[K], B[K]), else 0.
+  int bins_k() const { return bins_k_; }
+  const LightView& view() const { return map_->view; }
+  int resolution() const { return resolution_; }
+  float receiver_bias() const { return receiver_bias_; }
+  const float* texels() const { return texels_; }
+  const float* opaque() const { return opaque_; }  // null without meshes
+
  private:
   template <int K>
   float bins_depth(size_t texel, float s) const;
@@ -126,6 +135,7 @@ class MapLookup {
   float receiver_bias_;
   const float* texels_;
   const float* opaque_;  // null without meshes
+  int bins_k_ = 0;
   float (MapLookup::*optical_depth_)(size_t, float) const;
   float (MapLookup::*transmittance_)(const LightSample&, bool) const;
 };

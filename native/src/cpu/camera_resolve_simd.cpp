@@ -1,0 +1,378 @@
+// cpu/camera_resolve_simd.h with Highway. A vector holds N consecutive records (16 with AVX-512).
+// Every scalar step of the resolve's shading has its lane form here, written as the scalar text
+// computes it: glm's vec3 operations component by component (dot as (x*x + y*y) + z*z, normalize as
+// v * (1 / sqrt(dot))), GLSL's min and max as their selects, the branches as masks that keep a sum
+// unchanged where the scalar code skips it. So a lane's result is the scalar one to the bit wherever
+// it does not go through exp or pow (ResolveMath::Libm: everywhere).
+#include "cpu/camera_resolve_simd.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "camera_shading_shared.h"
+#include "texel_layout_shared.h"
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "cpu/camera_resolve_simd.cpp"
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS HWY_SSSE3
+#endif
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+#include <hwy/contrib/math/math-inl.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace hs::cpu {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+using MF = hn::Mask<DF>;
+
+struct V3 {
+  VF x, y, z;
+};
+
+HWY_INLINE V3 sub(const V3& a, const V3& b) { return {hn::Sub(a.x, b.x), hn::Sub(a.y, b.y), hn::Sub(a.z, b.z)}; }
+HWY_INLINE V3 add(const V3& a, const V3& b) { return {hn::Add(a.x, b.x), hn::Add(a.y, b.y), hn::Add(a.z, b.z)}; }
+HWY_INLINE V3 scale(const V3& a, VF s) { return {hn::Mul(a.x, s), hn::Mul(a.y, s), hn::Mul(a.z, s)}; }
+HWY_INLINE V3 set3(const glm::vec3& v) {
+  const DF df;
+  return {hn::Set(df, v.x), hn::Set(df, v.y), hn::Set(df, v.z)};
+}
+// glm::dot: the products, then (x + y) + z.
+HWY_INLINE VF dot(const V3& a, const V3& b) {
+  return hn::Add(hn::Add(hn::Mul(a.x, b.x), hn::Mul(a.y, b.y)), hn::Mul(a.z, b.z));
+}
+// glm::normalize: v * inversesqrt(dot(v, v)), inversesqrt being 1 / sqrt.
+HWY_INLINE V3 normalize(const V3& v) {
+  const DF df;
+  return scale(v, hn::Div(hn::Set(df, 1.0f), hn::Sqrt(dot(v, v))));
+}
+// GLSL's max(x, y) = x < y ? y : x and min(x, y) = y < x ? y : x (shaders/shared_lang.h), NaNs included.
+HWY_INLINE VF glsl_max(VF x, VF y) { return hn::IfThenElse(hn::Lt(x, y), y, x); }
+HWY_INLINE VF glsl_min(VF x, VF y) { return hn::IfThenElse(hn::Lt(y, x), y, x); }
+
+// f(lane value) per lane through memory: the libm calls of ResolveMath::Libm and the lookups of maps
+// without a vector form.
+template <class F>
+HWY_INLINE VF per_lane(VF x, const F& f) {
+  const DF df;
+  HWY_ALIGN float v[HWY_MAX_BYTES / 4];
+  hn::Store(x, df, v);
+  for (size_t i = 0; i < hn::Lanes(df); ++i) v[i] = f(i, v[i]);
+  return hn::Load(df, v);
+}
+
+// exp(-T) of the lookup and pow(sqrt(u), e) of Kajiya-Kay's lobes. Vector: Highway's Exp (1 ulp) and
+// exp(0.5 e log(u)) with its Log (4 ulp); pow(0, e) = 0 (e > 0: the lobe exponents are 1 / r^2 or
+// more). Their error against libm, through to the image, is measured by Render.SimdResolveIsWithinItsBound.
+template <bool kLibm>
+HWY_INLINE VF exp_neg(VF T) {
+  const DF df;
+  if constexpr (kLibm) return per_lane(T, [](size_t, float t) { return std::exp(-t); });
+  return hn::Exp(df, hn::Neg(T));
+}
+template <bool kLibm>
+HWY_INLINE VF pow_sqrt(VF u, float e) {
+  const DF df;
+  if constexpr (kLibm) return per_lane(u, [e](size_t, float x) { return std::pow(std::sqrt(x), e); });
+  const VF positive = hn::IfThenElse(hn::Gt(u, hn::Zero(df)), u, hn::Set(df, 1.0f));  // Log's domain
+  return hn::IfThenElseZero(hn::Gt(u, hn::Zero(df)), hn::Exp(df, hn::Mul(hn::Set(df, 0.5f * e), hn::Log(df, positive))));
+}
+template <bool kLibm>
+HWY_INLINE VF pow_sqrt(VF u, VF e) {
+  const DF df;
+  if constexpr (kLibm) {
+    HWY_ALIGN float ev[HWY_MAX_BYTES / 4];
+    hn::Store(e, df, ev);
+    return per_lane(u, [&](size_t i, float x) { return std::pow(std::sqrt(x), ev[i]); });
+  }
+  const VF positive = hn::IfThenElse(hn::Gt(u, hn::Zero(df)), u, hn::Set(df, 1.0f));
+  return hn::IfThenElseZero(hn::Gt(u, hn::Zero(df)),
+                            hn::Exp(df, hn::Mul(hn::Mul(hn::Set(df, 0.5f), e), hn::Log(df, positive))));
+}
+
+// shading::light_irradiance per lane: the irradiance and the direction to the light.
+HWY_INLINE VF irradiance(const LightTerms& l, const V3& p, V3& to_light) {
+  const DF df;
+  const VF zero = hn::Zero(df);
+  if (l.type == HS_LIGHT_TYPE_SUN) {
+    to_light = set3(-l.direction);
+    return hn::Set(df, l.power);
+  }
+  const V3 d = sub(set3(l.position), p);
+  const VF r2 = glsl_max(dot(d, d), hn::Set(df, 1e-8f));
+  const VF r = hn::Sqrt(r2);
+  to_light = {hn::Div(d.x, r), hn::Div(d.y, r), hn::Div(d.z, r)};
+  const V3 from_light = {hn::Neg(to_light.x), hn::Neg(to_light.y), hn::Neg(to_light.z)};
+  if (l.type == HS_LIGHT_TYPE_POINT) return hn::Div(hn::Set(df, l.power), hn::Mul(hn::Set(df, 4.0f * shading::kPi), r2));
+  if (l.type == HS_LIGHT_TYPE_SPOT) {
+    const VF cos_axis = dot(from_light, set3(l.direction));
+    VF att = cos_axis;
+    const float smooth_width = (1.0f - l.cos_half) * l.spot_blend;
+    const VF t = hn::Sub(cos_axis, hn::Set(df, l.cos_half));
+    if (smooth_width > 0.0f) {
+      const VF u = hn::Div(t, hn::Set(df, smooth_width));
+      const VF smoothed = hn::Mul(att, hn::Mul(hn::Mul(u, u), hn::Sub(hn::Set(df, 3.0f), hn::Mul(hn::Set(df, 2.0f), u))));
+      att = hn::IfThenElse(hn::Lt(t, hn::Set(df, smooth_width)), smoothed, att);
+    }
+    const VF e = hn::Mul(hn::Div(hn::Set(df, l.power), hn::Mul(hn::Set(df, 4.0f * shading::kPi), r2)), att);
+    return hn::IfThenElse(hn::Le(cos_axis, hn::Set(df, l.cos_half)), zero, e);
+  }
+  const VF cos_emit = glsl_max(zero, dot(from_light, set3(l.direction)));
+  return hn::Mul(hn::Div(hn::Set(df, l.power), hn::Mul(hn::Set(df, shading::kPi), r2)), cos_emit);
+}
+
+// texel::optical_depth_bins of K bins per lane at the gathered texels `base` (float index of each
+// lane's texel), depth s: per bin the same division, compares and selects, summed in k's order.
+HWY_INLINE VF bins_depth(const float* texels, int K, VI base, VF s) {
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  VF T = zero;
+  for (int k = 0; k < K; ++k) {
+    const VF L = hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_LEFT_AT(K) + k)));
+    const VF R = hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_RIGHT_AT(K) + k)));
+    const VF B = hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_WEIGHT_AT(K) + k)));
+    const VF w = hn::Sub(R, L);
+    const VF q = hn::Div(hn::Sub(s, L), w);
+    const VF clamped = hn::IfThenElse(hn::Lt(q, zero), zero, hn::IfThenElse(hn::Gt(q, one), one, q));
+    const VF step = hn::IfThenElseZero(hn::Gt(s, L), one);
+    T = hn::Add(T, hn::Mul(B, hn::IfThenElse(hn::Gt(w, zero), clamped, step)));
+  }
+  return T;
+}
+
+// MapLookup::transmittance (a hair receiver: meshes' opaque depths count) of a dc map, in the lanes
+// `want`; 1 elsewhere. LightView::project, then filtered_transmittance's bilinear filter of
+// evaluated V over the four texels, its sum in the same order.
+template <bool kLibm>
+HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want) {
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const LightView& view = map.view();
+  const glm::mat4& m = view.view_matrix();
+  // raster::world_to_view: (m0 x + m1 y) + (m2 z + m3), z negated.
+  const auto row = [&](int c) {
+    return hn::Add(hn::Add(hn::Mul(hn::Set(df, m[0][c]), p.x), hn::Mul(hn::Set(df, m[1][c]), p.y)),
+                   hn::Add(hn::Mul(hn::Set(df, m[2][c]), p.z), hn::Set(df, m[3][c])));
+  };
+  VF x = row(0), y = row(1);
+  const VF z = hn::Neg(row(2));
+  // raster::light_sample: behind a perspective light, (-1e30, -1e30) at depth 0.
+  MF behind = hn::FirstN(df, 0);
+  if (view.perspective()) {
+    behind = hn::Le(z, zero);
+    const VF inv_z = hn::Div(one, z);
+    x = hn::Mul(x, inv_z);
+    y = hn::Mul(y, inv_z);
+  }
+  const int res = map.resolution();
+  const VF half_res = hn::Set(df, 0.5f * float(res));
+  const VF scale = hn::Set(df, view.scale());
+  VF sx = hn::Add(hn::Mul(hn::Sub(x, hn::Set(df, view.center_x())), scale), half_res);
+  VF sy = hn::Add(hn::Mul(hn::Sub(y, hn::Set(df, view.center_y())), scale), half_res);
+  VF depth = hn::Div(hn::Sub(z, hn::Set(df, view.near_z())), hn::Set(df, view.far_z() - view.near_z()));
+  sx = hn::IfThenElse(behind, hn::Set(df, -1e30f), sx);
+  sy = hn::IfThenElse(behind, hn::Set(df, -1e30f), sy);
+  depth = hn::IfThenElseZero(hn::Not(behind), depth);
+
+  // filtered_transmittance: s > 0 and the receiver on the map, else V = 1.
+  const VF s = hn::Sub(depth, hn::Set(df, map.receiver_bias()));
+  const VF fx = hn::Sub(sx, hn::Set(df, 0.5f)), fy = hn::Sub(sy, hn::Set(df, 0.5f));
+  const VF fres = hn::Set(df, float(res)), minus_one = hn::Set(df, -1.0f);
+  const MF on = hn::And(hn::And(want, hn::Gt(s, zero)),
+                        hn::And(hn::And(hn::Gt(fx, minus_one), hn::Gt(fy, minus_one)),
+                                hn::And(hn::Lt(fx, fres), hn::Lt(fy, fres))));
+  if (hn::AllFalse(df, on)) return one;
+  // Lanes not on get a footprint at texel (0, 0) whose results are dropped.
+  const VF x0f = hn::IfThenElseZero(on, hn::Floor(fx)), y0f = hn::IfThenElseZero(on, hn::Floor(fy));
+  const VF wx = hn::Sub(hn::IfThenElseZero(on, fx), x0f), wy = hn::Sub(hn::IfThenElseZero(on, fy), y0f);
+  const VI x0 = hn::ConvertTo(di, x0f), y0 = hn::ConvertTo(di, y0f);
+  const VI ires = hn::Set(di, res), izero = hn::Zero(di), stride = hn::Set(di, HS_BINS_STRIDE(map.bins_k()));
+  const float* texels = map.texels();
+  const float* opaque = map.opaque();
+  VF v = zero;
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      const VF w = hn::Mul(i == 1 ? wx : hn::Sub(one, wx), j == 1 ? wy : hn::Sub(one, wy));
+      const VI xi = hn::Add(x0, hn::Set(di, i)), yi = hn::Add(y0, hn::Set(di, j));
+      const MF counts = hn::And(on, hn::Ne(w, zero));
+      const MF inside = hn::RebindMask(
+          df, hn::And(hn::And(hn::Not(hn::Lt(xi, izero)), hn::Not(hn::Lt(yi, izero))),
+                      hn::And(hn::Lt(xi, ires), hn::Lt(yi, ires))));
+      v = hn::IfThenElse(hn::AndNot(inside, counts), hn::Add(v, w), v);  // off the map: V = 1
+      MF lit = hn::And(counts, inside);
+      if (hn::AllFalse(df, lit)) continue;
+      const VI texel = hn::IfThenElseZero(hn::RebindMask(di, lit), hn::Add(hn::Mul(yi, ires), xi));
+      if (opaque) lit = hn::AndNot(hn::Gt(s, hn::GatherIndex(df, opaque, texel)), lit);  // behind a mesh: V = 0
+      const VF T = bins_depth(texels, map.bins_k(), hn::Mul(texel, stride), s);
+      const VF V = hn::IfThenElse(hn::Eq(T, zero), one, exp_neg<kLibm>(T));
+      v = hn::IfThenElse(lit, hn::Add(v, hn::Mul(w, V)), v);
+    }
+  return hn::IfThenElse(on, v, one);
+}
+
+// The lookups of maps without a vector form here, through MapLookup per lane.
+HWY_INLINE VF lane_transmittance(const MapLookup& map, const V3& p, MF want) {
+  const DF df;
+  HWY_ALIGN float px[HWY_MAX_BYTES / 4], py[HWY_MAX_BYTES / 4], pz[HWY_MAX_BYTES / 4];
+  HWY_ALIGN int32_t wanted[HWY_MAX_BYTES / 4];
+  hn::Store(p.x, df, px);
+  hn::Store(p.y, df, py);
+  hn::Store(p.z, df, pz);
+  const DI di;
+  hn::Store(hn::VecFromMask(di, hn::RebindMask(di, want)), di, wanted);
+  return per_lane(hn::Set(df, 1.0f), [&](size_t i, float one) {
+    return wanted[i] ? map.transmittance(glm::vec3(px[i], py[i], pz[i]), true) : one;
+  });
+}
+
+// Whether bins_transmittance's int32 indices reach every float of the map.
+HWY_INLINE bool gathers_reach(const MapLookup& map) {
+  const int K = map.bins_k();
+  if (K == 0) return false;
+  const uint64_t floats = uint64_t(map.resolution()) * uint64_t(map.resolution()) * uint64_t(HS_BINS_STRIDE(K));
+  return floats < uint64_t(std::numeric_limits<int32_t>::max());
+}
+
+template <bool kLibm>
+void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t count, glm::vec4* out) {
+  const DF df;
+  const DI di;
+  const size_t N = hn::Lanes(df);
+  static_assert(sizeof(ShadeRecord) == 3 * sizeof(float), "records gathered as 3 words");
+  static_assert(sizeof(HairShading) == 5 * sizeof(float), "hair shading gathered as 5 floats");
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const float* world = &f.world[0].x;
+  const float* hair = &f.hair_shading[0].color.x;
+  const V3 view_back = set3(-f.view_direction);
+  const V3 eye = set3(f.eye);
+  const float inv_pi = 1.0f / shading::kPi;
+  HWY_ALIGN float lane_out[4][HWY_MAX_BYTES / 4];
+  for (size_t r0 = 0; r0 < count; r0 += N) {
+    const size_t n = std::min(N, count - r0);
+    // Lanes past the end repeat the first record, whose results are not stored.
+    const VI lane = hn::IfThenElseZero(hn::FirstN(di, n), hn::Iota(di, 0));
+    const VI word = hn::Mul(lane, hn::Set(di, 3));
+    const float* rec = reinterpret_cast<const float*>(records + r0);
+    const VF t = hn::GatherIndex(df, rec + 1, word);
+    const VI p0 = hn::GatherIndex(di, reinterpret_cast<const int32_t*>(rec) + 2, word);
+    const VI a_at = hn::Mul(p0, hn::Set(di, 3));
+    const V3 A = {hn::GatherIndex(df, world, a_at), hn::GatherIndex(df, world + 1, a_at),
+                  hn::GatherIndex(df, world + 2, a_at)};
+    const V3 B = {hn::GatherIndex(df, world + 3, a_at), hn::GatherIndex(df, world + 4, a_at),
+                  hn::GatherIndex(df, world + 5, a_at)};
+    const V3 AB = sub(B, A);
+    const V3 P = add(A, scale(AB, t));
+    const V3 T = normalize(AB);
+    const V3 E = f.perspective ? normalize(sub(eye, P)) : view_back;
+    V3 color;
+    VF exponent1, exponent2;
+    if (f.hair_objects == 1) {
+      color = set3(f.hair_shading[0].color);
+      exponent1 = hn::Set(df, f.hair_shading[0].exponent1);
+      exponent2 = hn::Set(df, f.hair_shading[0].exponent2);
+    } else {
+      const VI object = hn::GatherIndex(di, reinterpret_cast<const int32_t*>(f.point_object), p0);
+      const VI at = hn::Mul(object, hn::Set(di, 5));
+      color = {hn::GatherIndex(df, hair, at), hn::GatherIndex(df, hair + 1, at), hn::GatherIndex(df, hair + 2, at)};
+      exponent1 = hn::GatherIndex(df, hair + 3, at);
+      exponent2 = hn::GatherIndex(df, hair + 4, at);
+    }
+    // shade(): each light that reaches adds colour x (e V) x BRDF, and e and e V to the V average.
+    V3 radiance = {zero, zero, zero};
+    VF e_sum = zero, ev_sum = zero;
+    for (size_t l = 0; l < f.light_count; ++l) {
+      const ResolveLight& light = f.lights[l];
+      V3 L;
+      const VF e = irradiance(light.terms, P, L);
+      const MF reaches = hn::Not(hn::Le(e, zero));  // the scalar loop's `if (e <= 0) continue`
+      if (hn::AllFalse(df, reaches)) continue;
+      VF v = one;
+      if (light.map)
+        v = gathers_reach(*light.map) ? bins_transmittance<kLibm>(*light.map, P, reaches)
+                                      : lane_transmittance(*light.map, P, reaches);
+      // shading::kajiya_kay.
+      const VF tl = dot(T, L);
+      const VF sin_tl = hn::Sqrt(glsl_max(zero, hn::Sub(one, hn::Mul(tl, tl))));
+      const VF th = dot(T, normalize(add(L, E)));
+      const VF x1 = glsl_min(one, glsl_max(hn::Set(df, -1.0f), hn::Add(th, hn::Set(df, -0.08f))));
+      const VF x2 = glsl_min(one, glsl_max(hn::Set(df, -1.0f), hn::Add(th, hn::Set(df, 0.12f))));
+      const VF u1 = glsl_max(zero, hn::Sub(one, hn::Mul(x1, x1)));
+      const VF u2 = glsl_max(zero, hn::Sub(one, hn::Mul(x2, x2)));
+      VF spec1, spec2;
+      if (f.hair_objects == 1) {
+        spec1 = hn::Mul(hn::Set(df, 0.12f), pow_sqrt<kLibm>(u1, f.hair_shading[0].exponent1));
+        spec2 = hn::Mul(hn::Set(df, 0.35f), pow_sqrt<kLibm>(u2, f.hair_shading[0].exponent2));
+      } else {
+        spec1 = hn::Mul(hn::Set(df, 0.12f), pow_sqrt<kLibm>(u1, exponent1));
+        spec2 = hn::Mul(hn::Set(df, 0.35f), pow_sqrt<kLibm>(u2, exponent2));
+      }
+      const VF ipi = hn::Set(df, inv_pi);
+      const VF ev = hn::Mul(e, v);
+      const auto channel = [&](VF c, float light_c, VF sum) {
+        const VF kk = hn::Mul(hn::Add(hn::Add(hn::Mul(c, sin_tl), spec1), hn::Mul(c, spec2)), ipi);
+        return hn::IfThenElse(reaches, hn::Add(sum, hn::Mul(hn::Mul(hn::Set(df, light_c), ev), kk)), sum);
+      };
+      radiance.x = channel(color.x, light.color.x, radiance.x);
+      radiance.y = channel(color.y, light.color.y, radiance.y);
+      radiance.z = channel(color.z, light.color.z, radiance.z);
+      e_sum = hn::IfThenElse(reaches, hn::Add(e_sum, e), e_sum);
+      ev_sum = hn::IfThenElse(reaches, hn::Add(ev_sum, ev), ev_sum);
+    }
+    const VF visibility = hn::IfThenElse(hn::Gt(e_sum, zero), hn::Div(ev_sum, e_sum), one);
+    hn::Store(radiance.x, df, lane_out[0]);
+    hn::Store(radiance.y, df, lane_out[1]);
+    hn::Store(radiance.z, df, lane_out[2]);
+    hn::Store(visibility, df, lane_out[3]);
+    for (size_t i = 0; i < n; ++i)
+      out[r0 + i] = glm::vec4(lane_out[0][i], lane_out[1][i], lane_out[2][i], lane_out[3][i]);
+  }
+}
+
+void ShadeRecords(const ResolveShading& f, const ShadeRecord* records, size_t count, glm::vec4* out, ResolveMath math) {
+  if (math == ResolveMath::Libm)
+    shade_records<true>(f, records, count, out);
+  else
+    shade_records<false>(f, records, count, out);
+}
+
+const char* ResolveTargetName() { return hwy::TargetName(HWY_TARGET); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace hs::cpu
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace hs::cpu {
+
+HWY_EXPORT(ShadeRecords);
+HWY_EXPORT(ResolveTargetName);
+
+void shade_records_simd(const ResolveShading& frame, const ShadeRecord* records, size_t count, glm::vec4* out,
+                        ResolveMath math) {
+  HWY_DYNAMIC_DISPATCH(ShadeRecords)(frame, records, count, out, math);
+}
+
+const char* resolve_simd_target_name() { return HWY_DYNAMIC_DISPATCH(ResolveTargetName)(); }
+
+namespace {
+// The CPU's best target, read as the library loads, before a test forces another.
+const int64_t kBestTarget = [] {
+  const int64_t targets = hwy::SupportedTargets() & HWY_TARGETS;
+  return targets & -targets;
+}();
+}  // namespace
+
+bool resolve_simd_pays() { return kBestTarget != HWY_SCALAR && kBestTarget != HWY_EMU128; }
+
+}  // namespace hs::cpu
+#endif  // HWY_ONCE
