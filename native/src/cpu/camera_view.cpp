@@ -76,7 +76,7 @@ Lit shade(const CameraFrame& f, const glm::vec3& p, bool hair_receiver, const Su
 }
 
 // The same sums with each light's constants and its map's lookup resolved once per frame
-// (LightTerms, MapLookup): bit for bit the reference's (Render.FastResolveMatchesTheReference).
+// (LightTerms, MapLookup): bit for bit the reference's (Render.ScalarResolveMatchesTheReference).
 struct FrameLight {
   LightTerms terms;
   glm::vec3 color;
