@@ -2,6 +2,7 @@
 // raster blended order-independently by running a shadow method's passes in eye space (the
 // paper's own suggestion), then one resolve over the same fragments and the composite.
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -323,7 +324,10 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
                                     f.view_direction,
                                     simd_lights.data(),
                                     simd_lights.size()};
-  const bool simd = mode == CameraResolve::FastLibm || (mode == CameraResolve::Fast && resolve_simd_pays());
+  // The vector kernel gathers the points by int32 index (3 floats a point).
+  const bool gathers_reach = n_points < (size_t(INT32_MAX) - 6) / 3;
+  const bool simd =
+      gathers_reach && (mode == CameraResolve::FastLibm || (mode == CameraResolve::Fast && resolve_simd_pays()));
   const ResolveMath math = mode == CameraResolve::FastLibm ? ResolveMath::Libm : ResolveMath::Vector;
   const auto shade_tile = [&](const TileRecords& rec, size_t first_run, size_t first_record) {
     if (reference)
