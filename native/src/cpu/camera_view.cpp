@@ -270,7 +270,7 @@ void shade_records(const CameraFrame& f, const glm::vec3* world, const TileRecor
 // shade_records with the records shaded a vector at a time (cpu/camera_resolve_simd.h), then added
 // to the sums in the same order.
 void shade_records_vector(const CameraFrame& f, const ResolveShading& shading, const TileRecords& rec, size_t first_run,
-                        size_t first_record, ResolveMath math, LargeVector<shading::ResolveSums>& sums) {
+                          size_t first_record, ResolveMath math, LargeVector<shading::ResolveSums>& sums) {
   constexpr size_t kBatch = 256;
   glm::vec4 lit[kBatch];
   size_t k = first_run, in_run = 0;
