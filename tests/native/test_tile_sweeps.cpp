@@ -87,6 +87,39 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
   EXPECT_GE(compared, 30);
 }
 
+// dc's and dc-fused's per-texel steps done in the sweeps' registers (sweeps::dc_means ...,
+// K = 4 and 8) with centres moved toward the light (init_scale 0.25, the paper's variant), where
+// more clusters come out empty and more fragments fall outside every bin than with uniform centres.
+TEST(TileSweeps, DcStepsInRegistersMatchScalarLoops) {
+  const hs::Strands cloud = hs_test::make_cloud(500, 16, 47, 0.005f, 0.5f);
+  const std::vector<hs::Light> lights = {hs_test::sun(glm::normalize(glm::vec3(-0.3f, 0.2f, -1.0f))),
+                                         hs_test::point_light(glm::vec3(1.1f, -0.9f, 1.6f))};
+  hs::cpu::TileScratch scratch;
+  hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  int compared = 0;
+  for (const hs::Light& light : lights)
+    for (Method m : {Method::Dc, Method::DcFused})
+      for (int K : {4, 8}) {
+        ASSERT_TRUE(hs::cpu::sweeps::dc_kernels(K));
+        hs::BuildRequest req;
+        req.hair = {&cloud};
+        req.light = light;
+        req.settings = hs_test::settings(128, 1.0f);
+        req.settings.clusters = K;
+        req.settings.init_scale = 0.25f;
+        req.method = m;
+        SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) +
+                     (light.type == hs::LightType::Sun ? ", sun" : ", point light"));
+        hs::cpu::sweeps::set_enabled(false);
+        const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
+        ASSERT_GT(scalar.stats.fragments, 50000u);
+        compared += expect_every_target_matches(scalar, req, scratch, tiny);
+      }
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 8);
+}
+
 // dc-plus's vectorized passes (range with slices, quantile centres, the Lloyd steps with the update
 // fused) against its scalar loops over its choices, each varied from the default and some together:
 // uniform and quantile centres with 4, 17 and 64 slices, 1 to 3 Lloyd steps, ramp and Gaussian,

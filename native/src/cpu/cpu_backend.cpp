@@ -110,6 +110,13 @@ class DcTiles final : public MethodTiles {
     // The sweeps vectorized across texels (cpu/tile_sweeps.h), or the scalar loops below: the
     // same sums to the bit.
     const bool simd = sweeps::enabled();
+    // K = 4 and 8: the per-texel steps (centres, means, spreads, bins) in the sweeps' registers
+    // (sweeps::dc_means ...), their state k-major; the map's bins and weights written at the end.
+    const bool fused_steps = simd && KC != 0 && sweeps::dc_kernels(K);
+    float* const L_k = bounds;  // k-major L[K], then R[K], then the weights B[K]
+    float* const R_k = L_k + T * size_t(K);
+    float* const B_k = sums;
+    int32_t n_k[kTileTexels];
     const auto bins_out = [&](uint32_t l, size_t g, int n) {  // the texel's L and R, in the map too
       float* tx = map.texels.data() + g * size_t(lay.stride);
       const float* b = bounds + size_t(l) * size_t(2 * K);
@@ -125,6 +132,11 @@ class DcTiles final : public MethodTiles {
         case PassId::ClusterMeans:
         case PassId::ClusterMeansSpread:
           // One k-means step from uniform centres.
+          if (fused_steps) {
+            if (fused) sweeps::dc_fused_bins(t.runs(), K, st.init_scale, z_min, z_max, mu, n_k, L_k, R_k);
+            else sweeps::dc_means(t.runs(), K, st.init_scale, z_min, z_max, mu, n_k);
+            break;
+          }
           if (simd) {  // the centres in mu's place until the means replace them
             for (int l = 0; l < kTileTexels; ++l)
               for (int k = 0; k < K && z_max[l] >= z_min[l]; ++k)  // only a texel with fragments uses its own
@@ -150,6 +162,7 @@ class DcTiles final : public MethodTiles {
           });
           break;
         case PassId::BinsFused:
+          if (fused_steps) break;  // in the sweep before
           t.texels([&](uint32_t l, size_t g) {
             if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(3 * K);
@@ -164,6 +177,7 @@ class DcTiles final : public MethodTiles {
           });
           break;
         case PassId::Means:
+          if (fused_steps) break;  // in the sweep before
           t.texels([&](uint32_t l, size_t) {
             if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(2 * K);
@@ -172,6 +186,10 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::ClusterSpread:
           // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
+          if (fused_steps) {  // and the bins
+            sweeps::dc_spread_bins(t.runs(), K, z_min, z_max, mu, n_k, L_k, R_k);
+            break;
+          }
           if (simd) {
             sweeps::nearest_sums(t.runs(), ClusterSums::Spread, K, mu, K, n_clusters, sums);
             break;
@@ -190,6 +208,7 @@ class DcTiles final : public MethodTiles {
           });
           break;
         case PassId::Bins:
+          if (fused_steps) break;  // in the sweep before
           t.texels([&](uint32_t l, size_t g) {
             const int n = n_clusters[l];
             if (!n) return;
@@ -203,6 +222,17 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Histogram:
           // Pass 5: histogram into the bins.
+          if (fused_steps) {  // then each texel's bins and weights into the map
+            sweeps::dc_histogram(t.runs(), K, L_k, R_k, mu, n_k, B_k);
+            t.texels([&](uint32_t l, size_t g) {
+              const int n = n_k[l];
+              if (!n) return;  // no cluster: the map's zeros
+              float* tx = map.texels.data() + g * size_t(lay.stride);
+              for (int k = 0; k < n; ++k) tx[lay.left + k] = L_k[k * T + l], tx[lay.right + k] = R_k[k * T + l];
+              for (int k = 0; k < K; ++k) tx[lay.weights + k] = B_k[k * T + l];
+            });
+            break;
+          }
           if (simd) {  // into sums' place (free after the bins), then the map
             sweeps::histogram(t.runs(), K, bounds, mu, n_clusters, sums);
             t.texels([&](uint32_t l, size_t g) {

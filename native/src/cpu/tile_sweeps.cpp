@@ -693,6 +693,257 @@ void Histogram(const TexelRuns& runs, int K, const float* bounds, const float* m
   return K == 4 ? HistogramK<4>(runs, K, bounds, mu, n, B) : HistogramK<kMaxK>(runs, K, bounds, mu, n, B);
 }
 
+// ---- dc and dc-fused, K = KM exactly (cpu/tile_sweeps.h: dc_means ... dc_histogram) ----------
+
+// The sums of one vector of texels about the centres c (NaN past each lane's n: never nearest),
+// in fragment order: W, and A = sum b d (Means), sum b r (Moments, Q = sum b r r) or sum b r r
+// (Spread), r = d - the nearest centre, the macros' products.
+template <int KM, ClusterSums kWhat>
+HWY_INLINE void ClusterSweep(const TexelRuns& runs, const Lanes& s, const VF* c, VF* W, VF* A, VF* Q) {
+  const DF df;
+  const DI di;
+  for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = hn::Zero(df);
+  for (uint32_t j = 0; j < s.most; ++j) {
+    const Step f = step_at(runs, s, j);
+    VF centre;
+    const VI best = nearest_of<KM>(c, KM, f.d, f.active, &centre);
+    VF term_a, term_q = hn::Zero(df);
+    if constexpr (kWhat == ClusterSums::Means) {
+      term_a = hn::Mul(f.b, f.d);
+    } else {
+      const VF r = hn::Sub(f.d, centre);
+      const VF br = hn::Mul(f.b, r);
+      if constexpr (kWhat == ClusterSums::Moments) {
+        term_a = br, term_q = hn::Mul(br, r);
+      } else {
+        term_a = hn::Mul(br, r);
+      }
+    }
+    for (int k = 0; k < KM; ++k) {
+      const MF hit = hn::RebindMask(df, hn::Eq(best, hn::Set(di, k)));
+      W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
+      A[k] = hn::IfThenElse(hit, hn::Add(A[k], term_a), A[k]);
+      if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], term_q), Q[k]);
+    }
+  }
+}
+
+// texel::initial_centre(k, KM, z_min, z_max, init_scale) per lane: the scalar's
+// z_min + ((init_scale * (k + 0.5)) / K) * (z_max - z_min), its first factor the same float.
+template <int KM>
+HWY_INLINE void InitialCentres(VF z_min, VF z_max, float init_scale, VF* c) {
+  const DF df;
+  const VF range = hn::Sub(z_max, z_min);
+  for (int k = 0; k < KM; ++k) {
+    const float f = init_scale * (float(k) + 0.5f) / float(KM);
+    c[k] = hn::Add(z_min, hn::Mul(hn::Set(df, f), range));
+  }
+}
+
+// Where `value` goes in the compaction of the clusters that pass `valid`, slot m of the lanes:
+// out[s] = value where valid and m = s (s <= k, the slots cluster k can reach).
+template <int KM>
+HWY_INLINE void CompactInto(VF* out, int k, MF valid, VI m, VF value) {
+  const DF df;
+  const DI di;
+  for (int s = 0; s <= k; ++s) {
+    const MF at = hn::And(valid, hn::RebindMask(df, hn::Eq(m, hn::Set(di, s))));
+    out[s] = hn::IfThenElse(at, value, out[s]);
+  }
+}
+
+// The centres of the lanes' n clusters from k-major mu, NaN past n (c[0] always the stored one).
+template <int KM>
+HWY_INLINE void LoadCentres(const float* mu, VI n, int l0, VF* c) {
+  const DF df;
+  const DI di;
+  const VF nan = hn::BitCast(df, hn::Set(di, 0x7fc00000));
+  c[0] = hn::LoadU(df, mu + l0);
+  for (int k = 1; k < KM; ++k)
+    c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), hn::LoadU(df, mu + size_t(k) * kTexels + l0), nan);
+}
+
+// texel::cluster_bins per lane, sigma given: L, R for k < n (the others unspecified).
+template <int KM>
+HWY_INLINE void ClusterBins(const VF* mu, const VF* sigma, VI n, VF z_min, VF z_max, VF* L, VF* R) {
+  const DF df;
+  const DI di;
+  const VF g = hn::Set(df, texel::kSqrt3), half = hn::Set(df, 0.5f);
+  for (int k = 0; k < KM; ++k) {
+    L[k] = hn::Sub(mu[k], hn::Mul(g, sigma[k]));
+    R[k] = hn::Add(mu[k], hn::Mul(g, sigma[k]));
+  }
+  // The overlap rule in the scalar's order: step k moves R[k] and L[k + 1], which step k + 1 reads.
+  for (int k = 0; k + 1 < KM; ++k) {
+    const MF overlap = hn::And(hn::RebindMask(df, hn::Lt(hn::Set(di, k + 1), n)), hn::Gt(R[k], L[k + 1]));
+    VF m = hn::Mul(half, hn::Add(R[k], L[k + 1]));
+    m = hn::IfThenElse(hn::Lt(m, mu[k]), mu[k], hn::IfThenElse(hn::Gt(m, mu[k + 1]), mu[k + 1], m));
+    R[k] = hn::IfThenElse(overlap, m, R[k]);
+    L[k + 1] = hn::IfThenElse(overlap, m, L[k + 1]);
+  }
+  for (int k = 0; k < KM; ++k) {
+    L[k] = hn::IfThenElse(hn::Lt(L[k], z_min), z_min, hn::IfThenElse(hn::Gt(L[k], z_max), z_max, L[k]));
+    R[k] = hn::IfThenElse(hn::Lt(R[k], L[k]), L[k], hn::IfThenElse(hn::Gt(R[k], z_max), z_max, R[k]));
+  }
+}
+
+template <int KM>
+void DcMeansK(const TexelRuns& runs, float init_scale, const float* z_min_of, const float* z_max_of, float* mu_of,
+              int32_t* n_of) {
+  const DF df;
+  const DI di;
+  const int N = int(hn::Lanes(df));
+  const VF zero = hn::Zero(df);
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const Lanes s = lanes_at(runs, l0);
+    if (s.most == 0) {
+      hn::StoreU(hn::Zero(di), di, n_of + l0);
+      continue;
+    }
+    const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
+    VF c[KM], W[KM], M[KM], Q[KM];
+    InitialCentres<KM>(z_min, z_max, init_scale, c);
+    ClusterSweep<KM, ClusterSums::Means>(runs, s, c, W, M, Q);
+    // texel::cluster_means: mu[n++] = M / W for W > 0; none for a texel without fragments.
+    VF mu[KM];
+    VI m = hn::Zero(di);
+    for (int k = 0; k < KM; ++k) mu[k] = zero;
+    for (int k = 0; k < KM; ++k) {
+      const MF valid = hn::Gt(W[k], zero);
+      CompactInto<KM>(mu, k, valid, m, hn::Div(M[k], W[k]));
+      m = hn::Add(m, hn::IfThenElseZero(hn::RebindMask(di, valid), hn::Set(di, 1)));
+    }
+    const MF has = hn::Ge(z_max, z_min);
+    hn::StoreU(hn::IfThenElseZero(hn::RebindMask(di, has), m), di, n_of + l0);
+    for (int k = 0; k < KM; ++k) hn::StoreU(mu[k], df, mu_of + size_t(k) * kTexels + l0);
+  }
+}
+
+template <int KM>
+void DcSpreadBinsK(const TexelRuns& runs, const float* z_min_of, const float* z_max_of, const float* mu_of,
+                   const int32_t* n_of, float* L_of, float* R_of) {
+  const DF df;
+  const DI di;
+  const int N = int(hn::Lanes(df));
+  const VF zero = hn::Zero(df);
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const VI n = hn::LoadU(di, n_of + l0);
+    if (hn::AllTrue(di, hn::Eq(n, hn::Zero(di)))) continue;  // no clusters: the callers skip them
+    const Lanes s = lanes_at(runs, l0);
+    VF c[KM], W[KM], S[KM], Q[KM];
+    LoadCentres<KM>(mu_of, n, l0, c);
+    ClusterSweep<KM, ClusterSums::Spread>(runs, s, c, W, S, Q);
+    // texel::cluster_spreads: sqrt(S / W) where W > 0, else 0.
+    VF sigma[KM], L[KM], R[KM];
+    for (int k = 0; k < KM; ++k) sigma[k] = hn::IfThenElse(hn::Gt(W[k], zero), hn::Sqrt(hn::Div(S[k], W[k])), zero);
+    ClusterBins<KM>(c, sigma, n, hn::LoadU(df, z_min_of + l0), hn::LoadU(df, z_max_of + l0), L, R);
+    for (int k = 0; k < KM; ++k) {
+      hn::StoreU(L[k], df, L_of + size_t(k) * kTexels + l0);
+      hn::StoreU(R[k], df, R_of + size_t(k) * kTexels + l0);
+    }
+  }
+}
+
+template <int KM>
+void DcFusedBinsK(const TexelRuns& runs, float init_scale, const float* z_min_of, const float* z_max_of, float* mu_of,
+                  int32_t* n_of, float* L_of, float* R_of) {
+  const DF df;
+  const DI di;
+  const int N = int(hn::Lanes(df));
+  const VF zero = hn::Zero(df);
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const Lanes s = lanes_at(runs, l0);
+    if (s.most == 0) {
+      hn::StoreU(hn::Zero(di), di, n_of + l0);
+      continue;
+    }
+    const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
+    VF c[KM], W[KM], M[KM], Q[KM];
+    InitialCentres<KM>(z_min, z_max, init_scale, c);
+    ClusterSweep<KM, ClusterSums::Moments>(runs, s, c, W, M, Q);
+    // texel::clusters_from_moments: the clusters with W > 0, compacted.
+    VF mu[KM], sigma[KM], L[KM], R[KM];
+    VI m = hn::Zero(di);
+    for (int k = 0; k < KM; ++k) mu[k] = sigma[k] = zero;
+    for (int k = 0; k < KM; ++k) {
+      const MF valid = hn::Gt(W[k], zero);
+      const VF mean_offset = hn::Div(M[k], W[k]);
+      const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
+      CompactInto<KM>(mu, k, valid, m, hn::Add(c[k], mean_offset));
+      CompactInto<KM>(sigma, k, valid, m, hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero)));
+      m = hn::Add(m, hn::IfThenElseZero(hn::RebindMask(di, valid), hn::Set(di, 1)));
+    }
+    const VI n = hn::IfThenElseZero(hn::RebindMask(di, hn::Ge(z_max, z_min)), m);
+    ClusterBins<KM>(mu, sigma, n, z_min, z_max, L, R);
+    hn::StoreU(n, di, n_of + l0);
+    for (int k = 0; k < KM; ++k) {
+      hn::StoreU(mu[k], df, mu_of + size_t(k) * kTexels + l0);
+      hn::StoreU(L[k], df, L_of + size_t(k) * kTexels + l0);
+      hn::StoreU(R[k], df, R_of + size_t(k) * kTexels + l0);
+    }
+  }
+}
+
+template <int KM>
+void DcHistogramK(const TexelRuns& runs, const float* L_of, const float* R_of, const float* mu_of, const int32_t* n_of,
+                  float* B_of) {
+  const DF df;
+  const DI di;
+  const int N = int(hn::Lanes(df));
+  const VF nan = hn::BitCast(df, hn::Set(di, 0x7fc00000));
+  for (int l0 = 0; l0 < kTexels; l0 += N) {
+    const VI n = hn::LoadU(di, n_of + l0);
+    if (hn::AllTrue(di, hn::Eq(n, hn::Zero(di)))) continue;  // no clusters: the callers skip them
+    const Lanes s = lanes_at(runs, l0);
+    // Bins past a lane's n start at NaN, so that no depth lies in them; means too (nearest_of).
+    VF L[KM], R[KM], mu[KM], H[KM];
+    LoadCentres<KM>(mu_of, n, l0, mu);
+    for (int k = 0; k < KM; ++k) {
+      const MF in = hn::RebindMask(df, hn::Lt(hn::Set(di, k), n));
+      L[k] = hn::IfThenElse(in, hn::LoadU(df, L_of + size_t(k) * kTexels + l0), nan);
+      R[k] = hn::LoadU(df, R_of + size_t(k) * kTexels + l0);
+      H[k] = hn::Zero(df);
+    }
+    for (uint32_t j = 0; j < s.most; ++j) {
+      const Step f = step_at(runs, s, j);
+      // texel::histogram_bin: the first bin holding d (hit[k]: in bin k and in none before; the
+      // inactive lanes count as placed), else the nearest mean's, looked for only when a lane
+      // needs it (most fragments lie in a bin).
+      MF placed = hn::Not(f.active), hit[KM];
+      for (int k = 0; k < KM; ++k) {
+        const MF in = hn::And(hn::Ge(f.d, L[k]), hn::Le(f.d, R[k]));
+        hit[k] = hn::AndNot(placed, in);
+        placed = hn::Or(placed, in);
+      }
+      if (!hn::AllTrue(df, placed)) {
+        VF centre;
+        const VI best = nearest_of<KM>(mu, KM, f.d, hn::Not(placed), &centre);
+        for (int k = 0; k < KM; ++k) hit[k] = hn::Or(hit[k], hn::RebindMask(df, hn::Eq(best, hn::Set(di, k))));
+      }
+      for (int k = 0; k < KM; ++k) H[k] = hn::IfThenElse(hit[k], hn::Add(H[k], f.b), H[k]);
+    }
+    for (int k = 0; k < KM; ++k) hn::StoreU(H[k], df, B_of + size_t(k) * kTexels + l0);
+  }
+}
+
+void DcMeans(const TexelRuns& runs, int K, float init_scale, const float* z_min, const float* z_max, float* mu,
+             int32_t* n) {
+  return K == 4 ? DcMeansK<4>(runs, init_scale, z_min, z_max, mu, n) : DcMeansK<kMaxK>(runs, init_scale, z_min, z_max, mu, n);
+}
+void DcSpreadBins(const TexelRuns& runs, int K, const float* z_min, const float* z_max, const float* mu,
+                  const int32_t* n, float* L, float* R) {
+  return K == 4 ? DcSpreadBinsK<4>(runs, z_min, z_max, mu, n, L, R) : DcSpreadBinsK<kMaxK>(runs, z_min, z_max, mu, n, L, R);
+}
+void DcFusedBins(const TexelRuns& runs, int K, float init_scale, const float* z_min, const float* z_max, float* mu,
+                 int32_t* n, float* L, float* R) {
+  return K == 4 ? DcFusedBinsK<4>(runs, init_scale, z_min, z_max, mu, n, L, R)
+                : DcFusedBinsK<kMaxK>(runs, init_scale, z_min, z_max, mu, n, L, R);
+}
+void DcHistogram(const TexelRuns& runs, int K, const float* L, const float* R, const float* mu, const int32_t* n,
+                 float* B) {
+  return K == 4 ? DcHistogramK<4>(runs, L, R, mu, n, B) : DcHistogramK<kMaxK>(runs, L, R, mu, n, B);
+}
+
 template <int KM>
 void DomLayersK(const TexelRuns& runs, int K, const float* z0_of, const float* layer_end, float* B) {
   const DF df;
@@ -751,6 +1002,10 @@ HWY_EXPORT(QuantileCentres);
 HWY_EXPORT(LloydStep);
 HWY_EXPORT(DcPlusPackQ16);
 HWY_EXPORT(DomLayers);
+HWY_EXPORT(DcMeans);
+HWY_EXPORT(DcSpreadBins);
+HWY_EXPORT(DcFusedBins);
+HWY_EXPORT(DcHistogram);
 HWY_EXPORT(VectorLanes);
 HWY_EXPORT(UniformHistogram);
 
@@ -802,6 +1057,23 @@ void histogram(const TexelRuns& runs, int K, const float* bounds, const float* m
 }
 void dom_layers(const TexelRuns& runs, int K, const float* z0, const float* layer_end, float* B) {
   HWY_DYNAMIC_DISPATCH(DomLayers)(runs, K, z0, layer_end, B);
+}
+bool dc_kernels(int K) { return K == 4 || K == 8; }
+void dc_means(const TexelRuns& runs, int K, float init_scale, const float* z_min, const float* z_max, float* mu,
+              int32_t* n) {
+  HWY_DYNAMIC_DISPATCH(DcMeans)(runs, K, init_scale, z_min, z_max, mu, n);
+}
+void dc_spread_bins(const TexelRuns& runs, int K, const float* z_min, const float* z_max, const float* mu,
+                    const int32_t* n, float* L, float* R) {
+  HWY_DYNAMIC_DISPATCH(DcSpreadBins)(runs, K, z_min, z_max, mu, n, L, R);
+}
+void dc_fused_bins(const TexelRuns& runs, int K, float init_scale, const float* z_min, const float* z_max, float* mu,
+                   int32_t* n, float* L, float* R) {
+  HWY_DYNAMIC_DISPATCH(DcFusedBins)(runs, K, init_scale, z_min, z_max, mu, n, L, R);
+}
+void dc_histogram(const TexelRuns& runs, int K, const float* L, const float* R, const float* mu, const int32_t* n,
+                  float* B) {
+  HWY_DYNAMIC_DISPATCH(DcHistogram)(runs, K, L, R, mu, n, B);
 }
 
 }  // namespace sweeps

@@ -98,6 +98,29 @@ void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const f
 // texel (zeroed here).
 void histogram(const TexelRuns& runs, int K, const float* bounds, const float* mu, const uint8_t* n, float* B);
 
+// dc and dc-fused with K = 4 or 8 (dc_kernels), each pass's per-texel step done in registers as a
+// vector of texels ends, the state k-major (element k of texel l at [k * kTileTexels + l]) so that
+// it loads as vectors, not gathers. Every lane does the scalar loops' operations on its own texel
+// in their order (cpu_backend.cpp: the passes and the texel math they call), so the maps are the
+// same to the bit. Texels without fragments (z_max < z_min) get n[l] = 0; the other outputs of a
+// texel with n[l] = 0 are unspecified, as are mu, L, R at k >= n[l].
+bool dc_kernels(int K);
+// Pass 2 and the means: the centres texel::initial_centre(k, K, z_min, z_max, init_scale), one
+// k-means step about them (HS_ADD_TO_CLUSTER_MEANS) and texel::cluster_means: mu, n.
+void dc_means(const TexelRuns& runs, int K, float init_scale, const float* z_min, const float* z_max, float* mu,
+              int32_t* n);
+// Pass 3 and the bins: the spread about the nearest of the n means (HS_ADD_TO_CLUSTER_SPREAD),
+// texel::cluster_spreads and texel::cluster_bins: L, R.
+void dc_spread_bins(const TexelRuns& runs, int K, const float* z_min, const float* z_max, const float* mu,
+                    const int32_t* n, float* L, float* R);
+// dc-fused's pass 2 and bins: the moments about the initial centres (HS_ADD_TO_CLUSTER_MOMENTS),
+// texel::clusters_from_moments and texel::cluster_bins: mu, n, L, R.
+void dc_fused_bins(const TexelRuns& runs, int K, float init_scale, const float* z_min, const float* z_max, float* mu,
+                   int32_t* n, float* L, float* R);
+// Pass 5: B[k] += b into texel::histogram_bin(L, R, mu, n, d); B for the texels with n > 0.
+void dc_histogram(const TexelRuns& runs, int K, const float* L, const float* R, const float* mu, const int32_t* n,
+                  float* B);
+
 // dom's layers (texel::dom_layer): B[layer] += b with the layer of d - z0[l] against `layer_end`
 // (K ends, the same for every texel). B: K per texel (zeroed here).
 void dom_layers(const TexelRuns& runs, int K, const float* z0, const float* layer_end, float* B);
