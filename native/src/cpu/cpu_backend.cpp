@@ -492,7 +492,7 @@ std::vector<bool> geometry_stages(const MethodPlan& plan) {
 
 }  // namespace
 
-std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias) {
+void mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias, LargeVector<float>& out) {
   std::vector<glm::vec3> positions;
   std::vector<uint32_t> indices;
   for (const Mesh* m : meshes) {
@@ -501,11 +501,8 @@ std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const Ligh
     for (uint32_t i : m->indices) indices.push_back(base + i);
   }
   const RasterProjection proj = view.raster_projection();
-  const float clip_z = light_mesh_clip_z(proj.far_z);
-  const LargeVector<SurfaceSample> s = rasterize_triangles(positions, indices, proj, clip_z, false);
-  std::vector<float> depth(s.size());
-  for (size_t i = 0; i < s.size(); ++i) depth[i] = s[i].triangle == ~0u ? kNoOccluderDepth : s[i].depth + bias;
-  return depth;
+  out.resize(size_t(proj.width) * size_t(proj.height));
+  rasterize_triangle_depth(positions, indices, proj, light_mesh_clip_z(proj.far_z), bias, kNoOccluderDepth, out.data());
 }
 
 void run_method_tiles(const SegmentRaster& raster, Method method, const Settings& st, uint64_t budget,
@@ -596,7 +593,153 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
   map.stats.scratch_bytes = scratch.memory_bytes();
 }
 
-VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch) {
+// ---------------------------------------------------------------------------------------------
+// Kept light setups. A setup's inputs are recorded as bytes (the sizes, then the data, in one fixed
+// order) in one reused block, and a later request matches only if its own bytes are the same: no
+// hash, so no collision can hand a build another light's lists.
+namespace {
+
+// Calls f(data, bytes) for each input of a light's setup: the hair as the view fit and the
+// projection read it, the fit points, the light, the resolution and the settings the raster uses.
+template <class F>
+void setup_inputs(const BuildRequest& req, const PreparedRequest& prepared, F&& f) {
+  const auto value = [&](const auto& v) { f(&v, sizeof v); };
+  const auto array = [&](const auto& v) {
+    const uint64_t n = v.size();
+    value(n);
+    if (n) f(v.data(), n * sizeof(v[0]));
+  };
+  value(uint64_t(req.hair.size()));
+  for (const Strands* s : req.hair) array(s->points), array(s->offsets), array(s->radius), array(s->opacity);
+  array(req.fit_points);
+  const Light& l = req.light;
+  value(l.type), value(l.position), value(l.direction), value(l.shadow_resolution), value(l.kernel_width);
+  value(prepared.resolution), value(prepared.memory_limit);
+  value(prepared.settings.kernel_width), value(prepared.settings.opacity_scale);
+}
+
+// The inputs of the meshes' opaque depth: the meshes, the view's projection and the bias.
+template <class F>
+void mesh_inputs(const std::vector<const Mesh*>& meshes, const RasterProjection& p, float bias, F&& f) {
+  const auto value = [&](const auto& v) { f(&v, sizeof v); };
+  value(uint64_t(meshes.size()));
+  for (const Mesh* m : meshes) {
+    value(uint64_t(m->positions.size())), value(uint64_t(m->indices.size()));
+    if (!m->positions.empty()) f(m->positions.data(), m->positions.size() * sizeof(glm::vec3));
+    if (!m->indices.empty()) f(m->indices.data(), m->indices.size() * sizeof(uint32_t));
+  }
+  value(p.world_to_view), value(uint32_t(p.perspective)), value(p.scale_x), value(p.scale_y), value(p.offset_x);
+  value(p.offset_y), value(p.near_z), value(p.far_z), value(p.width), value(p.height), value(uint32_t(p.flip_y));
+  value(bias);
+}
+
+using Bytes = LargeVector<unsigned char>;
+
+template <class Walk>
+void record(Bytes& out, Walk&& walk) {
+  size_t n = 0;
+  walk([&](const void*, size_t bytes) { n += bytes; });
+  out.resize(n);
+  size_t at = 0;
+  walk([&](const void* p, size_t bytes) { std::memcpy(out.data() + at, p, bytes), at += bytes; });
+}
+template <class Walk>
+bool same(const Bytes& kept, Walk&& walk) {
+  size_t at = 0;
+  bool equal = true;
+  walk([&](const void* p, size_t bytes) {
+    if (!equal) return;
+    equal = at + bytes <= kept.size() && std::memcmp(kept.data() + at, p, bytes) == 0;
+    at += bytes;
+  });
+  return equal && at == kept.size();
+}
+
+}  // namespace
+
+class KeptLightSetups {
+ public:
+  // At most this many of each (two lights, each with a coarse and a full resolution), and in all
+  // at most half the memory limit of the build that keeps one; the least recently used go first.
+  static constexpr size_t kMaxEntries = 4;
+  struct Setup {
+    Bytes inputs;
+    LightView view;
+    std::unique_ptr<SegmentRaster> raster;
+    mutable uint64_t used = 0;
+    uint64_t bytes() const { return inputs.size() + raster->memory_bytes(); }
+  };
+  struct MeshDepth {
+    Bytes inputs;
+    LargeVector<float> depth;
+    uint64_t used = 0;
+    uint64_t bytes() const { return inputs.size() + depth.size() * sizeof(float); }
+  };
+
+  // Shared: a build holds its setup even if a later keep() drops it from the list.
+  std::shared_ptr<const Setup> find(const BuildRequest& req, const PreparedRequest& prepared) {
+    for (const std::shared_ptr<Setup>& s : setups_)
+      if (same(s->inputs, [&](auto&& f) { setup_inputs(req, prepared, f); })) return s->used = ++clock_, s;
+    return nullptr;
+  }
+  MeshDepth* find(const std::vector<const Mesh*>& meshes, const RasterProjection& proj, float bias) {
+    for (MeshDepth& m : meshes_)
+      if (same(m.inputs, [&](auto&& f) { mesh_inputs(meshes, proj, bias, f); })) return m.used = ++clock_, &m;
+    return nullptr;
+  }
+  void keep(const BuildRequest& req, const PreparedRequest& prepared, const LightView& view,
+            std::unique_ptr<SegmentRaster> raster) {
+    auto s = std::make_shared<Setup>();
+    record(s->inputs, [&](auto&& f) { setup_inputs(req, prepared, f); });
+    s->view = view, s->raster = std::move(raster), s->used = ++clock_;
+    setups_.push_back(std::move(s));
+    trim(prepared.memory_limit / 2);
+  }
+  void keep(const std::vector<const Mesh*>& meshes, const RasterProjection& proj, float bias,
+            const LargeVector<float>& depth, uint64_t memory_limit) {
+    MeshDepth m;
+    record(m.inputs, [&](auto&& f) { mesh_inputs(meshes, proj, bias, f); });
+    m.depth = depth, m.used = ++clock_;
+    meshes_.push_back(std::move(m));
+    trim(memory_limit / 2);
+  }
+  uint64_t bytes() const {
+    uint64_t n = 0;
+    for (const std::shared_ptr<Setup>& s : setups_) n += s->bytes();
+    for (const MeshDepth& m : meshes_) n += m.bytes();
+    return n;
+  }
+
+ private:
+  // Drops the least recently used until each list holds at most kMaxEntries and all together at
+  // most `limit` bytes.
+  void trim(uint64_t limit) {
+    for (;;) {
+      const bool over = bytes() > limit;
+      if (!over && setups_.size() <= kMaxEntries && meshes_.size() <= kMaxEntries) return;
+      const auto oldest = [](auto& list) {
+        return std::min_element(list.begin(), list.end(), [](const auto& a, const auto& b) { return used(a) < used(b); });
+      };
+      const bool drop_setup =
+          !setups_.empty() && (setups_.size() > kMaxEntries ||
+                               (over && (meshes_.empty() || used(*oldest(setups_)) < used(*oldest(meshes_)))));
+      if (drop_setup) setups_.erase(oldest(setups_));
+      else if (!meshes_.empty()) meshes_.erase(oldest(meshes_));
+      else return;
+    }
+  }
+  static uint64_t used(const std::shared_ptr<Setup>& s) { return s->used; }
+  static uint64_t used(const MeshDepth& m) { return m.used; }
+  std::vector<std::shared_ptr<Setup>> setups_;
+  std::vector<MeshDepth> meshes_;
+  uint64_t clock_ = 0;
+};
+
+void KeptLightSetupsDeleter::operator()(KeptLightSetups* kept) const { delete kept; }
+KeptLightSetupsPtr make_kept_light_setups() { return KeptLightSetupsPtr(new KeptLightSetups); }
+uint64_t kept_bytes(const KeptLightSetups& kept) { return kept.bytes(); }
+
+VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept) {
   const auto t_build = Clock::now();
   const PreparedRequest prepared = prepare_request(req);
   const Settings& st = prepared.settings;
@@ -610,20 +753,41 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch) {
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {
     const auto t0 = Clock::now();
-    map.view = fit_light_view(req, res);
-    SegmentRaster raster(req.hair, map.view, st, limit);
-    map.stats.passes.push_back({"setup", ms_since(t0), false});
+    const std::shared_ptr<const KeptLightSetups::Setup> found = kept ? kept->find(req, prepared) : nullptr;
+    std::unique_ptr<SegmentRaster> fresh;
+    if (found) {
+      map.view = found->view;
+    } else {
+      map.view = fit_light_view(req, res);
+      fresh = std::make_unique<SegmentRaster>(req.hair, map.view, st, limit);
+    }
+    SegmentRaster& raster = found ? *found->raster : *fresh;
+    map.stats.passes.push_back({found ? "setup (kept)" : "setup", ms_since(t0), false});
     if (!req.meshes.empty()) {
       // Opaque casters first: their depth (plus mesh_bias, against self-shadowing) ends every
       // texel's visibility function, and hair behind it is dropped before any method sees it.
       const auto t1 = Clock::now();
-      check_memory(uint64_t(res) * uint64_t(res) * 24, limit, "mesh depth");
-      map.opaque_depth = mesh_depth(req.meshes, map.view, st.mesh_bias);
-      raster.set_opaque_depth(&map.opaque_depth);
-      map.stats.passes.push_back({"mesh depth", ms_since(t1), false});
+      check_memory(uint64_t(res) * uint64_t(res) * 8, limit, "mesh depth");
+      const RasterProjection proj = map.view.raster_projection();
+      const KeptLightSetups::MeshDepth* const depth = kept ? kept->find(req.meshes, proj, st.mesh_bias) : nullptr;
+      if (depth) {
+        map.opaque_depth = depth->depth;
+      } else {
+        mesh_depth(req.meshes, map.view, st.mesh_bias, map.opaque_depth);
+        if (kept) kept->keep(req.meshes, proj, st.mesh_bias, map.opaque_depth, limit);
+      }
+      map.stats.passes.push_back({depth ? "mesh depth (kept)" : "mesh depth", ms_since(t1), false});
     }
+    // The raster reads the map's opaque depth during this build only (a kept raster outlives it).
+    struct Unset {
+      SegmentRaster& r;
+      ~Unset() { r.set_opaque_depth(nullptr); }
+    } unset{raster};
+    raster.set_opaque_depth(map.opaque_depth.empty() ? nullptr : map.opaque_depth.data());
     const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
     run_method_tiles(raster, req.method, st, budget, req.cancel, *scratch, map);
+    if (fresh && kept) kept->keep(req, prepared, map.view, std::move(fresh));
+    if (kept) map.stats.scratch_bytes += kept->bytes();
     map.stats.peak_bytes = raster.memory_bytes() + map.texels.size() * 4 + map.exact_depth.size() * 8 +
                            map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4 + map.stats.scratch_bytes;
   });
@@ -636,10 +800,11 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch) {
 
 namespace hs::cpu {
 
-CpuBackend::CpuBackend() : scratch_(std::make_unique<TileScratch>()), camera_(make_camera_view_state()) {}
+CpuBackend::CpuBackend()
+    : kept_(make_kept_light_setups()), scratch_(std::make_unique<TileScratch>()), camera_(make_camera_view_state()) {}
 CpuBackend::~CpuBackend() = default;
 VisibilityMap CpuBackend::build_visibility(const BuildRequest& request) {
-  return cpu::build_visibility(request, scratch_.get());
+  return cpu::build_visibility(request, scratch_.get(), frames_open_ > 0 ? kept_.get() : nullptr);
 }
 void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) {
   cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());

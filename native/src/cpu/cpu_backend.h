@@ -3,6 +3,7 @@
 // the method plan, same texel math).
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <memory>
 #include <vector>
@@ -20,10 +21,25 @@ class TileScratch;
 class TileWork;
 class SegmentRaster;
 
+// What a backend keeps of its light views from frame to frame (cpu_backend.cpp): each light's
+// fitted view with its projected strands and tile lists, and the meshes' opaque depth in a view,
+// for a later build whose inputs are the same (compared exactly, byte for byte).
+class KeptLightSetups;
+struct KeptLightSetupsDeleter {
+  void operator()(KeptLightSetups* kept) const;
+};
+using KeptLightSetupsPtr = std::unique_ptr<KeptLightSetups, KeptLightSetupsDeleter>;
+KeptLightSetupsPtr make_kept_light_setups();
+// Bytes held now.
+uint64_t kept_bytes(const KeptLightSetups& kept);
+
 // Builds one light's visibility map. Throws hs::Error on bad settings, an empty scene, a light
 // inside the hair, a memory limit, or cancellation. Deterministic for any thread count.
-// `scratch` keeps the per-thread tile buffers between builds (a temporary one if null).
-VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch = nullptr);
+// `scratch` keeps the per-thread tile buffers between builds (a temporary one if null); `kept`,
+// if given, the light setups (a build that finds its own there names its stages "setup (kept)",
+// "mesh depth (kept)"; the map is the same to the bit).
+VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch = nullptr,
+                               KeptLightSetups* kept = nullptr);
 
 // How the camera view evaluates its fragments: Fast resolves per-map and per-light constants once
 // per frame; Reference evaluates each fragment through the maps' own lookups (what the tests hold
@@ -61,8 +77,8 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
                       const std::atomic<bool>* cancel, TileScratch& scratch, VisibilityMap& map,
                       const TileAfter& after = {});
 
-// Meshes' opaque depth per light-view texel (nearest surface + `bias`; 3e38 where none).
-std::vector<float> mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias);
+// Meshes' opaque depth per light-view texel (nearest surface + `bias`; kNoOccluderDepth where none).
+void mesh_depth(const std::vector<const Mesh*>& meshes, const LightView& view, float bias, LargeVector<float>& out);
 
 class CpuBackend final : public Backend {
  public:
@@ -71,8 +87,14 @@ class CpuBackend final : public Backend {
   const char* name() const override { return "cpu"; }
   VisibilityMap build_visibility(const BuildRequest& request) override;
   void camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) override;
+  // Builds inside frames keep their light setups for the next frame's (the builds outside any
+  // frame, `bench`'s, start from nothing each).
+  void begin_frame() override { ++frames_open_; }
+  void end_frame() override { frames_open_ = std::max(0, frames_open_ - 1); }
 
  private:
+  int frames_open_ = 0;
+  KeptLightSetupsPtr kept_;               // light setups, frame to frame
   std::unique_ptr<TileScratch> scratch_;  // tile buffers reused by every build and frame
   CameraViewStatePtr camera_;             // the camera view's buffers and eye work, frame to frame
 };

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -52,7 +53,9 @@ class SegmentRaster {
                 int height, float kernel_width, uint64_t memory_limit_bytes);
   SegmentRaster(LargeVector<ProjectedPoint> points, std::vector<uint32_t> segment_first_point, int width,
                 int height, float kernel_width, uint64_t memory_limit_bytes);
-  void set_opaque_depth(const std::vector<float>* opaque_depth) { opaque_depth_ = opaque_depth; }
+  void set_opaque_depth(const std::vector<float>* opaque_depth) { opaque_depth_ = opaque_depth ? opaque_depth->data() : nullptr; }
+  void set_opaque_depth(const float* opaque_depth) { opaque_depth_ = opaque_depth; }  // width*height, or null
+  void set_opaque_depth(std::nullptr_t) { opaque_depth_ = nullptr; }
 
   int resolution() const { return width_; }  // square light views
   int width() const { return width_; }
@@ -75,7 +78,7 @@ class SegmentRaster {
   float sigma() const { return sigma_; }
   float support() const { return support_; }
   const float* cdf_table() const { return cdf_; }
-  const std::vector<float>* opaque_depth() const { return opaque_depth_; }
+  const float* opaque_depth() const { return opaque_depth_; }
 
   // Calls visit(const Fragment&) for every fragment of `tile`, segments in index order, texels
   // in row order within each segment.
@@ -94,7 +97,7 @@ class SegmentRaster {
 
   int width_, height_;
   int tiles_x_, tiles_y_;
-  const std::vector<float>* opaque_depth_ = nullptr;
+  const float* opaque_depth_ = nullptr;
   float sigma_;
   float support_;                            // 3 sigma: the Gaussian tail beyond is dropped (0.27% of a
                                              // thin strand's coverage)
@@ -140,7 +143,7 @@ void SegmentRaster::for_each_segment_fragment(uint32_t seg, int tx0, int ty0, in
       raster::stage_segment(points_[first], points_[first + 1], first, support_, tx0, ty0, tx1, ty1);
   const float inv_sigma = 1.0f / sigma_;
   const float* cdf_table = cdf_;
-  const float* opaque = opaque_depth_ ? opaque_depth_->data() : nullptr;
+  const float* opaque = opaque_depth_;
   for (int y = s.y_lo; y < s.y_hi; ++y) {
     int x_lo, x_hi;
     if (!raster::row_span(s, y, support_, tx0, tx1, x_lo, x_hi)) continue;

@@ -208,7 +208,7 @@ bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int 
   const float inv_sigma = 1.0f / raster.sigma();
   std::unique_ptr<CdfPairs> local_pairs;
   const float* HWY_RESTRICT cdf = cdf_pairs(raster.cdf_table(), local_pairs);
-  const float* HWY_RESTRICT opaque = raster.opaque_depth() ? raster.opaque_depth()->data() : nullptr;
+  const float* HWY_RESTRICT opaque = raster.opaque_depth();
   const ProjectedPoint* HWY_RESTRICT points = raster.points().data();
   const uint32_t* HWY_RESTRICT first_point = raster.segments().data();
   const uint32_t* HWY_RESTRICT entries = raster.tile_segments().data();

@@ -32,4 +32,10 @@ LargeVector<SurfaceSample> rasterize_triangles(const std::vector<glm::vec3>& pos
                                               const std::vector<uint32_t>& indices, const RasterProjection& proj,
                                               float clip_z, bool clip_ortho);
 
+// The nearest surface's depth alone (a light view's opaque depth): per pixel of `out` (width x
+// height), rasterize_triangles' depth + `bias` where a triangle covers it, else `none`.
+// Orthographic projections are not clipped.
+void rasterize_triangle_depth(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices,
+                              const RasterProjection& proj, float clip_z, float bias, float none, float* out);
+
 }  // namespace hs::cpu

@@ -68,7 +68,7 @@ struct VisibilityMap {
   std::vector<uint32_t> exact_offsets;  // resolution^2 + 1
   LargeVector<float> exact_depth;       // sorted per texel
   LargeVector<float> exact_optical_depth;  // T just after each fragment (prefix sum, in double)
-  std::vector<float> opaque_depth;         // per texel, where meshes block all light; empty = no meshes
+  LargeVector<float> opaque_depth;         // per texel, where meshes block all light; empty = no meshes (reused storage)
   BuildStats stats;
   // Set while the backend that built the map still holds its own copy of it (during one frame, see
   // Backend::begin_frame), so that frame's camera view can use that copy. Opaque to everyone but

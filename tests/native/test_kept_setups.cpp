@@ -1,0 +1,209 @@
+// The CPU backend's kept light setups (cpu_backend.h: KeptLightSetups): a build inside a frame
+// whose hair, light, resolution and raster settings are those of an earlier frame's build re-uses
+// that build's view, projected strands and tile lists, and a view whose meshes and projection are
+// unchanged re-uses their opaque depth. The maps must be a fresh build's to the bit, and any
+// change to those inputs must build afresh.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
+#include "cpu/cpu_backend.h"
+#include "shadow/method.h"
+#include "shadow/visibility_map.h"
+#include "test_scenes.h"
+
+namespace {
+
+using hs::Method;
+using hs::VisibilityMap;
+
+bool has_pass(const VisibilityMap& map, const std::string& name) {
+  return std::any_of(map.stats.passes.begin(), map.stats.passes.end(),
+                     [&](const hs::PassTiming& p) { return p.name == name; });
+}
+
+template <class V>
+bool same_bytes(const V& a, const V& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0);
+}
+
+// A map against a build with nothing kept: texels, opaque depth and view the same to the bit.
+void expect_fresh_build(const VisibilityMap& map, const hs::BuildRequest& req) {
+  const VisibilityMap fresh = hs::cpu::build_visibility(req);
+  EXPECT_TRUE(has_pass(fresh, "setup"));
+  EXPECT_TRUE(same_bytes(map.texels, fresh.texels));
+  EXPECT_TRUE(same_bytes(map.opaque_depth, fresh.opaque_depth));
+  EXPECT_EQ(map.view.describe(), fresh.view.describe());
+  EXPECT_EQ(map.stats.fragments, fresh.stats.fragments);
+}
+
+// A square of two triangles across the cloud's middle, facing +z.
+hs::Mesh middle_square(float z) {
+  hs::Mesh m;
+  m.positions = {{-0.6f, -0.6f, z}, {0.6f, -0.6f, z}, {0.6f, 0.6f, z}, {-0.6f, 0.6f, z}};
+  m.indices = {0, 1, 2, 0, 2, 3};
+  return m;
+}
+
+// One build in its own frame, as render::render runs them.
+VisibilityMap frame_build(hs::cpu::CpuBackend& backend, const hs::BuildRequest& req) {
+  backend.begin_frame();
+  VisibilityMap map = backend.build_visibility(req);
+  backend.end_frame();
+  return map;
+}
+
+hs::BuildRequest request(const hs::Strands& hair, const hs::Mesh& mesh, const hs::Light& light, Method method) {
+  hs::BuildRequest req;
+  req.hair = {&hair};
+  req.meshes = {&mesh};
+  req.light = light;
+  req.settings = hs_test::settings(128, 1.0f);
+  req.method = method;
+  return req;
+}
+
+TEST(KeptSetups, ReusedBuildEqualsFreshBuild) {
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 51, 0.005f, 0.5f);
+  const hs::Mesh mesh = middle_square(0.1f);
+  for (const hs::Light& light : {hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f))),
+                                 hs_test::point_light(glm::vec3(-1.0f, -1.2f, 1.7f))}) {
+    SCOPED_TRACE(light.type == hs::LightType::Sun ? "sun" : "point light");
+    hs::cpu::CpuBackend backend;
+    const VisibilityMap first = frame_build(backend, request(cloud, mesh, light, Method::Dc));
+    EXPECT_TRUE(has_pass(first, "setup"));
+    EXPECT_TRUE(has_pass(first, "mesh depth"));
+    ASSERT_GT(first.stats.fragments, 10000u);
+    // The same request, then other methods (their settings change, the hair and the light do not).
+    for (Method m : {Method::Dc, Method::Dom, Method::DcFused, Method::Exact}) {
+      SCOPED_TRACE(hs::method_name(m));
+      const hs::BuildRequest req = request(cloud, mesh, light, m);
+      const VisibilityMap map = frame_build(backend, req);
+      EXPECT_TRUE(has_pass(map, "setup (kept)"));
+      EXPECT_TRUE(has_pass(map, "mesh depth (kept)"));
+      expect_fresh_build(map, req);
+      if (m == Method::Exact) {
+        const VisibilityMap fresh = hs::cpu::build_visibility(req);
+        EXPECT_TRUE(same_bytes(map.exact_depth, fresh.exact_depth));
+        EXPECT_TRUE(same_bytes(map.exact_optical_depth, fresh.exact_optical_depth));
+      }
+    }
+    // Outside a frame nothing is kept or re-used.
+    const VisibilityMap outside = backend.build_visibility(request(cloud, mesh, light, Method::Dc));
+    EXPECT_TRUE(has_pass(outside, "setup"));
+    EXPECT_TRUE(has_pass(outside, "mesh depth"));
+  }
+}
+
+TEST(KeptSetups, ChangedInputsBuildAfresh) {
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 53, 0.005f, 0.5f);
+  const hs::Mesh mesh = middle_square(0.1f);
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)));
+  hs::cpu::CpuBackend backend;
+  const hs::BuildRequest base = request(cloud, mesh, light, Method::Dc);
+  frame_build(backend, base);
+  ASSERT_TRUE(has_pass(frame_build(backend, base), "setup (kept)"));
+
+  // The meshes alone changed: the hair's view and lists stay.
+  hs::BuildRequest req;
+  {
+    SCOPED_TRACE("mesh moved");
+    const hs::Mesh lower = middle_square(0.0f);
+    req = request(cloud, lower, light, Method::Dc);
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup (kept)"));  // the hair's view does not depend on the meshes
+    EXPECT_TRUE(has_pass(map, "mesh depth"));
+    expect_fresh_build(map, req);
+  }
+  {
+    SCOPED_TRACE("mesh bias");
+    req = base;
+    req.settings.mesh_bias = 0.02f;
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup (kept)"));
+    EXPECT_TRUE(has_pass(map, "mesh depth"));
+    expect_fresh_build(map, req);
+  }
+  // One point of one strand moved (an artist's groom), inside the fitted view.
+  hs::Strands groomed = cloud;
+  groomed.points[groomed.points.size() / 2] += glm::vec3(0.0f, 0.0f, 1e-4f);
+  // Its opacity only: the view stays, the projected strands do not.
+  hs::Strands fainter = cloud;
+  fainter.opacity[0] *= 0.5f;
+  req = request(groomed, mesh, light, Method::Dc);
+  {
+    SCOPED_TRACE("hair moved");
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup"));
+    expect_fresh_build(map, req);
+  }
+  {
+    SCOPED_TRACE("hair opacity");
+    req = request(fainter, mesh, light, Method::Dc);
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup"));
+    EXPECT_TRUE(has_pass(map, "mesh depth (kept)"));  // the same view and meshes
+    expect_fresh_build(map, req);
+  }
+  {
+    SCOPED_TRACE("light direction");
+    req = request(cloud, mesh, hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.21f, -1.0f))), Method::Dc);
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup"));
+    EXPECT_TRUE(has_pass(map, "mesh depth"));
+    expect_fresh_build(map, req);
+  }
+  {
+    SCOPED_TRACE("resolution");
+    req = base;
+    req.settings.shadow_resolution = 96;
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup"));
+    EXPECT_TRUE(has_pass(map, "mesh depth"));
+    expect_fresh_build(map, req);
+  }
+  {
+    SCOPED_TRACE("kernel width");
+    req = base;
+    req.settings.kernel_width = 1.5f;
+    const VisibilityMap map = frame_build(backend, req);
+    EXPECT_TRUE(has_pass(map, "setup"));
+    expect_fresh_build(map, req);
+  }
+  // Five other setups since: the first request's was dropped (at most 4 kept), and is built again.
+  const VisibilityMap again = frame_build(backend, base);
+  EXPECT_TRUE(has_pass(again, "setup"));
+  expect_fresh_build(again, base);
+}
+
+// The kept state is bounded by half the memory limit of the build that keeps it, and by 4 entries
+// of each kind.
+TEST(KeptSetups, BoundedByTheMemoryLimit) {
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 55, 0.005f, 0.5f);
+  const hs::Mesh mesh = middle_square(0.1f);
+  hs::cpu::KeptLightSetupsPtr kept = hs::cpu::make_kept_light_setups();
+  hs::BuildRequest req = request(cloud, mesh, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), Method::Depth);
+  uint64_t most = 0;
+  // Per view 1 MiB (512^2) or 4 MiB (1024^2) of opaque depth, besides the lists: 16 MiB keeps two.
+  for (const auto& [limit_mb, resolution] : {std::pair{64, 512}, std::pair{16, 1024}}) {
+    req.settings.memory_limit_mb = limit_mb;
+    req.settings.shadow_resolution = resolution;
+    for (int i = 0; i < 6; ++i) {
+      req.light.direction = glm::normalize(glm::vec3(0.05f * float(i), 0.01f * float(limit_mb), -1.0f));
+      hs::cpu::build_visibility(req, nullptr, kept.get());
+      const uint64_t bytes = hs::cpu::kept_bytes(*kept);
+      EXPECT_LE(bytes, (uint64_t(limit_mb) << 20) / 2) << limit_mb << " MiB, build " << i;
+      most = std::max(most, bytes);
+    }
+  }
+  EXPECT_GT(most, uint64_t(4) << 20);  // with 64 MiB, 4 views' worth
+}
+
+}  // namespace
