@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +16,7 @@
 #include <glm/vec3.hpp>
 
 #include "cpu/cpu_backend.h"
+#include "select/backend_select.h"
 #include "shadow/method.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"
@@ -99,6 +101,21 @@ TEST(KeptSetups, ReusedBuildEqualsFreshBuild) {
     const VisibilityMap outside = backend.build_visibility(request(cloud, mesh, light, Method::Dc));
     EXPECT_TRUE(has_pass(outside, "setup"));
     EXPECT_TRUE(has_pass(outside, "mesh depth"));
+  }
+}
+
+// The backend the CLI and the C API make for "cpu" keeps them too (its frames reach the CPU).
+TEST(KeptSetups, TheSelectedCpuBackendKeepsThem) {
+  const hs::Strands cloud = hs_test::make_cloud(200, 16, 57, 0.005f, 0.5f);
+  const hs::Mesh mesh = middle_square(0.1f);
+  const std::unique_ptr<hs::Backend> backend = hs::create_backend("cpu");
+  const hs::BuildRequest req = request(cloud, mesh, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), Method::Dc);
+  for (int frame = 0; frame < 2; ++frame) {
+    const hs::FrameScope scope(*backend);
+    const VisibilityMap map = backend->build_visibility(req);
+    EXPECT_TRUE(has_pass(map, frame ? "setup (kept)" : "setup")) << frame;
+    EXPECT_TRUE(has_pass(map, frame ? "mesh depth (kept)" : "mesh depth")) << frame;
+    if (frame) expect_fresh_build(map, req);
   }
 }
 

@@ -609,13 +609,14 @@ void setup_inputs(const BuildRequest& req, const PreparedRequest& prepared, F&& 
     value(n);
     if (n) f(v.data(), n * sizeof(v[0]));
   };
-  value(uint64_t(req.hair.size()));
-  for (const Strands* s : req.hair) array(s->points), array(s->offsets), array(s->radius), array(s->opacity);
-  array(req.fit_points);
+  // The small inputs first: another light's setup differs there, before its hair is compared.
   const Light& l = req.light;
   value(l.type), value(l.position), value(l.direction), value(l.shadow_resolution), value(l.kernel_width);
   value(prepared.resolution), value(prepared.memory_limit);
   value(prepared.settings.kernel_width), value(prepared.settings.opacity_scale);
+  array(req.fit_points);
+  value(uint64_t(req.hair.size()));
+  for (const Strands* s : req.hair) array(s->points), array(s->offsets), array(s->radius), array(s->opacity);
 }
 
 // The inputs of the meshes' opaque depth: the meshes, the view's projection and the bias.

@@ -61,9 +61,11 @@ class FallbackBackend final : public Backend {
   }
 
   void begin_frame() override {
+    cpu_.begin_frame();  // the CPU keeps its light setups from frame to frame
     if (device_) device_->begin_frame();
   }
   void end_frame() override {
+    cpu_.end_frame();
     if (device_) device_->end_frame();  // a device lost mid-frame has nothing left to free
   }
 
