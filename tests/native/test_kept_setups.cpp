@@ -16,8 +16,12 @@
 #include <glm/vec3.hpp>
 
 #include "cpu/cpu_backend.h"
+#include "backend/build_request.h"
+#include "cpu/triangle_raster.h"
 #include "select/backend_select.h"
 #include "shadow/method.h"
+#include "shadow/method_plan.h"
+#include "shadow/texel_math.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"
 
@@ -221,6 +225,41 @@ TEST(KeptSetups, BoundedByTheMemoryLimit) {
     }
   }
   EXPECT_GT(most, uint64_t(4) << 20);  // with 64 MiB, 4 views' worth
+}
+
+// The light view's depth-only raster against the surface raster it replaced there (depth + bias
+// where a triangle covers the texel, kNoOccluderDepth elsewhere), to the bit: a soup of random
+// triangles, some crossing each other, seen by a sun and by a point light close enough that some
+// are clipped at it.
+TEST(LightMeshDepth, SameAsTheSurfaceRaster) {
+  hs_test::Rng rng(59);
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;
+  for (int t = 0; t < 400; ++t) {
+    const glm::vec3 c(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+    for (int v = 0; v < 3; ++v) {
+      indices.push_back(uint32_t(positions.size()));
+      positions.push_back(c + 0.3f * glm::vec3(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)));
+    }
+  }
+  const std::vector<glm::vec3> fit = {{-1, -1, -1}, {1, 1, 1}, {-1, 1, -1}, {1, -1, 1}};
+  for (const hs::Light& light : {hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f))),
+                                 hs_test::point_light(glm::vec3(0.2f, -0.1f, 4.0f))}) {
+    SCOPED_TRACE(light.type == hs::LightType::Sun ? "sun" : "point light");
+    const hs::RasterProjection proj = hs::LightView::fit(light, fit, 200).raster_projection();
+    const float clip_z = hs::light_mesh_clip_z(proj.far_z), bias = 0.01f;
+    const hs::LargeVector<hs::cpu::SurfaceSample> s = hs::cpu::rasterize_triangles(positions, indices, proj, clip_z, false);
+    std::vector<float> depth(s.size());
+    hs::cpu::rasterize_triangle_depth(positions, indices, proj, clip_z, bias, hs::kNoOccluderDepth, depth.data());
+    size_t covered = 0, differ = 0;
+    for (size_t i = 0; i < s.size(); ++i) {
+      const float want = s[i].triangle == ~0u ? hs::kNoOccluderDepth : s[i].depth + bias;
+      covered += s[i].triangle != ~0u;
+      differ += std::memcmp(&want, &depth[i], sizeof want) != 0;
+    }
+    EXPECT_GT(covered, s.size() / 4);
+    EXPECT_EQ(differ, 0u);
+  }
 }
 
 }  // namespace

@@ -127,16 +127,25 @@ void rasterize_triangle_depth(const std::vector<glm::vec3>& positions, const std
       band_rows(sb, band, W, H, [&](const GpuScreenTriangle& st, float inv_area, int px0, int py, int px1) {
         const float cy = float(py) + 0.5f;
         float* const row = out + size_t(py) * size_t(W);
+        // Without branches, so that the compiler vectorizes the span: the depth of a pixel outside
+        // is computed too (a division by whatever q is there) and never kept. Inside, the kernel's
+        // operations give rasterize_triangles' depth to the bit.
         for (int px = px0; px <= px1; ++px) {
           glm::vec3 w;
-          if (!raster::triangle_weights(st, inv_area, float(px) + 0.5f, cy, w)) continue;
+          raster::triangle_weights(st, inv_area, float(px) + 0.5f, cy, w);
+          // The kernel's test, !(w0 < 0 || w1 < 0 || w2 < 0), with no short circuit.
+          const bool inside = !((w.x < 0.0f) | (w.y < 0.0f) | (w.z < 0.0f));
           float q;
           const float depth = raster::triangle_depth(st, w, q);
-          if (depth < row[px]) row[px] = depth;
+          row[px] = inside & (depth < row[px]) ? depth : row[px];
         }
       });
     // Stored only below kEmpty: those texels have a surface.
-    for (float* d = rows; d < rows + size_t(y1 - y0) * size_t(W); ++d) *d = *d < kEmpty ? *d + bias : none;
+    const size_t n = size_t(y1 - y0) * size_t(W);
+    for (size_t i = 0; i < n; ++i) {
+      const float d = rows[i], biased = d + bias;
+      rows[i] = d < kEmpty ? biased : none;
+    }
   });
 }
 
