@@ -113,7 +113,7 @@ class DcTiles final : public MethodTiles {
     // K = 4 and 8: the per-texel steps (centres, means, spreads, bins) in the sweeps' registers
     // (sweeps::dc_means ...), their state k-major; the map's bins and weights written at the end.
     const bool fused_steps = simd && KC != 0 && sweeps::dc_kernels(K);
-    float* const L_k = bounds;  // k-major L[K], then R[K], then the weights B[K]
+    float* const L_k = bounds;  // k-major: L[K] and R[K] in bounds' place, the weights B[K] in sums'
     float* const R_k = L_k + T * size_t(K);
     float* const B_k = sums;
     int32_t n_k[kTileTexels];
