@@ -138,24 +138,29 @@ def speed_section(cli, base_cli, hair_light, sintel, quick):
     # `dc` and with the default method; the slowest stages of the camera view beside the totals.
     if os.path.exists(os.path.join(sintel, "sintel_head.obj")):
         lines += ["### Frames (Sintel example: 2 lights, maps at 1024², eye-space clustering)", "",
-                  "| size | maps | before ms | after ms | after: shadow maps | after: camera view | of it: eye resolve |"
-                  if base_cli else "| size | maps | frame ms | shadow maps | camera view | of it: eye resolve |",
-                  "|---|---|---|---|---|---|---|" if base_cli else "|---|---|---|---|---|---|"]
+                  "| size | maps | before ms | after ms | after: shadow maps | after: camera view | of it: eye resolve "
+                  "| after, setups kept |" if base_cli else
+                  "| size | maps | frame ms | shadow maps | camera view | of it: eye resolve | setups kept |",
+                  "|---|---|---|---|---|---|---|---|" if base_cli else "|---|---|---|---|---|---|---|"]
         for w, h in ((1280, 720), (1920, 1080)):
             for m in ("dc", "dc-plus"):
                 args = ["render", "examples/sintel.json", "-o", f"out/speed_{w}.exr", "--width", str(w),
                         "--height", str(h), "--method", m, "--set", "shadow_resolution=1024", "--repeats", "3", "--json"]
-                n = run(cli, args)
+                n = run(cli, args + ["--forget-kept"])
+                kept = run(cli, args)
                 after = (f"{n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | {n['camera_ms']:.0f} | "
-                         f"{n.get('timings_ms', {}).get('eye resolve', float('nan')):.0f} |")
+                         f"{n.get('timings_ms', {}).get('eye resolve', float('nan')):.0f} | {kept['frame_ms']:.0f} |")
                 if base_cli:
                     b = run(base_cli, args)['frame_ms'] if m in base_methods else None
                     lines.append(f"| {w}×{h} | `{m}` | {f'{b:.0f}' if b else '–'} | {after}")
                 else:
                     lines.append(f"| {w}×{h} | `{m}` | {after}")
         lines += ["", "A frame is the last of three rendered by one process (the first pays for fresh pages, "
-                  "which the reused map storage then avoids). Targets (issue 12): 1280×720 ≤ 700 ms and "
-                  "1920×1080 ≤ 1.2 s.", ""]
+                  "which reused storage then avoids), each started with `--forget-kept`, so it does all of a "
+                  "frame's work. \"Setups kept\" is the same frame when the last one kept its light setups "
+                  "(views, projected strands, tile lists, the head's light depth) because hair, head and lights "
+                  "stood still (a still shot rendered again, or new map settings); when only the hair moves, the "
+                  "head's light depth is still kept. Targets (issue 12): 1280×720 ≤ 700 ms and 1920×1080 ≤ 1.2 s.", ""]
     return lines
 
 

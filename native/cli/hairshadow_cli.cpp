@@ -580,6 +580,7 @@ struct SceneInputs {
   bool oit_error = false;
   bool cpu_error = false;
   int repeats = 1;
+  bool forget_kept = false;  // render --repeats: each frame without the last one's kept light setups
   bool json = false;
   int light = 0;
   std::string backend = "cpu";
@@ -719,6 +720,7 @@ int run_render(const SceneInputs& in) {
   std::vector<double> frames_ms;
   for (int r = 0; r < in.repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
+    if (in.forget_kept) backend->forget_kept();
     out = hs::render::render(f.scene, f.render, f.settings, *backend);
     frames_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -789,6 +791,9 @@ int main(int argc, char** argv) {
   render->add_flag("--cpu-error", render_in.cpu_error,
                    "Also render on the CPU backend and print the difference (checks a GPU backend)");
   render->add_flag("--json", render_in.json, "Print timings (and the OIT error) as one JSON object");
+  render->add_flag("--forget-kept", render_in.forget_kept,
+                   "With --repeats: each frame starts without what the last one kept for it (light setups, the "
+                   "meshes' light depth), as when everything moved; memory stays reused");
   render->add_option("--repeats", render_in.repeats, "Render the frame this many times on one backend; report the last")
       ->check(CLI::Range(1, 1000));
   CLI::App* deep = app.add_subcommand("export-deep", "Write a light's visibility map as a deep OpenEXR image");

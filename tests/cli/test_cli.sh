@@ -85,6 +85,18 @@ else
   echo "FAIL: vulkan render: status $status, output: $out"
 fi
 
+# Frame reuse: a second frame of an unchanged scene keeps the first one's light setups ("(kept)"
+# stages); --forget-kept drops them before each frame, so every frame does the whole work.
+expect_ok "a repeated frame keeps its light setups" "setup (kept)" \
+  "$cli" render "$tmp/strand.json" -o "$tmp/k.exr" --repeats 2 --json
+out=$("$cli" render "$tmp/strand.json" -o "$tmp/k.exr" --repeats 2 --forget-kept --json 2>&1)
+if [[ $? -ne 0 || "$out" == *"(kept)"* || "$out" != *'"setup"'* ]]; then
+  failed=$((failed + 1))
+  echo "FAIL: --forget-kept: the last frame still reused a setup, or failed: $out"
+else
+  passed=$((passed + 1))
+fi
+
 # Nothing lost: a write that fails (here a file-size limit of 8 KiB, the way a full disk fails a
 # write) is a clear error, and the good file already at the output path stays as it was: outputs
 # go to a temporary file in the same folder and are renamed into place only when complete. The

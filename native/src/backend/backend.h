@@ -55,6 +55,10 @@ class Backend {
   // backend (VisibilityMap::residency) for the frame's camera view. end_frame() frees them.
   virtual void begin_frame() {}
   virtual void end_frame() {}
+  // Drops what frames keep for later frames' work (the CPU's light setups: views, projected strands,
+  // tile lists, the meshes' light depth), not the memory reused: the next frame costs what a frame
+  // whose hair, meshes and lights all moved does (`render --forget-kept`).
+  virtual void forget_kept() {}
 };
 
 // Holds a backend in a frame for the life of the scope.

@@ -737,6 +737,7 @@ class KeptLightSetups {
 };
 
 void KeptLightSetupsDeleter::operator()(KeptLightSetups* kept) const { delete kept; }
+void CpuBackend::forget_kept() { kept_ = make_kept_light_setups(); }
 KeptLightSetupsPtr make_kept_light_setups() { return KeptLightSetupsPtr(new KeptLightSetups); }
 uint64_t kept_bytes(const KeptLightSetups& kept) { return kept.bytes(); }
 

@@ -94,6 +94,7 @@ class CpuBackend final : public Backend {
   // frame, `bench`'s, start from nothing each).
   void begin_frame() override { ++frames_open_; }
   void end_frame() override { frames_open_ = std::max(0, frames_open_ - 1); }
+  void forget_kept() override;
 
  private:
   int frames_open_ = 0;

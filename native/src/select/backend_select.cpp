@@ -64,6 +64,10 @@ class FallbackBackend final : public Backend {
     cpu_.begin_frame();  // the CPU keeps its light setups from frame to frame
     if (device_) device_->begin_frame();
   }
+  void forget_kept() override {
+    cpu_.forget_kept();
+    if (device_) device_->forget_kept();
+  }
   void end_frame() override {
     cpu_.end_frame();
     if (device_) device_->end_frame();  // a device lost mid-frame has nothing left to free
