@@ -29,6 +29,9 @@ namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 constexpr int kTexels = kTileSize * kTileSize;
+// Before a loop over the clusters: unrolled early, so that arrays of vectors indexed by it become
+// registers (unrolled late, GCC kept the sums' stack home and stored all 24 at every step).
+#define HS_UNROLL_K _Pragma("GCC unroll 8")
 constexpr int kMaxK = 8;
 
 using DF = hn::ScalableTag<float>;
@@ -112,6 +115,7 @@ HWY_INLINE VI nearest(const VF* c, int K, VI n, VF d) {
   const DI di;
   VI best = hn::Zero(di);
   VF best_dist = hn::Abs(hn::Sub(d, c[0]));
+  HS_UNROLL_K
   for (int k = 1; k < KM; ++k) {
     if (k >= K) break;
     const VF dist = hn::Abs(hn::Sub(d, c[k]));
@@ -130,6 +134,7 @@ HWY_INLINE VI nearest_of(const VF* c, int K, VF d, MF active, VF* centre) {
   VI best = hn::Zero(di);
   VF best_dist = hn::Abs(hn::Sub(d, c[0]));
   VF best_c = c[0];
+  HS_UNROLL_K
   for (int k = 1; k < KM; ++k) {
     if (k >= K) break;
     const VF dist = hn::Abs(hn::Sub(d, c[k]));
@@ -212,10 +217,12 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   const int stride = 3 * K;
   const VF zero = hn::Zero(df);
   VF mu[KM], sd[KM], w[KM];
+  HS_UNROLL_K
+  for (int s = 0; s < KM; ++s) mu[s] = sd[s] = w[s] = zero;  // past K unused: no warning
   const MF any_cluster = hn::RebindMask(df, hn::Lt(hn::Zero(di), n));  // the lanes written back
+  HS_UNROLL_K
   for (int s = 0; s < KM; ++s) {
     if (s >= K) break;
-    mu[s] = sd[s] = w[s] = zero;
     // s >= n > 0: the slot keeps what it held (read only where a lane has such a slot).
     const MF keep = hn::AndNot(hn::RebindMask(df, hn::Lt(hn::Set(di, s), n)), any_cluster);
     if (hn::AllFalse(df, keep)) continue;
@@ -224,6 +231,7 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     w[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, 2 * K + s));
   }
   VI m = hn::Zero(di);
+  HS_UNROLL_K
   for (int k = 0; k < KM; ++k) {
     if (k >= K) break;
     const MF valid = hn::And(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), hn::Gt(W[k], zero));
@@ -233,6 +241,7 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     const VF mean = hn::Add(c[k], mean_offset);
     const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
     const VF sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    HS_UNROLL_K
     for (int s = 0; s <= k; ++s) {
       const MF at = hn::And(valid, hn::RebindMask(df, hn::Eq(m, hn::Set(di, s))));
       mu[s] = hn::IfThenElse(at, mean, mu[s]);
@@ -243,6 +252,7 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   }
   // Back to the texels with clusters only (n = 0: left as they were), texel by texel.
   HWY_ALIGN float out[3 * KM][HWY_MAX_BYTES / 4];
+  HS_UNROLL_K
   for (int s = 0; s < KM; ++s) {
     if (s >= K) break;
     hn::Store(mu[s], df, out[s]);
@@ -278,6 +288,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
   for (int l0 = 0; l0 < kTexels; l0 += N) {
     const Lanes s = lanes_at(runs, l0);
     VF W[KM], A[KM], Q[KM], c[KM];
+    HS_UNROLL_K
     for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = c[k] = hn::Zero(df);
     VU word0 = hn::Zero(du), word1 = hn::Zero(du);
     VI n = hn::Zero(di);
@@ -287,6 +298,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
       // needs no per-cluster mask of n (the update reads c[k] only where k < n).
       const VF nan = hn::BitCast(df, hn::Set(di, 0x7fc00000));
       c[0] = load_strided(centres, l0, centre_stride, 0);
+      HS_UNROLL_K
       for (int k = 1; k < K; ++k)
         c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), load_strided(centres, l0, centre_stride, k), nan);
       VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
@@ -323,6 +335,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
             term_a = hn::Mul(br, r);
           }
         }
+        HS_UNROLL_K
         for (int k = 0; k < KM; ++k) {
           if (k >= K) break;
           const MF hit = hn::RebindMask(df, hn::Eq(best, hn::Set(di, k)));
@@ -336,6 +349,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
     if constexpr (kUpdate) {
       LloydUpdate<KM>(W, A, Q, c, K, n, update, l0, n_update);
     } else {
+      HS_UNROLL_K
       for (int k = 0; k < K; ++k) {
         store_strided(W[k], sums, l0, stride, k);
         store_strided(A[k], sums, l0, stride, K + k);
