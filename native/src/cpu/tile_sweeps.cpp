@@ -126,25 +126,35 @@ HWY_INLINE VI nearest(const VF* c, int K, VI n, VF d) {
   return best;
 }
 
-// nearest() where the centres past each lane's n are NaN (never closer), and -1 in the lanes
-// not `active`, so that a cluster's lanes are one compare.
+// nearest() where the centres past each lane's n are NaN (never closer), as one mask per cluster:
+// hit[k] holds the `active` lanes whose nearest centre is k, and *centre that centre. The scan
+// moves a lane's nearest to k where k is closer than all before it, so its nearest is the last
+// such k (0 if none): the masks are taken from the back, with no index to compare per cluster.
 template <int KM>
-HWY_INLINE VI nearest_of(const VF* c, int K, VF d, MF active, VF* centre) {
-  const DI di;
-  VI best = hn::Zero(di);
+HWY_INLINE void nearest_hits(const VF* c, int K, VF d, MF active, MF* hit, VF* centre) {
+  const DF df;
+  MF closer[KM];
+  HS_UNROLL_K
+  for (int k = 0; k < KM; ++k) closer[k] = hit[k] = hn::Lt(hn::Zero(df), hn::Zero(df));  // past K: none
   VF best_dist = hn::Abs(hn::Sub(d, c[0]));
   VF best_c = c[0];
   HS_UNROLL_K
   for (int k = 1; k < KM; ++k) {
     if (k >= K) break;
     const VF dist = hn::Abs(hn::Sub(d, c[k]));
-    const MF closer = hn::Lt(dist, best_dist);
-    best = hn::IfThenElse(hn::RebindMask(di, closer), hn::Set(di, k), best);
-    best_dist = hn::IfThenElse(closer, dist, best_dist);
-    best_c = hn::IfThenElse(closer, c[k], best_c);
+    closer[k] = hn::Lt(dist, best_dist);
+    best_dist = hn::IfThenElse(closer[k], dist, best_dist);
+    best_c = hn::IfThenElse(closer[k], c[k], best_c);
   }
   *centre = best_c;
-  return hn::IfThenElse(hn::RebindMask(di, active), best, hn::Set(di, -1));
+  MF taken = hn::Not(active);  // lanes whose nearest lies further on, or inactive
+  HS_UNROLL_K
+  for (int k = KM - 1; k >= 1; --k) {
+    if (k >= K) continue;
+    hit[k] = hn::AndNot(taken, closer[k]);
+    taken = hn::Or(taken, closer[k]);
+  }
+  hit[0] = hn::Not(taken);
 }
 
 HWY_INLINE MF lane_is(VI best, int k, MF active) {
@@ -322,7 +332,8 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
         // The terms once, about the lane's own nearest centre: b d, or r = d - c[best], b r and
         // (b r) r, the scalar macros' products; each cluster then only adds them where it is nearest.
         VF centre;
-        const VI best = nearest_of<KM>(c, K, f.d, f.active, &centre);
+        MF hits[KM];
+        nearest_hits<KM>(c, K, f.d, f.active, hits, &centre);
         VF term_a, term_q = hn::Zero(df);
         if constexpr (kWhat == ClusterSums::Means) {
           term_a = hn::Mul(f.b, f.d);
@@ -338,7 +349,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
         HS_UNROLL_K
         for (int k = 0; k < KM; ++k) {
           if (k >= K) break;
-          const MF hit = hn::RebindMask(df, hn::Eq(best, hn::Set(di, k)));
+          const MF hit = hits[k];
           W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
           A[k] = hn::IfThenElse(hit, hn::Add(A[k], term_a), A[k]);
           if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], term_q), Q[k]);
@@ -462,14 +473,29 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
 // quantile lies within the weight up to j (every one left at its last slice), with the scalar
 // kernel's operations on its own texel in its order. Lanes whose texel has fragments but no
 // weight take the uniform cells, in scalar code.
-void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const float* hist, int K, float* clusters,
-                     uint8_t* n_of) {
+// KC: K as a constant (dc-plus's default 8), else 0 and K = K_of.
+template <int KC>
+void QuantileCentresK(const float* z_min_of, const float* z_max_of, int N, const float* hist, int K_of, float* clusters,
+                      uint8_t* n_of) {
+  const int K = KC ? KC : K_of;
   const DF df;
   const DI di;
   const int L = int(hn::Lanes(df));
   const int stride = 3 * K;
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), K_f = hn::Set(df, float(K));
   const VI K_i = hn::Set(di, K);
+  // The quantile (k + 1/2) / K of every k in lane k, the same operations as per lane below, so that
+  // a lane's next target is a lookup and a product, not a division at every slice (where a vector
+  // holds K lanes; the lanes past K are never placed, so their index is clamped).
+  const bool lookup = L >= K;
+  const VF quantile = hn::Div(hn::Add(hn::ConvertTo(df, hn::Iota(di, 0)), half), K_f);
+  const VI last_k = hn::Set(di, K - 1);
+  float edge[texel::kDcPlusMaxSlices + 1];  // float(j) / float(N), once a tile instead of twice a slice and vector
+  for (int j = 0; j <= N; ++j) edge[j] = float(j) / float(N);
+  const auto target_of = [&](VI next, VF total) {
+    if (lookup) return hn::Mul(hn::TableLookupLanes(quantile, hn::IndicesFromVec(df, hn::Min(next, last_k))), total);
+    return hn::Mul(hn::Div(hn::Add(hn::ConvertTo(df, next), half), K_f), total);
+  };
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
     const MF has = hn::Ge(z_max, z_min);  // fragments: no fragment leaves z_min > z_max
@@ -480,6 +506,7 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       continue;
     }
     VF c[kMaxK];
+    HS_UNROLL_K
     for (int k = 0; k < kMaxK; ++k) c[k] = zero;
     HWY_ALIGN int32_t first[HWY_MAX_BYTES / 4], last[HWY_MAX_BYTES / 4], any[HWY_MAX_BYTES / 4];
     const VI j0 = unit_bin(N, z_min), j1 = unit_bin(N, z_max);
@@ -506,19 +533,20 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       const VF after = hn::Add(before, h);
       const MF at_last = hn::RebindMask(df, hn::Eq(jv, j1));
       // The slice's bounds: max(j / N, z_min), min((j + 1) / N, z_max), hi = max(hi, lo).
-      const VF a = hn::Set(df, float(j) / float(N)), b = hn::Set(df, float(j + 1) / float(N));
+      const VF a = hn::Set(df, edge[j]), b = hn::Set(df, edge[j + 1]);
       const VF lo = hn::IfThenElse(hn::Lt(a, z_min), z_min, a);
       VF hi = hn::IfThenElse(hn::Lt(z_max, b), z_max, b);
       hi = hn::IfThenElse(hn::Lt(hi, lo), lo, hi);
       const MF has_h = hn::Gt(h, zero);
       for (int step = 0; step < K; ++step) {
-        const VF target = hn::Mul(hn::Div(hn::Add(hn::ConvertTo(df, next), half), K_f), total);
+        const VF target = target_of(next, total);
         const MF place = hn::And(hn::And(in, hn::RebindMask(df, hn::Lt(next, K_i))),
                                  hn::Or(hn::Le(target, after), at_last));
         if (hn::AllFalse(df, place)) break;
         VF f = hn::IfThenElse(has_h, hn::Div(hn::Sub(target, before), h), half);
         f = hn::IfThenElse(hn::Lt(f, zero), zero, hn::IfThenElse(hn::Gt(f, one), one, f));
         const VF centre = hn::Add(lo, hn::Mul(f, hn::Sub(hi, lo)));
+        HS_UNROLL_K
         for (int k = 0; k < kMaxK; ++k) {
           if (k >= K) break;
           c[k] = hn::IfThenElse(hn::And(place, hn::RebindMask(df, hn::Eq(next, hn::Set(di, k)))), centre, c[k]);
@@ -527,6 +555,7 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       }
       before = hn::IfThenElse(in, after, before);
     }
+    HS_UNROLL_K
     for (int k = 0; k < K; ++k) store_strided(c[k], clusters, l0, stride, k);
     HWY_ALIGN int32_t placed[HWY_MAX_BYTES / 4];
     hn::Store(hn::IfThenElseZero(hn::RebindMask(di, quantiles), hn::Set(di, 1)), di, placed);
@@ -537,6 +566,12 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
         for (int k = 0; k < K; ++k) clusters[l * size_t(stride) + size_t(k)] = texel::initial_centre(k, K, z_min_of[l], z_max_of[l], 1.0f);
     }
   }
+}
+
+void QuantileCentres(const float* z_min, const float* z_max, int N, const float* hist, int K, float* clusters,
+                     uint8_t* n) {
+  if (K == kMaxK) return QuantileCentresK<kMaxK>(z_min, z_max, N, hist, K, clusters, n);
+  return QuantileCentresK<0>(z_min, z_max, N, hist, K, clusters, n);
 }
 
 // Per-texel words: element w of each lane's texel (stride words a texel), as the scalar stores.
