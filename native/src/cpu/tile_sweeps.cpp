@@ -620,6 +620,33 @@ HWY_INLINE VI half_bits(VF x) {
   return hn::Or(sign, out);
 }
 
+#if HWY_TARGET <= HWY_AVX3
+// 16 vectors of 16 lanes, word w of texel i in lane i of v[w], stored texel by texel: texel i's 16
+// words at out + 16 i. A transpose (32-bit, then 64-bit unpacks within 128-bit blocks, then the
+// blocks) and 16 stores, instead of 256 scalar stores.
+HWY_INLINE void store_texels16(const VI* v, uint32_t* out) {
+  __m512i c[4][4];  // c[g][m], block b: words 4g..4g+3 of texel 4b + m
+  for (int g = 0; g < 4; ++g) {
+    const __m512i lo01 = _mm512_unpacklo_epi32(v[4 * g].raw, v[4 * g + 1].raw);
+    const __m512i hi01 = _mm512_unpackhi_epi32(v[4 * g].raw, v[4 * g + 1].raw);
+    const __m512i lo23 = _mm512_unpacklo_epi32(v[4 * g + 2].raw, v[4 * g + 3].raw);
+    const __m512i hi23 = _mm512_unpackhi_epi32(v[4 * g + 2].raw, v[4 * g + 3].raw);
+    c[g][0] = _mm512_unpacklo_epi64(lo01, lo23);
+    c[g][1] = _mm512_unpackhi_epi64(lo01, lo23);
+    c[g][2] = _mm512_unpacklo_epi64(hi01, hi23);
+    c[g][3] = _mm512_unpackhi_epi64(hi01, hi23);
+  }
+  for (int m = 0; m < 4; ++m) {  // texel 4 b + m: block g from c[g][m]'s block b
+    const __m512i p0 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0x44), p1 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0xee);
+    const __m512i p2 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0x44), p3 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0xee);
+    _mm512_storeu_si512(out + 16 * (0 + m), _mm512_shuffle_i32x4(p0, p2, 0x88));
+    _mm512_storeu_si512(out + 16 * (4 + m), _mm512_shuffle_i32x4(p0, p2, 0xdd));
+    _mm512_storeu_si512(out + 16 * (8 + m), _mm512_shuffle_i32x4(p1, p3, 0x88));
+    _mm512_storeu_si512(out + 16 * (12 + m), _mm512_shuffle_i32x4(p1, p3, 0xdd));
+  }
+}
+#endif
+
 // texel::dcplus_pack of q16 texels per lane, every texel of the tile, into words (stride a texel).
 void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* clusters, const uint32_t* bits, int K,
                    bool occupancy, uint32_t* words) {
@@ -630,6 +657,39 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
   const uint32_t format = HS_DCPLUS_Q16 | (occupancy ? HS_DCPLUS_OCCUPANCY : 0u);
   const int stride = HS_DCPLUS_STRIDE(K, format), bits_at = HS_DCPLUS_BITS_AT(K, format);
   const VF zero = hn::Zero(df);
+#if HWY_TARGET <= HWY_AVX3
+  if (stride == 16) {  // K = 8 with bits (the default): a texel is a vector, 16 texels a transpose
+    const hn::RebindToUnsigned<DI> du;
+    for (int l0 = 0; l0 < kTexels; l0 += L) {
+      VI w[16];
+      const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
+      w[HS_DCPLUS_Z_MIN_AT] = hn::BitCast(di, z_min);
+      w[HS_DCPLUS_Z_MAX_AT] = hn::BitCast(di, z_max);
+      const VF range = hn::Sub(z_max, z_min);
+      const VF inv = hn::IfThenElseZero(hn::Gt(range, zero), hn::Div(hn::Set(df, 1.0f), range));
+      HS_UNROLL_K
+      for (int k = 0; k < kMaxK; ++k) {
+        if (k >= K) break;
+        const VF m = hn::Mul(hn::Sub(load_strided(clusters, l0, cstride, k), z_min), inv);
+        const VF sd = hn::Mul(load_strided(clusters, l0, cstride, K + k), inv);
+        w[c + k] = hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(sd)));
+      }
+      HS_UNROLL_K
+      for (int i = 0; i < kMaxK / 2; ++i) {
+        if (i >= (K + 1) / 2) break;
+        const VF a = load_strided(clusters, l0, cstride, 2 * K + 2 * i);
+        const VF b = 2 * i + 1 < K ? load_strided(clusters, l0, cstride, 2 * K + 2 * i + 1) : zero;
+        w[c + K + i] = hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b)));
+      }
+      // bits[2 l] and bits[2 l + 1] of the 16 texels: the even and odd words of 32.
+      const auto lo = hn::LoadU(du, bits + 2 * size_t(l0)), hi = hn::LoadU(du, bits + 2 * size_t(l0) + 16);
+      w[bits_at] = hn::BitCast(di, hn::ConcatEven(du, hi, lo));
+      w[bits_at + 1] = hn::BitCast(di, hn::ConcatOdd(du, hi, lo));
+      store_texels16(w, words + size_t(l0) * 16);
+    }
+    return;
+  }
+#endif
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
     store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT);
