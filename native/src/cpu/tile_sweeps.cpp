@@ -621,28 +621,33 @@ HWY_INLINE VI half_bits(VF x) {
 }
 
 #if HWY_TARGET <= HWY_AVX3
-// 16 vectors of 16 lanes, word w of texel i in lane i of v[w], stored texel by texel: texel i's 16
-// words at out + 16 i. A transpose (32-bit, then 64-bit unpacks within 128-bit blocks, then the
-// blocks) and 16 stores, instead of 256 scalar stores.
-HWY_INLINE void store_texels16(const VI* v, uint32_t* out) {
+// A 16 x 16 transpose of 32-bit lanes: t[i] lane w = v[w] lane i (32-bit, then 64-bit unpacks
+// within 128-bit blocks, then the blocks). Where a texel is 16 words, this turns 16 texels into
+// one vector per word and back with 64 shuffles, instead of 16 gathers or 256 scalar stores.
+template <class V>
+HWY_INLINE void transpose16(const V* v, V* t) {
   __m512i c[4][4];  // c[g][m], block b: words 4g..4g+3 of texel 4b + m
   for (int g = 0; g < 4; ++g) {
-    const __m512i lo01 = _mm512_unpacklo_epi32(v[4 * g].raw, v[4 * g + 1].raw);
-    const __m512i hi01 = _mm512_unpackhi_epi32(v[4 * g].raw, v[4 * g + 1].raw);
-    const __m512i lo23 = _mm512_unpacklo_epi32(v[4 * g + 2].raw, v[4 * g + 3].raw);
-    const __m512i hi23 = _mm512_unpackhi_epi32(v[4 * g + 2].raw, v[4 * g + 3].raw);
+    const __m512i a = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g]).raw);
+    const __m512i b = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 1]).raw);
+    const __m512i e = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 2]).raw);
+    const __m512i f = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 3]).raw);
+    const __m512i lo01 = _mm512_unpacklo_epi32(a, b), hi01 = _mm512_unpackhi_epi32(a, b);
+    const __m512i lo23 = _mm512_unpacklo_epi32(e, f), hi23 = _mm512_unpackhi_epi32(e, f);
     c[g][0] = _mm512_unpacklo_epi64(lo01, lo23);
     c[g][1] = _mm512_unpackhi_epi64(lo01, lo23);
     c[g][2] = _mm512_unpacklo_epi64(hi01, hi23);
     c[g][3] = _mm512_unpackhi_epi64(hi01, hi23);
   }
+  const hn::DFromV<V> d;
+  const auto out = [&](__m512i x) { return hn::BitCast(d, VF{_mm512_castsi512_ps(x)}); };
   for (int m = 0; m < 4; ++m) {  // texel 4 b + m: block g from c[g][m]'s block b
     const __m512i p0 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0x44), p1 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0xee);
     const __m512i p2 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0x44), p3 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0xee);
-    _mm512_storeu_si512(out + 16 * (0 + m), _mm512_shuffle_i32x4(p0, p2, 0x88));
-    _mm512_storeu_si512(out + 16 * (4 + m), _mm512_shuffle_i32x4(p0, p2, 0xdd));
-    _mm512_storeu_si512(out + 16 * (8 + m), _mm512_shuffle_i32x4(p1, p3, 0x88));
-    _mm512_storeu_si512(out + 16 * (12 + m), _mm512_shuffle_i32x4(p1, p3, 0xdd));
+    t[0 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0x88));
+    t[4 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0xdd));
+    t[8 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0x88));
+    t[12 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0xdd));
   }
 }
 #endif
@@ -658,9 +663,17 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
   const int stride = HS_DCPLUS_STRIDE(K, format), bits_at = HS_DCPLUS_BITS_AT(K, format);
   const VF zero = hn::Zero(df);
 #if HWY_TARGET <= HWY_AVX3
-  if (stride == 16) {  // K = 8 with bits (the default): a texel is a vector, 16 texels a transpose
+  if (K == kMaxK && stride == 16) {  // with bits (the default): a texel is a vector, 16 texels a transpose
     const hn::RebindToUnsigned<DI> du;
     for (int l0 = 0; l0 < kTexels; l0 += L) {
+      // The 16 texels' 24 floats (mu, sigma, W) as one vector each: floats 0..15 and 8..23 of
+      // every texel, transposed.
+      VF rows[16], col[3 * kMaxK], high[16];
+      for (int r = 0; r < 16; ++r) rows[r] = hn::LoadU(df, clusters + size_t(l0 + r) * size_t(cstride));
+      transpose16(rows, col);
+      for (int r = 0; r < 16; ++r) rows[r] = hn::LoadU(df, clusters + size_t(l0 + r) * size_t(cstride) + 8);
+      transpose16(rows, high);
+      for (int j = 16; j < 3 * kMaxK; ++j) col[j] = high[j - 8];
       VI w[16];
       const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
       w[HS_DCPLUS_Z_MIN_AT] = hn::BitCast(di, z_min);
@@ -670,22 +683,24 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
       HS_UNROLL_K
       for (int k = 0; k < kMaxK; ++k) {
         if (k >= K) break;
-        const VF m = hn::Mul(hn::Sub(load_strided(clusters, l0, cstride, k), z_min), inv);
-        const VF sd = hn::Mul(load_strided(clusters, l0, cstride, K + k), inv);
+        const VF m = hn::Mul(hn::Sub(col[k], z_min), inv);
+        const VF sd = hn::Mul(col[K + k], inv);
         w[c + k] = hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(sd)));
       }
       HS_UNROLL_K
       for (int i = 0; i < kMaxK / 2; ++i) {
         if (i >= (K + 1) / 2) break;
-        const VF a = load_strided(clusters, l0, cstride, 2 * K + 2 * i);
-        const VF b = 2 * i + 1 < K ? load_strided(clusters, l0, cstride, 2 * K + 2 * i + 1) : zero;
+        const VF a = col[2 * K + 2 * i];
+        const VF b = 2 * i + 1 < K ? col[2 * K + 2 * i + 1] : zero;
         w[c + K + i] = hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b)));
       }
       // bits[2 l] and bits[2 l + 1] of the 16 texels: the even and odd words of 32.
       const auto lo = hn::LoadU(du, bits + 2 * size_t(l0)), hi = hn::LoadU(du, bits + 2 * size_t(l0) + 16);
       w[bits_at] = hn::BitCast(di, hn::ConcatEven(du, hi, lo));
       w[bits_at + 1] = hn::BitCast(di, hn::ConcatOdd(du, hi, lo));
-      store_texels16(w, words + size_t(l0) * 16);
+      VI texel[16];
+      transpose16(w, texel);
+      for (int i = 0; i < 16; ++i) hn::StoreU(texel[i], di, reinterpret_cast<int32_t*>(words) + size_t(l0 + i) * 16);
     }
     return;
   }
