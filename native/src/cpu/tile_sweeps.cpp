@@ -216,6 +216,38 @@ HWY_INLINE VI front_cell(VF lo, VF hi, VF d) {
   return hn::IfThenElseZero(hn::RebindMask(di, hn::Lt(lo, hi)), j);
 }
 
+#if HWY_TARGET <= HWY_AVX3
+// A 16 x 16 transpose of 32-bit lanes: t[i] lane w = v[w] lane i (32-bit, then 64-bit unpacks
+// within 128-bit blocks, then the blocks). Where a texel is 16 words, this turns 16 texels into
+// one vector per word and back with 64 shuffles, instead of 16 gathers or 256 scalar stores.
+template <class V>
+HWY_INLINE void transpose16(const V* v, V* t) {
+  __m512i c[4][4];  // c[g][m], block b: words 4g..4g+3 of texel 4b + m
+  for (int g = 0; g < 4; ++g) {
+    const __m512i a = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g]).raw);
+    const __m512i b = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 1]).raw);
+    const __m512i e = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 2]).raw);
+    const __m512i f = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 3]).raw);
+    const __m512i lo01 = _mm512_unpacklo_epi32(a, b), hi01 = _mm512_unpackhi_epi32(a, b);
+    const __m512i lo23 = _mm512_unpacklo_epi32(e, f), hi23 = _mm512_unpackhi_epi32(e, f);
+    c[g][0] = _mm512_unpacklo_epi64(lo01, lo23);
+    c[g][1] = _mm512_unpackhi_epi64(lo01, lo23);
+    c[g][2] = _mm512_unpacklo_epi64(hi01, hi23);
+    c[g][3] = _mm512_unpackhi_epi64(hi01, hi23);
+  }
+  const hn::DFromV<V> d;
+  const auto out = [&](__m512i x) { return hn::BitCast(d, VF{_mm512_castsi512_ps(x)}); };
+  for (int m = 0; m < 4; ++m) {  // texel 4 b + m: block g from c[g][m]'s block b
+    const __m512i p0 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0x44), p1 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0xee);
+    const __m512i p2 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0x44), p3 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0xee);
+    t[0 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0x88));
+    t[4 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0xdd));
+    t[8 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0x88));
+    t[12 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0xdd));
+  }
+}
+#endif
+
 // texel::lloyd_update per lane from a vector's sums W, M, Q about the centres c: the lanes' n
 // clusters in `clusters` (stride 3 K: mu, sigma, W) and their count in n_of. Slots s >= n keep
 // what they held, as in the scalar update; a texel with n = 0 is left as it was.
@@ -271,6 +303,23 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   }
   HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
   hn::Store(m, di, lane);
+#if HWY_TARGET <= HWY_AVX3
+  if constexpr (KM == kMaxK) if (K == kMaxK) {  // 16 texels of 24 floats: floats 0..15 and 8..23 transposed
+    VF slots[3 * KM], low[16], high[16];
+    for (int s = 0; s < KM; ++s) slots[s] = mu[s], slots[K + s] = sd[s], slots[2 * K + s] = w[s];
+    transpose16(slots, low);
+    transpose16(slots + 8, high);
+    for (int i = 0; i < 16; ++i) {
+      const size_t l = size_t(l0) + size_t(i);
+      if (!n_of[l]) continue;
+      n_of[l] = uint8_t(lane[i]);
+      float* const texel = clusters + l * size_t(stride);
+      hn::StoreU(low[i], df, texel);
+      hn::StoreU(high[i], df, texel + 8);
+    }
+    return;
+  }
+#endif
   for (size_t i = 0; i < hn::Lanes(di); ++i) {
     const size_t l = size_t(l0) + i;
     if (!n_of[l]) continue;
@@ -307,10 +356,26 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
       // Centres k >= n (k > 0) NaN: a distance to one is NaN, never closer, so the search below
       // needs no per-cluster mask of n (the update reads c[k] only where k < n).
       const VF nan = hn::BitCast(df, hn::Set(di, 0x7fc00000));
-      c[0] = load_strided(centres, l0, centre_stride, 0);
+      VF loaded[16];
       HS_UNROLL_K
-      for (int k = 1; k < K; ++k)
-        c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), load_strided(centres, l0, centre_stride, k), nan);
+      for (int k = 0; k < KM; ++k) loaded[k] = hn::Zero(df);  // past K unused: no warning
+#if HWY_TARGET <= HWY_AVX3
+      if (K == kMaxK && centre_stride >= 16) {  // dc-plus's: 16 texels' first 16 floats transposed, not 8 gathers
+        VF rows[16];
+        for (int r = 0; r < 16; ++r) rows[r] = hn::LoadU(df, centres + size_t(l0 + r) * size_t(centre_stride));
+        transpose16(rows, loaded);
+      } else
+#endif
+      {
+        HS_UNROLL_K
+        for (int k = 0; k < KM; ++k) {
+          if (k >= K) break;
+          loaded[k] = load_strided(centres, l0, centre_stride, k);
+        }
+      }
+      c[0] = loaded[0];
+      HS_UNROLL_K
+      for (int k = 1; k < K; ++k) c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), loaded[k], nan);
       VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
       if constexpr (kBits) {
         lo = hn::LoadU(df, occ->z_min + l0), hi = hn::LoadU(df, occ->z_max + l0);
@@ -620,37 +685,6 @@ HWY_INLINE VI half_bits(VF x) {
   return hn::Or(sign, out);
 }
 
-#if HWY_TARGET <= HWY_AVX3
-// A 16 x 16 transpose of 32-bit lanes: t[i] lane w = v[w] lane i (32-bit, then 64-bit unpacks
-// within 128-bit blocks, then the blocks). Where a texel is 16 words, this turns 16 texels into
-// one vector per word and back with 64 shuffles, instead of 16 gathers or 256 scalar stores.
-template <class V>
-HWY_INLINE void transpose16(const V* v, V* t) {
-  __m512i c[4][4];  // c[g][m], block b: words 4g..4g+3 of texel 4b + m
-  for (int g = 0; g < 4; ++g) {
-    const __m512i a = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g]).raw);
-    const __m512i b = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 1]).raw);
-    const __m512i e = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 2]).raw);
-    const __m512i f = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 3]).raw);
-    const __m512i lo01 = _mm512_unpacklo_epi32(a, b), hi01 = _mm512_unpackhi_epi32(a, b);
-    const __m512i lo23 = _mm512_unpacklo_epi32(e, f), hi23 = _mm512_unpackhi_epi32(e, f);
-    c[g][0] = _mm512_unpacklo_epi64(lo01, lo23);
-    c[g][1] = _mm512_unpackhi_epi64(lo01, lo23);
-    c[g][2] = _mm512_unpacklo_epi64(hi01, hi23);
-    c[g][3] = _mm512_unpackhi_epi64(hi01, hi23);
-  }
-  const hn::DFromV<V> d;
-  const auto out = [&](__m512i x) { return hn::BitCast(d, VF{_mm512_castsi512_ps(x)}); };
-  for (int m = 0; m < 4; ++m) {  // texel 4 b + m: block g from c[g][m]'s block b
-    const __m512i p0 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0x44), p1 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0xee);
-    const __m512i p2 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0x44), p3 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0xee);
-    t[0 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0x88));
-    t[4 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0xdd));
-    t[8 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0x88));
-    t[12 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0xdd));
-  }
-}
-#endif
 
 // texel::dcplus_pack of q16 texels per lane, every texel of the tile, into words (stride a texel).
 void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* clusters, const uint32_t* bits, int K,
