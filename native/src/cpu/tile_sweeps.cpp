@@ -31,7 +31,12 @@ namespace hn = hwy::HWY_NAMESPACE;
 constexpr int kTexels = kTileSize * kTileSize;
 // Before a loop over the clusters: unrolled early, so that arrays of vectors indexed by it become
 // registers (unrolled late, GCC kept the sums' stack home and stored all 24 at every step).
+// Clang warns where it cannot honour the pragma; its builds (fuzz, sanitizers) are not timed.
+#if defined(__clang__)
+#define HS_UNROLL_K
+#else
 #define HS_UNROLL_K _Pragma("GCC unroll 8")
+#endif
 constexpr int kMaxK = 8;
 
 using DF = hn::ScalableTag<float>;
@@ -375,7 +380,10 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
       }
       c[0] = loaded[0];
       HS_UNROLL_K
-      for (int k = 1; k < K; ++k) c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), loaded[k], nan);
+      for (int k = 1; k < KM; ++k) {
+        if (k >= K) break;
+        c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), loaded[k], nan);
+      }
       VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
       if constexpr (kBits) {
         lo = hn::LoadU(df, occ->z_min + l0), hi = hn::LoadU(df, occ->z_max + l0);
@@ -426,7 +434,8 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
       LloydUpdate<KM>(W, A, Q, c, K, n, update, l0, n_update);
     } else {
       HS_UNROLL_K
-      for (int k = 0; k < K; ++k) {
+      for (int k = 0; k < KM; ++k) {
+        if (k >= K) break;
         store_strided(W[k], sums, l0, stride, k);
         store_strided(A[k], sums, l0, stride, K + k);
         if (kWhat == ClusterSums::Moments) store_strided(Q[k], sums, l0, stride, 2 * K + k);
@@ -621,7 +630,10 @@ void QuantileCentresK(const float* z_min_of, const float* z_max_of, int N, const
       before = hn::IfThenElse(in, after, before);
     }
     HS_UNROLL_K
-    for (int k = 0; k < K; ++k) store_strided(c[k], clusters, l0, stride, k);
+    for (int k = 0; k < kMaxK; ++k) {
+      if (k >= K) break;
+      store_strided(c[k], clusters, l0, stride, k);
+    }
     HWY_ALIGN int32_t placed[HWY_MAX_BYTES / 4];
     hn::Store(hn::IfThenElseZero(hn::RebindMask(di, quantiles), hn::Set(di, 1)), di, placed);
     for (int i = 0; i < L; ++i) {
