@@ -29,6 +29,14 @@ namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 constexpr int kTexels = kTileSize * kTileSize;
+// Before a loop over the clusters: unrolled early, so that arrays of vectors indexed by it become
+// registers (unrolled late, GCC kept the sums' stack home and stored all 24 at every step).
+// Clang warns where it cannot honour the pragma; its builds (fuzz, sanitizers) are not timed.
+#if defined(__clang__)
+#define HS_UNROLL_K
+#else
+#define HS_UNROLL_K _Pragma("GCC unroll 8")
+#endif
 constexpr int kMaxK = 8;
 
 using DF = hn::ScalableTag<float>;
@@ -112,6 +120,7 @@ HWY_INLINE VI nearest(const VF* c, int K, VI n, VF d) {
   const DI di;
   VI best = hn::Zero(di);
   VF best_dist = hn::Abs(hn::Sub(d, c[0]));
+  HS_UNROLL_K
   for (int k = 1; k < KM; ++k) {
     if (k >= K) break;
     const VF dist = hn::Abs(hn::Sub(d, c[k]));
@@ -122,24 +131,35 @@ HWY_INLINE VI nearest(const VF* c, int K, VI n, VF d) {
   return best;
 }
 
-// nearest() where the centres past each lane's n are NaN (never closer), and -1 in the lanes
-// not `active`, so that a cluster's lanes are one compare.
+// nearest() where the centres past each lane's n are NaN (never closer), as one mask per cluster:
+// hit[k] holds the `active` lanes whose nearest centre is k, and *centre that centre. The scan
+// moves a lane's nearest to k where k is closer than all before it, so its nearest is the last
+// such k (0 if none): the masks are taken from the back, with no index to compare per cluster.
 template <int KM>
-HWY_INLINE VI nearest_of(const VF* c, int K, VF d, MF active, VF* centre) {
-  const DI di;
-  VI best = hn::Zero(di);
+HWY_INLINE void nearest_hits(const VF* c, int K, VF d, MF active, MF* hit, VF* centre) {
+  const DF df;
+  MF closer[KM];
+  HS_UNROLL_K
+  for (int k = 0; k < KM; ++k) closer[k] = hit[k] = hn::Lt(hn::Zero(df), hn::Zero(df));  // past K: none
   VF best_dist = hn::Abs(hn::Sub(d, c[0]));
   VF best_c = c[0];
+  HS_UNROLL_K
   for (int k = 1; k < KM; ++k) {
     if (k >= K) break;
     const VF dist = hn::Abs(hn::Sub(d, c[k]));
-    const MF closer = hn::Lt(dist, best_dist);
-    best = hn::IfThenElse(hn::RebindMask(di, closer), hn::Set(di, k), best);
-    best_dist = hn::IfThenElse(closer, dist, best_dist);
-    best_c = hn::IfThenElse(closer, c[k], best_c);
+    closer[k] = hn::Lt(dist, best_dist);
+    best_dist = hn::IfThenElse(closer[k], dist, best_dist);
+    best_c = hn::IfThenElse(closer[k], c[k], best_c);
   }
   *centre = best_c;
-  return hn::IfThenElse(hn::RebindMask(di, active), best, hn::Set(di, -1));
+  MF taken = hn::Not(active);  // lanes whose nearest lies further on, or inactive
+  HS_UNROLL_K
+  for (int k = KM - 1; k >= 1; --k) {
+    if (k >= K) continue;
+    hit[k] = hn::AndNot(taken, closer[k]);
+    taken = hn::Or(taken, closer[k]);
+  }
+  hit[0] = hn::Not(taken);
 }
 
 HWY_INLINE MF lane_is(VI best, int k, MF active) {
@@ -201,6 +221,38 @@ HWY_INLINE VI front_cell(VF lo, VF hi, VF d) {
   return hn::IfThenElseZero(hn::RebindMask(di, hn::Lt(lo, hi)), j);
 }
 
+#if HWY_TARGET <= HWY_AVX3
+// A 16 x 16 transpose of 32-bit lanes: t[i] lane w = v[w] lane i (32-bit, then 64-bit unpacks
+// within 128-bit blocks, then the blocks). Where a texel is 16 words, this turns 16 texels into
+// one vector per word and back with 64 shuffles, instead of 16 gathers or 256 scalar stores.
+template <class V>
+HWY_INLINE void transpose16(const V* v, V* t) {
+  __m512i c[4][4];  // c[g][m], block b: words 4g..4g+3 of texel 4b + m
+  for (int g = 0; g < 4; ++g) {
+    const __m512i a = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g]).raw);
+    const __m512i b = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 1]).raw);
+    const __m512i e = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 2]).raw);
+    const __m512i f = _mm512_castps_si512(hn::BitCast(DF(), v[4 * g + 3]).raw);
+    const __m512i lo01 = _mm512_unpacklo_epi32(a, b), hi01 = _mm512_unpackhi_epi32(a, b);
+    const __m512i lo23 = _mm512_unpacklo_epi32(e, f), hi23 = _mm512_unpackhi_epi32(e, f);
+    c[g][0] = _mm512_unpacklo_epi64(lo01, lo23);
+    c[g][1] = _mm512_unpackhi_epi64(lo01, lo23);
+    c[g][2] = _mm512_unpacklo_epi64(hi01, hi23);
+    c[g][3] = _mm512_unpackhi_epi64(hi01, hi23);
+  }
+  const hn::DFromV<V> d;
+  const auto out = [&](__m512i x) { return hn::BitCast(d, VF{_mm512_castsi512_ps(x)}); };
+  for (int m = 0; m < 4; ++m) {  // texel 4 b + m: block g from c[g][m]'s block b
+    const __m512i p0 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0x44), p1 = _mm512_shuffle_i32x4(c[0][m], c[1][m], 0xee);
+    const __m512i p2 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0x44), p3 = _mm512_shuffle_i32x4(c[2][m], c[3][m], 0xee);
+    t[0 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0x88));
+    t[4 + m] = out(_mm512_shuffle_i32x4(p0, p2, 0xdd));
+    t[8 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0x88));
+    t[12 + m] = out(_mm512_shuffle_i32x4(p1, p3, 0xdd));
+  }
+}
+#endif
+
 // texel::lloyd_update per lane from a vector's sums W, M, Q about the centres c: the lanes' n
 // clusters in `clusters` (stride 3 K: mu, sigma, W) and their count in n_of. Slots s >= n keep
 // what they held, as in the scalar update; a texel with n = 0 is left as it was.
@@ -212,10 +264,12 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   const int stride = 3 * K;
   const VF zero = hn::Zero(df);
   VF mu[KM], sd[KM], w[KM];
+  HS_UNROLL_K
+  for (int s = 0; s < KM; ++s) mu[s] = sd[s] = w[s] = zero;  // past K unused: no warning
   const MF any_cluster = hn::RebindMask(df, hn::Lt(hn::Zero(di), n));  // the lanes written back
+  HS_UNROLL_K
   for (int s = 0; s < KM; ++s) {
     if (s >= K) break;
-    mu[s] = sd[s] = w[s] = zero;
     // s >= n > 0: the slot keeps what it held (read only where a lane has such a slot).
     const MF keep = hn::AndNot(hn::RebindMask(df, hn::Lt(hn::Set(di, s), n)), any_cluster);
     if (hn::AllFalse(df, keep)) continue;
@@ -224,6 +278,7 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     w[s] = hn::IfThenElseZero(keep, load_strided(clusters, l0, stride, 2 * K + s));
   }
   VI m = hn::Zero(di);
+  HS_UNROLL_K
   for (int k = 0; k < KM; ++k) {
     if (k >= K) break;
     const MF valid = hn::And(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), hn::Gt(W[k], zero));
@@ -233,6 +288,7 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     const VF mean = hn::Add(c[k], mean_offset);
     const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
     const VF sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    HS_UNROLL_K
     for (int s = 0; s <= k; ++s) {
       const MF at = hn::And(valid, hn::RebindMask(df, hn::Eq(m, hn::Set(di, s))));
       mu[s] = hn::IfThenElse(at, mean, mu[s]);
@@ -243,6 +299,7 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   }
   // Back to the texels with clusters only (n = 0: left as they were), texel by texel.
   HWY_ALIGN float out[3 * KM][HWY_MAX_BYTES / 4];
+  HS_UNROLL_K
   for (int s = 0; s < KM; ++s) {
     if (s >= K) break;
     hn::Store(mu[s], df, out[s]);
@@ -251,6 +308,23 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
   }
   HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
   hn::Store(m, di, lane);
+#if HWY_TARGET <= HWY_AVX3
+  if constexpr (KM == kMaxK) if (K == kMaxK) {  // 16 texels of 24 floats: floats 0..15 and 8..23 transposed
+    VF slots[3 * KM], low[16], high[16];
+    for (int s = 0; s < KM; ++s) slots[s] = mu[s], slots[K + s] = sd[s], slots[2 * K + s] = w[s];
+    transpose16(slots, low);
+    transpose16(slots + 8, high);
+    for (int i = 0; i < 16; ++i) {
+      const size_t l = size_t(l0) + size_t(i);
+      if (!n_of[l]) continue;
+      n_of[l] = uint8_t(lane[i]);
+      float* const texel = clusters + l * size_t(stride);
+      hn::StoreU(low[i], df, texel);
+      hn::StoreU(high[i], df, texel + 8);
+    }
+    return;
+  }
+#endif
   for (size_t i = 0; i < hn::Lanes(di); ++i) {
     const size_t l = size_t(l0) + i;
     if (!n_of[l]) continue;
@@ -278,6 +352,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
   for (int l0 = 0; l0 < kTexels; l0 += N) {
     const Lanes s = lanes_at(runs, l0);
     VF W[KM], A[KM], Q[KM], c[KM];
+    HS_UNROLL_K
     for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = c[k] = hn::Zero(df);
     VU word0 = hn::Zero(du), word1 = hn::Zero(du);
     VI n = hn::Zero(di);
@@ -286,9 +361,29 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
       // Centres k >= n (k > 0) NaN: a distance to one is NaN, never closer, so the search below
       // needs no per-cluster mask of n (the update reads c[k] only where k < n).
       const VF nan = hn::BitCast(df, hn::Set(di, 0x7fc00000));
-      c[0] = load_strided(centres, l0, centre_stride, 0);
-      for (int k = 1; k < K; ++k)
-        c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), load_strided(centres, l0, centre_stride, k), nan);
+      VF loaded[16];
+      HS_UNROLL_K
+      for (int k = 0; k < KM; ++k) loaded[k] = hn::Zero(df);  // past K unused: no warning
+#if HWY_TARGET <= HWY_AVX3
+      if (K == kMaxK && centre_stride >= 16) {  // dc-plus's: 16 texels' first 16 floats transposed, not 8 gathers
+        VF rows[16];
+        for (int r = 0; r < 16; ++r) rows[r] = hn::LoadU(df, centres + size_t(l0 + r) * size_t(centre_stride));
+        transpose16(rows, loaded);
+      } else
+#endif
+      {
+        HS_UNROLL_K
+        for (int k = 0; k < KM; ++k) {
+          if (k >= K) break;
+          loaded[k] = load_strided(centres, l0, centre_stride, k);
+        }
+      }
+      c[0] = loaded[0];
+      HS_UNROLL_K
+      for (int k = 1; k < KM; ++k) {
+        if (k >= K) break;
+        c[k] = hn::IfThenElse(hn::RebindMask(df, hn::Lt(hn::Set(di, k), n)), loaded[k], nan);
+      }
       VF lo = hn::Zero(df), hi = hn::Zero(df), threshold = hn::Zero(df);
       if constexpr (kBits) {
         lo = hn::LoadU(df, occ->z_min + l0), hi = hn::LoadU(df, occ->z_max + l0);
@@ -310,7 +405,8 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
         // The terms once, about the lane's own nearest centre: b d, or r = d - c[best], b r and
         // (b r) r, the scalar macros' products; each cluster then only adds them where it is nearest.
         VF centre;
-        const VI best = nearest_of<KM>(c, K, f.d, f.active, &centre);
+        MF hits[KM];
+        nearest_hits<KM>(c, K, f.d, f.active, hits, &centre);
         VF term_a, term_q = hn::Zero(df);
         if constexpr (kWhat == ClusterSums::Means) {
           term_a = hn::Mul(f.b, f.d);
@@ -323,9 +419,10 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
             term_a = hn::Mul(br, r);
           }
         }
+        HS_UNROLL_K
         for (int k = 0; k < KM; ++k) {
           if (k >= K) break;
-          const MF hit = hn::RebindMask(df, hn::Eq(best, hn::Set(di, k)));
+          const MF hit = hits[k];
           W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
           A[k] = hn::IfThenElse(hit, hn::Add(A[k], term_a), A[k]);
           if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], term_q), Q[k]);
@@ -336,7 +433,9 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
     if constexpr (kUpdate) {
       LloydUpdate<KM>(W, A, Q, c, K, n, update, l0, n_update);
     } else {
-      for (int k = 0; k < K; ++k) {
+      HS_UNROLL_K
+      for (int k = 0; k < KM; ++k) {
+        if (k >= K) break;
         store_strided(W[k], sums, l0, stride, k);
         store_strided(A[k], sums, l0, stride, K + k);
         if (kWhat == ClusterSums::Moments) store_strided(Q[k], sums, l0, stride, 2 * K + k);
@@ -448,14 +547,29 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
 // quantile lies within the weight up to j (every one left at its last slice), with the scalar
 // kernel's operations on its own texel in its order. Lanes whose texel has fragments but no
 // weight take the uniform cells, in scalar code.
-void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const float* hist, int K, float* clusters,
-                     uint8_t* n_of) {
+// KC: K as a constant (dc-plus's default 8), else 0 and K = K_of.
+template <int KC>
+void QuantileCentresK(const float* z_min_of, const float* z_max_of, int N, const float* hist, int K_of, float* clusters,
+                      uint8_t* n_of) {
+  const int K = KC ? KC : K_of;
   const DF df;
   const DI di;
   const int L = int(hn::Lanes(df));
   const int stride = 3 * K;
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), K_f = hn::Set(df, float(K));
   const VI K_i = hn::Set(di, K);
+  // The quantile (k + 1/2) / K of every k in lane k, the same operations as per lane below, so that
+  // a lane's next target is a lookup and a product, not a division at every slice (where a vector
+  // holds K lanes; the lanes past K are never placed, so their index is clamped).
+  const bool lookup = L >= K;
+  const VF quantile = hn::Div(hn::Add(hn::ConvertTo(df, hn::Iota(di, 0)), half), K_f);
+  const VI last_k = hn::Set(di, K - 1);
+  float edge[texel::kDcPlusMaxSlices + 1];  // float(j) / float(N), once a tile instead of twice a slice and vector
+  for (int j = 0; j <= N; ++j) edge[j] = float(j) / float(N);
+  const auto target_of = [&](VI next, VF total) {
+    if (lookup) return hn::Mul(hn::TableLookupLanes(quantile, hn::IndicesFromVec(df, hn::Min(next, last_k))), total);
+    return hn::Mul(hn::Div(hn::Add(hn::ConvertTo(df, next), half), K_f), total);
+  };
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
     const MF has = hn::Ge(z_max, z_min);  // fragments: no fragment leaves z_min > z_max
@@ -466,6 +580,7 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       continue;
     }
     VF c[kMaxK];
+    HS_UNROLL_K
     for (int k = 0; k < kMaxK; ++k) c[k] = zero;
     HWY_ALIGN int32_t first[HWY_MAX_BYTES / 4], last[HWY_MAX_BYTES / 4], any[HWY_MAX_BYTES / 4];
     const VI j0 = unit_bin(N, z_min), j1 = unit_bin(N, z_max);
@@ -492,19 +607,20 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       const VF after = hn::Add(before, h);
       const MF at_last = hn::RebindMask(df, hn::Eq(jv, j1));
       // The slice's bounds: max(j / N, z_min), min((j + 1) / N, z_max), hi = max(hi, lo).
-      const VF a = hn::Set(df, float(j) / float(N)), b = hn::Set(df, float(j + 1) / float(N));
+      const VF a = hn::Set(df, edge[j]), b = hn::Set(df, edge[j + 1]);
       const VF lo = hn::IfThenElse(hn::Lt(a, z_min), z_min, a);
       VF hi = hn::IfThenElse(hn::Lt(z_max, b), z_max, b);
       hi = hn::IfThenElse(hn::Lt(hi, lo), lo, hi);
       const MF has_h = hn::Gt(h, zero);
       for (int step = 0; step < K; ++step) {
-        const VF target = hn::Mul(hn::Div(hn::Add(hn::ConvertTo(df, next), half), K_f), total);
+        const VF target = target_of(next, total);
         const MF place = hn::And(hn::And(in, hn::RebindMask(df, hn::Lt(next, K_i))),
                                  hn::Or(hn::Le(target, after), at_last));
         if (hn::AllFalse(df, place)) break;
         VF f = hn::IfThenElse(has_h, hn::Div(hn::Sub(target, before), h), half);
         f = hn::IfThenElse(hn::Lt(f, zero), zero, hn::IfThenElse(hn::Gt(f, one), one, f));
         const VF centre = hn::Add(lo, hn::Mul(f, hn::Sub(hi, lo)));
+        HS_UNROLL_K
         for (int k = 0; k < kMaxK; ++k) {
           if (k >= K) break;
           c[k] = hn::IfThenElse(hn::And(place, hn::RebindMask(df, hn::Eq(next, hn::Set(di, k)))), centre, c[k]);
@@ -513,7 +629,11 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
       }
       before = hn::IfThenElse(in, after, before);
     }
-    for (int k = 0; k < K; ++k) store_strided(c[k], clusters, l0, stride, k);
+    HS_UNROLL_K
+    for (int k = 0; k < kMaxK; ++k) {
+      if (k >= K) break;
+      store_strided(c[k], clusters, l0, stride, k);
+    }
     HWY_ALIGN int32_t placed[HWY_MAX_BYTES / 4];
     hn::Store(hn::IfThenElseZero(hn::RebindMask(di, quantiles), hn::Set(di, 1)), di, placed);
     for (int i = 0; i < L; ++i) {
@@ -523,6 +643,12 @@ void QuantileCentres(const float* z_min_of, const float* z_max_of, int N, const 
         for (int k = 0; k < K; ++k) clusters[l * size_t(stride) + size_t(k)] = texel::initial_centre(k, K, z_min_of[l], z_max_of[l], 1.0f);
     }
   }
+}
+
+void QuantileCentres(const float* z_min, const float* z_max, int N, const float* hist, int K, float* clusters,
+                     uint8_t* n) {
+  if (K == kMaxK) return QuantileCentresK<kMaxK>(z_min, z_max, N, hist, K, clusters, n);
+  return QuantileCentresK<0>(z_min, z_max, N, hist, K, clusters, n);
 }
 
 // Per-texel words: element w of each lane's texel (stride words a texel), as the scalar stores.
@@ -571,6 +697,7 @@ HWY_INLINE VI half_bits(VF x) {
   return hn::Or(sign, out);
 }
 
+
 // texel::dcplus_pack of q16 texels per lane, every texel of the tile, into words (stride a texel).
 void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* clusters, const uint32_t* bits, int K,
                    bool occupancy, uint32_t* words) {
@@ -581,6 +708,49 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
   const uint32_t format = HS_DCPLUS_Q16 | (occupancy ? HS_DCPLUS_OCCUPANCY : 0u);
   const int stride = HS_DCPLUS_STRIDE(K, format), bits_at = HS_DCPLUS_BITS_AT(K, format);
   const VF zero = hn::Zero(df);
+#if HWY_TARGET <= HWY_AVX3
+  if (K == kMaxK && stride == 16) {  // with bits (the default): a texel is a vector, 16 texels a transpose
+    const hn::RebindToUnsigned<DI> du;
+    for (int l0 = 0; l0 < kTexels; l0 += L) {
+      // The 16 texels' 24 floats (mu, sigma, W) as one vector each: floats 0..15 and 8..23 of
+      // every texel, transposed.
+      VF rows[16], col[3 * kMaxK], high[16];
+      for (int r = 0; r < 16; ++r) rows[r] = hn::LoadU(df, clusters + size_t(l0 + r) * size_t(cstride));
+      transpose16(rows, col);
+      for (int r = 0; r < 16; ++r) rows[r] = hn::LoadU(df, clusters + size_t(l0 + r) * size_t(cstride) + 8);
+      transpose16(rows, high);
+      for (int j = 16; j < 3 * kMaxK; ++j) col[j] = high[j - 8];
+      VI w[16];
+      const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
+      w[HS_DCPLUS_Z_MIN_AT] = hn::BitCast(di, z_min);
+      w[HS_DCPLUS_Z_MAX_AT] = hn::BitCast(di, z_max);
+      const VF range = hn::Sub(z_max, z_min);
+      const VF inv = hn::IfThenElseZero(hn::Gt(range, zero), hn::Div(hn::Set(df, 1.0f), range));
+      HS_UNROLL_K
+      for (int k = 0; k < kMaxK; ++k) {
+        if (k >= K) break;
+        const VF m = hn::Mul(hn::Sub(col[k], z_min), inv);
+        const VF sd = hn::Mul(col[K + k], inv);
+        w[c + k] = hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(sd)));
+      }
+      HS_UNROLL_K
+      for (int i = 0; i < kMaxK / 2; ++i) {
+        if (i >= (K + 1) / 2) break;
+        const VF a = col[2 * K + 2 * i];
+        const VF b = 2 * i + 1 < K ? col[2 * K + 2 * i + 1] : zero;
+        w[c + K + i] = hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b)));
+      }
+      // bits[2 l] and bits[2 l + 1] of the 16 texels: the even and odd words of 32.
+      const auto lo = hn::LoadU(du, bits + 2 * size_t(l0)), hi = hn::LoadU(du, bits + 2 * size_t(l0) + 16);
+      w[bits_at] = hn::BitCast(di, hn::ConcatEven(du, hi, lo));
+      w[bits_at + 1] = hn::BitCast(di, hn::ConcatOdd(du, hi, lo));
+      VI texel[16];
+      transpose16(w, texel);
+      for (int i = 0; i < 16; ++i) hn::StoreU(texel[i], di, reinterpret_cast<int32_t*>(words) + size_t(l0 + i) * 16);
+    }
+    return;
+  }
+#endif
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
     store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT);
