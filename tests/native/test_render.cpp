@@ -708,7 +708,9 @@ TEST(Render, ResolveCutoffChangesAPixelByAtMostItsBound) {
           worst_ratio = std::max(worst_ratio, e / bound);
           // 1e-5: the float sums of ~40 weights of colours <= 1 round to a few 1e-7; the margin is
           // that, not slack in the bound.
-          if (rs.oit == std::string("sorted")) ASSERT_LE(e, bound + 1e-5) << "pixel " << p << " channel " << c;
+          if (rs.oit == std::string("sorted")) {
+            ASSERT_LE(e, bound + 1e-5) << "pixel " << p << " channel " << c;
+          }
         }
       }
       std::printf("%s, cutoff %.0f: worst pixel error %.3f x exp(-cutoff) x colour spread\n", oit, double(cutoff),
@@ -716,6 +718,8 @@ TEST(Render, ResolveCutoffChangesAPixelByAtMostItsBound) {
       EXPECT_GT(worst_ratio, 0.05);  // the cutoff skipped weight somewhere: the test has teeth
       // Clustered fronts are estimates (the cluster ramps), so the telescoping does not hold exactly;
       // on this scene the same bound held (measured, printed), asserted with margin.
-      if (rs.oit == std::string("clustered")) EXPECT_LE(worst_ratio, 1.5);  // measured 0.74-0.95
+      if (rs.oit == std::string("clustered")) {
+        EXPECT_LE(worst_ratio, 1.5);  // measured 0.74-0.95
+      }
     }
 }

@@ -871,12 +871,12 @@ void Histogram(const TexelRuns& runs, int K, const float* bounds, const float* m
 template <int KM, ClusterSums kWhat>
 HWY_INLINE void ClusterSweep(const TexelRuns& runs, const Lanes& s, const VF* c, VF* W, VF* A, VF* Q) {
   const DF df;
-  const DI di;
   for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = hn::Zero(df);
   for (uint32_t j = 0; j < s.most; ++j) {
     const Step f = step_at(runs, s, j);
     VF centre;
-    const VI best = nearest_of<KM>(c, KM, f.d, f.active, &centre);
+    MF hit[KM];
+    nearest_hits<KM>(c, KM, f.d, f.active, hit, &centre);
     VF term_a, term_q = hn::Zero(df);
     if constexpr (kWhat == ClusterSums::Means) {
       term_a = hn::Mul(f.b, f.d);
@@ -889,11 +889,11 @@ HWY_INLINE void ClusterSweep(const TexelRuns& runs, const Lanes& s, const VF* c,
         term_a = hn::Mul(br, r);
       }
     }
+    HS_UNROLL_K
     for (int k = 0; k < KM; ++k) {
-      const MF hit = hn::RebindMask(df, hn::Eq(best, hn::Set(di, k)));
-      W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
-      A[k] = hn::IfThenElse(hit, hn::Add(A[k], term_a), A[k]);
-      if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], term_q), Q[k]);
+      W[k] = hn::IfThenElse(hit[k], hn::Add(W[k], f.b), W[k]);
+      A[k] = hn::IfThenElse(hit[k], hn::Add(A[k], term_a), A[k]);
+      if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit[k], hn::Add(Q[k], term_q), Q[k]);
     }
   }
 }
@@ -1065,7 +1065,7 @@ void DcHistogramK(const TexelRuns& runs, const float* L_of, const float* R_of, c
     const VI n = hn::LoadU(di, n_of + l0);
     if (hn::AllTrue(di, hn::Eq(n, hn::Zero(di)))) continue;  // no clusters: the callers skip them
     const Lanes s = lanes_at(runs, l0);
-    // Bins past a lane's n start at NaN, so that no depth lies in them; means too (nearest_of).
+    // Bins past a lane's n start at NaN, so that no depth lies in them; means too (nearest_hits).
     VF L[KM], R[KM], mu[KM], H[KM];
     LoadCentres<KM>(mu_of, n, l0, mu);
     for (int k = 0; k < KM; ++k) {
@@ -1087,8 +1087,9 @@ void DcHistogramK(const TexelRuns& runs, const float* L_of, const float* R_of, c
       }
       if (!hn::AllTrue(df, placed)) {
         VF centre;
-        const VI best = nearest_of<KM>(mu, KM, f.d, hn::Not(placed), &centre);
-        for (int k = 0; k < KM; ++k) hit[k] = hn::Or(hit[k], hn::RebindMask(df, hn::Eq(best, hn::Set(di, k))));
+        MF nearest[KM];
+        nearest_hits<KM>(mu, KM, f.d, hn::Not(placed), nearest, &centre);
+        for (int k = 0; k < KM; ++k) hit[k] = hn::Or(hit[k], nearest[k]);
       }
       for (int k = 0; k < KM; ++k) H[k] = hn::IfThenElse(hit[k], hn::Add(H[k], f.b), H[k]);
     }
