@@ -61,19 +61,34 @@ using uint = uint32_t;
 #define HS_BINDING_MESH_INDICES 19   // uint[3 triangles]
 #define HS_BINDING_SCREEN_TRIANGLES 20  // GpuScreenTriangle[2 triangles]: after near-plane clipping
 #define HS_BINDING_SURFACE 21        // GpuSurface[pixels]: the meshes' visibility buffer
-#define HS_BINDING_STATUS 22         // uint[4]: [0] invocations whose loops the driver ended early;
-                                     // tile programs: [1] blocks that fell back, [2] the fullest block's fragments
-#define HS_BINDING_COUNT 23          // the light views' pipeline layout
-// The camera view's layout extends it (camera_shared.h): bindings 0..22 as above over the camera
+#define HS_BINDING_STATUS 22         // uint[HS_STATUS_WORDS]: the HS_STATUS_* counters below
+#define HS_BINDING_SPILL 23          // vec2[spill_capacity]: tile programs: (depth, b) of the blocks whose
+                                     // fragments do not fit shared memory, each in the region it reserved
+#define HS_BINDING_COUNT 24          // the light views' pipeline layout
+// The camera view's layout extends it (camera_shared.h): bindings 0..23 as above over the camera
 // raster, then these.
-#define HS_BINDING_POINT_OBJECT 23   // uint[points]: hair object of each point
-#define HS_BINDING_HAIR_OBJECTS 24   // GpuHairObject[objects]
-#define HS_BINDING_LIGHTS 25         // GpuLight[lights]
-#define HS_BINDING_LIGHT_TEXELS 26   // float[]: every light's VisibilityMap::texels and opaque_depth
-#define HS_BINDING_LIGHT_EXACT 27    // uint[]: exact lights' CSR offsets, depths and T (float bits)
-#define HS_BINDING_FRAME 28          // GpuFrame
-#define HS_BINDING_IMAGE 29          // float[8 pixels]: HS_IMAGE_* channels per pixel
-#define HS_CAMERA_BINDING_COUNT 30   // lavapipe allows 32 per stage
+#define HS_BINDING_POINT_OBJECT 24   // uint[points]: hair object of each point
+#define HS_BINDING_HAIR_OBJECTS 25   // GpuHairObject[objects]
+#define HS_BINDING_LIGHTS 26         // GpuLight[lights]
+#define HS_BINDING_LIGHT_TEXELS 27   // float[]: every light's VisibilityMap::texels and opaque_depth
+#define HS_BINDING_LIGHT_EXACT 28    // uint[]: exact lights' CSR offsets, depths and T (float bits)
+#define HS_BINDING_FRAME 29          // GpuFrame
+#define HS_BINDING_IMAGE 30          // float[8 pixels]: HS_IMAGE_* channels per pixel
+#define HS_CAMERA_BINDING_COUNT 31   // lavapipe allows 32 per stage
+
+// HS_BINDING_STATUS, a build's counters (zero at its start). Every rasterizing pass:
+#define HS_STATUS_LOOPS_CUT 0        // invocations whose loops the driver ended early (refused)
+// Tile programs, per 8x8 block on the raster: where it kept its fragments, and the spill buffer.
+#define HS_STATUS_BLOCKS_REWALKED 1  // blocks that re-walked the segments per pass
+#define HS_STATUS_BLOCK_PEAK 2       // the fullest block's fragments
+#define HS_STATUS_BLOCKS_SPILLED 3   // blocks whose lists went to the spill buffer
+#define HS_STATUS_SPILL_CURSOR 4     // fragments of the spill buffer reserved so far
+#define HS_STATUS_SPILL_WANTED 5     // fragments of every block that did not fit shared memory
+#define HS_STATUS_BLOCKS_SHARED 6    // blocks whose lists fit shared memory
+#define HS_STATUS_WORDS 8
+// Tries of a block's compare-and-swap on the spill cursor before it re-walks instead (each failed
+// try means another block reserved in between: a bound on the loop, not a limit on the spill).
+#define HS_SPILL_TRIES 64
 
 // PassParams::flags
 #define HS_FLAG_COUNT_FRAGMENTS 1u   // write HS_BINDING_TILE_FRAGMENTS
@@ -96,7 +111,7 @@ struct GpuPoint {
 };
 HS_SHARED_SIZE(GpuPoint, 24)
 
-// Push constants of every pass (84 bytes; Vulkan guarantees 128).
+// Push constants of every pass (88 bytes; Vulkan guarantees 128).
 struct PassParams {
   int width;          // raster size in texels
   int height;
@@ -114,8 +129,9 @@ struct PassParams {
   int init_slices;    // dc-plus: the quantile histogram's slices (0: uniform centres)
   uint format;        // dc-plus: HS_DCPLUS_* (texel_layout_shared.h)
   uint block_fragments;  // tile programs: a lower fragment budget per block (tests); 0: the capacity
+  uint spill_capacity;   // tile programs: fragments HS_BINDING_SPILL holds (0: none, blocks re-walk)
 };
-HS_SHARED_SIZE(PassParams, 84)
+HS_SHARED_SIZE(PassParams, 88)
 
 // A strand point as the host uploads it (Strands: position, radius, opacity).
 struct GpuStrandPoint {

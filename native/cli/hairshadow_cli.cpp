@@ -496,6 +496,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
   std::map<hs::Method, uint64_t> fragments;
   std::map<hs::Method, int> rasterizations;
   std::map<hs::Method, uint64_t> scratch_bytes, peak_bytes, fallback_tiles;
+  std::map<hs::Method, hs::BlockStats> block_stats;  // the last repeat's (a device tile program's)
   std::string header;
   for (int r = -warmup; r < repeats; ++r) {
     // Round-robin over methods so that drift in machine load hits every method alike.
@@ -512,6 +513,7 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
       scratch_bytes[m] = map.stats.scratch_bytes;
       peak_bytes[m] = map.stats.peak_bytes;
       fallback_tiles[m] = map.stats.fallback_tiles;
+      block_stats[m] = map.stats.block_stats;
       auto& p = passes[m];
       if (p.empty())
         for (const hs::PassTiming& t : map.stats.passes) p.push_back({t.name, {}, {}});
@@ -549,6 +551,13 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
                                  {"fragments", fragments[m]},     {"rasterizations", rasterizations[m]},
                                  {"scratch_bytes", scratch_bytes[m]}, {"peak_bytes", peak_bytes[m]},
                                  {"fallback_tiles", fallback_tiles[m]},
+                                 {"blocks", {{"peak_fragments", block_stats[m].peak_fragments},
+                                             {"shared", block_stats[m].shared_blocks},
+                                             {"spilled", block_stats[m].spilled_blocks},
+                                             {"rewalked", block_stats[m].rewalked_blocks},
+                                             {"spill_bytes", block_stats[m].spill_bytes},
+                                             {"spill_capacity_bytes", block_stats[m].spill_capacity_bytes},
+                                             {"spill_wanted_bytes", block_stats[m].spill_wanted_bytes}}},
                                  {"passes", jp}};
     } else {
       for (const PassSeries& ps : passes[m]) {
@@ -562,8 +571,16 @@ int run_bench(const Inputs& in, int repeats, int warmup) {
       }
       std::printf("%-10s %-22s %10.2f %10.2f %10.2f\n", hs::method_name(m), "= passes", pass_sum.median, pass_sum.min,
                   pass_sum.max);
-      std::printf("%-10s %-22s %10.2f %10.2f %10.2f %10.2f\n\n", hs::method_name(m), "= wall", total.median,
+      std::printf("%-10s %-22s %10.2f %10.2f %10.2f %10.2f\n", hs::method_name(m), "= wall", total.median,
                   total.min, total.max, ratio);
+      const hs::BlockStats& b = block_stats[m];
+      if (b.shared_blocks + b.spilled_blocks + b.rewalked_blocks != 0)
+        std::printf("%-10s 8x8 blocks: %llu in shared memory, %llu spilled (%.1f MiB), %llu re-walked; fullest %llu "
+                    "fragments\n",
+                    hs::method_name(m), (unsigned long long)b.shared_blocks, (unsigned long long)b.spilled_blocks,
+                    double(b.spill_bytes) / double(1 << 20), (unsigned long long)b.rewalked_blocks,
+                    (unsigned long long)b.peak_fragments);
+      std::printf("\n");
     }
   }
   if (in.json) std::cout << out.dump(2) << std::endl;

@@ -12,9 +12,12 @@
 #                dc_tiles_48k (5376 fragments per 8x8 block, 48904 bytes) where the device gives a
 #                workgroup 48 KiB, dc_tiles_32k on 32 KiB
 #   bench_*.json dc and dc-fused list their passes as before, the whole tile program's time under
-#                "depth range" (0 ms under the others); "fallback_tiles" counts 8x8 blocks that
-#                re-walked per pass (the prototype study: 0.7 % of blocks at 1024^2 with 48 KiB),
-#                "rasterizations" is 2 where none did. Target: dc at 1024^2 <= 1 ms of device time.
+#                "depth range" (0 ms under the others); "blocks" says where the 8x8 blocks kept
+#                their fragments: "shared" (memory), "spilled" (to the spill buffer: the
+#                prototype study has 0.7 % of blocks over 48 KiB at 1024^2), "rewalked" (per
+#                pass: 0 unless the spill buffer's bound was reached; "fallback_tiles" too),
+#                "spill_bytes", "peak_fragments" (the fullest block); "rasterizations" is 2 where
+#                none re-walked. The script prints them. Target: dc at 1024^2 <= 1 ms of device time.
 set -u
 out="${OUT:-out/gpu}"
 mkdir -p "$out"
@@ -46,3 +49,16 @@ timeout 60 "$bin/hairshadow" render examples/sintel.json -o /tmp/frame_cpu.exr -
   --backend cpu --repeats 2 --json >"$out/cpu_1080.json" 2>>"$out/card.txt"
 tail -3 "$out/parity.txt"
 cat "$out/card.txt"
+# Per bench and method: the wall time and where the tile programs' blocks kept their fragments.
+for f in "$out"/bench_*.json; do
+  python3 - "$f" <<'EOF' || grep -A8 '"blocks"' "$f"
+import json, sys
+path = sys.argv[1]
+for method, r in json.load(open(path)).items():
+    b = r.get("blocks", {})
+    print(f"{path.rsplit('/', 1)[-1]} {method}: {r['median_ms']:.3f} ms, x{r['ratio_to_depth']:.2f} depth, "
+          f"{r['rasterizations']} walks; blocks {b.get('shared', 0)} shared, {b.get('spilled', 0)} spilled "
+          f"({b.get('spill_bytes', 0) / 2**20:.1f} MiB), {b.get('rewalked', 0)} re-walked, "
+          f"fullest {b.get('peak_fragments', 0)} fragments")
+EOF
+done

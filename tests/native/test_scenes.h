@@ -128,14 +128,20 @@ inline hs::Settings settings(int resolution, float kernel_width = 1.0f) {
   return st;
 }
 
-inline hs::VisibilityMap build(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
-                               const hs::Settings& st, hs::Method method) {
+// One light's build of `method` over `hair`, for any backend.
+inline hs::BuildRequest request(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
+                                const hs::Settings& st, hs::Method method) {
   hs::BuildRequest req;
   req.hair = hair;
   req.light = light;
   req.settings = st;
   req.method = method;
-  return hs::cpu::build_visibility(req);
+  return req;
+}
+
+inline hs::VisibilityMap build(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
+                               const hs::Settings& st, hs::Method method) {
+  return hs::cpu::build_visibility(request(hair, light, st, method));
 }
 
 inline hs::VisibilityMap build(const hs::Strands& hair, const hs::Light& light, const hs::Settings& st,

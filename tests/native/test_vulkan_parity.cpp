@@ -114,15 +114,7 @@ hs::vk::VulkanBackend* shared_backend(std::string* why_not = nullptr) {
   hs::vk::VulkanBackend* vulkan = shared_backend(&why_no_vulkan); \
   if (!vulkan) GTEST_SKIP() << "no Vulkan device (" << why_no_vulkan << "); install mesa-vulkan-drivers"
 
-hs::BuildRequest request(const std::vector<const hs::Strands*>& hair, const hs::Light& light,
-                              const hs::Settings& st, Method method) {
-  hs::BuildRequest req;
-  req.hair = hair;
-  req.light = light;
-  req.settings = st;
-  req.method = method;
-  return req;
-}
+using hs_test::request;
 
 // A ground quad under the hair (z = -1.2, facing +Z) whose opaque depth cuts some of it off.
 hs::Mesh make_ground(float z) {

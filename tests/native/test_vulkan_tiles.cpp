@@ -2,8 +2,10 @@
 // 8x8 block, with the block's fragments in shared memory, against the same build as a dispatch
 // per pass (VulkanBackend::set_tile_programs({false})). Both run the same per-texel arithmetic
 // over the same fragments in the same order, so the maps must be equal to the bit: no tolerance.
-// The fallback (a block whose fragments do not fit re-walks the segments per pass) is forced by a
-// lower fragment budget, and reached for real by a dense scene.
+// A block whose fragments do not fit shared memory keeps them in the spill buffer, or, where that
+// has no room left, re-walks the segments per pass: both are forced by a lower fragment budget
+// per block (and a cap on the spill buffer, or a lower memory_limit_mb), and reached for real by
+// a dense scene.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -61,20 +63,40 @@ VisibilityMap build_with(VulkanBackend& vulkan, const hs::BuildRequest& req, Vul
   return vulkan.build_visibility(req);
 }
 
-hs::BuildRequest request(const std::vector<const hs::Strands*>& hair, const hs::Light& light, const hs::Settings& st,
-                         Method method) {
-  hs::BuildRequest req;
-  req.hair = hair;
-  req.light = light;
-  req.settings = st;
-  req.method = method;
-  return req;
+using hs_test::request;
+
+// The 8x8 blocks that own a texel of a resolution^2 raster (those of a partial tile wholly past its
+// edge own none, and the stats leave them out).
+uint64_t blocks_of(int resolution) {
+  const uint64_t per_side = uint64_t((resolution + HS_BLOCK_SIDE - 1) / HS_BLOCK_SIDE);
+  return per_side * per_side;
 }
 
-uint64_t blocks_of(int resolution) {
-  const uint64_t tiles = uint64_t((resolution + HS_TILE_SIZE - 1) / HS_TILE_SIZE);
-  const uint64_t per_tile = HS_TILE_SIZE / HS_BLOCK_SIDE;
-  return tiles * tiles * per_tile * per_tile;
+constexpr uint64_t kFragmentBytes = hs::vk::kSpillFragmentBytes;
+
+// What the block stats must say of any tile program's build: every block on the raster counted
+// once, where it kept its lists; the spill buffer's bytes those of the spilled blocks, within
+// its capacity, and everything that did not fit shared memory asked for when none re-walked.
+void expect_blocks_add_up(const VisibilityMap& tiles) {
+  const hs::BlockStats& b = tiles.stats.block_stats;
+  EXPECT_EQ(b.shared_blocks + b.spilled_blocks + b.rewalked_blocks, blocks_of(tiles.resolution));
+  EXPECT_EQ(tiles.stats.fallback_tiles, b.rewalked_blocks);
+  EXPECT_LE(b.spill_bytes, b.spill_capacity_bytes);
+  EXPECT_LE(b.spill_bytes, b.spill_wanted_bytes);
+  EXPECT_LE(b.spill_wanted_bytes, tiles.stats.fragments * kFragmentBytes);
+  EXPECT_EQ(b.spilled_blocks == 0, b.spill_bytes == 0);
+  if (b.rewalked_blocks == 0) {
+    EXPECT_EQ(b.spill_bytes, b.spill_wanted_bytes);
+  }
+  EXPECT_LE(b.peak_fragments, tiles.stats.fragments);
+  EXPECT_GE(tiles.stats.peak_bytes, b.spill_capacity_bytes);  // the spill buffer counts, held or not
+  EXPECT_EQ(tiles.stats.rasterizations, b.rewalked_blocks ? tiles.stats.geometry_passes : 2);
+  std::printf("[ tiles   ] blocks: %llu in shared memory, %llu spilled (%llu of %llu bytes; %llu asked), %llu "
+              "re-walked; the fullest %llu fragments\n",
+              (unsigned long long)b.shared_blocks, (unsigned long long)b.spilled_blocks,
+              (unsigned long long)b.spill_bytes, (unsigned long long)b.spill_capacity_bytes,
+              (unsigned long long)b.spill_wanted_bytes, (unsigned long long)b.rewalked_blocks,
+              (unsigned long long)b.peak_fragments);
 }
 
 // The tile program's map against the pass-per-dispatch one: every texel to the bit, the same pass
@@ -96,6 +118,8 @@ void expect_same_map(const char* what, const VisibilityMap& tiles, const Visibil
   EXPECT_GT(tiles.stats.fragments, 0u);
   EXPECT_EQ(passes.stats.rasterizations, passes.stats.geometry_passes);  // a walk per geometry pass
   EXPECT_EQ(passes.stats.fallback_tiles, 0u);
+  EXPECT_EQ(passes.stats.block_stats.shared_blocks + passes.stats.block_stats.spilled_blocks, 0u);
+  expect_blocks_add_up(tiles);
   std::printf("[ tiles   ] %-30s %llu fragments, %llu blocks fell back, %d walks (per pass: %d)\n", what,
               (unsigned long long)tiles.stats.fragments, (unsigned long long)tiles.stats.fallback_tiles,
               tiles.stats.rasterizations, passes.stats.rasterizations);
@@ -113,14 +137,17 @@ TEST(VulkanTilePrograms, FitTheDevicesSharedMemory) {
   }
   EXPECT_FALSE(vulkan->tile_program(Method::Depth));  // one walk already: nothing to fuse
   // The loop budget: two unrolled walks, then three rolled ones where a block falls back or
-  // three sweeps of a full list.
-  EXPECT_EQ(hs::vk::tile_program_back_edges(0, 100), 2 * 2 + 300 + 64 + 16u);
-  EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100), 2 * (800 + 2 * 101) + 3 * (6400 + 2 * 101) + 64 + 16u);
+  // three sweeps of a full list (a spilled texel's list: at most a fragment per segment), the
+  // prefix sum of 64 counts and the spill cursor's tries.
+  EXPECT_EQ(hs::vk::tile_program_back_edges(0, 100), 2 * 2 + 300 + 64 + HS_SPILL_TRIES + 16u);
+  EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100),
+            2 * (800 + 2 * 101) + 3 * (6400 + 2 * 101) + 64 + HS_SPILL_TRIES + 16u);
 }
 
 // Sun and point light (partial edge tiles: 100 is no multiple of 16, so some blocks lie wholly
 // off the raster), with and without a mesh in the cloud, K = 4 and 8. The cloud is dense (up to
-// about 5000 fragments in an 8x8 block at 64^2): some blocks fall back, none at 128^2.
+// about 5000 fragments in an 8x8 block at 64^2): some blocks spill, none at 128^2, and the spill
+// buffer has room for all of them.
 TEST(VulkanTilePrograms, SameMapsAsADispatchPerPass) {
   SKIP_WITHOUT_TILE_PROGRAMS();
   const hs::Strands cloud = hs_test::make_cloud(300, 16, 5, 0.004f, 0.7f);
@@ -143,43 +170,107 @@ TEST(VulkanTilePrograms, SameMapsAsADispatchPerPass) {
       const VisibilityMap tiles = build_with(*vulkan, req, {});
       const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
       expect_same_map((std::string(hs::method_name(m)) + " " + name).c_str(), tiles, passes);
-      EXPECT_EQ(tiles.stats.rasterizations, tiles.stats.fallback_tiles ? tiles.stats.geometry_passes : 2);
+      EXPECT_EQ(tiles.stats.block_stats.rewalked_blocks, 0u);
+      EXPECT_EQ(tiles.stats.rasterizations, 2);
       if (req.settings.shadow_resolution == 128) {
-        EXPECT_EQ(tiles.stats.fallback_tiles, 0u);
+        EXPECT_EQ(tiles.stats.block_stats.spilled_blocks, 0u);
       }
     }
   }
 }
 
-// A lower budget makes blocks fall back: every block (budget 1), or some of them (the mean
-// block's fragments, or the shader's capacity if lower, halved); the maps stay those of a dispatch per
-// pass.
-TEST(VulkanTilePrograms, BlocksThatFallBackGiveTheSameMaps) {
+// A lower budget makes blocks spill: every block with more than one fragment (budget 1), or
+// some of them (the mean block's fragments, or the shader's capacity if lower, halved); with the
+// spill buffer off (spill_fragments 0), the same blocks re-walk instead. Every map stays that of
+// a dispatch per pass.
+TEST(VulkanTilePrograms, BlocksThatSpillOrReWalkGiveTheSameMaps) {
   SKIP_WITHOUT_TILE_PROGRAMS();
   const hs::Strands cloud = hs_test::make_cloud(300, 16, 5, 0.004f, 0.7f);
   const int res = 48;
   for (Method m : {Method::Dc, Method::DcFused}) {
+    const std::string name = hs::method_name(m);
     const hs::BuildRequest req =
         request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))), hs_test::settings(res), m);
     const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
-    // Blocks with at least one fragment all fall back under a budget of 1 fragment.
     const VisibilityMap all = build_with(*vulkan, req, {true, 1});
-    expect_same_map((std::string(hs::method_name(m)) + " budget 1").c_str(), all, passes);
-    EXPECT_GT(all.stats.fallback_tiles, blocks_of(res) / 2);
-    EXPECT_LE(all.stats.fallback_tiles, blocks_of(res));
-    EXPECT_EQ(all.stats.rasterizations, all.stats.geometry_passes);
+    expect_same_map((name + " budget 1, spilled").c_str(), all, passes);
+    const hs::BlockStats& a = all.stats.block_stats;
+    EXPECT_GT(a.spilled_blocks, blocks_of(res) / 2);
+    EXPECT_EQ(a.rewalked_blocks, 0u);
+    // Every fragment but those of the blocks that kept theirs (one at most each) was spilled.
+    EXPECT_LE(a.spill_bytes, passes.stats.fragments * kFragmentBytes);
+    EXPECT_GE(a.spill_bytes, (passes.stats.fragments - a.shared_blocks) * kFragmentBytes);
+    EXPECT_GT(a.peak_fragments, 1u);
+    const VisibilityMap all_rewalked = build_with(*vulkan, req, {true, 1, 0});
+    expect_same_map((name + " budget 1, re-walked").c_str(), all_rewalked, passes);
+    EXPECT_EQ(all_rewalked.stats.block_stats.rewalked_blocks, a.spilled_blocks);  // the same blocks overflow
+    EXPECT_EQ(all_rewalked.stats.block_stats.spilled_blocks, 0u);
+    EXPECT_EQ(all_rewalked.stats.block_stats.spill_capacity_bytes, 0u);
+    EXPECT_EQ(all_rewalked.stats.block_stats.spill_wanted_bytes, a.spill_wanted_bytes);
+
     const uint32_t budget =
         std::min(uint32_t(passes.stats.fragments / blocks_of(res)), vulkan->tile_program(m)->block_fragments) / 2;
     const VisibilityMap some = build_with(*vulkan, req, {true, budget});
-    expect_same_map((std::string(hs::method_name(m)) + " budget " + std::to_string(budget)).c_str(), some, passes);
-    EXPECT_GT(some.stats.fallback_tiles, 0u);
-    EXPECT_LT(some.stats.fallback_tiles, all.stats.fallback_tiles);
+    expect_same_map((name + " budget " + std::to_string(budget)).c_str(), some, passes);
+    EXPECT_GT(some.stats.block_stats.spilled_blocks, 0u);
+    EXPECT_LT(some.stats.block_stats.spilled_blocks, a.spilled_blocks);
+    EXPECT_GT(some.stats.block_stats.shared_blocks, a.shared_blocks);
+    EXPECT_GT(some.stats.block_stats.peak_fragments, budget);
+    EXPECT_EQ(some.stats.block_stats.peak_fragments, a.peak_fragments);  // the same fullest block
   }
 }
 
+// The spill buffer's bound: capped at half of what the blocks ask for (a test's cap), some blocks
+// spill and the others re-walk, with the same map. The bound memory_limit_mb sets, on the buffer
+// itself.
+TEST(VulkanTilePrograms, BlocksPastTheSpillBoundReWalkWithTheSameMap) {
+  SKIP_WITHOUT_TILE_PROGRAMS();
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 5, 0.004f, 0.7f);
+  const int res = 48;
+  const hs::BuildRequest req = request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))),
+                                       hs_test::settings(res), Method::Dc);
+  const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
+  const VisibilityMap unbounded = build_with(*vulkan, req, {true, 1});
+  const uint64_t wanted = unbounded.stats.block_stats.spill_wanted_bytes;
+  ASSERT_GT(unbounded.stats.block_stats.spilled_blocks, 2u);
+  ASSERT_EQ(unbounded.stats.block_stats.spill_bytes, wanted);
+
+  const uint64_t cap = wanted / kFragmentBytes / 2;
+  const VisibilityMap capped = build_with(*vulkan, req, {true, 1, cap});
+  expect_same_map("dc budget 1, spill capped at half", capped, passes);
+  const hs::BlockStats& c = capped.stats.block_stats;
+  EXPECT_EQ(c.spill_capacity_bytes, cap * kFragmentBytes);
+  EXPECT_GT(c.spilled_blocks, 0u);
+  EXPECT_GT(c.rewalked_blocks, 0u);
+  EXPECT_EQ(c.spilled_blocks + c.rewalked_blocks, unbounded.stats.block_stats.spilled_blocks);
+  EXPECT_EQ(c.spill_wanted_bytes, wanted);
+  EXPECT_EQ(capped.stats.rasterizations, capped.stats.geometry_passes);
+
+  // The bound from memory_limit_mb (what it leaves beside the build's tile lists and map; at
+  // least 16 MiB, more than a scene this test can afford asks for): the buffer never exceeds it,
+  // and a bound under one fragment gives none, so that every block that does not fit re-walks.
+  for (const uint64_t bound : {uint64_t(1) << 20, uint64_t(3000) * kFragmentBytes + 5}) {
+    const hs::vk::Buffer* spill = vulkan->spill_buffer(bound);
+    ASSERT_NE(spill, nullptr);
+    EXPECT_EQ(spill->size(), bound / kFragmentBytes * kFragmentBytes);
+  }
+  EXPECT_EQ(vulkan->spill_buffer(kFragmentBytes - 1), nullptr);
+  EXPECT_EQ(vulkan->spill_held_bytes(), 0u);
+  const hs::vk::Buffer* roomy = vulkan->spill_buffer(uint64_t(1) << 30);
+  ASSERT_NE(roomy, nullptr);
+  EXPECT_GE(roomy->size(), VulkanBackend::kInitialSpillBytes);
+  EXPECT_LE(roomy->size(), uint64_t(1) << 30);
+  // The next build takes it as it is, and its peak counts it.
+  const VisibilityMap again = build_with(*vulkan, req, {true, 1});
+  expect_same_map("dc budget 1, after the bounds", again, passes);
+  EXPECT_EQ(again.stats.block_stats.spill_capacity_bytes, roomy->size());
+  EXPECT_GE(again.stats.peak_bytes, roomy->size());
+}
+
 // A dense scene overflows the shader's own capacity: 200 strands packed into a small ball, seen
-// at 32^2 with a wide kernel, hold more fragments per 8x8 block than shared memory does.
-TEST(VulkanTilePrograms, ADenseSceneFallsBackWithTheSameMap) {
+// at 32^2 with a wide kernel, hold more fragments per 8x8 block than shared memory does. Those
+// blocks spill (or, with the spill buffer off, re-walk).
+TEST(VulkanTilePrograms, ADenseSceneSpillsWithTheSameMap) {
   SKIP_WITHOUT_TILE_PROGRAMS();
   const hs::Strands dense = hs_test::make_cloud(200, 12, 17, 0.004f, 0.3f, 0.03f);
   const hs::BuildRequest req =
@@ -187,10 +278,16 @@ TEST(VulkanTilePrograms, ADenseSceneFallsBackWithTheSameMap) {
   const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
   const VisibilityMap tiles = build_with(*vulkan, req, {});
   expect_same_map("dense dc 32", tiles, passes);
-  EXPECT_GT(tiles.stats.fallback_tiles, 0u)
-      << tiles.stats.fragments << " fragments over " << blocks_of(32) << " blocks of "
-      << vulkan->tile_program(Method::Dc)->block_fragments;
-  EXPECT_EQ(tiles.stats.rasterizations, 4);
+  const uint32_t capacity = vulkan->tile_program(Method::Dc)->block_fragments;
+  EXPECT_GT(tiles.stats.block_stats.spilled_blocks, 0u)
+      << tiles.stats.fragments << " fragments over " << blocks_of(32) << " blocks of " << capacity;
+  EXPECT_GT(tiles.stats.block_stats.peak_fragments, capacity);
+  EXPECT_EQ(tiles.stats.block_stats.rewalked_blocks, 0u);
+  EXPECT_EQ(tiles.stats.rasterizations, 2);
+  const VisibilityMap rewalked = build_with(*vulkan, req, {true, 0, 0});
+  expect_same_map("dense dc 32, re-walked", rewalked, passes);
+  EXPECT_EQ(rewalked.stats.block_stats.rewalked_blocks, tiles.stats.block_stats.spilled_blocks);
+  EXPECT_EQ(rewalked.stats.rasterizations, 4);
 }
 
 }  // namespace

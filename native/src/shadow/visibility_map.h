@@ -9,6 +9,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "core/block_stats.h"
 #include "core/large_blocks.h"
 #include "core/light_view.h"
 #include "core/settings.h"
@@ -39,6 +40,7 @@ struct BuildStats {
   uint64_t fragments = 0;           // fragments per geometry pass
   uint64_t covered_texels = 0;      // texels reached by at least one fragment
   uint64_t peak_bytes = 0;          // largest working set of the build
+  BlockStats block_stats;           // a device tile program's blocks (core/block_stats.h)
 };
 
 // Per-texel layouts (floats, `stride` per texel; offsets and sentinels in

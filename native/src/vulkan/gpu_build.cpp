@@ -249,7 +249,15 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
       tp && tile_program_fits_loops(*tp)) {
     for (const WorkBufferPlan& b : plan.buffers)
       if (b.id == WorkBuffer::Texels) add(HS_BINDING_TEXELS, b.name, uint64_t(n) * b.bytes_per_texel);
-    params.block_fragments = backend_.tile_programs_.block_fragments;
+    const VulkanBackend::TilePrograms& knobs = backend_.tile_programs_;
+    params.block_fragments = knobs.block_fragments;
+    // Blocks that do not fit shared memory keep their lists in the spill buffer, within what the
+    // memory budget leaves beside the map (checked above); the rest re-walk.
+    const Buffer* spill = knobs.spill_fragments != 0 ? backend_.spill_buffer(budget - plan.working_bytes(n)) : nullptr;
+    const uint64_t capacity = spill ? std::min(spill->size() / kSpillFragmentBytes, knobs.spill_fragments) : 0;
+    params.spill_capacity = uint32_t(std::min<uint64_t>(capacity, UINT32_MAX));
+    map.stats.block_stats.spill_capacity_bytes = uint64_t(params.spill_capacity) * kSpillFragmentBytes;
+    buf_.at[HS_BINDING_SPILL] = spill;
     bind_buffers();
     run_.tile_program(backend_.pipeline(tp->pipeline), params, plan.passes);
     return;

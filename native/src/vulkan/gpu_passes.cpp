@@ -47,11 +47,12 @@ GpuPassRunner::GpuPassRunner(const Device& device, TileGrid grid, const Buffer& 
       stats_(stats),
       cmd_(device.create_command_buffer()),
       queries_(device.create_timestamp_queries(2 * kMaxPending)),
-      status_(device.create_buffer("pass status", 16, MemoryKind::DeviceLocal)),
+      status_(device.create_buffer("pass status", HS_STATUS_WORDS * sizeof(uint32_t), MemoryKind::DeviceLocal)),
       check_loops_(check_loops || fault_injected("loops-cut")),
       timestamps_(device.info().timestamps) {
   // "loops-cut" (tests): every pass reads as if the driver had ended its loops early.
-  const uint32_t initial[4] = {fault_injected("loops-cut") ? 1u : 0u, 0, 0, 0};
+  uint32_t initial[HS_STATUS_WORDS] = {};
+  initial[HS_STATUS_LOOPS_CUT] = fault_injected("loops-cut") ? 1u : 0u;
   device_.upload(status_, initial, sizeof(initial));
 }
 
@@ -140,13 +141,20 @@ void GpuPassRunner::finish() {
   }
   throw_if_cancelled();
   if (check_loops_ || tile_program_walks_ != 0) {
-    uint32_t status[4] = {};
+    uint32_t status[HS_STATUS_WORDS] = {};
     device_.download(status_, status, sizeof(status));
-    const uint32_t cut = status[0];
+    const uint32_t cut = status[HS_STATUS_LOOPS_CUT];
     if (tile_program_walks_ != 0) {
-      stats_.fallback_tiles = status[1];
-      stats_.rasterizations = status[1] != 0 ? tile_program_walks_ : 2;
-      block_peak_fragments_ = status[2];
+      const uint32_t rewalked = status[HS_STATUS_BLOCKS_REWALKED];
+      stats_.fallback_tiles = rewalked;
+      stats_.rasterizations = rewalked != 0 ? tile_program_walks_ : 2;
+      BlockStats& b = stats_.block_stats;
+      b.peak_fragments = status[HS_STATUS_BLOCK_PEAK];
+      b.shared_blocks = status[HS_STATUS_BLOCKS_SHARED];
+      b.spilled_blocks = status[HS_STATUS_BLOCKS_SPILLED];
+      b.rewalked_blocks = rewalked;
+      b.spill_bytes = uint64_t(status[HS_STATUS_SPILL_CURSOR]) * kSpillFragmentBytes;
+      b.spill_wanted_bytes = uint64_t(status[HS_STATUS_SPILL_WANTED]) * kSpillFragmentBytes;
     }
     if (check_loops_ && cut != 0)
       fail(Status::Unsupported, "Vulkan: " + device_.info().describe() + " ended the loops of " +
@@ -184,7 +192,8 @@ uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
 uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments) {
   const uint64_t staging = 2 * (entries / HS_BLOCK_BATCH + 1);
   const uint64_t unrolled = entries / HS_SEGMENT_UNROLL + staging, rolled = entries + staging;
-  return 2 * unrolled + std::max(3 * rolled, 3 * block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + 16;
+  return 2 * unrolled + std::max(3 * rolled, 3 * block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + HS_SPILL_TRIES +
+         16;
 }
 
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }

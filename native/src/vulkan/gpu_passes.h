@@ -56,8 +56,6 @@ class GpuPassRunner {
   GpuPassRunner(const Device& device, TileGrid grid, const Buffer& tile_fragments, const std::atomic<bool>* cancel,
                 BuildStats& stats, bool check_loops);
   const Buffer& status() const { return status_; }
-  // A tile program's fullest block, in fragments (read at the finish() after it).
-  uint32_t block_peak_fragments() const { return block_peak_fragments_; }
 
   void use(const DescriptorSet& set) { set_ = &set; }
   // A rasterization of every segment: one workgroup per tile. The first one counts fragments.
@@ -65,9 +63,10 @@ class GpuPassRunner {
   // A tile program: one dispatch, one 8x8 workgroup per block of each tile, that runs `passes`
   // (a method's whole plan) at once. The stats list the plan's passes as the pass-per-dispatch
   // path does: the dispatch's time under the first, 0 ms under the others; its geometry passes
-  // count in geometry_passes; it counts the fragments (per block) and, at finish(), the blocks
-  // that fell back (fallback_tiles) and the walks (rasterizations: 2, or every geometry pass's
-  // where a block fell back).
+  // count in geometry_passes; it counts the fragments (per block) and, at finish(), where the
+  // blocks kept their lists (block_stats, but its spill capacity: the caller's), the blocks that
+  // re-walked (fallback_tiles) and the walks (rasterizations: 2, or every geometry pass's where a
+  // block re-walked).
   void tile_program(const ComputePipeline& p, gpu::PassParams params, const std::vector<PassPlan>& passes);
   // A step per texel over the same grid.
   void per_texel(const char* name, const ComputePipeline& p, const gpu::PassParams& params);
@@ -103,7 +102,6 @@ class GpuPassRunner {
   bool count_pending_ = false;    // the fragment-counting pass is among them
   uint32_t counted_groups_ = 0;   // its workgroups: entries of tile_fragments_
   int tile_program_walks_ = 0;    // a tile program's geometry passes (walks when blocks fall back)
-  uint32_t block_peak_fragments_ = 0;
 };
 
 // A raster's tile lists as the setup passes left them on the device (bindings 0..3), with what
@@ -133,8 +131,12 @@ uint64_t bin_sort_back_edges(uint64_t n);
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
 // dc_tiles.comp over a tile of `entries` segments with lists of `block_fragments`: two walks
 // unrolled by 8 (batches of HS_BLOCK_BATCH), then three rolled walks where a block falls back or
-// three sweeps over a list (at most block_fragments), plus the offsets' prefix sum.
+// three sweeps over a list (at most block_fragments in shared memory; a spilled texel's list is at
+// most `entries`, one fragment per segment), plus the offsets' prefix sum and the spill cursor's
+// compare-and-swap tries.
 uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments);
+// A spilled fragment in HS_BINDING_SPILL: (depth, b), two floats.
+constexpr uint64_t kSpillFragmentBytes = 8;
 // exact_sort.comp over a texel of n fragments: heapify (n / 2), extract (n), prefix sum (n); the
 // sift-down is unrolled.
 uint64_t sort_back_edges(uint64_t n);

@@ -66,6 +66,7 @@ std::unique_ptr<VulkanBackend> VulkanBackend::create(DeviceChoice choice) {
 }
 
 VulkanBackend::~VulkanBackend() {
+  spill_.reset();
   resident_.clear();
   resident_strands_.clear();
   pipelines_.clear();
@@ -166,10 +167,11 @@ std::optional<VulkanBackend::TileProgram> VulkanBackend::tile_program(Method met
   const bool fused = method == Method::DcFused;
   const uint32_t shared = device_->info().limits.maxComputeSharedMemorySize;
   const uint32_t invocations = HS_BLOCK_SIDE * HS_BLOCK_SIDE;
-  // dc_tiles.comp's shared memory: the staged segments, the fragment counter, the lists' offsets
-  // and the lists.
+  // dc_tiles.comp's shared memory: the staged segments, the fragment counter, the lists' offsets,
+  // the block's kind and spill base, and the lists.
   const auto footprint = [&](uint32_t fragments) {
-    return uint32_t(HS_BLOCK_BATCH * sizeof(raster::StagedSegment) + 4 + (invocations + 1) * 4 + 8 * fragments);
+    return uint32_t(HS_BLOCK_BATCH * sizeof(raster::StagedSegment) + 4 + (invocations + 1) * 4 + 2 * 4 +
+                    8 * fragments);
   };
   if (shared >= footprint(HS_BLOCK_FRAGMENTS_48K))
     return TileProgram{fused ? "dc_fused_tiles_48k" : "dc_tiles_48k", HS_BLOCK_FRAGMENTS_48K,
@@ -179,6 +181,26 @@ std::optional<VulkanBackend::TileProgram> VulkanBackend::tile_program(Method met
                        footprint(HS_BLOCK_FRAGMENTS_32K)};
   return std::nullopt;
 }
+
+const Buffer* VulkanBackend::spill_buffer(uint64_t bound) {
+  const uint64_t addressable =
+      std::min<uint64_t>(uint64_t(UINT32_MAX) * kSpillFragmentBytes, device_->info().limits.maxStorageBufferRange);
+  const uint64_t most = std::min(bound, addressable) / kSpillFragmentBytes * kSpillFragmentBytes;
+  const uint64_t want = std::min(spill_wanted_, most);
+  if (spill_ && spill_->size() >= want && spill_->size() <= most) return spill_.get();
+  spill_.reset();  // before the larger one: never both at once
+  if (want < kSpillFragmentBytes) return nullptr;
+  try {
+    spill_ = std::make_unique<Buffer>(device_->create_buffer("spill buffer", want, MemoryKind::DeviceLocal));
+  } catch (const Error& e) {
+    if (e.status() != Status::OutOfMemory) throw;
+    spill_wanted_ = want / 2;  // the next build asks for less; this one re-walks instead
+    return nullptr;
+  }
+  return spill_.get();
+}
+
+uint64_t VulkanBackend::spill_held_bytes() const { return spill_ ? spill_->size() : 0; }
 
 void VulkanBackend::build_method_pipelines(Method method) {
   for (const PassPlan& p : method_plan(method, Settings{}).passes) pipeline(pass_pipeline(p, device_->info().float64));
@@ -271,7 +293,9 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
   const uint64_t limit = prepared.memory_limit;
   const Device& dev = *device_;
   dev.reset_peak();
-  const uint64_t device_base = dev.allocated_bytes();
+  // The spill buffer is held from build to build: counted in this build's peak as if allocated
+  // in it (it is, where it grows: then the old one is freed first and the difference counts).
+  const uint64_t device_base = dev.allocated_bytes() - spill_held_bytes();
   const bool meshes = !req.meshes.empty();
 
   VisibilityMap map = start_map(req, prepared, "vulkan");
@@ -307,6 +331,8 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
     const uint64_t budget = limit > tiles.memory_bytes() ? limit - tiles.memory_bytes() : 0;
     build.run_method(req.method, st, params, budget, map);
     read_back(build, meshes, map);
+    const uint64_t wanted = map.stats.block_stats.spill_wanted_bytes;
+    spill_wanted_ = std::max(spill_wanted_, wanted + wanted / 8);  // the next build's blocks, alike
     if (in_frame_) keep_resident(build, meshes, map);  // for the camera view of this frame
     // Everything the device held at once, plus the map read back.
     map.stats.peak_bytes = (dev.peak_bytes() - device_base) + map.texels.size() * 4 + map.exact_depth.size() * 8 +

@@ -86,10 +86,13 @@ class VulkanBackend final : public Backend {
   // dc's and dc-fused's light maps run as one tile program (shaders/dc_tiles.comp) where the
   // device's shared memory holds one (32 or 48 KiB) and its loop limit allows the walks; else,
   // and with `enabled` false, as a dispatch per pass of the plan. `block_fragments` (tests): a
-  // lower budget of fragments per 8x8 block, so that blocks fall back (0: the shader's capacity).
+  // lower budget of fragments per 8x8 block, so that blocks spill (0: the shader's capacity).
+  // `spill_fragments` (tests): at most this many fragments of the spill buffer, so that blocks
+  // re-walk (0: none; the default: as much as spill_buffer() holds).
   struct TilePrograms {
     bool enabled = true;
     uint32_t block_fragments = 0;
+    uint64_t spill_fragments = UINT64_MAX;
   };
   void set_tile_programs(TilePrograms t) { tile_programs_ = t; }
   // The tile program's pipeline for `method` on this device ("dc_tiles_32k" ...), with its
@@ -100,6 +103,16 @@ class VulkanBackend final : public Backend {
     uint32_t shared_bytes;
   };
   std::optional<TileProgram> tile_program(Method method) const;
+
+  // The tile programs' spill buffer, kept from build to build (as the CPU keeps its tile scratch):
+  // kInitialSpillBytes at first, then as large as the blocks of an earlier build asked for (and an
+  // eighth more), never over `bound` (the build's memory_limit_mb less its tile lists and map),
+  // nor over what a 32-bit fragment cursor or the device's largest storage buffer can address.
+  // nullptr where that leaves no room or the device refuses the allocation: the blocks that do
+  // not fit shared memory then re-walk, still correct.
+  static constexpr uint64_t kInitialSpillBytes = uint64_t(128) << 20;
+  const Buffer* spill_buffer(uint64_t bound);
+  uint64_t spill_held_bytes() const;  // 0 when none is held
 
   std::string device_description() const;  // "llvmpipe (...) (cpu, Vulkan 1.3)"
   const Device& device() const { return *device_; }
@@ -138,6 +151,8 @@ class VulkanBackend final : public Backend {
   std::vector<ResidentStrands> resident_strands_;
   int64_t loop_limit_ = -1;  // -1 = not measured yet
   TilePrograms tile_programs_;
+  std::unique_ptr<Buffer> spill_;
+  uint64_t spill_wanted_ = kInitialSpillBytes;  // the size spill_buffer() aims at
 };
 
 }  // namespace hs::vk
