@@ -130,7 +130,7 @@ uint64_t bin_sort_back_edges(uint64_t n);
 // the pass's own loops.
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
 // dc_tiles.comp over a tile of `entries` segments with lists of `block_fragments`: two walks
-// unrolled by 8 (batches of HS_BLOCK_BATCH), then three rolled walks where a block falls back or
+// unrolled by 8 (batches of HS_BLOCK_BATCH), then three rolled walks where a block re-walks or
 // three sweeps over a list (at most block_fragments in shared memory; a spilled texel's list is at
 // most `entries`, one fragment per segment), plus the offsets' prefix sum and the spill cursor's
 // compare-and-swap tries.

@@ -293,9 +293,8 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
   const uint64_t limit = prepared.memory_limit;
   const Device& dev = *device_;
   dev.reset_peak();
-  // The spill buffer is held from build to build: counted in this build's peak as if allocated
-  // in it (it is, where it grows: then the old one is freed first and the difference counts).
-  const uint64_t device_base = dev.allocated_bytes() - spill_held_bytes();
+  const uint64_t device_base = dev.allocated_bytes();
+  const uint64_t spill_held = spill_held_bytes();
   const bool meshes = !req.meshes.empty();
 
   VisibilityMap map = start_map(req, prepared, "vulkan");
@@ -334,9 +333,11 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
     const uint64_t wanted = map.stats.block_stats.spill_wanted_bytes;
     spill_wanted_ = std::max(spill_wanted_, wanted + wanted / 8);  // the next build's blocks, alike
     if (in_frame_) keep_resident(build, meshes, map);  // for the camera view of this frame
-    // Everything the device held at once, plus the map read back.
-    map.stats.peak_bytes = (dev.peak_bytes() - device_base) + map.texels.size() * 4 + map.exact_depth.size() * 8 +
-                           map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4;
+    // Everything the device held at once, plus the map read back. A build that used the spill
+    // buffer counts it as if allocated here (it is where it grew: the old one was freed first).
+    const uint64_t spill_before = map.stats.block_stats.spill_capacity_bytes != 0 ? spill_held : 0;
+    map.stats.peak_bytes = (dev.peak_bytes() - device_base) + spill_before + map.texels.size() * 4 +
+                           map.exact_depth.size() * 8 + map.exact_offsets.size() * 4 + map.opaque_depth.size() * 4;
   });
   for (const PassTiming& p : map.stats.passes) map.stats.build_ms += p.ms;
   return map;
