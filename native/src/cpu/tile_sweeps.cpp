@@ -162,6 +162,36 @@ HWY_INLINE void nearest_hits(const VF* c, int K, VF d, MF active, MF* hit, VF* c
   hit[0] = hn::Not(taken);
 }
 
+// One step's terms about each lane's nearest centre, b d (Means), or r = d - that centre with b r
+// (and (b r) r: Moments) or (b r) r (Spread), the scalar macros' products, each added only to the
+// sums of the cluster that is nearest.
+template <int KM, ClusterSums kWhat>
+HWY_INLINE void add_to_nearest(const VF* c, int K, const Step& f, VF* W, VF* A, VF* Q) {
+  const DF df;
+  VF centre;
+  MF hits[KM];
+  nearest_hits<KM>(c, K, f.d, f.active, hits, &centre);
+  VF term_a, term_q = hn::Zero(df);
+  if constexpr (kWhat == ClusterSums::Means) {
+    term_a = hn::Mul(f.b, f.d);
+  } else {
+    const VF r = hn::Sub(f.d, centre);
+    const VF br = hn::Mul(f.b, r);
+    if constexpr (kWhat == ClusterSums::Moments) {
+      term_a = br, term_q = hn::Mul(br, r);
+    } else {
+      term_a = hn::Mul(br, r);
+    }
+  }
+  HS_UNROLL_K
+  for (int k = 0; k < KM; ++k) {
+    if (k >= K) break;
+    W[k] = hn::IfThenElse(hits[k], hn::Add(W[k], f.b), W[k]);
+    A[k] = hn::IfThenElse(hits[k], hn::Add(A[k], term_a), A[k]);
+    if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hits[k], hn::Add(Q[k], term_q), Q[k]);
+  }
+}
+
 HWY_INLINE MF lane_is(VI best, int k, MF active) {
   const DF df;
   return hn::And(hn::RebindMask(df, hn::Eq(best, hn::Set(DI(), k))), active);
@@ -402,31 +432,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
             word1 = hn::Or(word1, hn::BitCast(du, hn::IfThenElseZero(hn::And(high, set), hn::BitCast(di, bit))));
           }
         }
-        // The terms once, about the lane's own nearest centre: b d, or r = d - c[best], b r and
-        // (b r) r, the scalar macros' products; each cluster then only adds them where it is nearest.
-        VF centre;
-        MF hits[KM];
-        nearest_hits<KM>(c, K, f.d, f.active, hits, &centre);
-        VF term_a, term_q = hn::Zero(df);
-        if constexpr (kWhat == ClusterSums::Means) {
-          term_a = hn::Mul(f.b, f.d);
-        } else {
-          const VF r = hn::Sub(f.d, centre);
-          const VF br = hn::Mul(f.b, r);
-          if constexpr (kWhat == ClusterSums::Moments) {
-            term_a = br, term_q = hn::Mul(br, r);
-          } else {
-            term_a = hn::Mul(br, r);
-          }
-        }
-        HS_UNROLL_K
-        for (int k = 0; k < KM; ++k) {
-          if (k >= K) break;
-          const MF hit = hits[k];
-          W[k] = hn::IfThenElse(hit, hn::Add(W[k], f.b), W[k]);
-          A[k] = hn::IfThenElse(hit, hn::Add(A[k], term_a), A[k]);
-          if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit, hn::Add(Q[k], term_q), Q[k]);
-        }
+        add_to_nearest<KM, kWhat>(c, K, f, W, A, Q);
       }
     }
     if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
@@ -873,28 +879,7 @@ HWY_INLINE void ClusterSweep(const TexelRuns& runs, const Lanes& s, const VF* c,
   const DF df;
   for (int k = 0; k < KM; ++k) W[k] = A[k] = Q[k] = hn::Zero(df);
   for (uint32_t j = 0; j < s.most; ++j) {
-    const Step f = step_at(runs, s, j);
-    VF centre;
-    MF hit[KM];
-    nearest_hits<KM>(c, KM, f.d, f.active, hit, &centre);
-    VF term_a, term_q = hn::Zero(df);
-    if constexpr (kWhat == ClusterSums::Means) {
-      term_a = hn::Mul(f.b, f.d);
-    } else {
-      const VF r = hn::Sub(f.d, centre);
-      const VF br = hn::Mul(f.b, r);
-      if constexpr (kWhat == ClusterSums::Moments) {
-        term_a = br, term_q = hn::Mul(br, r);
-      } else {
-        term_a = hn::Mul(br, r);
-      }
-    }
-    HS_UNROLL_K
-    for (int k = 0; k < KM; ++k) {
-      W[k] = hn::IfThenElse(hit[k], hn::Add(W[k], f.b), W[k]);
-      A[k] = hn::IfThenElse(hit[k], hn::Add(A[k], term_a), A[k]);
-      if constexpr (kWhat == ClusterSums::Moments) Q[k] = hn::IfThenElse(hit[k], hn::Add(Q[k], term_q), Q[k]);
-    }
+    add_to_nearest<KM, kWhat>(c, KM, step_at(runs, s, j), W, A, Q);
   }
 }
 
