@@ -132,72 +132,38 @@ TEST(KeptSetups, ChangedInputsBuildAfresh) {
   frame_build(backend, base);
   ASSERT_TRUE(has_pass(frame_build(backend, base), "setup (kept)"));
 
-  // The meshes alone changed: the hair's view and lists stay.
+  // Each case builds in a frame: `stages` are among its stages (a "(kept)" one reused, a plain one
+  // built afresh), and the map equals a fresh build's.
+  const auto expect_build = [&](const char* what, const hs::BuildRequest& req,
+                                std::initializer_list<const char*> stages) {
+    SCOPED_TRACE(what);
+    const VisibilityMap map = frame_build(backend, req);
+    for (const char* stage : stages) EXPECT_TRUE(has_pass(map, stage)) << stage;
+    expect_fresh_build(map, req);
+  };
   hs::BuildRequest req;
-  {
-    SCOPED_TRACE("mesh moved");
-    const hs::Mesh lower = middle_square(0.0f);
-    req = request(cloud, lower, light, Method::Dc);
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup (kept)"));  // the hair's view does not depend on the meshes
-    EXPECT_TRUE(has_pass(map, "mesh depth"));
-    expect_fresh_build(map, req);
-  }
-  {
-    SCOPED_TRACE("mesh bias");
-    req = base;
-    req.settings.mesh_bias = 0.02f;
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup (kept)"));
-    EXPECT_TRUE(has_pass(map, "mesh depth"));
-    expect_fresh_build(map, req);
-  }
+  // The meshes alone changed: the hair's view and lists stay (they do not depend on the meshes).
+  expect_build("mesh moved", request(cloud, middle_square(0.0f), light, Method::Dc), {"setup (kept)", "mesh depth"});
+  req = base;
+  req.settings.mesh_bias = 0.02f;
+  expect_build("mesh bias", req, {"setup (kept)", "mesh depth"});
   // One point of one strand moved (an artist's groom), inside the fitted view.
   hs::Strands groomed = cloud;
   groomed.points[groomed.points.size() / 2] += glm::vec3(0.0f, 0.0f, 1e-4f);
-  // Its opacity only: the view stays, the projected strands do not.
+  expect_build("hair moved", request(groomed, mesh, light, Method::Dc), {"setup"});
+  // Its opacity only: the view and the meshes' depth stay, the projected strands do not.
   hs::Strands fainter = cloud;
   fainter.opacity[0] *= 0.5f;
-  req = request(groomed, mesh, light, Method::Dc);
-  {
-    SCOPED_TRACE("hair moved");
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup"));
-    expect_fresh_build(map, req);
-  }
-  {
-    SCOPED_TRACE("hair opacity");
-    req = request(fainter, mesh, light, Method::Dc);
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup"));
-    EXPECT_TRUE(has_pass(map, "mesh depth (kept)"));  // the same view and meshes
-    expect_fresh_build(map, req);
-  }
-  {
-    SCOPED_TRACE("light direction");
-    req = request(cloud, mesh, hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.21f, -1.0f))), Method::Dc);
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup"));
-    EXPECT_TRUE(has_pass(map, "mesh depth"));
-    expect_fresh_build(map, req);
-  }
-  {
-    SCOPED_TRACE("resolution");
-    req = base;
-    req.settings.shadow_resolution = 96;
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup"));
-    EXPECT_TRUE(has_pass(map, "mesh depth"));
-    expect_fresh_build(map, req);
-  }
-  {
-    SCOPED_TRACE("kernel width");
-    req = base;
-    req.settings.kernel_width = 1.5f;
-    const VisibilityMap map = frame_build(backend, req);
-    EXPECT_TRUE(has_pass(map, "setup"));
-    expect_fresh_build(map, req);
-  }
+  expect_build("hair opacity", request(fainter, mesh, light, Method::Dc), {"setup", "mesh depth (kept)"});
+  expect_build("light direction",
+               request(cloud, mesh, hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.21f, -1.0f))), Method::Dc),
+               {"setup", "mesh depth"});
+  req = base;
+  req.settings.shadow_resolution = 96;
+  expect_build("resolution", req, {"setup", "mesh depth"});
+  req = base;
+  req.settings.kernel_width = 1.5f;
+  expect_build("kernel width", req, {"setup"});
   // Five other setups since: the first request's was dropped (at most 4 kept), and is built again.
   const VisibilityMap again = frame_build(backend, base);
   EXPECT_TRUE(has_pass(again, "setup"));
