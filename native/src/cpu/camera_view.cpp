@@ -165,10 +165,16 @@ void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bo
   }
   check_cancel(cancel);
   t0 = Clock::now();
-  m.rgb.assign(n_pixels, glm::vec3(0.0f));
-  m.visibility.assign(n_pixels, 1.0f);
+  // Every pixel written in the one parallel pass (no serial fill before it).
+  m.rgb.resize(n_pixels);
+  m.visibility.resize(n_pixels);
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    if (!m.at(i) || cancel_requested(cancel)) return;
+    if (!m.at(i)) {
+      m.rgb[i] = glm::vec3(0.0f);
+      m.visibility[i] = 1.0f;
+      return;
+    }
+    if (cancel_requested(cancel)) return;
     const SurfaceSample& s = m.surface[i];
     const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
     const std::vector<glm::vec3>& P = f.mesh_positions;
@@ -273,15 +279,25 @@ void shade_records_vector(const CameraFrame& f, const ResolveShading& shading, c
                           size_t first_record, ResolveMath math, LargeVector<shading::ResolveSums>& sums) {
   constexpr size_t kBatch = 256;
   glm::vec4 lit[kBatch];
+  const float ambient = f.render->ambient;
+  const bool one_object = f.hair_shading.size() == 1;  // then no per-record lookup of its colour
   size_t k = first_run, in_run = 0;
   for (size_t r0 = first_record; r0 < rec.records.size(); r0 += kBatch) {
     const size_t n = std::min(kBatch, rec.records.size() - r0);
     shade_records_simd(shading, rec.records.data() + r0, n, lit, math);
-    for (size_t j = 0; j < n; ++j, ++in_run) {
+    const ShadeRecord* q = rec.records.data() + r0;
+    for (size_t j = 0; j < n;) {
       while (in_run == rec.runs[k].count) ++k, in_run = 0;
-      const ShadeRecord& q = rec.records[r0 + j];
-      const HairShading& hs = f.hair_shading[f.point_object[q.p0]];
-      shading::resolve_add(sums[rec.runs[k].pixel], q.w, glm::vec3(lit[j]), f.render->ambient, hs.color, lit[j].w);
+      // This pixel's records within the batch.
+      const size_t m = std::min(n - j, size_t(rec.runs[k].count - in_run));
+      // The sums in registers over the run (the same adds in the same order), stored once.
+      shading::ResolveSums acc = sums[rec.runs[k].pixel];
+      for (size_t e = j + m; j < e; ++j) {
+        const glm::vec3& color = f.hair_shading[one_object ? 0 : f.point_object[q[j].p0]].color;
+        shading::resolve_add(acc, q[j].w, glm::vec3(lit[j]), ambient, color, lit[j].w);
+      }
+      sums[rec.runs[k].pixel] = acc;
+      in_run += m;
     }
   }
 }
@@ -296,8 +312,12 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   const bool reference = mode == CameraResolve::Reference;
   const size_t n_pixels = f.pixel_count();
   const int width = f.camera.width;
-  st.hair.assign(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
-  if (f.hair.empty()) return;
+  const shading::ResolvedHair no_hair = shading::resolve_hair(shading::resolve_sums(), 0.0f);
+  if (f.hair.empty()) {
+    st.hair.assign(n_pixels, no_hair);
+    return;
+  }
+  st.hair.resize(n_pixels);  // finish writes every pixel
   auto t0 = Clock::now();
   // The raster's points in world space, in its order: the one object's own array (the usual
   // case; no copy per frame), else the objects' concatenation.
@@ -339,7 +359,7 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   };
   const auto finish = [&] {
     tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      if (st.sums[i].w > 0.0f) st.hair[i] = shading::resolve_hair(st.sums[i], st.total_optical_depth[i]);
+      st.hair[i] = st.sums[i].w > 0.0f ? shading::resolve_hair(st.sums[i], st.total_optical_depth[i]) : no_hair;
     });
   };
 
@@ -397,7 +417,8 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   tbb::enumerable_thread_specific<TileRecords> spill;
   st.tiles.resize(raster.tile_count());
   for (TileRecords& rec : st.tiles) rec.clear();
-  st.sums.assign(n_pixels, shading::resolve_sums());
+  st.sums.resize(n_pixels);
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) { st.sums[i] = shading::resolve_sums(); });
 
   // "resolve": in each tile, once the eye-space passes have finished its pixels, a sweep over the
   // same fragments that weighs each by its transmittance from the camera (a record per fragment
@@ -497,10 +518,11 @@ void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraIm
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
   const auto t0 = Clock::now();
-  out.rgba.assign(n_pixels * 4, 0.0f);
-  out.depth.assign(n_pixels, kEmptyZ);
-  out.hair_alpha.assign(n_pixels, 0.0f);
-  out.visibility.assign(n_pixels, 1.0f);
+  // The loop below writes every element: no fill first.
+  out.rgba.resize(n_pixels * 4);
+  out.depth.resize(n_pixels);
+  out.hair_alpha.resize(n_pixels);
+  out.visibility.resize(n_pixels);
   const Camera& camera = f.scene->camera;
   const float range = camera.clip_end - camera.clip_start;
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
