@@ -541,6 +541,12 @@ TEST(Render, SimdResolveWithLibmMathMatchesTheScalarOne) {
     size_t hair = 0;
     for (float a : scalar.hair_alpha) hair += a > 0.01f;
     ASSERT_GT(hair, 500u) << c.method;
+    // The quad's own pixels in the hair's shadow: the meshes' vector shading (shade_surfaces_simd)
+    // and its lookups without opaque depths are compared too.
+    size_t shadowed_mesh = 0;
+    for (size_t i = 0; i < scalar.hair_alpha.size(); ++i)
+      shadowed_mesh += scalar.hair_alpha[i] == 0.0f && scalar.rgba[4 * i + 3] == 1.0f && scalar.visibility[i] < 0.9f;
+    ASSERT_GT(shadowed_mesh, 100u) << c.method;
     for (int64_t target : hs::cpu::simd_raster_targets()) {
       hs::cpu::force_simd_raster_target(target);
       SCOPED_TRACE(std::string(c.method) + ", " + c.oit + ", K " + std::to_string(c.clusters) +

@@ -149,11 +149,11 @@ HWY_INLINE VF bins_depth(const float* texels, int K, VI base, VF s) {
   return T;
 }
 
-// MapLookup::transmittance (a hair receiver: meshes' opaque depths count) of a dc map, in the lanes
-// `want`; 1 elsewhere. LightView::project, then filtered_transmittance's bilinear filter of
+// MapLookup::transmittance of a dc map (with_opaque: a hair receiver, meshes' opaque depths count),
+// in the lanes `want`; 1 elsewhere. LightView::project, then filtered_transmittance's bilinear filter of
 // evaluated V over the four texels, its sum in the same order.
 template <bool kLibm>
-HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want) {
+HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque = true) {
   const DF df;
   const DI di;
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
@@ -198,7 +198,7 @@ HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want) {
   const VI x0 = hn::ConvertTo(di, x0f), y0 = hn::ConvertTo(di, y0f);
   const VI ires = hn::Set(di, res), izero = hn::Zero(di), stride = hn::Set(di, HS_BINS_STRIDE(map.bins_k()));
   const float* texels = map.texels();
-  const float* opaque = map.opaque();
+  const float* opaque = with_opaque ? map.opaque() : nullptr;
   VF v = zero;
   for (int j = 0; j < 2; ++j)
     for (int i = 0; i < 2; ++i) {
@@ -221,7 +221,7 @@ HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want) {
 }
 
 // The lookups of maps without a vector form here, through MapLookup per lane.
-HWY_INLINE VF lane_transmittance(const MapLookup& map, const V3& p, MF want) {
+HWY_INLINE VF lane_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque = true) {
   const DF df;
   HWY_ALIGN float px[HWY_MAX_BYTES / 4], py[HWY_MAX_BYTES / 4], pz[HWY_MAX_BYTES / 4];
   HWY_ALIGN int32_t wanted[HWY_MAX_BYTES / 4];
@@ -231,7 +231,7 @@ HWY_INLINE VF lane_transmittance(const MapLookup& map, const V3& p, MF want) {
   const DI di;
   hn::Store(hn::VecFromMask(di, hn::RebindMask(di, want)), di, wanted);
   return per_lane(hn::Set(df, 1.0f), [&](size_t i, float one) {
-    return wanted[i] ? map.transmittance(glm::vec3(px[i], py[i], pz[i]), true) : one;
+    return wanted[i] ? map.transmittance(glm::vec3(px[i], py[i], pz[i]), with_opaque) : one;
   });
 }
 
@@ -338,6 +338,68 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
   }
 }
 
+// The mesh surfaces' shade(): per light that reaches, colour x (e V) x Lambert, V without the meshes'
+// opaque depths (a mesh receiver), and e and e V to the V average.
+template <bool kLibm>
+void shade_surfaces(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
+                    glm::vec4* out) {
+  const DF df;
+  const DI di;
+  const size_t N = hn::Lanes(df);
+  static_assert(sizeof(SurfacePoint) == 9 * sizeof(float), "surface points gathered as 9 floats");
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), pi = hn::Set(df, shading::kPi);
+  HWY_ALIGN float lane_out[4][HWY_MAX_BYTES / 4];
+  for (size_t r0 = 0; r0 < count; r0 += N) {
+    const size_t n = std::min(N, count - r0);
+    // Lanes past the end repeat the first point, whose results are not stored.
+    const VI at = hn::Mul(hn::IfThenElseZero(hn::FirstN(di, n), hn::Iota(di, 0)), hn::Set(di, 9));
+    const float* base = &points[r0].p.x;
+    const auto field = [&](int c) { return hn::GatherIndex(df, base + c, at); };
+    const V3 P = {field(0), field(1), field(2)}, Nrm = {field(3), field(4), field(5)};
+    const V3 albedo = {field(6), field(7), field(8)};
+    V3 radiance = {zero, zero, zero};
+    VF e_sum = zero, ev_sum = zero;
+    for (size_t l = 0; l < light_count; ++l) {
+      const ResolveLight& light = lights[l];
+      V3 L;
+      const VF e = irradiance(light.terms, P, L);
+      const MF reaches = hn::Not(hn::Le(e, zero));
+      if (hn::AllFalse(df, reaches)) continue;
+      VF v = one;
+      if (light.map)
+        v = gathers_reach(*light.map) ? bins_transmittance<kLibm>(*light.map, P, reaches, false)
+                                      : lane_transmittance(*light.map, P, reaches, false);
+      // shading::lambert: albedo x (max(0, n.L) / pi).
+      const VF cos_pi = hn::Div(glsl_max(zero, dot(Nrm, L)), pi);
+      const VF ev = hn::Mul(e, v);
+      const auto channel = [&](VF a, float light_c, VF sum) {
+        return hn::IfThenElse(reaches, hn::Add(sum, hn::Mul(hn::Mul(hn::Set(df, light_c), ev), hn::Mul(a, cos_pi))),
+                              sum);
+      };
+      radiance.x = channel(albedo.x, light.color.x, radiance.x);
+      radiance.y = channel(albedo.y, light.color.y, radiance.y);
+      radiance.z = channel(albedo.z, light.color.z, radiance.z);
+      e_sum = hn::IfThenElse(reaches, hn::Add(e_sum, e), e_sum);
+      ev_sum = hn::IfThenElse(reaches, hn::Add(ev_sum, ev), ev_sum);
+    }
+    const VF visibility = hn::IfThenElse(hn::Gt(e_sum, zero), hn::Div(ev_sum, e_sum), one);
+    hn::Store(radiance.x, df, lane_out[0]);
+    hn::Store(radiance.y, df, lane_out[1]);
+    hn::Store(radiance.z, df, lane_out[2]);
+    hn::Store(visibility, df, lane_out[3]);
+    for (size_t i = 0; i < n; ++i)
+      out[r0 + i] = glm::vec4(lane_out[0][i], lane_out[1][i], lane_out[2][i], lane_out[3][i]);
+  }
+}
+
+void ShadeSurfaces(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
+                   glm::vec4* out, ResolveMath math) {
+  if (math == ResolveMath::Libm)
+    shade_surfaces<true>(lights, light_count, points, count, out);
+  else
+    shade_surfaces<false>(lights, light_count, points, count, out);
+}
+
 void ShadeRecords(const ResolveShading& f, const ShadeRecord* records, size_t count, glm::vec4* out, ResolveMath math) {
   if (math == ResolveMath::Libm)
     shade_records<true>(f, records, count, out);
@@ -356,6 +418,12 @@ namespace hs::cpu {
 
 HWY_EXPORT(ShadeRecords);
 HWY_EXPORT(ResolveTargetName);
+HWY_EXPORT(ShadeSurfaces);
+
+void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
+                         glm::vec4* out, ResolveMath math) {
+  HWY_DYNAMIC_DISPATCH(ShadeSurfaces)(lights, light_count, points, count, out, math);
+}
 
 void shade_records_simd(const ResolveShading& frame, const ShadeRecord* records, size_t count, glm::vec4* out,
                         ResolveMath math) {

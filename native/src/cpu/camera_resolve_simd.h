@@ -55,6 +55,17 @@ enum class ResolveMath {
 void shade_records_simd(const ResolveShading& frame, const ShadeRecord* records, size_t count, glm::vec4* out,
                         ResolveMath math);
 
+// A mesh surface the camera sees: its point, shading normal (shading::surface_normal) and albedo.
+struct SurfacePoint {
+  glm::vec3 p, n, albedo;
+};
+
+// Each point's radiance (rgb: sum over lights of colour x irradiance x V x Lambert, V of a mesh
+// receiver: the maps without their opaque depths) and its irradiance-weighted V (a), as the scalar
+// mesh shading's shade returns them; exp as in shade_records_simd for `math`.
+void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
+                         glm::vec4* out, ResolveMath math);
+
 // Whether shade_records_simd beats the scalar resolve on this CPU: not where its best Highway target
 // is the portable one, a lane at a time through both sides of every choice.
 bool resolve_simd_pays();

@@ -147,8 +147,9 @@ void check_cancel(const std::atomic<bool>* cancel) {
 }
 
 // `reuse`: m.surface and m.depth are this frame's already (the eye work is reused): only the shading runs.
-void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference, bool reuse,
-                 const std::atomic<bool>* cancel, MeshPixels& m, CameraImages& out) {
+// `simd`: the shading through shade_surfaces_simd with `math`, pixels batched in raster order.
+void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference, bool simd,
+                 ResolveMath math, bool reuse, const std::atomic<bool>* cancel, MeshPixels& m, CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   auto t0 = Clock::now();
   if (reuse) {
@@ -168,27 +169,65 @@ void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bo
   // Every pixel written in the one parallel pass (no serial fill before it).
   m.rgb.resize(n_pixels);
   m.visibility.resize(n_pixels);
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    if (!m.at(i)) {
-      m.rgb[i] = glm::vec3(0.0f);
-      m.visibility[i] = 1.0f;
-      return;
-    }
-    if (cancel_requested(cancel)) return;
+  const std::vector<glm::vec3>& P = f.mesh_positions;
+  const std::vector<glm::vec3>& N = f.mesh_normals;
+  // The pixel's surface point, shading normal and albedo.
+  const auto surface_at = [&](size_t i) {
     const SurfaceSample& s = m.surface[i];
     const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
-    const std::vector<glm::vec3>& P = f.mesh_positions;
-    const std::vector<glm::vec3>& N = f.mesh_normals;
     const glm::vec3 p = shading::surface_point(P[tri[0]], P[tri[1]], P[tri[2]], s.b1, s.b2);
     const glm::vec3 n = shading::surface_normal(P[tri[0]], P[tri[1]], P[tri[2]], N[tri[0]], N[tri[1]], N[tri[2]],
                                                 s.b1, s.b2, to_eye(f, p));
-    const glm::vec3 albedo = f.mesh_colors[tri[0]];
-    const auto brdf = [&](const glm::vec3& L) { return lambert(albedo, n, L); };
-    const Lit lit = reference ? shade(f, p, false, brdf)
-                              : shade(lights, p, false, brdf, [&](size_t l) { return lights[l].map->project(p); });
-    m.rgb[i] = lit.radiance + f.render->ambient * albedo;
-    m.visibility[i] = lit.visibility;
-  });
+    return SurfacePoint{p, n, f.mesh_colors[tri[0]]};
+  };
+  const float ambient = f.render->ambient;
+  if (simd) {
+    std::vector<ResolveLight> simd_lights;
+    for (const FrameLight& l : lights) simd_lights.push_back({l.terms, l.color, l.map ? &*l.map : nullptr});
+    constexpr size_t kBatch = 256;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n_pixels, kBatch), [&](const tbb::blocked_range<size_t>& r) {
+      if (cancel_requested(cancel)) return;
+      SurfacePoint points[kBatch];
+      uint32_t pixel[kBatch];
+      glm::vec4 lit[kBatch];
+      size_t n = 0;
+      const auto flush = [&] {
+        shade_surfaces_simd(simd_lights.data(), simd_lights.size(), points, n, lit, math);
+        for (size_t j = 0; j < n; ++j) {
+          m.rgb[pixel[j]] = glm::vec3(lit[j]) + ambient * points[j].albedo;
+          m.visibility[pixel[j]] = lit[j].w;
+        }
+        n = 0;
+      };
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        if (!m.at(i)) {
+          m.rgb[i] = glm::vec3(0.0f);
+          m.visibility[i] = 1.0f;
+          continue;
+        }
+        points[n] = surface_at(i);
+        pixel[n++] = uint32_t(i);
+        if (n == kBatch) flush();
+      }
+      if (n) flush();
+    });
+  } else {
+    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+      if (!m.at(i)) {
+        m.rgb[i] = glm::vec3(0.0f);
+        m.visibility[i] = 1.0f;
+        return;
+      }
+      if (cancel_requested(cancel)) return;
+      const SurfacePoint sp = surface_at(i);
+      const glm::vec3 p = sp.p, n = sp.n, albedo = sp.albedo;
+      const auto brdf = [&](const glm::vec3& L) { return lambert(albedo, n, L); };
+      const Lit lit = reference ? shade(f, p, false, brdf)
+                                : shade(lights, p, false, brdf, [&](size_t l) { return lights[l].map->project(p); });
+      m.rgb[i] = lit.radiance + ambient * albedo;
+      m.visibility[i] = lit.visibility;
+    });
+  }
   out.timings.push_back({"mesh shading", ms_since(t0)});
   check_cancel(cancel);
 }
@@ -511,7 +550,10 @@ void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraIm
   }
   const std::vector<FrameLight> lights = frame_lights(f);
   check_cancel(cancel);
-  mesh_pixels(f, lights, reference, reuse, cancel, st.mesh, out);
+  // The meshes' shading vectorized where the records' is (hair_pixels), with the same math.
+  const bool mesh_simd = resolve == CameraResolve::FastLibm || (resolve == CameraResolve::Fast && resolve_simd_pays());
+  const ResolveMath math = resolve == CameraResolve::FastLibm ? ResolveMath::Libm : ResolveMath::Vector;
+  mesh_pixels(f, lights, reference, mesh_simd, math, reuse, cancel, st.mesh, out);
   hair_pixels(f, st.mesh, lights, resolve, reuse, cancel, scratch, st, out);
   const MeshPixels& mesh = st.mesh;
   const LargeVector<shading::ResolvedHair>& hair = st.hair;
