@@ -1,10 +1,11 @@
 // The camera view's shading of its records (and of its mesh surfaces: shade_surfaces_simd),
 // vectorized with Highway (one record a lane; AVX-512, AVX2, SSE4 and the portable fallback
-// compiled, the best this CPU runs chosen at run time). Each lane runs the scalar resolve's IEEE operations in its order (cpu/camera_view.cpp's
-// shade over LightTerms and MapLookup, shading::kajiya_kay), the dc and dc-fused lookups included
-// (gathered texels); only exp and pow differ, vector forms built from Highway's Exp and Log, unless
-// `ResolveMath::Libm` asks for libm's per lane, which makes every lane the scalar result bit for bit
-// (Render tests, every target). Other methods' maps are looked up per lane through MapLookup.
+// compiled, the best this CPU runs chosen at run time). Each lane runs the scalar resolve's IEEE
+// operations in its order (cpu/camera_view.cpp's shade over LightTerms and MapLookup,
+// shading::kajiya_kay), the dc and dc-fused lookups included (gathered texels); only exp and pow
+// differ, vector forms built from Highway's Exp and Log, unless `ResolveMath::Libm` asks for libm's
+// per lane, which makes every lane the scalar result bit for bit (Render tests, every target).
+// Other methods' maps are looked up per lane through MapLookup.
 #pragma once
 
 #include <cstddef>
