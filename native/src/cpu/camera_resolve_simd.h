@@ -1,10 +1,11 @@
-// The camera view's shading of its records, vectorized across records with Highway (one record a
-// lane; AVX-512, AVX2, SSE4 and the portable fallback compiled, the best this CPU runs chosen at run
-// time). Each lane runs the scalar resolve's IEEE operations in its order (cpu/camera_view.cpp's
-// shade over LightTerms and MapLookup, shading::kajiya_kay), the dc and dc-fused lookups included
-// (gathered texels); only exp and pow differ, vector forms built from Highway's Exp and Log, unless
-// `ResolveMath::Libm` asks for libm's per lane, which makes every lane the scalar result bit for bit
-// (Render tests, every target). Other methods' maps are looked up per lane through MapLookup.
+// The camera view's shading of its records (and of its mesh surfaces: shade_surfaces_simd),
+// vectorized with Highway (one record a lane; AVX-512, AVX2, SSE4 and the portable fallback
+// compiled, the best this CPU runs chosen at run time). Each lane runs the scalar resolve's IEEE
+// operations in its order (cpu/camera_view.cpp's shade over LightTerms and MapLookup,
+// shading::kajiya_kay), the dc and dc-fused lookups included (gathered texels); only exp and pow
+// differ, vector forms built from Highway's Exp and Log, unless `ResolveMath::Libm` asks for libm's
+// per lane, which makes every lane the scalar result bit for bit (Render tests, every target).
+// Other methods' maps are looked up per lane through MapLookup.
 #pragma once
 
 #include <cstddef>
@@ -54,6 +55,17 @@ enum class ResolveMath {
 // result does not depend on the others in the call.
 void shade_records_simd(const ResolveShading& frame, const ShadeRecord* records, size_t count, glm::vec4* out,
                         ResolveMath math);
+
+// A mesh surface the camera sees: its point, shading normal (shading::surface_normal) and albedo.
+struct SurfacePoint {
+  glm::vec3 p, n, albedo;
+};
+
+// Each point's radiance (rgb: sum over lights of colour x irradiance x V x Lambert, V of a mesh
+// receiver: the maps without their opaque depths) and its irradiance-weighted V (a), as the scalar
+// mesh shading's shade returns them; exp as in shade_records_simd for `math`.
+void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
+                         glm::vec4* out, ResolveMath math);
 
 // Whether shade_records_simd beats the scalar resolve on this CPU: not where its best Highway target
 // is the portable one, a lane at a time through both sides of every choice.

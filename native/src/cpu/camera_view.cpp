@@ -147,8 +147,9 @@ void check_cancel(const std::atomic<bool>* cancel) {
 }
 
 // `reuse`: m.surface and m.depth are this frame's already (the eye work is reused): only the shading runs.
-void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference, bool reuse,
-                 const std::atomic<bool>* cancel, MeshPixels& m, CameraImages& out) {
+// `simd`: the shading through shade_surfaces_simd with `math`, pixels batched in raster order.
+void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bool reference, bool simd,
+                 ResolveMath math, bool reuse, const std::atomic<bool>* cancel, MeshPixels& m, CameraImages& out) {
   const size_t n_pixels = f.pixel_count();
   auto t0 = Clock::now();
   if (reuse) {
@@ -165,24 +166,68 @@ void mesh_pixels(const CameraFrame& f, const std::vector<FrameLight>& lights, bo
   }
   check_cancel(cancel);
   t0 = Clock::now();
-  m.rgb.assign(n_pixels, glm::vec3(0.0f));
-  m.visibility.assign(n_pixels, 1.0f);
-  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-    if (!m.at(i) || cancel_requested(cancel)) return;
+  // Every pixel written in the one parallel pass (no serial fill before it).
+  m.rgb.resize(n_pixels);
+  m.visibility.resize(n_pixels);
+  const std::vector<glm::vec3>& P = f.mesh_positions;
+  const std::vector<glm::vec3>& N = f.mesh_normals;
+  // The pixel's surface point, shading normal and albedo.
+  const auto surface_at = [&](size_t i) {
     const SurfaceSample& s = m.surface[i];
     const uint32_t* tri = &f.mesh_indices[size_t(s.triangle) * 3];
-    const std::vector<glm::vec3>& P = f.mesh_positions;
-    const std::vector<glm::vec3>& N = f.mesh_normals;
     const glm::vec3 p = shading::surface_point(P[tri[0]], P[tri[1]], P[tri[2]], s.b1, s.b2);
     const glm::vec3 n = shading::surface_normal(P[tri[0]], P[tri[1]], P[tri[2]], N[tri[0]], N[tri[1]], N[tri[2]],
                                                 s.b1, s.b2, to_eye(f, p));
-    const glm::vec3 albedo = f.mesh_colors[tri[0]];
-    const auto brdf = [&](const glm::vec3& L) { return lambert(albedo, n, L); };
-    const Lit lit = reference ? shade(f, p, false, brdf)
-                              : shade(lights, p, false, brdf, [&](size_t l) { return lights[l].map->project(p); });
-    m.rgb[i] = lit.radiance + f.render->ambient * albedo;
-    m.visibility[i] = lit.visibility;
-  });
+    return SurfacePoint{p, n, f.mesh_colors[tri[0]]};
+  };
+  const float ambient = f.render->ambient;
+  if (simd) {
+    std::vector<ResolveLight> simd_lights;
+    for (const FrameLight& l : lights) simd_lights.push_back({l.terms, l.color, l.map ? &*l.map : nullptr});
+    constexpr size_t kBatch = 256;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n_pixels, kBatch), [&](const tbb::blocked_range<size_t>& r) {
+      if (cancel_requested(cancel)) return;
+      SurfacePoint points[kBatch];
+      uint32_t pixel[kBatch];
+      glm::vec4 lit[kBatch];
+      size_t n = 0;
+      const auto flush = [&] {
+        shade_surfaces_simd(simd_lights.data(), simd_lights.size(), points, n, lit, math);
+        for (size_t j = 0; j < n; ++j) {
+          m.rgb[pixel[j]] = glm::vec3(lit[j]) + ambient * points[j].albedo;
+          m.visibility[pixel[j]] = lit[j].w;
+        }
+        n = 0;
+      };
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        if (!m.at(i)) {
+          m.rgb[i] = glm::vec3(0.0f);
+          m.visibility[i] = 1.0f;
+          continue;
+        }
+        points[n] = surface_at(i);
+        pixel[n++] = uint32_t(i);
+        if (n == kBatch) flush();
+      }
+      if (n) flush();
+    });
+  } else {
+    tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
+      if (!m.at(i)) {
+        m.rgb[i] = glm::vec3(0.0f);
+        m.visibility[i] = 1.0f;
+        return;
+      }
+      if (cancel_requested(cancel)) return;
+      const SurfacePoint sp = surface_at(i);
+      const glm::vec3 p = sp.p, n = sp.n, albedo = sp.albedo;
+      const auto brdf = [&](const glm::vec3& L) { return lambert(albedo, n, L); };
+      const Lit lit = reference ? shade(f, p, false, brdf)
+                                : shade(lights, p, false, brdf, [&](size_t l) { return lights[l].map->project(p); });
+      m.rgb[i] = lit.radiance + ambient * albedo;
+      m.visibility[i] = lit.visibility;
+    });
+  }
   out.timings.push_back({"mesh shading", ms_since(t0)});
   check_cancel(cancel);
 }
@@ -273,15 +318,25 @@ void shade_records_vector(const CameraFrame& f, const ResolveShading& shading, c
                           size_t first_record, ResolveMath math, LargeVector<shading::ResolveSums>& sums) {
   constexpr size_t kBatch = 256;
   glm::vec4 lit[kBatch];
+  const float ambient = f.render->ambient;
+  const bool one_object = f.hair_shading.size() == 1;  // then no per-record lookup of its colour
   size_t k = first_run, in_run = 0;
   for (size_t r0 = first_record; r0 < rec.records.size(); r0 += kBatch) {
     const size_t n = std::min(kBatch, rec.records.size() - r0);
     shade_records_simd(shading, rec.records.data() + r0, n, lit, math);
-    for (size_t j = 0; j < n; ++j, ++in_run) {
+    const ShadeRecord* q = rec.records.data() + r0;
+    for (size_t j = 0; j < n;) {
       while (in_run == rec.runs[k].count) ++k, in_run = 0;
-      const ShadeRecord& q = rec.records[r0 + j];
-      const HairShading& hs = f.hair_shading[f.point_object[q.p0]];
-      shading::resolve_add(sums[rec.runs[k].pixel], q.w, glm::vec3(lit[j]), f.render->ambient, hs.color, lit[j].w);
+      // This pixel's records within the batch.
+      const size_t m = std::min(n - j, size_t(rec.runs[k].count - in_run));
+      // The sums in registers over the run (the same adds in the same order), stored once.
+      shading::ResolveSums acc = sums[rec.runs[k].pixel];
+      for (size_t e = j + m; j < e; ++j) {
+        const glm::vec3& color = f.hair_shading[one_object ? 0 : f.point_object[q[j].p0]].color;
+        shading::resolve_add(acc, q[j].w, glm::vec3(lit[j]), ambient, color, lit[j].w);
+      }
+      sums[rec.runs[k].pixel] = acc;
+      in_run += m;
     }
   }
 }
@@ -296,8 +351,12 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   const bool reference = mode == CameraResolve::Reference;
   const size_t n_pixels = f.pixel_count();
   const int width = f.camera.width;
-  st.hair.assign(n_pixels, shading::resolve_hair(shading::resolve_sums(), 0.0f));
-  if (f.hair.empty()) return;
+  const shading::ResolvedHair no_hair = shading::resolve_hair(shading::resolve_sums(), 0.0f);
+  if (f.hair.empty()) {
+    st.hair.assign(n_pixels, no_hair);
+    return;
+  }
+  st.hair.resize(n_pixels);  // finish writes every pixel
   auto t0 = Clock::now();
   // The raster's points in world space, in its order: the one object's own array (the usual
   // case; no copy per frame), else the objects' concatenation.
@@ -339,7 +398,7 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   };
   const auto finish = [&] {
     tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
-      if (st.sums[i].w > 0.0f) st.hair[i] = shading::resolve_hair(st.sums[i], st.total_optical_depth[i]);
+      st.hair[i] = st.sums[i].w > 0.0f ? shading::resolve_hair(st.sums[i], st.total_optical_depth[i]) : no_hair;
     });
   };
 
@@ -397,7 +456,8 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   tbb::enumerable_thread_specific<TileRecords> spill;
   st.tiles.resize(raster.tile_count());
   for (TileRecords& rec : st.tiles) rec.clear();
-  st.sums.assign(n_pixels, shading::resolve_sums());
+  st.sums.resize(n_pixels);
+  tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) { st.sums[i] = shading::resolve_sums(); });
 
   // "resolve": in each tile, once the eye-space passes have finished its pixels, a sweep over the
   // same fragments that weighs each by its transmittance from the camera (a record per fragment
@@ -490,17 +550,21 @@ void camera_view(const CameraFrame& f, const std::atomic<bool>* cancel, CameraIm
   }
   const std::vector<FrameLight> lights = frame_lights(f);
   check_cancel(cancel);
-  mesh_pixels(f, lights, reference, reuse, cancel, st.mesh, out);
+  // The meshes' shading vectorized where the records' is (hair_pixels), with the same math.
+  const bool mesh_simd = resolve == CameraResolve::FastLibm || (resolve == CameraResolve::Fast && resolve_simd_pays());
+  const ResolveMath math = resolve == CameraResolve::FastLibm ? ResolveMath::Libm : ResolveMath::Vector;
+  mesh_pixels(f, lights, reference, mesh_simd, math, reuse, cancel, st.mesh, out);
   hair_pixels(f, st.mesh, lights, resolve, reuse, cancel, scratch, st, out);
   const MeshPixels& mesh = st.mesh;
   const LargeVector<shading::ResolvedHair>& hair = st.hair;
 
   // ---- composite: hair over the meshes over a transparent background --------------------------
   const auto t0 = Clock::now();
-  out.rgba.assign(n_pixels * 4, 0.0f);
-  out.depth.assign(n_pixels, kEmptyZ);
-  out.hair_alpha.assign(n_pixels, 0.0f);
-  out.visibility.assign(n_pixels, 1.0f);
+  // The loop below writes every element: no fill first.
+  out.rgba.resize(n_pixels * 4);
+  out.depth.resize(n_pixels);
+  out.hair_alpha.resize(n_pixels);
+  out.visibility.resize(n_pixels);
   const Camera& camera = f.scene->camera;
   const float range = camera.clip_end - camera.clip_start;
   tbb::parallel_for(size_t(0), n_pixels, [&](size_t i) {
