@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -548,6 +549,88 @@ TEST(DcPlus, LookupSkipsOnlyWhatAddsNothing) {
   }
   EXPECT_GT(compared, 10000);
   EXPECT_GT(skipped_clusters, compared) << "the skips were exercised";
+}
+
+// The camera view's dc-plus lookup (MapLookup: K and the format as constants, decoded from the
+// words, the flat parts of the CDFs and the runs behind every walking cluster left out) against
+// texel::dcplus_decode + texel::dcplus_optical_depth, to the bit: random texels in every format
+// (ramp ones take the generic lookup), spreads down to 0, zero, tiny and infinite weights, a
+// texel without fragments and one with z_min = z_max, and depths on and beside every cluster's
+// reach mu -+ 1.01 kCdfRange sigma, its mean, z_min, z_max and every run's edges.
+TEST(DcPlus, MapLookupMatchesTheKernelBitForBit) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const float* cdf = tx::gaussian_cdf_table().value;
+  int compared = 0, outside = 0, beyond_runs = 0;
+  for (uint32_t format = 0; format < 16; ++format) {
+    if ((format & HS_DCPLUS_FRONT_CELLS) != 0u && (format & HS_DCPLUS_OCCUPANCY) == 0u) continue;
+    for (int K = 1; K <= tx::kMaxK; ++K) {
+      constexpr int kTexels = 48;
+      hs::VisibilityMap map;
+      map.method = hs::Method::DcPlus;
+      map.resolution = kTexels;  // row 0 holds the texels; the rest have no fragment
+      map.layers = K;
+      map.format = format;
+      map.stride = HS_DCPLUS_STRIDE(K, format);
+      map.texels.assign(size_t(kTexels) * kTexels * size_t(map.stride), 0.0f);
+      for (int x = 0; x < kTexels; ++x) {
+        tx::DcPlusTexel t{};
+        t.z_min = 0.1f + 0.5f * unit(rng);
+        t.z_max = t.z_min + (x % 11 == 0 ? 0.0f : 0.4f * unit(rng));
+        if (x == 1) t.z_min = float(HS_NO_FRAGMENT_DEPTH), t.z_max = 0.0f;
+        for (int k = 0; k < K; ++k) {
+          t.mu[k] = t.z_min + (t.z_max - t.z_min) * unit(rng);
+          const float spread = (t.z_max - t.z_min + 1e-3f) * (x % 3 == 0 ? 0.01f : 0.15f);
+          t.sigma[k] = x % 5 == 0 && k == 0 ? 0.0f : (x % 13 == 0 ? 1e-7f : spread * unit(rng));
+          t.W[k] = x % 7 == 3 && k == K / 2 ? 0.0f : (x % 17 == 4 ? 1e-6f : 2.0f * unit(rng));
+          if (x == 6 && k == K - 1) t.W[k] = std::numeric_limits<float>::infinity();
+        }
+        const uint64_t bits = (uint64_t(rng()) << 32 | rng()) & (x % 2 ? ~uint64_t(0) : uint64_t(rng()) << 32 | rng());
+        t.bits_lo = uint32_t(bits), t.bits_hi = uint32_t(bits >> 32);
+        uint32_t words[3 * tx::kMaxK + 4] = {};
+        tx::dcplus_pack(t, K, format, words);
+        std::memcpy(map.texels.data() + size_t(x) * size_t(map.stride), words, sizeof(float) * size_t(map.stride));
+      }
+      for (int x = 0; x < kTexels; ++x)  // the rows without fragments, as a build leaves them
+        for (int y = 1; y < kTexels; ++y) {
+          float* w = map.texels.data() + (size_t(y) * kTexels + size_t(x)) * size_t(map.stride);
+          w[HS_DCPLUS_Z_MIN_AT] = float(HS_NO_FRAGMENT_DEPTH);
+        }
+      const hs::MapLookup lookup(map);
+      for (int x = 0; x < kTexels; ++x) {
+        tx::DcPlusTexel d;
+        tx::dcplus_decode(map.texels.data() + size_t(x) * size_t(map.stride), K, format, d);
+        std::vector<float> depths = {0.0f, d.z_min, d.z_max, std::nextafter(d.z_min, -1.0f), std::nextafter(d.z_max, 3.0f)};
+        for (int i = 0; i < 4; ++i) depths.push_back(d.z_min + (d.z_max - d.z_min) * unit(rng));
+        for (int j = 0; j <= tx::kDcPlusCells; ++j) depths.push_back(tx::occupancy_edge(format, d.z_min, d.z_max, j));
+        for (int k = 0; k < K; ++k) {
+          const float reach = d.sigma[k] > 0.0f ? 1.01f * tx::kCdfRange * d.sigma[k] : 0.0f;
+          for (const float edge : {d.mu[k] - reach, d.mu[k] + reach, d.mu[k]})
+            for (const float e : {std::nextafter(edge, -1.0f), edge, std::nextafter(edge, 3.0f)}) depths.push_back(e);
+        }
+        for (const float s : depths) {
+          const float fast = lookup.optical_depth(x, 0, s);
+          const float kernel = tx::dcplus_optical_depth(cdf, d, K, format, s);
+          ASSERT_EQ(std::memcmp(&fast, &kernel, sizeof fast), 0)
+              << "format " << format << " K " << K << " texel " << x << " s " << s << ": " << fast << " against "
+              << kernel;
+          ++compared;
+          float hi_max = -1.0f;
+          for (int k = 0; k < K; ++k) {
+            const float reach = d.sigma[k] > 0.0f ? 1.01f * tx::kCdfRange * d.sigma[k] : 0.0f;
+            const bool out = s > d.mu[k] + reach || s < d.mu[k] - reach;
+            outside += out && d.W[k] > 0.0f;
+            if (!out) hi_max = std::max(hi_max, d.mu[k] + reach);
+          }
+          beyond_runs += (format & HS_DCPLUS_OCCUPANCY) != 0u && hi_max >= 0.0f && d.z_max > hi_max;
+        }
+        for (int y = 1; y < 3; ++y) EXPECT_EQ(lookup.optical_depth(x, y, 0.5f), 0.0f);  // no fragment
+      }
+    }
+  }
+  EXPECT_GT(compared, 100000);
+  EXPECT_GT(outside, compared) << "the flat parts were exercised";
+  EXPECT_GT(beyond_runs, compared / 10) << "runs behind every walking cluster were exercised";
 }
 
 // Front cells: the edges rise from z_min to z_max, cell j's width is e'(x) range / 64 at its middle

@@ -113,8 +113,20 @@ MapLookup::MapLookup(const VisibilityMap& map)
       receiver_bias_(map.receiver_bias),
       texels_(map.texels.data()),
       opaque_(map.opaque_depth.empty() ? nullptr : map.opaque_depth.data()),
+      cdf_(texel::gaussian_cdf_table().value),
       optical_depth_(&MapLookup::generic_depth),
       transmittance_(&MapLookup::generic_transmittance) {
+  if (map.method == Method::DcPlus) {
+    switch (map.layers) {
+#define HS_DCPLUS_CASE(K) \
+  case K: select_dcplus<K>(map.format); break;
+      HS_DCPLUS_CASE(1) HS_DCPLUS_CASE(2) HS_DCPLUS_CASE(3) HS_DCPLUS_CASE(4)
+      HS_DCPLUS_CASE(5) HS_DCPLUS_CASE(6) HS_DCPLUS_CASE(7) HS_DCPLUS_CASE(8)
+#undef HS_DCPLUS_CASE
+      default: break;
+    }
+    return;
+  }
   if (map.method != Method::Dc && map.method != Method::DcFused) return;
   switch (map.layers) {
 #define HS_BINS_CASE(K)                                 \
@@ -167,6 +179,99 @@ float bins_depth_sse(const float* t, float s) {
 }
 #endif
 
+// texel::dcplus_decode then texel::dcplus_optical_depth for a format without ramps, with K and the
+// format known to the compiler and the clusters decoded from the texel's words into registers: the
+// same operations on the same operands, so T(s) is the same float (MapLookup.DcPlusMatchesTheKernelBitForBit).
+// What it leaves out adds nothing:
+// - Fs of a cluster whose reach [lo, hi] (mu -+ 1.01 kCdfRange sigma, the kernel's) s lies outside:
+//   s < lo puts (s - mu) / sigma below -kCdfRange even after rounding, where gaussian_cdf returns
+//   exactly 0, and s > hi above kCdfRange, where it returns exactly 1; with sigma = 0 (reach 0) the
+//   step's x > mu is s > hi. A NaN bound compares false both ways and takes the table.
+// - the occupied runs after the first whose front edge lies beyond every walking cluster's hi: the
+//   edges rise with the cell (occupancy_edge is monotonic in j), so the kernel skips those runs for
+//   every cluster too.
+template <int K, uint32_t kFormat>
+float dcplus_depth_words(const float* t, const float* cdf, float s) {
+  static_assert((kFormat & HS_DCPLUS_RAMP) == 0u, "ramps take texel::dcplus_optical_depth");
+  constexpr bool kOccupancy = (kFormat & HS_DCPLUS_OCCUPANCY) != 0u;
+  const float z_min = t[HS_DCPLUS_Z_MIN_AT], z_max = t[HS_DCPLUS_Z_MAX_AT];
+  if (!(z_max >= z_min)) return 0.0f;  // no fragment
+  constexpr int c = HS_DCPLUS_CLUSTERS_AT;
+  float mu[K], sigma[K], W[K];
+  if constexpr ((kFormat & HS_DCPLUS_Q16) != 0u) {
+    const float range = z_max - z_min;
+    for (int k = 0; k < K; ++k) {
+      const uint32_t w = texel::floatBitsToUint(t[c + k]);
+      mu[k] = z_min + texel::from_unorm16(w & 0xffffu) * range;
+      sigma[k] = texel::from_unorm16(w >> 16) * range;
+    }
+    for (int i = 0; i < (K + 1) / 2; ++i) {
+      float a, b;
+      texel::unpack_half2(texel::floatBitsToUint(t[c + K + i]), a, b);
+      W[2 * i] = a;
+      if (2 * i + 1 < K) W[2 * i + 1] = b;
+    }
+  } else {
+    for (int k = 0; k < K; ++k) mu[k] = t[c + k], sigma[k] = t[c + K + k], W[k] = t[c + 2 * K + k];
+  }
+  int n = 0;  // clusters up to the last one with weight, as the kernel takes
+  for (int k = 0; k < K; ++k)
+    if (W[k] > 0.0f) n = k + 1;
+  float Fs[K], lo[K], hi[K];
+  uint32_t walk = 0;  // the clusters s lies within the reach of: the kernel's walk[k]
+  float hi_max = -std::numeric_limits<float>::infinity();
+  for (int k = 0; k < n; ++k) {
+    const float reach = sigma[k] > 0.0f ? 1.01f * texel::kCdfRange * sigma[k] : 0.0f;
+    lo[k] = mu[k] - reach, hi[k] = mu[k] + reach;
+    if (s > hi[k]) {
+      Fs[k] = 1.0f;
+    } else if (s < lo[k]) {
+      Fs[k] = 0.0f;
+    } else {
+      Fs[k] = texel::dcplus_cdf(cdf, false, mu[k], sigma[k], 0.0f, 0.0f, s);
+      walk |= 1u << k;
+      if (!(hi[k] <= hi_max)) hi_max = hi[k] == hi[k] ? hi[k] : std::numeric_limits<float>::infinity();
+    }
+  }
+  float total[K], front[K];
+  for (int k = 0; k < K; ++k) total[k] = 0.0f, front[k] = 0.0f;
+  if constexpr (kOccupancy) {
+    const uint32_t words[2] = {texel::floatBitsToUint(t[HS_DCPLUS_BITS_AT(K, kFormat)]),
+                               texel::floatBitsToUint(t[HS_DCPLUS_BITS_AT(K, kFormat) + 1])};
+    for (int word = 0; word < (walk != 0u ? 2 : 0); ++word) {
+      uint32_t bits = words[word];
+      while (bits != 0u) {  // the kernel's runs
+        const int first = texel::lowest_bit(bits);
+        const uint32_t rest = ~(bits >> uint32_t(first));
+        const int len = rest == 0u ? 32 - first : texel::lowest_bit(rest);
+        bits = len + first >= 32 ? 0u : bits & ~(((1u << uint32_t(len)) - 1u) << uint32_t(first));
+        const int j0 = 32 * word + first;
+        const float a = texel::occupancy_edge(kFormat, z_min, z_max, j0);
+        if (a > hi_max) {  // this run and every later one lie behind every walking cluster
+          word = 2;
+          break;
+        }
+        const float b = texel::occupancy_edge(kFormat, z_min, z_max, j0 + len);
+        for (int k = 0; k < n; ++k) {
+          if ((walk >> k & 1u) != 0u && !(b < lo[k] || a > hi[k])) {
+            const float Fa = texel::dcplus_cdf(cdf, false, mu[k], sigma[k], 0.0f, 0.0f, a);
+            const float Fb = texel::dcplus_cdf(cdf, false, mu[k], sigma[k], 0.0f, 0.0f, b);
+            total[k] += Fb - Fa;
+            if (s > a) front[k] += (s >= b ? Fb : Fs[k]) - Fa;
+          }
+        }
+      }
+    }
+  }
+  float T = 0.0f;
+  for (int k = 0; k < n; ++k) {
+    const bool masked = kOccupancy && (walk >> k & 1u) != 0u && total[k] > texel::kDcPlusMinMaskedMass;
+    const float f = masked ? front[k] / total[k] : Fs[k];
+    T += W[k] * f;
+  }
+  return T;
+}
+
 }  // namespace
 
 // The same kernel and operands as texel_optical_depth's dc case, with K known to the compiler.
@@ -187,6 +292,37 @@ template <int K>
 float MapLookup::bins_transmittance(const LightSample& ls, bool with_opaque) const {
   return filtered_transmittance(ls, resolution_, receiver_bias_, with_opaque ? opaque_ : nullptr,
                                 [this](size_t texel, float s) { return bins_depth<K>(texel, s); });
+}
+
+template <int K, uint32_t kFormat>
+float MapLookup::dcplus_depth(size_t texel, float s) const {
+  return dcplus_depth_words<K, kFormat>(texels_ + texel * size_t(HS_DCPLUS_STRIDE(K, kFormat)), cdf_, s);
+}
+
+template <int K, uint32_t kFormat>
+float MapLookup::dcplus_transmittance(const LightSample& ls, bool with_opaque) const {
+  return filtered_transmittance(ls, resolution_, receiver_bias_, with_opaque ? opaque_ : nullptr,
+                                [this](size_t texel, float s) { return dcplus_depth<K, kFormat>(texel, s); });
+}
+
+// The formats without ramps (front cells only with occupancy); the others keep the generic lookup.
+template <int K>
+void MapLookup::select_dcplus(uint32_t format) {
+  switch (format) {
+#define HS_DCPLUS_FORMAT_CASE(F)                           \
+  case F:                                                  \
+    optical_depth_ = &MapLookup::dcplus_depth<K, F>;       \
+    transmittance_ = &MapLookup::dcplus_transmittance<K, F>; \
+    break;
+    HS_DCPLUS_FORMAT_CASE(0u)
+    HS_DCPLUS_FORMAT_CASE(HS_DCPLUS_Q16)
+    HS_DCPLUS_FORMAT_CASE(HS_DCPLUS_OCCUPANCY)
+    HS_DCPLUS_FORMAT_CASE(HS_DCPLUS_OCCUPANCY | HS_DCPLUS_Q16)
+    HS_DCPLUS_FORMAT_CASE(HS_DCPLUS_OCCUPANCY | HS_DCPLUS_FRONT_CELLS)
+    HS_DCPLUS_FORMAT_CASE(HS_DCPLUS_OCCUPANCY | HS_DCPLUS_FRONT_CELLS | HS_DCPLUS_Q16)
+#undef HS_DCPLUS_FORMAT_CASE
+    default: break;
+  }
 }
 
 float MapLookup::generic_transmittance(const LightSample& ls, bool with_opaque) const {

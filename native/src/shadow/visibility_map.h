@@ -98,7 +98,9 @@ struct VisibilityMap {
 // the texel pointers), for the camera view's per-fragment use: VisibilityMap::texel_optical_depth
 // and transmittance bit for bit (ShadowMethods.MapLookupMatchesTheMapBitForBit, every method),
 // without re-deriving the layout and switching on the method per texel. dc and dc-fused, the
-// defaults of the light maps and the eye-space clustering, get the kernel instantiated for their K.
+// defaults of the light maps and the eye-space clustering, get the kernel instantiated for their K;
+// dc-plus without ramps (its default) gets its K and format as constants, decoded straight from the
+// texel's words, with the flat parts of each cluster's CDF taken as the 0 or 1 the table returns there.
 // Holds pointers into the map: valid while the map lives and
 // its storage is not reallocated.
 class MapLookup {
@@ -127,6 +129,12 @@ class MapLookup {
  private:
   template <int K>
   float bins_depth(size_t texel, float s) const;
+  template <int K, uint32_t kFormat>
+  float dcplus_depth(size_t texel, float s) const;
+  template <int K, uint32_t kFormat>
+  float dcplus_transmittance(const LightSample& ls, bool with_opaque) const;
+  template <int K>
+  void select_dcplus(uint32_t format);
   float generic_depth(size_t texel, float s) const;
   template <int K>
   float bins_transmittance(const LightSample& ls, bool with_opaque) const;
@@ -137,6 +145,7 @@ class MapLookup {
   float receiver_bias_;
   const float* texels_;
   const float* opaque_;  // null without meshes
+  const float* cdf_;     // texel::gaussian_cdf_table()
   int bins_k_ = 0;
   float (MapLookup::*optical_depth_)(size_t, float) const;
   float (MapLookup::*transmittance_)(const LightSample&, bool) const;
