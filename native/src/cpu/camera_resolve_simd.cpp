@@ -243,6 +243,19 @@ HWY_INLINE bool gathers_reach(const MapLookup& map) {
   return floats < uint64_t(std::numeric_limits<int32_t>::max());
 }
 
+// The first n lanes' radiance and V (the e-weighted average of each light's, 1 where none
+// reaches) into out[0, n).
+HWY_INLINE void store_shaded(const V3& radiance, VF e_sum, VF ev_sum, size_t n, glm::vec4* out) {
+  const DF df;
+  HWY_ALIGN float lanes[4][HWY_MAX_BYTES / 4];
+  const VF visibility = hn::IfThenElse(hn::Gt(e_sum, hn::Zero(df)), hn::Div(ev_sum, e_sum), hn::Set(df, 1.0f));
+  hn::Store(radiance.x, df, lanes[0]);
+  hn::Store(radiance.y, df, lanes[1]);
+  hn::Store(radiance.z, df, lanes[2]);
+  hn::Store(visibility, df, lanes[3]);
+  for (size_t i = 0; i < n; ++i) out[i] = glm::vec4(lanes[0][i], lanes[1][i], lanes[2][i], lanes[3][i]);
+}
+
 template <bool kLibm>
 void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t count, glm::vec4* out) {
   const DF df;
@@ -256,7 +269,6 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
   const V3 view_back = set3(-f.view_direction);
   const V3 eye = set3(f.eye);
   const float inv_pi = 1.0f / shading::kPi;
-  HWY_ALIGN float lane_out[4][HWY_MAX_BYTES / 4];
   for (size_t r0 = 0; r0 < count; r0 += N) {
     const size_t n = std::min(N, count - r0);
     // Lanes past the end repeat the first record, whose results are not stored.
@@ -328,13 +340,7 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
       e_sum = hn::IfThenElse(reaches, hn::Add(e_sum, e), e_sum);
       ev_sum = hn::IfThenElse(reaches, hn::Add(ev_sum, ev), ev_sum);
     }
-    const VF visibility = hn::IfThenElse(hn::Gt(e_sum, zero), hn::Div(ev_sum, e_sum), one);
-    hn::Store(radiance.x, df, lane_out[0]);
-    hn::Store(radiance.y, df, lane_out[1]);
-    hn::Store(radiance.z, df, lane_out[2]);
-    hn::Store(visibility, df, lane_out[3]);
-    for (size_t i = 0; i < n; ++i)
-      out[r0 + i] = glm::vec4(lane_out[0][i], lane_out[1][i], lane_out[2][i], lane_out[3][i]);
+    store_shaded(radiance, e_sum, ev_sum, n, out + r0);
   }
 }
 
@@ -348,7 +354,6 @@ void shade_surfaces(const ResolveLight* lights, size_t light_count, const Surfac
   const size_t N = hn::Lanes(df);
   static_assert(sizeof(SurfacePoint) == 9 * sizeof(float), "surface points gathered as 9 floats");
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), pi = hn::Set(df, shading::kPi);
-  HWY_ALIGN float lane_out[4][HWY_MAX_BYTES / 4];
   for (size_t r0 = 0; r0 < count; r0 += N) {
     const size_t n = std::min(N, count - r0);
     // Lanes past the end repeat the first point, whose results are not stored.
@@ -382,13 +387,7 @@ void shade_surfaces(const ResolveLight* lights, size_t light_count, const Surfac
       e_sum = hn::IfThenElse(reaches, hn::Add(e_sum, e), e_sum);
       ev_sum = hn::IfThenElse(reaches, hn::Add(ev_sum, ev), ev_sum);
     }
-    const VF visibility = hn::IfThenElse(hn::Gt(e_sum, zero), hn::Div(ev_sum, e_sum), one);
-    hn::Store(radiance.x, df, lane_out[0]);
-    hn::Store(radiance.y, df, lane_out[1]);
-    hn::Store(radiance.z, df, lane_out[2]);
-    hn::Store(visibility, df, lane_out[3]);
-    for (size_t i = 0; i < n; ++i)
-      out[r0 + i] = glm::vec4(lane_out[0][i], lane_out[1][i], lane_out[2][i], lane_out[3][i]);
+    store_shaded(radiance, e_sum, ev_sum, n, out + r0);
   }
 }
 
