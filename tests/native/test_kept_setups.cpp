@@ -193,6 +193,45 @@ TEST(KeptSetups, BoundedByTheMemoryLimit) {
   EXPECT_GT(most, uint64_t(4) << 20);  // with 64 MiB, 4 views' worth
 }
 
+// The kept state counts against the memory limit of the builds beside it: a build that fits the
+// limit alone but not beside what is kept for another light drops the kept state and succeeds (its
+// map a fresh build's); with room to spare, the kept state stays.
+TEST(KeptSetups, ABuildThatDoesNotFitBesideThemDropsThem) {
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 59, 0.005f, 0.5f);
+  const hs::Mesh mesh = middle_square(0.1f);
+  // B: a dc map at 1024^2 (36 MiB of texels); the smallest limit in MiB it builds within alone (the
+  // settings allow 16 and more).
+  hs::BuildRequest b = request(cloud, mesh, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), Method::Dc);
+  b.settings.shadow_resolution = 1024;
+  int fits_mb = 0;
+  for (int mb = 16; mb <= 256 && !fits_mb; ++mb) {
+    b.settings.memory_limit_mb = mb;
+    try {
+      hs::cpu::build_visibility(b);
+      fits_mb = mb;
+    } catch (const hs::Error& e) {
+      ASSERT_EQ(e.status(), hs::Status::OutOfMemory) << e.what();
+    }
+  }
+  ASSERT_GT(fits_mb, 16);
+  // A: a depth map of another light at the same resolution, its lists and 4 MiB of mesh depth kept
+  // (more than the at most 1 MiB that B leaves of its smallest limit).
+  hs::BuildRequest a = request(cloud, mesh, hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f))), Method::Depth);
+  a.settings.shadow_resolution = 1024;
+  for (const int extra_mb : {0, 32}) {
+    SCOPED_TRACE(extra_mb ? "room to spare" : "no room beside the kept state");
+    a.settings.memory_limit_mb = b.settings.memory_limit_mb = fits_mb + extra_mb;
+    hs::cpu::KeptLightSetupsPtr kept = hs::cpu::make_kept_light_setups();
+    hs::cpu::build_visibility(a, nullptr, kept.get());
+    ASSERT_GT(hs::cpu::kept_bytes(*kept), uint64_t(4) << 20);
+    const VisibilityMap map = hs::cpu::build_visibility(b, nullptr, kept.get());
+    expect_fresh_build(map, b);
+    const VisibilityMap again = hs::cpu::build_visibility(a, nullptr, kept.get());
+    EXPECT_TRUE(has_pass(again, extra_mb ? "setup (kept)" : "setup"));
+    EXPECT_TRUE(has_pass(again, extra_mb ? "mesh depth (kept)" : "mesh depth"));
+  }
+}
+
 // The light view's depth-only raster against the surface raster it replaced there (depth + bias
 // where a triangle covers the texel, kNoOccluderDepth elsewhere), to the bit: a soup of random
 // triangles, some crossing each other, seen by a sun and by a point light close enough that some

@@ -696,13 +696,17 @@ class KeptLightSetups {
     setups_.push_back(std::move(s));
     trim(prepared.memory_limit / 2);
   }
-  void keep(const std::vector<const Mesh*>& meshes, const RasterProjection& proj, float bias,
-            const LargeVector<float>& depth, uint64_t memory_limit) {
+  // The kept copy (null if the bound dropped it at once), valid until the next change to the list.
+  const MeshDepth* keep(const std::vector<const Mesh*>& meshes, const RasterProjection& proj, float bias,
+                        const LargeVector<float>& depth, uint64_t memory_limit) {
     MeshDepth m;
     record(m.inputs, [&](auto&& f) { mesh_inputs(meshes, proj, bias, f); });
-    m.depth = depth, m.used = ++clock_;
+    m.depth = depth, m.used = clock_ + 1;
     meshes_.push_back(std::move(m));
+    const uint64_t newest = ++clock_;
     trim(memory_limit / 2);
+    const auto it = std::find_if(meshes_.begin(), meshes_.end(), [&](const MeshDepth& k) { return k.used == newest; });
+    return it == meshes_.end() ? nullptr : &*it;
   }
   uint64_t bytes() const {
     uint64_t n = 0;
@@ -710,6 +714,14 @@ class KeptLightSetups {
     for (const MeshDepth& m : meshes_) n += m.bytes();
     return n;
   }
+  // What is held besides the setup and the mesh depth a build runs on (which it counts as its own).
+  uint64_t bytes_besides(const Setup* setup, const MeshDepth* depth) const {
+    uint64_t n = 0;
+    for (const std::shared_ptr<Setup>& s : setups_) n += s.get() == setup ? 0 : s->bytes();
+    for (const MeshDepth& m : meshes_) n += &m == depth ? 0 : m.bytes();
+    return n;
+  }
+  void clear() { setups_.clear(), meshes_.clear(); }
 
  private:
   // Drops the least recently used until each list holds at most kMaxEntries and all together at
@@ -741,7 +753,10 @@ void CpuBackend::forget_kept() { kept_ = make_kept_light_setups(); }
 KeptLightSetupsPtr make_kept_light_setups() { return KeptLightSetupsPtr(new KeptLightSetups); }
 uint64_t kept_bytes(const KeptLightSetups& kept) { return kept.bytes(); }
 
-VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept) {
+namespace {
+
+// One build whose buffers, with what `kept` holds for other builds, stay within memory_limit_mb.
+VisibilityMap build_within_limit(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept) {
   const auto t_build = Clock::now();
   const PreparedRequest prepared = prepare_request(req);
   const Settings& st = prepared.settings;
@@ -752,6 +767,15 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, Ke
   std::unique_ptr<TileScratch> own_scratch;
   if (!scratch) own_scratch = std::make_unique<TileScratch>(), scratch = own_scratch.get();
 
+  // The limit less what the kept state holds for other builds (it is trimmed to half the limit,
+  // and build_visibility drops it all where a build does not fit beside it).
+  const KeptLightSetups::Setup* setup_in_use = nullptr;
+  const KeptLightSetups::MeshDepth* depth_in_use = nullptr;
+  const auto left = [&] {
+    const uint64_t held = kept ? kept->bytes_besides(setup_in_use, depth_in_use) : 0;
+    return limit > held ? limit - held : 0;
+  };
+
   tbb::task_arena arena(st.threads > 0 ? st.threads : tbb::task_arena::automatic);
   arena.execute([&] {
     const auto t0 = Clock::now();
@@ -761,22 +785,24 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, Ke
       map.view = found->view;
     } else {
       map.view = fit_light_view(req, res);
-      fresh = std::make_unique<SegmentRaster>(req.hair, map.view, st, limit);
+      fresh = std::make_unique<SegmentRaster>(req.hair, map.view, st, left());
     }
     SegmentRaster& raster = found ? *found->raster : *fresh;
+    setup_in_use = found.get();
     map.stats.passes.push_back({found ? "setup (kept)" : "setup", ms_since(t0), false});
     if (!req.meshes.empty()) {
       // Opaque casters first: their depth (plus mesh_bias, against self-shadowing) ends every
       // texel's visibility function, and hair behind it is dropped before any method sees it.
       const auto t1 = Clock::now();
-      check_memory(uint64_t(res) * uint64_t(res) * 8, limit, "mesh depth");
+      check_memory(uint64_t(res) * uint64_t(res) * 8, left(), "mesh depth");
       const RasterProjection proj = map.view.raster_projection();
       const KeptLightSetups::MeshDepth* const depth = kept ? kept->find(req.meshes, proj, st.mesh_bias) : nullptr;
       if (depth) {
         map.opaque_depth = depth->depth;
+        depth_in_use = depth;
       } else {
         mesh_depth(req.meshes, map.view, st.mesh_bias, map.opaque_depth);
-        if (kept) kept->keep(req.meshes, proj, st.mesh_bias, map.opaque_depth, limit);
+        if (kept) depth_in_use = kept->keep(req.meshes, proj, st.mesh_bias, map.opaque_depth, limit);
       }
       map.stats.passes.push_back({depth ? "mesh depth (kept)" : "mesh depth", ms_since(t1), false});
     }
@@ -786,7 +812,8 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, Ke
       ~Unset() { r.set_opaque_depth(nullptr); }
     } unset{raster};
     raster.set_opaque_depth(map.opaque_depth.empty() ? nullptr : map.opaque_depth.data());
-    const uint64_t budget = limit > raster.memory_bytes() ? limit - raster.memory_bytes() : 0;
+    const uint64_t room = left();
+    const uint64_t budget = room > raster.memory_bytes() ? room - raster.memory_bytes() : 0;
     run_method_tiles(raster, req.method, st, budget, req.cancel, *scratch, map);
     if (fresh && kept) kept->keep(req, prepared, map.view, std::move(fresh));
     if (kept) map.stats.scratch_bytes += kept->bytes();
@@ -796,6 +823,21 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, Ke
   for (const PassTiming& p : map.stats.passes) map.stats.build_ms += p.ms;
   map.stats.wall_ms = ms_since(t_build);
   return map;
+}
+
+}  // namespace
+
+VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept) {
+  if (!kept) return build_within_limit(req, scratch, nullptr);
+  try {
+    return build_within_limit(req, scratch, kept);
+  } catch (const Error& e) {
+    // Over the limit beside what is kept: the build comes first. Without the kept state it has the
+    // whole limit, as a build outside frames does (and fails only where that one would).
+    if (e.status() != Status::OutOfMemory || kept->bytes() == 0) throw;
+    kept->clear();
+    return build_within_limit(req, scratch, kept);
+  }
 }
 
 }  // namespace hs::cpu
@@ -809,7 +851,19 @@ VisibilityMap CpuBackend::build_visibility(const BuildRequest& request) {
   return cpu::build_visibility(request, scratch_.get(), frames_open_ > 0 ? kept_.get() : nullptr);
 }
 void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) {
-  cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
+  // The camera view's buffers stay within the limit less the light setups kept beside them; where
+  // they do not fit, the kept setups go (as for a light build) and it runs with the whole limit.
+  const uint64_t held = kept_bytes(*kept_);
+  if (held == 0) return cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
+  CameraFrame within = frame;
+  within.memory_limit = frame.memory_limit > held ? frame.memory_limit - held : 0;
+  try {
+    cpu::camera_view(within, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
+  } catch (const Error& e) {
+    if (e.status() != Status::OutOfMemory) throw;
+    forget_kept();
+    cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
+  }
 }
 
 }  // namespace hs::cpu
