@@ -862,6 +862,7 @@ void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* 
   } catch (const Error& e) {
     if (e.status() != Status::OutOfMemory) throw;
     forget_kept();
+    out.timings.clear();  // the failed run's stages
     cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
   }
 }
