@@ -9,7 +9,7 @@ namespace hs {
 
 void check_memory(uint64_t bytes, uint64_t limit, const char* what) {
   if (bytes > limit)
-    fail(Status::OutOfMemory, std::string(what) + " needs " + std::to_string(bytes >> 20) +
+    fail_over_limit(std::string(what) + " needs " + std::to_string(bytes >> 20) +
                                   " MiB, over memory_limit_mb (" + std::to_string(limit >> 20) +
                                   " MiB); lower shadow_resolution");
 }

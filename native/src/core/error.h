@@ -32,6 +32,15 @@ class Error : public std::runtime_error {
 
 [[noreturn]] inline void fail(Status status, const std::string& message) { throw Error(status, message); }
 
+// A stated limit (memory_limit_mb) would be exceeded: Status::OutOfMemory, which a caller holding
+// kept state may answer by dropping it and trying again (unlike a failed allocation or an injected
+// fault, which it passes on).
+class OverMemoryLimit : public Error {
+ public:
+  explicit OverMemoryLimit(const std::string& message) : Error(Status::OutOfMemory, message) {}
+};
+[[noreturn]] inline void fail_over_limit(const std::string& message) { throw OverMemoryLimit(message); }
+
 // Runs `work`, turning an allocation failure into Status::OutOfMemory with `what` as the message
 // (loaders use it: a file may pass every size check and still not fit).
 template <class Work>

@@ -831,10 +831,10 @@ VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, Ke
   if (!kept) return build_within_limit(req, scratch, nullptr);
   try {
     return build_within_limit(req, scratch, kept);
-  } catch (const Error& e) {
+  } catch (const OverMemoryLimit&) {
     // Over the limit beside what is kept: the build comes first. Without the kept state it has the
     // whole limit, as a build outside frames does (and fails only where that one would).
-    if (e.status() != Status::OutOfMemory || kept->bytes() == 0) throw;
+    if (kept->bytes() == 0) throw;
     kept->clear();
     return build_within_limit(req, scratch, kept);
   }
@@ -859,8 +859,7 @@ void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* 
   within.memory_limit = frame.memory_limit > held ? frame.memory_limit - held : 0;
   try {
     cpu::camera_view(within, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());
-  } catch (const Error& e) {
-    if (e.status() != Status::OutOfMemory) throw;
+  } catch (const OverMemoryLimit&) {
     forget_kept();
     out.timings.clear();  // the failed run's stages
     cpu::camera_view(frame, cancel, out, scratch_.get(), CameraResolve::Fast, camera_.get());

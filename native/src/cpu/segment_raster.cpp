@@ -91,7 +91,7 @@ void SegmentRaster::bin_segments(uint64_t memory_limit_bytes) {
   for (uint64_t n : chunk_entries) entries += n;
   const uint64_t bytes = entries * sizeof(uint32_t) + points_.size() * sizeof(ProjectedPoint);
   if (bytes > memory_limit_bytes || entries >= (uint64_t(1) << 32))
-    fail(Status::OutOfMemory, "the segment tile lists need " + std::to_string(bytes >> 20) +
+    fail_over_limit("the segment tile lists need " + std::to_string(bytes >> 20) +
                                   " MiB, over memory_limit_mb; lower the resolution or kernel_width");
   // Each chunk's counts become its first slot in each tile's list.
   tile_offsets_.assign(n_tiles + 1, 0);
