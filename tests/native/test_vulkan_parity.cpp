@@ -655,7 +655,7 @@ void expect_same_binning(const char* what, const std::vector<const hs::Strands*>
   size_t differing = 0;
   if (exact_lists) {
     EXPECT_EQ(gpu.tile_offsets, cpu.tile_offsets());
-    EXPECT_EQ(gpu.tile_segments, cpu.tile_segments());
+    EXPECT_EQ(gpu.tile_segments, std::vector<uint32_t>(cpu.tile_segments().begin(), cpu.tile_segments().end()));
   } else {
     for (uint32_t t = 0; t + 1 < gpu.tile_offsets.size(); ++t) {
       const std::vector<uint32_t> a(gpu.tile_segments.begin() + gpu.tile_offsets[t],

@@ -67,7 +67,7 @@ class SegmentRaster {
   const LargeVector<ProjectedPoint>& points() const { return points_; }
   const std::vector<uint32_t>& segments() const { return segment_first_point_; }
   const std::vector<uint32_t>& tile_offsets() const { return tile_offsets_; }
-  const std::vector<uint32_t>& tile_segments() const { return tile_segments_; }
+  const LargeVector<uint32_t>& tile_segments() const { return tile_segments_; }
   int tiles_y() const { return tiles_y_; }
   uint32_t segment_first_point(uint32_t seg) const { return segment_first_point_[seg]; }
   size_t segment_count() const { return segment_first_point_.size(); }
@@ -106,7 +106,8 @@ class SegmentRaster {
   LargeVector<ProjectedPoint> points_;
   std::vector<uint32_t> segment_first_point_;  // segment i joins points p and p + 1
   std::vector<uint32_t> tile_offsets_;       // tile_count() + 1
-  std::vector<uint32_t> tile_segments_;      // segment indices per tile, ascending
+  LargeVector<uint32_t> tile_segments_;      // segment indices per tile, ascending (a block a
+                                             // build frees, the next one's: no fresh pages)
 };
 
 using raster::kMinFragmentOpacity;

@@ -39,7 +39,7 @@ bool rasterize_band_into_scalar(const SegmentRaster& raster, uint32_t tile, int 
   const bool wide = out.wide();
   const size_t band_texels = size_t(bx1 - bx0) * size_t(by1 - by0);
   const std::vector<uint32_t>& offsets = raster.tile_offsets();
-  const std::vector<uint32_t>& segments = raster.tile_segments();
+  const LargeVector<uint32_t>& segments = raster.tile_segments();
   size_t n = 0;
   for (uint32_t i = offsets[tile]; i < offsets[tile + 1]; ++i) {
     const uint32_t seg = segments[i];
