@@ -13,11 +13,13 @@
 #include <vector>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <glm/vec3.hpp>
 
 #include "cpu/cpu_backend.h"
 #include "backend/build_request.h"
 #include "cpu/triangle_raster.h"
+#include "render/renderer.h"
 #include "select/backend_select.h"
 #include "shadow/method.h"
 #include "shadow/method_plan.h"
@@ -229,6 +231,57 @@ TEST(KeptSetups, ABuildThatDoesNotFitBesideThemDropsThem) {
     const VisibilityMap again = hs::cpu::build_visibility(a, nullptr, kept.get());
     EXPECT_TRUE(has_pass(again, extra_mb ? "setup (kept)" : "setup"));
     EXPECT_TRUE(has_pass(again, extra_mb ? "mesh depth (kept)" : "mesh depth"));
+  }
+}
+
+// The camera view's kept buffers and eye work count against a light build's limit as well: a build
+// that fits alone but not beside them drops them (the next frame redoes its eye work), and with
+// room to spare they stay (the next frame reuses its eye work).
+TEST(KeptSetups, ALightBuildThatDoesNotFitBesideTheCameraViewDropsIt) {
+  hs::Scene scene;
+  hs::HairObject hair;
+  hair.strands = hs_test::make_cloud(300, 16, 61, 0.005f, 0.5f);
+  scene.hair.push_back(std::move(hair));
+  hs::SceneLight sun;
+  sun.view = hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)));
+  scene.lights.push_back(sun);
+  scene.camera.camera_to_world =
+      glm::inverse(glm::lookAt(glm::vec3(0.8f, -3.2f, 1.2f), glm::vec3(0.0f), glm::vec3(0.0f, 0.0f, 1.0f)));
+  scene.camera.clip_start = 0.1f;
+  scene.camera.clip_end = 20.0f;
+  scene.has_camera = true;
+  hs::RenderSettings rs;
+  rs.width = 640;  // the camera view keeps some 30 MiB of full-size buffers
+  rs.height = 360;
+  hs::Settings st;
+  st.shadow_resolution = 128;
+
+  const hs::Mesh mesh = middle_square(0.1f);
+  hs::BuildRequest b = request(scene.hair[0].strands, mesh, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), Method::Dc);
+  b.settings.shadow_resolution = 1024;
+  int fits_mb = 0;
+  for (int mb = 16; mb <= 256 && !fits_mb; ++mb) {
+    b.settings.memory_limit_mb = mb;
+    try {
+      hs::cpu::build_visibility(b);
+      fits_mb = mb;
+    } catch (const hs::Error& e) {
+      ASSERT_EQ(e.status(), hs::Status::OutOfMemory) << e.what();
+    }
+  }
+  ASSERT_GT(fits_mb, 16);
+  for (const int extra_mb : {0, 512}) {
+    SCOPED_TRACE(extra_mb ? "room to spare" : "no room beside the camera view");
+    hs::cpu::CpuBackend backend;
+    hs::render::MapCache cache;
+    const hs::render::RenderOutput first = hs::render::render(scene, rs, st, backend, nullptr, &cache);
+    EXPECT_FALSE(first.eye_reused);
+    b.settings.memory_limit_mb = fits_mb + extra_mb;
+    expect_fresh_build(frame_build(backend, b), b);
+    const hs::render::RenderOutput next = hs::render::render(scene, rs, st, backend, nullptr, &cache);
+    EXPECT_EQ(next.eye_reused, extra_mb != 0);
+    EXPECT_EQ(next.rgba.size(), first.rgba.size());
+    EXPECT_TRUE(std::equal(next.rgba.begin(), next.rgba.end(), first.rgba.begin()));
   }
 }
 

@@ -288,6 +288,18 @@ class CameraViewState {
 void CameraViewStateDeleter::operator()(CameraViewState* s) const { delete s; }
 CameraViewStatePtr make_camera_view_state() { return CameraViewStatePtr(new CameraViewState); }
 
+uint64_t camera_view_state_bytes(const CameraViewState& state) {
+  const auto held = [](const auto& v) { return uint64_t(v.capacity()) * sizeof(v[0]); };
+  uint64_t n = 0;
+  for (const CameraSlot& s : state.slots) {
+    n += held(s.mesh.surface) + held(s.mesh.depth) + held(s.mesh.rgb) + held(s.mesh.visibility);
+    n += held(s.eye.texels) + held(s.eye.exact_depth) + held(s.eye.exact_optical_depth) + held(s.eye.exact_offsets);
+    n += held(s.sums) + held(s.total_optical_depth) + held(s.hair);
+    for (const TileRecords& t : s.tiles) n += held(t.records) + held(t.runs);
+  }
+  return n;
+}
+
 namespace {
 
 // The records' shading: each pixel's records in order, shaded (every light in one go) and added to

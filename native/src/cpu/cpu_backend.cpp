@@ -756,7 +756,8 @@ uint64_t kept_bytes(const KeptLightSetups& kept) { return kept.bytes(); }
 namespace {
 
 // One build whose buffers, with what `kept` holds for other builds, stay within memory_limit_mb.
-VisibilityMap build_within_limit(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept) {
+VisibilityMap build_within_limit(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept,
+                                 uint64_t held_beside) {
   const auto t_build = Clock::now();
   const PreparedRequest prepared = prepare_request(req);
   const Settings& st = prepared.settings;
@@ -772,7 +773,7 @@ VisibilityMap build_within_limit(const BuildRequest& req, TileScratch* scratch, 
   const KeptLightSetups::Setup* setup_in_use = nullptr;
   const KeptLightSetups::MeshDepth* depth_in_use = nullptr;
   const auto left = [&] {
-    const uint64_t held = kept ? kept->bytes_besides(setup_in_use, depth_in_use) : 0;
+    const uint64_t held = held_beside + (kept ? kept->bytes_besides(setup_in_use, depth_in_use) : 0);
     return limit > held ? limit - held : 0;
   };
 
@@ -827,16 +828,15 @@ VisibilityMap build_within_limit(const BuildRequest& req, TileScratch* scratch, 
 
 }  // namespace
 
-VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept) {
-  if (!kept) return build_within_limit(req, scratch, nullptr);
+VisibilityMap build_visibility(const BuildRequest& req, TileScratch* scratch, KeptLightSetups* kept,
+                               uint64_t held_beside) {
+  if (!kept || kept->bytes() == 0) return build_within_limit(req, scratch, kept, held_beside);
   try {
-    return build_within_limit(req, scratch, kept);
+    return build_within_limit(req, scratch, kept, held_beside);
   } catch (const OverMemoryLimit&) {
-    // Over the limit beside what is kept: the build comes first. Without the kept state it has the
-    // whole limit, as a build outside frames does (and fails only where that one would).
-    if (kept->bytes() == 0) throw;
+    // Over the limit beside what is kept: the build comes first, and runs again without it.
     kept->clear();
-    return build_within_limit(req, scratch, kept);
+    return build_within_limit(req, scratch, kept, held_beside);
   }
 }
 
@@ -848,7 +848,17 @@ CpuBackend::CpuBackend()
     : kept_(make_kept_light_setups()), scratch_(std::make_unique<TileScratch>()), camera_(make_camera_view_state()) {}
 CpuBackend::~CpuBackend() = default;
 VisibilityMap CpuBackend::build_visibility(const BuildRequest& request) {
-  return cpu::build_visibility(request, scratch_.get(), frames_open_ > 0 ? kept_.get() : nullptr);
+  KeptLightSetups* const kept = frames_open_ > 0 ? kept_.get() : nullptr;
+  const uint64_t camera_bytes = camera_view_state_bytes(*camera_);
+  if (camera_bytes == 0) return cpu::build_visibility(request, scratch_.get(), kept);
+  try {
+    return cpu::build_visibility(request, scratch_.get(), kept, camera_bytes);
+  } catch (const OverMemoryLimit&) {
+    // Over the limit beside the camera view's buffers too: they go (the next frame allocates them
+    // again), so the build fails only where one with nothing kept would.
+    camera_ = make_camera_view_state();
+    return cpu::build_visibility(request, scratch_.get(), kept);
+  }
 }
 void CpuBackend::camera_view(const CameraFrame& frame, const std::atomic<bool>* cancel, CameraImages& out) {
   // The camera view's buffers stay within the limit less the light setups kept beside them; where

@@ -38,8 +38,10 @@ uint64_t kept_bytes(const KeptLightSetups& kept);
 // `scratch` keeps the per-thread tile buffers between builds (a temporary one if null); `kept`,
 // if given, the light setups (a build that finds its own there names its stages "setup (kept)",
 // "mesh depth (kept)"; the map is the same to the bit).
+// `held_beside`: bytes the caller holds besides `kept` (its camera view's state), which the build's
+// buffers leave room for within memory_limit_mb.
 VisibilityMap build_visibility(const BuildRequest& request, TileScratch* scratch = nullptr,
-                               KeptLightSetups* kept = nullptr);
+                               KeptLightSetups* kept = nullptr, uint64_t held_beside = 0);
 
 // How the camera view evaluates its fragments. Scalar resolves per-map and per-light constants once
 // per frame and shades one record at a time; Reference evaluates each fragment through the maps' own
@@ -58,6 +60,8 @@ struct CameraViewStateDeleter {
 };
 using CameraViewStatePtr = std::unique_ptr<CameraViewState, CameraViewStateDeleter>;
 CameraViewStatePtr make_camera_view_state();
+// Bytes its buffers and kept eye work hold now.
+uint64_t camera_view_state_bytes(const CameraViewState& state);
 
 // The camera view on the CPU (cpu/camera_view.cpp): see Backend::camera_view. `state`: kept by the
 // caller between frames (a temporary one if null).
