@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "camera_resolve_shared.h"
 #include "core/error.h"
 #include "cpu/camera_resolve_simd.h"
 #include "cpu/cpu_backend.h"
@@ -21,6 +22,7 @@
 #include "render/render_files.h"
 #include "render/renderer.h"
 #include "test_scenes.h"
+#include "texel_layout_shared.h"
 
 namespace {
 
@@ -607,6 +609,73 @@ TEST(Render, SimdResolveIsWithinItsBound) {
                   relative, worst_abs);
     }
     hs::cpu::force_simd_raster_target(0);
+  }
+}
+
+TEST(Render, SimdEyeWeightsMatchTheLookup) {
+  // eye_weights_simd, the vector eye-space half of the Fast and FastLibm resolves, against the scalar
+  // one's operations: T_front must be MapLookup::optical_depth's float (the same IEEE operations per
+  // bin, summed in bin order) on every target, and the weight a exp(-T_front) resolve_weight's float
+  // with libm's exp per lane (Libm). With the vector Exp (within 1 ulp) the weight may differ by
+  // Exp's ulp and the product's rounding: 2 ulp, 2^-22 relative. Texels mix ramps, empty bins
+  // (R = L) and reversed ones (R < L: the step), depths fall on L and R exactly and outside [L, R],
+  // and pixel fragment counts run across vector widths and their tails.
+  uint32_t seed = 12345u;
+  const auto next = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) * (1.0f / 16777216.0f);
+  };
+  const float bound = std::ldexp(1.0f, -22);
+  for (int K = 1; K <= 8; ++K) {
+    hs::VisibilityMap map;
+    map.method = K % 2 ? hs::Method::DcFused : hs::Method::Dc;
+    map.layers = K;
+    map.resolution = 4;
+    const size_t stride = size_t(HS_BINS_STRIDE(K));
+    map.texels.resize(16 * stride);
+    for (size_t texel = 0; texel < 16; ++texel) {
+      float* t = map.texels.data() + texel * stride;
+      for (int k = 0; k < K; ++k) {
+        const float L = next(), kind = next();
+        t[HS_BINS_LEFT_AT(K) + k] = L;
+        t[HS_BINS_RIGHT_AT(K) + k] = kind < 0.2f ? L : (kind < 0.3f ? L - 0.1f : L + 0.4f * next());
+        t[HS_BINS_WEIGHT_AT(K) + k] = 3.0f * next();
+      }
+    }
+    const hs::MapLookup lookup(map);
+    ASSERT_EQ(lookup.bins_k(), K);
+    for (size_t texel = 0; texel < 16; ++texel) {
+      const size_t n = texel * 3;  // 0 to 45 fragments
+      const float* t = map.texels.data() + texel * stride;
+      std::vector<float> depth(n), a(n);
+      for (size_t j = 0; j < n; ++j) {
+        const float pick = next();
+        const int k = int(next() * float(K)) % K;
+        depth[j] = pick < 0.15f ? t[HS_BINS_LEFT_AT(K) + k]
+                                : (pick < 0.3f ? t[HS_BINS_RIGHT_AT(K) + k] : 1.6f * next() - 0.2f);
+        a[j] = next();
+      }
+      const int x = int(texel % 4), y = int(texel / 4);
+      for (int64_t target : hs::cpu::simd_raster_targets()) {
+        hs::cpu::force_simd_raster_target(target);
+        SCOPED_TRACE("K " + std::to_string(K) + ", " + std::to_string(n) + " fragments, target " +
+                     hs::cpu::resolve_simd_target_name());
+        for (hs::cpu::ResolveMath math : {hs::cpu::ResolveMath::Libm, hs::cpu::ResolveMath::Vector}) {
+          std::vector<float> T(n, -1.0f), w(n, -1.0f);
+          hs::cpu::eye_weights_simd(t, K, depth.data(), a.data(), n, T.data(), w.data(), math);
+          for (size_t j = 0; j < n; ++j) {
+            const float T_ref = lookup.optical_depth(x, y, depth[j]);
+            const float w_ref = hs::shading::resolve_weight(a[j], T_ref);
+            EXPECT_EQ(std::memcmp(&T[j], &T_ref, sizeof(float)), 0) << j << ": " << T[j] << " against " << T_ref;
+            if (math == hs::cpu::ResolveMath::Libm)
+              EXPECT_EQ(std::memcmp(&w[j], &w_ref, sizeof(float)), 0) << j << ": " << w[j] << " against " << w_ref;
+            else
+              EXPECT_LE(std::fabs(w[j] - w_ref), bound * w_ref) << j << ": " << w[j] << " against " << w_ref;
+          }
+        }
+      }
+      hs::cpu::force_simd_raster_target(0);
+    }
   }
 }
 

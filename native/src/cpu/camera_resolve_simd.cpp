@@ -391,6 +391,57 @@ void shade_surfaces(const ResolveLight* lights, size_t light_count, const Surfac
   }
 }
 
+// One pixel's fragments against its dc or dc-fused eye texel (L[K], R[K], B[K]), a fragment a lane:
+// per bin MapLookup::bins_depth's operations (R - L, the division, the clamp's selects, the step, the
+// product; the branch on R - L is per texel, so scalar here) and the sequential sum over the bins, so
+// T is its float; then resolve_weight's a exp(-T), exp(-0) taken as exactly 1 as libm gives it.
+template <bool kLibm>
+void eye_weights(const float* texel, int K, const float* depth, const float* a, size_t n, float* T_out,
+                 float* w_out) {
+  const DF df;
+  const size_t N = hn::Lanes(df);
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  HWY_ALIGN float tail[3][HWY_MAX_BYTES / 4];
+  for (size_t j0 = 0; j0 < n; j0 += N) {
+    const size_t m = std::min(N, n - j0);
+    VF s, alpha;
+    if (m == N) {
+      s = hn::LoadU(df, depth + j0), alpha = hn::LoadU(df, a + j0);
+    } else {
+      for (size_t j = 0; j < N; ++j) tail[0][j] = j < m ? depth[j0 + j] : 0.0f, tail[1][j] = j < m ? a[j0 + j] : 0.0f;
+      s = hn::Load(df, tail[0]), alpha = hn::Load(df, tail[1]);
+    }
+    VF T = zero;
+    for (int k = 0; k < K; ++k) {
+      const float L = texel[HS_BINS_LEFT_AT(K) + k], w = texel[HS_BINS_RIGHT_AT(K) + k] - L;
+      const VF vL = hn::Set(df, L);
+      VF f;
+      if (w > 0.0f) {
+        const VF q = hn::Div(hn::Sub(s, vL), hn::Set(df, w));
+        f = hn::IfThenElse(hn::Lt(q, zero), zero, hn::IfThenElse(hn::Gt(q, one), one, q));
+      } else {
+        f = hn::IfThenElseZero(hn::Gt(s, vL), one);
+      }
+      T = hn::Add(T, hn::Mul(hn::Set(df, texel[HS_BINS_WEIGHT_AT(K) + k]), f));
+    }
+    const VF weight = hn::Mul(alpha, hn::IfThenElse(hn::Eq(T, zero), one, exp_neg<kLibm>(T)));
+    if (m == N) {
+      hn::StoreU(T, df, T_out + j0), hn::StoreU(weight, df, w_out + j0);
+    } else {
+      hn::Store(T, df, tail[0]), hn::Store(weight, df, tail[1]);
+      for (size_t j = 0; j < m; ++j) T_out[j0 + j] = tail[0][j], w_out[j0 + j] = tail[1][j];
+    }
+  }
+}
+
+void EyeWeights(const float* texel, int K, const float* depth, const float* a, size_t n, float* T_out, float* w_out,
+                ResolveMath math) {
+  if (math == ResolveMath::Libm)
+    eye_weights<true>(texel, K, depth, a, n, T_out, w_out);
+  else
+    eye_weights<false>(texel, K, depth, a, n, T_out, w_out);
+}
+
 void ShadeSurfaces(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
                    glm::vec4* out, ResolveMath math) {
   if (math == ResolveMath::Libm)
@@ -418,6 +469,7 @@ namespace hs::cpu {
 HWY_EXPORT(ShadeRecords);
 HWY_EXPORT(ResolveTargetName);
 HWY_EXPORT(ShadeSurfaces);
+HWY_EXPORT(EyeWeights);
 
 void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
                          glm::vec4* out, ResolveMath math) {
@@ -427,6 +479,11 @@ void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const S
 void shade_records_simd(const ResolveShading& frame, const ShadeRecord* records, size_t count, glm::vec4* out,
                         ResolveMath math) {
   HWY_DYNAMIC_DISPATCH(ShadeRecords)(frame, records, count, out, math);
+}
+
+void eye_weights_simd(const float* texel, int K, const float* depth, const float* a, size_t n, float* T_front,
+                      float* w, ResolveMath math) {
+  HWY_DYNAMIC_DISPATCH(EyeWeights)(texel, K, depth, a, n, T_front, w, math);
 }
 
 const char* resolve_simd_target_name() { return HWY_DYNAMIC_DISPATCH(ResolveTargetName)(); }

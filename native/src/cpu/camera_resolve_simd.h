@@ -67,6 +67,13 @@ struct SurfacePoint {
 void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
                          glm::vec4* out, ResolveMath math);
 
+// The eye-space half for one pixel's n fragments (depth, a) against its dc or dc-fused eye texel
+// (`texel`: L[K], R[K], B[K], the map's HS_BINS layout), a fragment a lane: T_front[j] is
+// MapLookup::optical_depth(x, y, depth[j]) bit for bit and w[j] shading::resolve_weight(a[j],
+// T_front[j]), bit for bit with ResolveMath::Libm, through exp_neg's vector Exp otherwise.
+void eye_weights_simd(const float* texel, int K, const float* depth, const float* a, size_t n, float* T_front,
+                      float* w, ResolveMath math);
+
 // Whether shade_records_simd beats the scalar resolve on this CPU: not where its best Highway target
 // is the portable one, a lane at a time through both sides of every choice.
 bool resolve_simd_pays();

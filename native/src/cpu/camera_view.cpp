@@ -21,6 +21,7 @@
 #include "cpu/tile_program.h"
 #include "cpu/triangle_raster.h"
 #include "projection_shared.h"
+#include "texel_layout_shared.h"
 #include "shadow/method_plan.h"
 
 namespace hs::cpu {
@@ -462,7 +463,12 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
   // "resolve": in each tile, once the eye-space passes have finished its pixels, a sweep over the
   // same fragments that weighs each by its transmittance from the camera (a record per fragment
   // that reaches), then the records' shading.
-  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth) {
+  // Fast and FastLibm weigh a dc or dc-fused eye map's fragments a pixel at a time in vector form
+  // (eye_weights_simd: the same T_front and, with FastLibm, the same weights bit for bit).
+  const bool eye_simd = mode == CameraResolve::FastLibm || (mode == CameraResolve::Fast && resolve_simd_pays());
+  tbb::enumerable_thread_specific<std::vector<float>> eye_weights;  // a pixel's T_front, then its w
+  const auto resolve_fragments = [&](TileContext& t, const auto& front_optical_depth,
+                                     const MapLookup* vector_eye = nullptr) {
     const size_t bound = t.fragment_count();
     TileRecords* rec = &st.tiles[t.tile()];
     const uint64_t bytes = uint64_t(bound) * sizeof(ShadeRecord) + kTileTexels * sizeof(PixelRun);
@@ -477,6 +483,21 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
       shading::ResolveSums& s = st.sums[i];
       const int x = int(i % size_t(width)), y = int(i / size_t(width));
       const size_t before = rec->records.size();
+      if (vector_eye) {
+        std::vector<float>& buf = eye_weights.local();
+        if (buf.size() < 2 * size_t(frag.n)) buf.resize(2 * size_t(frag.n));
+        float* const T_front = buf.data();
+        float* const w = T_front + frag.n;
+        const int K = vector_eye->bins_k();
+        eye_weights_simd(vector_eye->texels() + i * size_t(HS_BINS_STRIDE(K)), K, frag.depth, frag.a, frag.n, T_front,
+                         w, math);
+        for (uint32_t j = 0; j < frag.n; ++j) {
+          if (!shading::resolve_reaches(s, T_front[j], frag.b[j], frag.depth[j], cutoff)) continue;
+          rec->records.push_back({w[j], frag.t[j], raster.segment_first_point(frag.segment[j])});
+        }
+        if (rec->records.size() > before) rec->runs.push_back({uint32_t(i), uint32_t(rec->records.size() - before)});
+        return;
+      }
       for (uint32_t j = 0; j < frag.n; ++j) {
         const float depth = frag.depth[j], b = frag.b[j];
         const float T_front = front_optical_depth(i, x, y, depth);
@@ -501,7 +522,9 @@ void hair_pixels(const CameraFrame& f, const MeshPixels& mesh, const std::vector
       return;
     }
     const MapLookup eye_lookup(eye);  // per tile: the eye map's storage is in place once its passes run
-    resolve_fragments(t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); });
+    resolve_fragments(
+        t, [&](size_t, int x, int y, float depth) { return eye_lookup.optical_depth(x, y, depth); },
+        eye_simd && eye_lookup.bins_k() > 0 ? &eye_lookup : nullptr);
   };
   LambdaWork<decltype(resolve_body)> resolve(resolve_body);
   TileScratch own_scratch;
