@@ -5,7 +5,8 @@
 // shading::kajiya_kay), the dc and dc-fused lookups included (gathered texels); only exp and pow
 // differ, vector forms built from Highway's Exp and Log, unless `ResolveMath::Libm` asks for libm's
 // per lane, which makes every lane the scalar result bit for bit (Render tests, every target).
-// Other methods' maps are looked up per lane through MapLookup.
+// Other methods' maps are looked up per lane through MapLookup. The eye-space weights of a dc or
+// dc-fused eye map are vectorized here too (eye_weights_simd: a pixel's fragments a lane).
 #pragma once
 
 #include <cstddef>
