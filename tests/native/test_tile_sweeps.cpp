@@ -4,6 +4,7 @@
 // clusters masked per texel), orthographic and perspective, kept tiles and band fallbacks.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -228,6 +229,100 @@ TEST(TileSweeps, DcPlusPackMatchesScalarKernel) {
   }
   hs::cpu::sweeps::set_enabled(was_enabled);
   EXPECT_GE(compared, 6);
+}
+
+// dc-plus's depth-range pass (sweeps::range_and_slices) against the scalar loop's per-texel
+// min, max, largest b and 64-slice histogram, on every target, interleaved and grouped: vectors
+// whose texels span a few slices (the register sums), most of the 64 (the gather and scatter,
+// with runs of fragments in one slice, which the scatter's look-ahead reuses), a NaN depth, texels
+// without fragments. Compared: the slices [j_lo, j_hi] of each vector, the ones the centres read.
+TEST(TileSweeps, DcPlusRangeAndSlicesMatchScalarLoop) {
+  const int T = hs::cpu::kTileTexels, N = 64;
+  std::vector<uint32_t> begin(T + 1, 0);
+  std::vector<float> depth, b;
+  uint32_t seed = 12345u;
+  const auto next = [&] { return seed = seed * 1664525u + 1013904223u; };
+  const auto unit = [&] { return float(next() >> 8) / 16777216.0f; };
+  for (int l = 0; l < T; ++l) {
+    const int kind = (l / 16) % 4;  // by vector of 16 texels: narrow, wide, wide with runs, mixed
+    const uint32_t count = l % 9 == 4 ? 0u : next() % 40u;
+    const float base = 0.2f + 0.05f * float(l % 5);
+    float d = unit();
+    for (uint32_t j = 0; j < count; ++j) {
+      if (kind == 0) d = base + 0.1f * unit();                // a few slices
+      else if (kind == 1) d = unit();                          // any slice
+      else if (kind == 2 && next() % 3 == 0) d = unit();       // runs of one depth
+      else if (kind == 3) d = next() % 2 ? unit() : base;
+      if (l == 77 && j == 3) d = std::numeric_limits<float>::quiet_NaN();
+      depth.push_back(d);
+      b.push_back(0.01f + unit());
+    }
+    begin[l + 1] = uint32_t(depth.size());
+  }
+  // The scalar loop (dc_plus_program.cpp), texel by texel.
+  std::vector<float> lo(T), hi(T), top(T), hist(size_t(T) * N, 0.0f);
+  for (int l = 0; l < T; ++l) {
+    float mn = HS_NO_FRAGMENT_DEPTH, mx = -1.0f, tb = 0.0f;
+    for (uint32_t i = begin[l]; i < begin[l + 1]; ++i) {
+      mn = std::min(mn, depth[i]), mx = std::max(mx, depth[i]), tb = std::max(tb, b[i]);
+      hist[size_t(l) * N + size_t(hs::texel::uniform_bin(0.0f, 1.0f, N, depth[i]))] += b[i];
+    }
+    lo[l] = mn, hi[l] = mx, top[l] = tb;
+  }
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  hs::cpu::sweeps::set_enabled(true);
+  int compared = 0;
+  for (int64_t target : hs::cpu::simd_raster_targets()) {
+    hs::cpu::force_simd_raster_target(target);
+    const int L = hs::cpu::sweeps::lanes();
+    // The interleaved layout: fragment j of the texel in lane i of vector v at (row[v] + j) L + i.
+    std::vector<uint32_t> row(size_t(T / L));
+    std::vector<float> depth_i, b_i;
+    for (int v = 0, at = 0; v < T / L; ++v) {
+      uint32_t most = 0;
+      for (int i = 0; i < L; ++i) most = std::max(most, begin[v * L + i + 1] - begin[v * L + i]);
+      row[size_t(v)] = uint32_t(at);
+      depth_i.resize(size_t(at + int(most)) * L, 0.5f), b_i.resize(depth_i.size(), 0.5f);
+      for (int i = 0; i < L; ++i)
+        for (uint32_t j = 0; j < begin[v * L + i + 1] - begin[v * L + i]; ++j) {
+          depth_i[(size_t(at) + j) * L + i] = depth[begin[v * L + i] + j];
+          b_i[(size_t(at) + j) * L + i] = b[begin[v * L + i] + j];
+        }
+      at += int(most);
+    }
+    for (bool interleaved : {true, false}) {
+      SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target) + (interleaved ? ", interleaved" : ", grouped"));
+      hs::cpu::TexelRuns runs;
+      runs.begin = begin.data();
+      runs.depth = interleaved ? depth_i.data() : depth.data();
+      runs.b = interleaved ? b_i.data() : b.data();
+      runs.lanes = interleaved ? L : 0;
+      runs.row = interleaved ? row.data() : nullptr;
+      std::vector<float> z_min(T, 7.0f), z_max(T, 7.0f), b_max(T, 7.0f), slices(size_t(T) * N, 7.0f);
+      hs::cpu::sweeps::range_and_slices(runs, z_min.data(), z_max.data(), b_max.data(), N, slices.data());
+      for (int v = 0; v < T / L; ++v) {
+        int j_lo = N, j_hi = -1;
+        for (int l = v * L; l < (v + 1) * L; ++l) {
+          ASSERT_EQ(std::memcmp(&z_min[l], &lo[l], 4), 0) << "texel " << l;
+          ASSERT_EQ(std::memcmp(&z_max[l], &hi[l], 4), 0) << "texel " << l;
+          ASSERT_EQ(std::memcmp(&b_max[l], &top[l], 4), 0) << "texel " << l;
+          if (!(hi[l] >= lo[l])) continue;
+          j_lo = std::min(j_lo, hs::texel::uniform_bin(0.0f, 1.0f, N, lo[l]));
+          j_hi = std::max(j_hi, hs::texel::uniform_bin(0.0f, 1.0f, N, hi[l]));
+        }
+        for (int l = v * L; l < (v + 1) * L; ++l) {
+          if (!(hi[l] >= lo[l])) continue;
+          for (int j = j_lo; j <= j_hi; ++j)
+            ASSERT_EQ(std::memcmp(&slices[size_t(j) * T + size_t(l)], &hist[size_t(l) * N + size_t(j)], 4), 0)
+                << "texel " << l << " slice " << j;
+        }
+      }
+      ++compared;
+    }
+  }
+  hs::cpu::force_simd_raster_target(0);
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 2);
 }
 
 }  // namespace
