@@ -536,29 +536,19 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
     if (span > 4 && span <= 8 && SliceSums<8>(runs, s, N, j_lo, span, hist, l0)) continue;
     if (span > 8 && span <= 16 && SliceSums<16>(runs, s, N, j_lo, span, hist, l0)) continue;
     // Many slices (or a NaN depth): every slice zeroed and each fragment's added where it lies,
-    // each lane its own texel's slices, so no two lanes meet. Step j + 1's slices are gathered
-    // before step j's sums are scattered, so that the gather need not wait for that scatter (it
-    // did: half of this pass's samples); a lane whose slice at j + 1 is its slice at j takes the
-    // sum being written there instead, the value a gather after the scatter reads. The same adds
-    // in the same order, so the same sums to the bit.
+    // each lane its own texel's slices, so no two lanes meet. Lane by lane in scalar code, not a
+    // gather and a scatter: the next step's gather waited on the last scatter (half of this
+    // pass's samples, and still a third with the gather moved before it). Lanes past their count
+    // add 0, which leaves a sum of b's (never -0) as it was.
     for (int j = 0; j < N; ++j) std::fill(hist + size_t(j) * kTexels + size_t(l0), hist + size_t(j) * kTexels + size_t(l0 + L), 0.0f);
     const VI texel = hn::Add(hn::Iota(di, 0), hn::Set(di, l0));
-    const auto slot = [&](VF d) { return hn::Add(texel, hn::Mul(unit_bin(N, d), hn::Set(di, kTexels))); };
-    Step f = step_at(runs, s, 0);
-    VI at = slot(f.d);
-    VF h = hn::GatherIndex(df, hist, at);
+    HWY_ALIGN int32_t at[HWY_MAX_BYTES / 4];
+    HWY_ALIGN float add[HWY_MAX_BYTES / 4];
     for (uint32_t j = 0; j < s.most; ++j) {
-      const VF sum = hn::IfThenElse(f.active, hn::Add(h, f.b), h);
-      if (j + 1 < s.most) {
-        const Step next = step_at(runs, s, j + 1);
-        const VI at_next = slot(next.d);
-        const VF h_next = hn::GatherIndex(df, hist, at_next);
-        h = hn::IfThenElse(hn::RebindMask(df, hn::Eq(at_next, at)), sum, h_next);
-        hn::ScatterIndex(sum, df, hist, at);
-        f = next, at = at_next;
-      } else {
-        hn::ScatterIndex(sum, df, hist, at);
-      }
+      const Step f = step_at(runs, s, j);
+      hn::Store(hn::Add(texel, hn::Mul(unit_bin(N, f.d), hn::Set(di, kTexels))), di, at);
+      hn::Store(hn::IfThenElseZero(f.active, f.b), df, add);
+      for (int i = 0; i < L; ++i) hist[at[i]] += add[i];
     }
   }
 }
