@@ -477,7 +477,7 @@ void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const 
 // The slice sums of one vector whose fragments all fall in slices [j_lo, j_lo + R): slice j_lo + r
 // of every lane in a register, the adds in fragment order as the scatter's (0 + b is b, so the
 // same sums to the bit). False, with nothing written, where a fragment's slice lies outside (a NaN
-// depth, which min and max skip): the caller scatters that vector instead.
+// depth, which min and max skip): the caller adds that vector lane by lane instead.
 template <int R>
 HWY_INLINE bool SliceSums(const TexelRuns& runs, const Lanes& s, int N, int j_lo, int span, float* hist, int l0) {
   const DF df;
@@ -537,9 +537,9 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
     if (span > 8 && span <= 16 && SliceSums<16>(runs, s, N, j_lo, span, hist, l0)) continue;
     // Many slices (or a NaN depth): every slice zeroed and each fragment's added where it lies,
     // each lane its own texel's slices, so no two lanes meet. Lane by lane in scalar code, not a
-    // gather and a scatter: the next step's gather waited on the last scatter (half of this
-    // pass's samples, and still a third with the gather moved before it). Lanes past their count
-    // add 0, which leaves a sum of b's (never -0) as it was.
+    // gather and a scatter: the next step's gather waited on the last scatter (over half of this
+    // pass's samples; gathering ahead of the scatter saved less, docs/DESIGN.md). Lanes past their
+    // count add 0, which leaves a sum of b's (never -0) as it was.
     for (int j = 0; j < N; ++j) std::fill(hist + size_t(j) * kTexels + size_t(l0), hist + size_t(j) * kTexels + size_t(l0 + L), 0.0f);
     const VI texel = hn::Add(hn::Iota(di, 0), hn::Set(di, l0));
     HWY_ALIGN int32_t at[HWY_MAX_BYTES / 4];
