@@ -73,11 +73,16 @@ HWY_INLINE hn::Vec<hn::RebindToSigned<DF>> ClipTo(DF df, VF v, int lo, int hi) {
 
 // texel::gaussian_cdf: table lookup with linear interpolation, each lane's (value, slope) pair
 // gathered as one 8-byte entry.
+// Lanes outside `keep` are never used: where every kept lane lies off the table (exactly 0 or 1),
+// the gathers are skipped.
 template <class DF, class VF = hn::Vec<DF>>
-HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x) {
+HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x, hn::Mask<DF> keep) {
   const hn::RebindToSigned<DF> di;
   constexpr int kLast = texel::kCdfTableSize - 1;
   const VF u = hn::Mul(hn::Add(x, hn::Set(df, texel::kCdfRange)), hn::Set(df, float(kLast) / (2.0f * texel::kCdfRange)));
+  const auto below = hn::Le(u, hn::Zero(df)), above = hn::Ge(u, hn::Set(df, float(kLast)));
+  // A NaN lane is neither below nor above, so it takes the gathers as the reference takes its lookup.
+  if (hn::AllFalse(df, hn::AndNot(hn::Or(below, above), keep))) return hn::IfThenElseZero(above, hn::Set(df, 1.0f));
   // int(u) for u in (0, kLast); other lanes are replaced by 0 or 1 below and only need an index
   // inside the table.
   const auto i = hn::Min(hn::Max(hn::ConvertTo(di, u), hn::Zero(di)), hn::Set(di, kLast - 1));
@@ -95,18 +100,12 @@ HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x) {
   const VF value = hn::ConcatEven(df, hi, lo), slope = hn::ConcatOdd(df, hi, lo);
 #endif
   const VF v = hn::Add(value, hn::Mul(f, slope));
-  return hn::IfThenZeroElse(hn::Le(u, hn::Zero(df)),
-                            hn::IfThenElse(hn::Ge(u, hn::Set(df, float(kLast))), hn::Set(df, 1.0f), v));
+  return hn::IfThenZeroElse(below, hn::IfThenElse(above, hn::Set(df, 1.0f), v));
 }
 
-// texel::optical_weight, both branches computed and blended.
+// texel::optical_weight's branches, `a` already clamped. Taylor series, innermost term first.
 template <class DF, class VF = hn::Vec<DF>>
-HWY_INLINE VF OpticalWeight(DF df, VF a) {
-  const hn::RebindToSigned<DF> di;
-  const hn::RebindToUnsigned<DF> du;
-  const VF max_a = hn::Set(df, texel::kMaxFragmentOpacity);
-  a = hn::IfThenElse(hn::Lt(a, max_a), a, max_a);
-  // Taylor series, innermost term first.
+HWY_INLINE VF OpticalWeightTaylor(DF df, VF a) {
   VF s = hn::Mul(a, hn::Set(df, 1.0f / 9.0f));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 8.0f), s));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 7.0f), s));
@@ -115,8 +114,13 @@ HWY_INLINE VF OpticalWeight(DF df, VF a) {
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 4.0f), s));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 3.0f), s));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 2.0f), s));
-  const VF taylor = hn::Mul(a, hn::Add(hn::Set(df, 1.0f), s));
-  // ln(1 - a) from the exponent and the mantissa's atanh series.
+  return hn::Mul(a, hn::Add(hn::Set(df, 1.0f), s));
+}
+// -ln(1 - a) from the exponent and the mantissa's atanh series.
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE VF OpticalWeightLog(DF df, VF a) {
+  const hn::RebindToSigned<DF> di;
+  const hn::RebindToUnsigned<DF> du;
   const VF x = hn::Sub(hn::Set(df, 1.0f), a);
   auto bits = hn::BitCast(du, x);
   auto e = hn::Sub(hn::BitCast(di, hn::And(hn::ShiftRight<23>(bits), hn::Set(du, 0xffu))), hn::Set(di, 126));
@@ -132,8 +136,19 @@ HWY_INLINE VF OpticalWeight(DF df, VF a) {
   q = hn::Mul(u2, hn::Add(hn::Set(df, 0.2f), q));
   q = hn::Mul(u2, hn::Add(hn::Set(df, 1.0f / 3.0f), q));
   const VF ln_m = hn::Mul(hn::Mul(hn::Set(df, 2.0f), u), hn::Add(hn::Set(df, 1.0f), q));
-  const VF logarithm = hn::Neg(hn::Add(hn::Mul(hn::ConvertTo(df, e), hn::Set(df, 0.69314718056f)), ln_m));
-  return hn::IfThenElse(hn::Lt(a, hn::Set(df, 0.1f)), taylor, logarithm);
+  return hn::Neg(hn::Add(hn::Mul(hn::ConvertTo(df, e), hn::Set(df, 0.69314718056f)), ln_m));
+}
+
+// texel::optical_weight of the lanes in `keep` (the others are never used): a vector whose kept
+// lanes all take one branch computes that branch only, others compute both and blend.
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE VF OpticalWeight(DF df, VF a, hn::Mask<DF> keep) {
+  const VF max_a = hn::Set(df, texel::kMaxFragmentOpacity);
+  a = hn::IfThenElse(hn::Lt(a, max_a), a, max_a);
+  const auto small = hn::Lt(a, hn::Set(df, 0.1f));
+  if (hn::AllFalse(df, hn::AndNot(small, keep))) return OpticalWeightTaylor(df, a);
+  if (hn::AllFalse(df, hn::And(small, keep))) return OpticalWeightLog(df, a);
+  return hn::IfThenElse(small, OpticalWeightTaylor(df, a), OpticalWeightLog(df, a));
 }
 
 // Highway 1.0.3's AVX2 Compress copies its 1 KiB table of lane indices onto the stack at every call
@@ -309,15 +324,15 @@ bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int 
       const VF t = GlslMin(GlslMax(hn::Mul(along, inv_len), zero), one);
       const VF half_width = hn::Mul(half, hn::Add(w0, hn::Mul(t, dw)));
       const VF opacity = hn::Add(o0, hn::Mul(t, dop));
-      const VF cover_across = hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(half_width, across), inv_sigma_v)),
-                                      GaussianCdf(df, cdf, hn::Mul(hn::Sub(hn::Neg(half_width), across), inv_sigma_v)));
+      const VF cover_across = hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(half_width, across), inv_sigma_v), keep),
+                                      GaussianCdf(df, cdf, hn::Mul(hn::Sub(hn::Neg(half_width), across), inv_sigma_v), keep));
       // Near the ends the box along the segment is convolved too; elsewhere its factor is 1.
       const auto near_end = hn::Not(hn::And(hn::Gt(along, support_v), hn::Lt(along, len_minus_support)));
       VF cover_along = one;
       if (!hn::AllFalse(df, hn::And(near_end, keep)))
         cover_along = hn::IfThenElse(near_end,
-                                     hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(len, along), inv_sigma_v)),
-                                             GaussianCdf(df, cdf, hn::Mul(hn::Neg(along), inv_sigma_v))),
+                                     hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(len, along), inv_sigma_v), hn::And(near_end, keep)),
+                                             GaussianCdf(df, cdf, hn::Mul(hn::Neg(along), inv_sigma_v), hn::And(near_end, keep))),
                                      one);
       const VF a = hn::Mul(hn::Mul(opacity, cover_across), cover_along);
       keep = hn::AndNot(hn::Lt(a, hn::Set(df, raster::kMinFragmentOpacity)), keep);
@@ -328,7 +343,7 @@ bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int 
         keep = hn::AndNot(hn::Gt(depth, mesh), keep);
       }
       if (hn::AllFalse(df, keep)) continue;
-      const VF b = OpticalWeight(df, a);
+      const VF b = OpticalWeight(df, a, keep);
       const auto core = hn::And(hn::Le(across, GlslMax(half_width, half)),
                                 hn::And(hn::Ge(along, zero), hn::Lt(along, len)));
       const VI texel = hn::Or(hn::Add(hn::ShiftLeft<4>(hn::Sub(yi, tile_y0)), hn::Sub(xi, tile_x0)),
