@@ -262,6 +262,34 @@ TEST(TileRasterSimd, OpaqueDepthMatchesScalar) {
   }
 }
 
+// The SIMD form skips a CDF lookup's gathers where every kept lane lies off the table (u <= 0 or
+// u >= kCdfTableSize - 1: exactly 0 or 1). Horizontal strands, each alone in a 16-texel band, put
+// a whole row of lanes at one CDF argument, exactly on the table's ends and 1 and 2 steps inside:
+// kernel width 0.5 (4 sigma = 2 texels, a step 1/256 texel), texel centres 0.5 texel off the axis,
+// so (half_width - 0.5) / sigma = 4 - k / 128 for width 5 - k / 128 (u = 1024 - k), and
+// (-half_width - 0.5) / sigma = -4 + k / 128 for width 3 - k / 128 (u = k). Every value is exact in
+// float.
+TEST(TileRasterSimd, CdfTableEndsMatchScalar) {
+  std::vector<ProjectedPoint> points;
+  std::vector<uint32_t> first;
+  int band = 0;
+  for (float width0 : {5.0f, 3.0f})
+    for (int k = 0; k < 3; ++k, ++band) {
+      ProjectedPoint p0{}, p1{};
+      p0.x = 1.0f, p1.x = 15.0f;
+      p0.y = p1.y = 16.0f * float(band) + 8.0f;
+      p0.width = p1.width = width0 - float(k) / 128.0f;
+      p0.opacity = p1.opacity = 0.5f;
+      p0.depth = 0.25f, p1.depth = 0.75f;
+      p0.inv_z = p1.inv_z = 1.0f;
+      first.push_back(uint32_t(points.size()));
+      points.push_back(p0);
+      points.push_back(p1);
+    }
+  const SegmentRaster raster(points, first, 16, 16 * band, 0.5f, kMemory);
+  EXPECT_GT(expect_same_raster(raster, 1 << 12, "CDF table ends"), 6u * 16u * 4u);
+}
+
 // A tile with more fragments than the buffer holds: both say so; with exactly enough, both fit.
 // Capacities near the count exercise the SIMD form's last-lanes path.
 TEST(TileRasterSimd, OverflowMatchesScalar) {
