@@ -54,8 +54,20 @@ namespace hs::cpu {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// GLSL's min(x, y) = y < x ? y : x and max(x, y) = x < y ? y : x (shared_lang.h), written out: the
-// instructions' own operand order differs, which changes max(-0, 0) and so a fragment's t.
+// GLSL's min(x, y) = y < x ? y : x and max(x, y) = x < y ? y : x (shared_lang.h). The operand
+// order decides max(-0, 0) and so a fragment's t. x86's minps(a, b) is a < b ? a : b and
+// maxps(a, b) a > b ? a : b (the second operand on ties and NaN), which Highway's Min and Max are
+// on x86, so there the operands are swapped into one instruction; elsewhere it is written out.
+#if HWY_ARCH_X86 && HWY_TARGET != HWY_SCALAR && HWY_TARGET != HWY_EMU128
+template <class V>
+HWY_INLINE V GlslMin(V x, V y) {
+  return hn::Min(y, x);
+}
+template <class V>
+HWY_INLINE V GlslMax(V x, V y) {
+  return hn::Max(y, x);
+}
+#else
 template <class V>
 HWY_INLINE V GlslMin(V x, V y) {
   return hn::IfThenElse(hn::Lt(y, x), y, x);
@@ -64,6 +76,7 @@ template <class V>
 HWY_INLINE V GlslMax(V x, V y) {
   return hn::IfThenElse(hn::Lt(x, y), y, x);
 }
+#endif
 
 // raster::clip_to: int(min(max(v, lo), hi)), v integral here.
 template <class DF, class VF = hn::Vec<DF>>
