@@ -157,7 +157,7 @@ HWY_INLINE VF OpticalWeightLog(DF df, VF a) {
 template <class DF, class VF = hn::Vec<DF>>
 HWY_INLINE VF OpticalWeight(DF df, VF a) {
   const VF max_a = hn::Set(df, texel::kMaxFragmentOpacity);
-  a = hn::IfThenElse(hn::Lt(a, max_a), a, max_a);
+  a = GlslMin(max_a, a);  // a < max_a ? a : max_a
   const auto small = hn::Lt(a, hn::Set(df, 0.1f));
   return hn::IfThenElse(small, OpticalWeightTaylor(df, a), OpticalWeightLog(df, a));
 }
