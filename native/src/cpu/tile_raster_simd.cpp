@@ -7,7 +7,8 @@
 // spans of its rows are computed a vector of rows at a time; the texels of all its spans are packed
 // into one candidate list (a row holds 4.4 texels on average, so packing fills 90 % of 8 lanes
 // against 53 % per row); then each vector of candidates gets its fragment, CDF lookups as gathers
-// and both branches of optical_weight blended, and the kept lanes are compressed into the output.
+// (skipped where every kept lane lies off the table) and both branches of optical_weight blended,
+// and the kept lanes are compressed into the output.
 #include "cpu/tile_raster_simd.h"
 
 #include <atomic>
