@@ -7,7 +7,8 @@
 // spans of its rows are computed a vector of rows at a time; the texels of all its spans are packed
 // into one candidate list (a row holds 4.4 texels on average, so packing fills 90 % of 8 lanes
 // against 53 % per row); then each vector of candidates gets its fragment, CDF lookups as gathers
-// and both branches of optical_weight blended, and the kept lanes are compressed into the output.
+// (skipped where every kept lane lies off the table) and both branches of optical_weight blended,
+// and the kept lanes are compressed into the output.
 #include "cpu/tile_raster_simd.h"
 
 #include <atomic>
@@ -54,8 +55,20 @@ namespace hs::cpu {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// GLSL's min(x, y) = y < x ? y : x and max(x, y) = x < y ? y : x (shared_lang.h), written out: the
-// instructions' own operand order differs, which changes max(-0, 0) and so a fragment's t.
+// GLSL's min(x, y) = y < x ? y : x and max(x, y) = x < y ? y : x (shared_lang.h). The operand
+// order decides max(-0, 0) and so a fragment's t. x86's minps(a, b) is a < b ? a : b and
+// maxps(a, b) a > b ? a : b (the second operand on ties and NaN), which Highway's Min and Max are
+// on x86, so there the operands are swapped into one instruction; elsewhere it is written out.
+#if HWY_ARCH_X86 && HWY_TARGET != HWY_SCALAR && HWY_TARGET != HWY_EMU128
+template <class V>
+HWY_INLINE V GlslMin(V x, V y) {
+  return hn::Min(y, x);
+}
+template <class V>
+HWY_INLINE V GlslMax(V x, V y) {
+  return hn::Max(y, x);
+}
+#else
 template <class V>
 HWY_INLINE V GlslMin(V x, V y) {
   return hn::IfThenElse(hn::Lt(y, x), y, x);
@@ -64,6 +77,7 @@ template <class V>
 HWY_INLINE V GlslMax(V x, V y) {
   return hn::IfThenElse(hn::Lt(x, y), y, x);
 }
+#endif
 
 // raster::clip_to: int(min(max(v, lo), hi)), v integral here.
 template <class DF, class VF = hn::Vec<DF>>
@@ -73,11 +87,16 @@ HWY_INLINE hn::Vec<hn::RebindToSigned<DF>> ClipTo(DF df, VF v, int lo, int hi) {
 
 // texel::gaussian_cdf: table lookup with linear interpolation, each lane's (value, slope) pair
 // gathered as one 8-byte entry.
+// Lanes outside `keep` are never used: where every kept lane lies off the table (exactly 0 or 1),
+// the gathers are skipped.
 template <class DF, class VF = hn::Vec<DF>>
-HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x) {
+HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x, hn::Mask<DF> keep) {
   const hn::RebindToSigned<DF> di;
   constexpr int kLast = texel::kCdfTableSize - 1;
   const VF u = hn::Mul(hn::Add(x, hn::Set(df, texel::kCdfRange)), hn::Set(df, float(kLast) / (2.0f * texel::kCdfRange)));
+  const auto below = hn::Le(u, hn::Zero(df)), above = hn::Ge(u, hn::Set(df, float(kLast)));
+  // A NaN lane is neither below nor above, so it takes the gathers as the reference takes its lookup.
+  if (hn::AllFalse(df, hn::AndNot(hn::Or(below, above), keep))) return hn::IfThenElseZero(above, hn::Set(df, 1.0f));
   // int(u) for u in (0, kLast); other lanes are replaced by 0 or 1 below and only need an index
   // inside the table.
   const auto i = hn::Min(hn::Max(hn::ConvertTo(di, u), hn::Zero(di)), hn::Set(di, kLast - 1));
@@ -95,18 +114,12 @@ HWY_INLINE VF GaussianCdf(DF df, const float* HWY_RESTRICT pairs, VF x) {
   const VF value = hn::ConcatEven(df, hi, lo), slope = hn::ConcatOdd(df, hi, lo);
 #endif
   const VF v = hn::Add(value, hn::Mul(f, slope));
-  return hn::IfThenZeroElse(hn::Le(u, hn::Zero(df)),
-                            hn::IfThenElse(hn::Ge(u, hn::Set(df, float(kLast))), hn::Set(df, 1.0f), v));
+  return hn::IfThenZeroElse(below, hn::IfThenElse(above, hn::Set(df, 1.0f), v));
 }
 
-// texel::optical_weight, both branches computed and blended.
+// texel::optical_weight's branches, `a` already clamped. Taylor series, innermost term first.
 template <class DF, class VF = hn::Vec<DF>>
-HWY_INLINE VF OpticalWeight(DF df, VF a) {
-  const hn::RebindToSigned<DF> di;
-  const hn::RebindToUnsigned<DF> du;
-  const VF max_a = hn::Set(df, texel::kMaxFragmentOpacity);
-  a = hn::IfThenElse(hn::Lt(a, max_a), a, max_a);
-  // Taylor series, innermost term first.
+HWY_INLINE VF OpticalWeightTaylor(DF df, VF a) {
   VF s = hn::Mul(a, hn::Set(df, 1.0f / 9.0f));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 8.0f), s));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 7.0f), s));
@@ -115,8 +128,13 @@ HWY_INLINE VF OpticalWeight(DF df, VF a) {
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 4.0f), s));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 3.0f), s));
   s = hn::Mul(a, hn::Add(hn::Set(df, 1.0f / 2.0f), s));
-  const VF taylor = hn::Mul(a, hn::Add(hn::Set(df, 1.0f), s));
-  // ln(1 - a) from the exponent and the mantissa's atanh series.
+  return hn::Mul(a, hn::Add(hn::Set(df, 1.0f), s));
+}
+// -ln(1 - a) from the exponent and the mantissa's atanh series.
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE VF OpticalWeightLog(DF df, VF a) {
+  const hn::RebindToSigned<DF> di;
+  const hn::RebindToUnsigned<DF> du;
   const VF x = hn::Sub(hn::Set(df, 1.0f), a);
   auto bits = hn::BitCast(du, x);
   auto e = hn::Sub(hn::BitCast(di, hn::And(hn::ShiftRight<23>(bits), hn::Set(du, 0xffu))), hn::Set(di, 126));
@@ -132,8 +150,17 @@ HWY_INLINE VF OpticalWeight(DF df, VF a) {
   q = hn::Mul(u2, hn::Add(hn::Set(df, 0.2f), q));
   q = hn::Mul(u2, hn::Add(hn::Set(df, 1.0f / 3.0f), q));
   const VF ln_m = hn::Mul(hn::Mul(hn::Set(df, 2.0f), u), hn::Add(hn::Set(df, 1.0f), q));
-  const VF logarithm = hn::Neg(hn::Add(hn::Mul(hn::ConvertTo(df, e), hn::Set(df, 0.69314718056f)), ln_m));
-  return hn::IfThenElse(hn::Lt(a, hn::Set(df, 0.1f)), taylor, logarithm);
+  return hn::Neg(hn::Add(hn::Mul(hn::ConvertTo(df, e), hn::Set(df, 0.69314718056f)), ln_m));
+}
+
+// texel::optical_weight, both branches computed and blended (skipping the branch no lane takes
+// measured slower: 70 % of the vectors on Sintel need both, and the rest mispredicted).
+template <class DF, class VF = hn::Vec<DF>>
+HWY_INLINE VF OpticalWeight(DF df, VF a) {
+  const VF max_a = hn::Set(df, texel::kMaxFragmentOpacity);
+  a = GlslMin(max_a, a);  // a < max_a ? a : max_a
+  const auto small = hn::Lt(a, hn::Set(df, 0.1f));
+  return hn::IfThenElse(small, OpticalWeightTaylor(df, a), OpticalWeightLog(df, a));
 }
 
 // Highway 1.0.3's AVX2 Compress copies its 1 KiB table of lane indices onto the stack at every call
@@ -271,14 +298,18 @@ bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int 
 
     // Every row's texels, in row order, packed into one list.
     int n = 0;
+    // Without branches on the span (an empty row's stores are overwritten by the next row's, or
+    // land in the slack): a span of at most 16 texels is one vector on AVX-512, and the skip of
+    // empty rows mispredicted.
     for (int r = 0; r < rows; ++r) {
-      const int span = row_hi[r] - row_lo[r];
-      if (span <= 0) continue;
+      const int span = std::max(row_hi[r] - row_lo[r], 0);
       const VI x = hn::Add(lane_index, hn::Set(di, row_lo[r])), y = hn::Set(di, s.y_lo + r);
-      for (int k = 0; k < span; k += N) {
+      int k = 0;
+      do {
         hn::StoreU(hn::Add(x, hn::Set(di, k)), di, cand_x + n + k);
         hn::StoreU(y, di, cand_y + n + k);
-      }
+        k += N;
+      } while (k < span);
       n += span;
     }
     if (n == 0) continue;
@@ -309,15 +340,15 @@ bool RasterizeBandInto(const SegmentRaster& raster, uint32_t tile, int bx0, int 
       const VF t = GlslMin(GlslMax(hn::Mul(along, inv_len), zero), one);
       const VF half_width = hn::Mul(half, hn::Add(w0, hn::Mul(t, dw)));
       const VF opacity = hn::Add(o0, hn::Mul(t, dop));
-      const VF cover_across = hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(half_width, across), inv_sigma_v)),
-                                      GaussianCdf(df, cdf, hn::Mul(hn::Sub(hn::Neg(half_width), across), inv_sigma_v)));
+      const VF cover_across = hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(half_width, across), inv_sigma_v), keep),
+                                      GaussianCdf(df, cdf, hn::Mul(hn::Sub(hn::Neg(half_width), across), inv_sigma_v), keep));
       // Near the ends the box along the segment is convolved too; elsewhere its factor is 1.
       const auto near_end = hn::Not(hn::And(hn::Gt(along, support_v), hn::Lt(along, len_minus_support)));
       VF cover_along = one;
       if (!hn::AllFalse(df, hn::And(near_end, keep)))
         cover_along = hn::IfThenElse(near_end,
-                                     hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(len, along), inv_sigma_v)),
-                                             GaussianCdf(df, cdf, hn::Mul(hn::Neg(along), inv_sigma_v))),
+                                     hn::Sub(GaussianCdf(df, cdf, hn::Mul(hn::Sub(len, along), inv_sigma_v), hn::And(near_end, keep)),
+                                             GaussianCdf(df, cdf, hn::Mul(hn::Neg(along), inv_sigma_v), hn::And(near_end, keep))),
                                      one);
       const VF a = hn::Mul(hn::Mul(opacity, cover_across), cover_along);
       keep = hn::AndNot(hn::Lt(a, hn::Set(df, raster::kMinFragmentOpacity)), keep);
