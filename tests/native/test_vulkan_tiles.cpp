@@ -258,13 +258,40 @@ TEST(VulkanTilePrograms, BlocksPastTheSpillBoundReWalkWithTheSameMap) {
   EXPECT_EQ(vulkan->spill_held_bytes(), 0u);
   const hs::vk::Buffer* roomy = vulkan->spill_buffer(uint64_t(1) << 30);
   ASSERT_NE(roomy, nullptr);
-  EXPECT_GE(roomy->size(), VulkanBackend::kInitialSpillBytes);
+  // The builds above wanted little: the least buffer (kInitialSpillBytes only before any build).
+  EXPECT_EQ(roomy->size(), VulkanBackend::kMinSpillBytes);
   EXPECT_LE(roomy->size(), uint64_t(1) << 30);
   // The next build takes it as it is, and its peak counts it.
   const VisibilityMap again = build_with(*vulkan, req, {true, 1});
   expect_same_map("dc budget 1, after the bounds", again, passes);
   EXPECT_EQ(again.stats.block_stats.spill_capacity_bytes, roomy->size());
   EXPECT_GE(again.stats.peak_bytes, roomy->size());
+}
+
+// The spill buffer follows the last builds' wants: a large want grows it (an eighth more), it stays
+// while any of the last kSpillWindow builds wanted half of it, and then it shrinks back.
+TEST(VulkanTilePrograms, TheSpillBufferShrinksWhenRecentBuildsWantLess) {
+  SKIP_WITHOUT_TILE_PROGRAMS();
+  // Wants within what every device addresses (lavapipe's largest storage buffer is 128 MiB).
+  const uint64_t least = VulkanBackend::kMinSpillBytes, bound = uint64_t(1) << 30;
+  const uint64_t large = 6 * least, held = large + large / 8;  // 96 MiB wanted: 108 MiB
+  // A backend of its own: the shared one's window holds the other tests' builds.
+  const std::unique_ptr<VulkanBackend> fresh = VulkanBackend::create(hs::vk::DeviceChoice::Any);
+  fresh->note_spill_wanted(large);
+  const hs::vk::Buffer* grown = fresh->spill_buffer(bound);
+  ASSERT_NE(grown, nullptr);
+  EXPECT_EQ(grown->size(), held);
+  for (size_t i = 0; i + 1 < VulkanBackend::kSpillWindow; ++i) {
+    fresh->note_spill_wanted(0);
+    EXPECT_EQ(fresh->spill_buffer(bound)->size(), held) << i;  // the large want is still in the window
+  }
+  fresh->note_spill_wanted(3 * least);  // the large want leaves the window: 54 MiB wanted
+  EXPECT_EQ(fresh->spill_buffer(bound)->size(), held);  // at most twice the want: kept as it is
+  for (size_t i = 0; i < VulkanBackend::kSpillWindow; ++i) fresh->note_spill_wanted(0);
+  const hs::vk::Buffer* shrunk = fresh->spill_buffer(bound);
+  ASSERT_NE(shrunk, nullptr);
+  EXPECT_EQ(shrunk->size(), least);
+  EXPECT_EQ(fresh->spill_held_bytes(), least);
 }
 
 // A dense scene overflows the shader's own capacity: 200 strands packed into a small ball, seen

@@ -186,18 +186,24 @@ const Buffer* VulkanBackend::spill_buffer(uint64_t bound) {
   const uint64_t addressable =
       std::min<uint64_t>(uint64_t(UINT32_MAX) * kSpillFragmentBytes, device_->info().limits.maxStorageBufferRange);
   const uint64_t most = std::min(bound, addressable) / kSpillFragmentBytes * kSpillFragmentBytes;
-  const uint64_t want = std::min(spill_wanted_, most);
-  if (spill_ && spill_->size() >= want && spill_->size() <= most) return spill_.get();
-  spill_.reset();  // before the larger one: never both at once
+  const uint64_t recent = *std::max_element(spill_recent_.begin(), spill_recent_.end());
+  const uint64_t target = spill_noted_ == 0 ? kInitialSpillBytes : std::max(kMinSpillBytes, recent);
+  const uint64_t want = std::min({target, spill_refused_ / 2, most});
+  if (spill_ && spill_->size() >= want && spill_->size() <= most && spill_->size() / 2 <= want) return spill_.get();
+  spill_.reset();  // before the new one: never both at once
   if (want < kSpillFragmentBytes) return nullptr;
   try {
     spill_ = std::make_unique<Buffer>(device_->create_buffer("spill buffer", want, MemoryKind::DeviceLocal));
   } catch (const Error& e) {
     if (e.status() != Status::OutOfMemory) throw;
-    spill_wanted_ = want / 2;  // the next build asks for less; this one re-walks instead
+    spill_refused_ = std::min(spill_refused_, want);  // the next build asks for less; this one re-walks
     return nullptr;
   }
   return spill_.get();
+}
+
+void VulkanBackend::note_spill_wanted(uint64_t bytes) {
+  spill_recent_[spill_noted_++ % kSpillWindow] = bytes > UINT64_MAX / 2 ? bytes : bytes + bytes / 8;
 }
 
 uint64_t VulkanBackend::spill_held_bytes() const { return spill_ ? spill_->size() : 0; }
@@ -330,8 +336,7 @@ VisibilityMap VulkanBackend::build_visibility(const BuildRequest& req) {
     const uint64_t budget = limit > tiles.memory_bytes() ? limit - tiles.memory_bytes() : 0;
     build.run_method(req.method, st, params, budget, map);
     read_back(build, meshes, map);
-    const uint64_t wanted = map.stats.block_stats.spill_wanted_bytes;
-    spill_wanted_ = std::max(spill_wanted_, wanted + wanted / 8);  // the next build's blocks, alike
+    note_spill_wanted(map.stats.block_stats.spill_wanted_bytes);  // the next build's blocks, alike
     if (in_frame_) keep_resident(build, meshes, map);  // for the camera view of this frame
     // Everything the device held at once, plus the map read back. A build that used the spill
     // buffer counts it as if allocated here (it is where it grew: the old one was freed first).

@@ -19,6 +19,7 @@
 
 #include <atomic>
 #include <deque>
+#include <array>
 #include <map>
 #include <memory>
 #include <optional>
@@ -105,14 +106,22 @@ class VulkanBackend final : public Backend {
   std::optional<TileProgram> tile_program(Method method) const;
 
   // The tile programs' spill buffer, kept from build to build (as the CPU keeps its tile scratch):
-  // kInitialSpillBytes at first, then as large as the blocks of an earlier build asked for (and an
+  // kInitialSpillBytes at first, then as large as the blocks of a recent build asked for (and an
   // eighth more), never over `bound` (the build's memory_limit_mb less its tile lists and map),
   // nor over what a 32-bit fragment cursor or the device's largest storage buffer can address.
   // nullptr where that leaves no room or the device refuses the allocation: the blocks that do
   // not fit shared memory then re-walk, still correct.
+  // It follows the last kSpillWindow builds: once none of them asked for half of what it holds,
+  // the next build gets a smaller one, down to kMinSpillBytes (a 2048^2 build's buffer is not held
+  // for 512^2 frames).
   static constexpr uint64_t kInitialSpillBytes = uint64_t(128) << 20;
+  static constexpr uint64_t kMinSpillBytes = uint64_t(16) << 20;
+  static constexpr size_t kSpillWindow = 8;
   const Buffer* spill_buffer(uint64_t bound);
   uint64_t spill_held_bytes() const;  // 0 when none is held
+  // What a build's blocks asked of the spill buffer (BlockStats::spill_wanted_bytes); each build
+  // notes its own, and tests note others.
+  void note_spill_wanted(uint64_t bytes);
 
   std::string device_description() const;  // "llvmpipe (...) (cpu, Vulkan 1.3)"
   const Device& device() const { return *device_; }
@@ -152,7 +161,9 @@ class VulkanBackend final : public Backend {
   int64_t loop_limit_ = -1;  // -1 = not measured yet
   TilePrograms tile_programs_;
   std::unique_ptr<Buffer> spill_;
-  uint64_t spill_wanted_ = kInitialSpillBytes;  // the size spill_buffer() aims at
+  std::array<uint64_t, kSpillWindow> spill_recent_{};  // the last builds' wants, an eighth added
+  size_t spill_noted_ = 0;
+  uint64_t spill_refused_ = UINT64_MAX;  // the smallest size the device refused: ask for half
 };
 
 }  // namespace hs::vk
