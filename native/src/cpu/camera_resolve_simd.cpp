@@ -21,6 +21,7 @@
 #endif
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
+#include <hwy/cache_control.h>
 #include <hwy/contrib/math/math-inl.h>
 
 HWY_BEFORE_NAMESPACE();
@@ -149,13 +150,15 @@ HWY_INLINE VF bins_depth(const float* texels, int K, VI base, VF s) {
   return T;
 }
 
-// MapLookup::transmittance of a dc map (with_opaque: a hair receiver, meshes' opaque depths count),
-// in the lanes `want`; 1 elsewhere. LightView::project, then filtered_transmittance's bilinear filter of
-// evaluated V over the four texels, its sum in the same order.
-template <bool kLibm>
-HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque = true) {
+// LightView::project and filtered_transmittance's footprint of a dc map per lane: the bilinear
+// filter's origin (fx, fy), the receiver's biased depth s, and whether the receiver is on the map
+// with s > 0 (else V = 1).
+struct Footprint {
+  VF fx, fy, s;
+  MF on;
+};
+HWY_INLINE Footprint footprint(const MapLookup& map, const V3& p) {
   const DF df;
-  const DI di;
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
   const LightView& view = map.view();
   const glm::mat4& m = view.view_matrix();
@@ -184,13 +187,64 @@ HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, boo
   sy = hn::IfThenElse(behind, hn::Set(df, -1e30f), sy);
   depth = hn::IfThenElseZero(hn::Not(behind), depth);
 
-  // filtered_transmittance: s > 0 and the receiver on the map, else V = 1.
-  const VF s = hn::Sub(depth, hn::Set(df, map.receiver_bias()));
-  const VF fx = hn::Sub(sx, hn::Set(df, 0.5f)), fy = hn::Sub(sy, hn::Set(df, 0.5f));
+  Footprint fp;
+  fp.s = hn::Sub(depth, hn::Set(df, map.receiver_bias()));
+  fp.fx = hn::Sub(sx, hn::Set(df, 0.5f));
+  fp.fy = hn::Sub(sy, hn::Set(df, 0.5f));
   const VF fres = hn::Set(df, float(res)), minus_one = hn::Set(df, -1.0f);
-  const MF on = hn::And(hn::And(want, hn::Gt(s, zero)),
-                        hn::And(hn::And(hn::Gt(fx, minus_one), hn::Gt(fy, minus_one)),
-                                hn::And(hn::Lt(fx, fres), hn::Lt(fy, fres))));
+  fp.on = hn::And(hn::Gt(fp.s, zero), hn::And(hn::And(hn::Gt(fp.fx, minus_one), hn::Gt(fp.fy, minus_one)),
+                                                hn::And(hn::Lt(fp.fx, fres), hn::Lt(fp.fy, fres))));
+  return fp;
+}
+
+// A hint to the cache: the texels (and opaque depths) of the lanes' four bilinear taps, two rows of
+// two texels each, which bins_transmittance gathers for these points. The shading of the vector before
+// runs while they arrive (the gathers otherwise wait on their misses: two 1024^2 maps of 36 MiB).
+HWY_INLINE void prefetch_footprint(const MapLookup& map, const V3& p, bool with_opaque) {
+  const DF df;
+  const DI di;
+  const Footprint fp = footprint(map, p);
+  if (hn::AllFalse(df, fp.on)) return;
+  // The taps' origin clamped into the map, so every address lies in it (a hint only: off-map taps
+  // are not gathered).
+  const int res = map.resolution();
+  const VI hi = hn::Set(di, std::max(res - 2, 0)), izero = hn::Zero(di);
+  const VI x0 = hn::Min(hn::Max(hn::ConvertTo(di, hn::IfThenElseZero(fp.on, hn::Floor(fp.fx))), izero), hi);
+  const VI y0 = hn::Min(hn::Max(hn::ConvertTo(di, hn::IfThenElseZero(fp.on, hn::Floor(fp.fy))), izero), hi);
+  HWY_ALIGN int32_t texel[HWY_MAX_BYTES / 4];
+  HWY_ALIGN int32_t on[HWY_MAX_BYTES / 4];
+  hn::Store(hn::Add(hn::Mul(y0, hn::Set(di, res)), x0), di, texel);
+  hn::Store(hn::VecFromMask(di, hn::RebindMask(di, fp.on)), di, on);
+  const size_t stride = HS_BINS_STRIDE(map.bins_k());
+  const size_t row = size_t(res) * stride, last = 2 * stride - 1;  // a row's two texels: first and last float
+  const float* texels = map.texels();
+  const float* opaque = with_opaque ? map.opaque() : nullptr;
+  for (size_t i = 0; i < hn::Lanes(df); ++i) {
+    if (!on[i]) continue;
+    const float* t = texels + size_t(texel[i]) * stride;
+    hwy::Prefetch(t);
+    hwy::Prefetch(t + last);
+    hwy::Prefetch(t + row);
+    hwy::Prefetch(t + row + last);
+    if (opaque) {
+      hwy::Prefetch(opaque + texel[i]);
+      hwy::Prefetch(opaque + texel[i] + res + 1);
+    }
+  }
+}
+
+// MapLookup::transmittance of a dc map (with_opaque: a hair receiver, meshes' opaque depths count),
+// in the lanes `want`; 1 elsewhere. LightView::project, then filtered_transmittance's bilinear filter of
+// evaluated V over the four texels, its sum in the same order.
+template <bool kLibm>
+HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque = true) {
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const Footprint fp = footprint(map, p);
+  const VF s = fp.s, fx = fp.fx, fy = fp.fy;
+  const int res = map.resolution();
+  const MF on = hn::And(want, fp.on);
   if (hn::AllFalse(df, on)) return one;
   // Lanes not on get a footprint at texel (0, 0) whose results are dropped.
   const VF x0f = hn::IfThenElseZero(on, hn::Floor(fx)), y0f = hn::IfThenElseZero(on, hn::Floor(fy));
@@ -269,21 +323,49 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
   const V3 view_back = set3(-f.view_direction);
   const V3 eye = set3(f.eye);
   const float inv_pi = 1.0f / shading::kPi;
-  for (size_t r0 = 0; r0 < count; r0 += N) {
+  // A vector's records: their first points, their segments and their points on them.
+  struct Loaded {
+    VI p0;
+    V3 AB, P;
+  };
+  const auto load = [&](size_t r0) {
     const size_t n = std::min(N, count - r0);
     // Lanes past the end repeat the first record, whose results are not stored.
     const VI lane = hn::IfThenElseZero(hn::FirstN(di, n), hn::Iota(di, 0));
     const VI word = hn::Mul(lane, hn::Set(di, 3));
     const float* rec = reinterpret_cast<const float*>(records + r0);
     const VF t = hn::GatherIndex(df, rec + 1, word);
-    const VI p0 = hn::GatherIndex(di, reinterpret_cast<const int32_t*>(rec) + 2, word);
-    const VI a_at = hn::Mul(p0, hn::Set(di, 3));
+    Loaded v;
+    v.p0 = hn::GatherIndex(di, reinterpret_cast<const int32_t*>(rec) + 2, word);
+    const VI a_at = hn::Mul(v.p0, hn::Set(di, 3));
     const V3 A = {hn::GatherIndex(df, world, a_at), hn::GatherIndex(df, world + 1, a_at),
                   hn::GatherIndex(df, world + 2, a_at)};
     const V3 B = {hn::GatherIndex(df, world + 3, a_at), hn::GatherIndex(df, world + 4, a_at),
                   hn::GatherIndex(df, world + 5, a_at)};
-    const V3 AB = sub(B, A);
-    const V3 P = add(A, scale(AB, t));
+    v.AB = sub(B, A);
+    v.P = add(A, scale(v.AB, t));
+    return v;
+  };
+  // Software pipelined: the next vector's records are loaded and their light-map taps prefetched
+  // before this one is shaded, so that its misses overlap this vector's arithmetic.
+  const auto prefetch = [&](const V3& P) {
+    for (size_t l = 0; l < f.light_count; ++l)
+      if (f.lights[l].map && gathers_reach(*f.lights[l].map)) prefetch_footprint(*f.lights[l].map, P, true);
+  };
+  Loaded next;
+  if (count > 0) {
+    next = load(0);
+    prefetch(next.P);
+  }
+  for (size_t r0 = 0; r0 < count; r0 += N) {
+    const size_t n = std::min(N, count - r0);
+    const Loaded here = next;
+    if (r0 + N < count) {
+      next = load(r0 + N);
+      prefetch(next.P);
+    }
+    const VI p0 = here.p0;
+    const V3 AB = here.AB, P = here.P;
     const V3 T = normalize(AB);
     const V3 E = f.perspective ? normalize(sub(eye, P)) : view_back;
     V3 color;
