@@ -352,17 +352,22 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
     for (size_t l = 0; l < f.light_count; ++l)
       if (f.lights[l].map && gathers_reach(*f.lights[l].map)) prefetch_footprint(*f.lights[l].map, P, true);
   };
-  Loaded next;
+  Loaded next, after;
   if (count > 0) {
     next = load(0);
     prefetch(next.P);
   }
+  if (N < count) {
+    after = load(N);
+    prefetch(after.P);
+  }
   for (size_t r0 = 0; r0 < count; r0 += N) {
     const size_t n = std::min(N, count - r0);
     const Loaded here = next;
-    if (r0 + N < count) {
-      next = load(r0 + N);
-      prefetch(next.P);
+    next = after;
+    if (r0 + 2 * N < count) {
+      after = load(r0 + 2 * N);
+      prefetch(after.P);
     }
     const VI p0 = here.p0;
     const V3 AB = here.AB, P = here.P;
