@@ -352,22 +352,20 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
     for (size_t l = 0; l < f.light_count; ++l)
       if (f.lights[l].map && gathers_reach(*f.lights[l].map)) prefetch_footprint(*f.lights[l].map, P, true);
   };
-  Loaded next, after;
-  if (count > 0) {
-    next = load(0);
-    prefetch(next.P);
+  // The vectors loaded ahead, a ring: vector i at ahead[i % kAhead]. Two ahead: the fewest
+  // shade_records samples of one to four ahead (all within 3 % of each other).
+  constexpr size_t kAhead = 2;
+  Loaded ahead[kAhead];
+  for (size_t i = 0; i < kAhead && i * N < count; ++i) {
+    ahead[i] = load(i * N);
+    prefetch(ahead[i].P);
   }
-  if (N < count) {
-    after = load(N);
-    prefetch(after.P);
-  }
-  for (size_t r0 = 0; r0 < count; r0 += N) {
+  for (size_t r0 = 0, i = 0; r0 < count; r0 += N, ++i) {
     const size_t n = std::min(N, count - r0);
-    const Loaded here = next;
-    next = after;
-    if (r0 + 2 * N < count) {
-      after = load(r0 + 2 * N);
-      prefetch(after.P);
+    const Loaded here = ahead[i % kAhead];
+    if (r0 + kAhead * N < count) {
+      ahead[i % kAhead] = load(r0 + kAhead * N);
+      prefetch(ahead[i % kAhead].P);
     }
     const VI p0 = here.p0;
     const V3 AB = here.AB, P = here.P;
