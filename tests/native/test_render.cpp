@@ -612,6 +612,99 @@ TEST(Render, SimdResolveIsWithinItsBound) {
   }
 }
 
+TEST(Render, SimdRecordsShadeTheSameInAnyBatch) {
+  // shade_records_simd loads the records two vectors ahead of the ones it shades (prefetching their
+  // light-map taps): a record's result must not depend on the others in the call, so a call over
+  // every record, calls over its prefixes (every length across three vector widths, the tails
+  // included) and a call per record give the same floats, on every target and with either exp. A
+  // spot light's hand-filled dc map (K 4, 64^2) with opaque depths fitted to the segments, so that
+  // records fall on the map, partly shadowed, off it and outside the cone.
+  uint32_t seed = 777u;
+  const auto next = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) * (1.0f / 16777216.0f);
+  };
+  constexpr size_t kSegments = 120;
+  std::vector<glm::vec3> world;
+  for (size_t i = 0; i < kSegments; ++i) {
+    const glm::vec3 a(0.6f * next() - 0.3f, 0.6f * next() - 0.3f, 0.3f * next());
+    world.push_back(a);
+    world.push_back(a + glm::vec3(0.05f * next(), 0.05f * next(), 0.05f));
+  }
+  hs::SceneLight spot;
+  spot.view.type = hs::LightType::Spot;
+  spot.view.position = glm::vec3(0.4f, -0.3f, 1.2f);
+  spot.view.direction = -spot.view.position;
+  spot.shading.power = 30.0f;
+  spot.shading.spot_size = 0.35f;  // the cone's edge crosses the segments
+  spot.shading.spot_blend = 0.3f;
+  constexpr int K = 4, kRes = 64;
+  hs::VisibilityMap map;
+  map.method = hs::Method::Dc;
+  map.layers = K;
+  map.resolution = kRes;
+  map.view = hs::LightView::fit(spot.view, world, kRes);
+  map.receiver_bias = 0.001f;
+  const size_t stride = size_t(HS_BINS_STRIDE(K));
+  map.texels.resize(size_t(kRes) * kRes * stride);
+  map.opaque_depth.resize(size_t(kRes) * kRes);
+  for (size_t texel = 0; texel < size_t(kRes) * kRes; ++texel) {
+    float* t = map.texels.data() + texel * stride;
+    for (int k = 0; k < K; ++k) {
+      const float L = next();
+      t[HS_BINS_LEFT_AT(K) + k] = L;
+      t[HS_BINS_RIGHT_AT(K) + k] = L + 0.3f * next();
+      t[HS_BINS_WEIGHT_AT(K) + k] = 2.0f * next();
+    }
+    map.opaque_depth[texel] = next() < 0.1f ? 0.5f : 2.0f;
+  }
+  const hs::MapLookup lookup(map);
+  ASSERT_EQ(lookup.bins_k(), K);
+  const hs::cpu::ResolveLight light{hs::LightTerms(spot), glm::vec3(1.0f, 0.9f, 0.8f), &lookup};
+  const std::vector<uint32_t> point_object(world.size(), 0u);
+  const hs::HairShading hair = hs::hair_shading(glm::vec3(0.5f, 0.35f, 0.2f), 0.3f);
+  hs::cpu::ResolveShading shading;
+  shading.world = world.data();
+  shading.point_object = point_object.data();
+  shading.hair_shading = &hair;
+  shading.hair_objects = 1;
+  shading.perspective = true;
+  shading.eye = glm::vec3(0.0f, -2.0f, 0.5f);
+  shading.view_direction = glm::normalize(-shading.eye);
+  shading.lights = &light;
+  shading.light_count = 1;
+  std::vector<hs::cpu::ShadeRecord> records(197);
+  for (hs::cpu::ShadeRecord& r : records) r = {next(), next(), 2u * uint32_t(next() * float(kSegments) * 0.999f)};
+  const auto bits = [](const glm::vec4* a, const glm::vec4* b, size_t n) {
+    return std::memcmp(a, b, n * sizeof(glm::vec4)) == 0;
+  };
+  for (int64_t target : hs::cpu::simd_raster_targets()) {
+    hs::cpu::force_simd_raster_target(target);
+    for (hs::cpu::ResolveMath math : {hs::cpu::ResolveMath::Libm, hs::cpu::ResolveMath::Vector}) {
+      SCOPED_TRACE(std::string("target ") + hs::cpu::resolve_simd_target_name() +
+                   (math == hs::cpu::ResolveMath::Libm ? ", libm" : ", vector exp"));
+      std::vector<glm::vec4> all(records.size());
+      hs::cpu::shade_records_simd(shading, records.data(), records.size(), all.data(), math);
+      size_t lit = 0, shadowed = 0;
+      for (const glm::vec4& o : all) lit += o.w == 1.0f, shadowed += o.w > 0.0f && o.w < 1.0f;
+      ASSERT_GT(lit, 5u);        // off the map or outside the cone (no light: V = 1)
+      ASSERT_GT(shadowed, 50u);  // the gathered taps' filtered V
+      for (size_t n = 0; n <= 64 && n <= records.size(); ++n) {
+        std::vector<glm::vec4> prefix(n + 1, glm::vec4(-1.0f));
+        hs::cpu::shade_records_simd(shading, records.data(), n, prefix.data(), math);
+        EXPECT_TRUE(bits(prefix.data(), all.data(), n)) << n << " records";
+        EXPECT_EQ(prefix[n], glm::vec4(-1.0f)) << n << " records: written past the end";
+      }
+      for (size_t r = 0; r < records.size(); ++r) {
+        glm::vec4 one;
+        hs::cpu::shade_records_simd(shading, &records[r], 1, &one, math);
+        EXPECT_TRUE(bits(&one, &all[r], 1)) << "record " << r;
+      }
+    }
+  }
+  hs::cpu::force_simd_raster_target(0);
+}
+
 TEST(Render, SimdEyeWeightsMatchTheLookup) {
   // eye_weights_simd, the vector eye-space half of the Fast and FastLibm resolves, against the scalar
   // one's operations: T_front must be MapLookup::optical_depth's float (the same IEEE operations per
