@@ -3,7 +3,8 @@
 // computes it: glm's vec3 operations component by component (dot as (x*x + y*y) + z*z, normalize as
 // v * (1 / sqrt(dot))), GLSL's min and max as their selects, the branches as masks that keep a sum
 // unchanged where the scalar code skips it. So a lane's result is the scalar one to the bit wherever
-// it does not go through exp or pow (ResolveMath::Libm: everywhere).
+// it does not go through exp or pow (ResolveMath::Libm: everywhere). shade_records loads its records
+// two vectors ahead and prefetches their light-map taps (docs/DESIGN.md, "The light taps prefetched").
 #include "cpu/camera_resolve_simd.h"
 
 #include <algorithm>
@@ -198,8 +199,8 @@ HWY_INLINE Footprint footprint(const MapLookup& map, const V3& p) {
 }
 
 // A hint to the cache: the texels (and opaque depths) of the lanes' four bilinear taps, two rows of
-// two texels each, which bins_transmittance gathers for these points. The shading of the vector before
-// runs while they arrive (the gathers otherwise wait on their misses: two 1024^2 maps of 36 MiB).
+// two texels each, which bins_transmittance gathers for these points. The shading of the vectors before
+// runs while they arrive (the gathers otherwise wait on their misses: a 1024^2 map of K = 4 is 48 MiB).
 HWY_INLINE void prefetch_footprint(const MapLookup& map, const V3& p, bool with_opaque) {
   const DF df;
   const DI di;
@@ -346,8 +347,8 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
     v.P = add(A, scale(v.AB, t));
     return v;
   };
-  // Software pipelined: the next vector's records are loaded and their light-map taps prefetched
-  // before this one is shaded, so that its misses overlap this vector's arithmetic.
+  // Software pipelined: a vector's records are loaded and their light-map taps prefetched kAhead
+  // vectors before it is shaded, so that their misses overlap the arithmetic in between.
   const auto prefetch = [&](const V3& P) {
     for (size_t l = 0; l < f.light_count; ++l)
       if (f.lights[l].map && gathers_reach(*f.lights[l].map)) prefetch_footprint(*f.lights[l].map, P, true);
