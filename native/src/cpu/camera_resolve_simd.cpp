@@ -138,16 +138,45 @@ HWY_INLINE VF bins_depth(const float* texels, int K, VI base, VF s) {
   const DI di;
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
   VF T = zero;
-  for (int k = 0; k < K; ++k) {
-    const VF L = hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_LEFT_AT(K) + k)));
-    const VF R = hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_RIGHT_AT(K) + k)));
-    const VF B = hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_WEIGHT_AT(K) + k)));
+  const auto bin = [&](VF L, VF R, VF B) {
     const VF w = hn::Sub(R, L);
     const VF q = hn::Div(hn::Sub(s, L), w);
     const VF clamped = hn::IfThenElse(hn::Lt(q, zero), zero, hn::IfThenElse(hn::Gt(q, one), one, q));
     const VF step = hn::IfThenElseZero(hn::Gt(s, L), one);
     T = hn::Add(T, hn::Mul(B, hn::IfThenElse(hn::Gt(w, zero), clamped, step)));
+  };
+#if HWY_TARGET != HWY_SCALAR
+  if (K % 2 == 0) {
+    // Even K: two bins' L (R, B) are one aligned 64-bit word, gathered as pairs (half the elements)
+    // and split into the two bins' vectors; the bins are still summed in k's order. Without the
+    // taps' prefetch this made no difference (the gathers waited on misses); with it, it does.
+    const hn::Repartition<int64_t, DF> d64;
+    const hn::Half<DI> dh;
+    const auto lo_at = hn::ShiftRight<1>(hn::PromoteTo(d64, hn::LowerHalf(dh, base)));
+    const auto hi_at = hn::ShiftRight<1>(hn::PromoteTo(d64, hn::UpperHalf(dh, base)));
+    const int64_t* words = reinterpret_cast<const int64_t*>(texels);
+    const auto pair = [&](int at, VF& even, VF& odd) {
+      const auto off = hn::Set(d64, int64_t(at / 2));
+      const VF lo = hn::BitCast(df, hn::GatherIndex(d64, words, hn::Add(lo_at, off)));
+      const VF hi = hn::BitCast(df, hn::GatherIndex(d64, words, hn::Add(hi_at, off)));
+      even = hn::ConcatEven(df, hi, lo);
+      odd = hn::ConcatOdd(df, hi, lo);
+    };
+    for (int k = 0; k < K; k += 2) {
+      VF L0, L1, R0, R1, B0, B1;
+      pair(HS_BINS_LEFT_AT(K) + k, L0, L1);
+      pair(HS_BINS_RIGHT_AT(K) + k, R0, R1);
+      pair(HS_BINS_WEIGHT_AT(K) + k, B0, B1);
+      bin(L0, R0, B0);
+      bin(L1, R1, B1);
+    }
+    return T;
   }
+#endif
+  for (int k = 0; k < K; ++k)
+    bin(hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_LEFT_AT(K) + k))),
+        hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_RIGHT_AT(K) + k))),
+        hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, HS_BINS_WEIGHT_AT(K) + k))));
   return T;
 }
 
