@@ -4,7 +4,8 @@
 // v * (1 / sqrt(dot))), GLSL's min and max as their selects, the branches as masks that keep a sum
 // unchanged where the scalar code skips it. So a lane's result is the scalar one to the bit wherever
 // it does not go through exp or pow (ResolveMath::Libm: everywhere). shade_records loads its records
-// two vectors ahead and prefetches their light-map taps (docs/DESIGN.md, "The light taps prefetched").
+// two vectors ahead and prefetches their light-map taps; even K gathers its bins as 64-bit pairs
+// (docs/DESIGN.md, "The light taps prefetched, their bins gathered as pairs").
 #include "cpu/camera_resolve_simd.h"
 
 #include <algorithm>
@@ -233,12 +234,13 @@ HWY_INLINE Footprint footprint(const MapLookup& map, const V3& p) {
 HWY_INLINE void prefetch_footprint(const MapLookup& map, const V3& p, bool with_opaque) {
   const DF df;
   const DI di;
+  const int res = map.resolution();
+  if (res < 2) return;  // a map of one texel stays in the cache
   const Footprint fp = footprint(map, p);
   if (hn::AllFalse(df, fp.on)) return;
   // The taps' origin clamped into the map, so every address lies in it (a hint only: off-map taps
   // are not gathered).
-  const int res = map.resolution();
-  const VI hi = hn::Set(di, std::max(res - 2, 0)), izero = hn::Zero(di);
+  const VI hi = hn::Set(di, res - 2), izero = hn::Zero(di);
   const VI x0 = hn::Min(hn::Max(hn::ConvertTo(di, hn::IfThenElseZero(fp.on, hn::Floor(fp.fx))), izero), hi);
   const VI y0 = hn::Min(hn::Max(hn::ConvertTo(di, hn::IfThenElseZero(fp.on, hn::Floor(fp.fy))), izero), hi);
   HWY_ALIGN int32_t texel[HWY_MAX_BYTES / 4];
