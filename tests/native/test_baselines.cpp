@@ -573,19 +573,7 @@ TEST(Baselines, VulkanRefusesThemAndAutoBuildsThemOnTheCpu) {
 
   // A whole frame through "auto" with a baseline: the maps on the CPU, and the camera view, which
   // the device refuses for a baseline's maps, on the CPU too; with occ the maps on the device.
-  hs::Scene scene;
-  hs::HairObject hair;
-  hair.strands = hs_test::make_cloud(150, 8, 4, 0.004f, 0.6f);
-  scene.hair.push_back(std::move(hair));
-  hs::SceneLight sun;
-  sun.view = hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)));
-  sun.shading.power = 3.0f;
-  scene.lights.push_back(sun);
-  scene.camera.camera_to_world =
-      glm::inverse(glm::lookAt(glm::vec3(0.8f, -3.2f, 1.2f), glm::vec3(0.0f, 0.0f, 0.0f), glm::vec3(0, 0, 1)));
-  scene.camera.clip_start = 0.1f;
-  scene.camera.clip_end = 20.0f;
-  scene.has_camera = true;
+  const hs::Scene scene = hs_test::camera_scene(hs_test::make_cloud(150, 8, 4, 0.004f, 0.6f), 3.0f);
   hs::RenderSettings rs;
   rs.width = 48;
   rs.height = 32;

@@ -78,6 +78,21 @@ hs::BuildRequest request(const hs::Strands& hair, const hs::Mesh& mesh, const hs
   return req;
 }
 
+// The smallest memory_limit_mb (the settings allow 16 and more) at which `req` builds with nothing
+// kept; 0 if none up to 256 does.
+int smallest_limit_mb(hs::BuildRequest req) {
+  for (int mb = 16; mb <= 256; ++mb) {
+    req.settings.memory_limit_mb = mb;
+    try {
+      hs::cpu::build_visibility(req);
+      return mb;
+    } catch (const hs::Error& e) {
+      EXPECT_EQ(e.status(), hs::Status::OutOfMemory) << e.what();
+    }
+  }
+  return 0;
+}
+
 TEST(KeptSetups, ReusedBuildEqualsFreshBuild) {
   const hs::Strands cloud = hs_test::make_cloud(300, 16, 51, 0.005f, 0.5f);
   const hs::Mesh mesh = middle_square(0.1f);
@@ -201,20 +216,10 @@ TEST(KeptSetups, BoundedByTheMemoryLimit) {
 TEST(KeptSetups, ABuildThatDoesNotFitBesideThemDropsThem) {
   const hs::Strands cloud = hs_test::make_cloud(300, 16, 59, 0.005f, 0.5f);
   const hs::Mesh mesh = middle_square(0.1f);
-  // B: a dc map at 1024^2 (36 MiB of texels); the smallest limit in MiB it builds within alone (the
-  // settings allow 16 and more).
+  // B: a dc map at 1024^2 (36 MiB of texels), given the smallest limit it builds within alone.
   hs::BuildRequest b = request(cloud, mesh, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), Method::Dc);
   b.settings.shadow_resolution = 1024;
-  int fits_mb = 0;
-  for (int mb = 16; mb <= 256 && !fits_mb; ++mb) {
-    b.settings.memory_limit_mb = mb;
-    try {
-      hs::cpu::build_visibility(b);
-      fits_mb = mb;
-    } catch (const hs::Error& e) {
-      ASSERT_EQ(e.status(), hs::Status::OutOfMemory) << e.what();
-    }
-  }
+  const int fits_mb = smallest_limit_mb(b);
   ASSERT_GT(fits_mb, 16);
   // A: a depth map of another light at the same resolution, its lists and 4 MiB of mesh depth kept
   // (more than the at most 1 MiB that B leaves of its smallest limit).
@@ -238,18 +243,7 @@ TEST(KeptSetups, ABuildThatDoesNotFitBesideThemDropsThem) {
 // that fits alone but not beside them drops them (the next frame redoes its eye work), and with
 // room to spare they stay (the next frame reuses its eye work).
 TEST(KeptSetups, ALightBuildThatDoesNotFitBesideTheCameraViewDropsIt) {
-  hs::Scene scene;
-  hs::HairObject hair;
-  hair.strands = hs_test::make_cloud(300, 16, 61, 0.005f, 0.5f);
-  scene.hair.push_back(std::move(hair));
-  hs::SceneLight sun;
-  sun.view = hs_test::sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)));
-  scene.lights.push_back(sun);
-  scene.camera.camera_to_world =
-      glm::inverse(glm::lookAt(glm::vec3(0.8f, -3.2f, 1.2f), glm::vec3(0.0f), glm::vec3(0.0f, 0.0f, 1.0f)));
-  scene.camera.clip_start = 0.1f;
-  scene.camera.clip_end = 20.0f;
-  scene.has_camera = true;
+  const hs::Scene scene = hs_test::camera_scene(hs_test::make_cloud(300, 16, 61, 0.005f, 0.5f));
   hs::RenderSettings rs;
   rs.width = 640;  // the camera view keeps some 30 MiB of full-size buffers
   rs.height = 360;
@@ -259,16 +253,7 @@ TEST(KeptSetups, ALightBuildThatDoesNotFitBesideTheCameraViewDropsIt) {
   const hs::Mesh mesh = middle_square(0.1f);
   hs::BuildRequest b = request(scene.hair[0].strands, mesh, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), Method::Dc);
   b.settings.shadow_resolution = 1024;
-  int fits_mb = 0;
-  for (int mb = 16; mb <= 256 && !fits_mb; ++mb) {
-    b.settings.memory_limit_mb = mb;
-    try {
-      hs::cpu::build_visibility(b);
-      fits_mb = mb;
-    } catch (const hs::Error& e) {
-      ASSERT_EQ(e.status(), hs::Status::OutOfMemory) << e.what();
-    }
-  }
+  const int fits_mb = smallest_limit_mb(b);
   ASSERT_GT(fits_mb, 16);
   for (const int extra_mb : {0, 512}) {
     SCOPED_TRACE(extra_mb ? "room to spare" : "no room beside the camera view");

@@ -485,13 +485,7 @@ hs::Scene every_light_scene() {
   second.material.color = glm::vec3(0.7f, 0.45f, 0.2f);
   second.material.roughness = 0.12f;
   scene.hair.push_back(second);
-  hs::SceneLight spot;
-  spot.view.type = hs::LightType::Spot;
-  spot.view.position = glm::vec3(0.4f, -0.3f, 1.2f);
-  spot.view.direction = -spot.view.position;
-  spot.shading.power = 30.0f;
-  spot.shading.spot_size = 0.5f;  // its cone's edge crosses the hair
-  spot.shading.spot_blend = 0.4f;
+  hs::SceneLight spot = hs_test::spot_at(glm::vec3(0.4f, -0.3f, 1.2f), 30.0f, 0.5f, 0.4f);  // its cone's edge crosses the hair
   spot.shading.color = glm::vec3(0.9f, 0.8f, 1.0f);
   scene.lights.push_back(spot);
   hs::SceneLight point;
@@ -621,11 +615,8 @@ TEST(Render, SimdRecordsShadeTheSameInAnyBatch) {
   // included) and a call per record give the same floats, on every target and with either exp. A
   // spot light's hand-filled dc map (K 4, 64^2) with opaque depths fitted to the segments, so that
   // records fall on the map, partly shadowed, off it and outside the cone.
-  uint32_t seed = 777u;
-  const auto next = [&] {
-    seed = seed * 1664525u + 1013904223u;
-    return float(seed >> 8) * (1.0f / 16777216.0f);
-  };
+  hs_test::Lcg lcg{777u};
+  const auto next = [&] { return lcg.next(); };
   constexpr size_t kSegments = 120;
   std::vector<glm::vec3> world;
   for (size_t i = 0; i < kSegments; ++i) {
@@ -633,13 +624,7 @@ TEST(Render, SimdRecordsShadeTheSameInAnyBatch) {
     world.push_back(a);
     world.push_back(a + glm::vec3(0.05f * next(), 0.05f * next(), 0.05f));
   }
-  hs::SceneLight spot;
-  spot.view.type = hs::LightType::Spot;
-  spot.view.position = glm::vec3(0.4f, -0.3f, 1.2f);
-  spot.view.direction = -spot.view.position;
-  spot.shading.power = 30.0f;
-  spot.shading.spot_size = 0.35f;  // the cone's edge crosses the segments
-  spot.shading.spot_blend = 0.3f;
+  const hs::SceneLight spot = hs_test::spot_at(glm::vec3(0.4f, -0.3f, 1.2f), 30.0f, 0.35f, 0.3f);  // its cone's edge crosses the segments
   constexpr int K = 4, kRes = 64;
   hs::VisibilityMap map;
   map.method = hs::Method::Dc;
@@ -715,11 +700,8 @@ TEST(Render, SimdEyeWeightsMatchTheLookup) {
   // Exp's ulp and the product's rounding: 2 ulp, 2^-22 relative. Texels mix ramps, empty bins
   // (R = L) and reversed ones (R < L: the step), depths fall on L and R exactly and outside [L, R],
   // and pixel fragment counts run across vector widths and their tails.
-  uint32_t seed = 12345u;
-  const auto next = [&] {
-    seed = seed * 1664525u + 1013904223u;
-    return float(seed >> 8) * (1.0f / 16777216.0f);
-  };
+  hs_test::Lcg lcg{12345u};
+  const auto next = [&] { return lcg.next(); };
   const float bound = std::ldexp(1.0f, -22);
   for (int K = 1; K <= 8; ++K) {
     hs::VisibilityMap map;

@@ -15,9 +15,11 @@
 #include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <glm/vec3.hpp>
 
 #include "core/light_view.h"
+#include "core/scene.h"
 #include "core/settings.h"
 #include "core/strands.h"
 #include "cpu/cpu_backend.h"
@@ -119,6 +121,47 @@ inline hs::Light point_light(const glm::vec3& position) {
   l.position = position;
   return l;
 }
+
+// A frame's scene: `hair`, one sun of `power` from above front, and a camera 3.4 m away looking at
+// the origin from the front-right.
+inline hs::Scene camera_scene(hs::Strands hair, float power = 1.0f) {
+  hs::Scene scene;
+  hs::HairObject object;
+  object.strands = std::move(hair);
+  scene.hair.push_back(std::move(object));
+  hs::SceneLight light;
+  light.view = sun(glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)));
+  light.shading.power = power;
+  scene.lights.push_back(light);
+  scene.camera.camera_to_world =
+      glm::inverse(glm::lookAt(glm::vec3(0.8f, -3.2f, 1.2f), glm::vec3(0.0f), glm::vec3(0.0f, 0.0f, 1.0f)));
+  scene.camera.clip_start = 0.1f;
+  scene.camera.clip_end = 20.0f;
+  scene.has_camera = true;
+  return scene;
+}
+
+// A spot light at `position` aimed at the origin.
+inline hs::SceneLight spot_at(const glm::vec3& position, float power, float size, float blend) {
+  hs::SceneLight spot;
+  spot.view.type = hs::LightType::Spot;
+  spot.view.position = position;
+  spot.view.direction = -position;
+  spot.shading.power = power;
+  spot.shading.spot_size = size;
+  spot.shading.spot_blend = blend;
+  return spot;
+}
+
+// Uniform floats in [0, 1) from a 32-bit LCG (Numerical Recipes' constants): hand-made inputs, the
+// same on every platform.
+struct Lcg {
+  uint32_t seed;
+  float next() {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) * (1.0f / 16777216.0f);
+  }
+};
 
 // Test settings: explicit kernel width (the library default may change) and resolution.
 inline hs::Settings settings(int resolution, float kernel_width = 1.0f) {
