@@ -73,6 +73,11 @@ def svg_lines(series, xs, title, ylabel, path):
         f.write("\n".join(parts) + "\n")
 
 
+def best_of_two(cli, args):
+    """The faster of two runs of a `render --json` command (by its last frame)."""
+    return min((run(cli, args) for _ in range(2)), key=lambda r: r["frame_ms"])
+
+
 def bench_json(cli, args):
     return run(cli, ["bench"] + args + ["--json"])
 
@@ -146,18 +151,19 @@ def speed_section(cli, base_cli, hair_light, sintel, quick):
             for m in ("dc", "dc-plus"):
                 args = ["render", "examples/sintel.json", "-o", f"out/speed_{w}.exr", "--width", str(w),
                         "--height", str(h), "--method", m, "--set", "shadow_resolution=1024", "--repeats", "3", "--json"]
-                n = run(cli, args + ["--forget-kept"])
-                kept = run(cli, args)
+                n = best_of_two(cli, args + ["--forget-kept"])
+                kept = best_of_two(cli, args)
                 after = (f"{n['frame_ms']:.0f} | {n['shadow_ms']:.0f} | {n['camera_ms']:.0f} | "
                          f"{n.get('timings_ms', {}).get('eye resolve', float('nan')):.0f} | {kept['frame_ms']:.0f} |")
                 if base_cli:
-                    b = run(base_cli, args)['frame_ms'] if m in base_methods else None
+                    b = best_of_two(base_cli, args)['frame_ms'] if m in base_methods else None
                     lines.append(f"| {w}×{h} | `{m}` | {f'{b:.0f}' if b else '–'} | {after}")
                 else:
                     lines.append(f"| {w}×{h} | `{m}` | {after}")
         lines += ["", "A frame is the last of three rendered by one process (the first pays for fresh pages, "
                   "which reused storage then avoids), each started with `--forget-kept`, so it does all of a "
-                  "frame's work. \"Setups kept\" is the same frame when the last one kept its light setups "
+                  "frame's work; of two such processes, the faster (the machine is shared, and a burst of load "
+                  "during one process shows as a slower frame in every stage). \"Setups kept\" is the same frame when the last one kept its light setups "
                   "(views, projected strands, tile lists, the head's light depth) because hair, head and lights "
                   "stood still (a still shot rendered again, or new map settings); when only the hair moves, the "
                   "head's light depth is still kept. Targets (issue 12): 1280×720 ≤ 700 ms and 1920×1080 ≤ 1.2 s.", ""]
