@@ -270,6 +270,60 @@ TEST(KeptSetups, ALightBuildThatDoesNotFitBesideTheCameraViewDropsIt) {
   }
 }
 
+// The camera view runs within the limit less the light setups kept beside it: a frame whose camera
+// view fits the limit alone but not beside this frame's kept setups drops them and renders the
+// same image; with room to spare they stay. The smallest limit at which the frame renders is where
+// the camera view binds (1280x720 needs far more than a 1024^2 depth build), and the kept setups
+// there (4 MiB of mesh depth) exceed the search's 1 MiB step.
+TEST(KeptSetups, ACameraViewThatDoesNotFitBesideThemDropsThem) {
+  hs::Scene scene = hs_test::camera_scene(hs_test::make_cloud(300, 16, 63, 0.005f, 0.5f));
+  scene.meshes.push_back(middle_square(-0.3f));
+  hs::RenderSettings rs;
+  rs.width = 1280;
+  rs.height = 720;
+  rs.method = "depth";
+  hs::Settings st;
+  st.shadow_resolution = 1024;
+  const auto renders = [&](int limit_mb, hs::cpu::CpuBackend& backend, hs::render::RenderOutput* out) {
+    hs::Settings s = st;
+    s.memory_limit_mb = limit_mb;
+    try {
+      hs::render::RenderOutput r = hs::render::render(scene, rs, s, backend);
+      if (out) *out = std::move(r);
+      return true;
+    } catch (const hs::Error& e) {
+      EXPECT_EQ(e.status(), hs::Status::OutOfMemory) << e.what();
+      return false;
+    }
+  };
+  hs::cpu::CpuBackend generous;
+  hs::render::RenderOutput reference;
+  ASSERT_TRUE(renders(4096, generous, &reference));
+  ASSERT_GT(generous.kept_setup_bytes(), uint64_t(4) << 20);
+  // The smallest limit (in [16, 4096] MB) at which a fresh backend renders the frame.
+  int lo = 16, hi = 4096;
+  while (lo < hi) {
+    const int mid = lo + (hi - lo) / 2;
+    hs::cpu::CpuBackend fresh;
+    if (renders(mid, fresh, nullptr)) hi = mid;
+    else lo = mid + 1;
+  }
+  const int fits_mb = lo;
+  ASSERT_GT(fits_mb, 64);  // the camera view binds, not the 1024^2 depth build
+  for (const int extra_mb : {0, 64}) {
+    SCOPED_TRACE(extra_mb ? "room to spare" : "no room beside the kept setups");
+    hs::cpu::CpuBackend backend;
+    hs::render::RenderOutput out;
+    ASSERT_TRUE(renders(fits_mb + extra_mb, backend, &out));
+    EXPECT_EQ(backend.kept_setup_bytes() > 0, extra_mb != 0);
+    ASSERT_EQ(out.rgba.size(), reference.rgba.size());
+    EXPECT_TRUE(std::equal(out.rgba.begin(), out.rgba.end(), reference.rgba.begin()));
+    // The failed first try's stages are not reported beside the second's.
+    for (size_t i = 0; i < out.timings.size(); ++i)
+      for (size_t j = i + 1; j < out.timings.size(); ++j) EXPECT_NE(out.timings[i].name, out.timings[j].name);
+  }
+}
+
 // The light view's depth-only raster against the surface raster it replaced there (depth + bias
 // where a triangle covers the texel, kNoOccluderDepth elsewhere), to the bit: a soup of random
 // triangles, some crossing each other, seen by a sun and by a point light close enough that some

@@ -99,6 +99,8 @@ class CpuBackend final : public Backend {
   void begin_frame() override { ++frames_open_; }
   void end_frame() override { frames_open_ = std::max(0, frames_open_ - 1); }
   void forget_kept() override;
+  // Bytes the kept light setups hold now (tests; the camera view and builds count them).
+  uint64_t kept_setup_bytes() const { return kept_bytes(*kept_); }
 
  private:
   int frames_open_ = 0;
