@@ -34,6 +34,23 @@ def slow_context(resolution=4096):
     return ctx
 
 
+def build_past_the_probe(ctx, outcome):
+    """An exact build whose status lands in outcome["status"]. The main thread probes the context
+    with hsContextGetInt to see the build running; a probe in flight makes the build's own call
+    refused as busy (one call at a time; the refusal names the probe, or "another call" when it
+    lands as the probe takes or gives back the context), which says nothing about the build: it
+    calls again (under load, 4 of 100 runs of the two tests below failed on it)."""
+    while True:
+        try:
+            ctx.build_visibility(0, "exact").release()
+            outcome["status"] = native.Status.OK
+        except native.HSError as e:
+            if e.status == native.Status.INVALID_OPERATION and "the context is busy" in str(e):
+                continue
+            outcome["status"], outcome["message"] = e.status, str(e)
+        return
+
+
 class WorkerThreadTest(unittest.TestCase):
     def test_worker_sets_parameters_while_the_ui_thread_releases(self):
         """The crash of issue 11: a viewport-style worker creates an "auto" context and applies the
@@ -71,14 +88,7 @@ class WorkerThreadTest(unittest.TestCase):
         ctx = slow_context()
         outcome = {}
 
-        def build():
-            try:
-                ctx.build_visibility(0, "exact").release()
-                outcome["status"] = native.Status.OK
-            except native.HSError as e:
-                outcome["status"] = e.status
-
-        t = threading.Thread(target=build)
+        t = threading.Thread(target=build_past_the_probe, args=(ctx, outcome))
         t.start()
         refusal = None
         deadline = time.monotonic() + 60
@@ -89,7 +99,7 @@ class WorkerThreadTest(unittest.TestCase):
                 refusal = e
         ctx.cancel()
         t.join(60)
-        self.assertIsNotNone(refusal, "the build was never seen busy")
+        self.assertIsNotNone(refusal, f"the build was never seen busy {outcome}")
         self.assertEqual(refusal.status, native.Status.INVALID_OPERATION)
         self.assertIn("busy", str(refusal))
         self.assertIn("hsBuildVisibility", str(refusal))
@@ -105,11 +115,7 @@ class WorkerThreadTest(unittest.TestCase):
 
         def build():
             started.set()
-            try:
-                ctx.build_visibility(0, "exact").release()
-                outcome["status"] = native.Status.OK
-            except native.HSError as e:
-                outcome["status"] = e.status
+            build_past_the_probe(ctx, outcome)
 
         t = threading.Thread(target=build)
         t.start()
@@ -124,7 +130,7 @@ class WorkerThreadTest(unittest.TestCase):
         ctx.release()
         release_s = time.perf_counter() - t0
         t.join(60)
-        self.assertEqual(outcome["status"], native.Status.CANCELLED)
+        self.assertEqual(outcome["status"], native.Status.CANCELLED, outcome.get("message"))
         self.assertLess(release_s, 1.0)  # returns at once; 1 s only catches a release that waits
         self.assertEqual(ctx.lib.hsContextCancel(raw), native.Status.INVALID_ARGUMENT)  # dead handle
         ctx.lib.hsGetLastError(None)
