@@ -18,8 +18,10 @@
 #include "core/params.h"
 #include "core/settings.h"
 #include "core/strands.h"
+#include "cpu/camera_resolve_simd.h"
 #include "cpu/cpu_backend.h"
 #include "cpu/segment_raster.h"
+#include "cpu/tile_raster_simd.h"
 #include "shadow/method.h"
 #include "shadow/method_plan.h"
 #include "shadow/texel_math.h"
@@ -631,6 +633,115 @@ TEST(DcPlus, MapLookupMatchesTheKernelBitForBit) {
   EXPECT_GT(compared, 100000);
   EXPECT_GT(outside, compared) << "the flat parts were exercised";
   EXPECT_GT(beyond_runs, compared / 10) << "runs behind every walking cluster were exercised";
+}
+
+TEST(DcPlus, VectorLookupMatchesMapLookupBitForBit) {
+  // The vector resolve's dc-plus lookup (dcplus_depth_simd: a (texel, s) pair a lane, the run walk a
+  // masked loop over the lanes' runs in step) runs MapLookup's kernel lane by lane, so T(s) must be
+  // MapLookup::optical_depth's and texel::dcplus_optical_depth's float, on every target: no
+  // tolerance. Random texels in every format without ramps (fp32 and q16, no bits, equal and front
+  // cells) at K 4 and 8, spreads 0 and 1e-7, zero, tiny and infinite weights, texels with one depth
+  // (z_max = z_min) and none; depths on and beside every reach edge, mu, z_min, z_max and every cell
+  // edge, in front of z_min and behind z_max. The pairs are shuffled, so a vector's lanes hold
+  // different texels, whose walks end after different runs. Other K and the ramps have no vector form.
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const float* cdf = tx::gaussian_cdf_table().value;
+  size_t compared = 0, walked = 0;
+  for (uint32_t format = 0; format < 16; ++format) {
+    if ((format & HS_DCPLUS_FRONT_CELLS) != 0u && (format & HS_DCPLUS_OCCUPANCY) == 0u) continue;
+    for (int K = 1; K <= tx::kMaxK; ++K) {
+      constexpr int kTexels = 40;
+      VisibilityMap map;
+      map.method = Method::DcPlus;
+      map.resolution = kTexels;  // row 0 holds the texels; the rest have no fragment
+      map.layers = K;
+      map.format = format;
+      map.stride = HS_DCPLUS_STRIDE(K, format);
+      map.texels.assign(size_t(kTexels) * kTexels * size_t(map.stride), 0.0f);
+      for (int x = 0; x < kTexels; ++x) {
+        tx::DcPlusTexel t{};
+        t.z_min = 0.1f + 0.5f * unit(rng);
+        t.z_max = t.z_min + (x % 11 == 0 ? 0.0f : 0.4f * unit(rng));
+        if (x == 1) t.z_min = float(HS_NO_FRAGMENT_DEPTH), t.z_max = 0.0f;
+        for (int k = 0; k < K; ++k) {
+          t.mu[k] = t.z_min + (t.z_max - t.z_min) * unit(rng);
+          const float spread = (t.z_max - t.z_min + 1e-3f) * (x % 3 == 0 ? 0.01f : 0.15f);
+          t.sigma[k] = x % 5 == 0 && k == 0 ? 0.0f : (x % 13 == 0 ? 1e-7f : spread * unit(rng));
+          t.W[k] = x % 7 == 3 && k == K / 2 ? 0.0f : (x % 17 == 4 ? 1e-6f : 2.0f * unit(rng));
+          if (x == 9) t.W[k] = k == 0 ? 1.0f : 0.0f;  // weight only in the first cluster
+          if (x == 6 && k == K - 1) t.W[k] = std::numeric_limits<float>::infinity();
+        }
+        const uint64_t bits = (uint64_t(rng()) << 32 | rng()) & (x % 2 ? ~uint64_t(0) : uint64_t(rng()) << 32 | rng());
+        t.bits_lo = uint32_t(bits), t.bits_hi = uint32_t(bits >> 32);
+        if (x == 4) t.bits_lo = 0u;             // runs only in the second word
+        if (x == 8) t.bits_hi = 0x80000001u;    // runs at both ends of a word
+        if (x == 10) t.bits_lo = t.bits_hi = 0u;  // no cell occupied
+        uint32_t words[3 * tx::kMaxK + 4] = {};
+        tx::dcplus_pack(t, K, format, words);
+        std::memcpy(map.texels.data() + size_t(x) * size_t(map.stride), words, sizeof(float) * size_t(map.stride));
+      }
+      for (int x = 0; x < kTexels; ++x)  // the rows without fragments, as a build leaves them
+        for (int y = 1; y < kTexels; ++y)
+          map.texels[(size_t(y) * kTexels + size_t(x)) * size_t(map.stride) + HS_DCPLUS_Z_MIN_AT] =
+              float(HS_NO_FRAGMENT_DEPTH);
+      const hs::MapLookup lookup(map);
+      std::vector<uint32_t> texel;
+      std::vector<float> depth;
+      for (int x = 0; x < kTexels; ++x) {
+        tx::DcPlusTexel d;
+        tx::dcplus_decode(map.texels.data() + size_t(x) * size_t(map.stride), K, format, d);
+        std::vector<float> depths = {0.0f, -0.1f, 1.5f, d.z_min, d.z_max, std::nextafter(d.z_min, -1.0f),
+                                     std::nextafter(d.z_max, 3.0f), std::nextafter(d.z_min, 3.0f)};
+        for (int i = 0; i < 6; ++i) depths.push_back(d.z_min + (d.z_max - d.z_min) * unit(rng));
+        for (int j = 0; j <= tx::kDcPlusCells; ++j) {
+          const float e = tx::occupancy_edge(format, d.z_min, d.z_max, j);
+          depths.push_back(e);
+          if (j % 8 == 0) depths.push_back(std::nextafter(e, 3.0f)), depths.push_back(std::nextafter(e, -1.0f));
+        }
+        for (int k = 0; k < K; ++k) {
+          const float reach = d.sigma[k] > 0.0f ? 1.01f * tx::kCdfRange * d.sigma[k] : 0.0f;
+          for (const float edge : {d.mu[k] - reach, d.mu[k] + reach, d.mu[k]})
+            for (const float e : {std::nextafter(edge, -1.0f), edge, std::nextafter(edge, 3.0f)}) depths.push_back(e);
+        }
+        for (const float s : depths) texel.push_back(uint32_t(x)), depth.push_back(s);
+        texel.push_back(uint32_t(kTexels + x)), depth.push_back(depths[size_t(x) % depths.size()]);  // no fragment
+      }
+      for (size_t i = texel.size() - 1; i > 0; --i) {  // shuffled: lanes of different texels
+        const size_t j = size_t(rng()) % (i + 1);
+        std::swap(texel[i], texel[j]);
+        std::swap(depth[i], depth[j]);
+      }
+      const bool vector = (K == 4 || K == 8) && (format & HS_DCPLUS_RAMP) == 0u;
+      for (int64_t target : hs::cpu::simd_raster_targets()) {
+        hs::cpu::force_simd_raster_target(target);
+        SCOPED_TRACE("format " + std::to_string(format) + ", K " + std::to_string(K) + ", target " +
+                     hs::cpu::resolve_simd_target_name());
+        std::vector<float> T(texel.size(), -1.0f);
+        ASSERT_EQ(hs::cpu::dcplus_depth_simd(lookup, texel.data(), depth.data(), texel.size(), T.data()), vector);
+        if (!vector) {
+          EXPECT_EQ(T[0], -1.0f) << "nothing written";
+          continue;
+        }
+        for (size_t i = 0; i < texel.size(); ++i) {
+          const int x = int(texel[i] % kTexels), y = int(texel[i] / kTexels);
+          const float ref = lookup.optical_depth(x, y, depth[i]);
+          tx::DcPlusTexel d;
+          tx::dcplus_decode(map.texels.data() + size_t(texel[i]) * size_t(map.stride), K, format, d);
+          const float kernel = tx::dcplus_optical_depth(cdf, d, K, format, depth[i]);
+          ASSERT_EQ(std::memcmp(&T[i], &ref, sizeof(float)), 0)
+              << "texel " << x << ", " << y << " s " << depth[i] << ": " << T[i] << " against " << ref;
+          ASSERT_EQ(std::memcmp(&ref, &kernel, sizeof(float)), 0);
+          ++compared;
+          walked += (format & HS_DCPLUS_OCCUPANCY) != 0u && y == 0 && T[i] > 0.0f && depth[i] > d.z_min &&
+                    depth[i] < d.z_max;
+        }
+      }
+      hs::cpu::force_simd_raster_target(0);
+    }
+  }
+  EXPECT_GT(compared, 50000u);
+  EXPECT_GT(walked, compared / 4) << "depths inside occupied texels' ranges were exercised";
 }
 
 // Front cells: the edges rise from z_min to z_max, cell j's width is e'(x) range / 64 at its middle

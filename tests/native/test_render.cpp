@@ -503,8 +503,9 @@ hs::Scene every_light_scene() {
 }
 
 // The vectorized resolve's cases: light maps of methods with a vector lookup (dc, dc-fused, K 4 and
-// 8, whose bins are gathered as 64-bit pairs, and K 3, one float at a time) and without (looked up
-// per lane), both blending modes, and an orthographic camera.
+// 8, whose bins are gathered as 64-bit pairs, and K 3, one float at a time; dc-plus at its default
+// K 8, q16 with front cells) and without (looked up per lane), both blending modes, and an
+// orthographic camera.
 struct SimdCase {
   const char* method;
   const char* oit;
@@ -514,7 +515,7 @@ struct SimdCase {
 constexpr SimdCase kSimdCases[] = {{"dc", "clustered", 4, false},       {"dc", "sorted", 8, false},
                                    {"dc-fused", "clustered", 4, true},  {"uniform", "clustered", 4, false},
                                    {"exact", "sorted", 4, false},       {"dc-plus", "clustered", 4, false},
-                                   {"dc", "clustered", 3, false}};
+                                   {"dc", "clustered", 3, false},       {"dc-plus", "sorted", 4, true}};
 
 hs::render::RenderOutput render_simd_case(hs::Scene scene, const SimdCase& c, hs::cpu::CameraResolve mode) {
   if (c.orthographic) scene.camera = ortho_camera_looking_down(2.0f, 1.4f);

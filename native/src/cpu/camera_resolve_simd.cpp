@@ -14,6 +14,7 @@
 #include <limits>
 
 #include "camera_shading_shared.h"
+#include "shadow/texel_math.h"  // dc_plus_shared.h after its accessors
 #include "texel_layout_shared.h"
 
 #undef HWY_TARGET_INCLUDE
@@ -36,6 +37,9 @@ using DI = hn::RebindToSigned<DF>;
 using VF = hn::Vec<DF>;
 using VI = hn::Vec<DI>;
 using MF = hn::Mask<DF>;
+using MI = hn::Mask<DI>;
+// The lights whose lookups shade_records decides once per call (more are decided per vector).
+constexpr size_t kMaxResolveLights = 16;
 
 struct V3 {
   VF x, y, z;
@@ -229,9 +233,9 @@ HWY_INLINE Footprint footprint(const MapLookup& map, const V3& p) {
 }
 
 // A hint to the cache: the texels (and opaque depths) of the lanes' four bilinear taps, two rows of
-// two texels each, which bins_transmittance gathers for these points. The shading of the vectors before
+// two texels each (`stride` floats a texel), which taps_transmittance gathers for these points. The shading of the vectors before
 // runs while they arrive (the gathers otherwise wait on their misses: a 1024^2 map of K = 4 is 48 MiB).
-HWY_INLINE void prefetch_footprint(const MapLookup& map, const V3& p, bool with_opaque) {
+HWY_INLINE void prefetch_footprint(const MapLookup& map, size_t stride, const V3& p, bool with_opaque) {
   const DF df;
   const DI di;
   const int res = map.resolution();
@@ -247,7 +251,6 @@ HWY_INLINE void prefetch_footprint(const MapLookup& map, const V3& p, bool with_
   HWY_ALIGN int32_t on[HWY_MAX_BYTES / 4];
   hn::Store(hn::Add(hn::Mul(y0, hn::Set(di, res)), x0), di, texel);
   hn::Store(hn::VecFromMask(di, hn::RebindMask(di, fp.on)), di, on);
-  const size_t stride = HS_BINS_STRIDE(map.bins_k());
   const size_t row = size_t(res) * stride, last = 2 * stride - 1;  // a row's two texels: first and last float
   const float* texels = map.texels();
   const float* opaque = with_opaque ? map.opaque() : nullptr;
@@ -265,11 +268,13 @@ HWY_INLINE void prefetch_footprint(const MapLookup& map, const V3& p, bool with_
   }
 }
 
-// MapLookup::transmittance of a dc map (with_opaque: a hair receiver, meshes' opaque depths count),
-// in the lanes `want`; 1 elsewhere. LightView::project, then filtered_transmittance's bilinear filter of
-// evaluated V over the four texels, its sum in the same order.
-template <bool kLibm>
-HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque = true) {
+// MapLookup::transmittance through a vector lookup (with_opaque: a hair receiver, meshes' opaque
+// depths count), in the lanes `want`; 1 elsewhere. LightView::project, then filtered_transmittance's
+// bilinear filter of evaluated V over the four texels, its sum in the same order; depth(base, s, lit)
+// is T(s) of the lanes' texels at float index `base` (`stride` floats a texel), needed in `lit`.
+template <bool kLibm, class Depth>
+HWY_INLINE VF taps_transmittance(const MapLookup& map, int texel_stride, const V3& p, MF want, bool with_opaque,
+                                 const Depth& depth) {
   const DF df;
   const DI di;
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
@@ -282,8 +287,7 @@ HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, boo
   const VF x0f = hn::IfThenElseZero(on, hn::Floor(fx)), y0f = hn::IfThenElseZero(on, hn::Floor(fy));
   const VF wx = hn::Sub(hn::IfThenElseZero(on, fx), x0f), wy = hn::Sub(hn::IfThenElseZero(on, fy), y0f);
   const VI x0 = hn::ConvertTo(di, x0f), y0 = hn::ConvertTo(di, y0f);
-  const VI ires = hn::Set(di, res), izero = hn::Zero(di), stride = hn::Set(di, HS_BINS_STRIDE(map.bins_k()));
-  const float* texels = map.texels();
+  const VI ires = hn::Set(di, res), izero = hn::Zero(di), stride = hn::Set(di, texel_stride);
   const float* opaque = with_opaque ? map.opaque() : nullptr;
   VF v = zero;
   for (int j = 0; j < 2; ++j)
@@ -299,11 +303,237 @@ HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, boo
       if (hn::AllFalse(df, lit)) continue;
       const VI texel = hn::IfThenElseZero(hn::RebindMask(di, lit), hn::Add(hn::Mul(yi, ires), xi));
       if (opaque) lit = hn::AndNot(hn::Gt(s, hn::GatherIndex(df, opaque, texel)), lit);  // behind a mesh: V = 0
-      const VF T = bins_depth(texels, map.bins_k(), hn::Mul(texel, stride), s);
+      const VF T = depth(hn::Mul(texel, stride), s, lit);
       const VF V = hn::IfThenElse(hn::Eq(T, zero), one, exp_neg<kLibm>(T));
       v = hn::IfThenElse(lit, hn::Add(v, hn::Mul(w, V)), v);
     }
   return hn::IfThenElse(on, v, one);
+}
+
+// A dc or dc-fused map's: bins_depth over the gathered texels.
+template <bool kLibm>
+HWY_INLINE VF bins_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque = true) {
+  const int K = map.bins_k();
+  const float* texels = map.texels();
+  return taps_transmittance<kLibm>(map, HS_BINS_STRIDE(K), p, want, with_opaque,
+                                   [&](VI base, VF s, MF) { return bins_depth(texels, K, base, s); });
+}
+
+// texel::dcplus_cdf of a Gaussian (no ramp) per lane: the step at mu where sigma is not > 0, else
+// gaussian_cdf's (x - mu) / sigma, its index and interpolation, 0 and 1 beyond the table.
+HWY_INLINE VF dcplus_cdf(const float* table, VF mu, VF sigma, VF x) {
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const VF u = hn::Div(hn::Sub(x, mu), sigma);
+  const VF at = hn::Mul(hn::Add(u, hn::Set(df, texel::kCdfRange)),
+                        hn::Set(df, float(texel::kCdfTableSize - 1) / (2.0f * texel::kCdfRange)));
+  const MF low = hn::Le(at, zero), high = hn::Ge(at, hn::Set(df, float(texel::kCdfTableSize - 1)));
+  // int(u) where the table is read (u > 0: truncation); 0 elsewhere, NaN included, so every index
+  // lies in the table.
+  const MF inside = hn::And(hn::Gt(at, zero), hn::Lt(at, hn::Set(df, float(texel::kCdfTableSize - 1))));
+  const VI i = hn::ConvertTo(di, hn::IfThenElseZero(inside, at));
+  const VF f = hn::Sub(at, hn::ConvertTo(df, i));
+  const VF t0 = hn::GatherIndex(df, table, i), t1 = hn::GatherIndex(df, table, hn::Add(i, hn::Set(di, 1)));
+  const VF v = hn::IfThenElse(high, one, hn::IfThenZeroElse(low, hn::Add(t0, hn::Mul(f, hn::Sub(t1, t0)))));
+  return hn::IfThenElse(hn::Gt(sigma, zero), v, hn::IfThenElseZero(hn::Gt(x, mu), one));
+}
+
+// texel::occupancy_edge of cell j (0..64) per lane, kFormat's cells.
+template <uint32_t kFormat>
+HWY_INLINE VF occupancy_edge(VF z_min, VF z_max, VI j) {
+  const DF df;
+  const DI di;
+  const VF range = hn::Sub(z_max, z_min);
+  const VF cells = hn::Set(df, float(texel::kDcPlusCells));
+  VF e;
+  if constexpr ((kFormat & HS_DCPLUS_FRONT_CELLS) == 0u) {
+    e = hn::Add(z_min, hn::Mul(hn::ConvertTo(df, j), hn::Div(range, cells)));
+  } else {
+    const VF one = hn::Set(df, 1.0f);
+    const VF y = hn::Add(one, hn::Mul(hn::Set(df, texel::kDcPlusFrontP), hn::Div(hn::ConvertTo(df, j), cells)));
+    const VF ex = hn::Div(hn::Sub(hn::Mul(y, y), one), hn::Set(df, texel::kDcPlusFrontA));
+    e = hn::Add(z_min, hn::Mul(ex, range));
+  }
+  return hn::IfThenElse(hn::RebindMask(df, hn::Lt(j, hn::Set(di, texel::kDcPlusCells))), e, z_max);
+}
+
+// The index of the one set bit of p per lane (p a power of two, 2^31 included): its float's exponent.
+HWY_INLINE VI bit_index(VI p) {
+  const DF df;
+  const DI di;
+  const VI biased = hn::And(hn::ShiftRight<23>(hn::BitCast(di, hn::ConvertTo(df, p))), hn::Set(di, 0xff));
+  return hn::Sub(biased, hn::Set(di, 127));
+}
+
+// IEEE binary16 in the low 16 bits of h to float per lane: texel::half_value's bits.
+HWY_INLINE VF half_value(VI h) {
+  const DF df;
+  const DI di;
+  const VI sign = hn::ShiftLeft<16>(hn::And(h, hn::Set(di, 0x8000)));
+  const VI e = hn::And(hn::ShiftRight<10>(h), hn::Set(di, 0x1f)), m = hn::And(h, hn::Set(di, 0x3ff));
+  const VI subnormal = hn::Or(hn::BitCast(di, hn::Mul(hn::ConvertTo(df, m), hn::Set(df, 5.9604644775390625e-8f))), sign);
+  const VI special = hn::Or(hn::Or(sign, hn::Set(di, 0x7f800000)), hn::ShiftLeft<13>(m));
+  const VI normal = hn::Or(sign, hn::Or(hn::ShiftLeft<23>(hn::Add(e, hn::Set(di, 112))), hn::ShiftLeft<13>(m)));
+  const VI r = hn::IfThenElse(hn::Eq(e, hn::Zero(di)), subnormal,
+                              hn::IfThenElse(hn::Eq(e, hn::Set(di, 31)), special, normal));
+  return hn::BitCast(df, r);
+}
+
+// MapLookup's dc-plus kernel (visibility_map.cpp's dcplus_depth_words: texel::dcplus_decode and
+// dcplus_optical_depth for a format without ramps) per lane, at the lanes' texels `base` (float
+// indices), depth s, needed in `lit` (0 elsewhere). Each lane runs the kernel's operations on its
+// operands in their order, so T(s) is its float: the decode from the gathered words (unorm16 and
+// binary16 by bits), the reach [lo, hi] and the flat tails' 0 and 1, the run walk as a loop over the
+// lanes' runs in step (lane by lane the runs come in the kernel's order: word 0's, then word 1's), a
+// cluster's run a masked add, a lane leaving the walk at the first run whose front edge lies behind
+// every walking cluster's hi (as the kernel stops), and the sum over the clusters in k's order.
+// Not inlined: the taps, lights and formats would each carry a copy.
+template <int K, uint32_t kFormat>
+HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF s, MF lit) {
+  static_assert((kFormat & HS_DCPLUS_RAMP) == 0u, "ramps take texel::dcplus_optical_depth");
+  constexpr bool kOccupancy = (kFormat & HS_DCPLUS_OCCUPANCY) != 0u;
+  constexpr int c = HS_DCPLUS_CLUSTERS_AT;
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const auto word = [&](int at) { return hn::GatherIndex(df, texels, hn::Add(base, hn::Set(di, at))); };
+  const VF z_min = word(HS_DCPLUS_Z_MIN_AT), z_max = word(HS_DCPLUS_Z_MAX_AT);
+  const MF filled = hn::And(lit, hn::Ge(z_max, z_min));  // else no fragment: T = 0
+  if (hn::AllFalse(df, filled)) return zero;
+  VF mu[K], sigma[K], W[K];
+  if constexpr ((kFormat & HS_DCPLUS_Q16) != 0u) {
+    const VF range = hn::Sub(z_max, z_min);
+    const VI low16 = hn::Set(di, 0xffff);
+    const VF unorm = hn::Set(df, 65535.0f);
+    for (int k = 0; k < K; ++k) {
+      const VI w = hn::BitCast(di, word(c + k));
+      mu[k] = hn::Add(z_min, hn::Mul(hn::Div(hn::ConvertTo(df, hn::And(w, low16)), unorm), range));
+      sigma[k] = hn::Mul(hn::Div(hn::ConvertTo(df, hn::And(hn::ShiftRight<16>(w), low16)), unorm), range);
+    }
+    for (int i = 0; i < (K + 1) / 2; ++i) {
+      const VI w = hn::BitCast(di, word(c + K + i));
+      W[2 * i] = half_value(hn::And(w, low16));
+      if (2 * i + 1 < K) W[2 * i + 1] = half_value(hn::And(hn::ShiftRight<16>(w), low16));
+    }
+  } else {
+    for (int k = 0; k < K; ++k) mu[k] = word(c + k), sigma[k] = word(c + K + k), W[k] = word(c + 2 * K + k);
+  }
+  MF counted[K];  // k < n: the clusters up to the last one with weight, as the kernel takes
+  MF later = hn::FirstN(df, 0);
+  for (int k = K - 1; k >= 0; --k) {
+    later = hn::Or(later, hn::Gt(W[k], zero));
+    counted[k] = hn::And(later, filled);
+  }
+  VF Fs[K], lo[K], hi[K];
+  MF walk[K];  // the kernel's walk[k]: s within the cluster's reach
+  MF walking = hn::FirstN(df, 0);
+  const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  VF hi_max = hn::Neg(inf);
+  for (int k = 0; k < K; ++k) {
+    const VF reach = hn::IfThenElseZero(hn::Gt(sigma[k], zero), hn::Mul(hn::Set(df, 1.01f * texel::kCdfRange), sigma[k]));
+    lo[k] = hn::Sub(mu[k], reach), hi[k] = hn::Add(mu[k], reach);
+    const MF behind = hn::Gt(s, hi[k]), before = hn::Lt(s, lo[k]);
+    walk[k] = hn::AndNot(hn::Or(behind, before), counted[k]);
+    Fs[k] = hn::IfThenElseZero(behind, one);
+    if (hn::AllFalse(df, walk[k])) continue;
+    Fs[k] = hn::IfThenElse(walk[k], dcplus_cdf(cdf, mu[k], sigma[k], s), Fs[k]);
+    walking = hn::Or(walking, walk[k]);
+    const MF raises = hn::AndNot(hn::Le(hi[k], hi_max), walk[k]);
+    hi_max = hn::IfThenElse(raises, hn::IfThenElse(hn::Eq(hi[k], hi[k]), hi[k], inf), hi_max);
+  }
+  VF total[K], front[K];
+  for (int k = 0; k < K; ++k) total[k] = zero, front[k] = zero;
+  if constexpr (kOccupancy) {
+    if (!hn::AllFalse(df, walking)) {
+      const MI none = hn::Not(hn::RebindMask(di, walking));
+      // Each lane's bits still to walk in its current word, the next word's, and the current
+      // word's first cell.
+      VI bits = hn::IfThenZeroElse(none, hn::BitCast(di, word(HS_DCPLUS_BITS_AT(K, kFormat))));
+      VI next_bits = hn::IfThenZeroElse(none, hn::BitCast(di, word(HS_DCPLUS_BITS_AT(K, kFormat) + 1)));
+      VI cell0 = hn::Zero(di);
+      const VI izero = hn::Zero(di), thirty_two = hn::Set(di, 32);
+      for (;;) {
+        const MI spent = hn::Eq(bits, izero);  // the word walked: on to the next (none after word 1)
+        bits = hn::IfThenElse(spent, next_bits, bits);
+        next_bits = hn::IfThenZeroElse(spent, next_bits);
+        cell0 = hn::IfThenElse(spent, thirty_two, cell0);
+        const MI active = hn::Ne(bits, izero);
+        if (hn::AllFalse(di, active)) break;
+        // The lowest run of set bits: from bit `first` to `end` (exclusive). bits + lowest carries
+        // through the run (to 0 where it ends at bit 31) and leaves it cleared by the And.
+        const VI lowest = hn::And(bits, hn::Neg(bits));
+        const VI carried = hn::Add(bits, lowest);
+        const VI first = bit_index(lowest);
+        const VI end = hn::IfThenElse(hn::Eq(carried, izero), thirty_two,
+                                      bit_index(hn::And(carried, hn::Neg(carried))));
+        bits = hn::And(bits, carried);
+        const VF a = occupancy_edge<kFormat>(z_min, z_max, hn::Add(cell0, first));
+        const MF run = hn::RebindMask(df, active);
+        const MF stop = hn::And(run, hn::Gt(a, hi_max));  // this run and every later one lie behind
+        const MI stopped = hn::RebindMask(di, stop);
+        bits = hn::IfThenZeroElse(stopped, bits);
+        next_bits = hn::IfThenZeroElse(stopped, next_bits);
+        const MF go = hn::AndNot(stop, run);
+        if (hn::AllFalse(df, go)) continue;
+        const VF b = occupancy_edge<kFormat>(z_min, z_max, hn::Add(cell0, end));
+        for (int k = 0; k < K; ++k) {
+          const MF adds = hn::And(hn::And(go, walk[k]), hn::Not(hn::Or(hn::Lt(b, lo[k]), hn::Gt(a, hi[k]))));
+          if (hn::AllFalse(df, adds)) continue;
+          const VF Fa = dcplus_cdf(cdf, mu[k], sigma[k], a);
+          const VF Fb = dcplus_cdf(cdf, mu[k], sigma[k], b);
+          total[k] = hn::IfThenElse(adds, hn::Add(total[k], hn::Sub(Fb, Fa)), total[k]);
+          const VF part = hn::Sub(hn::IfThenElse(hn::Ge(s, b), Fb, Fs[k]), Fa);
+          front[k] = hn::IfThenElse(hn::And(adds, hn::Gt(s, a)), hn::Add(front[k], part), front[k]);
+        }
+      }
+    }
+  }
+  VF T = zero;
+  for (int k = 0; k < K; ++k) {
+    VF f = Fs[k];
+    if constexpr (kOccupancy) {
+      const MF masked = hn::And(walk[k], hn::Gt(total[k], hn::Set(df, texel::kDcPlusMinMaskedMass)));
+      f = hn::IfThenElse(masked, hn::Div(front[k], total[k]), f);
+    }
+    T = hn::IfThenElse(counted[k], hn::Add(T, hn::Mul(W[k], f)), T);
+  }
+  return T;
+}
+
+// The dc-plus (K, format) pairs with a vector form: every format without ramps at K 4 and 8 (8 the
+// default; others look up per lane). The callback gets dcplus_depth<K, F> as a depth(base, s, lit).
+#define HS_DCPLUS_SIMD_FORMATS(K, X)                                                                 \
+  X(K, 0u)                                                                                           \
+  X(K, HS_DCPLUS_Q16)                                                                                \
+  X(K, HS_DCPLUS_OCCUPANCY) X(K, HS_DCPLUS_OCCUPANCY | HS_DCPLUS_Q16)                                \
+  X(K, HS_DCPLUS_OCCUPANCY | HS_DCPLUS_FRONT_CELLS) X(K, HS_DCPLUS_OCCUPANCY | HS_DCPLUS_FRONT_CELLS | HS_DCPLUS_Q16)
+template <class F>
+HWY_INLINE bool with_dcplus_depth(const MapLookup& map, const F& f) {
+  const float* texels = map.texels();
+  const float* cdf = map.cdf_table();
+  const uint32_t key = uint32_t(map.dcplus_k()) << 8 | map.dcplus_format();
+  switch (key) {
+#define HS_DCPLUS_SIMD_CASE(K, FORMAT)                                                                   \
+  case uint32_t(K) << 8 | (FORMAT):                                                                      \
+    f(HS_DCPLUS_STRIDE(K, FORMAT),                                                                       \
+      [&](VI base, VF s, MF lit) { return dcplus_depth<K, FORMAT>(texels, cdf, base, s, lit); });       \
+    return true;
+    HS_DCPLUS_SIMD_FORMATS(4, HS_DCPLUS_SIMD_CASE)
+    HS_DCPLUS_SIMD_FORMATS(8, HS_DCPLUS_SIMD_CASE)
+#undef HS_DCPLUS_SIMD_CASE
+    default: return false;
+  }
+}
+
+// A dc-plus map's with a vector form: dcplus_depth over the gathered texels.
+template <bool kLibm>
+HWY_INLINE VF dcplus_transmittance(const MapLookup& map, const V3& p, MF want, bool with_opaque) {
+  VF v = hn::Set(DF(), 1.0f);
+  with_dcplus_depth(map, [&](int stride, const auto& depth) {
+    v = taps_transmittance<kLibm>(map, stride, p, want, with_opaque, depth);
+  });
+  return v;
 }
 
 // The lookups of maps without a vector form here, through MapLookup per lane.
@@ -321,12 +551,31 @@ HWY_INLINE VF lane_transmittance(const MapLookup& map, const V3& p, MF want, boo
   });
 }
 
-// Whether bins_transmittance's int32 indices reach every float of the map.
-HWY_INLINE bool gathers_reach(const MapLookup& map) {
-  const int K = map.bins_k();
-  if (K == 0) return false;
-  const uint64_t floats = uint64_t(map.resolution()) * uint64_t(map.resolution()) * uint64_t(HS_BINS_STRIDE(K));
-  return floats < uint64_t(std::numeric_limits<int32_t>::max());
+// How a map is looked up here: through bins_depth (dc, dc-fused), dcplus_depth, or per lane.
+enum class VectorLookup { PerLane, Bins, DcPlus };
+// The floats a texel of the vector lookups: 0 for the others.
+HWY_INLINE int vector_stride(const MapLookup& map) {
+  if (map.bins_k() != 0) return HS_BINS_STRIDE(map.bins_k());
+  int stride = 0;
+  with_dcplus_depth(map, [&](int texel_stride, const auto&) { stride = texel_stride; });
+  return stride;
+}
+// Which one, where the int32 gather indices reach every float of the map.
+HWY_INLINE VectorLookup vector_lookup(const MapLookup& map) {
+  const int stride = vector_stride(map);
+  if (stride == 0) return VectorLookup::PerLane;
+  const uint64_t floats = uint64_t(map.resolution()) * uint64_t(map.resolution()) * uint64_t(stride);
+  if (floats >= uint64_t(std::numeric_limits<int32_t>::max())) return VectorLookup::PerLane;
+  return map.bins_k() != 0 ? VectorLookup::Bins : VectorLookup::DcPlus;
+}
+template <bool kLibm>
+HWY_INLINE VF light_transmittance(const MapLookup& map, VectorLookup how, const V3& p, MF want, bool with_opaque) {
+  switch (how) {
+    case VectorLookup::Bins: return bins_transmittance<kLibm>(map, p, want, with_opaque);
+    case VectorLookup::DcPlus: return dcplus_transmittance<kLibm>(map, p, want, with_opaque);
+    case VectorLookup::PerLane: break;
+  }
+  return lane_transmittance(map, p, want, with_opaque);
 }
 
 // The first n lanes' radiance and V (the e-weighted average of each light's, 1 where none
@@ -380,9 +629,19 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
   };
   // Software pipelined: a vector's records are loaded and their light-map taps prefetched kAhead
   // vectors before it is shaded, so that their misses overlap the arithmetic in between.
+  // Each light's lookup, decided once for the call.
+  VectorLookup how[kMaxResolveLights];
+  int stride[kMaxResolveLights];
+  for (size_t l = 0; l < f.light_count && l < kMaxResolveLights; ++l) {
+    how[l] = f.lights[l].map ? vector_lookup(*f.lights[l].map) : VectorLookup::PerLane;
+    stride[l] = f.lights[l].map ? vector_stride(*f.lights[l].map) : 0;
+  }
+  const auto lookup_of = [&](size_t l) {
+    return l < kMaxResolveLights ? how[l] : vector_lookup(*f.lights[l].map);
+  };
   const auto prefetch = [&](const V3& P) {
-    for (size_t l = 0; l < f.light_count; ++l)
-      if (f.lights[l].map && gathers_reach(*f.lights[l].map)) prefetch_footprint(*f.lights[l].map, P, true);
+    for (size_t l = 0; l < f.light_count && l < kMaxResolveLights; ++l)
+      if (how[l] != VectorLookup::PerLane) prefetch_footprint(*f.lights[l].map, size_t(stride[l]), P, true);
   };
   // The vectors loaded ahead, a ring: vector i at ahead[i % kAhead]. Two ahead: the fewest
   // shade_records samples of one to four ahead (all within 3 % of each other).
@@ -426,9 +685,7 @@ void shade_records(const ResolveShading& f, const ShadeRecord* records, size_t c
       const MF reaches = hn::Not(hn::Le(e, zero));  // the scalar loop's `if (e <= 0) continue`
       if (hn::AllFalse(df, reaches)) continue;
       VF v = one;
-      if (light.map)
-        v = gathers_reach(*light.map) ? bins_transmittance<kLibm>(*light.map, P, reaches)
-                                      : lane_transmittance(*light.map, P, reaches);
+      if (light.map) v = light_transmittance<kLibm>(*light.map, lookup_of(l), P, reaches, true);
       // shading::kajiya_kay.
       const VF tl = dot(T, L);
       const VF sin_tl = hn::Sqrt(glsl_max(zero, hn::Sub(one, hn::Mul(tl, tl))));
@@ -488,9 +745,7 @@ void shade_surfaces(const ResolveLight* lights, size_t light_count, const Surfac
       const MF reaches = hn::Not(hn::Le(e, zero));
       if (hn::AllFalse(df, reaches)) continue;
       VF v = one;
-      if (light.map)
-        v = gathers_reach(*light.map) ? bins_transmittance<kLibm>(*light.map, P, reaches, false)
-                                      : lane_transmittance(*light.map, P, reaches, false);
+      if (light.map) v = light_transmittance<kLibm>(*light.map, vector_lookup(*light.map), P, reaches, false);
       // shading::lambert: albedo x (max(0, n.L) / pi).
       const VF cos_pi = hn::Div(glsl_max(zero, dot(Nrm, L)), pi);
       const VF ev = hn::Mul(e, v);
@@ -574,6 +829,25 @@ void ShadeRecords(const ResolveShading& f, const ShadeRecord* records, size_t co
     shade_records<false>(f, records, count, out);
 }
 
+bool DcPlusDepth(const MapLookup& map, const uint32_t* texel, const float* s, size_t n, float* T) {
+  const DF df;
+  const DI di;
+  const size_t N = hn::Lanes(df);
+  HWY_ALIGN int32_t at[HWY_MAX_BYTES / 4];
+  HWY_ALIGN float depth_at[HWY_MAX_BYTES / 4], out[HWY_MAX_BYTES / 4];
+  return with_dcplus_depth(map, [&](int stride, const auto& depth) {
+    for (size_t j0 = 0; j0 < n; j0 += N) {
+      const size_t m = std::min(N, n - j0);
+      for (size_t j = 0; j < N; ++j) {  // lanes past the end at texel 0, dropped
+        at[j] = j < m ? int32_t(texel[j0 + j]) * stride : 0;
+        depth_at[j] = j < m ? s[j0 + j] : 0.0f;
+      }
+      hn::Store(depth(hn::Load(di, at), hn::Load(df, depth_at), hn::FirstN(df, m)), df, out);
+      for (size_t j = 0; j < m; ++j) T[j0 + j] = out[j];
+    }
+  });
+}
+
 const char* ResolveTargetName() { return hwy::TargetName(HWY_TARGET); }
 
 }  // namespace HWY_NAMESPACE
@@ -587,6 +861,11 @@ HWY_EXPORT(ShadeRecords);
 HWY_EXPORT(ResolveTargetName);
 HWY_EXPORT(ShadeSurfaces);
 HWY_EXPORT(EyeWeights);
+HWY_EXPORT(DcPlusDepth);
+
+bool dcplus_depth_simd(const MapLookup& map, const uint32_t* texel, const float* s, size_t n, float* T) {
+  return HWY_DYNAMIC_DISPATCH(DcPlusDepth)(map, texel, s, n, T);
+}
 
 void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const SurfacePoint* points, size_t count,
                          glm::vec4* out, ResolveMath math) {

@@ -5,7 +5,8 @@
 // shading::kajiya_kay), the dc and dc-fused lookups included (gathered texels); only exp and pow
 // differ, vector forms built from Highway's Exp and Log, unless `ResolveMath::Libm` asks for libm's
 // per lane, which makes every lane the scalar result bit for bit (Render tests, every target).
-// Other methods' maps are looked up per lane through MapLookup. The eye-space weights of a dc or
+// dc-plus maps without ramps at K 4 and 8 too (dcplus_depth_simd); other methods' maps are looked
+// up per lane through MapLookup. The eye-space weights of a dc or
 // dc-fused eye map are vectorized here too (eye_weights_simd: a pixel's fragments a lane).
 #pragma once
 
@@ -74,6 +75,12 @@ void shade_surfaces_simd(const ResolveLight* lights, size_t light_count, const S
 // T_front[j]), bit for bit with ResolveMath::Libm, through exp_neg's vector Exp otherwise.
 void eye_weights_simd(const float* texel, int K, const float* depth, const float* a, size_t n, float* T_front,
                       float* w, ResolveMath math);
+
+// T(s) of n (texel, s) pairs of a dc-plus map (texel: y * resolution + x), a pair a lane, through
+// the vector resolve's lookup: MapLookup::optical_depth bit for bit, on every target. False, with
+// nothing written, where the map has no vector form (a K other than 4 and 8, ramps): the resolve
+// looks those up per lane through MapLookup.
+bool dcplus_depth_simd(const MapLookup& map, const uint32_t* texel, const float* s, size_t n, float* T);
 
 // Whether shade_records_simd beats the scalar resolve on this CPU: not where its best Highway target
 // is the portable one, a lane at a time through both sides of every choice.

@@ -313,6 +313,8 @@ void MapLookup::select_dcplus(uint32_t format) {
   case F:                                                  \
     optical_depth_ = &MapLookup::dcplus_depth<K, F>;       \
     transmittance_ = &MapLookup::dcplus_transmittance<K, F>; \
+    dcplus_k_ = K;                                         \
+    dcplus_format_ = F;                                    \
     break;
     HS_DCPLUS_FORMAT_CASE(0u)
     HS_DCPLUS_FORMAT_CASE(HS_DCPLUS_Q16)

@@ -120,6 +120,12 @@ class MapLookup {
   // What a vectorized lookup (cpu/camera_resolve_simd.cpp) needs to run the same kernel: K where the
   // map is dc or dc-fused (texel::optical_depth_bins over L[K], R[K], B[K]), else 0.
   int bins_k() const { return bins_k_; }
+  // K and the format where the map is dc-plus without ramps (the formats with a MapLookup kernel,
+  // dcplus_depth_words), else 0: a vectorized lookup runs that kernel from the texel's words and
+  // the CDF table.
+  int dcplus_k() const { return dcplus_k_; }
+  uint32_t dcplus_format() const { return dcplus_format_; }
+  const float* cdf_table() const { return cdf_; }
   const LightView& view() const { return map_->view; }
   int resolution() const { return resolution_; }
   float receiver_bias() const { return receiver_bias_; }
@@ -147,6 +153,8 @@ class MapLookup {
   const float* opaque_;  // null without meshes
   const float* cdf_;     // texel::gaussian_cdf_table()
   int bins_k_ = 0;
+  int dcplus_k_ = 0;
+  uint32_t dcplus_format_ = 0;
   float (MapLookup::*optical_depth_)(size_t, float) const;
   float (MapLookup::*transmittance_)(const LightSample&, bool) const;
 };
