@@ -641,8 +641,8 @@ TEST(DcPlus, VectorLookupMatchesMapLookupBitForBit) {
   // MapLookup::optical_depth's and texel::dcplus_optical_depth's float, on every target: no
   // tolerance. Random texels in every format without ramps (fp32 and q16, no bits, equal and front
   // cells) at K 4 and 8, spreads 0 and 1e-7, zero, tiny and infinite weights, texels with one depth
-  // (z_max = z_min) and none; depths on and beside every reach edge, mu, z_min, z_max and every cell
-  // edge, in front of z_min and behind z_max. The pairs are shuffled, so a vector's lanes hold
+  // (z_max = z_min) and none; depths on and beside every reach edge, the CDF table's ends, mu, z_min,
+  // z_max and every cell edge, in front of z_min and behind z_max. The pairs are shuffled, so a vector's lanes hold
   // different texels, whose walks end after different runs. Other K and the ramps have no vector form.
   std::mt19937 rng(29);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
@@ -700,9 +700,19 @@ TEST(DcPlus, VectorLookupMatchesMapLookupBitForBit) {
           if (j % 8 == 0) depths.push_back(std::nextafter(e, 3.0f)), depths.push_back(std::nextafter(e, -1.0f));
         }
         for (int k = 0; k < K; ++k) {
+          // The skips' edges (the reach with its margin) and the table's own (kCdfRange sigma), with a
+          // few ulps either side of the latter, where (s - mu) / sigma rounds across the table's end.
           const float reach = d.sigma[k] > 0.0f ? 1.01f * tx::kCdfRange * d.sigma[k] : 0.0f;
+          const float table_end = tx::kCdfRange * d.sigma[k];
           for (const float edge : {d.mu[k] - reach, d.mu[k] + reach, d.mu[k]})
             for (const float e : {std::nextafter(edge, -1.0f), edge, std::nextafter(edge, 3.0f)}) depths.push_back(e);
+          for (const float edge : {d.mu[k] - table_end, d.mu[k] + table_end}) {
+            float below = edge, above = edge;
+            for (int ulp = 0; ulp < 4; ++ulp) {
+              depths.push_back(below), depths.push_back(above);
+              below = std::nextafter(below, -1.0f), above = std::nextafter(above, 3.0f);
+            }
+          }
         }
         for (const float s : depths) texel.push_back(uint32_t(x)), depth.push_back(s);
         texel.push_back(uint32_t(kTexels + x)), depth.push_back(depths[size_t(x) % depths.size()]);  // no fragment
