@@ -331,10 +331,26 @@ HWY_INLINE VF dcplus_cdf(const float* table, VF mu, VF sigma, VF x) {
   const MF low = hn::Le(at, zero), high = hn::Ge(at, hn::Set(df, float(texel::kCdfTableSize - 1)));
   // int(u) where the table is read (u > 0: truncation); 0 elsewhere, NaN included, so every index
   // lies in the table.
+  // (floor(u) is float(int(u)) there: the index and the fraction without a convert between them.)
   const MF inside = hn::And(hn::Gt(at, zero), hn::Lt(at, hn::Set(df, float(texel::kCdfTableSize - 1))));
-  const VI i = hn::ConvertTo(di, hn::IfThenElseZero(inside, at));
-  const VF f = hn::Sub(at, hn::ConvertTo(df, i));
-  const VF t0 = hn::GatherIndex(df, table, i), t1 = hn::GatherIndex(df, table, hn::Add(i, hn::Set(di, 1)));
+  const VF whole = hn::Floor(hn::IfThenElseZero(inside, at));
+  const VI i = hn::ConvertTo(di, whole);
+  const VF f = hn::Sub(at, whole);
+  VF t0, t1;
+#if HWY_TARGET != HWY_SCALAR
+  // The entries i and i + 1 as one 64-bit word a lane (unaligned; half the gathered elements),
+  // split into the two entries' vectors.
+  const hn::Repartition<int64_t, DF> d64;
+  const hn::Half<DI> dh;
+  const auto bytes = [&](auto half) { return hn::ShiftLeft<2>(hn::PromoteTo(d64, half)); };
+  const int64_t* words = reinterpret_cast<const int64_t*>(table);
+  const VF lo = hn::BitCast(df, hn::GatherOffset(d64, words, bytes(hn::LowerHalf(dh, i))));
+  const VF hi = hn::BitCast(df, hn::GatherOffset(d64, words, bytes(hn::UpperHalf(dh, i))));
+  t0 = hn::ConcatEven(df, hi, lo);
+  t1 = hn::ConcatOdd(df, hi, lo);
+#else
+  t0 = hn::GatherIndex(df, table, i), t1 = hn::GatherIndex(df, table, hn::Add(i, hn::Set(di, 1)));
+#endif
   const VF v = hn::IfThenElse(high, one, hn::IfThenZeroElse(low, hn::Add(t0, hn::Mul(f, hn::Sub(t1, t0)))));
   return hn::IfThenElse(hn::Gt(sigma, zero), v, hn::IfThenElseZero(hn::Gt(x, mu), one));
 }
