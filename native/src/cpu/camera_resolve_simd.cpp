@@ -5,7 +5,8 @@
 // unchanged where the scalar code skips it. So a lane's result is the scalar one to the bit wherever
 // it does not go through exp or pow (ResolveMath::Libm: everywhere). shade_records loads its records
 // two vectors ahead and prefetches their light-map taps; even K gathers its bins as 64-bit pairs
-// (docs/DESIGN.md, "The light taps prefetched, their bins gathered as pairs").
+// (docs/DESIGN.md, "The light taps prefetched, their bins gathered as pairs"). dc-plus maps run
+// MapLookup's dc-plus kernel a record a lane (dcplus_depth: DESIGN.md, "Vectorized across records").
 #include "cpu/camera_resolve_simd.h"
 
 #include <algorithm>
