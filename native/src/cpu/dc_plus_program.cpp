@@ -88,12 +88,18 @@ class DcPlusTiles final : public TileWork {
           });
           break;
         case PassId::DcPlusLloyd: {
-          const bool set_bits = occupancy && ++lloyd_done == lloyd_steps;
+          const bool last_step = ++lloyd_done == lloyd_steps;
+          const bool set_bits = occupancy && last_step;
           if (simd) {  // the sums turned into the clusters as each vector of texels ends
-            if (set_bits)
+            // The bits depend on z_min, z_max, b_max and the fragments only, not on the clusters:
+            // set in the first step, which sums no Q unless it is also the last (the registers of
+            // 16 sums, not 24, left for them). A step before the last needs no spreads: the next
+            // one overwrites every slot it wrote but the zeros past its n (tile_sweeps.h).
+            const bool first_bits = occupancy && lloyd_done == 1;
+            if (first_bits)
               for (int l = 0; l < kTileTexels; ++l) bit_threshold[l] = texel::kDcPlusOccupancyRel * b_max[l];
-            sweeps::lloyd_step(t.runs(), K, clusters, n_clusters, z_min, z_max, bit_threshold, set_bits ? bits : nullptr,
-                               front_cells);
+            sweeps::lloyd_step(t.runs(), K, clusters, n_clusters, z_min, z_max, bit_threshold,
+                               first_bits ? bits : nullptr, front_cells, last_step);
             break;
           }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {

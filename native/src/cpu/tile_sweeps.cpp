@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
 
 #include "core/error.h"
 #include "cpu/segment_raster.h"
@@ -179,6 +180,8 @@ HWY_INLINE void add_to_nearest(const VF* c, int K, const Step& f, VF* W, VF* A, 
     const VF br = hn::Mul(f.b, r);
     if constexpr (kWhat == ClusterSums::Moments) {
       term_a = br, term_q = hn::Mul(br, r);
+    } else if constexpr (kWhat == ClusterSums::Offsets) {
+      term_a = br;
     } else {
       term_a = hn::Mul(br, r);
     }
@@ -285,8 +288,9 @@ HWY_INLINE void transpose16(const V* v, V* t) {
 
 // texel::lloyd_update per lane from a vector's sums W, M, Q about the centres c: the lanes' n
 // clusters in `clusters` (stride 3 K: mu, sigma, W) and their count in n_of. Slots s >= n keep
-// what they held, as in the scalar update; a texel with n = 0 is left as it was.
-template <int KM>
+// what they held, as in the scalar update; a texel with n = 0 is left as it was. kSpreads false:
+// no Q, the kept clusters' sigma 0 (a step whose spreads the next one overwrites, tile_sweeps.h).
+template <int KM, bool kSpreads>
 HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, int K, VI n, float* clusters, int l0,
                             uint8_t* n_of) {
   const DF df;
@@ -316,13 +320,16 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     // The scalar update's operations in its order; lanes without weight divide by 0 unused.
     const VF mean_offset = hn::Div(M[k], W[k]);
     const VF mean = hn::Add(c[k], mean_offset);
-    const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
-    const VF sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    VF sigma = zero;
+    if constexpr (kSpreads) {
+      const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
+      sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    }
     HS_UNROLL_K
     for (int s = 0; s <= k; ++s) {
       const MF at = hn::And(valid, hn::RebindMask(df, hn::Eq(m, hn::Set(di, s))));
       mu[s] = hn::IfThenElse(at, mean, mu[s]);
-      sd[s] = hn::IfThenElse(at, sigma, sd[s]);
+      if constexpr (kSpreads) sd[s] = hn::IfThenElse(at, sigma, sd[s]);
       w[s] = hn::IfThenElse(at, W[k], w[s]);
     }
     m = hn::Add(m, hn::IfThenElseZero(hn::RebindMask(di, valid), hn::Set(di, 1)));
@@ -437,7 +444,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
     }
     if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
     if constexpr (kUpdate) {
-      LloydUpdate<KM>(W, A, Q, c, K, n, update, l0, n_update);
+      LloydUpdate<KM, kWhat == ClusterSums::Moments>(W, A, Q, c, K, n, update, l0, n_update);
     } else {
       HS_UNROLL_K
       for (int k = 0; k < KM; ++k) {
@@ -458,20 +465,25 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
 }
 
 void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-               const float* threshold, uint32_t* bits, bool front_cells) {
+               const float* threshold, uint32_t* bits, bool front_cells, bool spreads) {
   // The centres are read before a vector's clusters are written, each vector its own texels.
   // K = 4 and 8 (dc-plus's default) as constants, as in NearestSums.
   const Occupancy occ{z_min, z_max, threshold, bits, front_cells};
   const int stride = 3 * K;
   const auto step = [&](auto kernel) { kernel(runs, K, clusters, stride, n, nullptr, bits ? &occ : nullptr, clusters, n); };
-  if (bits) {
-    if (K == 4) return step(NearestSumsK<4, true, ClusterSums::Moments, true, true>);
-    if (K == kMaxK) return step(NearestSumsK<kMaxK, true, ClusterSums::Moments, true, true>);
-    return step(NearestSumsK<kMaxK, false, ClusterSums::Moments, true, true>);
-  }
-  if (K == 4) return step(NearestSumsK<4, true, ClusterSums::Moments, false, true>);
-  if (K == kMaxK) return step(NearestSumsK<kMaxK, true, ClusterSums::Moments, false, true>);
-  return step(NearestSumsK<kMaxK, false, ClusterSums::Moments, false, true>);
+  const auto sums = [&](auto what) {
+    constexpr ClusterSums kWhat = decltype(what)::value;
+    if (bits) {
+      if (K == 4) return step(NearestSumsK<4, true, kWhat, true, true>);
+      if (K == kMaxK) return step(NearestSumsK<kMaxK, true, kWhat, true, true>);
+      return step(NearestSumsK<kMaxK, false, kWhat, true, true>);
+    }
+    if (K == 4) return step(NearestSumsK<4, true, kWhat, false, true>);
+    if (K == kMaxK) return step(NearestSumsK<kMaxK, true, kWhat, false, true>);
+    return step(NearestSumsK<kMaxK, false, kWhat, false, true>);
+  };
+  if (spreads) return sums(std::integral_constant<ClusterSums, ClusterSums::Moments>());
+  return sums(std::integral_constant<ClusterSums, ClusterSums::Offsets>());
 }
 
 // The slice sums of one vector whose fragments all fall in slices [j_lo, j_lo + R): slice j_lo + r
@@ -804,6 +816,8 @@ void NearestSums(const TexelRuns& runs, ClusterSums what, int K, const float* ce
       return NearestSumsOf<ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums);
     case ClusterSums::Spread:
       return NearestSumsOf<ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums);
+    case ClusterSums::Offsets:
+      return NearestSumsOf<ClusterSums::Offsets>(runs, K, centres, centre_stride, n, sums);
   }
 }
 
@@ -1203,8 +1217,8 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
   HWY_DYNAMIC_DISPATCH(QuantileCentres)(z_min, z_max, N, hist, K, clusters, n);
 }
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-                const float* threshold, uint32_t* bits, bool front_cells) {
-  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits, front_cells);
+                const float* threshold, uint32_t* bits, bool front_cells, bool spreads) {
+  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits, front_cells, spreads);
 }
 void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
                      bool occupancy, uint32_t* words) {

@@ -36,6 +36,7 @@ enum class ClusterSums {
   Means,    // HS_ADD_TO_CLUSTER_MEANS: W, M = sum b d; 2 K floats per texel
   Moments,  // HS_ADD_TO_CLUSTER_MOMENTS: W, M = sum b r, Q = sum b r r; 3 K floats
   Spread,   // HS_ADD_TO_CLUSTER_SPREAD: W, S = sum b r r; 2 K floats
+  Offsets,  // Moments without Q: W, M = sum b r; 2 K floats (a Lloyd step whose spreads no one reads)
 };
 
 namespace sweeps {
@@ -52,7 +53,7 @@ void depth_range(const TexelRuns& runs, float* z_min, float* z_max);
 
 // Each fragment to the nearest of its texel's n[l] centres (ties to the lower index), summing
 // `what` per cluster. centres: K of every `centre_stride` floats per texel; n: clusters per texel (nullptr: K for every texel);
-// sums: per texel W[K], then M[K] (Means, Moments) or S[K] (Spread), then Q[K] (Moments).
+// sums: per texel W[K], then M[K] (Means, Moments, Offsets) or S[K] (Spread), then Q[K] (Moments).
 // K <= 8.
 void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride,
                   const uint8_t* n, float* sums);
@@ -77,9 +78,12 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
 // occupancy bits for each fragment with b > threshold[l],
 // bit texel::occupancy_cell(z_min[l], z_max[l], d) of bits[2 l] (cells 0-31) or bits[2 l + 1]
 // (32-63), or texel::occupancy_front_cell's bit with front_cells, bits written for every texel of
-// a vector with fragments. Texels with n[l] = 0 are left as they were.
+// a vector with fragments. Texels with n[l] = 0 are left as they were. Without `spreads` (a step
+// followed by another, which writes every slot below the n this one leaves and reads only the
+// centres) Q is not summed and the kept clusters' sigma is written 0, not the spread; the slots
+// past the n kept get 0 as with spreads, so the last step's clusters are the same.
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-                const float* threshold, uint32_t* bits, bool front_cells = false);
+                const float* threshold, uint32_t* bits, bool front_cells = false, bool spreads = true);
 
 // texel::dcplus_pack of dc-plus's q16 texels (format HS_DCPLUS_Q16, with HS_DCPLUS_OCCUPANCY where
 // `occupancy`), every texel of the tile: the words of texel l at words[l * stride], stride
