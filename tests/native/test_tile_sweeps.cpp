@@ -171,6 +171,50 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
   EXPECT_GE(compared, 44);
 }
 
+// dc-plus's sweeps with the texels in lanes by fragment count (TileContext::runs(true): the
+// per-texel state in slot order, the pack's words put back in texel order) against the scalar
+// loops, where a tile's texels have very different counts so that the order really permutes: a
+// sparse cloud with a dense sheet over part of it (texels on the sheet hold tens of fragments,
+// their neighbours off it a few). 3 Lloyd steps, K = 8, 4, 3, with and without bits, ramp and
+// Gaussian, quantile and uniform centres, kept tiles and bands.
+TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
+  hs::Strands hair = hs_test::make_cloud(300, 16, 53, 0.005f, 0.5f);
+  hs_test::append(hair, hs_test::make_sheet(0.3f, 0.35f, 0.002f, 0.002f, 0.3f, 0.25f));
+  hs_test::append(hair, hs_test::make_sheet(0.1f, 0.2f, 0.0015f, 0.002f, 0.4f, 0.5f));
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.1f, 0.05f, -1.0f)));
+  struct Choice {
+    int init, lloyd, reconstruction, occupancy;
+  };
+  const std::vector<Choice> choices = {{1, 3, 1, 2}, {1, 3, 1, 0}, {1, 3, 0, 1}, {0, 3, 1, 2}, {1, 1, 1, 2}};
+  hs::cpu::TileScratch scratch;
+  hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  int compared = 0;
+  for (const Choice& c : choices)
+    for (int K : {8, 4, 3}) {
+      hs::BuildRequest req;
+      req.hair = {&hair};
+      req.light = light;
+      req.settings = hs_test::settings(128, 1.0f);
+      req.settings.dcplus_clusters = K;
+      req.settings.dcplus_init = c.init;
+      req.settings.dcplus_lloyd_steps = c.lloyd;
+      req.settings.dcplus_reconstruction = c.reconstruction;
+      req.settings.dcplus_occupancy = c.occupancy;
+      req.method = Method::DcPlus;
+      SCOPED_TRACE("K " + std::to_string(K) + " init " + std::to_string(c.init) + " lloyd " +
+                   std::to_string(c.lloyd) + " reconstruction " + std::to_string(c.reconstruction) + " occupancy " +
+                   std::to_string(c.occupancy));
+      hs::cpu::sweeps::set_enabled(false);
+      const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
+      ASSERT_GT(scalar.stats.fragments, 50000u);
+      ASSERT_GT(hs::cpu::build_visibility(req, &tiny).stats.fallback_tiles, 0u);
+      compared += expect_every_target_matches(scalar, req, scratch, tiny);
+    }
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 15);
+}
+
 // The vectorized q16 pack against texel::dcplus_pack texel by texel, on every target, with weights
 // at fp16's edges (ties to even, subnormal halves, the largest half, the tie to inf, inf, NaN),
 // empty texels, texels with z_min = z_max, and means and spreads clamped at both ends.
@@ -212,23 +256,34 @@ TEST(TileSweeps, DcPlusPackMatchesScalarKernel) {
         hs::texel::dcplus_pack(t, K, format, words);
         std::copy(words, words + stride, expected.begin() + size_t(l) * stride);
       }
+      // The inputs in slot order, slot s holding texel texel_of[s] (a bijection: 37 is odd): the
+      // words of slot s must land at that texel's place.
+      std::vector<uint8_t> texel_of(T);
+      for (int l = 0; l < T; ++l) texel_of[size_t(l)] = uint8_t((l * 37 + 11) % T);
+      std::vector<uint32_t> expected_permuted(expected.size());
+      for (int l = 0; l < T; ++l)
+        std::copy(expected.begin() + size_t(l) * stride, expected.begin() + size_t(l + 1) * stride,
+                  expected_permuted.begin() + size_t(texel_of[size_t(l)]) * stride);
       hs::cpu::sweeps::set_enabled(true);
       for (int64_t target : hs::cpu::simd_raster_targets()) {
         hs::cpu::force_simd_raster_target(target);
-        SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target) + ", K " + std::to_string(K) +
-                     (occupancy ? ", bits" : ""));
-        std::vector<uint32_t> words(size_t(T) * stride, 0xdeadbeefu);
-        hs::cpu::sweeps::dcplus_pack_q16(z_min.data(), z_max.data(), clusters.data(), bits.data(), K, occupancy,
-                                         words.data());
-        for (size_t i = 0; i < words.size(); ++i)
-          ASSERT_EQ(words[i], expected[i]) << "texel " << i / size_t(stride) << " word " << i % size_t(stride);
-        ++compared;
+        for (bool permuted : {false, true}) {
+          SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target) + ", K " + std::to_string(K) +
+                       (occupancy ? ", bits" : "") + (permuted ? ", slot order" : ""));
+          std::vector<uint32_t> words(size_t(T) * stride, 0xdeadbeefu);
+          hs::cpu::sweeps::dcplus_pack_q16(z_min.data(), z_max.data(), clusters.data(), bits.data(), K, occupancy,
+                                           words.data(), permuted ? texel_of.data() : nullptr);
+          const std::vector<uint32_t>& want = permuted ? expected_permuted : expected;
+          for (size_t i = 0; i < words.size(); ++i)
+            ASSERT_EQ(words[i], want[i]) << "texel " << i / size_t(stride) << " word " << i % size_t(stride);
+          ++compared;
+        }
       }
       hs::cpu::force_simd_raster_target(0);
     }
   }
   hs::cpu::sweeps::set_enabled(was_enabled);
-  EXPECT_GE(compared, 6);
+  EXPECT_GE(compared, 12);
 }
 
 // dc-plus's depth-range pass (sweeps::range_and_slices) against the scalar loop's per-texel

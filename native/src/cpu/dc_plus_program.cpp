@@ -46,6 +46,11 @@ class DcPlusTiles final : public TileWork {
     // the clusters in place. Without them the scalar loops below run: the same sums to the bit.
     float* const bit_threshold = clusters + T * size_t(3 * K);
     const bool simd = sweeps::enabled();
+    // The vectorized sweeps' lanes hold texels by fragment count (fewer idle lanes): all of the
+    // state above is then in slot order, slot(l) for texel l, and the pack's words go back to
+    // texel order.
+    const TexelRuns runs = simd ? t.runs(true) : TexelRuns{};
+    const auto slot = [&](uint32_t l) { return runs.slot_of ? uint32_t(runs.slot_of[l]) : l; };
     uint8_t n_clusters[kTileTexels] = {};
     uint32_t bits[2 * kTileTexels] = {};
     const auto mu_of = [&](uint32_t l) { return clusters + size_t(l) * size_t(3 * K); };
@@ -55,7 +60,7 @@ class DcPlusTiles final : public TileWork {
       switch (p.id) {
         case PassId::DcPlusRange:
           if (simd) {
-            sweeps::range_and_slices(t.runs(), z_min, z_max, b_max, N, hist);
+            sweeps::range_and_slices(runs, z_min, z_max, b_max, N, hist);
             break;
           }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
@@ -75,7 +80,8 @@ class DcPlusTiles final : public TileWork {
             sweeps::quantile_centres(z_min, z_max, N, hist, K, clusters, n_clusters);
             break;
           }
-          t.texels([&](uint32_t l, size_t) {
+          t.texels([&](uint32_t local, size_t) {
+            const uint32_t l = slot(local);
             float* c = mu_of(l);
             std::fill(c, c + 3 * K, 0.0f);
             if (!(z_max[l] >= z_min[l])) return;  // no fragment: no clusters
@@ -98,7 +104,7 @@ class DcPlusTiles final : public TileWork {
             const bool first_bits = occupancy && lloyd_done == 1;
             if (first_bits)
               for (int l = 0; l < kTileTexels; ++l) bit_threshold[l] = texel::kDcPlusOccupancyRel * b_max[l];
-            sweeps::lloyd_step(t.runs(), K, clusters, n_clusters, z_min, z_max, bit_threshold,
+            sweeps::lloyd_step(runs, K, clusters, n_clusters, z_min, z_max, bit_threshold,
                                first_bits ? bits : nullptr, front_cells, last_step);
             break;
           }
@@ -125,7 +131,8 @@ class DcPlusTiles final : public TileWork {
         }
         case PassId::DcPlusHistogram:
           // The paper's ramp: bins from the means and spreads, the weights re-summed into them.
-          t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
+          t.by_texel([&](uint32_t local, size_t, const TexelFragments& s) {
+            const uint32_t l = slot(local);
             const int n = n_clusters[l];
             if (!n) return;
             float* const mu = mu_of(l);
@@ -141,7 +148,7 @@ class DcPlusTiles final : public TileWork {
             if (stride != size_t(HS_DCPLUS_STRIDE(K, format)))  // dcplus_pack_q16 writes this layout
               fail(Status::Internal, "dc-plus: the plan's texel stride is not the q16 pack's");
             uint32_t words[kTileTexels * (3 * texel::kMaxK + 4)];
-            sweeps::dcplus_pack_q16(z_min, z_max, clusters, bits, K, occupancy, words);
+            sweeps::dcplus_pack_q16(z_min, z_max, clusters, bits, K, occupancy, words, runs.texel_of);
             // A row of texels at once: 16 copies of 64 bytes (K = 8 with bits) ran as rep movs,
             // whose start-up was most of this loop.
             t.texel_rows([&](uint32_t l, size_t g, size_t n) {
@@ -149,7 +156,8 @@ class DcPlusTiles final : public TileWork {
             });
             break;
           }
-          t.texels([&](uint32_t l, size_t g) {
+          t.texels([&](uint32_t local, size_t g) {
+            const uint32_t l = slot(local);
             texel::DcPlusTexel c{};
             c.z_min = z_min[l], c.z_max = z_max[l];
             const float* const mu = mu_of(l);

@@ -1,5 +1,6 @@
 #include "cpu/tile_program.h"
 
+#include <algorithm>
 #include <numeric>
 
 #include <tbb/parallel_for.h>
@@ -68,12 +69,39 @@ void TileContext::group() {
   grouped_ = true;
 }
 
-void TileContext::interleave() {
+void TileContext::interleave(bool by_count) {
   // The same counting sort, into the interleaved layout of TexelRuns: a texel's fragments keep
   // their order, one row apart.
   const TileFragments& F = fragments_;
-  count_texels();
+  interleaved_ = false;
+  by_count_ = by_count;
+  count_texels();  // texel_begin stays in texel order: group() reads it
   const uint32_t* begin = scratch_.texel_begin;
+  uint8_t* const texel_of = scratch_.slot_texel;
+  uint8_t* const slot_of = scratch_.texel_slot;
+  if (by_count) {
+    // Texels by fragment count, ties in texel order: a stable counting sort of the counts, or of
+    // their top 8 bits where a count exceeds 255 (any order gives the same maps; this one fills
+    // the lanes). std::sort of the 256 keys took half again the interleave's time.
+    uint32_t most = 0;
+    for (int l = 0; l < kTileTexels; ++l) most = std::max(most, begin[l + 1] - begin[l]);
+    int shift = 0;
+    while ((most >> shift) > 255u) ++shift;
+    uint32_t next[257] = {};  // each key's first slot, after the prefix sum
+    for (int l = 0; l < kTileTexels; ++l) ++next[((begin[l + 1] - begin[l]) >> shift) + 1];
+    for (int k = 0; k < 256; ++k) next[k + 1] += next[k];
+    for (int l = 0; l < kTileTexels; ++l) {
+      const uint32_t s = next[(begin[l + 1] - begin[l]) >> shift]++;
+      texel_of[s] = uint8_t(l), slot_of[l] = uint8_t(s);
+    }
+    uint32_t* const slot_begin = scratch_.slot_begin;
+    slot_begin[0] = 0;
+    for (int s = 0; s < kTileTexels; ++s) {
+      const uint32_t l = texel_of[s];
+      slot_begin[s + 1] = slot_begin[s] + (begin[l + 1] - begin[l]);
+    }
+    begin = slot_begin;
+  }
   const int N = sweeps::lanes();
   uint32_t* row = scratch_.lane_row;
   row[0] = 0;
@@ -90,7 +118,10 @@ void TileContext::interleave() {
   float* const depth = scratch_.lane_depth.data();
   float* const b = scratch_.lane_b.data();
   uint32_t slot[kTileTexels];  // each texel's next slot
-  for (int l = 0; l < kTileTexels; ++l) slot[l] = row[l / N] * uint32_t(N) + uint32_t(l % N);
+  for (int l = 0; l < kTileTexels; ++l) {
+    const int at = by_count ? int(slot_of[l]) : l;
+    slot[l] = row[at / N] * uint32_t(N) + uint32_t(at % N);
+  }
   for (size_t i = 0; i < F.count; ++i) {
     uint32_t& at = slot[F.texel[i] & TileFragments::kTexelMask];
     depth[at] = F.depth[i];

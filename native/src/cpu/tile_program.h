@@ -28,6 +28,7 @@
 namespace hs::cpu {
 
 constexpr int kTileTexels = kTileSize * kTileSize;
+static_assert(kTileTexels <= 256, "TexelRuns' slot <-> texel maps are bytes");
 
 // One thread's reusable storage: the fragment buffer and the tile-local per-texel arrays.
 struct TileThreadScratch {
@@ -38,6 +39,9 @@ struct TileThreadScratch {
   // The same fragments interleaved for the vectorized sweeps (TexelRuns, cpu/tile_sweeps.h).
   std::vector<float> lane_depth, lane_b;
   uint32_t lane_row[kTileSize * kTileSize + 1] = {};
+  // Interleaved by count: the slots' offsets (counts in slot order) and slot <-> texel.
+  uint32_t slot_begin[kTileSize * kTileSize + 1] = {};
+  uint8_t slot_texel[kTileSize * kTileSize] = {}, texel_slot[kTileSize * kTileSize] = {};
 };
 
 // Owned by a backend so buffers live from build to build (no fresh pages on the hot path).
@@ -175,13 +179,17 @@ class TileContext {
   }
   // The tile's fragments by texel for the vectorized sweeps (cpu/tile_sweeps.h): interleaved,
   // or grouped where the camera view's resolve groups them anyway (wide) or where interleaving
-  // would pad too much.
-  TexelRuns runs() {
-    if (!interleaved_ && !grouped_ && !fragments_.wide()) interleave();
+  // would pad too much. by_count: interleaved with the texels in lanes by fragment count
+  // (TexelRuns::texel_of), for a caller that keeps its per-texel state in that slot order.
+  TexelRuns runs(bool by_count = false) {
+    if (!fragments_.wide() && ((!interleaved_ && !grouped_) || (interleaved_ && by_count_ != by_count)))
+      interleave(by_count);
     if (interleaved_) {
-      TexelRuns r{scratch_.texel_begin, scratch_.lane_depth.data(), scratch_.lane_b.data()};
+      TexelRuns r{by_count_ ? scratch_.slot_begin : scratch_.texel_begin, scratch_.lane_depth.data(),
+                  scratch_.lane_b.data()};
       r.lanes = lanes_;
       r.row = scratch_.lane_row;
+      if (by_count_) r.texel_of = scratch_.slot_texel, r.slot_of = scratch_.texel_slot;
       return r;
     }
     if (!grouped_) group();
@@ -197,7 +205,7 @@ class TileContext {
 
  private:
   void group();
-  void interleave();
+  void interleave(bool by_count);
   // Each texel's fragment count into scratch_.texel_begin (as offsets).
   void count_texels();
   const SegmentRaster& raster_;
@@ -208,6 +216,7 @@ class TileContext {
   int tx0_, ty0_;
   bool grouped_ = false;
   bool interleaved_ = false;
+  bool by_count_ = false;  // the interleaved layout's lanes by fragment count
   int lanes_ = 0;
   Clock::time_point lap_;
 };

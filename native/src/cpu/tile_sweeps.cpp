@@ -675,11 +675,14 @@ void QuantileCentres(const float* z_min, const float* z_max, int N, const float*
 }
 
 // Per-texel words: element w of each lane's texel (stride words a texel), as the scalar stores.
-HWY_INLINE void store_words(VI v, uint32_t* base, int l0, int stride, int w) {
+// texel_of: lane l0 + i is texel texel_of[l0 + i] (nullptr: l0 + i).
+HWY_INLINE size_t texel_at(const uint8_t* texel_of, size_t slot) { return texel_of ? size_t(texel_of[slot]) : slot; }
+HWY_INLINE void store_words(VI v, uint32_t* base, int l0, int stride, int w, const uint8_t* texel_of) {
   const DI di;
   HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
   hn::Store(v, di, lane);
-  for (size_t i = 0; i < hn::Lanes(di); ++i) base[(size_t(l0) + i) * size_t(stride) + size_t(w)] = uint32_t(lane[i]);
+  for (size_t i = 0; i < hn::Lanes(di); ++i)
+    base[texel_at(texel_of, size_t(l0) + i) * size_t(stride) + size_t(w)] = uint32_t(lane[i]);
 }
 
 // texel::unorm16 per lane: uint(clamp(x, 0, 1) * 65535 + 0.5), the clamp as the scalar's choices.
@@ -723,7 +726,7 @@ HWY_INLINE VI half_bits(VF x) {
 
 // texel::dcplus_pack of q16 texels per lane, every texel of the tile, into words (stride a texel).
 void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* clusters, const uint32_t* bits, int K,
-                   bool occupancy, uint32_t* words) {
+                   bool occupancy, uint32_t* words, const uint8_t* texel_of) {
   const DF df;
   const DI di;
   const int L = int(hn::Lanes(df));
@@ -769,32 +772,33 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
       w[bits_at + 1] = hn::BitCast(di, hn::ConcatOdd(du, hi, lo));
       VI texel[16];
       transpose16(w, texel);
-      for (int i = 0; i < 16; ++i) hn::StoreU(texel[i], di, reinterpret_cast<int32_t*>(words) + size_t(l0 + i) * 16);
+      for (int i = 0; i < 16; ++i)
+        hn::StoreU(texel[i], di, reinterpret_cast<int32_t*>(words) + texel_at(texel_of, size_t(l0 + i)) * 16);
     }
     return;
   }
 #endif
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
-    store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT);
-    store_words(hn::BitCast(di, z_max), words, l0, stride, HS_DCPLUS_Z_MAX_AT);
+    store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT, texel_of);
+    store_words(hn::BitCast(di, z_max), words, l0, stride, HS_DCPLUS_Z_MAX_AT, texel_of);
     const VF range = hn::Sub(z_max, z_min);
     const VF inv = hn::IfThenElseZero(hn::Gt(range, zero), hn::Div(hn::Set(df, 1.0f), range));
     for (int k = 0; k < K; ++k) {
       const VF m = hn::Mul(hn::Sub(load_strided(clusters, l0, cstride, k), z_min), inv);
       const VF s = hn::Mul(load_strided(clusters, l0, cstride, K + k), inv);
-      store_words(hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(s))), words, l0, stride, c + k);
+      store_words(hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(s))), words, l0, stride, c + k, texel_of);
     }
     for (int i = 0; i < (K + 1) / 2; ++i) {
       const VF a = load_strided(clusters, l0, cstride, 2 * K + 2 * i);
       const VF b = 2 * i + 1 < K ? load_strided(clusters, l0, cstride, 2 * K + 2 * i + 1) : zero;
-      store_words(hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b))), words, l0, stride, c + K + i);
+      store_words(hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b))), words, l0, stride, c + K + i, texel_of);
     }
     if (occupancy)
       for (int i = 0; i < L; ++i) {
-        const size_t l = size_t(l0 + i);
-        words[l * size_t(stride) + size_t(bits_at)] = bits[2 * l];
-        words[l * size_t(stride) + size_t(bits_at) + 1] = bits[2 * l + 1];
+        const size_t l = size_t(l0 + i), texel = texel_at(texel_of, l);
+        words[texel * size_t(stride) + size_t(bits_at)] = bits[2 * l];
+        words[texel * size_t(stride) + size_t(bits_at) + 1] = bits[2 * l + 1];
       }
   }
 }
@@ -1221,8 +1225,8 @@ void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const
   HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits, front_cells, spreads);
 }
 void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
-                     bool occupancy, uint32_t* words) {
-  HWY_DYNAMIC_DISPATCH(DcPlusPackQ16)(z_min, z_max, clusters, bits, K, occupancy, words);
+                     bool occupancy, uint32_t* words, const uint8_t* texel_of) {
+  HWY_DYNAMIC_DISPATCH(DcPlusPackQ16)(z_min, z_max, clusters, bits, K, occupancy, words, texel_of);
 }
 void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B) {
   HWY_DYNAMIC_DISPATCH(UniformHistogram)(runs, N, z_min, z_max, B);

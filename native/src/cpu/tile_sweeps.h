@@ -23,12 +23,18 @@ namespace hs::cpu {
 // - Interleaved (lanes == sweeps::lanes()): the texels in vectors of `lanes`, fragment j of the
 //   texel in lane i of vector v at (row[v] + j) * lanes + i of depth and b, so a sweep step loads
 //   one vector; slots past a texel's count hold stale values, never used.
+// - Interleaved by count (texel_of set, TileContext::runs(true)): lane slot s (vector s / lanes,
+//   lane s % lanes) holds texel texel_of[s], the texels ordered by fragment count (ties in texel
+//   order) so that a vector's lanes have similar counts; begin and every per-texel array the
+//   sweeps read or write are then in slot order (entry s for texel texel_of[s]).
 struct TexelRuns {
   const uint32_t* begin = nullptr;  // kTileTexels + 1 offsets
   const float* depth = nullptr;
   const float* b = nullptr;
   int lanes = 0;
   const uint32_t* row = nullptr;  // interleaved: kTileTexels / lanes first rows
+  const uint8_t* texel_of = nullptr;  // by count: slot -> texel (nullptr: slot l is texel l)
+  const uint8_t* slot_of = nullptr;   // by count: texel -> slot
 };
 
 // The cluster sums of a nearest-centre sweep (texel_math_shared.h's macros).
@@ -89,9 +95,10 @@ void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const
 // `occupancy`), every texel of the tile: the words of texel l at words[l * stride], stride
 // HS_DCPLUS_STRIDE(K, format), from z_min, z_max, the clusters (stride 3 K: mu, sigma, W) and
 // bits (2 a texel, read where `occupancy`). The fp16 weights by integer steps, not F16C, so every
-// target rounds as half_bits does.
+// target rounds as half_bits does. With texel_of, the inputs are in slot order (TexelRuns) and the
+// words of slot s go to words[texel_of[s] * stride]: the words come out in texel order.
 void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
-                     bool occupancy, uint32_t* words);
+                     bool occupancy, uint32_t* words, const uint8_t* texel_of = nullptr);
 
 // uniform's histogram (texel::uniform_bin): B[l * N + uniform_bin(z_min[l], z_max[l], N, d)] += b,
 // B zeroed here for the texels with fragments (the others' are left as they were).
