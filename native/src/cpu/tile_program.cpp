@@ -111,8 +111,8 @@ void TileContext::interleave(bool by_count) {
     row[v + 1] = row[v] + most;
   }
   const size_t slots = size_t(row[kTileTexels / N]) * size_t(N);
-  // Neighbouring texels have similar counts, so little is padding; a tile whose counts differ
-  // wildly is grouped instead, which needs none.
+  // Neighbouring texels have similar counts (texels by count closer ones), so little is padding;
+  // a tile whose counts differ wildly is grouped instead, which needs none.
   if (slots > 3 * F.count + size_t(kTileTexels)) return;
   if (scratch_.lane_depth.size() < slots) scratch_.lane_depth.resize(slots), scratch_.lane_b.resize(slots);
   float* const depth = scratch_.lane_depth.data();

@@ -1,6 +1,7 @@
 // cpu/tile_sweeps.h with Highway. A vector holds N consecutive texels of the tile (a row of 16 with
-// AVX-512, half a row with AVX2); step j gathers fragment j of every lane's texel, lanes whose
-// texel has fewer fragments idle (neighbouring texels have similar counts). Every lane does the
+// AVX-512, half a row with AVX2), or for dc-plus N consecutive slots of its texels ordered by
+// fragment count; step j gathers fragment j of every lane's texel, lanes whose texel has fewer
+// fragments idle (neighbouring texels have similar counts, slots closer ones). Every lane does the
 // scalar loop's operations on its own texel in the same order: a sum is only ever replaced by
 // itself plus the same term, or kept (IfThenElse), so it is the scalar sum to the bit.
 #include "cpu/tile_sweeps.h"
@@ -566,7 +567,7 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
 }
 
 // texel::quantile_centres per lane, the slices walked once for the lanes together (neighbouring
-// texels cover similar slices): at slice j each lane places its next centres while their
+// texels cover similar slices; in slot order the walk covered as many slices, docs/DESIGN.md): at slice j each lane places its next centres while their
 // quantile lies within the weight up to j (every one left at its last slice), with the scalar
 // kernel's operations on its own texel in its order. Lanes whose texel has fragments but no
 // weight take the uniform cells, in scalar code.
