@@ -1,6 +1,7 @@
 // cpu/tile_sweeps.h with Highway. A vector holds N consecutive texels of the tile (a row of 16 with
-// AVX-512, half a row with AVX2); step j gathers fragment j of every lane's texel, lanes whose
-// texel has fewer fragments idle (neighbouring texels have similar counts). Every lane does the
+// AVX-512, half a row with AVX2), or for dc-plus N consecutive slots of its texels ordered by
+// fragment count; step j gathers fragment j of every lane's texel, lanes whose texel has fewer
+// fragments idle (neighbouring texels have similar counts, slots closer ones). Every lane does the
 // scalar loop's operations on its own texel in the same order: a sum is only ever replaced by
 // itself plus the same term, or kept (IfThenElse), so it is the scalar sum to the bit.
 #include "cpu/tile_sweeps.h"
@@ -9,6 +10,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
 
 #include "core/error.h"
 #include "cpu/segment_raster.h"
@@ -179,6 +181,8 @@ HWY_INLINE void add_to_nearest(const VF* c, int K, const Step& f, VF* W, VF* A, 
     const VF br = hn::Mul(f.b, r);
     if constexpr (kWhat == ClusterSums::Moments) {
       term_a = br, term_q = hn::Mul(br, r);
+    } else if constexpr (kWhat == ClusterSums::Offsets) {
+      term_a = br;
     } else {
       term_a = hn::Mul(br, r);
     }
@@ -285,8 +289,9 @@ HWY_INLINE void transpose16(const V* v, V* t) {
 
 // texel::lloyd_update per lane from a vector's sums W, M, Q about the centres c: the lanes' n
 // clusters in `clusters` (stride 3 K: mu, sigma, W) and their count in n_of. Slots s >= n keep
-// what they held, as in the scalar update; a texel with n = 0 is left as it was.
-template <int KM>
+// what they held, as in the scalar update; a texel with n = 0 is left as it was. kSpreads false:
+// no Q, the kept clusters' sigma 0 (a step whose spreads the next one overwrites, tile_sweeps.h).
+template <int KM, bool kSpreads>
 HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, int K, VI n, float* clusters, int l0,
                             uint8_t* n_of) {
   const DF df;
@@ -316,13 +321,16 @@ HWY_INLINE void LloydUpdate(const VF* W, const VF* M, const VF* Q, const VF* c, 
     // The scalar update's operations in its order; lanes without weight divide by 0 unused.
     const VF mean_offset = hn::Div(M[k], W[k]);
     const VF mean = hn::Add(c[k], mean_offset);
-    const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
-    const VF sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    VF sigma = zero;
+    if constexpr (kSpreads) {
+      const VF variance = hn::Sub(hn::Div(Q[k], W[k]), hn::Mul(mean_offset, mean_offset));
+      sigma = hn::Sqrt(hn::IfThenElse(hn::Lt(zero, variance), variance, zero));  // max(0, v)
+    }
     HS_UNROLL_K
     for (int s = 0; s <= k; ++s) {
       const MF at = hn::And(valid, hn::RebindMask(df, hn::Eq(m, hn::Set(di, s))));
       mu[s] = hn::IfThenElse(at, mean, mu[s]);
-      sd[s] = hn::IfThenElse(at, sigma, sd[s]);
+      if constexpr (kSpreads) sd[s] = hn::IfThenElse(at, sigma, sd[s]);
       w[s] = hn::IfThenElse(at, W[k], w[s]);
     }
     m = hn::Add(m, hn::IfThenElseZero(hn::RebindMask(di, valid), hn::Set(di, 1)));
@@ -437,7 +445,7 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
     }
     if (s.most == 0) continue;  // no texel of the vector has fragments: the callers skip them
     if constexpr (kUpdate) {
-      LloydUpdate<KM>(W, A, Q, c, K, n, update, l0, n_update);
+      LloydUpdate<KM, kWhat == ClusterSums::Moments>(W, A, Q, c, K, n, update, l0, n_update);
     } else {
       HS_UNROLL_K
       for (int k = 0; k < KM; ++k) {
@@ -458,20 +466,25 @@ void NearestSumsK(const TexelRuns& runs, int K_of, const float* centres, int cen
 }
 
 void LloydStep(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-               const float* threshold, uint32_t* bits, bool front_cells) {
+               const float* threshold, uint32_t* bits, bool front_cells, bool spreads) {
   // The centres are read before a vector's clusters are written, each vector its own texels.
   // K = 4 and 8 (dc-plus's default) as constants, as in NearestSums.
   const Occupancy occ{z_min, z_max, threshold, bits, front_cells};
   const int stride = 3 * K;
   const auto step = [&](auto kernel) { kernel(runs, K, clusters, stride, n, nullptr, bits ? &occ : nullptr, clusters, n); };
-  if (bits) {
-    if (K == 4) return step(NearestSumsK<4, true, ClusterSums::Moments, true, true>);
-    if (K == kMaxK) return step(NearestSumsK<kMaxK, true, ClusterSums::Moments, true, true>);
-    return step(NearestSumsK<kMaxK, false, ClusterSums::Moments, true, true>);
-  }
-  if (K == 4) return step(NearestSumsK<4, true, ClusterSums::Moments, false, true>);
-  if (K == kMaxK) return step(NearestSumsK<kMaxK, true, ClusterSums::Moments, false, true>);
-  return step(NearestSumsK<kMaxK, false, ClusterSums::Moments, false, true>);
+  const auto sums = [&](auto what) {
+    constexpr ClusterSums kWhat = decltype(what)::value;
+    if (bits) {
+      if (K == 4) return step(NearestSumsK<4, true, kWhat, true, true>);
+      if (K == kMaxK) return step(NearestSumsK<kMaxK, true, kWhat, true, true>);
+      return step(NearestSumsK<kMaxK, false, kWhat, true, true>);
+    }
+    if (K == 4) return step(NearestSumsK<4, true, kWhat, false, true>);
+    if (K == kMaxK) return step(NearestSumsK<kMaxK, true, kWhat, false, true>);
+    return step(NearestSumsK<kMaxK, false, kWhat, false, true>);
+  };
+  if (spreads) return sums(std::integral_constant<ClusterSums, ClusterSums::Moments>());
+  return sums(std::integral_constant<ClusterSums, ClusterSums::Offsets>());
 }
 
 // The slice sums of one vector whose fragments all fall in slices [j_lo, j_lo + R): slice j_lo + r
@@ -554,7 +567,7 @@ void RangeAndSlices(const TexelRuns& runs, float* z_min, float* z_max, float* b_
 }
 
 // texel::quantile_centres per lane, the slices walked once for the lanes together (neighbouring
-// texels cover similar slices): at slice j each lane places its next centres while their
+// texels cover similar slices; in slot order the walk covered as many slices, docs/DESIGN.md): at slice j each lane places its next centres while their
 // quantile lies within the weight up to j (every one left at its last slice), with the scalar
 // kernel's operations on its own texel in its order. Lanes whose texel has fragments but no
 // weight take the uniform cells, in scalar code.
@@ -663,11 +676,14 @@ void QuantileCentres(const float* z_min, const float* z_max, int N, const float*
 }
 
 // Per-texel words: element w of each lane's texel (stride words a texel), as the scalar stores.
-HWY_INLINE void store_words(VI v, uint32_t* base, int l0, int stride, int w) {
+// texel_of: lane l0 + i is texel texel_of[l0 + i] (nullptr: l0 + i).
+HWY_INLINE size_t texel_at(const uint8_t* texel_of, size_t slot) { return texel_of ? size_t(texel_of[slot]) : slot; }
+HWY_INLINE void store_words(VI v, uint32_t* base, int l0, int stride, int w, const uint8_t* texel_of) {
   const DI di;
   HWY_ALIGN int32_t lane[HWY_MAX_BYTES / 4];
   hn::Store(v, di, lane);
-  for (size_t i = 0; i < hn::Lanes(di); ++i) base[(size_t(l0) + i) * size_t(stride) + size_t(w)] = uint32_t(lane[i]);
+  for (size_t i = 0; i < hn::Lanes(di); ++i)
+    base[texel_at(texel_of, size_t(l0) + i) * size_t(stride) + size_t(w)] = uint32_t(lane[i]);
 }
 
 // texel::unorm16 per lane: uint(clamp(x, 0, 1) * 65535 + 0.5), the clamp as the scalar's choices.
@@ -711,7 +727,7 @@ HWY_INLINE VI half_bits(VF x) {
 
 // texel::dcplus_pack of q16 texels per lane, every texel of the tile, into words (stride a texel).
 void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* clusters, const uint32_t* bits, int K,
-                   bool occupancy, uint32_t* words) {
+                   bool occupancy, uint32_t* words, const uint8_t* texel_of) {
   const DF df;
   const DI di;
   const int L = int(hn::Lanes(df));
@@ -757,32 +773,33 @@ void DcPlusPackQ16(const float* z_min_of, const float* z_max_of, const float* cl
       w[bits_at + 1] = hn::BitCast(di, hn::ConcatOdd(du, hi, lo));
       VI texel[16];
       transpose16(w, texel);
-      for (int i = 0; i < 16; ++i) hn::StoreU(texel[i], di, reinterpret_cast<int32_t*>(words) + size_t(l0 + i) * 16);
+      for (int i = 0; i < 16; ++i)
+        hn::StoreU(texel[i], di, reinterpret_cast<int32_t*>(words) + texel_at(texel_of, size_t(l0 + i)) * 16);
     }
     return;
   }
 #endif
   for (int l0 = 0; l0 < kTexels; l0 += L) {
     const VF z_min = hn::LoadU(df, z_min_of + l0), z_max = hn::LoadU(df, z_max_of + l0);
-    store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT);
-    store_words(hn::BitCast(di, z_max), words, l0, stride, HS_DCPLUS_Z_MAX_AT);
+    store_words(hn::BitCast(di, z_min), words, l0, stride, HS_DCPLUS_Z_MIN_AT, texel_of);
+    store_words(hn::BitCast(di, z_max), words, l0, stride, HS_DCPLUS_Z_MAX_AT, texel_of);
     const VF range = hn::Sub(z_max, z_min);
     const VF inv = hn::IfThenElseZero(hn::Gt(range, zero), hn::Div(hn::Set(df, 1.0f), range));
     for (int k = 0; k < K; ++k) {
       const VF m = hn::Mul(hn::Sub(load_strided(clusters, l0, cstride, k), z_min), inv);
       const VF s = hn::Mul(load_strided(clusters, l0, cstride, K + k), inv);
-      store_words(hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(s))), words, l0, stride, c + k);
+      store_words(hn::Or(unorm16(m), hn::ShiftLeft<16>(unorm16(s))), words, l0, stride, c + k, texel_of);
     }
     for (int i = 0; i < (K + 1) / 2; ++i) {
       const VF a = load_strided(clusters, l0, cstride, 2 * K + 2 * i);
       const VF b = 2 * i + 1 < K ? load_strided(clusters, l0, cstride, 2 * K + 2 * i + 1) : zero;
-      store_words(hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b))), words, l0, stride, c + K + i);
+      store_words(hn::Or(half_bits(a), hn::ShiftLeft<16>(half_bits(b))), words, l0, stride, c + K + i, texel_of);
     }
     if (occupancy)
       for (int i = 0; i < L; ++i) {
-        const size_t l = size_t(l0 + i);
-        words[l * size_t(stride) + size_t(bits_at)] = bits[2 * l];
-        words[l * size_t(stride) + size_t(bits_at) + 1] = bits[2 * l + 1];
+        const size_t l = size_t(l0 + i), texel = texel_at(texel_of, l);
+        words[texel * size_t(stride) + size_t(bits_at)] = bits[2 * l];
+        words[texel * size_t(stride) + size_t(bits_at) + 1] = bits[2 * l + 1];
       }
   }
 }
@@ -804,6 +821,8 @@ void NearestSums(const TexelRuns& runs, ClusterSums what, int K, const float* ce
       return NearestSumsOf<ClusterSums::Moments>(runs, K, centres, centre_stride, n, sums);
     case ClusterSums::Spread:
       return NearestSumsOf<ClusterSums::Spread>(runs, K, centres, centre_stride, n, sums);
+    case ClusterSums::Offsets:
+      return NearestSumsOf<ClusterSums::Offsets>(runs, K, centres, centre_stride, n, sums);
   }
 }
 
@@ -1203,12 +1222,12 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
   HWY_DYNAMIC_DISPATCH(QuantileCentres)(z_min, z_max, N, hist, K, clusters, n);
 }
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-                const float* threshold, uint32_t* bits, bool front_cells) {
-  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits, front_cells);
+                const float* threshold, uint32_t* bits, bool front_cells, bool spreads) {
+  HWY_DYNAMIC_DISPATCH(LloydStep)(runs, K, clusters, n, z_min, z_max, threshold, bits, front_cells, spreads);
 }
 void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
-                     bool occupancy, uint32_t* words) {
-  HWY_DYNAMIC_DISPATCH(DcPlusPackQ16)(z_min, z_max, clusters, bits, K, occupancy, words);
+                     bool occupancy, uint32_t* words, const uint8_t* texel_of) {
+  HWY_DYNAMIC_DISPATCH(DcPlusPackQ16)(z_min, z_max, clusters, bits, K, occupancy, words, texel_of);
 }
 void uniform_histogram(const TexelRuns& runs, int N, const float* z_min, const float* z_max, float* B) {
   HWY_DYNAMIC_DISPATCH(UniformHistogram)(runs, N, z_min, z_max, B);

@@ -23,12 +23,18 @@ namespace hs::cpu {
 // - Interleaved (lanes == sweeps::lanes()): the texels in vectors of `lanes`, fragment j of the
 //   texel in lane i of vector v at (row[v] + j) * lanes + i of depth and b, so a sweep step loads
 //   one vector; slots past a texel's count hold stale values, never used.
+// - Interleaved by count (texel_of set, TileContext::runs(true)): lane slot s (vector s / lanes,
+//   lane s % lanes) holds texel texel_of[s], the texels ordered by fragment count (ties in texel
+//   order) so that a vector's lanes have similar counts; begin and every per-texel array the
+//   sweeps read or write are then in slot order (entry s for texel texel_of[s]).
 struct TexelRuns {
   const uint32_t* begin = nullptr;  // kTileTexels + 1 offsets
   const float* depth = nullptr;
   const float* b = nullptr;
   int lanes = 0;
   const uint32_t* row = nullptr;  // interleaved: kTileTexels / lanes first rows
+  const uint8_t* texel_of = nullptr;  // by count: slot -> texel (nullptr: slot l is texel l)
+  const uint8_t* slot_of = nullptr;   // by count: texel -> slot
 };
 
 // The cluster sums of a nearest-centre sweep (texel_math_shared.h's macros).
@@ -36,6 +42,7 @@ enum class ClusterSums {
   Means,    // HS_ADD_TO_CLUSTER_MEANS: W, M = sum b d; 2 K floats per texel
   Moments,  // HS_ADD_TO_CLUSTER_MOMENTS: W, M = sum b r, Q = sum b r r; 3 K floats
   Spread,   // HS_ADD_TO_CLUSTER_SPREAD: W, S = sum b r r; 2 K floats
+  Offsets,  // Moments without Q: W, M = sum b r; 2 K floats (a Lloyd step whose spreads no one reads)
 };
 
 namespace sweeps {
@@ -52,7 +59,7 @@ void depth_range(const TexelRuns& runs, float* z_min, float* z_max);
 
 // Each fragment to the nearest of its texel's n[l] centres (ties to the lower index), summing
 // `what` per cluster. centres: K of every `centre_stride` floats per texel; n: clusters per texel (nullptr: K for every texel);
-// sums: per texel W[K], then M[K] (Means, Moments) or S[K] (Spread), then Q[K] (Moments).
+// sums: per texel W[K], then M[K] (Means, Moments, Offsets) or S[K] (Spread), then Q[K] (Moments).
 // K <= 8.
 void nearest_sums(const TexelRuns& runs, ClusterSums what, int K, const float* centres, int centre_stride,
                   const uint8_t* n, float* sums);
@@ -77,17 +84,21 @@ void quantile_centres(const float* z_min, const float* z_max, int N, const float
 // occupancy bits for each fragment with b > threshold[l],
 // bit texel::occupancy_cell(z_min[l], z_max[l], d) of bits[2 l] (cells 0-31) or bits[2 l + 1]
 // (32-63), or texel::occupancy_front_cell's bit with front_cells, bits written for every texel of
-// a vector with fragments. Texels with n[l] = 0 are left as they were.
+// a vector with fragments. Texels with n[l] = 0 are left as they were. Without `spreads` (a step
+// followed by another, which writes every slot below the n this one leaves and reads only the
+// centres) Q is not summed and the kept clusters' sigma is written 0, not the spread; the slots
+// past the n kept get 0 as with spreads, so the last step's clusters are the same.
 void lloyd_step(const TexelRuns& runs, int K, float* clusters, uint8_t* n, const float* z_min, const float* z_max,
-                const float* threshold, uint32_t* bits, bool front_cells = false);
+                const float* threshold, uint32_t* bits, bool front_cells = false, bool spreads = true);
 
 // texel::dcplus_pack of dc-plus's q16 texels (format HS_DCPLUS_Q16, with HS_DCPLUS_OCCUPANCY where
 // `occupancy`), every texel of the tile: the words of texel l at words[l * stride], stride
 // HS_DCPLUS_STRIDE(K, format), from z_min, z_max, the clusters (stride 3 K: mu, sigma, W) and
 // bits (2 a texel, read where `occupancy`). The fp16 weights by integer steps, not F16C, so every
-// target rounds as half_bits does.
+// target rounds as half_bits does. With texel_of, the inputs are in slot order (TexelRuns) and the
+// words of slot s go to words[texel_of[s] * stride]: the words come out in texel order.
 void dcplus_pack_q16(const float* z_min, const float* z_max, const float* clusters, const uint32_t* bits, int K,
-                     bool occupancy, uint32_t* words);
+                     bool occupancy, uint32_t* words, const uint8_t* texel_of = nullptr);
 
 // uniform's histogram (texel::uniform_bin): B[l * N + uniform_bin(z_min[l], z_max[l], N, d)] += b,
 // B zeroed here for the texels with fragments (the others' are left as they were).
