@@ -130,8 +130,9 @@ struct PassParams {
   uint format;        // dc-plus: HS_DCPLUS_* (texel_layout_shared.h)
   uint block_fragments;  // tile programs: a lower fragment budget per block (tests); 0: the capacity
   uint spill_capacity;   // tile programs: fragments HS_BINDING_SPILL holds (0: none, blocks re-walk)
+  int lloyd_steps;       // dc-plus's tile program: the Lloyd steps (the dispatch per pass: a pass each)
 };
-HS_SHARED_SIZE(PassParams, 88)
+HS_SHARED_SIZE(PassParams, 92)
 
 // A strand point as the host uploads it (Strands: position, radius, opacity).
 struct GpuStrandPoint {

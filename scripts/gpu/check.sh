@@ -4,14 +4,14 @@
 #   card.txt            the GPU and driver
 #   parity.txt          hs_tests --gtest_filter='Vulkan*' (parity against the CPU backend)
 #   bench_1024.json     hairshadow bench --backend vulkan, Sintel, sun above front, 1024^2
-#   bench_2048.json     the same at 2048^2 (dc, dc-fused, dom, depth: ratios to depth in the JSON)
+#   bench_2048.json     the same at 2048^2 (dc, dc-fused, dc-plus, dom, depth: ratios to depth in the JSON)
 #   frame_1080.json     hairshadow render examples/sintel.json at 1920x1080, 5 frames on one backend
 #   cpu_1080.json       the same frame on the CPU backend of that machine (16 cores), for the ratio
 # Expected on a discrete GPU (not yet measured: no device has been lent since the tile programs):
 #   parity.txt   every Vulkan* test passes; VulkanTilePrograms.FitTheDevicesSharedMemory prints
 #                dc_tiles_48k (5376 fragments per 8x8 block, 48904 bytes) where the device gives a
-#                workgroup 48 KiB, dc_tiles_32k on 32 KiB
-#   bench_*.json dc and dc-fused list their passes as before, the whole tile program's time under
+#                workgroup 48 KiB, dc_tiles_32k on 32 KiB (dcplus_tiles_* alike)
+#   bench_*.json dc, dc-fused and dc-plus list their passes as before, the whole tile program's time under
 #                "depth range" (0 ms under the others); "blocks" says where the 8x8 blocks kept
 #                their fragments: "shared" (memory), "spilled" (to the spill buffer: the
 #                prototype study has 0.7 % of blocks over 48 KiB at 1024^2), "rewalked" (per
@@ -40,7 +40,7 @@ hair=(--hair .gpu/data/sintel/sintel_hair.tfx --up y --light-dir 0.4,0.3,-1)
 timeout 240 "$bin/hs_tests" --gtest_filter='Vulkan*' >"$out/parity.txt" 2>&1
 echo "parity: exit $?" >>"$out/card.txt"
 for res in 1024 2048; do
-  timeout 60 "$bin/hairshadow" bench "${hair[@]}" --shadow-res "$res" --methods dc,dc-fused,dom,depth \
+  timeout 60 "$bin/hairshadow" bench "${hair[@]}" --shadow-res "$res" --methods dc,dc-fused,dc-plus,dom,depth \
     --repeats 10 --warmup 2 --backend vulkan --json >"$out/bench_$res.json" 2>>"$out/card.txt"
 done
 timeout 60 "$bin/hairshadow" render examples/sintel.json -o /tmp/frame.exr --width 1920 --height 1080 \

@@ -1,5 +1,5 @@
-// The Vulkan backend's tile programs (shaders/dc_tiles.comp): dc and dc-fused in one dispatch per
-// 8x8 block, with the block's fragments in shared memory, against the same build as a dispatch
+// The Vulkan backend's tile programs (shaders/dc_tiles.comp, shaders/dcplus_tiles.comp): dc,
+// dc-fused and dc-plus (over its choices) in one dispatch per 8x8 block, with the block's fragments in shared memory, against the same build as a dispatch
 // per pass (VulkanBackend::set_tile_programs({false})). Both run the same per-texel arithmetic
 // over the same fragments in the same order, so the maps must be equal to the bit: no tolerance.
 // A block whose fragments do not fit shared memory keeps them in the spill buffer, or, where that
@@ -127,8 +127,10 @@ void expect_same_map(const char* what, const VisibilityMap& tiles, const Visibil
 
 TEST(VulkanTilePrograms, FitTheDevicesSharedMemory) {
   SKIP_WITHOUT_TILE_PROGRAMS();
-  for (Method m : {Method::Dc, Method::DcFused}) {
+  for (Method m : {Method::Dc, Method::DcFused, Method::DcPlus}) {
     const VulkanBackend::TileProgram t = *vulkan->tile_program(m);
+    // dc-plus's own loops: the quantile histogram's 64 slices zeroed and walked, K quantiles.
+    EXPECT_EQ(t.own_loops, m == Method::DcPlus ? 2 * 64 + HS_MAX_K + 16u : 0u);
     EXPECT_LE(t.shared_bytes, vulkan->device().info().limits.maxComputeSharedMemorySize);
     EXPECT_GT(t.block_fragments, 0u);
     std::printf("[ tiles   ] %s: %s, %u fragments per 8x8 block, %u bytes of shared memory (the device: %u)\n",
@@ -142,6 +144,10 @@ TEST(VulkanTilePrograms, FitTheDevicesSharedMemory) {
   EXPECT_EQ(hs::vk::tile_program_back_edges(0, 100), 2 * 2 + 300 + 64 + HS_SPILL_TRIES + 16u);
   EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100),
             2 * (800 + 2 * 101) + 3 * (6400 + 2 * 101) + 64 + HS_SPILL_TRIES + 16u);
+  // dc-plus with three Lloyd steps and the ramp's histogram: four sweeps, and its own loops.
+  EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100, 4, 160),
+            2 * (800 + 2 * 101) + 4 * (6400 + 2 * 101) + 64 + HS_SPILL_TRIES + 160 + 16u);
+  EXPECT_EQ(hs::vk::tile_program_back_edges(0, 7000, 4, 160), 2 * 2 + 4 * 7000 + 64 + HS_SPILL_TRIES + 160 + 16u);
 }
 
 // Sun and point light (partial edge tiles: 100 is no multiple of 16, so some blocks lie wholly
@@ -154,12 +160,13 @@ TEST(VulkanTilePrograms, SameMapsAsADispatchPerPass) {
   hs::Mesh ground;
   ground.positions = {{-3, -3, 0.1f}, {3, -3, 0.1f}, {3, 3, 0.1f}, {-3, 3, 0.1f}};
   ground.indices = {0, 1, 2, 0, 2, 3};
-  for (Method m : {Method::Dc, Method::DcFused}) {
+  for (Method m : {Method::Dc, Method::DcFused, Method::DcPlus}) {
     hs::BuildRequest sun = request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))),
                                    hs_test::settings(64, 0.75f), m);
     hs::Settings st = hs_test::settings(100, 1.0f);
     st.clusters = 8;
     st.init_scale = 0.25f;
+    st.dcplus_clusters = 5, st.dcplus_lloyd_steps = 3;
     hs::BuildRequest point = request({&cloud}, hs_test::point_light(glm::vec3(0.5f, -0.4f, 4.0f)), st, m);
     hs::BuildRequest mesh = sun;
     mesh.meshes = {&ground};
@@ -182,15 +189,17 @@ TEST(VulkanTilePrograms, SameMapsAsADispatchPerPass) {
 // A lower budget makes blocks spill: every block with more than one fragment (budget 1), or
 // some of them (the mean block's fragments, or the shader's capacity if lower, halved); with the
 // spill buffer off (spill_fragments 0), the same blocks re-walk instead. Every map stays that of
-// a dispatch per pass.
+// a dispatch per pass. dc-plus with every kind of walk: quantiles, three Lloyd steps (the bits in
+// the last), the ramp's histogram.
 TEST(VulkanTilePrograms, BlocksThatSpillOrReWalkGiveTheSameMaps) {
   SKIP_WITHOUT_TILE_PROGRAMS();
   const hs::Strands cloud = hs_test::make_cloud(300, 16, 5, 0.004f, 0.7f);
   const int res = 48;
-  for (Method m : {Method::Dc, Method::DcFused}) {
+  for (Method m : {Method::Dc, Method::DcFused, Method::DcPlus}) {
     const std::string name = hs::method_name(m);
-    const hs::BuildRequest req =
-        request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))), hs_test::settings(res), m);
+    hs::Settings st = hs_test::settings(res);
+    st.dcplus_lloyd_steps = 3, st.dcplus_reconstruction = 0;
+    const hs::BuildRequest req = request({&cloud}, hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f))), st, m);
     const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
     const VisibilityMap all = build_with(*vulkan, req, {true, 1});
     expect_same_map((name + " budget 1, spilled").c_str(), all, passes);
@@ -266,6 +275,17 @@ TEST(VulkanTilePrograms, BlocksPastTheSpillBoundReWalkWithTheSameMap) {
   expect_same_map("dc budget 1, after the bounds", again, passes);
   EXPECT_EQ(again.stats.block_stats.spill_capacity_bytes, roomy->size());
   EXPECT_GE(again.stats.peak_bytes, roomy->size());
+
+  // dc-plus, some blocks spilled and the others re-walked in one build (the ramp: every kind of walk).
+  hs::BuildRequest plus = req;
+  plus.method = Method::DcPlus;
+  plus.settings.dcplus_reconstruction = 0;
+  const VisibilityMap plus_passes = build_with(*vulkan, plus, {false, 0});
+  const VisibilityMap plus_capped = build_with(*vulkan, plus, {true, 1, cap});
+  expect_same_map("dc-plus budget 1, spill capped at half", plus_capped, plus_passes);
+  EXPECT_GT(plus_capped.stats.block_stats.spilled_blocks, 0u);
+  EXPECT_GT(plus_capped.stats.block_stats.rewalked_blocks, 0u);
+  EXPECT_EQ(plus_capped.stats.rasterizations, plus_passes.stats.geometry_passes);
 }
 
 // The spill buffer follows the last builds' wants: a large want grows it (an eighth more), it stays
@@ -300,21 +320,65 @@ TEST(VulkanTilePrograms, TheSpillBufferShrinksWhenRecentBuildsWantLess) {
 TEST(VulkanTilePrograms, ADenseSceneSpillsWithTheSameMap) {
   SKIP_WITHOUT_TILE_PROGRAMS();
   const hs::Strands dense = hs_test::make_cloud(200, 12, 17, 0.004f, 0.3f, 0.03f);
-  const hs::BuildRequest req =
-      request({&dense}, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), hs_test::settings(32, 2.0f), Method::Dc);
-  const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
-  const VisibilityMap tiles = build_with(*vulkan, req, {});
-  expect_same_map("dense dc 32", tiles, passes);
-  const uint32_t capacity = vulkan->tile_program(Method::Dc)->block_fragments;
-  EXPECT_GT(tiles.stats.block_stats.spilled_blocks, 0u)
-      << tiles.stats.fragments << " fragments over " << blocks_of(32) << " blocks of " << capacity;
-  EXPECT_GT(tiles.stats.block_stats.peak_fragments, capacity);
-  EXPECT_EQ(tiles.stats.block_stats.rewalked_blocks, 0u);
-  EXPECT_EQ(tiles.stats.rasterizations, 2);
-  const VisibilityMap rewalked = build_with(*vulkan, req, {true, 0, 0});
-  expect_same_map("dense dc 32, re-walked", rewalked, passes);
-  EXPECT_EQ(rewalked.stats.block_stats.rewalked_blocks, tiles.stats.block_stats.spilled_blocks);
-  EXPECT_EQ(rewalked.stats.rasterizations, 4);
+  for (Method m : {Method::Dc, Method::DcPlus}) {
+    const std::string name = std::string("dense ") + hs::method_name(m) + " 32";
+    const hs::BuildRequest req =
+        request({&dense}, hs_test::sun(glm::vec3(0.0f, 0.0f, -1.0f)), hs_test::settings(32, 2.0f), m);
+    const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
+    const VisibilityMap tiles = build_with(*vulkan, req, {});
+    expect_same_map(name.c_str(), tiles, passes);
+    const uint32_t capacity = vulkan->tile_program(m)->block_fragments;
+    EXPECT_GT(tiles.stats.block_stats.spilled_blocks, 0u)
+        << tiles.stats.fragments << " fragments over " << blocks_of(32) << " blocks of " << capacity;
+    EXPECT_GT(tiles.stats.block_stats.peak_fragments, capacity);
+    EXPECT_EQ(tiles.stats.block_stats.rewalked_blocks, 0u);
+    EXPECT_EQ(tiles.stats.rasterizations, 2);
+    const VisibilityMap rewalked = build_with(*vulkan, req, {true, 0, 0});
+    expect_same_map((name + ", re-walked").c_str(), rewalked, passes);
+    EXPECT_EQ(rewalked.stats.block_stats.rewalked_blocks, tiles.stats.block_stats.spilled_blocks);
+    // dc: range, cluster means, cluster spread, histogram; dc-plus (by default): range, two Lloyd steps.
+    EXPECT_EQ(rewalked.stats.rasterizations, m == Method::Dc ? 4 : 3);
+  }
+}
+
+// dc-plus over its choices (uniform or quantile centres of 4 to 64 slices, 1 to 3 Lloyd steps,
+// Gaussian or ramp, fp32 or q16, no bits, equal or front cells, K 1 to 8): the tile program's map
+// is the dispatch per pass's to the bit, and still so with every block's lists spilled or
+// re-walked. At 64^2 the dense part of the cloud spills some blocks of their own.
+TEST(VulkanTilePrograms, DcPlusChoicesGiveTheSameMaps) {
+  SKIP_WITHOUT_TILE_PROGRAMS();
+  const hs::Strands cloud = hs_test::make_cloud(300, 16, 5, 0.004f, 0.7f);
+  struct Choice {
+    int K, init, slices, lloyd, reconstruction, storage, occupancy;
+  };
+  const std::vector<Choice> choices = {
+      {8, 1, 64, 2, 1, 1, 2}, {8, 0, 64, 2, 1, 1, 2}, {4, 1, 4, 1, 0, 0, 1}, {3, 1, 17, 3, 1, 0, 0},
+      {1, 1, 64, 2, 0, 1, 2}, {8, 0, 64, 3, 0, 0, 0}, {6, 1, 16, 1, 1, 1, 1}, {2, 0, 64, 1, 0, 1, 2}};
+  for (size_t i = 0; i < choices.size(); ++i) {
+    const Choice& c = choices[i];
+    hs::Settings st = hs_test::settings(64, 0.75f);
+    st.dcplus_clusters = c.K, st.dcplus_init = c.init, st.dcplus_init_slices = c.slices;
+    st.dcplus_lloyd_steps = c.lloyd, st.dcplus_reconstruction = c.reconstruction;
+    st.dcplus_storage = c.storage, st.dcplus_occupancy = c.occupancy;
+    const std::string name = "dc-plus K" + std::to_string(c.K) +
+                             (c.init ? " quantile " + std::to_string(c.slices) : std::string(" uniform")) +
+                             " lloyd " + std::to_string(c.lloyd) + (c.reconstruction ? " gauss" : " ramp") +
+                             (c.storage ? " q16" : " fp32") + " occ " + std::to_string(c.occupancy);
+    const hs::Light light = i % 2 ? hs_test::point_light(glm::vec3(0.5f, -0.4f, 4.0f))
+                                  : hs_test::sun(glm::normalize(glm::vec3(0.2f, 0.3f, -1.0f)));
+    const hs::BuildRequest req = request({&cloud}, light, st, Method::DcPlus);
+    const VisibilityMap passes = build_with(*vulkan, req, {false, 0});
+    const VisibilityMap tiles = build_with(*vulkan, req, {});
+    expect_same_map(name.c_str(), tiles, passes);
+    EXPECT_EQ(tiles.stats.rasterizations, 2);
+    EXPECT_EQ(passes.stats.geometry_passes, 1 + c.lloyd + (c.reconstruction == 0 ? 1 : 0));
+    if (i % 3 == 0) {  // every block with more than one fragment spilled, then re-walked
+      expect_same_map((name + ", budget 1 spilled").c_str(), build_with(*vulkan, req, {true, 1}), passes);
+      const VisibilityMap rewalked = build_with(*vulkan, req, {true, 1, 0});
+      expect_same_map((name + ", budget 1 re-walked").c_str(), rewalked, passes);
+      EXPECT_GT(rewalked.stats.block_stats.rewalked_blocks, blocks_of(64) / 2);
+    }
+  }
 }
 
 }  // namespace

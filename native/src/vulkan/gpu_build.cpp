@@ -211,10 +211,10 @@ void GpuBuild::raster_meshes(const DeviceMeshes& meshes, const RasterProjection&
   run_.per_texel("mesh raster", backend_.pipeline("mesh_raster"), params);
 }
 
-bool GpuBuild::tile_program_fits_loops(const VulkanBackend::TileProgram& tp) const {
+bool GpuBuild::tile_program_fits_loops(const VulkanBackend::TileProgram& tp, uint64_t sweeps) const {
   if (!backend_.tile_programs_.enabled) return false;
   const uint64_t limit = backend_.loop_limit();
-  return limit == 0 || tile_program_back_edges(densest_, tp.block_fragments) <= limit;
+  return limit == 0 || tile_program_back_edges(densest_, tp.block_fragments, sweeps, tp.own_loops) <= limit;
 }
 
 void GpuBuild::check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry) {
@@ -244,13 +244,18 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
       params.dom_layer_end[k] = map.dom_layer_end[k];
 
   // The tile program, where this build may use one: the plan's passes in one dispatch, its work
-  // buffers in registers (only the map is allocated).
+  // buffers in registers (only the map is allocated). Its sweeps: the geometry passes after the
+  // first (dc's and dc-fused's bound stays that of dc's three).
+  const uint64_t geometry_passes = std::count_if(plan.passes.begin(), plan.passes.end(),
+                                                 [](const PassPlan& p) { return p.kind == PassKind::Geometry; });
+  const uint64_t sweeps = geometry_passes > 4 ? geometry_passes - 1 : 3;
   if (const std::optional<VulkanBackend::TileProgram> tp = tile_programs_ ? backend_.tile_program(method) : std::nullopt;
-      tp && tile_program_fits_loops(*tp)) {
+      tp && tile_program_fits_loops(*tp, sweeps)) {
     for (const WorkBufferPlan& b : plan.buffers)
       if (b.id == WorkBuffer::Texels) add(HS_BINDING_TEXELS, b.name, uint64_t(n) * b.bytes_per_texel);
     const VulkanBackend::TilePrograms& knobs = backend_.tile_programs_;
     params.block_fragments = knobs.block_fragments;
+    params.lloyd_steps = lloyd_left;  // dc-plus: its Lloyd passes, in one dispatch
     // Blocks that do not fit shared memory keep their lists in the spill buffer, within what the
     // memory budget leaves beside the map (checked above); the rest re-walk.
     const Buffer* spill = knobs.spill_fragments != 0 ? backend_.spill_buffer(budget - plan.working_bytes(n)) : nullptr;

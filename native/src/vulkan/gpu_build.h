@@ -76,7 +76,7 @@ class GpuBuild {
   void check_densest_tile(const DeviceTiles& tiles, uint64_t own_loops, uint64_t per_entry);
   // `method`'s plan: the CPU's budget check, its buffers, its passes over the raster bound now,
   // leaving the results on the device. Fills map's layout fields, bytes_per_texel and, for exact,
-  // exact_offsets. After allow_tile_programs(), dc and dc-fused run as the backend's tile program
+  // exact_offsets. After allow_tile_programs(), dc, dc-fused and dc-plus run as the backend's tile program
   // where it has one and the densest tile's walks fit the driver's loop limit.
   void run_method(Method method, const Settings& settings, const gpu::PassParams& params, uint64_t budget,
                   VisibilityMap& map);
@@ -89,7 +89,9 @@ class GpuBuild {
   // lists into buf's bindings, their size into `tiles`.
   void bin_items(BuildBuffers& buf, DeviceTiles& tiles, uint64_t items, uint32_t flags, const std::string& prefix);
   void bind(const BuildBuffers& buf, bool camera);
-  bool tile_program_fits_loops(const VulkanBackend::TileProgram& program) const;
+  // `sweeps`: the program's passes after its first walk (its sweeps, or its walks where a block
+  // re-walks).
+  bool tile_program_fits_loops(const VulkanBackend::TileProgram& program, uint64_t sweeps) const;
 
   VulkanBackend& backend_;
   const Device& dev_;

@@ -189,11 +189,11 @@ uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops) {
   return entries / HS_SEGMENT_UNROLL + 2 * (entries / HS_SEGMENT_BATCH + 1) + own_loops + 16;
 }
 
-uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments) {
+uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments, uint64_t sweeps, uint64_t own_loops) {
   const uint64_t staging = 2 * (entries / HS_BLOCK_BATCH + 1);
   const uint64_t unrolled = entries / HS_SEGMENT_UNROLL + staging, rolled = entries + staging;
-  return 2 * unrolled + std::max(3 * rolled, 3 * block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + HS_SPILL_TRIES +
-         16;
+  return 2 * unrolled + sweeps * std::max(rolled, block_fragments) + HS_BLOCK_SIDE * HS_BLOCK_SIDE + HS_SPILL_TRIES +
+         own_loops + 16;
 }
 
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }

@@ -163,22 +163,32 @@ VulkanBackend::BinnedLists VulkanBackend::bin_light_view(const std::vector<const
 }
 
 std::optional<VulkanBackend::TileProgram> VulkanBackend::tile_program(Method method) const {
-  if (method != Method::Dc && method != Method::DcFused) return std::nullopt;
-  const bool fused = method == Method::DcFused;
+  struct Permutations {
+    const char *k48, *k32;
+  };
+  const std::optional<Permutations> names =
+      method == Method::Dc        ? std::optional<Permutations>({"dc_tiles_48k", "dc_tiles_32k"})
+      : method == Method::DcFused ? std::optional<Permutations>({"dc_fused_tiles_48k", "dc_fused_tiles_32k"})
+      : method == Method::DcPlus  ? std::optional<Permutations>({"dcplus_tiles_48k", "dcplus_tiles_32k"})
+                                  : std::nullopt;
+  if (!names) return std::nullopt;
+  // dcplus_tiles.comp's loops beside dc_tiles.comp's: zeroing the quantile histogram, and
+  // quantile_centres' walk over its slices and K quantiles (the Lloyd steps' and the histogram's
+  // sweeps count as the plan's geometry passes).
+  const uint32_t own_loops = method == Method::DcPlus ? 2 * texel::kDcPlusMaxSlices + HS_MAX_K + 16 : 0;
   const uint32_t shared = device_->info().limits.maxComputeSharedMemorySize;
   const uint32_t invocations = HS_BLOCK_SIDE * HS_BLOCK_SIDE;
-  // dc_tiles.comp's shared memory: the staged segments, the fragment counter, the lists' offsets,
-  // the block's kind and spill base, and the lists.
+  // dc_tiles.comp's (and dcplus_tiles.comp's) shared memory: the staged segments, the fragment
+  // counter, the lists' offsets, the block's kind and spill base, and the lists. dc-plus's quantile
+  // histogram (up to 64 floats per texel) is each invocation's private array, not shared memory.
   const auto footprint = [&](uint32_t fragments) {
     return uint32_t(HS_BLOCK_BATCH * sizeof(raster::StagedSegment) + 4 + (invocations + 1) * 4 + 2 * 4 +
                     8 * fragments);
   };
   if (shared >= footprint(HS_BLOCK_FRAGMENTS_48K))
-    return TileProgram{fused ? "dc_fused_tiles_48k" : "dc_tiles_48k", HS_BLOCK_FRAGMENTS_48K,
-                       footprint(HS_BLOCK_FRAGMENTS_48K)};
+    return TileProgram{names->k48, HS_BLOCK_FRAGMENTS_48K, footprint(HS_BLOCK_FRAGMENTS_48K), own_loops};
   if (shared >= footprint(HS_BLOCK_FRAGMENTS_32K))
-    return TileProgram{fused ? "dc_fused_tiles_32k" : "dc_tiles_32k", HS_BLOCK_FRAGMENTS_32K,
-                       footprint(HS_BLOCK_FRAGMENTS_32K)};
+    return TileProgram{names->k32, HS_BLOCK_FRAGMENTS_32K, footprint(HS_BLOCK_FRAGMENTS_32K), own_loops};
   return std::nullopt;
 }
 

@@ -84,7 +84,8 @@ class VulkanBackend final : public Backend {
   };
   BinnedLists bin_light_view(const std::vector<const Strands*>& hair, const LightView& view, const Settings& settings);
 
-  // dc's and dc-fused's light maps run as one tile program (shaders/dc_tiles.comp) where the
+  // dc's, dc-fused's and dc-plus's light maps run as one tile program (shaders/dc_tiles.comp,
+  // shaders/dcplus_tiles.comp) where the
   // device's shared memory holds one (32 or 48 KiB) and its loop limit allows the walks; else,
   // and with `enabled` false, as a dispatch per pass of the plan. `block_fragments` (tests): a
   // lower budget of fragments per 8x8 block, so that blocks spill (0: the shader's capacity).
@@ -97,11 +98,13 @@ class VulkanBackend final : public Backend {
   };
   void set_tile_programs(TilePrograms t) { tile_programs_ = t; }
   // The tile program's pipeline for `method` on this device ("dc_tiles_32k" ...), with its
-  // fragment capacity and shared-memory footprint; nullptr where it has none.
+  // fragment capacity, shared-memory footprint and the loops it runs beside its walks and sweeps
+  // (tile_program_back_edges); nullptr where it has none.
   struct TileProgram {
     const char* pipeline;
     uint32_t block_fragments;
     uint32_t shared_bytes;
+    uint32_t own_loops;
   };
   std::optional<TileProgram> tile_program(Method method) const;
 
