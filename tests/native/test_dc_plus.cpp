@@ -553,6 +553,46 @@ TEST(DcPlus, LookupSkipsOnlyWhatAddsNothing) {
   EXPECT_GT(skipped_clusters, compared) << "the skips were exercised";
 }
 
+// A dc-plus map for the lookup tests, `texels` texels a side: row 0 random texels of K clusters in
+// `format` (spreads down to 0 and 1e-7, zero, tiny and infinite weights, a texel without fragments
+// at x = 1 and ones with z_max = z_min, occupancy bits random or all set), each given to `edit`
+// before it is packed; the other rows without fragments, as a build leaves them.
+template <class Edit>
+hs::VisibilityMap lookup_test_map(std::mt19937& rng, int K, uint32_t format, int texels, Edit edit) {
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  hs::VisibilityMap map;
+  map.method = hs::Method::DcPlus;
+  map.resolution = texels;
+  map.layers = K;
+  map.format = format;
+  map.stride = HS_DCPLUS_STRIDE(K, format);
+  map.texels.assign(size_t(texels) * size_t(texels) * size_t(map.stride), 0.0f);
+  for (int x = 0; x < texels; ++x) {
+    tx::DcPlusTexel t{};
+    t.z_min = 0.1f + 0.5f * unit(rng);
+    t.z_max = t.z_min + (x % 11 == 0 ? 0.0f : 0.4f * unit(rng));
+    if (x == 1) t.z_min = float(HS_NO_FRAGMENT_DEPTH), t.z_max = 0.0f;
+    for (int k = 0; k < K; ++k) {
+      t.mu[k] = t.z_min + (t.z_max - t.z_min) * unit(rng);
+      const float spread = (t.z_max - t.z_min + 1e-3f) * (x % 3 == 0 ? 0.01f : 0.15f);
+      t.sigma[k] = x % 5 == 0 && k == 0 ? 0.0f : (x % 13 == 0 ? 1e-7f : spread * unit(rng));
+      t.W[k] = x % 7 == 3 && k == K / 2 ? 0.0f : (x % 17 == 4 ? 1e-6f : 2.0f * unit(rng));
+      if (x == 6 && k == K - 1) t.W[k] = std::numeric_limits<float>::infinity();
+    }
+    const uint64_t bits = (uint64_t(rng()) << 32 | rng()) & (x % 2 ? ~uint64_t(0) : uint64_t(rng()) << 32 | rng());
+    t.bits_lo = uint32_t(bits), t.bits_hi = uint32_t(bits >> 32);
+    edit(x, t);
+    uint32_t words[3 * tx::kMaxK + 4] = {};
+    tx::dcplus_pack(t, K, format, words);
+    std::memcpy(map.texels.data() + size_t(x) * size_t(map.stride), words, sizeof(float) * size_t(map.stride));
+  }
+  for (int x = 0; x < texels; ++x)
+    for (int y = 1; y < texels; ++y)
+      map.texels[(size_t(y) * size_t(texels) + size_t(x)) * size_t(map.stride) + HS_DCPLUS_Z_MIN_AT] =
+          float(HS_NO_FRAGMENT_DEPTH);
+  return map;
+}
+
 // The camera view's dc-plus lookup (MapLookup: K and the format as constants, decoded from the
 // words, the flat parts of the CDFs and the runs behind every walking cluster left out) against
 // texel::dcplus_decode + texel::dcplus_optical_depth, to the bit: random texels in every format
@@ -568,36 +608,7 @@ TEST(DcPlus, MapLookupMatchesTheKernelBitForBit) {
     if ((format & HS_DCPLUS_FRONT_CELLS) != 0u && (format & HS_DCPLUS_OCCUPANCY) == 0u) continue;
     for (int K = 1; K <= tx::kMaxK; ++K) {
       constexpr int kTexels = 48;
-      hs::VisibilityMap map;
-      map.method = hs::Method::DcPlus;
-      map.resolution = kTexels;  // row 0 holds the texels; the rest have no fragment
-      map.layers = K;
-      map.format = format;
-      map.stride = HS_DCPLUS_STRIDE(K, format);
-      map.texels.assign(size_t(kTexels) * kTexels * size_t(map.stride), 0.0f);
-      for (int x = 0; x < kTexels; ++x) {
-        tx::DcPlusTexel t{};
-        t.z_min = 0.1f + 0.5f * unit(rng);
-        t.z_max = t.z_min + (x % 11 == 0 ? 0.0f : 0.4f * unit(rng));
-        if (x == 1) t.z_min = float(HS_NO_FRAGMENT_DEPTH), t.z_max = 0.0f;
-        for (int k = 0; k < K; ++k) {
-          t.mu[k] = t.z_min + (t.z_max - t.z_min) * unit(rng);
-          const float spread = (t.z_max - t.z_min + 1e-3f) * (x % 3 == 0 ? 0.01f : 0.15f);
-          t.sigma[k] = x % 5 == 0 && k == 0 ? 0.0f : (x % 13 == 0 ? 1e-7f : spread * unit(rng));
-          t.W[k] = x % 7 == 3 && k == K / 2 ? 0.0f : (x % 17 == 4 ? 1e-6f : 2.0f * unit(rng));
-          if (x == 6 && k == K - 1) t.W[k] = std::numeric_limits<float>::infinity();
-        }
-        const uint64_t bits = (uint64_t(rng()) << 32 | rng()) & (x % 2 ? ~uint64_t(0) : uint64_t(rng()) << 32 | rng());
-        t.bits_lo = uint32_t(bits), t.bits_hi = uint32_t(bits >> 32);
-        uint32_t words[3 * tx::kMaxK + 4] = {};
-        tx::dcplus_pack(t, K, format, words);
-        std::memcpy(map.texels.data() + size_t(x) * size_t(map.stride), words, sizeof(float) * size_t(map.stride));
-      }
-      for (int x = 0; x < kTexels; ++x)  // the rows without fragments, as a build leaves them
-        for (int y = 1; y < kTexels; ++y) {
-          float* w = map.texels.data() + (size_t(y) * kTexels + size_t(x)) * size_t(map.stride);
-          w[HS_DCPLUS_Z_MIN_AT] = float(HS_NO_FRAGMENT_DEPTH);
-        }
+      const hs::VisibilityMap map = lookup_test_map(rng, K, format, kTexels, [](int, tx::DcPlusTexel&) {});
       const hs::MapLookup lookup(map);
       for (int x = 0; x < kTexels; ++x) {
         tx::DcPlusTexel d;
@@ -652,39 +663,13 @@ TEST(DcPlus, VectorLookupMatchesMapLookupBitForBit) {
     if ((format & HS_DCPLUS_FRONT_CELLS) != 0u && (format & HS_DCPLUS_OCCUPANCY) == 0u) continue;
     for (int K = 1; K <= tx::kMaxK; ++K) {
       constexpr int kTexels = 40;
-      VisibilityMap map;
-      map.method = Method::DcPlus;
-      map.resolution = kTexels;  // row 0 holds the texels; the rest have no fragment
-      map.layers = K;
-      map.format = format;
-      map.stride = HS_DCPLUS_STRIDE(K, format);
-      map.texels.assign(size_t(kTexels) * kTexels * size_t(map.stride), 0.0f);
-      for (int x = 0; x < kTexels; ++x) {
-        tx::DcPlusTexel t{};
-        t.z_min = 0.1f + 0.5f * unit(rng);
-        t.z_max = t.z_min + (x % 11 == 0 ? 0.0f : 0.4f * unit(rng));
-        if (x == 1) t.z_min = float(HS_NO_FRAGMENT_DEPTH), t.z_max = 0.0f;
-        for (int k = 0; k < K; ++k) {
-          t.mu[k] = t.z_min + (t.z_max - t.z_min) * unit(rng);
-          const float spread = (t.z_max - t.z_min + 1e-3f) * (x % 3 == 0 ? 0.01f : 0.15f);
-          t.sigma[k] = x % 5 == 0 && k == 0 ? 0.0f : (x % 13 == 0 ? 1e-7f : spread * unit(rng));
-          t.W[k] = x % 7 == 3 && k == K / 2 ? 0.0f : (x % 17 == 4 ? 1e-6f : 2.0f * unit(rng));
-          if (x == 9) t.W[k] = k == 0 ? 1.0f : 0.0f;  // weight only in the first cluster
-          if (x == 6 && k == K - 1) t.W[k] = std::numeric_limits<float>::infinity();
-        }
-        const uint64_t bits = (uint64_t(rng()) << 32 | rng()) & (x % 2 ? ~uint64_t(0) : uint64_t(rng()) << 32 | rng());
-        t.bits_lo = uint32_t(bits), t.bits_hi = uint32_t(bits >> 32);
+      const VisibilityMap map = lookup_test_map(rng, K, format, kTexels, [K](int x, tx::DcPlusTexel& t) {
+        if (x == 9)  // weight only in the first cluster
+          for (int k = 0; k < K; ++k) t.W[k] = k == 0 ? 1.0f : 0.0f;
         if (x == 4) t.bits_lo = 0u;             // runs only in the second word
         if (x == 8) t.bits_hi = 0x80000001u;    // runs at both ends of a word
         if (x == 10) t.bits_lo = t.bits_hi = 0u;  // no cell occupied
-        uint32_t words[3 * tx::kMaxK + 4] = {};
-        tx::dcplus_pack(t, K, format, words);
-        std::memcpy(map.texels.data() + size_t(x) * size_t(map.stride), words, sizeof(float) * size_t(map.stride));
-      }
-      for (int x = 0; x < kTexels; ++x)  // the rows without fragments, as a build leaves them
-        for (int y = 1; y < kTexels; ++y)
-          map.texels[(size_t(y) * kTexels + size_t(x)) * size_t(map.stride) + HS_DCPLUS_Z_MIN_AT] =
-              float(HS_NO_FRAGMENT_DEPTH);
+      });
       const hs::MapLookup lookup(map);
       std::vector<uint32_t> texel;
       std::vector<float> depth;

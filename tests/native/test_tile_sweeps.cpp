@@ -121,6 +121,31 @@ TEST(TileSweeps, DcStepsInRegistersMatchScalarLoops) {
   EXPECT_GE(compared, 8);
 }
 
+// One of dc-plus's choices, and the request that builds `hair` under `light` with it at 128^2.
+struct DcPlusChoice {
+  int init, slices, lloyd, reconstruction, storage, occupancy;
+};
+hs::BuildRequest dcplus_request(const hs::Strands& hair, const hs::Light& light, int K, const DcPlusChoice& c) {
+  hs::BuildRequest req;
+  req.hair = {&hair};
+  req.light = light;
+  req.settings = hs_test::settings(128, 1.0f);
+  req.settings.dcplus_clusters = K;
+  req.settings.dcplus_init = c.init;
+  req.settings.dcplus_init_slices = c.slices;
+  req.settings.dcplus_lloyd_steps = c.lloyd;
+  req.settings.dcplus_reconstruction = c.reconstruction;
+  req.settings.dcplus_storage = c.storage;
+  req.settings.dcplus_occupancy = c.occupancy;
+  req.method = Method::DcPlus;
+  return req;
+}
+std::string describe(int K, const DcPlusChoice& c) {
+  return "K " + std::to_string(K) + " init " + std::to_string(c.init) + " slices " + std::to_string(c.slices) +
+         " lloyd " + std::to_string(c.lloyd) + " reconstruction " + std::to_string(c.reconstruction) + " storage " +
+         std::to_string(c.storage) + " occupancy " + std::to_string(c.occupancy);
+}
+
 // dc-plus's vectorized passes (range with slices, quantile centres, the Lloyd steps with the update
 // fused) against its scalar loops over its choices, each varied from the default and some together:
 // uniform and quantile centres with 4, 17 and 64 slices, 1 to 3 Lloyd steps, ramp and Gaussian,
@@ -129,10 +154,7 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
   const hs::Strands cloud = hs_test::make_cloud(400, 16, 43, 0.005f, 0.5f);
   const std::vector<hs::Light> lights = {hs_test::sun(glm::normalize(glm::vec3(-0.3f, 0.2f, -1.0f))),
                                          hs_test::point_light(glm::vec3(1.0f, -1.1f, 1.6f))};
-  struct Choice {
-    int init, slices, lloyd, reconstruction, storage, occupancy;
-  };
-  const std::vector<Choice> choices = {
+  const std::vector<DcPlusChoice> choices = {
       {1, 64, 2, 1, 1, 1}, {0, 64, 2, 1, 1, 1}, {1, 4, 2, 1, 1, 1}, {1, 17, 2, 1, 1, 1}, {1, 64, 1, 1, 1, 1},
       {1, 64, 3, 1, 1, 1}, {1, 64, 2, 0, 1, 1}, {1, 64, 2, 1, 0, 1}, {1, 64, 2, 1, 1, 0}, {0, 64, 3, 0, 0, 0},
       {1, 17, 1, 0, 0, 1}};
@@ -141,25 +163,11 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
   const bool was_enabled = hs::cpu::sweeps::enabled();
   int compared = 0;
   for (size_t li = 0; li < lights.size(); ++li) {
-    for (const Choice& c : choices) {
+    for (const DcPlusChoice& c : choices) {
       for (int K : {8, 4, 3}) {
         if (li == 1 && K != 8) continue;  // the point light: the default K only
-        hs::BuildRequest req;
-        req.hair = {&cloud};
-        req.light = lights[li];
-        req.settings = hs_test::settings(128, 1.0f);
-        req.settings.dcplus_clusters = K;
-        req.settings.dcplus_init = c.init;
-        req.settings.dcplus_init_slices = c.slices;
-        req.settings.dcplus_lloyd_steps = c.lloyd;
-        req.settings.dcplus_reconstruction = c.reconstruction;
-        req.settings.dcplus_storage = c.storage;
-        req.settings.dcplus_occupancy = c.occupancy;
-        req.method = Method::DcPlus;
-        SCOPED_TRACE("K " + std::to_string(K) + " init " + std::to_string(c.init) + " slices " +
-                     std::to_string(c.slices) + " lloyd " + std::to_string(c.lloyd) + " reconstruction " +
-                     std::to_string(c.reconstruction) + " storage " + std::to_string(c.storage) + " occupancy " +
-                     std::to_string(c.occupancy) + (li == 0 ? ", sun" : ", point light"));
+        const hs::BuildRequest req = dcplus_request(cloud, lights[li], K, c);
+        SCOPED_TRACE(describe(K, c) + (li == 0 ? ", sun" : ", point light"));
         hs::cpu::sweeps::set_enabled(false);
         const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
         ASSERT_GT(scalar.stats.fragments, 10000u);
@@ -182,29 +190,16 @@ TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
   hs_test::append(hair, hs_test::make_sheet(0.3f, 0.35f, 0.002f, 0.002f, 0.3f, 0.25f));
   hs_test::append(hair, hs_test::make_sheet(0.1f, 0.2f, 0.0015f, 0.002f, 0.4f, 0.5f));
   const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.1f, 0.05f, -1.0f)));
-  struct Choice {
-    int init, lloyd, reconstruction, occupancy;
-  };
-  const std::vector<Choice> choices = {{1, 3, 1, 2}, {1, 3, 1, 0}, {1, 3, 0, 1}, {0, 3, 1, 2}, {1, 1, 1, 2}};
+  const std::vector<DcPlusChoice> choices = {
+      {1, 64, 3, 1, 1, 2}, {1, 64, 3, 1, 1, 0}, {1, 64, 3, 0, 1, 1}, {0, 64, 3, 1, 1, 2}, {1, 64, 1, 1, 1, 2}};
   hs::cpu::TileScratch scratch;
   hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));
   const bool was_enabled = hs::cpu::sweeps::enabled();
   int compared = 0;
-  for (const Choice& c : choices)
+  for (const DcPlusChoice& c : choices)
     for (int K : {8, 4, 3}) {
-      hs::BuildRequest req;
-      req.hair = {&hair};
-      req.light = light;
-      req.settings = hs_test::settings(128, 1.0f);
-      req.settings.dcplus_clusters = K;
-      req.settings.dcplus_init = c.init;
-      req.settings.dcplus_lloyd_steps = c.lloyd;
-      req.settings.dcplus_reconstruction = c.reconstruction;
-      req.settings.dcplus_occupancy = c.occupancy;
-      req.method = Method::DcPlus;
-      SCOPED_TRACE("K " + std::to_string(K) + " init " + std::to_string(c.init) + " lloyd " +
-                   std::to_string(c.lloyd) + " reconstruction " + std::to_string(c.reconstruction) + " occupancy " +
-                   std::to_string(c.occupancy));
+      const hs::BuildRequest req = dcplus_request(hair, light, K, c);
+      SCOPED_TRACE(describe(K, c));
       hs::cpu::sweeps::set_enabled(false);
       const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
       ASSERT_GT(scalar.stats.fragments, 50000u);
