@@ -375,4 +375,102 @@ TEST(TileSweeps, DcPlusRangeAndSlicesMatchScalarLoop) {
   EXPECT_GE(compared, 2);
 }
 
+// dc-plus's slices summed by the interleave as it scatters (TileContext::runs_summing_slices), then
+// z_min, z_max, b_max by range_and_slices without slices, as dc_plus_program.cpp runs them, against
+// the scalar loop, on every target: one tile in raster order (a texel's fragments scattered among
+// the others'), texels without fragments, a NaN depth (slice 0 of the scalar loop; min and max skip
+// it), depths below 0 and above 1 (the end slices), texels spanning most of the 64 slices and
+// texels in a few. A second tile with one texel of many fragments pads the interleaved layout past
+// its limit (on targets of more than one lane): grouped, nothing summed, range_and_slices sums the
+// slices. Compared in slot order:
+// z_min, z_max, b_max and the slices [j_lo, j_hi] of each vector with fragments (the centres' reads).
+TEST(TileSweeps, DcPlusSlicesInInterleaveMatchScalarLoop) {
+  const int T = hs::cpu::kTileTexels, N = 64;
+  hs::cpu::ProjectedPoint p0{}, p1{};
+  p1.x = 1.0f;
+  const hs::cpu::SegmentRaster raster(std::vector<hs::cpu::ProjectedPoint>{p0, p1}, {0u}, 16, 16, 1.0f,
+                                      uint64_t(1) << 28);
+  uint32_t seed = 777u;
+  const auto next = [&] { return seed = seed * 1664525u + 1013904223u; };
+  const auto unit = [&] { return float(next() >> 8) / 16777216.0f; };
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  hs::cpu::sweeps::set_enabled(true);
+  int compared = 0;
+  for (bool dense_texel : {false, true}) {
+    // Fragments in rounds over the texels, so that each texel's come apart and in their order.
+    std::vector<uint16_t> texel;
+    std::vector<float> depth, b;
+    std::vector<uint32_t> count(T);
+    for (int l = 0; l < T; ++l) count[l] = l % 7 == 3 ? 0u : next() % 30u;
+    if (dense_texel) count[200] = 3000u;
+    for (uint32_t round = 0; round < 3000u; ++round)
+      for (int l = 0; l < T; ++l) {
+        if (round >= count[l]) continue;
+        const int kind = (l / 16) % 3;  // by row: a few slices, any slice, outside [0, 1] and NaN
+        float d = kind == 0 ? 0.3f + 0.04f * unit() : unit();
+        if (kind == 2 && round % 5 == 1) d = round % 2 ? -0.25f : 1.5f;
+        if (l == 37 && round == 2) d = nan;
+        texel.push_back(uint16_t(l | (round % 2 ? hs::cpu::TileFragments::kCoreBit : 0)));
+        depth.push_back(d);
+        b.push_back(0.01f + unit());
+      }
+    hs::cpu::TileFragments F;
+    F.reserve(texel.size(), false);
+    F.count = texel.size();
+    std::copy(texel.begin(), texel.end(), F.texel);
+    std::copy(depth.begin(), depth.end(), F.depth);
+    std::copy(b.begin(), b.end(), F.b);
+    // The scalar loop (dc_plus_program.cpp), texel by texel in texel order.
+    std::vector<float> lo(T, HS_NO_FRAGMENT_DEPTH), hi(T, -1.0f), top(T, 0.0f), hist(size_t(T) * N, 0.0f);
+    for (size_t i = 0; i < F.count; ++i) {
+      const int l = F.texel[i] & hs::cpu::TileFragments::kTexelMask;
+      lo[l] = std::min(lo[l], F.depth[i]), hi[l] = std::max(hi[l], F.depth[i]), top[l] = std::max(top[l], F.b[i]);
+      hist[size_t(l) * N + size_t(hs::texel::uniform_bin(0.0f, 1.0f, N, F.depth[i]))] += F.b[i];
+    }
+    for (int64_t target : hs::cpu::simd_raster_targets()) {
+      hs::cpu::force_simd_raster_target(target);
+      SCOPED_TRACE(std::string("target ") + hs::cpu::simd_target_name(target) + (dense_texel ? ", grouped" : ""));
+      const int L = hs::cpu::sweeps::lanes();
+      hs::cpu::TileThreadScratch scratch;
+      hs::cpu::StageTimes times({"raster"});
+      hs::cpu::TileContext ctx(raster, 0, scratch, F, 0, 0, 16, 16, times, hs::Clock::now());
+      std::vector<float> z_min(T, 7.0f), z_max(T, 7.0f), b_max(T, 7.0f), slices(size_t(T) * N, 7.0f);
+      bool summed = false;
+      const hs::cpu::TexelRuns runs = ctx.runs_summing_slices(N, slices.data(), summed);
+      ASSERT_EQ(runs.lanes, dense_texel && L > 1 ? 0 : L);  // one lane never pads
+      ASSERT_EQ(summed, runs.lanes != 0);
+      hs::cpu::sweeps::range_and_slices(runs, z_min.data(), z_max.data(), b_max.data(), summed ? 0 : N, slices.data());
+      const auto texel_of = [&](int s) { return runs.texel_of ? int(runs.texel_of[s]) : s; };
+      for (int v = 0; v < T / L; ++v) {
+        int j_lo = N, j_hi = -1;
+        for (int s = v * L; s < (v + 1) * L; ++s) {
+          const int l = texel_of(s);
+          ASSERT_EQ(std::memcmp(&z_min[s], &lo[l], 4), 0) << "texel " << l;
+          ASSERT_EQ(std::memcmp(&z_max[s], &hi[l], 4), 0) << "texel " << l;
+          ASSERT_EQ(std::memcmp(&b_max[s], &top[l], 4), 0) << "texel " << l;
+          if (!(hi[l] >= lo[l])) continue;
+          j_lo = std::min(j_lo, hs::texel::uniform_bin(0.0f, 1.0f, N, lo[l]));
+          j_hi = std::max(j_hi, hs::texel::uniform_bin(0.0f, 1.0f, N, hi[l]));
+        }
+        for (int s = v * L; s < (v + 1) * L; ++s) {
+          const int l = texel_of(s);
+          if (!(hi[l] >= lo[l])) continue;
+          for (int j = j_lo; j <= j_hi; ++j)
+            ASSERT_EQ(std::memcmp(&slices[size_t(j) * T + size_t(s)], &hist[size_t(l) * N + size_t(j)], 4), 0)
+                << "texel " << l << " slice " << j;
+        }
+      }
+      // Interleaved before: the layout is reused and nothing summed again.
+      bool again = true;
+      ctx.runs_summing_slices(N, slices.data(), again);
+      EXPECT_FALSE(again);
+      ++compared;
+    }
+  }
+  hs::cpu::force_simd_raster_target(0);
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 2);
+}
+
 }  // namespace
