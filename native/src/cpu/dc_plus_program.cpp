@@ -49,10 +49,7 @@ class DcPlusTiles final : public TileWork {
     // The vectorized sweeps' lanes hold texels by fragment count (fewer idle lanes): all of the
     // state above is then in slot order, slot(l) for texel l, and the pack's words go back to
     // texel order.
-    // With slices, the interleave sums them as it scatters (TileContext::runs_summing_slices), and
-    // the range pass then takes z_min, z_max and b_max only.
-    bool slices_summed = false;
-    const TexelRuns runs = !simd ? TexelRuns{} : N ? t.runs_summing_slices(N, hist, slices_summed) : t.runs(true);
+    const TexelRuns runs = simd ? t.runs(true) : TexelRuns{};
     const auto slot = [&](uint32_t l) { return runs.slot_of ? uint32_t(runs.slot_of[l]) : l; };
     uint8_t n_clusters[kTileTexels] = {};
     uint32_t bits[2 * kTileTexels] = {};
@@ -63,7 +60,7 @@ class DcPlusTiles final : public TileWork {
       switch (p.id) {
         case PassId::DcPlusRange:
           if (simd) {
-            sweeps::range_and_slices(runs, z_min, z_max, b_max, slices_summed ? 0 : N, hist);
+            sweeps::range_and_slices(runs, z_min, z_max, b_max, N, hist);
             break;
           }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {

@@ -7,7 +7,6 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
-#include "shadow/texel_math.h"
 
 namespace hs::cpu {
 
@@ -70,7 +69,7 @@ void TileContext::group() {
   grouped_ = true;
 }
 
-void TileContext::interleave(bool by_count, int slices, float* hist) {
+void TileContext::interleave(bool by_count) {
   // The same counting sort, into the interleaved layout of TexelRuns: a texel's fragments keep
   // their order, one row apart.
   const TileFragments& F = fragments_;
@@ -123,30 +122,11 @@ void TileContext::interleave(bool by_count, int slices, float* hist) {
     const int at = by_count ? int(slot_of[l]) : l;
     slot[l] = row[at / N] * uint32_t(N) + uint32_t(at % N);
   }
-  if (hist && by_count) {
-    // Zeroed from the first vector with fragments (by count, the slots before it are all empty
-    // texels, which no one reads), then each fragment's b added to its slice as it goes.
-    int first = 0;
-    while (first < kTileTexels && begin[first + 1] == begin[first]) ++first;
-    first -= first % N;
-    for (int j = 0; j < slices; ++j)
-      std::fill(hist + size_t(j) * kTileTexels + size_t(first), hist + size_t(j + 1) * kTileTexels, 0.0f);
-    for (size_t i = 0; i < F.count; ++i) {
-      const uint32_t l = F.texel[i] & TileFragments::kTexelMask;
-      uint32_t& at = slot[l];
-      const float d = F.depth[i], w = F.b[i];
-      depth[at] = d;
-      b[at] = w;
-      at += uint32_t(N);
-      hist[size_t(texel::uniform_bin(0.0f, 1.0f, slices, d)) * kTileTexels + slot_of[l]] += w;
-    }
-  } else {
-    for (size_t i = 0; i < F.count; ++i) {
-      uint32_t& at = slot[F.texel[i] & TileFragments::kTexelMask];
-      depth[at] = F.depth[i];
-      b[at] = F.b[i];
-      at += uint32_t(N);
-    }
+  for (size_t i = 0; i < F.count; ++i) {
+    uint32_t& at = slot[F.texel[i] & TileFragments::kTexelMask];
+    depth[at] = F.depth[i];
+    b[at] = F.b[i];
+    at += uint32_t(N);
   }
   lanes_ = N;
   interleaved_ = true;

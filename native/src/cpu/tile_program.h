@@ -195,23 +195,6 @@ class TileContext {
     if (!grouped_) group();
     return {scratch_.texel_begin, scratch_.by_texel.depth, scratch_.by_texel.b};
   }
-  // runs(true) for dc-plus, with its depth-range pass's slice histogram summed as the interleave
-  // scatters each fragment: hist[uniform_bin(0, 1, N, d) * kTileTexels + slot_of[l]] += b, slice-major
-  // in slot order as sweeps::range_and_slices writes it. The slices are over the global depth, so
-  // they depend on each fragment alone, and a texel's fragments are scattered in their order: the
-  // same adds in the same order as the scalar loop. Every slice of the slots from the first vector
-  // with fragments on is written (0 where no fragment falls). `summed` is false, hist untouched,
-  // where the fragments end up grouped (wide, or too much padding) or were interleaved before: the
-  // caller then sums the slices itself.
-  TexelRuns runs_summing_slices(int N, float* hist, bool& summed) {
-    summed = false;
-    if (!fragments_.wide() && ((!interleaved_ && !grouped_) || (interleaved_ && !by_count_))) {  // as runs(true)
-      interleave(true, N, hist);
-      summed = interleaved_;
-      if (!interleaved_ && !grouped_) group();  // not interleave() again in runs()
-    }
-    return runs(true);
-  }
   // Ends the current stage: its time since the last lap goes to `stage`.
   void lap(int stage) {
     fault::point(times_.name(stage));  // a test may fail this pass (core/fault_injection.h)
@@ -222,8 +205,7 @@ class TileContext {
 
  private:
   void group();
-  // With hist (N slices): runs_summing_slices' histogram, summed as the fragments are scattered.
-  void interleave(bool by_count, int N = 0, float* hist = nullptr);
+  void interleave(bool by_count);
   // Each texel's fragment count into scratch_.texel_begin (as offsets).
   void count_texels();
   const SegmentRaster& raster_;
