@@ -1,8 +1,8 @@
 // dc-plus's whole plan as one tile program, as dc_tiles.comp runs dc's: one 8x8 workgroup per
 // block of a 16x16 tile rasterizes the tile's segments for its 64 texels once into per-texel
 // fragment lists (in shared memory, in a region of the spill buffer, or, where neither has room,
-// re-walking the segments per pass: dc_tiles.comp's scheme, counters and budgets), and every pass
-// of the plan runs as a sweep over them:
+// re-walking the segments per pass: tile_program_lists.glsl, dc_tiles.comp's lists, counters and
+// budgets), and every pass of the plan runs as a sweep over them:
 //
 //   walk 1: "depth range" (dcplus_range.comp): z_min, z_max, the largest b and, for quantile
 //   centres, the texel's histogram of b over params.init_slices slices, counting the fragments;
@@ -24,34 +24,14 @@
 #define HS_RASTER_BATCH HS_BLOCK_BATCH
 #include "tile_raster.glsl"
 #include "dc_plus_shared.h"
-
-#ifndef HS_BLOCK_FRAGMENTS
-#error "HS_BLOCK_FRAGMENTS: the shared fragment lists' capacity (CMake sets it per permutation)"
-#endif
+#include "tile_program_lists.glsl"
 
 layout(std430, set = 0, binding = HS_BINDING_TEXELS) writeonly buffer TexelWordsBuffer { uint texel_words[]; };
-// The spilled blocks' lists, (depth, b) per fragment: each invocation reads back only what it wrote.
-layout(std430, set = 0, binding = HS_BINDING_SPILL) buffer SpillBuffer { vec2 spill[]; };
 
-// The block's fragments, texel by texel (CSR by s_offset), in segment order within a texel.
-shared float s_depth[HS_BLOCK_FRAGMENTS];
-shared float s_b[HS_BLOCK_FRAGMENTS];
-shared uint s_offset[HS_GROUP_INVOCATIONS + 1];
-// Where the block keeps its lists (BLOCK_*), and a spilled block's first fragment in the spill buffer.
-shared uint s_block_kind, s_spill_base;
-#define BLOCK_SHARED 0u
-#define BLOCK_SPILLED 1u
-#define BLOCK_REWALKED 2u
-
-// What visit() does with a fragment: the walk in progress, a constant at every call.
-#define WALK_RANGE 0
-#define WALK_FILL 1
+// The passes after walk 2, as add_fragment() takes them.
 #define WALK_LLOYD 2
 #define WALK_HISTOGRAM 3
 
-uint g_count;  // walk 1: the texel's fragments; walk 2: the next free entry of its list
-bool g_spilled;  // walk 2: the lists are in the spill buffer, from g_spill_base
-uint g_spill_base;
 float g_z_min, g_z_max, g_b_max;
 float g_hist[kDcPlusMaxSlices];  // walk 1, quantile centres: b per slice of the global depth
 int g_n;  // the clusters a Lloyd step assigns to (0: the texel has none, and every step skips it)
@@ -62,6 +42,7 @@ float g_threshold;
 uint g_bits[2];
 float g_mu[HS_MAX_K], g_L[HS_MAX_K], g_R[HS_MAX_K], g_B[HS_MAX_K];  // the histogram's bins
 
+// tile_program_lists.glsl's steps: walk 1's ("depth range", dcplus_range.comp), then the passes'.
 void add_range(float d, float b) {
   g_z_min = min(g_z_min, d);
   g_z_max = max(g_z_max, d);
@@ -86,110 +67,24 @@ void add_histogram(float d, float b) {
   g_B[k] += b;
 }
 
-void visit(int walk, Fragment f) {
-  if (walk == WALK_RANGE) {
-    add_range(f.depth, f.b);
-    ++g_count;
-  } else if (walk == WALK_FILL) {
-    if (g_spilled) {
-      spill[g_spill_base + g_count] = vec2(f.depth, f.b);
-    } else {
-      s_depth[g_count] = f.depth;
-      s_b[g_count] = f.b;
-    }
-    ++g_count;
-  } else if (walk == WALK_LLOYD) {
-    add_lloyd(f.depth, f.b);
-  } else {
-    add_histogram(f.depth, f.b);
-  }
-}
-
-// One sweep over the invocation's own list (`walk` as visit() would take it), in shared memory or
-// (`spilled`, a constant at each call) in the spill buffer; counts its iterations so that a driver
-// ending the loop early is refused like a cut walk.
-void sweep(int walk, uint begin, uint end, bool owner, bool spilled) {
-  uint swept = 0u;
-  for (uint j = begin; j < end; ++j) {
-    ++swept;
-    float d, b;
-    if (spilled) {
-      const vec2 f = spill[g_spill_base + j];
-      d = f.x, b = f.y;
-    } else {
-      d = s_depth[j], b = s_b[j];
-    }
-    if (walk == WALK_LLOYD) add_lloyd(d, b);
-    else add_histogram(d, b);
-  }
-  if (owner && swept != end - begin) atomicAdd(pass_status[HS_STATUS_LOOPS_CUT], 1u);
+void add_fragment(int walk, float d, float b) {
+  if (walk == WALK_LLOYD) add_lloyd(d, b);
+  else add_histogram(d, b);
 }
 
 void main() {
-  // Blocks past the raster's edge (a partial tile's) own no texel: the whole workgroup leaves,
-  // counting no fragment.
-  if (int(gl_WorkGroupID.x) * HS_GROUP_SIDE >= params.width || int(gl_WorkGroupID.y) * HS_GROUP_SIDE >= params.height) {
-    if (gl_LocalInvocationIndex == 0u && (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u)
-      tile_fragments[gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = 0u;
-    return;
-  }
+  if (block_past_raster()) return;
   const int K = params.layers;
   const uint format = params.format;
   const bool owner = owns_texel();
   const uint texel = owner ? owned_texel_index() : 0u;
-  const uint lane = gl_LocalInvocationIndex;
 
-  // "depth range" (dcplus_range.comp), counting each texel's fragments.
+  // "depth range" (dcplus_range.comp), counting each texel's fragments; then the lists.
   g_z_min = HS_NO_FRAGMENT_DEPTH;
   g_z_max = -1.0;
   g_b_max = 0.0;
   for (int j = 0; j < kDcPlusMaxSlices; ++j) g_hist[j] = 0.0;
-  g_count = 0u;
-  rasterize_tile_walk(WALK_RANGE, (params.flags & HS_FLAG_COUNT_FRAGMENTS) != 0u, true);
-  s_offset[lane + 1u] = g_count;
-  barrier();
-  if (lane == 0u) {
-    s_offset[0] = 0u;
-    for (uint i = 1u; i <= uint(HS_GROUP_INVOCATIONS); ++i) s_offset[i] += s_offset[i - 1u];
-    const uint total = s_offset[HS_GROUP_INVOCATIONS];
-    atomicMax(pass_status[HS_STATUS_BLOCK_PEAK], total);
-    const uint budget = params.block_fragments != 0u ? min(params.block_fragments, uint(HS_BLOCK_FRAGMENTS))
-                                                     : uint(HS_BLOCK_FRAGMENTS);
-    uint kind = BLOCK_SHARED, base = 0u;
-    if (total > budget) {
-      // dc_tiles.comp's reservation: [base, base + total) of the spill buffer by compare-and-swap.
-      atomicAdd(pass_status[HS_STATUS_SPILL_WANTED], total);
-      kind = BLOCK_REWALKED;
-      const uint capacity = params.spill_capacity;
-      uint seen = 0u;  // the cursor as last read: a failed swap returns its current value
-      for (uint tries = 0u; tries < uint(HS_SPILL_TRIES) && kind == BLOCK_REWALKED; ++tries) {
-        if (seen > capacity || total > capacity - seen) break;
-        const uint was = atomicCompSwap(pass_status[HS_STATUS_SPILL_CURSOR], seen, seen + total);
-        if (was == seen) {
-          kind = BLOCK_SPILLED, base = seen;
-        } else {
-          seen = was;
-        }
-      }
-    }
-    atomicAdd(pass_status[kind == BLOCK_SHARED    ? HS_STATUS_BLOCKS_SHARED
-                          : kind == BLOCK_SPILLED ? HS_STATUS_BLOCKS_SPILLED
-                                                  : HS_STATUS_BLOCKS_REWALKED],
-              1u);
-    s_block_kind = kind;
-    s_spill_base = base;
-  }
-  barrier();
-  const uint begin = s_offset[lane], end = s_offset[lane + 1u];
-  // The same for the whole workgroup: the walks below stay uniform.
-  const uint block_kind = s_block_kind;
-  const bool kept = block_kind == BLOCK_SHARED, spilled = block_kind == BLOCK_SPILLED;
-  g_spilled = spilled;
-  g_spill_base = s_spill_base;
-  if (kept || spilled) {
-    g_count = begin;
-    rasterize_tile_walk(WALK_FILL, false, true);  // an invocation reads only its own list: no barrier needed after
-  }
+  const BlockLists lists = build_lists();
 
   // "centres" (dcplus_centres.comp): n = K where the texel has fragments.
   const bool any = g_z_max >= g_z_min;
@@ -215,13 +110,7 @@ void main() {
   for (int step = 1; step <= steps; ++step) {
     g_set_bits = step == steps && (format & HS_DCPLUS_OCCUPANCY) != 0u;
     [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) g_W[k] = 0.0, g_M[k] = 0.0, g_Q[k] = 0.0;
-    if (kept) {
-      sweep(WALK_LLOYD, begin, end, owner, false);
-    } else if (spilled) {
-      sweep(WALK_LLOYD, begin, end, owner, true);
-    } else {
-      rasterize_tile_walk(WALK_LLOYD, false, false);  // a fallback walk: rolled
-    }
+    sweep_lists(WALK_LLOYD, lists);
     if (g_n > 0) {
       [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) mu[k] = 0.0, sigma[k] = 0.0, W[k] = 0.0;
       g_n = lloyd_update(g_W, g_M, g_Q, g_c, g_n, mu, sigma, W);
@@ -242,13 +131,7 @@ void main() {
       [[unroll]] for (int k = 0; k < HS_MAX_K; ++k) s[k] = k < K ? sigma[k] : 0.0;
       if (g_n > 0) cluster_bins(g_mu, s, g_n, g_z_min, g_z_max, g_L, g_R);
     }
-    if (kept) {
-      sweep(WALK_HISTOGRAM, begin, end, owner, false);
-    } else if (spilled) {
-      sweep(WALK_HISTOGRAM, begin, end, owner, true);
-    } else {
-      rasterize_tile_walk(WALK_HISTOGRAM, false, false);  // a fallback walk: rolled
-    }
+    sweep_lists(WALK_HISTOGRAM, lists);
     [[unroll]] for (int k = 0; k < HS_MAX_K; ++k)
       if (k < g_n) W[k] = g_B[k];
   }

@@ -129,11 +129,12 @@ uint64_t bin_sort_back_edges(uint64_t n);
 // (tile_raster.glsl: the batch loop, and the segment loop unrolled by HS_SEGMENT_UNROLL), plus
 // the pass's own loops.
 uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
-// A tile program (dc_tiles.comp, dcplus_tiles.comp) over a tile of `entries` segments with lists
-// of `block_fragments`: two walks unrolled by 8 (batches of HS_BLOCK_BATCH), then `sweeps` rolled
-// walks where a block re-walks or `sweeps` sweeps over a list (at most block_fragments in shared
-// memory; a spilled texel's list is at most `entries`, one fragment per segment), plus the
-// offsets' prefix sum, the spill cursor's compare-and-swap tries and the program's `own_loops`.
+// A tile program (dc_tiles.comp, dcplus_tiles.comp, over tile_program_lists.glsl) over a tile of
+// `entries` segments with lists of `block_fragments`: two walks unrolled by 8 (batches of
+// HS_BLOCK_BATCH), then `sweeps` rolled walks where a block re-walks or `sweeps` sweeps over a
+// list (at most block_fragments in shared memory; a spilled texel's list is at most `entries`, one
+// fragment per segment), plus the offsets' prefix sum, the spill cursor's compare-and-swap tries
+// and the program's `own_loops`.
 uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments, uint64_t sweeps = 3,
                                  uint64_t own_loops = 0);
 // A spilled fragment in HS_BINDING_SPILL: (depth, b), two floats.
