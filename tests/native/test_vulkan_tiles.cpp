@@ -19,6 +19,7 @@
 
 #include "core/error.h"
 #include "shadow/method.h"
+#include "shadow/method_plan.h"
 #include "shadow/visibility_map.h"
 #include "test_scenes.h"
 
@@ -148,6 +149,28 @@ TEST(VulkanTilePrograms, FitTheDevicesSharedMemory) {
   EXPECT_EQ(hs::vk::tile_program_back_edges(6400, 100, 4, 160),
             2 * (800 + 2 * 101) + 4 * (6400 + 2 * 101) + 64 + HS_SPILL_TRIES + 160 + 16u);
   EXPECT_EQ(hs::vk::tile_program_back_edges(0, 7000, 4, 160), 2 * 2 + 4 * 7000 + 64 + HS_SPILL_TRIES + 160 + 16u);
+}
+
+// The sweeps the loop bound counts: each plan's geometry passes after the first, at least 3.
+// Over the plans themselves (method_plan), so a plan that gains a pass moves the bound with it.
+TEST(VulkanTilePrograms, LoopBoundCountsEverySweepOfAPlan) {
+  const auto sweeps = [](Method m, const hs::Settings& st) {
+    const hs::MethodPlan plan = hs::method_plan(m, st);
+    const uint64_t geometry = std::count_if(plan.passes.begin(), plan.passes.end(),
+                                            [](const hs::PassPlan& p) { return p.kind == hs::PassKind::Geometry; });
+    return hs::vk::tile_program_sweeps(geometry);
+  };
+  hs::Settings st;
+  EXPECT_EQ(sweeps(Method::Dc, st), 3u);       // means, spread, histogram
+  EXPECT_EQ(sweeps(Method::DcFused, st), 3u);  // two sweeps, dc's bound
+  st.dcplus_reconstruction = 0;                // the ramp: a histogram sweep after the Lloyd steps
+  for (int lloyd = 1; lloyd <= 3; ++lloyd) {
+    st.dcplus_lloyd_steps = lloyd;
+    EXPECT_EQ(sweeps(Method::DcPlus, st), uint64_t(std::max(lloyd + 1, 3))) << lloyd << " Lloyd steps";
+  }
+  st.dcplus_reconstruction = 1;
+  st.dcplus_lloyd_steps = 3;
+  EXPECT_EQ(sweeps(Method::DcPlus, st), 3u);
 }
 
 // Sun and point light (partial edge tiles: 100 is no multiple of 16, so some blocks lie wholly

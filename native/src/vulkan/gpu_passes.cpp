@@ -196,6 +196,8 @@ uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments, uin
          own_loops + 16;
 }
 
+uint64_t tile_program_sweeps(uint64_t geometry_passes) { return std::max<uint64_t>(geometry_passes - 1, 3); }
+
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }
 
 uint64_t bin_sort_back_edges(uint64_t n) {
