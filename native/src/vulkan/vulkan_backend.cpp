@@ -178,8 +178,8 @@ std::optional<VulkanBackend::TileProgram> VulkanBackend::tile_program(Method met
   const uint32_t own_loops = method == Method::DcPlus ? 2 * texel::kDcPlusMaxSlices + HS_MAX_K + 16 : 0;
   const uint32_t shared = device_->info().limits.maxComputeSharedMemorySize;
   const uint32_t invocations = HS_BLOCK_SIDE * HS_BLOCK_SIDE;
-  // dc_tiles.comp's (and dcplus_tiles.comp's) shared memory: the staged segments, the fragment
-  // counter, the lists' offsets, the block's kind and spill base, and the lists. dc-plus's quantile
+  // The tile programs' shared memory: tile_raster.glsl's staged segments and fragment counter,
+  // tile_program_lists.glsl's offsets, block kind, spill base and lists. dc-plus's quantile
   // histogram (up to 64 floats per texel) is each invocation's private array, not shared memory.
   const auto footprint = [&](uint32_t fragments) {
     return uint32_t(HS_BLOCK_BATCH * sizeof(raster::StagedSegment) + 4 + (invocations + 1) * 4 + 2 * 4 +
