@@ -210,6 +210,44 @@ TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
   EXPECT_GE(compared, 15);
 }
 
+// dc's, dc-fused's and dom's sweeps with the texels in lanes by fragment count (their per-texel
+// state in slot order, the map written at the texel) against the scalar loops, on the scene of
+// DcPlusSlotOrderMatchesScalarLoops where the order really permutes: K = 4 and 8 (the steps in
+// registers) and 3 (the general sweeps with the scalar steps between), uniform centres and
+// centres moved toward the light, kept tiles and bands.
+TEST(TileSweeps, DcAndDomSlotOrderMatchScalarLoops) {
+  hs::Strands hair = hs_test::make_cloud(300, 16, 53, 0.005f, 0.5f);
+  hs_test::append(hair, hs_test::make_sheet(0.3f, 0.35f, 0.002f, 0.002f, 0.3f, 0.25f));
+  hs_test::append(hair, hs_test::make_sheet(0.1f, 0.2f, 0.0015f, 0.002f, 0.4f, 0.5f));
+  const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.1f, 0.05f, -1.0f)));
+  hs::cpu::TileScratch scratch;
+  hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));
+  const bool was_enabled = hs::cpu::sweeps::enabled();
+  int compared = 0;
+  for (Method m : {Method::Dc, Method::DcFused, Method::Dom})
+    for (int K : {4, 8, 3})
+      for (float init_scale : {1.0f, 0.25f}) {
+        if (m == Method::Dom && init_scale != 1.0f) continue;  // dom has no centres
+        hs::BuildRequest req;
+        req.hair = {&hair};
+        req.light = light;
+        req.settings = hs_test::settings(128, 1.0f);
+        req.settings.clusters = K;
+        req.settings.dom_layers = K;
+        req.settings.init_scale = init_scale;
+        req.method = m;
+        SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) + " init_scale " +
+                     std::to_string(init_scale));
+        hs::cpu::sweeps::set_enabled(false);
+        const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
+        ASSERT_GT(scalar.stats.fragments, 50000u);
+        ASSERT_GT(hs::cpu::build_visibility(req, &tiny).stats.fallback_tiles, 0u);
+        compared += expect_every_target_matches(scalar, req, scratch, tiny);
+      }
+  hs::cpu::sweeps::set_enabled(was_enabled);
+  EXPECT_GE(compared, 15);
+}
+
 // The vectorized q16 pack against texel::dcplus_pack texel by texel, on every target, with weights
 // at fp16's edges (ties to even, subnormal halves, the largest half, the tie to inf, inf, NaN),
 // empty texels, texels with z_min = z_max, and means and spreads clamped at both ends.

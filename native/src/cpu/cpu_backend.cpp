@@ -113,11 +113,15 @@ class DcTiles final : public MethodTiles {
     // K = 4 and 8: the per-texel steps (centres, means, spreads, bins) in the sweeps' registers
     // (sweeps::dc_means ...), their state k-major; the map's bins and weights written at the end.
     const bool fused_steps = simd && KC != 0 && sweeps::dc_kernels(K);
+    // The sweeps' lanes hold texels by fragment count (fewer idle lanes): all of the state above
+    // is then in slot order, l = runs.slot(local) for texel local (l = local in the scalar
+    // loops); the map is written at the texel's place.
+    const TexelRuns runs = simd ? t.runs(true) : TexelRuns{};
     float* const L_k = bounds;  // k-major: L[K] and R[K] in bounds' place, the weights B[K] in sums'
     float* const R_k = L_k + T * size_t(K);
     float* const B_k = sums;
     int32_t n_k[kTileTexels];
-    const auto bins_out = [&](uint32_t l, size_t g, int n) {  // the texel's L and R, in the map too
+    const auto bins_out = [&](uint32_t l, size_t g, int n) {  // slot l's L and R, in the map too
       float* tx = map.texels.data() + g * size_t(lay.stride);
       const float* b = bounds + size_t(l) * size_t(2 * K);
       for (int k = 0; k < n; ++k) tx[lay.left + k] = b[k], tx[lay.right + k] = b[K + k];
@@ -126,22 +130,22 @@ class DcTiles final : public MethodTiles {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::DepthRange:
-          if (simd) sweeps::depth_range(t.runs(), z_min, z_max);
+          if (simd) sweeps::depth_range(runs, z_min, z_max);
           else t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) { depth_range(s, z_min[l], z_max[l]); });
           break;
         case PassId::ClusterMeans:
         case PassId::ClusterMeansSpread:
           // One k-means step from uniform centres.
           if (fused_steps) {
-            if (fused) sweeps::dc_fused_bins(t.runs(), K, st.init_scale, z_min, z_max, mu, n_k, L_k, R_k);
-            else sweeps::dc_means(t.runs(), K, st.init_scale, z_min, z_max, mu, n_k);
+            if (fused) sweeps::dc_fused_bins(runs, K, st.init_scale, z_min, z_max, mu, n_k, L_k, R_k);
+            else sweeps::dc_means(runs, K, st.init_scale, z_min, z_max, mu, n_k);
             break;
           }
           if (simd) {  // the centres in mu's place until the means replace them
             for (int l = 0; l < kTileTexels; ++l)
               for (int k = 0; k < K && z_max[l] >= z_min[l]; ++k)  // only a texel with fragments uses its own
                 mu[size_t(l) * size_t(K) + size_t(k)] = texel::initial_centre(k, K, z_min[l], z_max[l], st.init_scale);
-            sweeps::nearest_sums(t.runs(), fused ? ClusterSums::Moments : ClusterSums::Means, K, mu, K, nullptr, sums);
+            sweeps::nearest_sums(runs, fused ? ClusterSums::Moments : ClusterSums::Means, K, mu, K, nullptr, sums);
             break;
           }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
@@ -163,7 +167,8 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::BinsFused:
           if (fused_steps) break;  // in the sweep before
-          t.texels([&](uint32_t l, size_t g) {
+          t.texels([&](uint32_t local, size_t g) {
+            const uint32_t l = runs.slot(local);
             if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(3 * K);
             float m[texel::kMaxK], sigma[texel::kMaxK];
@@ -178,7 +183,8 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Means:
           if (fused_steps) break;  // in the sweep before
-          t.texels([&](uint32_t l, size_t) {
+          t.texels([&](uint32_t local, size_t) {
+            const uint32_t l = runs.slot(local);
             if (!(z_max[l] >= z_min[l])) return n_clusters[l] = 0, void();  // no fragment: no cluster
             const float* s = sums + size_t(l) * size_t(2 * K);
             n_clusters[l] = uint8_t(texel::cluster_means(s, s + K, K, mu + size_t(l) * size_t(K)));
@@ -187,11 +193,11 @@ class DcTiles final : public MethodTiles {
         case PassId::ClusterSpread:
           // Pass 3: spread about the nearest mean (HS_ADD_TO_CLUSTER_SPREAD): W'[K], S[K].
           if (fused_steps) {  // and the bins
-            sweeps::dc_spread_bins(t.runs(), K, z_min, z_max, mu, n_k, L_k, R_k);
+            sweeps::dc_spread_bins(runs, K, z_min, z_max, mu, n_k, L_k, R_k);
             break;
           }
           if (simd) {
-            sweeps::nearest_sums(t.runs(), ClusterSums::Spread, K, mu, K, n_clusters, sums);
+            sweeps::nearest_sums(runs, ClusterSums::Spread, K, mu, K, n_clusters, sums);
             break;
           }
           t.by_texel([&](uint32_t l, size_t, const TexelFragments& s) {
@@ -209,7 +215,8 @@ class DcTiles final : public MethodTiles {
           break;
         case PassId::Bins:
           if (fused_steps) break;  // in the sweep before
-          t.texels([&](uint32_t l, size_t g) {
+          t.texels([&](uint32_t local, size_t g) {
+            const uint32_t l = runs.slot(local);
             const int n = n_clusters[l];
             if (!n) return;
             const float* s = sums + size_t(l) * size_t(2 * K);
@@ -223,8 +230,9 @@ class DcTiles final : public MethodTiles {
         case PassId::Histogram:
           // Pass 5: histogram into the bins.
           if (fused_steps) {  // then each texel's bins and weights into the map
-            sweeps::dc_histogram(t.runs(), K, L_k, R_k, mu, n_k, B_k);
-            t.texels([&](uint32_t l, size_t g) {
+            sweeps::dc_histogram(runs, K, L_k, R_k, mu, n_k, B_k);
+            t.texels([&](uint32_t local, size_t g) {
+              const uint32_t l = runs.slot(local);
               const int n = n_k[l];
               if (!n) return;  // no cluster: the map's zeros
               float* tx = map.texels.data() + g * size_t(lay.stride);
@@ -234,8 +242,9 @@ class DcTiles final : public MethodTiles {
             break;
           }
           if (simd) {  // into sums' place (free after the bins), then the map
-            sweeps::histogram(t.runs(), K, bounds, mu, n_clusters, sums);
-            t.texels([&](uint32_t l, size_t g) {
+            sweeps::histogram(runs, K, bounds, mu, n_clusters, sums);
+            t.texels([&](uint32_t local, size_t g) {
+              const uint32_t l = runs.slot(local);
               if (!n_clusters[l]) return;  // no fragment: the map's zeros
               const float* B = sums + size_t(l) * size_t(K);
               std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
@@ -343,13 +352,17 @@ class DomTiles final : public MethodTiles {
     float* const z_back = z0 + kTileTexels;     // the vectorized front depth's by-product
     float* const layers = z_back + kTileTexels;  // K per texel
     const bool simd = sweeps::enabled();         // cpu/tile_sweeps.h, or the scalar loops
+    // The sweeps' texels in lanes by fragment count, z0 and layers in that slot order (as dc's).
+    const TexelRuns runs = simd ? t.runs(true) : TexelRuns{};
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::FrontDepth:
           if (simd) {  // z0 = min(kNoFragmentDepth, d...): depth_range's z_min
-            sweeps::depth_range(t.runs(), z0, z_back);
-            t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z0[l]; });
+            sweeps::depth_range(runs, z0, z_back);
+            t.texels([&](uint32_t local, size_t g) {
+              map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z0[runs.slot(local)];
+            });
             break;
           }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
@@ -362,9 +375,9 @@ class DomTiles final : public MethodTiles {
         case PassId::Layers:
           // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
           if (simd) {  // from 0, as the map's own weights would be
-            const TexelRuns runs = t.runs();
             sweeps::dom_layers(runs, K, z0, map.dom_layer_end, layers);
-            t.texels([&](uint32_t l, size_t g) {
+            t.texels([&](uint32_t local, size_t g) {
+              const uint32_t l = runs.slot(local);
               if (runs.begin[l + 1] == runs.begin[l]) return;  // no fragment: the map's zeros
               const float* B = layers + size_t(l) * size_t(K);
               std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));

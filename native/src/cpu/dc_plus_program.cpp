@@ -47,10 +47,9 @@ class DcPlusTiles final : public TileWork {
     float* const bit_threshold = clusters + T * size_t(3 * K);
     const bool simd = sweeps::enabled();
     // The vectorized sweeps' lanes hold texels by fragment count (fewer idle lanes): all of the
-    // state above is then in slot order, slot(l) for texel l, and the pack's words go back to
+    // state above is then in slot order, runs.slot(l) for texel l, and the pack's words go back to
     // texel order.
     const TexelRuns runs = simd ? t.runs(true) : TexelRuns{};
-    const auto slot = [&](uint32_t l) { return runs.slot_of ? uint32_t(runs.slot_of[l]) : l; };
     uint8_t n_clusters[kTileTexels] = {};
     uint32_t bits[2 * kTileTexels] = {};
     const auto mu_of = [&](uint32_t l) { return clusters + size_t(l) * size_t(3 * K); };
@@ -81,7 +80,7 @@ class DcPlusTiles final : public TileWork {
             break;
           }
           t.texels([&](uint32_t local, size_t) {
-            const uint32_t l = slot(local);
+            const uint32_t l = runs.slot(local);
             float* c = mu_of(l);
             std::fill(c, c + 3 * K, 0.0f);
             if (!(z_max[l] >= z_min[l])) return;  // no fragment: no clusters
@@ -132,7 +131,7 @@ class DcPlusTiles final : public TileWork {
         case PassId::DcPlusHistogram:
           // The paper's ramp: bins from the means and spreads, the weights re-summed into them.
           t.by_texel([&](uint32_t local, size_t, const TexelFragments& s) {
-            const uint32_t l = slot(local);
+            const uint32_t l = runs.slot(local);
             const int n = n_clusters[l];
             if (!n) return;
             float* const mu = mu_of(l);
@@ -157,7 +156,7 @@ class DcPlusTiles final : public TileWork {
             break;
           }
           t.texels([&](uint32_t local, size_t g) {
-            const uint32_t l = slot(local);
+            const uint32_t l = runs.slot(local);
             texel::DcPlusTexel c{};
             c.z_min = z_min[l], c.z_max = z_max[l];
             const float* const mu = mu_of(l);

@@ -35,6 +35,8 @@ struct TexelRuns {
   const uint32_t* row = nullptr;  // interleaved: kTileTexels / lanes first rows
   const uint8_t* texel_of = nullptr;  // by count: slot -> texel (nullptr: slot l is texel l)
   const uint8_t* slot_of = nullptr;   // by count: texel -> slot
+  // Texel `local`'s entry in the per-texel arrays the sweeps read and write.
+  uint32_t slot(uint32_t local) const { return slot_of ? uint32_t(slot_of[local]) : local; }
 };
 
 // The cluster sums of a nearest-centre sweep (texel_math_shared.h's macros).
