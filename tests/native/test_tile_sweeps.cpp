@@ -179,6 +179,25 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
   EXPECT_GE(compared, 44);
 }
 
+// A sparse cloud with two dense sheets over part of it: texels on a sheet hold tens of fragments,
+// their neighbours off it a few, so that ordering a tile's texels by count really permutes them.
+hs::Strands cloud_under_sheets() {
+  hs::Strands hair = hs_test::make_cloud(300, 16, 53, 0.005f, 0.5f);
+  hs_test::append(hair, hs_test::make_sheet(0.3f, 0.35f, 0.002f, 0.002f, 0.3f, 0.25f));
+  hs_test::append(hair, hs_test::make_sheet(0.1f, 0.2f, 0.0015f, 0.002f, 0.4f, 0.5f));
+  return hair;
+}
+
+// The scalar loops' map of `req` (dense enough, with band fallbacks) against every target's.
+void expect_slot_order_matches(const hs::BuildRequest& req, hs::cpu::TileScratch& scratch,
+                               hs::cpu::TileScratch& tiny, int& compared) {
+  hs::cpu::sweeps::set_enabled(false);
+  const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
+  ASSERT_GT(scalar.stats.fragments, 50000u);
+  ASSERT_GT(hs::cpu::build_visibility(req, &tiny).stats.fallback_tiles, 0u);
+  compared += expect_every_target_matches(scalar, req, scratch, tiny);
+}
+
 // dc-plus's sweeps with the texels in lanes by fragment count (TileContext::runs(true): the
 // per-texel state in slot order, the pack's words put back in texel order) against the scalar
 // loops, where a tile's texels have very different counts so that the order really permutes: a
@@ -186,9 +205,7 @@ TEST(TileSweeps, DcPlusChoicesSimdMatchScalarLoops) {
 // their neighbours off it a few). 3 Lloyd steps, K = 8, 4, 3, with and without bits, ramp and
 // Gaussian, quantile and uniform centres, kept tiles and bands.
 TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
-  hs::Strands hair = hs_test::make_cloud(300, 16, 53, 0.005f, 0.5f);
-  hs_test::append(hair, hs_test::make_sheet(0.3f, 0.35f, 0.002f, 0.002f, 0.3f, 0.25f));
-  hs_test::append(hair, hs_test::make_sheet(0.1f, 0.2f, 0.0015f, 0.002f, 0.4f, 0.5f));
+  const hs::Strands hair = cloud_under_sheets();
   const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.1f, 0.05f, -1.0f)));
   const std::vector<DcPlusChoice> choices = {
       {1, 64, 3, 1, 1, 2}, {1, 64, 3, 1, 1, 0}, {1, 64, 3, 0, 1, 1}, {0, 64, 3, 1, 1, 2}, {1, 64, 1, 1, 1, 2}};
@@ -200,11 +217,7 @@ TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
     for (int K : {8, 4, 3}) {
       const hs::BuildRequest req = dcplus_request(hair, light, K, c);
       SCOPED_TRACE(describe(K, c));
-      hs::cpu::sweeps::set_enabled(false);
-      const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
-      ASSERT_GT(scalar.stats.fragments, 50000u);
-      ASSERT_GT(hs::cpu::build_visibility(req, &tiny).stats.fallback_tiles, 0u);
-      compared += expect_every_target_matches(scalar, req, scratch, tiny);
+      ASSERT_NO_FATAL_FAILURE(expect_slot_order_matches(req, scratch, tiny, compared));
     }
   hs::cpu::sweeps::set_enabled(was_enabled);
   EXPECT_GE(compared, 15);
@@ -216,9 +229,7 @@ TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
 // registers) and 3 (the general sweeps with the scalar steps between), uniform centres and
 // centres moved toward the light, kept tiles and bands.
 TEST(TileSweeps, DcAndDomSlotOrderMatchScalarLoops) {
-  hs::Strands hair = hs_test::make_cloud(300, 16, 53, 0.005f, 0.5f);
-  hs_test::append(hair, hs_test::make_sheet(0.3f, 0.35f, 0.002f, 0.002f, 0.3f, 0.25f));
-  hs_test::append(hair, hs_test::make_sheet(0.1f, 0.2f, 0.0015f, 0.002f, 0.4f, 0.5f));
+  const hs::Strands hair = cloud_under_sheets();
   const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.1f, 0.05f, -1.0f)));
   hs::cpu::TileScratch scratch;
   hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));
@@ -238,11 +249,7 @@ TEST(TileSweeps, DcAndDomSlotOrderMatchScalarLoops) {
         req.method = m;
         SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) + " init_scale " +
                      std::to_string(init_scale));
-        hs::cpu::sweeps::set_enabled(false);
-        const VisibilityMap scalar = hs::cpu::build_visibility(req, &scratch);
-        ASSERT_GT(scalar.stats.fragments, 50000u);
-        ASSERT_GT(hs::cpu::build_visibility(req, &tiny).stats.fallback_tiles, 0u);
-        compared += expect_every_target_matches(scalar, req, scratch, tiny);
+        ASSERT_NO_FATAL_FAILURE(expect_slot_order_matches(req, scratch, tiny, compared));
       }
   hs::cpu::sweeps::set_enabled(was_enabled);
   EXPECT_GE(compared, 15);
