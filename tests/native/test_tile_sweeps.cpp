@@ -48,6 +48,18 @@ int expect_every_target_matches(const VisibilityMap& scalar, const hs::BuildRequ
   return compared;
 }
 
+// The request that builds `hair` under `light` with method m at 128^2, K clusters (dc) or layers (dom).
+hs::BuildRequest method_request(const hs::Strands& hair, const hs::Light& light, Method m, int K) {
+  hs::BuildRequest req;
+  req.hair = {&hair};
+  req.light = light;
+  req.settings = hs_test::settings(128, 1.0f);
+  req.settings.clusters = K;
+  req.settings.dom_layers = K;
+  req.method = m;
+  return req;
+}
+
 TEST(TileSweeps, SimdMatchesScalarLoops) {
   const hs::Strands cloud = hs_test::make_cloud(500, 16, 41, 0.005f, 0.5f);
   const std::vector<hs::Light> lights = {hs_test::sun(glm::normalize(glm::vec3(0.4f, 0.1f, -1.0f))),
@@ -60,17 +72,11 @@ TEST(TileSweeps, SimdMatchesScalarLoops) {
   for (const hs::Light& light : lights) {
     for (Method m : {Method::Dc, Method::DcFused, Method::Dom, Method::DcPlus, Method::Uniform}) {
       for (int K : {4, 8, 3}) {
-        hs::BuildRequest req;
-        req.hair = {&cloud};
-        req.light = light;
-        req.settings = hs_test::settings(128, 1.0f);
-        req.settings.clusters = K;
-        req.settings.dom_layers = K;
+        hs::BuildRequest req = method_request(cloud, light, m, K);
         req.settings.dcplus_clusters = K;
         req.settings.uniform_bins = 2 * K;
         // dc-plus's occupancy cells: the default front cells at K 4 and 8, equal cells at K 3.
         if (K == 3) req.settings.dcplus_occupancy = 1;
-        req.method = m;
         SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) +
                      (light.type == hs::LightType::Sun ? ", sun" : ", point light"));
         hs::cpu::sweeps::set_enabled(false);
@@ -239,14 +245,8 @@ TEST(TileSweeps, DcAndDomSlotOrderMatchScalarLoops) {
     for (int K : {4, 8, 3})
       for (float init_scale : {1.0f, 0.25f}) {
         if (m == Method::Dom && init_scale != 1.0f) continue;  // dom has no centres
-        hs::BuildRequest req;
-        req.hair = {&hair};
-        req.light = light;
-        req.settings = hs_test::settings(128, 1.0f);
-        req.settings.clusters = K;
-        req.settings.dom_layers = K;
+        hs::BuildRequest req = method_request(hair, light, m, K);
         req.settings.init_scale = init_scale;
-        req.method = m;
         SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) + " init_scale " +
                      std::to_string(init_scale));
         ASSERT_NO_FATAL_FAILURE(expect_slot_order_matches(req, scratch, tiny, compared));
