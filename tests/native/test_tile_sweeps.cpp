@@ -229,22 +229,21 @@ TEST(TileSweeps, DcPlusSlotOrderMatchesScalarLoops) {
   EXPECT_GE(compared, 15);
 }
 
-// dc's, dc-fused's and dom's sweeps with the texels in lanes by fragment count (their per-texel
-// state in slot order, the map written at the texel) against the scalar loops, on the scene of
+// dc's and dc-fused's sweeps with the texels in lanes by fragment count (their per-texel state in
+// slot order, the map written at the texel) against the scalar loops, on the scene of
 // DcPlusSlotOrderMatchesScalarLoops where the order really permutes: K = 4 and 8 (the steps in
 // registers) and 3 (the general sweeps with the scalar steps between), uniform centres and
 // centres moved toward the light, kept tiles and bands.
-TEST(TileSweeps, DcAndDomSlotOrderMatchScalarLoops) {
+TEST(TileSweeps, DcSlotOrderMatchesScalarLoops) {
   const hs::Strands hair = cloud_under_sheets();
   const hs::Light light = hs_test::sun(glm::normalize(glm::vec3(0.1f, 0.05f, -1.0f)));
   hs::cpu::TileScratch scratch;
   hs::cpu::TileScratch tiny(size_t(hs::cpu::kTileTexels));
   const bool was_enabled = hs::cpu::sweeps::enabled();
   int compared = 0;
-  for (Method m : {Method::Dc, Method::DcFused, Method::Dom})
+  for (Method m : {Method::Dc, Method::DcFused})
     for (int K : {4, 8, 3})
       for (float init_scale : {1.0f, 0.25f}) {
-        if (m == Method::Dom && init_scale != 1.0f) continue;  // dom has no centres
         hs::BuildRequest req = method_request(hair, light, m, K);
         req.settings.init_scale = init_scale;
         SCOPED_TRACE(std::string(hs::method_name(m)) + " K " + std::to_string(K) + " init_scale " +
@@ -252,7 +251,7 @@ TEST(TileSweeps, DcAndDomSlotOrderMatchScalarLoops) {
         ASSERT_NO_FATAL_FAILURE(expect_slot_order_matches(req, scratch, tiny, compared));
       }
   hs::cpu::sweeps::set_enabled(was_enabled);
-  EXPECT_GE(compared, 15);
+  EXPECT_GE(compared, 12);
 }
 
 // The vectorized q16 pack against texel::dcplus_pack texel by texel, on every target, with weights

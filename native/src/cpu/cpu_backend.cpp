@@ -352,17 +352,13 @@ class DomTiles final : public MethodTiles {
     float* const z_back = z0 + kTileTexels;     // the vectorized front depth's by-product
     float* const layers = z_back + kTileTexels;  // K per texel
     const bool simd = sweeps::enabled();         // cpu/tile_sweeps.h, or the scalar loops
-    // The sweeps' texels in lanes by fragment count, z0 and layers in that slot order (as dc's).
-    const TexelRuns runs = simd ? t.runs(true) : TexelRuns{};
     for (size_t i = 0; i < plan.passes.size(); ++i) {
       const PassPlan& p = plan.passes[i];
       switch (p.id) {
         case PassId::FrontDepth:
           if (simd) {  // z0 = min(kNoFragmentDepth, d...): depth_range's z_min
-            sweeps::depth_range(runs, z0, z_back);
-            t.texels([&](uint32_t local, size_t g) {
-              map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z0[runs.slot(local)];
-            });
+            sweeps::depth_range(t.runs(), z0, z_back);
+            t.texels([&](uint32_t l, size_t g) { map.texels[g * size_t(lay.stride) + size_t(lay.z_front)] = z0[l]; });
             break;
           }
           t.by_texel([&](uint32_t l, size_t g, const TexelFragments& s) {
@@ -375,9 +371,9 @@ class DomTiles final : public MethodTiles {
         case PassId::Layers:
           // The map's layer ends, computed once (the device gets the same: PassParams::dom_layer_end).
           if (simd) {  // from 0, as the map's own weights would be
+            const TexelRuns runs = t.runs();
             sweeps::dom_layers(runs, K, z0, map.dom_layer_end, layers);
-            t.texels([&](uint32_t local, size_t g) {
-              const uint32_t l = runs.slot(local);
+            t.texels([&](uint32_t l, size_t g) {
               if (runs.begin[l + 1] == runs.begin[l]) return;  // no fragment: the map's zeros
               const float* B = layers + size_t(l) * size_t(K);
               std::copy(B, B + K, map.texels.data() + g * size_t(lay.stride) + size_t(lay.weights));
