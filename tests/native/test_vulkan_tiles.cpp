@@ -155,10 +155,7 @@ TEST(VulkanTilePrograms, FitTheDevicesSharedMemory) {
 // Over the plans themselves (method_plan), so a plan that gains a pass moves the bound with it.
 TEST(VulkanTilePrograms, LoopBoundCountsEverySweepOfAPlan) {
   const auto sweeps = [](Method m, const hs::Settings& st) {
-    const hs::MethodPlan plan = hs::method_plan(m, st);
-    const uint64_t geometry = std::count_if(plan.passes.begin(), plan.passes.end(),
-                                            [](const hs::PassPlan& p) { return p.kind == hs::PassKind::Geometry; });
-    return hs::vk::tile_program_sweeps(geometry);
+    return hs::vk::tile_program_sweeps(hs::method_plan(m, st));
   };
   hs::Settings st;
   EXPECT_EQ(sweeps(Method::Dc, st), 3u);       // means, spread, histogram

@@ -246,9 +246,7 @@ void GpuBuild::run_method(Method method, const Settings& st, const gpu::PassPara
   // The tile program, where this build may use one: the plan's passes in one dispatch, its work
   // buffers in registers (only the map is allocated). Its sweeps: the geometry passes after the
   // first, at least 3 (tile_program_sweeps says why).
-  const uint64_t geometry_passes = std::count_if(plan.passes.begin(), plan.passes.end(),
-                                                 [](const PassPlan& p) { return p.kind == PassKind::Geometry; });
-  const uint64_t sweeps = tile_program_sweeps(geometry_passes);
+  const uint64_t sweeps = tile_program_sweeps(plan);
   if (const std::optional<VulkanBackend::TileProgram> tp = tile_programs_ ? backend_.tile_program(method) : std::nullopt;
       tp && tile_program_fits_loops(*tp, sweeps)) {
     for (const WorkBufferPlan& b : plan.buffers)

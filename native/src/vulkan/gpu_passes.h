@@ -137,11 +137,11 @@ uint64_t geometry_back_edges(uint64_t entries, uint64_t own_loops);
 // and the program's `own_loops`.
 uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments, uint64_t sweeps = 3,
                                  uint64_t own_loops = 0);
-// The sweeps tile_program_back_edges counts for a plan of `geometry_passes` (two or more): the
+// The sweeps tile_program_back_edges counts for `plan` (its geometry passes): the
 // passes after the first, but at least 3, dc's (means, spread, histogram; its default), which
 // dc-fused's two sweeps and dc-plus's plans of one or two keep too: counting more sweeps than a
 // program runs only over-states its loops, never lets one pass the driver's loop limit.
-uint64_t tile_program_sweeps(uint64_t geometry_passes);
+uint64_t tile_program_sweeps(const MethodPlan& plan);
 // A spilled fragment in HS_BINDING_SPILL: (depth, b), two floats.
 constexpr uint64_t kSpillFragmentBytes = 8;
 // exact_sort.comp over a texel of n fragments: heapify (n / 2), extract (n), prefix sum (n); the
