@@ -397,6 +397,51 @@ HWY_INLINE VF half_value(VI h) {
   return hn::BitCast(df, r);
 }
 
+// The run walk's queue of (lane, cluster, run) terms (dcplus_depth): pushed from the walk in step
+// as each run's adding lanes, evaluated a vector of terms at a time, and summed into the lanes'
+// total and front one term at a time in the order pushed.
+struct RunQueue {
+  static constexpr size_t kCapacity = 512;  // terms; a push writes a whole vector past n
+  HWY_ALIGN float mu[kCapacity + HWY_MAX_BYTES / 4], sigma[kCapacity + HWY_MAX_BYTES / 4];
+  HWY_ALIGN float a[kCapacity + HWY_MAX_BYTES / 4], b[kCapacity + HWY_MAX_BYTES / 4];
+  HWY_ALIGN float s[kCapacity + HWY_MAX_BYTES / 4], Fs[kCapacity + HWY_MAX_BYTES / 4];
+  HWY_ALIGN int32_t sum[kCapacity + HWY_MAX_BYTES / 4];  // k * lanes + lane
+  size_t n = 0;
+
+  HWY_INLINE void push(MF adds, VF mu_k, VF sigma_k, VF a_r, VF b_r, VF s_l, VF Fs_k, VI sum_k) {
+    const DF df;
+    const DI di;
+    hn::StoreU(hn::Compress(mu_k, adds), df, mu + n);
+    hn::StoreU(hn::Compress(sigma_k, adds), df, sigma + n);
+    hn::StoreU(hn::Compress(a_r, adds), df, a + n);
+    hn::StoreU(hn::Compress(b_r, adds), df, b + n);
+    hn::StoreU(hn::Compress(s_l, adds), df, s + n);
+    hn::StoreU(hn::Compress(Fs_k, adds), df, Fs + n);
+    hn::StoreU(hn::Compress(sum_k, hn::RebindMask(di, adds)), di, sum + n);
+    n += hn::CountTrue(df, adds);
+  }
+
+  // The walk's adds for the queued terms: total += Fb - Fa; front += (s >= b ? Fb : Fs) - Fa where
+  // s > a (+0 elsewhere: front starts at +0 and so is never -0, and x + +0 is x).
+  HWY_INLINE void flush(const float* cdf, float* total, float* front) {
+    const DF df;
+    const size_t N = hn::Lanes(df);
+    HWY_ALIGN float dt[kCapacity + HWY_MAX_BYTES / 4], df_[kCapacity + HWY_MAX_BYTES / 4];
+    for (size_t i = 0; i < n; i += N) {
+      const MF in = hn::FirstN(df, n - i);
+      const VF m = hn::MaskedLoad(in, df, mu + i), sd = hn::MaskedLoad(in, df, sigma + i);
+      const VF ra = hn::MaskedLoad(in, df, a + i), rb = hn::MaskedLoad(in, df, b + i);
+      const VF sl = hn::MaskedLoad(in, df, s + i), fs = hn::MaskedLoad(in, df, Fs + i);
+      const VF Fa = dcplus_cdf(cdf, m, sd, ra), Fb = dcplus_cdf(cdf, m, sd, rb);
+      hn::Store(hn::Sub(Fb, Fa), df, dt + i);
+      const VF part = hn::Sub(hn::IfThenElse(hn::Ge(sl, rb), Fb, fs), Fa);
+      hn::Store(hn::IfThenElseZero(hn::Gt(sl, ra), part), df, df_ + i);
+    }
+    for (size_t i = 0; i < n; ++i) total[sum[i]] += dt[i], front[sum[i]] += df_[i];
+    n = 0;
+  }
+};
+
 // MapLookup's dc-plus kernel (visibility_map.cpp's dcplus_depth_words: texel::dcplus_decode and
 // dcplus_optical_depth for a format without ramps) per lane, at the lanes' texels `base` (float
 // indices), depth s, needed in `lit` (0 elsewhere). Each lane runs the kernel's operations on its
@@ -463,6 +508,13 @@ HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF 
   for (int k = 0; k < K; ++k) total[k] = zero, front[k] = zero;
   if constexpr (kOccupancy) {
     if (!hn::AllFalse(df, walking)) {
+      // A lane's (run, cluster) pairs that add are queued and evaluated 16 to a vector: in step,
+      // a pair had 2 of 16 lanes adding (Sintel 720p). Their sums are then taken in queue order,
+      // which is each lane's run order, so every total and front is the walk's float.
+      HWY_ALIGN float total_of[K * HWY_MAX_BYTES / 4] = {}, front_of[K * HWY_MAX_BYTES / 4] = {};
+      RunQueue queue;
+      const VI lane = hn::Iota(di, 0);
+      const size_t N = hn::Lanes(df);
       const MI none = hn::Not(hn::RebindMask(di, walking));
       // Each lane's bits still to walk in its current word, the next word's, and the current
       // word's first cell.
@@ -494,16 +546,15 @@ HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF 
         const MF go = hn::AndNot(stop, run);
         if (hn::AllFalse(df, go)) continue;
         const VF b = occupancy_edge<kFormat>(z_min, z_max, hn::Add(cell0, end));
+        if (queue.n + K * N > RunQueue::kCapacity) queue.flush(cdf, total_of, front_of);
         for (int k = 0; k < K; ++k) {
           const MF adds = hn::And(hn::And(go, walk[k]), hn::Not(hn::Or(hn::Lt(b, lo[k]), hn::Gt(a, hi[k]))));
           if (hn::AllFalse(df, adds)) continue;
-          const VF Fa = dcplus_cdf(cdf, mu[k], sigma[k], a);
-          const VF Fb = dcplus_cdf(cdf, mu[k], sigma[k], b);
-          total[k] = hn::IfThenElse(adds, hn::Add(total[k], hn::Sub(Fb, Fa)), total[k]);
-          const VF part = hn::Sub(hn::IfThenElse(hn::Ge(s, b), Fb, Fs[k]), Fa);
-          front[k] = hn::IfThenElse(hn::And(adds, hn::Gt(s, a)), hn::Add(front[k], part), front[k]);
+          queue.push(adds, mu[k], sigma[k], a, b, s, Fs[k], hn::Add(lane, hn::Set(di, int32_t(k * N))));
         }
       }
+      queue.flush(cdf, total_of, front_of);
+      for (int k = 0; k < K; ++k) total[k] = hn::Load(df, total_of + k * N), front[k] = hn::Load(df, front_of + k * N);
     }
   }
   VF T = zero;
