@@ -404,11 +404,11 @@ struct RunQueue {
   static constexpr size_t kCapacity = 512;  // terms; a push writes a whole vector past n
   HWY_ALIGN float mu[kCapacity + HWY_MAX_BYTES / 4], sigma[kCapacity + HWY_MAX_BYTES / 4];
   HWY_ALIGN float a[kCapacity + HWY_MAX_BYTES / 4], b[kCapacity + HWY_MAX_BYTES / 4];
-  HWY_ALIGN float s[kCapacity + HWY_MAX_BYTES / 4], Fs[kCapacity + HWY_MAX_BYTES / 4];
+  HWY_ALIGN float s[kCapacity + HWY_MAX_BYTES / 4];
   HWY_ALIGN int32_t sum[kCapacity + HWY_MAX_BYTES / 4];  // k * lanes + lane
   size_t n = 0;
 
-  HWY_INLINE void push(MF adds, VF mu_k, VF sigma_k, VF a_r, VF b_r, VF s_l, VF Fs_k, VI sum_k) {
+  HWY_INLINE void push(MF adds, VF mu_k, VF sigma_k, VF a_r, VF b_r, VF s_l, VI sum_k) {
     const DF df;
     const DI di;
     hn::StoreU(hn::Compress(mu_k, adds), df, mu + n);
@@ -416,7 +416,6 @@ struct RunQueue {
     hn::StoreU(hn::Compress(a_r, adds), df, a + n);
     hn::StoreU(hn::Compress(b_r, adds), df, b + n);
     hn::StoreU(hn::Compress(s_l, adds), df, s + n);
-    hn::StoreU(hn::Compress(Fs_k, adds), df, Fs + n);
     hn::StoreU(hn::Compress(sum_k, hn::RebindMask(di, adds)), di, sum + n);
     n += hn::CountTrue(df, adds);
   }
@@ -431,11 +430,13 @@ struct RunQueue {
       const MF in = hn::FirstN(df, n - i);
       const VF m = hn::MaskedLoad(in, df, mu + i), sd = hn::MaskedLoad(in, df, sigma + i);
       const VF ra = hn::MaskedLoad(in, df, a + i), rb = hn::MaskedLoad(in, df, b + i);
-      const VF sl = hn::MaskedLoad(in, df, s + i), fs = hn::MaskedLoad(in, df, Fs + i);
+      const VF sl = hn::MaskedLoad(in, df, s + i);
       const VF Fa = dcplus_cdf(cdf, m, sd, ra), Fb = dcplus_cdf(cdf, m, sd, rb);
       hn::Store(hn::Sub(Fb, Fa), df, dt + i);
-      const VF part = hn::Sub(hn::IfThenElse(hn::Ge(sl, rb), Fb, fs), Fa);
-      hn::Store(hn::IfThenElseZero(hn::Gt(sl, ra), part), df, df_ + i);
+      const MF past = hn::Gt(sl, ra), within = hn::AndNot(hn::Ge(sl, rb), past);  // a < s < b: F(s)
+      const VF Fs = hn::AllFalse(df, within) ? Fb : dcplus_cdf(cdf, m, sd, sl);
+      const VF part = hn::Sub(hn::IfThenElse(within, Fs, Fb), Fa);
+      hn::Store(hn::IfThenElseZero(past, part), df, df_ + i);
     }
     for (size_t i = 0; i < n; ++i) total[sum[i]] += dt[i], front[sum[i]] += df_[i];
     n = 0;
@@ -499,7 +500,9 @@ HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF 
     walk[k] = hn::AndNot(hn::Or(behind, before), counted[k]);
     Fs[k] = hn::IfThenElseZero(behind, one);
     if (hn::AllFalse(df, walk[k])) continue;
-    Fs[k] = hn::IfThenElse(walk[k], dcplus_cdf(cdf, mu[k], sigma[k], s), Fs[k]);
+    // With bits F(s) of a walking cluster is needed only by its run holding s, taken in the
+    // queue, and where the masked F falls back on it (below).
+    if constexpr (!kOccupancy) Fs[k] = hn::IfThenElse(walk[k], dcplus_cdf(cdf, mu[k], sigma[k], s), Fs[k]);
     walking = hn::Or(walking, walk[k]);
     const MF raises = hn::AndNot(hn::Le(hi[k], hi_max), walk[k]);
     hi_max = hn::IfThenElse(raises, hn::IfThenElse(hn::Eq(hi[k], hi[k]), hi[k], inf), hi_max);
@@ -550,11 +553,15 @@ HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF 
         for (int k = 0; k < K; ++k) {
           const MF adds = hn::And(hn::And(go, walk[k]), hn::Not(hn::Or(hn::Lt(b, lo[k]), hn::Gt(a, hi[k]))));
           if (hn::AllFalse(df, adds)) continue;
-          queue.push(adds, mu[k], sigma[k], a, b, s, Fs[k], hn::Add(lane, hn::Set(di, int32_t(k * N))));
+          queue.push(adds, mu[k], sigma[k], a, b, s, hn::Add(lane, hn::Set(di, int32_t(k * N))));
         }
       }
       queue.flush(cdf, total_of, front_of);
-      for (int k = 0; k < K; ++k) total[k] = hn::Load(df, total_of + k * N), front[k] = hn::Load(df, front_of + k * N);
+      for (int k = 0; k < K; ++k) {
+        total[k] = hn::Load(df, total_of + k * N), front[k] = hn::Load(df, front_of + k * N);
+        const MF unmasked = hn::AndNot(hn::Gt(total[k], hn::Set(df, texel::kDcPlusMinMaskedMass)), walk[k]);
+        if (!hn::AllFalse(df, unmasked)) Fs[k] = hn::IfThenElse(unmasked, dcplus_cdf(cdf, mu[k], sigma[k], s), Fs[k]);
+      }
     }
   }
   VF T = zero;
