@@ -449,8 +449,9 @@ struct RunQueue {
 // operands in their order, so T(s) is its float: the decode from the gathered words (unorm16 and
 // binary16 by bits), the reach [lo, hi] and the flat tails' 0 and 1, the run walk as a loop over the
 // lanes' runs in step (lane by lane the runs come in the kernel's order: word 0's, then word 1's), a
-// cluster's run a masked add, a lane leaving the walk at the first run whose front edge lies behind
-// every walking cluster's hi (as the kernel stops), and the sum over the clusters in k's order.
+// cluster's run a term queued (RunQueue) and added in that order, a lane leaving the walk at the
+// first run whose front edge lies behind every walking cluster's hi (as the kernel stops), and the
+// sum over the clusters in k's order.
 // Not inlined: the taps, lights and formats would each carry a copy.
 template <int K, uint32_t kFormat>
 HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF s, MF lit) {
@@ -500,8 +501,8 @@ HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF 
     walk[k] = hn::AndNot(hn::Or(behind, before), counted[k]);
     Fs[k] = hn::IfThenElseZero(behind, one);
     if (hn::AllFalse(df, walk[k])) continue;
-    // With bits F(s) of a walking cluster is needed only by its run holding s, taken in the
-    // queue, and where the masked F falls back on it (below).
+    // With bits, a walking cluster's F(s) is needed only for its run that holds s (evaluated in
+    // the queue) and where its masked F falls back on F(s) (after the walk).
     if constexpr (!kOccupancy) Fs[k] = hn::IfThenElse(walk[k], dcplus_cdf(cdf, mu[k], sigma[k], s), Fs[k]);
     walking = hn::Or(walking, walk[k]);
     const MF raises = hn::AndNot(hn::Le(hi[k], hi_max), walk[k]);
@@ -511,9 +512,9 @@ HWY_NOINLINE VF dcplus_depth(const float* texels, const float* cdf, VI base, VF 
   for (int k = 0; k < K; ++k) total[k] = zero, front[k] = zero;
   if constexpr (kOccupancy) {
     if (!hn::AllFalse(df, walking)) {
-      // A lane's (run, cluster) pairs that add are queued and evaluated 16 to a vector: in step,
-      // a pair had 2 of 16 lanes adding (Sintel 720p). Their sums are then taken in queue order,
-      // which is each lane's run order, so every total and front is the walk's float.
+      // A lane's (run, cluster) terms are queued and evaluated a full vector at a time (in step,
+      // about 2 of 16 lanes added at each run and cluster on Sintel). The sums are then taken in
+      // queue order, which is each lane's run order, so every total and front is the walk's float.
       HWY_ALIGN float total_of[K * HWY_MAX_BYTES / 4] = {}, front_of[K * HWY_MAX_BYTES / 4] = {};
       RunQueue queue;
       const VI lane = hn::Iota(di, 0);
