@@ -521,7 +521,7 @@ void run_method_tiles(const SegmentRaster& raster, Method method, const Settings
   begin_map(plan, n_texels, budget, map);
   StageTimes times(stage_names(plan, after.work ? after.name : nullptr));
   std::vector<bool> geometry = geometry_stages(plan);
-  for (const PassPlan& p : plan.passes) map.stats.geometry_passes += p.kind == PassKind::Geometry;
+  map.stats.geometry_passes += int(plan.geometry_passes());
 
   // The map, allocated before the tiles: each tile task writes its own texels of it.
   auto t0 = Clock::now();

@@ -162,6 +162,12 @@ struct MethodPlan {
   std::vector<WorkBufferPlan> buffers;
 
   uint64_t working_bytes(uint64_t n_texels) const { return n_texels * working_bytes_per_texel; }
+  // The passes that walk the fragments (PassKind::Geometry).
+  uint64_t geometry_passes() const {
+    uint64_t n = 0;
+    for (const PassPlan& p : passes) n += p.kind == PassKind::Geometry;
+    return n;
+  }
   const PassPlan& pass(PassId id) const;  // Internal error if the method has no such pass
 };
 

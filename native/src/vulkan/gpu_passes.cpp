@@ -197,9 +197,7 @@ uint64_t tile_program_back_edges(uint64_t entries, uint64_t block_fragments, uin
 }
 
 uint64_t tile_program_sweeps(const MethodPlan& plan) {
-  const auto geometry = uint64_t(std::count_if(plan.passes.begin(), plan.passes.end(),
-                                               [](const PassPlan& p) { return p.kind == PassKind::Geometry; }));
-  return std::max<uint64_t>(geometry, 4) - 1;
+  return std::max<uint64_t>(plan.geometry_passes(), 4) - 1;
 }
 
 uint64_t sort_back_edges(uint64_t n) { return n / 2 + 2 * n + 16; }
